@@ -1,0 +1,31 @@
+# Two entry points (see README): `make demo` and `make test`.
+# Each creates .venv with the interpreter below and installs the package if needed.
+PYTHON ?= python3
+VENV   := .venv
+BIN    := $(VENV)/bin
+STAMP  := $(VENV)/.installed-stamp
+
+.PHONY: demo test build validate clean
+
+$(STAMP): pyproject.toml
+	@$(PYTHON) -m venv $(VENV) || { echo "python3 -m venv failed; installing python3-venv"; \
+	  apt-get update -q && apt-get install -y -q python3-venv && $(PYTHON) -m venv $(VENV); }
+	$(BIN)/python -m pip install -q --upgrade pip
+	$(BIN)/python -m pip install -q -e '.[test]'
+	@touch $(STAMP)
+
+build: $(STAMP)
+	$(BIN)/quadfmu build
+
+validate: build
+	$(BIN)/quadfmu validate
+
+demo: build
+	$(BIN)/quadfmu demo --out out/demo
+
+test: build
+	$(BIN)/quadfmu validate
+	$(BIN)/python -m pytest -n 2 -q
+
+clean:
+	rm -rf build out .pytest_cache

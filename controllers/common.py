@@ -1,0 +1,220 @@
+"""What every autopilot shares: the interface, beliefs, allocation, outer-loop geometry.
+
+The common controller interface (the FMU variable names):
+
+* inputs: the measured state ``MEASUREMENTS`` (x_m ... Omega4_m) and the
+  reference ``REFERENCES`` (x_ref ... psi_ddot_ref);
+* outputs: ``OUTPUTS`` = T1..T4 (N, commanded rotor thrusts), u1..u4 (the
+  wrench after saturation, N and N m), phi_ref, theta_ref (rad, from the
+  outer loop);
+* parameters: the controller's beliefs ``BELIEFS`` (mass_hat, ...) and its
+  gains (declared by each controller, values in ``controllers/gains/<name>.toml``).
+
+Timing: ``step(t, dt, meas, ref)`` computes the command at t from the
+measurement and reference at t, returns it (held by the plant over
+[t, t + dt)), and integrates any adaptive law across [t, t + dt] for the next
+call (RK4, as the paper does).
+
+Frames as in :mod:`plant.quadrotor`: Z down, thrust along body -z.
+"""
+from __future__ import annotations
+
+import math
+import tomllib
+from pathlib import Path
+
+from plant.mixer import thrusts_from_wrench, wrench_from_thrusts
+from plant.vehicles import load_vehicle
+
+GAINS_DIR = Path(__file__).parent / "gains"
+
+MEASUREMENTS = (
+    ("x_m", "m", "measured position X (inertial, Z down)"),
+    ("y_m", "m", "measured position Y"),
+    ("z_m", "m", "measured position Z (altitude = -z)"),
+    ("vx_m", "m/s", "measured inertial velocity X"),
+    ("vy_m", "m/s", "measured inertial velocity Y"),
+    ("vz_m", "m/s", "measured inertial velocity Z"),
+    ("phi_m", "rad", "measured roll angle"),
+    ("theta_m", "rad", "measured pitch angle"),
+    ("psi_m", "rad", "measured yaw angle (any branch: errors are wrapped)"),
+    ("p_m", "rad/s", "measured body rate p"),
+    ("q_m", "rad/s", "measured body rate q"),
+    ("r_m", "rad/s", "measured body rate r"),
+    ("Omega1_m", "rad/s", "measured speed of rotor 1"),
+    ("Omega2_m", "rad/s", "measured speed of rotor 2"),
+    ("Omega3_m", "rad/s", "measured speed of rotor 3"),
+    ("Omega4_m", "rad/s", "measured speed of rotor 4"),
+)
+
+REFERENCES = (
+    ("x_ref", "m", "reference position X"),
+    ("y_ref", "m", "reference position Y"),
+    ("z_ref", "m", "reference position Z (Z down)"),
+    ("psi_ref", "rad", "reference yaw"),
+    ("vx_ref", "m/s", "reference velocity X"),
+    ("vy_ref", "m/s", "reference velocity Y"),
+    ("vz_ref", "m/s", "reference velocity Z"),
+    ("psi_dot_ref", "rad/s", "reference yaw rate"),
+    ("ax_ref", "m/s2", "reference acceleration X"),
+    ("ay_ref", "m/s2", "reference acceleration Y"),
+    ("az_ref", "m/s2", "reference acceleration Z"),
+    ("psi_ddot_ref", "rad/s2", "reference yaw acceleration"),
+)
+
+OUTPUTS = (
+    ("T1", "N", "commanded thrust of rotor 1, clipped to [0, T_max_hat]"),
+    ("T2", "N", "commanded thrust of rotor 2"),
+    ("T3", "N", "commanded thrust of rotor 3"),
+    ("T4", "N", "commanded thrust of rotor 4"),
+    ("u1", "N", "total thrust after saturation, mixer (6)"),
+    ("u2", "N.m", "roll moment after saturation"),
+    ("u3", "N.m", "pitch moment after saturation"),
+    ("u4", "N.m", "yaw moment after saturation"),
+    ("phi_ref", "rad", "reference roll from the outer loop"),
+    ("theta_ref", "rad", "reference pitch from the outer loop"),
+)
+
+# belief name, vehicle-file key, unit, description (defaults: the F450 vehicle file)
+BELIEFS = (
+    ("mass_hat", "mass", "kg", "controller's estimate of the mass"),
+    ("Ixx_hat", "Ixx", "kg.m2", "estimate of Ixx"),
+    ("Iyy_hat", "Iyy", "kg.m2", "estimate of Iyy"),
+    ("Izz_hat", "Izz", "kg.m2", "estimate of Izz"),
+    ("arm_length_hat", "arm_length", "m", "estimate of the arm length (mixer inverse)"),
+    ("c_T_hat", "c_T", "m", "estimate of the torque-to-thrust ratio (mixer inverse)"),
+    ("k_thrust_hat", "k_thrust", "N.s2/rad2", "estimate of the thrust coefficient"),
+    ("T_max_hat", "T_max", "N", "thrust limit per rotor used to clip the command"),
+    ("I_P_hat", "I_P", "kg.m2", "estimate of the propeller inertia"),
+    ("g", "g", "m/s2", "gravitational acceleration"),
+)
+
+MEASUREMENT_NAMES = tuple(m[0] for m in MEASUREMENTS)
+REFERENCE_NAMES = tuple(r[0] for r in REFERENCES)
+OUTPUT_NAMES = tuple(o[0] for o in OUTPUTS)
+BELIEF_NAMES = tuple(b[0] for b in BELIEFS)
+TWO_PI = 2.0 * math.pi
+
+
+def default_beliefs(vehicle: str = "f450") -> dict[str, float]:
+    """Beliefs equal to a vehicle file's values (scenarios bias them)."""
+    v = load_vehicle(vehicle)
+    return {name: v[key] for name, key, _, _ in BELIEFS}
+
+
+def load_gains(controller: str) -> dict[str, float]:
+    """The gain set of a controller: ``controllers/gains/<controller>.toml``."""
+    path = GAINS_DIR / f"{controller}.toml"
+    with open(path, "rb") as f:
+        data = tomllib.load(f)
+    return {k: float(v) for k, v in data.get("gains", data).items() if not isinstance(v, (dict, str))}
+
+
+def wrap_angle(a: float) -> float:
+    """a reduced to [-pi, pi): yaw errors never produce a 2 pi jump."""
+    return (a + math.pi) % TWO_PI - math.pi
+
+
+class Controller:
+    """Base of every autopilot.
+
+    Subclasses set ``NAME`` (the gains file stem) and ``GAINS`` (a table of
+    ``(name, unit, description)``), implement :meth:`validate` (raise
+    ValueError naming a parameter) and :meth:`compute` returning the wrench
+    and the outer-loop angles.  :meth:`step` is the per-step entry point.
+    """
+
+    NAME = ""
+    GAINS: tuple = ()
+
+    def __init__(self, params: dict[str, float] | None = None):
+        p = default_beliefs()
+        p.update(load_gains(self.NAME))
+        if params:
+            unknown = sorted(set(params) - set(p))
+            if unknown:
+                raise ValueError(f"{unknown[0]} = {params[unknown[0]]!r}: unknown parameter of {self.NAME}")
+            p.update(params)
+        for k, v in p.items():
+            if not math.isfinite(v):
+                raise ValueError(f"{k} = {v!r}: must be finite")
+        for name in ("mass_hat", "Ixx_hat", "Iyy_hat", "Izz_hat", "arm_length_hat", "k_thrust_hat",
+                     "T_max_hat", "g"):
+            if p[name] <= 0.0:
+                raise ValueError(f"{name} = {p[name]!r}: must be > 0")
+        if p["c_T_hat"] <= 0.0:
+            raise ValueError(f"c_T_hat = {p['c_T_hat']!r}: must be > 0 (mixer (6) invertible iff l c_T != 0)")
+        self.p = p
+        self.validate()
+        self.reset()
+
+    # -- to override ---------------------------------------------------------------
+    def validate(self) -> None:
+        """Raise ValueError naming the gain that makes the design ill-posed."""
+
+    def reset(self) -> None:
+        """Reset internal (adaptive, integral) states."""
+
+    def compute(self, t: float, dt: float, meas, ref):
+        """Return (u1, u2, u3, u4, phi_ref, theta_ref) at t; integrate states over dt."""
+        raise NotImplementedError
+
+    # -- the per-step entry point ---------------------------------------------------------
+    def step(self, t: float, dt: float, meas, ref) -> tuple:
+        """Command at t: (T1..T4, u1..u4 after saturation, phi_ref, theta_ref)."""
+        for i, v in enumerate(meas):
+            if not math.isfinite(v):
+                raise ValueError(f"input {MEASUREMENT_NAMES[i]} = {v!r} at t = {t!r} s is not finite")
+        for i, v in enumerate(ref):
+            if not math.isfinite(v):
+                raise ValueError(f"input {REFERENCE_NAMES[i]} = {v!r} at t = {t!r} s is not finite")
+        u1, u2, u3, u4, phi_ref, theta_ref = self.compute(t, dt, meas, ref)
+        T = allocate(u1, u2, u3, u4, self.p["arm_length_hat"], self.p["c_T_hat"], self.p["T_max_hat"])
+        w = wrench_from_thrusts(T[0], T[1], T[2], T[3], self.p["arm_length_hat"], self.p["c_T_hat"])
+        return (T[0], T[1], T[2], T[3], w[0], w[1], w[2], w[3], phi_ref, theta_ref)
+
+
+def allocate(u1, u2, u3, u4, arm_length, c_T, T_max):
+    """Rotor thrusts from the wrench: inverse of (6), clipped to [0, T_max]."""
+    T = thrusts_from_wrench(u1, u2, u3, u4, arm_length, c_T)
+    return tuple(min(max(Ti, 0.0), T_max) for Ti in T)
+
+
+def attitude_from_acceleration(ax: float, ay: float, az: float, psi_ref: float,
+                               m_hat: float, g: float, max_tilt: float):
+    """Outer loop geometry of Example 2, (S6)-(S10), in the project's frames.
+
+    Given a desired inertial acceleration (ax, ay, az) (Z down), the thrust
+    vector must be -u1 R e3 = m (a - g e3), so u1 = m |g e3 - a| and the
+    virtual inputs of (S7)-(S8) are u_x = -m ax / u1, u_y = -m ay / u1 (the
+    minus sign: thrust along body -z).  (S9)-(S10) then give
+
+        sin phi_ref = u_x sin psi_ref - u_y cos psi_ref,
+        sin theta_ref cos phi_ref = u_x cos psi_ref + u_y sin psi_ref.
+
+    Angles are clipped to +-max_tilt.  Returns (phi_ref, theta_ref, u1).
+    """
+    fz = g - az
+    if fz < 0.1 * g:  # never ask for thrust pointing down: keep a vertical component
+        fz = 0.1 * g
+    u1 = m_hat * math.sqrt(ax * ax + ay * ay + fz * fz)
+    ux = -m_hat * ax / u1
+    uy = -m_hat * ay / u1
+    sps, cps = math.sin(psi_ref), math.cos(psi_ref)
+    s_phi = ux * sps - uy * cps
+    phi = math.asin(min(max(s_phi, -1.0), 1.0))
+    s_th = (ux * cps + uy * sps) / math.cos(phi)
+    theta = math.asin(min(max(s_th, -1.0), 1.0))
+    phi = min(max(phi, -max_tilt), max_tilt)
+    theta = min(max(theta, -max_tilt), max_tilt)
+    return phi, theta, u1
+
+
+def rk4_step(f, t: float, x: list, dt: float) -> list:
+    """One classical RK4 step of x' = f(t, x) for a list state (adaptive laws)."""
+    k1 = f(t, x)
+    k2 = f(t + 0.5 * dt, [a + 0.5 * dt * b for a, b in zip(x, k1)])
+    k3 = f(t + 0.5 * dt, [a + 0.5 * dt * b for a, b in zip(x, k2)])
+    k4 = f(t + dt, [a + dt * b for a, b in zip(x, k3)])
+    h6 = dt / 6.0
+    return [a + h6 * (b1 + 2.0 * b2 + 2.0 * b3 + b4) for a, b1, b2, b3, b4 in zip(x, k1, k2, k3, k4)]

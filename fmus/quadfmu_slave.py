@@ -1,0 +1,146 @@
+"""Shared base of the project's pythonfmu adapters (bundled into every FMU).
+
+An adapter declares its variables as tables ``(name, unit, description, start)``
+and implements two hooks:
+
+* ``setup(self)``: called once at exitInitializationMode; builds the model
+  from the parameter attributes and sets the initial outputs.
+* ``step(self, t, dt)``: reads the input attributes, calls the model and
+  writes the output attributes.
+
+Either hook may raise ``ValueError`` (or any exception) for bad input: the base
+never lets an exception reach the host (pythonfmu turns those into fmi2Fatal,
+after which a host that calls again can crash).  It logs the message with
+fmi2Error status, marks the instance failed and returns a non-OK status from
+this and every later doStep, so a host that keeps calling gets errors, not a
+crash.  Physics and control logic live in plant/ and controllers/, never here.
+
+This module has a unique name (it is placed first on the host's sys.path).
+"""
+from __future__ import annotations
+
+import os
+import uuid
+
+from pythonfmu import Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Real
+from pythonfmu.enums import Fmi2Status
+
+QUADFMU_VERSION = "0.1.0"
+_GUID_NAMESPACE = uuid.UUID("6f1d5c1e-8a36-4a5e-9a55-2f4b1f0f4a11")
+
+
+class ModelSlave(Fmi2Slave):
+    """Base class: variable tables -> registered Real variables, safe hooks."""
+
+    author = "quadfmu developers"
+    version = QUADFMU_VERSION
+    license = "MIT"
+
+    PARAMETERS: tuple = ()   # (name, unit, description, start)
+    INPUTS: tuple = ()       # (name, unit, description, start)
+    OUTPUTS: tuple = ()      # (name, unit, description, start)
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        # GUID: derived from the sources at build time (changes when the model changes)
+        src_hash = os.environ.get("QUADFMU_SOURCE_HASH")
+        if src_hash:
+            self.guid = uuid.uuid5(_GUID_NAMESPACE, f"{type(self).__name__}:{src_hash}")
+        self.failed = False
+        self.units: dict[str, str] = {}
+        for name, unit, desc, start in self.PARAMETERS:
+            self._declare(name, unit, desc, start, Fmi2Causality.parameter, Fmi2Variability.fixed, None)
+        for name, unit, desc, start in self.INPUTS:
+            self._declare(name, unit, desc, start, Fmi2Causality.input, Fmi2Variability.continuous, None)
+        for name, unit, desc, start in self.OUTPUTS:
+            self._declare(name, unit, desc, start, Fmi2Causality.output, Fmi2Variability.continuous,
+                          Fmi2Initial.exact)
+
+    def _declare(self, name, unit, desc, start, causality, variability, initial):
+        setattr(self, name, float(start))
+        self.units[name] = unit
+        kw = dict(causality=causality, variability=variability, description=desc)
+        if initial is not None:
+            kw["initial"] = initial
+        self.register_variable(Real(name, **kw))
+
+    # -- hooks for subclasses ---------------------------------------------------
+    def setup(self) -> None:  # pragma: no cover - overridden
+        pass
+
+    def step(self, t: float, dt: float) -> None:  # pragma: no cover - overridden
+        raise NotImplementedError
+
+    def parameter_values(self) -> dict[str, float]:
+        """Current parameter values by name."""
+        return {name: getattr(self, name) for name, _, _, _ in self.PARAMETERS}
+
+    # -- FMI entry points (never raise) ---------------------------------------------
+    def _fail(self, where: str, err: BaseException, t: float | None = None) -> None:
+        self.failed = True
+        at = f" at t = {t!r} s" if t is not None else ""
+        self.log(f"{self.instance_name}: {where}{at}: {err}", Fmi2Status.error)
+
+    def exit_initialization_mode(self):
+        try:
+            self.setup()
+        except Exception as err:  # noqa: BLE001 - reported through the FMI log
+            self._fail("bad parameter", err)
+        return not self.failed
+
+    def do_step(self, current_time: float, step_size: float) -> bool:
+        if self.failed:
+            self.log(f"{self.instance_name}: instance failed earlier; terminate it", Fmi2Status.error)
+            return False
+        try:
+            self.step(current_time, step_size)
+        except Exception as err:  # noqa: BLE001
+            self._fail("doStep failed", err, current_time)
+            return False
+        return True
+
+
+class ControllerSlave(ModelSlave):
+    """Adapter for any :class:`controllers.common.Controller` subclass.
+
+    A controller FMU script only names the controller class::
+
+        class SMC(ControllerSlave):
+            CONTROLLER = controllers.smc.SlidingModeController
+
+    and gets the common interface: measured state and reference in, T1..T4,
+    u1..u4, phi_ref, theta_ref out, beliefs and gains as parameters (gain
+    defaults from controllers/gains/<NAME>.toml).
+    """
+
+    CONTROLLER = None
+
+    def __init_subclass__(cls, **kwargs):
+        super().__init_subclass__(**kwargs)
+        ctrl = cls.CONTROLLER
+        if ctrl is None:
+            return
+        from controllers.common import (BELIEFS, MEASUREMENTS, OUTPUTS, REFERENCES, default_beliefs,
+                                        load_gains)
+
+        beliefs, gains = default_beliefs(), load_gains(ctrl.NAME)
+        cls.PARAMETERS = (tuple((n, u, d, beliefs[n]) for n, _, u, d in BELIEFS)
+                          + tuple((n, u, d, gains[n]) for n, u, d in ctrl.GAINS))
+        cls.INPUTS = tuple((n, u, d, 0.0) for n, u, d in MEASUREMENTS + REFERENCES)
+        cls.OUTPUTS = tuple((n, u, d, 0.0) for n, u, d in OUTPUTS)
+        cls.description = " ".join((ctrl.__doc__ or ctrl.NAME).split())
+
+    def setup(self):
+        from operator import attrgetter
+
+        from controllers.common import MEASUREMENT_NAMES, OUTPUT_NAMES, REFERENCE_NAMES
+
+        self.model = self.CONTROLLER(self.parameter_values())
+        self._read_meas = attrgetter(*MEASUREMENT_NAMES)
+        self._read_ref = attrgetter(*REFERENCE_NAMES)
+        self._out_names = OUTPUT_NAMES
+
+    def step(self, t, dt):
+        out = self.model.step(t, dt, self._read_meas(self), self._read_ref(self))
+        for name, value in zip(self._out_names, out):
+            setattr(self, name, value)

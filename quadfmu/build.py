@@ -1,0 +1,162 @@
+"""`quadfmu build` and `quadfmu validate`: every FMU of the project.
+
+Every script ``fmus/*_fmu.py`` is one FMU (named after its model class, e.g.
+``QuadrotorPlant.fmu``).  Each FMU bundles the script, ``fmus/quadfmu_slave.py``
+and the model packages ``plant/`` and ``controllers/`` in its resources, so it
+needs only Python and numpy/scipy at run time.  A build is skipped when the
+sha256 of all those sources (and the pythonfmu version) is unchanged.
+
+After pythonfmu writes the FMU, the modelDescription.xml is completed with
+UnitDefinitions and a ``unit`` on every physical variable (pythonfmu 0.7.0
+cannot declare units), from the unit tables of the adapters.
+"""
+from __future__ import annotations
+
+import contextlib
+import hashlib
+import importlib
+import inspect
+import io
+import json
+import os
+import sys
+import zipfile
+from pathlib import Path
+from xml.etree import ElementTree as ET
+
+REPO = Path(__file__).resolve().parent.parent
+FMU_SOURCES = REPO / "fmus"
+BUNDLED_PACKAGES = ("plant", "controllers")
+DEFAULT_OUT = REPO / "build" / "fmus"
+HASH_FILE = ".build-hashes.json"
+
+# unit name -> SI base-unit exponents (FMI 2.0 BaseUnit attributes)
+BASE_UNITS = {
+    "m": {"m": 1},
+    "s": {"s": 1},
+    "kg": {"kg": 1},
+    "N": {"kg": 1, "m": 1, "s": -2},
+    "rad": {"rad": 1},
+    "rad/s": {"rad": 1, "s": -1},
+    "rad/s2": {"rad": 1, "s": -2},
+    "m/s": {"m": 1, "s": -1},
+    "m/s2": {"m": 1, "s": -2},
+    "m/s3": {"m": 1, "s": -3},
+    "m/s4": {"m": 1, "s": -4},
+    "kg.m2": {"kg": 1, "m": 2},
+    "N.m": {"kg": 1, "m": 2, "s": -2},
+    "N.s/m": {"kg": 1, "s": -1},
+    "N.s2/rad2": {"kg": 1, "m": 1, "rad": -2},
+    "Hz": {"s": -1},
+    "1/s": {"s": -1},
+    "1/s2": {"s": -2},
+}
+
+
+def fmu_scripts() -> list[Path]:
+    return sorted(FMU_SOURCES.glob("*_fmu.py"))
+
+
+def _bundled_files() -> list[Path]:
+    files = [FMU_SOURCES / "quadfmu_slave.py"]
+    for pkg in BUNDLED_PACKAGES:
+        files += sorted(p for p in (REPO / pkg).rglob("*")
+                        if p.is_file() and "__pycache__" not in p.parts and p.suffix in (".py", ".toml"))
+    return files
+
+
+def source_hash(script: Path) -> str:
+    import pythonfmu
+
+    h = hashlib.sha256(f"pythonfmu {pythonfmu.__version__}\n".encode())
+    for f in [script] + _bundled_files():
+        h.update(str(f.relative_to(REPO)).encode())
+        h.update(f.read_bytes())
+    return h.hexdigest()
+
+
+def _model_class(script: Path):
+    """The adapter class of a script (pythonfmu's rule: longest MRO)."""
+    from pythonfmu import Fmi2Slave
+
+    if str(FMU_SOURCES) not in sys.path:
+        sys.path.insert(0, str(FMU_SOURCES))
+    module = importlib.import_module(script.stem)
+    classes = [c for _, c in inspect.getmembers(module, inspect.isclass)
+               if issubclass(c, Fmi2Slave) and not inspect.isabstract(c)]
+    return max(classes, key=lambda c: len(inspect.getmro(c)))
+
+
+def _add_units(fmu: Path, units: dict[str, str]) -> None:
+    """Rewrite modelDescription.xml with UnitDefinitions and unit attributes."""
+    with zipfile.ZipFile(fmu) as z:
+        members = {n: z.read(n) for n in z.namelist()}
+    root = ET.fromstring(members["modelDescription.xml"])
+    used = sorted({u for u in units.values() if u and u != "1"})
+    unknown = [u for u in used if u not in BASE_UNITS]
+    if unknown:
+        raise ValueError(f"{fmu.name}: unit(s) {unknown} have no entry in quadfmu.build.BASE_UNITS; add them")
+    if used:
+        ud = ET.Element("UnitDefinitions")
+        for u in used:
+            ET.SubElement(ET.SubElement(ud, "Unit", name=u), "BaseUnit",
+                          {k: str(v) for k, v in BASE_UNITS[u].items()})
+        idx = list(root).index(root.find("CoSimulation")) + 1
+        root.insert(idx, ud)
+    for sv in root.iter("ScalarVariable"):
+        u = units.get(sv.get("name"))
+        real = sv.find("Real")
+        if real is not None and u and u != "1":
+            real.set("unit", u)
+    ET.indent(root)
+    members["modelDescription.xml"] = ET.tostring(root, encoding="UTF-8", xml_declaration=True)
+    tmp = fmu.with_suffix(".tmp")
+    with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
+        for n, data in members.items():
+            z.writestr(n, data)
+    tmp.replace(fmu)
+
+
+def build_all(out_dir: Path = DEFAULT_OUT, force: bool = False, verbose: bool = True) -> list[Path]:
+    """Build every FMU whose sources changed; returns the FMU paths."""
+    from pythonfmu.builder import FmuBuilder
+
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    hash_path = out_dir / HASH_FILE
+    hashes = json.loads(hash_path.read_text()) if hash_path.exists() else {}
+    built = []
+    for script in fmu_scripts():
+        cls = _model_class(script)
+        fmu = out_dir / f"{cls.__name__}.fmu"
+        digest = source_hash(script)
+        if not force and fmu.exists() and hashes.get(script.name) == digest:
+            if verbose:
+                print(f"up to date  {fmu.relative_to(REPO) if fmu.is_relative_to(REPO) else fmu}")
+            built.append(fmu)
+            continue
+        os.environ["QUADFMU_SOURCE_HASH"] = digest
+        try:
+            with contextlib.redirect_stdout(io.StringIO()):
+                path = FmuBuilder.build_FMU(
+                    script, dest=out_dir,
+                    project_files=[FMU_SOURCES / "quadfmu_slave.py"] + [REPO / p for p in BUNDLED_PACKAGES],
+                    canHandleVariableCommunicationStepSize=True,
+                )
+            probe = cls(instance_name="probe", resources=str(FMU_SOURCES))
+            _add_units(Path(path), probe.units)
+        finally:
+            os.environ.pop("QUADFMU_SOURCE_HASH", None)
+        hashes[script.name] = digest
+        hash_path.write_text(json.dumps(hashes, indent=1))
+        if verbose:
+            print(f"built       {Path(path).relative_to(REPO) if Path(path).is_relative_to(REPO) else path}")
+        built.append(Path(path))
+    return built
+
+
+def validate_all(out_dir: Path = DEFAULT_OUT) -> dict[str, list[str]]:
+    """fmpy.validation.validate_fmu on every built FMU: name -> problems."""
+    from fmpy.validation import validate_fmu
+
+    return {p.name: list(validate_fmu(str(p))) for p in sorted(Path(out_dir).glob("*.fmu"))}

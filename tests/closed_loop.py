@@ -1,0 +1,48 @@
+"""In-process closed loop for tests (no FMI): plant + controller at a fixed rate.
+
+At every sample t_k = k dt: the controller reads the plant's outputs (true
+state, no noise) and the reference at t_k, its thrusts are held over
+[t_k, t_k + dt) while the plant integrates.  Returns arrays of time, plant
+outputs, controller outputs.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from plant.quadrotor import Quadrotor
+
+
+def hover_reference(x=0.0, y=0.0, z=-1.0, psi=0.0):
+    ref = (x, y, z, psi, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    return lambda t: ref
+
+
+def run_closed_loop(controller, reference, duration, dt=0.005, plant_params=None, eta=None):
+    """Fly ``controller`` (a controllers.common.Controller) on ``reference(t) -> 12-tuple``.
+
+    ``eta(t) -> 4-tuple`` gives rotor efficiencies (default healthy).
+    Returns dict with t (n,), plant (n, 17), ctrl (n, 10), ref (n, 12).
+    Stops early (keeping what was computed) if the plant raises.
+    """
+    plant = Quadrotor(plant_params)
+    n = int(round(duration / dt))
+    ts, ys, us, rs = [], [], [], []
+    for k in range(n):
+        t = k * dt
+        y = plant.outputs()
+        r = reference(t)
+        u = controller.step(t, dt, y[:16], r)
+        ts.append(t), ys.append(y), us.append(u), rs.append(r)
+        e = eta(t) if eta else (1.0, 1.0, 1.0, 1.0)
+        plant.set_inputs(u[0], u[1], u[2], u[3], *e)
+        try:
+            plant.step(t, dt)
+        except ValueError:
+            break
+    return {"t": np.array(ts), "plant": np.array(ys), "ctrl": np.array(us), "ref": np.array(rs)}
+
+
+def rms_position_error(res, t_from=0.0):
+    sel = res["t"] >= t_from
+    e = res["plant"][sel, :3] - res["ref"][sel, :3]
+    return float(np.sqrt(np.mean(np.sum(e * e, axis=1))))
