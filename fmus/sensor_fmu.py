@@ -1,0 +1,46 @@
+"""Sensor.fmu: thin adapter over plant.sensors.Sensor (one instance per physical sensor)."""
+from quadfmu_slave import ModelSlave
+
+from plant.quadrotor import OUTPUTS as PLANT_OUTPUTS
+from plant.sensors import CHANNELS, PARAMETERS
+from plant.sensors import Sensor as SensorModel
+
+_UNITS = {n: u for n, u, _ in PLANT_OUTPUTS}
+_OUT_NAMES = tuple(f"{c}_m" for c in CHANNELS)
+
+
+class Sensor(ModelSlave):
+    """Sampled measurement of the plant state: white Gaussian noise, bias,
+    whole-sample latency and fault windows (force, freeze, dropout).
+
+    One sample per doStep: doStep(t, h) samples the inputs as set at t and
+    holds the measured outputs over [t, t + h); the sampling rate is the rate
+    the host steps the instance at.  Unmeasured channels output 0.  Noise:
+    numpy PCG64(seed), 16 normals per sample in channel order, so the same
+    seed gives bit-identical measurements whatever the step sizes.  Angle
+    noise default: 2 degrees standard deviation (the paper's 'variance 0.188'
+    does not match its '2 degrees').  See plant/sensors.py.
+    """
+
+    description = " ".join(__doc__.split())
+    PARAMETERS = PARAMETERS
+    INPUTS = tuple((c, _UNITS[c], f"true {c} from the plant (sampled at the start of each step)", 0.0)
+                   for c in CHANNELS)
+    OUTPUTS = tuple((f"{c}_m", _UNITS[c], f"measured {c} (held between samples; 0 if not measured)",
+                     0.0) for c in CHANNELS) + (
+        ("valid", "1", "1 = every measured channel fresh, 0 = a dropout fault window is active "
+         "(dropped channels hold their last value)", 1.0),)
+
+    def setup(self):
+        self.model = SensorModel(self.parameter_values())
+        self._publish(self.model.reset([getattr(self, c) for c in CHANNELS]))
+
+    def step(self, t, dt):
+        d = self.__dict__
+        self._publish(self.model.sample(t, [d[c] for c in CHANNELS]))
+
+    def _publish(self, out):
+        d = self.__dict__
+        for name, v in zip(_OUT_NAMES, out):
+            d[name] = v
+        d["valid"] = self.model.valid

@@ -1,0 +1,63 @@
+"""Helper for the sensor, fault and trajectory FMU tests: bad parameters at
+initialisation through fmpy's low-level API, with the FMU's log captured
+(the conftest's ``low_level`` fixture prints the log instead)."""
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+from fmpy import calloc, extract, free, read_model_description
+from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
+                       fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
+
+
+
+def _capturing_callbacks(log: list):
+    def logger(component, instance, status, category, message):
+        log.append((status, message.decode("utf-8", "replace")))
+
+    cb = fmi2CallbackFunctions()
+    cb.logger = fmi2CallbackLoggerTYPE(logger)
+    cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+    cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+    return cb
+
+
+FMI2_ERROR = 3
+
+
+def init_error(path, params: dict) -> str:
+    """Initialise with bad parameters and try one doStep.
+
+    pythonfmu 0.7.0 ignores the return value of exit_initialization_mode
+    (only an exception, i.e. fmi2Fatal, would fail it), so the shared base
+    (fmus/quadfmu_slave.py) reports bad parameters as an fmi2Error log message
+    at exitInitializationMode and fails every doStep.  Asserts exactly that
+    and returns the error messages logged at initialisation."""
+    path = str(path)
+    name = Path(path).stem
+    md = read_model_description(path)
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    d = extract(path)
+    log: list = []
+    fmu = FMU2Slave(guid=md.guid, unzipDirectory=d, modelIdentifier=md.coSimulation.modelIdentifier,
+                    instanceName="bad")
+    cb = _capturing_callbacks(log)
+    fmu.instantiate(loggingOn=True, callbacks=cb)
+    try:
+        fmu.setupExperiment(startTime=0.0)
+        fmu.enterInitializationMode()
+        fmu.setReal([vr[n] for n in params], [float(v) for v in params.values()])
+        fmu.exitInitializationMode()
+        at_init = [m for status, m in log if status == FMI2_ERROR]
+        assert at_init, f"{name}: no error logged at initialisation for {params}"
+        try:
+            fmu.doStep(currentCommunicationPoint=0.0, communicationStepSize=0.01)
+        except Exception:  # noqa: BLE001 - fmpy raises on a non-OK status
+            pass
+        else:
+            raise AssertionError(f"{name}: doStep succeeded after bad parameters {params}")
+    finally:
+        fmu.freeInstance()
+        shutil.rmtree(d, ignore_errors=True)
+    return " ".join(at_init)
