@@ -1,0 +1,8 @@
+"""SMC.fmu: the sliding mode control autopilot (controllers.smc), common controller interface."""
+from quadfmu_slave import ControllerSlave
+
+from controllers.smc import SlidingModeController
+
+
+class SMC(ControllerSlave):
+    CONTROLLER = SlidingModeController
