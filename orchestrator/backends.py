@@ -1,0 +1,468 @@
+"""Backends: how one FMU instance is driven.
+
+Both backends expose the same small interface to the scheduler:
+
+* ``setup(start, params)``  instantiate, setupExperiment, enter initialization
+  mode, set start values, exit initialization mode (raises :class:`FmuError`);
+* ``configure(in_vrs, out_vrs)``  prebuild the buffers of the hot path;
+* ``in_buf``  the input values; the scheduler writes ``in_buf[j]`` before ``step``;
+* ``step(t, h) -> status``  set all inputs, doStep(t, h), get all outputs into
+  ``vals`` (a fresh list of floats); status is the worst FMI status
+  (0 ok, 1 warning, 2 discard, 3 error, 4 fatal);
+* ``read(out) -> status``  get outputs without stepping (after initialization);
+* ``close()``  terminate and free (after a fatal status: free only), remove the
+  unzipped folder; never raises;
+* ``log``  the last log lines of the instance (a deque of str);
+* ``failed_call``  the name of the FMI function that returned the bad status.
+
+``fmi``: fmpy's low-level classes (FMU2Slave, FMU3Slave), the FMI functions
+called through their ctypes pointers with prebuilt value-reference and value
+arrays.  ``python``: a pythonfmu FMU's own slave class, instantiated in this
+process from the FMU's ``resources/`` (the same code the FMU runs), called
+directly.  The same floats reach the model code in the same order of calls,
+so the recorded results are bit-identical.
+"""
+from __future__ import annotations
+
+import ctypes
+import importlib.util
+import inspect
+import os
+import shutil
+import sys
+import traceback
+from collections import deque
+from pathlib import Path
+
+STATUS_NAMES = ["OK", "Warning", "Discard", "Error", "Fatal", "Pending"]
+LOG_LINES = 30
+
+
+def status_name(st: int) -> str:
+    return STATUS_NAMES[st] if 0 <= st < len(STATUS_NAMES) else f"illegal status {st}"
+
+
+class FmuError(Exception):
+    def __init__(self, instance: str, call: str, status: int, log: list[str], detail: str = ""):
+        self.instance, self.call, self.status, self.log = instance, call, status, list(log)
+        msg = f"{instance}: {call} returned {status_name(status)}"
+        if detail:
+            msg += f" ({detail})"
+        super().__init__(msg)
+
+
+def _set_values(setters, info, params):
+    """Group start values by type -> [(kind, [vr], [value])]."""
+    groups: dict[str, tuple[list, list]] = {}
+    for name, value in params.items():
+        var = info.variables[name]
+        t = var.type
+        if t in ("Real", "Float64", "Float32"):
+            kind, value = "real", float(value)
+        elif t in ("Integer", "Enumeration", "Int32", "Int64", "Int16", "Int8", "UInt8", "UInt16", "UInt32", "UInt64"):
+            kind, value = "int", int(value)
+        elif t == "Boolean":
+            kind, value = "bool", bool(value)
+        else:
+            kind, value = "str", str(value)
+        g = groups.setdefault(kind, ([], []))
+        g[0].append(var.vr)
+        g[1].append(value)
+    return groups
+
+
+# --------------------------------------------------------------------------- fmi backend
+
+class FmiInstance:
+    """An FMU instance through fmpy (FMI 2.0 or 3.0 co-simulation)."""
+
+    def __init__(self, name: str, info, unzip_dir: str | None = None):
+        from fmpy import extract
+
+        self.name = name
+        self.info = info
+        self.log: deque[str] = deque(maxlen=LOG_LINES)
+        self.failed_call = ""
+        self.fatal = False
+        self._own_dir = unzip_dir is None
+        self.unzip_dir = unzip_dir or extract(str(info.path))
+        self.fmu = None
+        self.instantiated = False
+        self.initialized = False
+        self.vals: list[float] = []
+        self.in_buf = None
+        self._fmi3 = info.fmi_major >= 3
+
+    # -- logging
+    def _logger2(self, env, inst_name, status, category, message):
+        try:
+            cat = category.decode("utf-8", "replace") if category else ""
+            msg = message.decode("utf-8", "replace") if message else ""
+            self.log.append(f"[{status_name(status)}] {cat + ': ' if cat else ''}{msg}")
+        except Exception:  # noqa: BLE001 - never raise into C
+            pass
+
+    def _logger3(self, env, status, category, message):
+        self._logger2(env, None, status, category, message)
+
+    def setup(self, start: float, params: dict):
+        from fmpy.fmi1 import FMICallException
+
+        info = self.info
+        try:
+            if not self._fmi3:
+                from fmpy import calloc, free
+                from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
+                                       fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
+                self.fmu = FMU2Slave(guid=info.guid, unzipDirectory=self.unzip_dir,
+                                     modelIdentifier=info.model_identifier, instanceName=self.name)
+                cb = fmi2CallbackFunctions()
+                cb.logger = fmi2CallbackLoggerTYPE(self._logger2)
+                cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+                cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+                try:
+                    from fmpy.logging import addLoggerProxy
+                    addLoggerProxy(ctypes.byref(cb))
+                except Exception:  # noqa: BLE001 - proxy only formats varargs
+                    pass
+                self._callbacks = cb
+                self.failed_call = "fmi2Instantiate"
+                self.fmu.instantiate(callbacks=cb, loggingOn=True)
+                self.instantiated = True
+                self.failed_call = "fmi2SetupExperiment"
+                self.fmu.setupExperiment(startTime=start)
+                self.failed_call = "fmi2EnterInitializationMode"
+                self.fmu.enterInitializationMode()
+            else:
+                from fmpy.fmi3 import FMU3Slave
+                self.fmu = FMU3Slave(guid=info.guid, unzipDirectory=self.unzip_dir,
+                                     modelIdentifier=info.model_identifier, instanceName=self.name)
+                self.failed_call = "fmi3InstantiateCoSimulation"
+                self.fmu.instantiate(loggingOn=True, logMessage=self._logger3)
+                self.instantiated = True
+                self.failed_call = "fmi3EnterInitializationMode"
+                self.fmu.enterInitializationMode(startTime=start)
+            f = self.fmu
+            for kind, (vrs, values) in _set_values(None, info, params).items():
+                if self._fmi3:
+                    self.failed_call = {"real": "fmi3SetFloat64", "int": "fmi3SetInt32",
+                                        "bool": "fmi3SetBoolean", "str": "fmi3SetString"}[kind]
+                    {"real": f.setFloat64, "int": f.setInt32, "bool": f.setBoolean,
+                     "str": f.setString}[kind](vrs, values)
+                else:
+                    self.failed_call = {"real": "fmi2SetReal", "int": "fmi2SetInteger",
+                                        "bool": "fmi2SetBoolean", "str": "fmi2SetString"}[kind]
+                    {"real": f.setReal, "int": f.setInteger, "bool": f.setBoolean,
+                     "str": f.setString}[kind](vrs, values)
+            self.failed_call = "fmi3ExitInitializationMode" if self._fmi3 else "fmi2ExitInitializationMode"
+            f.exitInitializationMode()
+            self.initialized = True
+            self.failed_call = ""
+        except FMICallException as e:
+            self.fatal = e.status >= 4
+            raise FmuError(self.name, e.function, e.status, self.log) from None
+        except Exception as e:  # noqa: BLE001 - e.g. failed to instantiate / load library
+            raise FmuError(self.name, self.failed_call or "load", 3, self.log, str(e)) from None
+
+    def configure(self, in_vrs: list[int], out_vrs: list[int]):
+        c_uint, c_double = ctypes.c_uint32, ctypes.c_double
+        self._n_in, self._n_out = len(in_vrs), len(out_vrs)
+        self._in_vr = (c_uint * len(in_vrs))(*in_vrs)
+        self._out_vr = (c_uint * len(out_vrs))(*out_vrs)
+        self.in_buf = (c_double * len(in_vrs))()
+        self._out_buf = (c_double * len(out_vrs))()
+        fn = self.fmu._functions
+        if self._fmi3:
+            self._set = fn["fmi3SetFloat64"]
+            self._get = fn["fmi3GetFloat64"]
+            self._do3 = fn["fmi3DoStep"]
+            self._ev = ctypes.c_bool()
+            self._term = ctypes.c_bool()
+            self._early = ctypes.c_bool()
+            self._last = ctypes.c_double()
+            self._pev, self._pterm = ctypes.pointer(self._ev), ctypes.pointer(self._term)
+            self._pearly, self._plast = ctypes.pointer(self._early), ctypes.pointer(self._last)
+            self.step = self._step3
+        else:
+            self._set = fn["fmi2SetReal"]
+            self._get = fn["fmi2GetReal"]
+            self._do = fn["fmi2DoStep"]
+            self.step = self._step2
+
+    def read(self) -> int:
+        if self._fmi3:
+            st = self._get(self.fmu.component, self._out_vr, self._n_out, self._out_buf, self._n_out)
+        else:
+            st = self._get(self.fmu.component, self._out_vr, self._n_out, self._out_buf)
+        if st > 1:
+            self.failed_call = "fmi3GetFloat64" if self._fmi3 else "fmi2GetReal"
+            self.fatal = st >= 4
+        self.vals = self._out_buf[:]
+        return st
+
+    def _step2(self, t: float, h: float) -> int:
+        c = self.fmu.component
+        worst = 0
+        if self._n_in:
+            st = self._set(c, self._in_vr, self._n_in, self.in_buf)
+            if st > 1:
+                return self._bad("fmi2SetReal", st)
+            worst = st
+        st = self._do(c, t, h, 1)
+        if st > 1:
+            return self._bad("fmi2DoStep", st)
+        if st > worst:
+            worst = st
+        st = self._get(c, self._out_vr, self._n_out, self._out_buf)
+        if st > 1:
+            return self._bad("fmi2GetReal", st)
+        self.vals = self._out_buf[:]
+        return st if st > worst else worst
+
+    def _step3(self, t: float, h: float) -> int:
+        c = self.fmu.component
+        worst = 0
+        n = self._n_in
+        if n:
+            st = self._set(c, self._in_vr, n, self.in_buf, n)
+            if st > 1:
+                return self._bad("fmi3SetFloat64", st)
+            worst = st
+        st = self._do3(c, t, h, True, self._pev, self._pterm, self._pearly, self._plast)
+        if st > 1:
+            return self._bad("fmi3DoStep", st)
+        if self._term.value:
+            self.log.append("[Discard] fmi3DoStep: the FMU requested termination (terminateSimulation)")
+            return self._bad("fmi3DoStep", 2)
+        if st > worst:
+            worst = st
+        n = self._n_out
+        st = self._get(c, self._out_vr, n, self._out_buf, n)
+        if st > 1:
+            return self._bad("fmi3GetFloat64", st)
+        self.vals = self._out_buf[:]
+        return st if st > worst else worst
+
+    def _bad(self, call: str, st: int) -> int:
+        self.failed_call = call
+        if st >= 4:
+            self.fatal = True
+        return st
+
+    def close(self):
+        f = self.fmu
+        try:
+            if f is not None and self.instantiated:
+                if not self.fatal and self.initialized:
+                    try:
+                        f._functions["fmi3Terminate" if self._fmi3 else "fmi2Terminate"](f.component)
+                    except Exception:  # noqa: BLE001
+                        pass
+                try:
+                    f._functions["fmi3FreeInstance" if self._fmi3 else "fmi2FreeInstance"](f.component)
+                except Exception:  # noqa: BLE001
+                    pass
+            if f is not None:
+                try:
+                    f.freeLibrary()
+                except Exception:  # noqa: BLE001
+                    pass
+        finally:
+            self.fmu = None
+            self.instantiated = False
+            if self._own_dir and self.unzip_dir:
+                shutil.rmtree(self.unzip_dir, ignore_errors=True)
+                self.unzip_dir = None
+
+
+# --------------------------------------------------------------------------- python backend
+
+_MODULE_COUNTER = [0]
+
+
+def load_pythonfmu_class(resources: Path):
+    """Import the module named in resources/slavemodule.txt (from that folder)
+    and return its Fmi2Slave subclass with the longest MRO, as pythonfmu's
+    builder chooses it."""
+    from pythonfmu.fmi2slave import Fmi2Slave
+
+    modname = (resources / "slavemodule.txt").read_text().strip()
+    src = resources / f"{modname}.py"
+    if str(resources) not in sys.path:
+        sys.path.insert(0, str(resources))
+    _MODULE_COUNTER[0] += 1
+    alias = f"_orchestrator_fmu_{_MODULE_COUNTER[0]}_{modname}"
+    spec = importlib.util.spec_from_file_location(alias, src)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[alias] = module
+    spec.loader.exec_module(module)
+    classes = {}
+    for _, obj in inspect.getmembers(module, inspect.isclass):
+        mro = inspect.getmro(obj)
+        if Fmi2Slave in mro and not inspect.isabstract(obj):
+            classes[obj] = len(mro)
+    if not classes:
+        raise ImportError(f"no Fmi2Slave subclass in {src}")
+    longest = max(classes.values())
+    best = [c for c, n in classes.items() if n == longest]
+    if len(best) > 1:
+        raise ImportError(f"several Fmi2Slave subclasses in {src}: {best}")
+    return best[0], alias
+
+
+class PythonInstance:
+    """A pythonfmu FMU's slave class instantiated in this process (no FMI)."""
+
+    def __init__(self, name: str, info, unzip_dir: str | None = None):
+        from fmpy import extract
+
+        self.name = name
+        self.info = info
+        self.log: deque[str] = deque(maxlen=LOG_LINES)
+        self.failed_call = ""
+        self.fatal = False
+        self._own_dir = unzip_dir is None
+        self.unzip_dir = unzip_dir or extract(str(info.path))
+        self.slave = None
+        self.initialized = False
+        self.vals: list[float] = []
+        self.in_buf: list[float] = []
+        self._alias = None
+        self._resources = Path(self.unzip_dir) / "resources"
+
+    def _drain(self):
+        q = self.slave.log_queue
+        for m in q:
+            try:
+                st = int(m.status)
+            except Exception:  # noqa: BLE001
+                st = 0
+            cat = getattr(m, "category", "") or ""
+            self.log.append(f"[{status_name(st)}] {cat + ': ' if cat else ''}{getattr(m, 'msg', m)}")
+        q.clear()
+
+    def _exception(self, call: str, e: BaseException) -> int:
+        tb = traceback.extract_tb(e.__traceback__)
+        where = f" at {Path(tb[-1].filename).name}:{tb[-1].lineno}" if tb else ""
+        self.log.append(f"[Fatal] Python exception in {call}{where}: {e!r}")
+        self.failed_call = call
+        self.fatal = True
+        return 4
+
+    def setup(self, start: float, params: dict):
+        call = "import"
+        try:
+            cls, self._alias = load_pythonfmu_class(self._resources)
+            call = "instantiate"
+            self.slave = cls(instance_name=self.name, resources=str(self._resources))
+            call = "setup_experiment"
+            self.slave.setup_experiment(start, None, None)
+            call = "enter_initialization_mode"
+            self.slave.enter_initialization_mode()
+            s = self.slave
+            for kind, (vrs, values) in _set_values(None, self.info, params).items():
+                call = f"set_{ {'real': 'real', 'int': 'integer', 'bool': 'boolean', 'str': 'string'}[kind] }"
+                {"real": s.set_real, "int": s.set_integer, "bool": s.set_boolean,
+                 "str": s.set_string}[kind](vrs, values)
+            call = "exit_initialization_mode"
+            s.exit_initialization_mode()
+            self.initialized = True
+            self._drain()
+        except Exception as e:  # noqa: BLE001
+            self._exception(call, e)
+            if self.slave is not None:
+                self._drain()
+            raise FmuError(self.name, call, 4, self.log, repr(e)) from None
+
+    def configure(self, in_vrs: list[int], out_vrs: list[int]):
+        self._in_vr = list(in_vrs)
+        self._out_vr = list(out_vrs)
+        self.in_buf = [0.0] * len(in_vrs)
+        s = self.slave
+        self._set = s.set_real
+        self._get = s.get_real
+        self._do = s.do_step
+        self._q = s.log_queue
+
+    def read(self) -> int:
+        try:
+            self.vals = self._get(self._out_vr)
+        except Exception as e:  # noqa: BLE001
+            return self._exception("get_real", e)
+        return 0
+
+    def step(self, t: float, h: float) -> int:
+        try:
+            if self._in_vr:
+                self._set(self._in_vr, self.in_buf)
+            ok = self._do(t, h)
+            if self._q:
+                self._drain()
+            if not ok:
+                self.failed_call = "do_step"
+                return 2  # pythonfmu maps do_step() == False to fmi2Discard
+            self.vals = self._get(self._out_vr)
+        except Exception as e:  # noqa: BLE001
+            self._drain()
+            return self._exception("do_step", e)
+        return 0
+
+    def close(self):
+        try:
+            if self.slave is not None and self.initialized and not self.fatal:
+                try:
+                    self.slave.terminate()
+                except Exception:  # noqa: BLE001
+                    pass
+        finally:
+            self.slave = None
+            if self._alias:
+                sys.modules.pop(self._alias, None)
+            if self._own_dir and self.unzip_dir:
+                try:
+                    sys.path.remove(str(self._resources))
+                except ValueError:
+                    pass
+                shutil.rmtree(self.unzip_dir, ignore_errors=True)
+                self.unzip_dir = None
+
+
+BACKENDS = {"fmi": FmiInstance, "python": PythonInstance}
+
+
+def make_instance(backend: str, name: str, info):
+    try:
+        cls = BACKENDS[backend]
+    except KeyError:
+        raise ValueError(f"unknown backend {backend!r} (use fmi or python)") from None
+    return cls(name, info)
+
+
+def sha256_file(path: Path) -> str:
+    import hashlib
+
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for chunk in iter(lambda: f.read(1 << 20), b""):
+            h.update(chunk)
+    return h.hexdigest()
+
+
+def package_versions() -> dict:
+    import platform
+
+    out = {"python": platform.python_version()}
+    for mod in ("fmpy", "pythonfmu", "numpy"):
+        try:
+            from importlib.metadata import version
+            out[mod] = version(mod)
+        except Exception:  # noqa: BLE001
+            out[mod] = None
+    try:
+        from importlib.metadata import version
+        out["quadfmu"] = version("quadfmu")
+    except Exception:  # noqa: BLE001
+        out["quadfmu"] = None
+    out["platform"] = platform.platform()
+    out["pid"] = os.getpid()
+    return out
