@@ -159,13 +159,17 @@ class RestToRest:
     def __init__(self, a, b, t0, duration, yaw=0.0):
         self.a, self.d = tuple(a), tuple(bi - ai for ai, bi in zip(a, b))
         self.t0, self.T, self.yaw = t0, duration, yaw
+        rest = (0.0,) * 14
+        self._before = tuple(a) + (yaw,) + rest
+        self._after = tuple(b) + (yaw,) + rest
 
     def at(self, t):
         s = (t - self.t0) / self.T
-        s = 0.0 if s < 0.0 else (1.0 if s > 1.0 else s)
+        if s <= 0.0:
+            return self._before
+        if s >= 1.0:
+            return self._after
         h0, h1, h2, h3, h4 = _blend(_H, s, 1.0, self.T)
-        if s == 0.0 or s == 1.0:
-            h1 = h2 = h3 = h4 = 0.0
         (ax, ay, az), (dx, dy, dz) = self.a, self.d
         return (ax + dx * h0, ay + dy * h0, az + dz * h0, self.yaw,
                 dx * h1, dy * h1, dz * h1, 0.0,
