@@ -60,6 +60,8 @@ from __future__ import annotations
 
 import math
 
+from plant.parameters import checked, merged
+
 REF_NAMES = ("x_ref", "y_ref", "z_ref", "psi_ref",
              "vx_ref", "vy_ref", "vz_ref", "psi_dot_ref",
              "ax_ref", "ay_ref", "az_ref", "psi_ddot_ref",
@@ -242,49 +244,36 @@ class Mission:
         return self.circle.at(t)
 
 
-def _check(p, name, positive=False, nonneg=False):
-    v = p[name]
-    if not math.isfinite(v) or (positive and v <= 0.0) or (nonneg and v < 0.0):
-        need = "> 0" if positive else (">= 0" if nonneg else "finite")
-        raise ValueError(f"{name} = {v!r}: must be {need}")
-    return float(v)
-
-
 def make_trajectory(params: dict | None = None):
     """The trajectory selected by ``params['trajectory']``; ValueError naming
     the parameter and value on bad input."""
-    p = default_parameters()
-    if params:
-        unknown = set(params) - set(p)
-        if unknown:
-            raise ValueError(f"unknown trajectory parameter(s): {sorted(unknown)}")
-        p.update({k: float(v) for k, v in params.items()})
+    p = merged(PARAMETERS, params, "trajectory")
     code = p["trajectory"]
     if code not in TRAJECTORY_CODES:
         raise ValueError(f"trajectory = {code!r}: unknown trajectory code; use "
                          + ", ".join(f"{k} = {v}" for k, v in TRAJECTORY_CODES.items()))
     kind = TRAJECTORY_CODES[int(code)]
-    yaw = _check(p, "yaw")
-    x0, y0, a0 = _check(p, "start_x"), _check(p, "start_y"), _check(p, "start_altitude")
-    ramp = _check(p, "speed_ramp_time", positive=True)
+    yaw = checked(p, "yaw")
+    x0, y0, a0 = checked(p, "start_x"), checked(p, "start_y"), checked(p, "start_altitude")
+    ramp = checked(p, "speed_ramp_time", positive=True)
     if kind == "hover":
-        goal = (_check(p, "hover_x"), _check(p, "hover_y"), -_check(p, "hover_altitude"))
-        d = _check(p, "hover_transition_time", nonneg=True)
+        goal = (checked(p, "hover_x"), checked(p, "hover_y"), -checked(p, "hover_altitude"))
+        d = checked(p, "hover_transition_time", nonneg=True)
         if d == 0.0:
             return RestToRest(goal, goal, 0.0, 1.0, yaw)
         return RestToRest((x0, y0, -a0), goal, 0.0, d, yaw)
     if kind == "spiral":
-        return Helix(x0, y0, a0, _check(p, "spiral_radius", positive=True),
-                     _check(p, "spiral_speed", positive=True), _check(p, "spiral_climb_rate"),
+        return Helix(x0, y0, a0, checked(p, "spiral_radius", positive=True),
+                     checked(p, "spiral_speed", positive=True), checked(p, "spiral_climb_rate"),
                      ramp, 0.0, yaw)
-    circle = (_check(p, "circle_radius", positive=True), _check(p, "circle_speed", positive=True))
-    a_c = _check(p, "circle_altitude")
+    circle = (checked(p, "circle_radius", positive=True), checked(p, "circle_speed", positive=True))
+    a_c = checked(p, "circle_altitude")
     if kind == "circle":
         return Helix(x0, y0, a_c, *circle, 0.0, ramp, 0.0, yaw)
-    a_t = _check(p, "mission_takeoff_altitude")
-    t_t = _check(p, "mission_takeoff_time", positive=True)
-    t_d = _check(p, "mission_descent_start")
-    d_d = _check(p, "mission_descent_time", positive=True)
+    a_t = checked(p, "mission_takeoff_altitude")
+    t_t = checked(p, "mission_takeoff_time", positive=True)
+    t_d = checked(p, "mission_descent_start")
+    d_d = checked(p, "mission_descent_time", positive=True)
     if t_d < t_t:
         raise ValueError(f"mission_descent_start = {t_d!r}: must be >= mission_takeoff_time = {t_t!r}")
     takeoff = RestToRest((x0, y0, -a0), (x0, y0, -a_t), 0.0, t_t, yaw)

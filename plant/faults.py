@@ -23,7 +23,7 @@ staircase at the FMU's rate.
 """
 from __future__ import annotations
 
-import math
+from plant.parameters import checked, integer, merged
 
 N_FAULTS = 3
 TIME_TOL = 1e-9
@@ -55,26 +55,16 @@ class RotorFaults:
     """Efficiency schedule of the four rotors (module docstring)."""
 
     def __init__(self, params: dict | None = None):
-        p = default_parameters()
-        if params:
-            unknown = set(params) - set(p)
-            if unknown:
-                raise ValueError(f"unknown fault parameter(s): {sorted(unknown)}")
-            p.update({k: float(v) for k, v in params.items()})
+        p = merged(PARAMETERS, params, "fault")
         faults = []
         for i in range(1, N_FAULTS + 1):
-            rotor = p[f"fault{i}_rotor"]
-            if not (math.isfinite(rotor) and rotor == int(rotor) and 0 <= rotor <= 4):
-                raise ValueError(f"fault{i}_rotor = {rotor!r}: must be a rotor index 1..4 (0 = none)")
-            start, eff, ramp = p[f"fault{i}_start"], p[f"fault{i}_efficiency"], p[f"fault{i}_ramp"]
-            if not math.isfinite(start):
-                raise ValueError(f"fault{i}_start = {start!r}: must be finite")
+            rotor = integer(p, f"fault{i}_rotor", 0, 4)          # 0 = none
+            start, ramp = checked(p, f"fault{i}_start"), checked(p, f"fault{i}_ramp", nonneg=True)
+            eff = p[f"fault{i}_efficiency"]
             if not (0.0 <= eff <= 1.0):
                 raise ValueError(f"fault{i}_efficiency = {eff!r}: must be in [0, 1]")
-            if not (math.isfinite(ramp) and ramp >= 0.0):
-                raise ValueError(f"fault{i}_ramp = {ramp!r}: must be >= 0 (0 = step)")
             if rotor:
-                faults.append((int(rotor) - 1, start - TIME_TOL, eff, ramp, start))
+                faults.append((rotor - 1, start - TIME_TOL, eff, ramp, start))
         self.faults = tuple(faults)
 
     def efficiencies(self, t: float) -> list[float]:

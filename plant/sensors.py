@@ -62,6 +62,8 @@ import math
 
 from numpy.random import PCG64, Generator
 
+from plant.parameters import checked, integer, merged
+
 CHANNELS = ("x", "y", "z", "vx", "vy", "vz", "phi", "theta", "psi", "p", "q", "r",
             "Omega1", "Omega2", "Omega3", "Omega4")
 N_CHANNELS = len(CHANNELS)
@@ -116,20 +118,6 @@ def default_parameters() -> dict[str, float]:
     return {name: start for name, _, _, start in PARAMETERS}
 
 
-def _integer(p, name, lo, hi):
-    v = p[name]
-    if not (math.isfinite(v) and v == int(v) and lo <= v <= hi):
-        raise ValueError(f"{name} = {v!r}: must be an integer in [{lo}, {hi}]")
-    return int(v)
-
-
-def _finite(p, name):
-    v = p[name]
-    if not math.isfinite(v):
-        raise ValueError(f"{name} = {v!r}: must be finite")
-    return float(v)
-
-
 class Sensor:
     """One physical sensor: see the module docstring for the semantics.
 
@@ -138,23 +126,16 @@ class Sensor:
     """
 
     def __init__(self, params: dict | None = None):
-        p = default_parameters()
-        if params:
-            unknown = set(params) - set(p)
-            if unknown:
-                raise ValueError(f"unknown sensor parameter(s): {sorted(unknown)}")
-            p.update({k: float(v) for k, v in params.items()})
-        self.seed = _integer(p, "seed", 0, MAX_SEED)
-        self.delay = _integer(p, "delay_samples", 0, 10 ** 6)
+        p = merged(PARAMETERS, params, "sensor")
+        self.seed = integer(p, "seed", 0, MAX_SEED)
+        self.delay = integer(p, "delay_samples", 0, 10 ** 6)
         std = [0.0] * N_CHANNELS
         bias = [0.0] * N_CHANNELS
         measured = []
         for g, idx, _, _, _ in GROUPS:
-            on = _integer(p, f"measure_{g}", 0, 1)
-            s = _finite(p, f"noise_{g}")
-            if s < 0.0:
-                raise ValueError(f"noise_{g} = {s!r}: a noise standard deviation must be >= 0")
-            b = _finite(p, f"bias_{g}")
+            on = integer(p, f"measure_{g}", 0, 1)
+            s = checked(p, f"noise_{g}", nonneg=True)   # a standard deviation
+            b = checked(p, f"bias_{g}")
             for c in idx:
                 std[c], bias[c] = s, b
                 if on:
@@ -163,15 +144,15 @@ class Sensor:
         self._ch = tuple((c, bias[c], std[c]) for c in self.measured)
         windows = []
         for i in range(1, N_FAULT_WINDOWS + 1):
-            ch = _integer(p, f"fault{i}_channel", -1, N_CHANNELS - 1)
+            ch = integer(p, f"fault{i}_channel", -1, N_CHANNELS - 1)
             if ch < 0:
                 continue
             if ch not in self.measured:
                 raise ValueError(f"fault{i}_channel = {p[f'fault{i}_channel']!r}: channel "
                                  f"{CHANNELS[ch]} is not measured by this sensor")
-            mode = _integer(p, f"fault{i}_mode", 0, 2)
-            value = _finite(p, f"fault{i}_value")
-            start, end = _finite(p, f"fault{i}_start"), _finite(p, f"fault{i}_end")
+            mode = integer(p, f"fault{i}_mode", 0, 2)
+            value = checked(p, f"fault{i}_value")
+            start, end = checked(p, f"fault{i}_start"), checked(p, f"fault{i}_end")
             if end < start:
                 raise ValueError(f"fault{i}_end = {end!r}: the window ends before its start "
                                  f"fault{i}_start = {start!r}")

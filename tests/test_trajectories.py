@@ -144,3 +144,24 @@ def test_fmu_validates(fmu_dir):
     from fmpy.validation import validate_fmu
 
     assert validate_fmu(str(fmu_dir / "Trajectory.fmu")) == []
+
+
+def test_fmu_runs_in_fmpy_simulate_from_a_nonzero_start_time(fmu_dir):
+    """After initialisation the outputs are the reference at the start time;
+    fmpy records a doStep(t, h)'s outputs at t + h: the reference at t."""
+    from fmpy import simulate_fmu
+
+    tr = make_trajectory({"trajectory": 3})
+    res = simulate_fmu(str(fmu_dir / "Trajectory.fmu"), start_time=10.0, stop_time=40.0,
+                       output_interval=0.5, start_values={"trajectory": 3.0}, output=list(REF_NAMES))
+    assert res["time"][0] == 10.0
+    assert [float(res[n][0]) for n in REF_NAMES] == list(tr.at(10.0))
+    for k in range(1, len(res)):
+        assert [float(res[n][k]) for n in REF_NAMES] == list(tr.at(float(res["time"][k - 1])))
+
+
+def test_names_and_units_match_the_controllers_reference_inputs():
+    from controllers.common import REFERENCES
+    from controllers.trajectories import OUTPUTS
+
+    assert [(n, u) for n, u, _ in OUTPUTS[:12]] == [(n, u) for n, u, _ in REFERENCES]
