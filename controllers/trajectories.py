@@ -60,26 +60,11 @@ from __future__ import annotations
 
 import math
 
+from controllers.common import REFERENCES
 from plant.parameters import checked, merged
 
-REF_NAMES = ("x_ref", "y_ref", "z_ref", "psi_ref",
-             "vx_ref", "vy_ref", "vz_ref", "psi_dot_ref",
-             "ax_ref", "ay_ref", "az_ref", "psi_ddot_ref",
-             "jx_ref", "jy_ref", "jz_ref",
-             "sx_ref", "sy_ref", "sz_ref")
-OUTPUTS = (
-    ("x_ref", "m", "reference position X (inertial, Z down)"),
-    ("y_ref", "m", "reference position Y"),
-    ("z_ref", "m", "reference position Z (altitude = -z_ref)"),
-    ("psi_ref", "rad", "reference yaw angle"),
-    ("vx_ref", "m/s", "reference velocity dX/dt"),
-    ("vy_ref", "m/s", "reference velocity dY/dt"),
-    ("vz_ref", "m/s", "reference velocity dZ/dt (climb < 0)"),
-    ("psi_dot_ref", "rad/s", "reference yaw rate"),
-    ("ax_ref", "m/s2", "reference acceleration X"),
-    ("ay_ref", "m/s2", "reference acceleration Y"),
-    ("az_ref", "m/s2", "reference acceleration Z"),
-    ("psi_ddot_ref", "rad/s2", "reference yaw acceleration"),
+# the controllers' reference inputs (controllers.common.REFERENCES) plus jerk and snap
+OUTPUTS = REFERENCES + (
     ("jx_ref", "m/s3", "reference jerk X"),
     ("jy_ref", "m/s3", "reference jerk Y"),
     ("jz_ref", "m/s3", "reference jerk Z"),
@@ -87,6 +72,7 @@ OUTPUTS = (
     ("sy_ref", "m/s4", "reference snap Y"),
     ("sz_ref", "m/s4", "reference snap Z"),
 )
+REF_NAMES = tuple(o[0] for o in OUTPUTS)
 TRAJECTORY_CODES = {0: "hover", 1: "spiral", 2: "circle", 3: "mission"}
 
 PARAMETERS = (   # (name, unit, description, default)

@@ -160,8 +160,8 @@ def test_fmu_runs_in_fmpy_simulate_from_a_nonzero_start_time(fmu_dir):
         assert [float(res[n][k]) for n in REF_NAMES] == list(tr.at(float(res["time"][k - 1])))
 
 
-def test_names_and_units_match_the_controllers_reference_inputs():
-    from controllers.common import REFERENCES
-    from controllers.trajectories import OUTPUTS
 
-    assert [(n, u) for n, u, _ in OUTPUTS[:12]] == [(n, u) for n, u, _ in REFERENCES]
+def test_output_order():
+    assert REF_NAMES == ("x_ref", "y_ref", "z_ref", "psi_ref", "vx_ref", "vy_ref", "vz_ref",
+                         "psi_dot_ref", "ax_ref", "ay_ref", "az_ref", "psi_ddot_ref",
+                         "jx_ref", "jy_ref", "jz_ref", "sx_ref", "sy_ref", "sz_ref")
