@@ -73,6 +73,24 @@ def _set_values(setters, info, params):
 
 # --------------------------------------------------------------------------- fmi backend
 
+_LOG_SINKS: dict = {}
+_LEAKED: list = []      # fmpy objects of instances that returned fatal (never freed)
+_FMI2_LOGGER = []
+
+
+def _dispatch_log(env, inst_name, status, category, message):
+    sink = _LOG_SINKS.get(inst_name)
+    if sink is not None:
+        sink._logger2(env, inst_name, status, category, message)
+
+
+def _shared_fmi2_logger():
+    if not _FMI2_LOGGER:
+        from fmpy.fmi2 import fmi2CallbackLoggerTYPE
+        _FMI2_LOGGER.append(fmi2CallbackLoggerTYPE(_dispatch_log))
+    return _FMI2_LOGGER[0]
+
+
 class FmiInstance:
     """An FMU instance through fmpy (FMI 2.0 or 3.0 co-simulation)."""
 
@@ -117,7 +135,10 @@ class FmiInstance:
                 self.fmu = FMU2Slave(guid=info.guid, unzipDirectory=self.unzip_dir,
                                      modelIdentifier=info.model_identifier, instanceName=self.name)
                 cb = fmi2CallbackFunctions()
-                cb.logger = fmi2CallbackLoggerTYPE(self._logger2)
+                # fmpy's native logger proxy keeps ONE Python logger for the process, so a
+                # single dispatcher routes messages to instances by instance name
+                _LOG_SINKS[self.name.encode("utf-8")] = self
+                cb.logger = _shared_fmi2_logger()
                 cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
                 cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
                 try:
@@ -258,16 +279,24 @@ class FmiInstance:
                         f._functions["fmi3Terminate" if self._fmi3 else "fmi2Terminate"](f.component)
                     except Exception:  # noqa: BLE001
                         pass
-                try:
-                    f._functions["fmi3FreeInstance" if self._fmi3 else "fmi2FreeInstance"](f.component)
-                except Exception:  # noqa: BLE001
-                    pass
-            if f is not None:
+                # After a fatal status the instance is left alone: pythonfmu instances corrupt
+                # the heap if freed after a Python exception (measured: segfault in the next
+                # garbage collection), so the instance and its library are leaked on purpose.
+                if not self.fatal:
+                    try:
+                        f._functions["fmi3FreeInstance" if self._fmi3 else "fmi2FreeInstance"](f.component)
+                    except Exception:  # noqa: BLE001
+                        pass
+            if f is not None and not self.fatal:
                 try:
                     f.freeLibrary()
                 except Exception:  # noqa: BLE001
                     pass
+            elif f is not None:
+                _LEAKED.append(f)
         finally:
+            if _LOG_SINKS.get(self.name.encode("utf-8")) is self:
+                del _LOG_SINKS[self.name.encode("utf-8")]
             self.fmu = None
             self.instantiated = False
             if self._own_dir and self.unzip_dir:

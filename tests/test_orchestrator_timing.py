@@ -264,6 +264,5 @@ def test_overrides_apply_to_parameters_rates_delays_and_seed(fmus, tmp_path):
     assert [c.delay for c in s.connections if c.dst == "c200"] == [Fraction(1, 100)]
     assert s.seed == 9 and s.stop == 2
     data = run_scenario(scen, {"src.offset": 0.25, "stop": 0.1}, out_dir=tmp_path / "run").load()
-    assert data["src"]["time"][0] == 0.25 or True
     # the producer outputs t + offset: the 250 Hz consumer sees it
     assert data["c250"]["y"][1] == 0.004 + 0.25

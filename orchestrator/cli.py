@@ -1,0 +1,115 @@
+"""Command line: ``run SCENARIO`` and ``info FMU``.
+
+The project's console command registers these with
+``orchestrator.cli.add_run_subcommands(subparsers, summary_hook=...)`` and then
+calls ``sys.exit(args.func(args))``.  Standalone: ``python -m orchestrator run ...``.
+
+Exit codes: 0 completed (or stopped by a non-failure condition), 1 failed or
+crashed, 2 bad input (nothing was run), 130 interrupted (Ctrl-C).
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Callable
+
+
+def add_run_subcommands(subparsers, summary_hook: Callable | None = None) -> None:
+    """Register ``run`` and ``info`` on an argparse subparsers object.
+
+    ``summary_hook(result: RunResult) -> str | None``: extra text for the end
+    summary (e.g. a domain-specific tracking error); exceptions are reported,
+    not raised."""
+    p = subparsers.add_parser("run", help="run a co-simulation scenario (TOML)",
+                              description="Run a co-simulation scenario and write a run directory.")
+    p.add_argument("scenario", help="scenario file (.toml)")
+    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a scenario value: INST.PARAM=V, INST.rate=HZ, seed=N, stop=S, "
+                        "connections[INST.INPUT].delay=S (repeatable; V is a TOML value)")
+    p.add_argument("--out", default=None, help="run directory (default runs/<name>-<timestamp>)")
+    p.add_argument("--backend", choices=("fmi", "python"), default="fmi",
+                   help="fmi: through the FMUs with fmpy (default); python: pythonfmu slave classes in process")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=lambda args: cmd_run(args, summary_hook))
+
+    q = subparsers.add_parser("info", help="list an FMU's variables (causality, unit, start)")
+    q.add_argument("fmu", help="path to an .fmu file")
+    q.set_defaults(func=cmd_info)
+
+
+def cmd_run(args, summary_hook: Callable | None = None) -> int:
+    from .scenario import ScenarioError, parse_set_args
+    from .scheduler import run_scenario, summary_text
+
+    try:
+        overrides = parse_set_args(args.overrides)
+        res = run_scenario(args.scenario, overrides=overrides, out_dir=args.out, backend=args.backend,
+                           progress=not args.quiet)
+    except ScenarioError as e:
+        for line in e.problems:
+            print(f"error: {line}", file=sys.stderr)
+        print(f"{len(e.problems)} problem(s); nothing was run.", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("\ninterrupted; partial results and run.json were written.", file=sys.stderr)
+        return 130
+    extra = None
+    if summary_hook is not None:
+        try:
+            extra = summary_hook(res)
+        except Exception as e:  # noqa: BLE001 - the summary must not hide the run's status
+            extra = f"(summary hook failed: {e!r})"
+    print(summary_text(res, extra))
+    return res.exit_code
+
+
+def cmd_info(args) -> int:
+    from .scenario import read_fmu_info
+
+    path = Path(args.fmu)
+    if not path.exists():
+        print(f"error: {path}: no such file; fix: check the path (build the FMUs with quadfmu build)",
+              file=sys.stderr)
+        return 2
+    try:
+        info = read_fmu_info(path)
+    except Exception as e:  # noqa: BLE001
+        print(f"error: {path}: cannot read the FMU: {e}", file=sys.stderr)
+        return 2
+    from fmpy import read_model_description
+
+    md = read_model_description(str(path), validate=False)
+    print(f"{info.model_name}  (FMI {info.fmi_version} co-simulation, {info.generation_tool or 'unknown tool'})")
+    print(f"  file: {info.path}")
+    print(f"  guid: {info.guid}")
+    if md.description:
+        print(f"  description: {md.description}")
+    if md.author or md.version:
+        print(f"  author: {md.author or '-'}  version: {md.version or '-'}")
+    print(f"  pythonfmu: {'yes' if info.is_pythonfmu else 'no'}  "
+          f"variable step: {'yes' if info.can_handle_variable_step else 'no'}")
+    rows = [("name", "causality", "variability", "type", "unit", "start", "description")]
+    order = {"parameter": 0, "calculatedParameter": 1, "input": 2, "output": 3, "local": 4, "independent": 5}
+    for v in sorted(info.variables.values(), key=lambda v: (order.get(v.causality, 9), v.vr)):
+        rows.append((v.name, v.causality or "", v.variability or "", v.type or "", v.unit or "",
+                     "" if v.start is None else str(v.start), v.description or ""))
+    widths = [max(len(r[i]) for r in rows) for i in range(6)]
+    for k, r in enumerate(rows):
+        print("  " + "  ".join(r[i].ljust(widths[i]) for i in range(6)) + "  " + r[6])
+        if k == 0:
+            print("  " + "  ".join("-" * w for w in widths) + "  " + "-" * 11)
+    return 0
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m orchestrator",
+                                     description="Generic multirate FMI co-simulation orchestrator")
+    sub = parser.add_subparsers(dest="command", required=True)
+    add_run_subcommands(sub)
+    args = parser.parse_args(argv)
+    return args.func(args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,230 @@
+"""Failures, backend equality, FMI 3.0, the CLI and the run directory."""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+
+import numpy as np
+import pytest
+
+from orchestrator import load_run, run_scenario
+from orchestrator import results as results_mod
+from orchestrator.cli import add_run_subcommands
+from orchestrator_support import generic_fmus, write_scenario
+
+
+@pytest.fixture(scope="session")
+def fmus():
+    return generic_fmus()
+
+
+def fmt(text, fmus, **kw):
+    return text.format(**{k: str(v) for k, v in fmus.items()}, **kw)
+
+
+FAIL = """
+name = "fail"
+stop = 2.0
+[instances.src]
+fmu = "{ClockSource}"
+rate = 100
+[instances.bad]
+fmu = "{Failing}"
+rate = 50
+parameters = {{ fail_at = 0.5, mode = {mode} }}
+[instances.c]
+fmu = "{ClockConsumer}"
+rate = 100
+[instances.x]
+fmu = "{Integrator}"
+continuous = true
+[[connections]]
+from = "src.time"
+to = "bad.u"
+[[connections]]
+from = "bad.y"
+to = "c.u"
+[[connections]]
+from = "src.time"
+to = "x.u"
+"""
+
+
+@pytest.mark.parametrize("backend", ["fmi", "python"])
+@pytest.mark.parametrize("mode,status,text", [
+    (0, "Discard", "deliberate failure at t=0.5"),
+    (1, "Fatal", "deliberate exception at t=0.5"),
+    (2, "OK", None),
+])
+def test_failing_fmu_leaves_complete_run_json_and_partial_csvs(fmus, tmp_path, backend, mode, status, text):
+    scen = write_scenario(tmp_path, fmt(FAIL, fmus, mode=mode))
+    res = run_scenario(scen, out_dir=tmp_path / "run", backend=backend)
+    # the process is alive (we are here), the run is failed at t = 0.5 by 'bad'
+    assert res.status == "failed" and res.exit_code == 1
+    info = json.loads((tmp_path / "run" / "run.json").read_text())
+    st = info["status"]
+    assert st["state"] == "failed" and st["instance"] == "bad" and st["t"] == 0.5
+    assert st["fmi_status"] == status
+    if text:
+        assert any(text in line for line in st["log"]), st["log"]
+    else:
+        assert "non-finite output y" in st["message"]
+    assert info["finished_at"] and info["wall_time_s"] is not None and info["exit_code"] == 1
+    assert info["instances"]["bad"]["sha256"] and info["instances"]["bad"]["guid"]
+    data = load_run(tmp_path / "run")
+    # everything computed before the failure is on disk
+    assert data["bad"]["time"][-1] == 0.48
+    assert data["c"]["time"][-1] <= 0.5
+    assert data["src"]["time"][-1] == 0.5
+    assert len(data["x"]["time"]) > 10
+    # unzip folders are removed
+    assert not [p for p in os.listdir(tmp_path) if p.startswith("fmpy")]
+
+
+def test_failure_at_initialization(fmus, tmp_path):
+    scen = write_scenario(tmp_path, fmt(FAIL, fmus, mode=0))
+    res = run_scenario(scen, out_dir=tmp_path / "run", overrides={"bad.fail_at": 0.0})
+    assert res.status == "failed" and res.info["status"]["t"] == 0.0
+
+
+def test_interrupt_finishes_run_dir_and_reraises(fmus, tmp_path, monkeypatch):
+    scen = write_scenario(tmp_path, fmt(FAIL, fmus, mode=0))
+    calls = {"n": 0}
+    orig = results_mod.CsvWriter.write
+
+    def write(self, t, values):
+        calls["n"] += 1
+        if calls["n"] == 40:
+            raise KeyboardInterrupt
+        return orig(self, t, values)
+
+    monkeypatch.setattr(results_mod.CsvWriter, "write", write)
+    with pytest.raises(KeyboardInterrupt):
+        run_scenario(scen, out_dir=tmp_path / "run", overrides={"bad.fail_at": 10.0})
+    info = json.loads((tmp_path / "run" / "run.json").read_text())
+    assert info["status"]["state"] == "interrupted" and info["exit_code"] == 1
+    assert 0 < info["status"]["t"] < 2.0
+
+
+MIX = """
+name = "mix"
+stop = 3.0
+seed = 3
+[instances.src]
+fmu = "{ClockSource}"
+rate = 1000
+[instances.x]
+fmu = "{Integrator}"
+continuous = true
+[instances.c150]
+fmu = "{ClockConsumer}"
+rate = 150
+[instances.c250]
+fmu = "{ClockConsumer}"
+rate = 250
+phase = 0.001
+[instances.c200]
+fmu = "{ClockConsumer}"
+rate = 200
+[[connections]]
+from = "src.time"
+to = "x.u"
+[[connections]]
+from = "x.x"
+to = "c150.u"
+[[connections]]
+from = "x.t_now"
+to = "c250.u"
+delay = 0.007
+[[connections]]
+from = "src.time"
+to = "c200.u"
+delay = 0.002
+jitter = 0.004
+"""
+
+
+@pytest.mark.parametrize("algo", ["gauss-seidel", "jacobi"])
+def test_backends_are_bit_identical(fmus, tmp_path, algo):
+    scen = write_scenario(tmp_path, fmt(MIX, fmus).replace('seed = 3', f'seed = 3\nalgorithm = "{algo}"'))
+    a = run_scenario(scen, out_dir=tmp_path / "fmi", backend="fmi")
+    b = run_scenario(scen, out_dir=tmp_path / "py", backend="python")
+    assert a.status == b.status == "completed"
+    for name in ("src", "x", "c150", "c250", "c200"):
+        fa = (tmp_path / "fmi" / f"{name}.csv").read_bytes()
+        fb = (tmp_path / "py" / f"{name}.csv").read_bytes()
+        assert fa == fb, name
+        assert len(fa) > 100
+    # and the CSV text is exact: floats round-trip
+    d = load_run(tmp_path / "fmi")
+    assert d["c150"]["time"][3] == 3 / 150
+
+
+def test_python_backend_refuses_non_pythonfmu(fmus, tmp_path):
+    from orchestrator import ScenarioError
+
+    text = fmt("stop = 1.0\n[instances.g]\nfmu = \"{Counter3}\"\nrate = 10\n", fmus)
+    scen = write_scenario(tmp_path, text)
+    with pytest.raises(ScenarioError) as ei:
+        run_scenario(scen, out_dir=tmp_path / "run", backend="python")
+    assert "not a pythonfmu FMU" in str(ei.value)
+
+
+FMI3 = """
+stop = 1.0
+[instances.src]
+fmu = "{ClockSource}"
+rate = 200
+[instances.g]
+fmu = "{Counter3}"
+rate = 100
+parameters = {{ k = 3.0 }}
+[instances.c]
+fmu = "{ClockConsumer}"
+rate = 100
+[[connections]]
+from = "src.time"
+to = "g.u"
+[[connections]]
+from = "g.y"
+to = "c.u"
+"""
+
+
+def test_fmi3_fmu_runs(fmus, tmp_path):
+    if "Counter3" not in fmus:
+        pytest.skip("no C compiler to build the FMI 3.0 test FMU")
+    scen = write_scenario(tmp_path, fmt(FMI3, fmus))
+    res = run_scenario(scen, out_dir=tmp_path / "run")
+    assert res.status == "completed", res.message
+    assert res.info["instances"]["g"]["fmi_version"] == "3.0"
+    d = res.load()
+    t = d["g"]["time"]
+    assert len(t) == 100
+    assert np.array_equal(d["g"]["t_step"], t)
+    assert np.array_equal(d["g"]["y"], 3.0 * t)      # k * (src time at t), src stepped first
+    assert np.array_equal(d["c"]["y"], 3.0 * t)      # and c reads it at the same t
+
+
+def test_cli_run_and_info(fmus, tmp_path, capsys):
+    scen = write_scenario(tmp_path, fmt(FAIL, fmus, mode=0))
+    parser = argparse.ArgumentParser()
+    add_run_subcommands(parser.add_subparsers(dest="cmd"),
+                        summary_hook=lambda r: f"hook saw {r.status}")
+    args = parser.parse_args(["run", str(scen), "--out", str(tmp_path / "ok"), "--set", "bad.fail_at=5",
+                              "--backend", "python"])
+    assert args.func(args) == 0
+    cap = capsys.readouterr()
+    assert "COMPLETED" in cap.out and "hook saw completed" in cap.out
+    assert "real time" in cap.err                       # the progress bar
+    args = parser.parse_args(["run", str(scen), "--out", str(tmp_path / "bad"), "--quiet"])
+    assert args.func(args) == 1
+    out = capsys.readouterr().out
+    assert "FAILED" in out and "deliberate failure" in out
+    args = parser.parse_args(["info", str(fmus["TypedIO"])])
+    assert args.func(args) == 0
+    out = capsys.readouterr().out
+    assert "in_m" in out and "input" in out and " m " in out
+    args = parser.parse_args(["info", str(tmp_path / "nope.fmu")])
+    assert args.func(args) == 2
