@@ -1,0 +1,252 @@
+"""Model reference adaptive control with integral feedback (MRAC): (24)-(35), Example 6.
+
+Inner loop: Example 6 (feedback linearisation, then MRAC), not Example 5.
+Example 5 rests on the small-angle linearisation (12) (a 12-state plant with
+N = 17 regressors, 132 adaptive states); Example 6 removes the small-angle
+assumption, which matters for the tilts of the outer loop of Example 2 and for
+the roll-measurement fault, and leaves four decoupled double integrators.
+
+Feedback linearisation with the controller's beliefs (hats), in the project's
+frames (Z down, thrust along body -z, so r_z'' = g - cos(phi) cos(theta) u1/m):
+
+    u1 = m_hat (g - v_z) / (cos phi cos theta)                     (Example 6, eta_1)
+    [u2, u3, u4] = I_hat Gamma^-1(phi, theta) (v_att - Gamma_dot omega)
+                   + omega x I_hat omega + omega x I_P_hat Omega_bar_P e3
+
+so that each channel c in (z, phi, theta, psi) is q_c'' = Lambda_c [v_c + Theta_c^T Phi_c]
+with Lambda_c = 1 when the beliefs are exact (Lambda and Theta absorb the
+estimation errors: this is (24) with x_p = [q_c, q_c'], A_p = [[0, 1], [0, 0]],
+B_p = [0, 1]^T, C_p = [1, 0]).
+
+MRAC with integral feedback per channel (four SISO designs, n_p = 2, m = 1,
+n = 3, N = 3; together the block-diagonal (24)-(35) with n = 12, m = 4):
+
+* augmented state (27): x = [q, q', xi], xi' = q - y_cmd, so
+  A = [[0, 1, 0], [0, 0, 0], [1, 0, 0]], B = [0, 1, 0]^T, B_ref = [0, 0, -1]^T;
+  y_cmd = (z_ref, phi_ref, theta_ref, psi_ref).
+* reference model (29)-(30): x_ref' = A_ref x_ref + B_ref y_cmd, x_ref(t0) = x(t0),
+  with A_ref = A + B Lambda K_x^T (31), Lambda = 1 (nominal), K_x^T = [-a_p, -a_d, -a_i]:
+  A_ref = [[0, 1, 0], [-a_p, -a_d, -a_i], [1, 0, 0]], characteristic polynomial
+  s^3 + a_d s^2 + a_p s + a_i (gains Aref_<c>_p, _d, _i; must be Hurwitz).
+  (35): y_ref = a_i / (s^3 + a_d s^2 + a_p s + a_i) y_cmd, unit DC gain.
+* P from the Lyapunov equation (34) 0 = A_ref^T P + P A_ref + Q, Q = 1_3,
+  solved once at initialisation with scipy.linalg.solve_continuous_lyapunov.
+* control law (32): v = Pi_x^T x - Pi_Phi^T Phi(x)  (see the sign note below).
+* adaptive laws (33): Pi_x' = -Gamma_x x e^T P B, Pi_Phi' = Gamma_Phi Phi e^T P B,
+  e = x - x_ref, Gamma_x = diag(Gamma_x_q, Gamma_x_qd, Gamma_x_xi) (same for every
+  channel), Gamma_Phi = diag(Gamma_Phi_1..3).
+* regressors Phi_c (N = 3, "conveniently chosen" in Example 6):
+  z: [1, z', z'|z'|]; phi: [1, theta' psi', Omega_bar_P theta'];
+  theta: [1, phi' psi', Omega_bar_P phi']; psi: [1, phi' theta', psi'];
+  the constant captures gravity/mass mismatch (mass_hat error, payload drop,
+  lost rotor efficiency), the products the Euler and gyroscopic terms of (5).
+
+Integration: at each call the command is computed from the states at t, then
+the 40 controller states (per channel x_ref (3), xi (1), Pi (6)) are advanced
+across [t, t + dt] by one classical RK4 step, with the measurement and y_cmd
+held (zero-order hold, the plant's thrust is held too).
+
+Deviations from the paper (all documented in controllers/README.md):
+
+1. Sign of the Phi term in (32): with Pi_Phi' = +Gamma_Phi Phi e^T P B as in
+   (33), the Lyapunov argument needs v = Pi_x^T x - Pi_Phi^T Phi (Lavretsky and
+   Wise's u = K_x^T x - Theta^T Phi); (32) prints "+" for the whole Pi.
+2. Pi_x(t0) = K_x (nominal design) when init_nominal = 1 (default); the paper's
+   Pi(t0) = 0 is init_nominal = 0 (then the loop is open at t0).
+3. Optional sigma-modification leakage -sigma_mod (Pi - Pi(t0)) in (33)
+   (sigma_mod = 0, the default, is the paper's law).
+4. psi is unwrapped continuously inside the controller and psi_ref is placed on
+   the nearest branch (wrap_angle), so yaw errors never jump by 2 pi.
+"""
+from __future__ import annotations
+
+import math
+
+from controllers.common import Controller, wrap_angle
+from controllers.outer_example2 import OUTER_GAINS, outer_loop, validate_outer
+
+CHANNELS = ("z", "phi", "theta", "psi")
+
+
+def _channel_gains():
+    rows = []
+    for c in CHANNELS:
+        rows += [
+            (f"Aref_{c}_p", "1", f"(31) A_ref row 2 of channel {c}: -K_x,1 = a_p (s^3 + a_d s^2 + a_p s + a_i)"),
+            (f"Aref_{c}_d", "1", f"(31) A_ref row 2 of channel {c}: -K_x,2 = a_d"),
+            (f"Aref_{c}_i", "1", f"(31) A_ref row 2 of channel {c}: -K_x,3 = a_i (integral feedback)"),
+        ]
+    return tuple(rows)
+
+
+def _regressor(c, zd, phd, thd, psd, om_bar):
+    """Phi_c of channel c (0 z, 1 phi, 2 theta, 3 psi)."""
+    if c == 0:
+        return (1.0, zd, zd * abs(zd))
+    if c == 1:
+        return (1.0, thd * psd, om_bar * thd)
+    if c == 2:
+        return (1.0, phd * psd, om_bar * phd)
+    return (1.0, phd * thd, psd)
+
+
+class MRACController(Controller):
+    """MRAC with integral feedback (24)-(35), inner loop of Example 6 (feedback
+    linearisation), outer loop of Example 2 (S6)-(S10). Gains: reference model
+    A_ref rows (31) per channel, adaptation Gamma_x = diag(Gamma_x_q, Gamma_x_qd,
+    Gamma_x_xi), Gamma_Phi = diag(Gamma_Phi_1..3), Q = identity."""
+
+    NAME = "mrac"
+    GAINS = _channel_gains() + (
+        ("Gamma_x_q", "1", "(33) Gamma_x diagonal entry on q (every channel); > 0"),
+        ("Gamma_x_qd", "1", "(33) Gamma_x diagonal entry on q' (every channel); > 0"),
+        ("Gamma_x_xi", "1", "(33) Gamma_x diagonal entry on the output-error integral xi; > 0"),
+        ("Gamma_Phi_1", "1", "(33) Gamma_Phi diagonal entry on Phi_1 = 1 (every channel); > 0"),
+        ("Gamma_Phi_2", "1", "(33) Gamma_Phi diagonal entry on Phi_2; > 0"),
+        ("Gamma_Phi_3", "1", "(33) Gamma_Phi diagonal entry on Phi_3; > 0"),
+        ("Q_scale", "1", "(34) Q = Q_scale * identity (every channel); > 0 (P scales with it)"),
+        ("sigma_mod", "1/s", "leakage -sigma_mod (Pi - Pi(t0)) added to (33); 0 = the paper's law"),
+        ("init_nominal", "1", "1: Pi_x(t0) = K_x (nominal design); 0: Pi(t0) = 0 as in (33)"),
+    ) + OUTER_GAINS
+
+    # -- design ------------------------------------------------------------------
+    def design(self):
+        """Per channel: dict(A, B, B_ref, C, A_ref, K_x, Lambda, Q, P) as numpy arrays."""
+        import numpy as np
+        from scipy.linalg import solve_continuous_lyapunov
+
+        out = []
+        for c in CHANNELS:
+            ap, ad, ai = (self.p[f"Aref_{c}_{k}"] for k in ("p", "d", "i"))
+            A = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 0.0], [1.0, 0.0, 0.0]])
+            B = np.array([[0.0], [1.0], [0.0]])
+            B_ref = np.array([[0.0], [0.0], [-1.0]])
+            C = np.array([[1.0, 0.0, 0.0]])
+            Lam = np.eye(1)
+            K_x = np.array([[-ap], [-ad], [-ai]])
+            A_ref = A + B @ Lam @ K_x.T                      # (31)
+            Q = self.p["Q_scale"] * np.eye(3)
+            ev = np.linalg.eigvals(A_ref)
+            if not np.all(ev.real < 0.0):
+                raise ValueError(f"Aref_{c}_p, Aref_{c}_d, Aref_{c}_i = ({ap!r}, {ad!r}, {ai!r}): A_ref of channel {c} "
+                                 f"is not Hurwitz (eigenvalues {np.round(ev, 4).tolist()}); "
+                                 f"need a_d > 0, a_i > 0, a_p a_d > a_i")
+            P = solve_continuous_lyapunov(A_ref.T, -Q)       # (34)
+            out.append(dict(A=A, B=B, B_ref=B_ref, C=C, A_ref=A_ref, K_x=K_x, Lambda=Lam, Q=Q, P=P))
+        return out
+
+    def validate(self):
+        p = self.p
+        for name in ("Gamma_x_q", "Gamma_x_qd", "Gamma_x_xi", "Gamma_Phi_1", "Gamma_Phi_2", "Gamma_Phi_3"):
+            if not p[name] > 0.0:
+                raise ValueError(f"{name} = {p[name]!r}: Gamma_x and Gamma_Phi of (33) must be "
+                                 f"positive definite (diagonal entries > 0)")
+        if not p["Q_scale"] > 0.0:
+            raise ValueError(f"Q_scale = {p['Q_scale']!r}: Q of (34) must be positive definite")
+        if p["sigma_mod"] < 0.0:
+            raise ValueError(f"sigma_mod = {p['sigma_mod']!r}: leakage must be >= 0")
+        if p["init_nominal"] not in (0.0, 1.0):
+            raise ValueError(f"init_nominal = {p['init_nominal']!r}: must be 0 or 1")
+        validate_outer(p)
+        des = self.design()
+        # plain floats for the per-step path (computed once)
+        self._Aref = tuple(tuple(float(v) for v in d["A_ref"][1]) for d in des)   # row 2: -a_p, -a_d, -a_i
+        self._PB = tuple(tuple(float(v) for v in (d["P"] @ d["B"]).ravel()) for d in des)
+        self._Kx = tuple(tuple(float(v) for v in d["K_x"].ravel()) for d in des)
+        self._gx = (p["Gamma_x_q"], p["Gamma_x_qd"], p["Gamma_x_xi"])
+        self._gphi = (p["Gamma_Phi_1"], p["Gamma_Phi_2"], p["Gamma_Phi_3"])
+
+    def reset(self):
+        self.started = False
+        # per channel: [xr0, xr1, xr2, xi, Pi_x0, Pi_x1, Pi_x2, Pi_Phi0, Pi_Phi1, Pi_Phi2]
+        self.s = [[0.0] * 10 for _ in CHANNELS]
+        self.s0 = [[0.0] * 10 for _ in CHANNELS]
+
+    # -- per step ------------------------------------------------------------------
+    def compute(self, t, dt, meas, ref):
+        p = self.p
+        phi, theta = meas[6], meas[7]
+        pr, qr, rr = meas[9], meas[10], meas[11]
+        sph, cph = math.sin(phi), math.cos(phi)
+        sth, cth = math.sin(theta), math.cos(theta)
+        tth = sth / cth
+        # Euler rates (3): (phi', theta', psi') = Gamma(phi, theta) omega
+        phd = pr + sph * tth * qr + cph * tth * rr
+        thd = cph * qr - sph * rr
+        psd = (sph * qr + cph * rr) / cth
+        om_bar = meas[12] - meas[13] + meas[14] - meas[15]
+        phi_ref, theta_ref = outer_loop(meas, ref, p["kp_xy"], p["kd_xy"], p["mass_hat"], p["g"],
+                                        p["max_tilt"])
+        # tracking-error coordinates (note 4): y = q - y_cmd, commanded rates and accelerations
+        # (phi_ref, theta_ref: rates and accelerations not available, taken as 0)
+        ex = (meas[2] - ref[2], phi - phi_ref, theta - theta_ref, wrap_angle(meas[8] - ref[3]))
+        exd = (meas[5] - ref[6], phd, thd, psd - ref[7])
+        ff = (ref[10], 0.0, 0.0, ref[11])
+
+        if not self.started:
+            self.started = True
+            for c in range(4):
+                st = self.s[c]
+                st[0], st[1], st[2], st[3] = ex[c], exd[c], 0.0, 0.0        # x_ref(t0) = x(t0)
+                if p["init_nominal"] == 1.0:
+                    st[4], st[5], st[6] = self._Kx[c]
+                self.s0[c] = list(st)
+
+        v = [0.0, 0.0, 0.0, 0.0]
+        for c in range(4):
+            st = self.s[c]
+            ph = _regressor(c, meas[5], phd, thd, psd, om_bar)
+            x0, x1, x2 = ex[c], exd[c], st[3]
+            # (32) with the sign of note 1, plus the commanded acceleration (note 4)
+            v[c] = ff[c] + (st[4] * x0 + st[5] * x1 + st[6] * x2
+                            - st[7] * ph[0] - st[8] * ph[1] - st[9] * ph[2])
+            self.s[c] = self._rk4(c, st, x0, x1, ph, dt)
+
+        # Example 6 feedback linearisation with the beliefs
+        u1 = p["mass_hat"] * (p["g"] - v[0]) / (cph * cth)
+        # Gamma_dot omega  (d/dt of (3) at fixed omega)
+        c2 = cth * cth
+        gd0 = (cph * phd * tth + sph * thd / c2) * qr + (-sph * phd * tth + cph * thd / c2) * rr
+        gd1 = -sph * phd * qr - cph * phd * rr
+        gd2 = ((cph * phd * cth + sph * sth * thd) * qr + (-sph * phd * cth + cph * sth * thd) * rr) / c2
+        a0, a1, a2 = v[1] - gd0, v[2] - gd1, v[3] - gd2
+        # omega_dot_des = Gamma^-1 (v - Gamma_dot omega)
+        w0 = a0 - sth * a2
+        w1 = cph * a1 + sph * cth * a2
+        w2 = -sph * a1 + cph * cth * a2
+        Ix, Iy, Iz = p["Ixx_hat"], p["Iyy_hat"], p["Izz_hat"]
+        h = p["I_P_hat"] * om_bar
+        u2 = Ix * w0 + (Iz - Iy) * qr * rr + qr * h
+        u3 = Iy * w1 + (Ix - Iz) * pr * rr - pr * h
+        u4 = Iz * w2 + (Iy - Ix) * pr * qr
+        return u1, u2, u3, u4, phi_ref, theta_ref
+
+    def _rhs(self, c, y, x0, x1, ph):
+        """d/dt of [x_ref (29), xi (27), Pi_x, Pi_Phi (33)] of channel c; x0, x1, Phi held, y_cmd = 0."""
+        r1 = self._Aref[c]
+        pb = self._PB[c]
+        gx, gp = self._gx, self._gphi
+        x2 = y[3]
+        s = pb[0] * (x0 - y[0]) + pb[1] * (x1 - y[1]) + pb[2] * (x2 - y[2])    # e^T P B
+        d = [y[1],
+             r1[0] * y[0] + r1[1] * y[1] + r1[2] * y[2],
+             y[0],
+             x0,
+             -gx[0] * x0 * s, -gx[1] * x1 * s, -gx[2] * x2 * s,
+             gp[0] * ph[0] * s, gp[1] * ph[1] * s, gp[2] * ph[2] * s]
+        lam = self.p["sigma_mod"]
+        if lam:
+            y0 = self.s0[c]
+            for k in range(4, 10):
+                d[k] -= lam * (y[k] - y0[k])
+        return d
+
+    def _rk4(self, c, y, x0, x1, ph, dt):
+        f = self._rhs
+        k1 = f(c, y, x0, x1, ph)
+        h2 = 0.5 * dt
+        k2 = f(c, [a + h2 * b for a, b in zip(y, k1)], x0, x1, ph)
+        k3 = f(c, [a + h2 * b for a, b in zip(y, k2)], x0, x1, ph)
+        k4 = f(c, [a + dt * b for a, b in zip(y, k3)], x0, x1, ph)
+        h6 = dt / 6.0
+        return [a + h6 * (b1 + 2.0 * b2 + 2.0 * b3 + b4) for a, b1, b2, b3, b4 in zip(y, k1, k2, k3, k4)]
