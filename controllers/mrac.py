@@ -21,17 +21,20 @@ B_p = [0, 1]^T, C_p = [1, 0]).
 MRAC with integral feedback per channel (four SISO designs, n_p = 2, m = 1,
 n = 3, N = 3; together the block-diagonal (24)-(35) with n = 12, m = 4):
 
-* augmented state (27): x = [q, q', xi], xi' = q - y_cmd, so
-  A = [[0, 1, 0], [0, 0, 0], [1, 0, 0]], B = [0, 1, 0]^T, B_ref = [0, 0, -1]^T;
-  y_cmd = (z_ref, phi_ref, theta_ref, psi_ref).
+* augmented state (27): x = [y, y', xi], xi' = y - y_cmd, so
+  A = [[0, 1, 0], [0, 0, 0], [1, 0, 0]], B = [0, 1, 0]^T, B_ref = [0, 0, -1]^T,
+  written in tracking-error coordinates (note 4): y = q - q_cmd with q_cmd =
+  (z_ref, phi_ref, theta_ref, psi_ref) (yaw error wrapped), y' = q' - q_cmd'
+  with q_cmd' = (vz_ref, 0, 0, psi_dot_ref), so the command of (27) is y_cmd = 0.
 * reference model (29)-(30): x_ref' = A_ref x_ref + B_ref y_cmd, x_ref(t0) = x(t0),
   with A_ref = A + B Lambda K_x^T (31), Lambda = 1 (nominal), K_x^T = [-a_p, -a_d, -a_i]:
   A_ref = [[0, 1, 0], [-a_p, -a_d, -a_i], [1, 0, 0]], characteristic polynomial
   s^3 + a_d s^2 + a_p s + a_i (gains Aref_<c>_p, _d, _i; must be Hurwitz).
   (35): y_ref = a_i / (s^3 + a_d s^2 + a_p s + a_i) y_cmd, unit DC gain.
-* P from the Lyapunov equation (34) 0 = A_ref^T P + P A_ref + Q, Q = 1_3,
+* P from the Lyapunov equation (34) 0 = A_ref^T P + P A_ref + Q, Q = Q_scale 1_3,
   solved once at initialisation with scipy.linalg.solve_continuous_lyapunov.
-* control law (32): v = Pi_x^T x - Pi_Phi^T Phi(x)  (see the sign note below).
+* control law (32): v = q_cmd'' + Pi_x^T x - Pi_Phi^T Phi(x)  (notes 1 and 4),
+  q_cmd'' = (az_ref, 0, 0, psi_ddot_ref).
 * adaptive laws (33): Pi_x' = -Gamma_x x e^T P B, Pi_Phi' = Gamma_Phi Phi e^T P B,
   e = x - x_ref, Gamma_x = diag(Gamma_x_q, Gamma_x_qd, Gamma_x_xi) (same for every
   channel), Gamma_Phi = diag(Gamma_Phi_1..3).
@@ -55,8 +58,12 @@ Deviations from the paper (all documented in controllers/README.md):
    Pi(t0) = 0 is init_nominal = 0 (then the loop is open at t0).
 3. Optional sigma-modification leakage -sigma_mod (Pi - Pi(t0)) in (33)
    (sigma_mod = 0, the default, is the paper's law).
-4. psi is unwrapped continuously inside the controller and psi_ref is placed on
-   the nearest branch (wrap_angle), so yaw errors never jump by 2 pi.
+4. Tracking-error coordinates: (27) is written for a constant y_cmd and an
+   absolute state; with absolute coordinates the regressor x of (33) would grow
+   with the altitude of the spiral (and with the yaw angle), and with
+   xi(t0) = 0 the loop commands a_p q(t0) at t0.  Writing x in the errors
+   q - q_cmd (y_cmd = 0) and adding the commanded acceleration q_cmd'' to v
+   keeps (27)-(35) unchanged otherwise; yaw errors use wrap_angle (no 2 pi jump).
 """
 from __future__ import annotations
 
@@ -94,7 +101,7 @@ class MRACController(Controller):
     """MRAC with integral feedback (24)-(35), inner loop of Example 6 (feedback
     linearisation), outer loop of Example 2 (S6)-(S10). Gains: reference model
     A_ref rows (31) per channel, adaptation Gamma_x = diag(Gamma_x_q, Gamma_x_qd,
-    Gamma_x_xi), Gamma_Phi = diag(Gamma_Phi_1..3), Q = identity."""
+    Gamma_x_xi), Gamma_Phi = diag(Gamma_Phi_1..3), Q = Q_scale * identity."""
 
     NAME = "mrac"
     GAINS = _channel_gains() + (
