@@ -31,16 +31,16 @@ def pid(biased=False, **extra):
 def test_hover_recovery(biased):
     res = run_closed_loop(pid(biased), hover_reference(0.0, 0.0, -1.0), 8.0, DT, HOVER_IC)
     assert len(res["t"]) == 1600
-    # measured: RMS over [5, 8] s 0.005 m (true) and 0.03 m (biased: the Z integrator is still
-    # absorbing the 25 % mass error)
-    assert rms_position_error(res, t_from=5.0) < (0.02 if not biased else 0.08)
+    # measured: RMS over [5, 8] s 0.010 m (true) and 0.014 m (biased: the Z integrator has
+    # absorbed the 25 % mass error by then)
+    assert rms_position_error(res, t_from=5.0) < (0.03 if not biased else 0.05)
     assert np.all(np.abs(res["plant"][-200:, 6:8]) < math.radians(1.0))
 
 
-@pytest.mark.parametrize("biased,bound", [(False, 0.03), (True, 0.2)])
+@pytest.mark.parametrize("biased,bound", [(False, 0.03), (True, 0.15)])
 def test_spiral_tracking(biased, bound):
-    # measured over 30 s: 0.010 m (true), 0.11 m (biased, mostly the take-off sag before the
-    # integrator has absorbed the mass error; 0.02 m after 10 s)
+    # measured over 30 s: 0.012 m (true), 0.062 m (biased, mostly the take-off sag before the
+    # integrator has absorbed the mass error; 0.018 m after 10 s)
     res = run_closed_loop(pid(biased), spiral_reference(), 30.0, DT)
     assert len(res["t"]) == 6000
     assert rms_position_error(res) < bound
