@@ -104,6 +104,10 @@ class ASMCController(Controller):
                 if abs(G[i, j] - G[j, i]) > 1e-12 * max(1.0, abs(G[i, j])):
                     raise ValueError(f"Gamma_eta_{i + 1}{j + 1} = {G[i, j]!r}: Gamma_eta must be symmetric "
                                      f"(Gamma_eta_{j + 1}{i + 1} = {G[j, i]!r})")
+        for i in range(4):
+            if not G[i, i] > 0.0:
+                raise ValueError(f"Gamma_eta_{i + 1}{i + 1} = {G[i, i]!r}: Gamma_eta of (41) must be positive "
+                                 f"definite (diagonal entries > 0)")
         ev = np.linalg.eigvalsh(G)
         if not ev.min() > 0.0:
             raise ValueError(f"Gamma_eta_11..Gamma_eta_44: Gamma_eta is not positive definite "

@@ -14,10 +14,9 @@ import numpy as np
 import pytest
 
 from controllers.asmc import GAMMA_THETA_PATTERN, ASMCController, gamma_theta, regressor
-from controllers.common import MEASUREMENT_NAMES, OUTPUT_NAMES, REFERENCE_NAMES
 from tests.closed_loop import hover_reference, rms_position_error, run_closed_loop
-from tests.test_mrac import (BIASED, DT, HOVER_IC, Perturbed, _inputs, bad_parameter_run,
-                             spiral_reference)
+from tests.controller_fmu_helpers import fmu_init_error, in_fresh_process
+from tests.test_mrac import BIASED, DT, HOVER_IC, Perturbed, check_fmu_bit_identical, spiral_reference
 
 # measured (see the report): hover RMS after 5 s <= 0.013 m; spiral RMS 0.014 (true) and 0.023 m (biased)
 SPIRAL_BOUND = 0.06
@@ -181,26 +180,12 @@ def test_asmc_fmu_validates(asmc_fmu):
     assert by_name["gamma_9"].causality == "parameter" and all(v.description for v in by_name.values())
 
 
-def test_asmc_fmu_bit_identical_to_python(asmc_fmu, low_level):
-    params = dict(BIASED, sigma_mod=0.05)        # leakage on: the full RK4 path
-    fmu = low_level(asmc_fmu, params=params)
-    ctrl = ASMCController(params)
-    rng = np.random.default_rng(5)
-    t = 0.0
-    for k in range(300):
-        dt = [0.005, 0.004, 0.0025][k % 3]
-        meas, ref = _inputs(k, rng)
-        fmu.set(dict(zip(MEASUREMENT_NAMES + REFERENCE_NAMES, meas + ref)))
-        fmu.step(t, dt)
-        expected = list(ctrl.step(t, dt, meas, ref))
-        assert all(math.isfinite(v) for v in expected)
-        assert fmu.get(OUTPUT_NAMES) == expected   # bit-identical
-        t += dt
+def test_asmc_fmu_bit_identical_to_python(asmc_fmu):
+    check_fmu_bit_identical(asmc_fmu, ASMCController, dict(BIASED, sigma_mod=0.05), 5)   # leakage: full RK4
 
 
 @pytest.mark.parametrize("name,value", [("Gamma_eta_33", -1.0), ("gamma_5", 0.0), ("T_max_hat", 0.0),
                                         ("mass_hat", 0.0)])
 def test_asmc_fmu_bad_gain_gives_error_status(asmc_fmu, name, value):
-    out = bad_parameter_run(asmc_fmu, {name: value})
-    assert "bad parameter: " in out and name[:9] in out
-    assert "STEP-OK" not in out and out.count("STEP-STATUS") == 3 and "DONE" in out
+    msg = in_fresh_process(fmu_init_error, str(asmc_fmu), {name: value})
+    assert name in msg

@@ -15,6 +15,7 @@ import pytest
 from controllers.common import MEASUREMENT_NAMES, OUTPUT_NAMES, REFERENCE_NAMES
 from controllers.mrac import CHANNELS, MRACController
 from tests.closed_loop import hover_reference, rms_position_error, run_closed_loop
+from tests.controller_fmu_helpers import fmu_init_error, fmu_run, in_fresh_process
 
 DT = 0.005
 HOVER_IC = {"x0": 0.5, "z0": -0.5, "phi0": math.radians(10.0)}   # 0.5 m off in X and Z, 10 deg roll
@@ -162,71 +163,34 @@ def _inputs(k, rng):
     return meas, ref
 
 
-def test_mrac_fmu_bit_identical_to_python(mrac_fmu, low_level):
-    params = dict(BIASED)
-    fmu = low_level(mrac_fmu, params=params)
-    ctrl = MRACController(params)
-    rng = np.random.default_rng(4)
-    t = 0.0
+def check_fmu_bit_identical(path, controller_class, params, seed):
+    """300 steps with varying inputs and step sizes through fmpy's low-level API (one
+    instance in a fresh interpreter, tests/controller_fmu_helpers.py) against the Python call."""
+    rng = np.random.default_rng(seed)
+    inputs, dts = [], []
     for k in range(300):
-        dt = [0.005, 0.004, 0.0025][k % 3]
         meas, ref = _inputs(k, rng)
-        fmu.set(dict(zip(MEASUREMENT_NAMES + REFERENCE_NAMES, meas + ref)))
-        fmu.step(t, dt)
-        expected = list(ctrl.step(t, dt, meas, ref))
+        inputs.append(meas + ref)
+        dts.append([0.005, 0.004, 0.0025][k % 3])
+    out = in_fresh_process(fmu_run, str(path), params, inputs, dts,
+                           MEASUREMENT_NAMES + REFERENCE_NAMES, OUTPUT_NAMES)
+    ctrl = controller_class(params)
+    t = 0.0
+    for u, dt, y in zip(inputs, dts, out):
+        expected = list(ctrl.step(t, dt, u[:16], u[16:]))
         assert all(math.isfinite(v) for v in expected)
-        assert fmu.get(OUTPUT_NAMES) == expected   # bit-identical
+        assert y == expected   # bit-identical
         t += dt
+    assert len(out) == 300
 
 
-# A bad-parameter instance runs in a subprocess: in this environment a second
-# FMU2Slave.instantiate in the same process after a failed instance segfaults
-# (seen with SMC.fmu too; reported), which would take the pytest worker down.
-BAD_FMU_SCRIPT = """
-import json, shutil, sys
-from fmpy import extract, read_model_description
-from fmpy.fmi2 import FMU2Slave
-path, params = sys.argv[1], json.loads(sys.argv[2])
-md = read_model_description(path)
-vr = {v.name: v.valueReference for v in md.modelVariables}
-d = extract(path)
-fmu = FMU2Slave(guid=md.guid, unzipDirectory=d, modelIdentifier=md.coSimulation.modelIdentifier,
-                instanceName="bad")
-fmu.instantiate(loggingOn=True)
-fmu.setupExperiment(startTime=0.0)
-fmu.enterInitializationMode()
-fmu.setReal([vr[k] for k in params], [float(v) for v in params.values()])
-try:
-    fmu.exitInitializationMode()
-except Exception as err:
-    print("INIT-STATUS", err)
-for _ in range(3):
-    try:
-        fmu.doStep(currentCommunicationPoint=0.0, communicationStepSize=0.005)
-        print("STEP-OK")
-    except Exception as err:
-        print("STEP-STATUS", err)
-fmu.freeInstance()
-shutil.rmtree(d, ignore_errors=True)
-print("DONE")
-"""
-
-
-def bad_parameter_run(path, params: dict) -> str:
-    """stdout of a low-level run (fmpy's default logger prints the FMU log)."""
-    import json
-    import subprocess
-    import sys
-
-    r = subprocess.run([sys.executable, "-c", BAD_FMU_SCRIPT, str(path), json.dumps(params)],
-                       capture_output=True, text=True, timeout=120)
-    assert r.returncode == 0, r.stderr[-2000:]
-    return r.stdout
+def test_mrac_fmu_bit_identical_to_python(mrac_fmu):
+    check_fmu_bit_identical(mrac_fmu, MRACController, dict(BIASED), 4)
 
 
 @pytest.mark.parametrize("name,value", [("Aref_theta_i", 1e4), ("Gamma_Phi_1", -1.0), ("T_max_hat", 0.0),
                                         ("mass_hat", 0.0)])
 def test_mrac_fmu_bad_gain_gives_error_status(mrac_fmu, name, value):
-    out = bad_parameter_run(mrac_fmu, {name: value})
-    assert f"bad parameter: {name}" in out or f"bad parameter: Aref_theta_p, Aref_theta_d, {name}" in out
-    assert "STEP-OK" not in out and out.count("STEP-STATUS") == 3 and "DONE" in out
+    # exitInitializationMode logs an fmi2Error naming the parameter; every doStep fails; no crash
+    msg = in_fresh_process(fmu_init_error, str(mrac_fmu), {name: value})
+    assert name in msg
