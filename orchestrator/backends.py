@@ -24,12 +24,14 @@ so the recorded results are bit-identical.
 """
 from __future__ import annotations
 
+import atexit
 import ctypes
 import importlib.util
 import inspect
 import os
 import shutil
 import sys
+import threading
 import traceback
 from collections import deque
 from pathlib import Path
@@ -71,6 +73,48 @@ def _set_values(setters, info, params):
     return groups
 
 
+# --------------------------------------------------------------------------- unzipping
+
+_EXTRACTED: dict[tuple, str] = {}
+_EXTRACT_LOCK = threading.Lock()
+
+
+def unzip(info) -> tuple[str, bool]:
+    """Unzip an FMU; return (folder, owned) where owned means "delete it when the
+    instance is closed".
+
+    pythonfmu FMUs share this process's interpreter and ``sys.modules``: a module
+    imported from one FMU's ``resources/`` (the model, its packages, pythonfmu itself)
+    stays cached for every later instance, so its folder must outlive the run (deleting
+    it makes the next instance of the same model fail, or crash the process, measured
+    with the project's plant FMU). They are therefore unzipped once per process and file
+    version, reused by later runs (a sweep worker unzips each FMU once), and removed at
+    interpreter exit or by :func:`cleanup_extracted`.  Other FMUs get a folder per
+    instance, removed when the instance is closed."""
+    from fmpy import extract
+
+    if not info.is_pythonfmu:
+        return extract(str(info.path)), True
+    st = os.stat(info.path)
+    key = (str(info.path), st.st_size, st.st_mtime_ns)
+    with _EXTRACT_LOCK:
+        d = _EXTRACTED.get(key)
+        if d is None or not os.path.isdir(d):
+            d = _EXTRACTED[key] = extract(str(info.path))
+    return d, False
+
+
+def cleanup_extracted() -> None:
+    """Remove the unzipped pythonfmu FMUs of this process (also done at exit)."""
+    with _EXTRACT_LOCK:
+        for d in _EXTRACTED.values():
+            shutil.rmtree(d, ignore_errors=True)
+        _EXTRACTED.clear()
+
+
+atexit.register(cleanup_extracted)
+
+
 # --------------------------------------------------------------------------- fmi backend
 
 _LOG_SINKS: dict = {}
@@ -95,15 +139,16 @@ class FmiInstance:
     """An FMU instance through fmpy (FMI 2.0 or 3.0 co-simulation)."""
 
     def __init__(self, name: str, info, unzip_dir: str | None = None):
-        from fmpy import extract
-
         self.name = name
         self.info = info
         self.log: deque[str] = deque(maxlen=LOG_LINES)
         self.failed_call = ""
         self.fatal = False
-        self._own_dir = unzip_dir is None
-        self.unzip_dir = unzip_dir or extract(str(info.path))
+        if unzip_dir is None:
+            unzip_dir, self._own_dir = unzip(info)
+        else:
+            self._own_dir = False
+        self.unzip_dir = unzip_dir
         self.fmu = None
         self.instantiated = False
         self.initialized = False
@@ -343,15 +388,16 @@ class PythonInstance:
     """A pythonfmu FMU's slave class instantiated in this process (no FMI)."""
 
     def __init__(self, name: str, info, unzip_dir: str | None = None):
-        from fmpy import extract
-
         self.name = name
         self.info = info
         self.log: deque[str] = deque(maxlen=LOG_LINES)
         self.failed_call = ""
         self.fatal = False
-        self._own_dir = unzip_dir is None
-        self.unzip_dir = unzip_dir or extract(str(info.path))
+        if unzip_dir is None:
+            unzip_dir, self._own_dir = unzip(info)
+        else:
+            self._own_dir = False
+        self.unzip_dir = unzip_dir
         self.slave = None
         self.initialized = False
         self.vals: list[float] = []

@@ -21,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
+_frepr = float.__repr__
 _HDR_RX = re.compile(r"^(?P<name>.*?)(?: \[(?P<unit>[^\]]*)\])?$")
 
 
@@ -38,7 +39,10 @@ class CsvWriter:
         self.rows = 0
 
     def write(self, t: float, values) -> None:
-        self._f.write(repr(t) + "," + ",".join(map(repr, values)) + "\n" if values else repr(t) + "\n")
+        if values:
+            self._f.write(f"{t!r},{','.join(map(_frepr, values))}\n")
+        else:
+            self._f.write(f"{t!r}\n")
         self.rows += 1
 
     def flush(self) -> None:

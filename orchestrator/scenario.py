@@ -25,7 +25,7 @@ TOP_KEYS = {"name", "description", "start", "stop", "algorithm", "seed", "instan
             "connections", "stop_when", "meta"}
 INSTANCE_KEYS = {"fmu", "rate", "period", "phase", "continuous", "parameters", "record",
                  "description"}
-CONNECTION_KEYS = {"from", "to", "delay", "jitter"}
+CONNECTION_KEYS = {"from", "to", "delay", "jitter", "vars"}
 STOP_KEYS = {"expr", "after", "status", "message"}
 REAL_TYPES = ("Real", "Float64", "Float32")
 FAILURE_STATUSES = ("crashed", "failed", "error")
@@ -350,8 +350,8 @@ def apply_overrides(raw: dict, overrides: dict) -> list[tuple[str, str]]:
                     idx = None
             else:
                 for i, c in enumerate(conns):
-                    tgt = _conn_parts(c)[1] if _conn_parts(c) else None
-                    if tgt == sel:
+                    parts = _conn_parts(c)
+                    if parts and (parts[1] == sel or f"{parts[0]}->{parts[1]}" == sel.replace(" ", "")):
                         idx = i
                         break
             if idx is None:
@@ -391,6 +391,50 @@ def apply_overrides(raw: dict, overrides: dict) -> list[tuple[str, str]]:
         else:
             bad.append((key, "unknown key (use INST.PARAM, INST.rate, connections[TARGET].delay, seed, stop, ...)"))
     return bad
+
+
+def _expand_connections(raw_conns, instances, raw_insts, P):
+    """Yield (index, connection) with grouped connections expanded:
+    ``{ from = "sensor", to = "ctrl", vars = ["x_m", "y_m"] }`` (same names),
+    ``vars = { x_m = "x_meas" }`` (source name = target name) or ``vars = "*"``
+    (every output of the source that is an input of the target)."""
+    for i, c in enumerate(raw_conns):
+        if not (isinstance(c, dict) and "vars" in c):
+            yield i, c
+            continue
+        keys = ("connections", i)
+        src, dst, spec = c.get("from"), c.get("to"), c["vars"]
+        if not isinstance(src, str) or not isinstance(dst, str) or "." in src or "." in dst:
+            P.add(keys, "a grouped connection (with vars) connects two instances: from = \"INST\", "
+                  "to = \"INST\"", "write e.g. { from = \"sensor\", to = \"ctrl\", vars = \"*\" }")
+            continue
+        bad = False
+        for role, name in (("from", src), ("to", dst)):
+            if name not in raw_insts:
+                P.add(keys + (role,), f"unknown instance {name!r}",
+                      f"use one of {', '.join(raw_insts) or '(none)'}", needle=name)
+                bad = True
+        if bad or src not in instances or dst not in instances:
+            continue
+        rest = {k: v for k, v in c.items() if k not in ("from", "to", "vars")}
+        if spec == "*":
+            sv = instances[src].fmu.variables
+            dv = instances[dst].fmu.variables
+            pairs = [(n, n) for n, v in sv.items() if v.causality == "output"
+                     and n in dv and dv[n].causality == "input"]
+            if not pairs:
+                P.add(keys + ("vars",), f"no output of {src} has the name of an input of {dst}",
+                      "list the variables: vars = { out = \"in\" }")
+        elif isinstance(spec, list) and all(isinstance(x, str) for x in spec):
+            pairs = [(n, n) for n in spec]
+        elif isinstance(spec, dict) and all(isinstance(v, str) for v in spec.values()):
+            pairs = list(spec.items())
+        else:
+            P.add(keys + ("vars",), f"cannot read vars = {spec!r}",
+                  "write vars = \"*\", a list of names, or a table { out = \"in\" }")
+            continue
+        for a, b in pairs:
+            yield i, {"from": f"{src}.{a}", "to": f"{dst}.{b}", **rest}
 
 
 def _conn_parts(c) -> tuple[str, str] | None:
@@ -709,7 +753,7 @@ def load_scenario(source, overrides: dict | None = None, check_backend: str | No
         P.add(("connections",), "connections must be a list", "use [[connections]] tables or a list of \"a.x -> b.u\"")
         raw_conns = []
     driven: dict[tuple[str, str], int] = {}
-    for i, c in enumerate(raw_conns):
+    for i, c in _expand_connections(raw_conns, instances, raw_insts, P):
         keys = ("connections", i)
         parts = _conn_parts(c)
         needle = c if isinstance(c, str) else None

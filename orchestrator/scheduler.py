@@ -277,7 +277,7 @@ class _Runner:
                 P.pubs.append((ring, i))
                 self.conn_modes.append("history")
             else:
-                C.direct.append((j, P, i))
+                C.direct.append((j, P, i))   # P replaced by its backend object at setup
                 self.conn_modes.append("direct")
         # continuous groups and their communication grids
         cont = [n for n, i in self.insts.items() if i.continuous]
@@ -339,6 +339,8 @@ class _Runner:
             I.b.configure([vars_[v].vr for v in I.in_names], [vars_[v].vr for v in I.out_names])
         for cond in self.conds:
             cond.args = tuple(self.insts[a].b for a in cond.args)
+        for I in self.insts.values():
+            I.direct = [(j, P.b, i) for j, P, i in I.direct]
         # writers
         for name, I in self.insts.items():
             if I.spec.record:
@@ -393,16 +395,16 @@ class _Runner:
             if jacobi:
                 for I in due:
                     buf = I.b.in_buf
-                    for j, P, i in I.direct:
-                        buf[j] = P.b.vals[i]
+                    for j, B, i in I.direct:
+                        buf[j] = B.vals[i]
                     for j, ring in I.rings:
                         buf[j] = ring.read(t)
             for I in due:
                 b = I.b
                 if not jacobi:
                     buf = b.in_buf
-                    for j, P, i in I.direct:
-                        buf[j] = P.b.vals[i]
+                    for j, B, i in I.direct:
+                        buf[j] = B.vals[i]
                     for j, ring in I.rings:
                         buf[j] = ring.read(t)
                 if I.continuous:

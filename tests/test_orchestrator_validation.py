@@ -199,3 +199,16 @@ def test_cli_exit_code_2_and_nothing_run(fmus, tmp_path, capsys):
     err = capsys.readouterr().err
     assert "not an input" in err and "nothing was run" in err
     assert not out.exists()
+
+
+def test_grouped_connections(fmus, tmp_path):
+    base = BASE.format(**{k: str(v) for k, v in fmus.items()})
+    ok = base + '\n[[connections]]\nfrom = "src"\nto = "c"\nvars = { time = "u" }\ndelay = 0.01\n'
+    s = load_scenario(write_scenario(tmp_path, ok, "ok.toml"), {"connections[src->c].delay": 0.02})
+    (c,) = s.connections
+    assert (c.src, c.src_var, c.dst, c.dst_var) == ("src", "time", "c", "u")
+    assert float(c.delay) == 0.02
+    p = problems(fmus, tmp_path, '\n[[connections]]\nfrom = "src"\nto = "c"\nvars = "*"\n')
+    assert "no output of src has the name of an input of c" in p[0]
+    p = problems(fmus, tmp_path, '\n[[connections]]\nfrom = "src.time"\nto = "c"\nvars = "*"\n')
+    assert "a grouped connection (with vars) connects two instances" in p[0]
