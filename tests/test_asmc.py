@@ -18,7 +18,7 @@ from tests.closed_loop import hover_reference, rms_position_error, run_closed_lo
 from tests.controller_fmu_helpers import fmu_init_error, in_fresh_process
 from tests.test_mrac import BIASED, DT, HOVER_IC, Perturbed, check_fmu_bit_identical, spiral_reference
 
-# measured (see the report): hover RMS after 5 s <= 0.013 m; spiral RMS 0.014 (true) and 0.023 m (biased)
+# measured: hover RMS after 5 s 0.013 (true), 0.012 m (biased); 30 s spiral RMS 0.016 (true), 0.027 m (biased)
 SPIRAL_BOUND = 0.06
 
 

@@ -20,7 +20,7 @@ from tests.controller_fmu_helpers import fmu_init_error, fmu_run, in_fresh_proce
 DT = 0.005
 HOVER_IC = {"x0": 0.5, "z0": -0.5, "phi0": math.radians(10.0)}   # 0.5 m off in X and Z, 10 deg roll
 BIASED = {"mass_hat": 0.75 * 1.2, "Ixx_hat": 1.3 * 0.0123, "Iyy_hat": 1.3 * 0.0123, "Izz_hat": 1.3 * 0.0224}
-# measured (see the report): hover RMS after 5 s <= 0.011 m; spiral RMS 0.007 (true) and 0.010 m (biased)
+# measured: hover RMS after 5 s 0.009 (true), 0.010 m (biased); 30 s spiral RMS 0.008 (true), 0.012 m (biased)
 SPIRAL_BOUND = 0.05
 
 
