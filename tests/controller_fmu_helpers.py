@@ -58,3 +58,26 @@ def fmu_init_error(path, params):
     from component_fmu_helpers import init_error
 
     return init_error(path, params)
+
+
+def fmu_variables(path) -> dict:
+    """Validate the FMU with fmpy (no problems allowed) and return its variables by name."""
+    from fmpy import read_model_description
+    from fmpy.validation import validate_fmu
+
+    assert validate_fmu(str(path)) == []
+    return {v.name: v for v in read_model_description(str(path)).modelVariables}
+
+
+def assert_fmu_matches_python(path, controller_cls, params, inputs, dts) -> None:
+    """The FMU (fresh process, low-level API) gives bit-identical outputs to the Python call."""
+    from controllers.common import MEASUREMENT_NAMES, OUTPUT_NAMES, REFERENCE_NAMES
+
+    out = in_fresh_process(fmu_run, str(path), params, inputs, dts,
+                           MEASUREMENT_NAMES + REFERENCE_NAMES, OUTPUT_NAMES)
+    ctrl = controller_cls(params)
+    t = 0.0
+    assert len(out) == len(inputs)
+    for u, dt, y in zip(inputs, dts, out):
+        assert y == list(ctrl.step(t, dt, u[:16], u[16:]))   # bit-identical
+        t += dt

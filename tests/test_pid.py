@@ -12,12 +12,13 @@ import math
 import numpy as np
 import pytest
 
-from controllers.common import MEASUREMENT_NAMES, OUTPUT_NAMES, REFERENCE_NAMES, default_beliefs
+from controllers.common import default_beliefs
 from controllers.metrics import chattering
 from controllers.pid import CascadedPIDController
 from plant.mixer import thrusts_from_wrench, wrench_from_thrusts
 from tests.closed_loop import hover_reference, rms_position_error, run_closed_loop
-from tests.controller_fmu_helpers import fmu_init_error, fmu_run, in_fresh_process
+from tests.controller_fmu_helpers import assert_fmu_matches_python, fmu_init_error, fmu_variables, \
+    in_fresh_process
 from tests.test_smc import BIASED, DT, HOVER_IC, Noisy, _random_point, spiral_reference
 
 
@@ -107,11 +108,7 @@ def pid_fmu(fmu_dir):
 
 
 def test_pid_fmu_validates(pid_fmu):
-    from fmpy import read_model_description
-    from fmpy.validation import validate_fmu
-
-    assert validate_fmu(str(pid_fmu)) == []
-    by_name = {v.name: v for v in read_model_description(str(pid_fmu)).modelVariables}
+    by_name = fmu_variables(pid_fmu)
     assert by_name["Kp_rate_rp"].causality == "parameter" and by_name["Ki_vxy"].unit == "1/s2"
     assert all(v.description for v in by_name.values())
 
@@ -124,13 +121,7 @@ def test_pid_fmu_bit_identical_to_python(pid_fmu):
         meas, ref = _random_point(rng)
         inputs.append(meas + ref)
         dts.append([0.005, 0.004, 0.0025][k % 3])
-    out = in_fresh_process(fmu_run, str(pid_fmu), params, inputs, dts,
-                           MEASUREMENT_NAMES + REFERENCE_NAMES, OUTPUT_NAMES)
-    ctrl = CascadedPIDController(params)
-    t = 0.0
-    for u, dt, y in zip(inputs, dts, out):
-        assert y == list(ctrl.step(t, dt, u[:16], u[16:]))   # bit-identical, integrators included
-        t += dt
+    assert_fmu_matches_python(pid_fmu, CascadedPIDController, params, inputs, dts)
 
 
 @pytest.mark.parametrize("name,value", [("Kp_z", 0.0), ("tau_d", -1.0), ("T_max_hat", 0.0)])

@@ -12,12 +12,13 @@ import math
 import numpy as np
 import pytest
 
-from controllers.common import MEASUREMENT_NAMES, OUTPUT_NAMES, REFERENCE_NAMES, default_beliefs
+from controllers.common import default_beliefs
 from controllers.metrics import chattering
 from controllers.smc import SlidingModeController, beta, sat, sign
 from plant.mixer import thrusts_from_wrench, wrench_from_thrusts
 from tests.closed_loop import hover_reference, rms_position_error, run_closed_loop
-from tests.controller_fmu_helpers import fmu_init_error, fmu_run, in_fresh_process
+from tests.controller_fmu_helpers import assert_fmu_matches_python, fmu_init_error, fmu_variables, \
+    in_fresh_process
 
 DT = 0.005
 HOVER_IC = {"x0": 0.5, "z0": -0.5, "phi0": math.radians(10.0)}   # 0.5 m off in X and Z, 10 deg roll
@@ -197,11 +198,7 @@ def smc_fmu(fmu_dir):
 
 
 def test_smc_fmu_validates(smc_fmu):
-    from fmpy import read_model_description
-    from fmpy.validation import validate_fmu
-
-    assert validate_fmu(str(smc_fmu)) == []
-    by_name = {v.name: v for v in read_model_description(str(smc_fmu)).modelVariables}
+    by_name = fmu_variables(smc_fmu)
     assert by_name["switching"].causality == "parameter" and by_name["K_phi"].unit == "1/s"
     assert by_name["u2"].unit == "N.m" and all(v.description for v in by_name.values())
 
@@ -215,13 +212,7 @@ def test_smc_fmu_bit_identical_to_python(smc_fmu, switching):
         meas, ref = _random_point(rng)
         inputs.append(meas + ref)
         dts.append([0.005, 0.004, 0.0025][k % 3])
-    out = in_fresh_process(fmu_run, str(smc_fmu), params, inputs, dts,
-                           MEASUREMENT_NAMES + REFERENCE_NAMES, OUTPUT_NAMES)
-    ctrl = SlidingModeController(params)
-    t = 0.0
-    for u, dt, y in zip(inputs, dts, out):
-        assert y == list(ctrl.step(t, dt, u[:16], u[16:]))   # bit-identical
-        t += dt
+    assert_fmu_matches_python(smc_fmu, SlidingModeController, params, inputs, dts)
 
 
 @pytest.mark.parametrize("name,value", [("boundary_width", 0.0), ("c", -1.0), ("k_u2", 1.0),
