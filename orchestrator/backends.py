@@ -142,6 +142,7 @@ class FmiInstance:
         self.name = name
         self.info = info
         self.log: deque[str] = deque(maxlen=LOG_LINES)
+        self.n_errors = 0           # log messages with status Error or Fatal
         self.failed_call = ""
         self.fatal = False
         if unzip_dir is None:
@@ -162,6 +163,8 @@ class FmiInstance:
             cat = category.decode("utf-8", "replace") if category else ""
             msg = message.decode("utf-8", "replace") if message else ""
             self.log.append(f"[{status_name(status)}] {cat + ': ' if cat else ''}{msg}")
+            if status >= 3:
+                self.n_errors += 1
         except Exception:  # noqa: BLE001 - never raise into C
             pass
 
@@ -391,6 +394,7 @@ class PythonInstance:
         self.name = name
         self.info = info
         self.log: deque[str] = deque(maxlen=LOG_LINES)
+        self.n_errors = 0           # log messages with status Error or Fatal
         self.failed_call = ""
         self.fatal = False
         if unzip_dir is None:
@@ -414,6 +418,8 @@ class PythonInstance:
                 st = 0
             cat = getattr(m, "category", "") or ""
             self.log.append(f"[{status_name(st)}] {cat + ': ' if cat else ''}{getattr(m, 'msg', m)}")
+            if st >= 3:
+                self.n_errors += 1
         q.clear()
 
     def _exception(self, call: str, e: BaseException) -> int:

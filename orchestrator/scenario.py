@@ -136,6 +136,20 @@ class Scenario:
     timebase: TimeBase | None = None
     order: list[str] = field(default_factory=list)   # discrete dataflow order
 
+    def fingerprint(self) -> str:
+        """sha256 of the resolved scenario and the FMU files' sha256: equal fingerprints,
+        equal runs (for caching and resumable sweeps)."""
+        import hashlib
+        import json
+
+        from .backends import sha256_file
+
+        d = self.to_dict()
+        d["_fmus"] = {n: sha256_file(i.fmu.path) for n, i in self.instances.items()}
+        for k in ("name", "description"):
+            d.pop(k, None)
+        return hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()
+
     def to_dict(self) -> dict:
         """The resolved scenario (JSON-serialisable), FMU paths absolute."""
         d = copy.deepcopy(self.raw)

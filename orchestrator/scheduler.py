@@ -196,6 +196,7 @@ class _Runner:
         self.writers: list[CsvWriter] = []
         self.info: dict = {}
         self.tick = None
+        self.timing: dict = {}
 
     # ------------------------------------------------------------------ run.json
     def _base_info(self) -> dict:
@@ -335,6 +336,12 @@ class _Runner:
         for name, I in self.insts.items():
             I.b = make_instance(self.backend, name, I.spec.fmu)
             I.b.setup(t0, I.spec.parameters)
+            if I.b.n_errors:
+                # an FMU that logs an error during initialization but returns OK (pythonfmu
+                # cannot fail exitInitializationMode) would only fail at its first step
+                raise _Stop("failed", self.S, f"{name}: logged an error during initialization: "
+                            + (I.b.log[-1] if I.b.log else ""), instance=name, fmi_status="OK",
+                            call="initialization (error logged)")
             vars_ = I.spec.fmu.variables
             I.b.configure([vars_[v].vr for v in I.in_names], [vars_[v].vr for v in I.out_names])
         for cond in self.conds:
@@ -477,8 +484,12 @@ class _Runner:
             self.info = self._base_info()
             write_json_atomic(self.out / "run.json", self.info)
             try:
+                t_setup = time.perf_counter()
                 self._setup_instances()
+                t_loop = time.perf_counter()
+                self.timing["setup_s"] = t_loop - t_setup
                 self._loop()
+                self.timing["loop_s"] = time.perf_counter() - t_loop
                 status = {"state": "completed", "t": float(scen.stop),
                           "message": f"completed at t={float(scen.stop)!r} s"}
             except _Stop as s:
@@ -526,7 +537,7 @@ class _Runner:
                 self.info.update({
                     "finished_at": _now_iso(), "wall_time_s": wall, "simulated_s": sim,
                     "real_time_factor": (sim / wall) if wall > 0 else None,
-                    "status": status, "exit_code": exit_code,
+                    "status": status, "exit_code": exit_code, "timing": dict(self.timing),
                 })
                 for name, I in self.insts.items():
                     self.info["instances"][name]["steps"] = I.steps

@@ -228,3 +228,21 @@ def test_cli_run_and_info(fmus, tmp_path, capsys):
     assert "in_m" in out and "input" in out and " m " in out
     args = parser.parse_args(["info", str(tmp_path / "nope.fmu")])
     assert args.func(args) == 2
+
+
+@pytest.mark.parametrize("backend", ["fmi", "python"])
+def test_error_logged_during_initialization_fails_at_start(fmus, tmp_path, backend):
+    """An FMU that logs an error in exitInitializationMode but returns OK fails the run at t0."""
+    text = fmt('stop = 1.0\n[instances.a]\nfmu = "{InitLog}"\nrate = 10\n', fmus)
+    res = run_scenario(write_scenario(tmp_path, text), out_dir=tmp_path / "run", backend=backend)
+    assert res.status == "failed" and res.t_end == 0.0
+    assert "logged an error during initialization" in res.message and "bad parameter" in res.message
+
+
+def test_fingerprint_changes_with_overrides(fmus, tmp_path):
+    from orchestrator import load_scenario
+
+    scen = write_scenario(tmp_path, fmt(FAIL, fmus, mode=0))
+    a = load_scenario(scen).fingerprint()
+    assert a == load_scenario(scen).fingerprint()
+    assert a != load_scenario(scen, {"bad.fail_at": 0.7}).fingerprint()
