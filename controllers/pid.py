@@ -101,10 +101,14 @@ class CascadedPIDController(Controller):
         self._limv = (p["I_lim_vxy"], p["I_lim_vxy"], p["I_lim_vz"])
         self._kiw = (p["Ki_rate_rp"], p["Ki_rate_rp"], p["Ki_rate_yaw"])
         self._hover_min = 0.1 * p["mass_hat"] * p["g"]
+        self._k = tuple(p[n] for n in (
+            "Kp_xy", "Kp_z", "Kp_vxy", "Kd_vxy", "Kp_vz", "Kd_vz", "Kp_att", "Kp_yaw",
+            "Kp_rate_rp", "Kd_rate_rp", "Kp_rate_yaw", "Kd_rate_yaw", "I_lim_rate", "tau_d", "max_tilt"))
 
     def compute(self, t, dt, meas, ref):
         p = self.p
         m, g = p["mass_hat"], p["g"]
+        kxy, kz, kpv, kdv, kpvz, kdvz, ka, kyaw, kpr, kdr, kpry, kdry, lim_w, tau_d, max_tilt = self._k
         x, y, z, vx, vy, vz, ph, th, ps, wp, wq, wr = meas[:12]
         xr, yr, zr, psr, vxr, vyr, vzr, psdr, axr, ayr, azr, psddr = ref
         iv, iw, dv, dw = self.iv, self.iw, self.dv, self.dw
@@ -112,7 +116,7 @@ class CascadedPIDController(Controller):
         # since the previous sample (taken self._prev_dt earlier)
         prev, pdt = self._prev, self._prev_dt
         if prev is not None and pdt > 0.0:
-            a = pdt / (p["tau_d"] + pdt)
+            a = pdt / (tau_d + pdt)
             ipdt = 1.0 / pdt
             dv[0] += a * ((vx - prev[0]) * ipdt - dv[0])
             dv[1] += a * ((vy - prev[1]) * ipdt - dv[1])
@@ -124,17 +128,15 @@ class CascadedPIDController(Controller):
         self._prev_dt = dt
 
         # 1. position P + velocity feedforward
-        kxy, kz = p["Kp_xy"], p["Kp_z"]
         evx = vxr + kxy * (xr - x) - vx
         evy = vyr + kxy * (yr - y) - vy
         evz = vzr + kz * (zr - z) - vz
         # 2. velocity PID + acceleration feedforward (D on the measured velocity)
-        kpv, kdv = p["Kp_vxy"], p["Kd_vxy"]
         ax = axr + kpv * evx + iv[0] - kdv * dv[0]
         ay = ayr + kpv * evy + iv[1] - kdv * dv[1]
-        az = azr + p["Kp_vz"] * evz + iv[2] - p["Kd_vz"] * dv[2]
+        az = azr + kpvz * evz + iv[2] - kdvz * dv[2]
         # 3. attitude from the acceleration (S9)-(S10); thrust projected on the body axis
-        phr, thr, _ = attitude_from_acceleration(ax, ay, az, psr, m, g, p["max_tilt"])
+        phr, thr, _ = attitude_from_acceleration(ax, ay, az, psr, m, g, max_tilt)
         cph, sph, cth, sth = math.cos(ph), math.sin(ph), math.cos(th), math.sin(th)
         cps, sps = math.cos(ps), math.sin(ps)
         # R e3 (body z axis in the inertial frame); thrust vector m (g e3 - a) = u1 R e3
@@ -143,22 +145,20 @@ class CascadedPIDController(Controller):
         if u1 < self._hover_min:
             u1 = self._hover_min
         # 4. attitude P -> Euler-rate setpoints -> body rates (inverse of (3))
-        ka = p["Kp_att"]
         phd = ka * (phr - ph)
         thd = ka * (thr - th)
-        psd = psdr + p["Kp_yaw"] * wrap_angle(psr - ps)
+        psd = psdr + kyaw * wrap_angle(psr - ps)
         ewp = phd - sth * psd - wp
         ewq = cph * thd + sph * cth * psd - wq
         ewr = -sph * thd + cph * cth * psd - wr
         # 5. rate PID -> moments (scaled by the believed inertia)
         Ixx, Iyy, Izz = self._I
-        kpr, kdr = p["Kp_rate_rp"], p["Kd_rate_rp"]
         u2 = Ixx * (kpr * ewp + iw[0] - kdr * dw[0])
         u3 = Iyy * (kpr * ewq + iw[1] - kdr * dw[1])
-        u4 = Izz * (p["Kp_rate_yaw"] * ewr + iw[2] - p["Kd_rate_yaw"] * dw[2]) + Izz * psddr
+        u4 = Izz * (kpry * ewr + iw[2] - kdry * dw[2] + psddr)
 
         # integrate the integrators across [t, t + dt] (clamped: anti-windup)
-        kiv, limv, kiw, lim_w = self._kiv, self._limv, self._kiw, p["I_lim_rate"]
+        kiv, limv, kiw = self._kiv, self._limv, self._kiw
         iv[0] = _clamp(iv[0] + kiv[0] * evx * dt, limv[0])
         iv[1] = _clamp(iv[1] + kiv[1] * evy * dt, limv[1])
         iv[2] = _clamp(iv[2] + kiv[2] * evz * dt, limv[2])
