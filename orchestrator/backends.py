@@ -135,6 +135,32 @@ def _shared_fmi2_logger():
     return _FMI2_LOGGER[0]
 
 
+_PYTHONFMU_DICT_REFS: list = []
+
+
+def _compensate_pythonfmu_findclass(resources: Path) -> None:
+    """Work around a reference-count bug in pythonfmu 0.7.0's binary.
+
+    Its ``findClass`` (run by every fmi2Instantiate) takes the FMU module's namespace
+    with ``PyModule_GetDict`` (a borrowed reference) and then ``Py_DECREF``s it, so each
+    instantiation in a process removes one reference from that module's ``__dict__``;
+    once the count reaches zero the namespace is freed while the module still uses it, and
+    the process segfaults (measured: the second instantiation of the project's controller
+    FMUs, whose module defines no function; other FMUs a few instantiations and garbage
+    collections later).  Importing the module here (the binary then finds the same object
+    in ``sys.modules``) and keeping one extra reference per instantiation balances it; if
+    the binary is fixed, the cost is a namespace that is never freed (it lives in
+    ``sys.modules`` anyway)."""
+    try:
+        modname = (resources / "slavemodule.txt").read_text().strip()
+        if str(resources) not in sys.path:
+            sys.path.insert(0, str(resources))
+        module = importlib.import_module(modname)
+        _PYTHONFMU_DICT_REFS.append(module.__dict__)
+    except Exception:  # noqa: BLE001 - the FMU's own instantiate will report the problem
+        pass
+
+
 class FmiInstance:
     """An FMU instance through fmpy (FMI 2.0 or 3.0 co-simulation)."""
 
@@ -196,6 +222,8 @@ class FmiInstance:
                     pass
                 self._callbacks = cb
                 self.failed_call = "fmi2Instantiate"
+                if info.is_pythonfmu:
+                    _compensate_pythonfmu_findclass(Path(self.unzip_dir) / "resources")
                 self.fmu.instantiate(callbacks=cb, loggingOn=True)
                 self.instantiated = True
                 self.failed_call = "fmi2SetupExperiment"

@@ -16,6 +16,9 @@ from pathlib import Path
 HERE = Path(__file__).parent
 SRC = HERE / "fmus_generic"
 
+# extra files bundled into an FMU's resources: {script: [files in fmus_generic/]}
+PROJECT_FILES = {"thin_fmu.py": ["orch_thin_base.py"]}
+
 # units added to modelDescription.xml after the pythonfmu build: {fmu: {variable: unit}}
 UNITS = {"TypedIO": {"pos": "m", "in_m": "m", "in_s": "s"}}
 
@@ -87,7 +90,8 @@ def generic_fmus() -> dict[str, Path]:
         done = root / ".done"
         if not done.exists():
             for script in sorted(SRC.glob("*_fmu.py")):
-                fmu = Path(FmuBuilder.build_FMU(script, dest=root))
+                extra = PROJECT_FILES.get(script.name, ())
+                fmu = Path(FmuBuilder.build_FMU(script, dest=root, project_files=[SRC / f for f in extra]))
                 if fmu.stem in UNITS:
                     _add_units(fmu, UNITS[fmu.stem])
             build_fmi3(root)

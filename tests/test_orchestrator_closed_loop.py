@@ -69,9 +69,8 @@ status = "crashed"
 def test_closed_loop_of_project_fmus_runs_and_backends_agree(tmp_path):
     scen = tmp_path / "loop.toml"
     scen.write_text(LOOP.format(d=FMUS))
-    # the fmi run goes through the CLI in a fresh process: pythonfmu FMUs share the host's
-    # interpreter, and a second in-process instantiation of a controller FMU built with
-    # pythonfmu 0.7.0 currently crashes the host (reported; not an orchestrator matter)
+    # the fmi run goes through the CLI in a fresh process (the command line end to end, and
+    # independent of what other tests of this worker loaded into the shared interpreter)
     proc = subprocess.run([sys.executable, "-m", "orchestrator", "run", str(scen), "--out",
                            str(tmp_path / "fmi"), "--quiet"], capture_output=True, text=True, timeout=300,
                           cwd=Path(__file__).resolve().parents[1])

@@ -4,6 +4,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -246,3 +247,24 @@ def test_fingerprint_changes_with_overrides(fmus, tmp_path):
     a = load_scenario(scen).fingerprint()
     assert a == load_scenario(scen).fingerprint()
     assert a != load_scenario(scen, {"bad.fail_at": 0.7}).fingerprint()
+
+
+def test_many_instantiations_of_a_thin_pythonfmu_module_in_one_process(fmus, tmp_path):
+    """pythonfmu 0.7.0 drops one reference to the FMU module's namespace per fmi2Instantiate;
+    without the backend's compensation the second instance of this FMU segfaults the host.
+    Run in a subprocess so that a regression fails this test, not the test session."""
+    import subprocess
+    import sys
+
+    text = "stop = 0.1\n" + "".join(f'[instances.t{k}]\nfmu = "{fmus["Thin"]}"\nrate = 100\n' for k in range(6))
+    scen = write_scenario(tmp_path, text)
+    code = (f"import gc, orchestrator as o\n"
+            f"for k in range(3):\n"
+            f"    r = o.run_scenario({str(scen)!r}, out_dir={str(tmp_path)!r} + f'/r{{k}}')\n"
+            f"    assert r.status == 'completed', r.message\n"
+            f"    gc.collect()\n"
+            f"print('ok')\n")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120,
+                          cwd=Path(__file__).resolve().parents[1])
+    assert proc.returncode == 0 and "ok" in proc.stdout, proc.stdout + proc.stderr[-2000:]
+    assert load_run(tmp_path / "r2")["t5"]["n"][-1] == 10.0
