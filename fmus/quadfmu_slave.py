@@ -20,6 +20,7 @@ This module has a unique name (it is placed first on the host's sys.path).
 from __future__ import annotations
 
 import os
+import sys
 import uuid
 
 from pythonfmu import Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Real
@@ -29,8 +30,24 @@ QUADFMU_VERSION = "0.1.0"
 _GUID_NAMESPACE = uuid.UUID("6f1d5c1e-8a36-4a5e-9a55-2f4b1f0f4a11")
 
 
+# pythonfmu 0.7.0's C++ findClass() re-executes the FMU script in its module's
+# dict at every fmi2Instantiate and then Py_DECREFs that dict although
+# PyModule_GetDict returned a borrowed reference: each instantiation steals one
+# reference, and a script whose dict has few referrers (a three-line adapter)
+# is freed after one or two instantiations, which crashes the host. Every
+# class creation (the import and each re-execution) adds one reference here,
+# which balances the stolen one.
+_MODULE_DICT_REFS: list = []
+
+
 class ModelSlave(Fmi2Slave):
     """Base class: variable tables -> registered Real variables, safe hooks."""
+
+    def __init_subclass__(cls, **kwargs):
+        super().__init_subclass__(**kwargs)
+        module = sys.modules.get(cls.__module__)
+        if module is not None:
+            _MODULE_DICT_REFS.append(module.__dict__)
 
     author = "quadfmu developers"
     version = QUADFMU_VERSION
