@@ -89,6 +89,8 @@ VEHICLE_PARAMETERS = (
     ("payload_Izz", "kg.m2", "part of Izz released with the payload"),
     ("payload_drop_time", "s", "time of the payload drop (S2); never when negative"),
     ("h_max", "s", "largest RK4 substep inside one communication step"),
+    ("ground_contact", "1", "1: inelastic, frictional ground plane at Z = 0 (the vehicle rests on it "
+     "until the thrust lifts it); 0: no ground"),
 )
 
 INITIAL_CONDITIONS = (
@@ -170,6 +172,8 @@ def validate_parameters(p: dict[str, float]) -> None:
         if p["payload_I" + axis] >= p["I" + axis]:
             raise PlantError("payload_I" + axis, p["payload_I" + axis],
                              f"must be < I{axis} = {p['I' + axis]}")
+    if p["ground_contact"] not in (0.0, 1.0):
+        raise PlantError("ground_contact", p["ground_contact"], "must be 0 or 1")
     if abs(p["theta0"]) >= THETA_LIMIT:
         raise PlantError("theta0", p["theta0"], "pitch must lie in (-pi/2, pi/2): (3) is singular there")
 
@@ -331,6 +335,7 @@ class Quadrotor:
         eta = self._eta
         s = self.state
         ideal = p["tau_motor"] == 0.0
+        ground = p["ground_contact"] == 1.0
         if ideal:
             s[12:16] = omega_cmd
             thr = [eta[i] * k * omega_cmd[i] * omega_cmd[i] for i in range(4)]
@@ -356,10 +361,27 @@ class Quadrotor:
             if abs(s[7]) >= THETA_LIMIT:
                 self.state = s
                 raise PlantError("theta", s[7], "pitch reached +-pi/2, where the Euler kinematics (3) is singular")
+            if s[2] > 0.0 and ground:
+                s = self._ground_contact(s)
         for i, v in enumerate(s):
             if not math.isfinite(v):
                 raise PlantError(STATE_NAMES[i], v, "state became non-finite")
         self.state = s
+
+    @staticmethod
+    def _ground_contact(s):
+        """The vehicle reached the ground plane Z = 0: an inelastic, frictional contact.
+
+        Position is projected back to Z = 0 and the velocity of A is set to zero
+        (no bounce, no sliding); attitude and body rates are left to (3) and (5).
+        Not one of the paper's equations: the paper's vehicle takes off from the
+        origin, and without a ground a controller whose mass estimate is low sinks
+        below Z = 0 before its thrust builds up.
+        """
+        s = list(s)
+        s[2] = 0.0
+        s[3] = s[4] = s[5] = 0.0
+        return s
 
     # -- outputs ---------------------------------------------------------------
     def outputs(self) -> tuple:

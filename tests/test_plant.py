@@ -40,7 +40,7 @@ def test_hover_holds_position():
 
 def test_free_fall_matches_g_t2_over_2():
     """(1), (4): zero thrust, Z down: z(t) = g t^2 / 2."""
-    q = Quadrotor()
+    q = Quadrotor({"ground_contact": 0.0})
     out = run(q, [0.0] * 4, 2.0)
     g = q.params["g"]
     assert out[2] == pytest.approx(0.5 * g * 4.0, abs=1e-9)
@@ -136,7 +136,7 @@ def test_rk4_agrees_with_solve_ivp_with_gyroscopic_coupling():
     """(1), (3), (5) with gyroscopic effect and inertial counter-torque (motor lag on):
     fixed-step RK4 (h = 1 ms) vs solve_ivp DOP853 (rtol 1e-12) over 2 s."""
     params = {"tau_motor": 0.03, "I_P": 5e-4, "p0": 1.0, "q0": -0.5, "r0": 2.0, "h_max": 1e-3,
-              "drag_x": 0.1, "drag_y": 0.1, "drag_z": 0.2}
+              "drag_x": 0.1, "drag_y": 0.1, "drag_z": 0.2, "ground_contact": 0.0}
     q = Quadrotor(params)
     T = (3.4, 2.6, 3.1, 2.8)
     eta = (1.0, 0.8, 1.0, 1.0)
@@ -238,14 +238,14 @@ def test_non_finite_input_and_pitch_singularity_are_errors():
     q = Quadrotor()
     with pytest.raises(PlantError, match="T3"):
         q.set_inputs(1.0, 1.0, float("inf"), 1.0)
-    q = Quadrotor({"q0": 20.0, "g": 0.0})
+    q = Quadrotor({"q0": 20.0, "g": 0.0, "ground_contact": 0.0})
     with pytest.raises(PlantError, match="theta"):
         run(q, [0.0] * 4, 1.0)
 
 
 def test_any_step_size_gives_exact_end_time_and_consistent_state():
     """Variable communication steps: substeps <= h_max, same trajectory to RK4 accuracy."""
-    a, b = Quadrotor({"p0": 0.3}), Quadrotor({"p0": 0.3})
+    a, b = Quadrotor({"p0": 0.3, "z0": -5.0}), Quadrotor({"p0": 0.3, "z0": -5.0})
     T = (3.0, 2.9, 3.1, 2.95)
     run(a, T, 1.0, dt=0.001)
     b.set_inputs(*T)
@@ -257,3 +257,13 @@ def test_any_step_size_gives_exact_end_time_and_consistent_state():
         t += dt
     b.step(t, 1.0 - t)
     np.testing.assert_allclose(a.state, b.state, rtol=1e-8, atol=1e-9)
+
+
+def test_ground_contact_holds_a_resting_vehicle_and_releases_it_when_thrust_exceeds_weight():
+    """Ground plane at Z = 0 (not in the paper): rests with T < m g, lifts with T > m g."""
+    q = Quadrotor()
+    out = run(q, [0.5 * hover_thrust(q)] * 4, 1.0)
+    assert out[2] == 0.0 and out[5] == 0.0
+    out = run(q, [1.2 * hover_thrust(q)] * 4, 1.0)
+    a = 0.2 * q.params["g"]
+    assert out[2] == pytest.approx(-0.5 * a, rel=1e-3)  # took off from rest at the ground

@@ -1,0 +1,174 @@
+"""Quadrotor-specific reading of a run directory: flight metrics and standard plots.
+
+The orchestrator is generic; this module knows the project's instance roles.
+Roles are found by the variables an instance recorded:
+
+* plant: records ``x y z`` (true state) - the scenarios name it ``plant``;
+* reference: records ``x_ref y_ref z_ref`` - ``traj``;
+* controller: records ``T1 .. T4`` and ``u1 .. u4`` - ``ctrl``;
+* sensors: record ``*_m`` channels - ``sensor`` (or ``mocap`` / ``attitude``).
+"""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from controllers import metrics
+
+
+def _find(run: dict, needed: tuple[str, ...], prefer: str) -> str | None:
+    if prefer in run and all(n in run[prefer] for n in needed):
+        return prefer
+    for name, data in run.items():
+        if all(n in data for n in needed):
+            return name
+    return None
+
+
+def roles(run: dict) -> dict[str, str | None]:
+    return {
+        "plant": _find(run, ("x", "y", "z"), "plant"),
+        "traj": _find(run, ("x_ref", "y_ref", "z_ref"), "traj"),
+        "ctrl": _find(run, ("T1", "T2", "T3", "T4"), "ctrl"),
+        "sensor": _find(run, ("phi_m",), "sensor"),
+    }
+
+
+def tracking(run: dict):
+    """(t, r_true, r_ref) at the reference's sample times (plant interpolated linearly)."""
+    ro = roles(run)
+    if not ro["plant"] or not ro["traj"]:
+        return None
+    P, R = run[ro["plant"]], run[ro["traj"]]
+    t = R["time"]
+    t = t[t <= P["time"][-1]]
+    r = np.stack([np.interp(t, P["time"], P[k]) for k in ("x", "y", "z")], axis=1)
+    ref = np.stack([R[k][: len(t)] for k in ("x_ref", "y_ref", "z_ref")], axis=1)
+    return t, r, ref
+
+
+def flight_metrics(run: dict, drop_time: float | None = None, t_from: float = 0.0) -> dict[str, float]:
+    """Path-following error (%), RMS and max error (m), chattering (N/s),
+    peak control variation (N), and the payload-drop recovery time (s)."""
+    out: dict[str, float] = {}
+    tr = tracking(run)
+    if tr is not None and len(tr[0]) > 2:
+        t, r, ref = tr
+        sel = t >= t_from
+        t, r, ref = t[sel], r[sel], ref[sel]
+        out["path_error_pct"] = metrics.path_following_error_percent(t, r, ref)
+        out["rms_error_m"] = metrics.rms_error(t, r, ref)
+        out["max_error_m"] = metrics.max_error(r, ref)
+        if drop_time is not None and drop_time >= 0:
+            out["recovery_time_s"] = metrics.recovery_time(t, r[:, 2] - ref[:, 2], drop_time, tol=0.05)
+    c = roles(run)["ctrl"]
+    if c:
+        C = run[c]
+        T = np.stack([C[f"T{i}"] for i in range(1, 5)], axis=1)
+        if len(C["time"]) > 2:
+            out["chattering_N_per_s"] = metrics.chattering(C["time"], T)
+            out["peak_thrust_variation_N"] = metrics.peak_control_variation(T)
+    return out
+
+
+def summary_line(run: dict) -> str:
+    m = flight_metrics(run)
+    if "rms_error_m" not in m:
+        return ""
+    return (f"tracking: path-following error {m['path_error_pct']:.2f} %, RMS {m['rms_error_m']:.3f} m, "
+            f"max {m['max_error_m']:.3f} m" +
+            (f"; chattering {m['chattering_N_per_s']:.1f} N/s" if "chattering_N_per_s" in m else ""))
+
+
+# ------------------------------------------------------------------------ plots
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def plot_run(run: dict, out_dir: Path, title: str = "", prefix: str = "") -> list[Path]:
+    """Standard figures of a run as PNG: 3-D trajectory against the reference,
+    position error, control inputs, measured against true roll, altitude, top view."""
+    plt = _plt()
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    ro = roles(run)
+    files = []
+
+    def save(fig, name):
+        fig.tight_layout()
+        p = out_dir / f"{prefix}{name}.png"
+        fig.savefig(p, dpi=90)
+        plt.close(fig)
+        files.append(p)
+
+    P = run.get(ro["plant"]) if ro["plant"] else None
+    R = run.get(ro["traj"]) if ro["traj"] else None
+    if P is not None:
+        fig = plt.figure(figsize=(6.5, 5.5))
+        ax = fig.add_subplot(projection="3d")
+        ax.plot(P["x"], P["y"], -P["z"], label="quadrotor", lw=1.2)
+        if R is not None:
+            ax.plot(R["x_ref"], R["y_ref"], -R["z_ref"], "--", label="reference", lw=1.0)
+        ax.set_xlabel("X (m)"), ax.set_ylabel("Y (m)"), ax.set_zlabel("altitude -Z (m)")
+        ax.legend()
+        ax.set_title(title or "trajectory")
+        save(fig, "trajectory3d")
+
+        fig, ax = plt.subplots(figsize=(6.5, 3.2))
+        ax.plot(P["time"], -P["z"], label="altitude")
+        if R is not None:
+            ax.plot(R["time"], -R["z_ref"], "--", label="reference")
+        ax.set_xlabel("time (s)"), ax.set_ylabel("altitude -z (m)"), ax.legend(), ax.grid(alpha=0.3)
+        ax.set_title(title)
+        save(fig, "altitude")
+
+        fig, ax = plt.subplots(figsize=(5, 5))
+        ax.plot(P["x"], P["y"], label="quadrotor", lw=1.0)
+        if R is not None:
+            ax.plot(R["x_ref"], R["y_ref"], "--", label="reference")
+        ax.set_aspect("equal"), ax.set_xlabel("X (m)"), ax.set_ylabel("Y (m)"), ax.legend(), ax.grid(alpha=0.3)
+        ax.set_title(title or "top view")
+        save(fig, "topview")
+
+    tr = tracking(run)
+    if tr is not None:
+        t, r, ref = tr
+        fig, ax = plt.subplots(figsize=(6.5, 3.2))
+        ax.plot(t, metrics.position_error_norm(r, ref))
+        ax.set_xlabel("time (s)"), ax.set_ylabel("||r - r_ref|| (m)"), ax.grid(alpha=0.3)
+        ax.set_title(title or "position error")
+        save(fig, "error")
+
+    if ro["ctrl"]:
+        C = run[ro["ctrl"]]
+        fig, axs = plt.subplots(4, 1, figsize=(6.5, 7), sharex=True)
+        labels = [("u1", "u1 (N)"), ("u2", "u2 (N m)"), ("u3", "u3 (N m)"), ("u4", "u4 (N m)")]
+        for ax, (k, lab) in zip(axs, labels):
+            if k in C:
+                ax.plot(C["time"], C[k], lw=0.6)
+            ax.set_ylabel(lab), ax.grid(alpha=0.3)
+        axs[-1].set_xlabel("time (s)")
+        axs[0].set_title(title or "control inputs")
+        save(fig, "inputs")
+
+    if ro["sensor"] and P is not None:
+        S = run[ro["sensor"]]
+        fig, ax = plt.subplots(figsize=(6.5, 3.2))
+        ax.plot(S["time"], np.degrees(S["phi_m"]), lw=0.5, label="measured roll")
+        ax.plot(P["time"], np.degrees(P["phi"]), lw=1.0, label="true roll")
+        ax.set_xlabel("time (s)"), ax.set_ylabel("roll (deg)"), ax.legend(), ax.grid(alpha=0.3)
+        ax.set_title(title or "roll")
+        save(fig, "roll")
+    return files
+
+
+def fmt(v: float, nd: int = 2) -> str:
+    return "n/a" if v is None or (isinstance(v, float) and math.isnan(v)) else f"{v:.{nd}f}"
