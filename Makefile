@@ -21,7 +21,7 @@ validate: build
 	$(BIN)/quadfmu validate
 
 demo: build
-	$(BIN)/quadfmu demo --out out/demo
+	$(BIN)/quadfmu reproduce --out out/reproduce
 
 test: build
 	$(BIN)/quadfmu validate

@@ -37,6 +37,38 @@ def _cmd_demo(args) -> int:
     return run_demo(Path(args.out))
 
 
+def _cmd_plot(args) -> int:
+    from orchestrator import load_run
+
+    from quadfmu.analysis import plot_run
+
+    run_dir = Path(args.rundir)
+    if not (run_dir / "run.json").exists():
+        print(f"{run_dir}: not a run directory (no run.json); give the folder `quadfmu run` wrote",
+              file=sys.stderr)
+        return 2
+    out = Path(args.out) if args.out else run_dir / "plots"
+    for f in plot_run(load_run(run_dir), out, title=run_dir.name):
+        print(f"wrote {f}")
+    return 0
+
+
+def _cmd_reproduce(args) -> int:
+    from quadfmu.reproduce import reproduce
+
+    return reproduce(Path(args.out), seeds=args.seeds, only=args.only, backend=args.backend)
+
+
+def _tracking_summary(result) -> str | None:
+    """The quadrotor-specific sentence of `quadfmu run`'s summary."""
+    from quadfmu.analysis import summary_line
+
+    try:
+        return summary_line(result.load()) or None
+    except Exception:  # noqa: BLE001 - a summary must never hide the run's own status
+        return None
+
+
 def build_parser() -> argparse.ArgumentParser:
     from quadfmu.build import DEFAULT_OUT
 
@@ -52,16 +84,28 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default=str(DEFAULT_OUT), help="folder with the FMUs (default build/fmus)")
     p.set_defaults(func=_cmd_validate)
 
-    p = sub.add_parser("demo", help="the main job: a run with plots")
+    p = sub.add_parser("demo", help="the main job: a closed-loop run with plots")
     p.add_argument("--out", default="out/demo", help="output folder")
     p.set_defaults(func=_cmd_demo)
+
+    p = sub.add_parser("plot", help="standard figures of a run directory as PNG")
+    p.add_argument("rundir", help="a folder written by `quadfmu run`")
+    p.add_argument("--out", default=None, help="output folder (default RUNDIR/plots)")
+    p.set_defaults(func=_cmd_plot)
+
+    p = sub.add_parser("reproduce", help="rerun the paper's experiments and write report.md")
+    p.add_argument("--out", default="out/reproduce", help="output folder (default out/reproduce)")
+    p.add_argument("--seeds", type=int, default=1, help="noise seeds per experiment (mean and 95 %% interval)")
+    p.add_argument("--only", default=None, help="run only the experiments whose name contains this text")
+    p.add_argument("--backend", default="fmi", choices=("fmi", "python"), help="default fmi")
+    p.set_defaults(func=_cmd_reproduce)
 
     try:  # the orchestrator's generic commands (run, info)
         from orchestrator.cli import add_run_subcommands
     except ImportError:
         pass
     else:
-        add_run_subcommands(sub)
+        add_run_subcommands(sub, summary_hook=_tracking_summary)
     return parser
 
 

@@ -1,0 +1,48 @@
+"""Shipped scenarios: generated from one description, all valid, and the quadrotor loop flies."""
+from __future__ import annotations
+
+import importlib.util
+from pathlib import Path
+
+import pytest
+
+from orchestrator import load_scenario, run_scenario
+
+from quadfmu.analysis import flight_metrics
+
+SCEN = Path(__file__).resolve().parent.parent / "scenarios"
+
+
+def _generator():
+    spec = importlib.util.spec_from_file_location("scenario_generator", SCEN / "generate.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_shipped_files_equal_the_generator_output():
+    gen = _generator()
+    for name, s in gen.all_scenarios().items():
+        assert (SCEN / f"{name}.toml").read_text() == gen.to_toml(s), f"rerun python scenarios/generate.py ({name})"
+
+
+@pytest.mark.parametrize("path", sorted(SCEN.glob("*.toml")), ids=lambda p: p.stem)
+def test_every_shipped_scenario_validates(fmu_dir, path):
+    load_scenario(path)
+
+
+def test_fmi_and_python_backends_are_bit_identical_on_a_shipped_scenario(fmu_dir, tmp_path):
+    """The FMI layer changes nothing: same recorded bytes through fmpy and in process."""
+    ov = {"stop": 3.0}
+    a = run_scenario(SCEN / "flight_test_asmc.toml", overrides=ov, out_dir=tmp_path / "fmi", backend="fmi")
+    b = run_scenario(SCEN / "flight_test_asmc.toml", overrides=ov, out_dir=tmp_path / "py", backend="python")
+    assert a.status == b.status == "completed"
+    for csv in sorted((tmp_path / "fmi").glob("*.csv")):
+        assert csv.read_bytes() == (tmp_path / "py" / csv.name).read_bytes(), csv.name
+
+
+def test_closed_loop_spiral_with_asmc_through_the_fmus(fmu_dir, tmp_path):
+    res = run_scenario(SCEN / "spiral_asmc_faults.toml", overrides={"stop": 12.0}, out_dir=tmp_path / "r")
+    assert res.status == "completed"
+    m = flight_metrics(res.load())
+    assert m["rms_error_m"] < 0.5  # through the roll fault on [5, 9.8] s, with noise and biased estimates
