@@ -15,10 +15,18 @@ fmi2Error status, marks the instance failed and returns a non-OK status from
 this and every later doStep, so a host that keeps calling gets errors, not a
 crash.  Physics and control logic live in plant/ and controllers/, never here.
 
+FMU state (canGetAndSetFMUstate): pythonfmu's default saves the registered
+variables only; ``_get_fmu_state`` here deep-copies the whole instance state
+(every attribute of the adapter: variables, ``self.model`` with its numpy
+Generators, the failed flag, ...) except pythonfmu's own bookkeeping, and
+``_set_fmu_state`` restores a deep copy, so a state can be restored many times.
+The state is a Python object (not serialisable: canSerializeFMUstate stays false).
+
 This module has a unique name (it is placed first on the host's sys.path).
 """
 from __future__ import annotations
 
+import copy
 import os
 import sys
 import uuid
@@ -38,6 +46,8 @@ _GUID_NAMESPACE = uuid.UUID("6f1d5c1e-8a36-4a5e-9a55-2f4b1f0f4a11")
 # class creation (the import and each re-execution) adds one reference here,
 # which balances the stolen one.
 _MODULE_DICT_REFS: list = []
+# pythonfmu's per-instance bookkeeping: never part of an FMU state
+_NOT_STATE = frozenset(("vars", "log_queue", "instance_name", "resources", "visible", "guid"))
 
 
 class ModelSlave(Fmi2Slave):
@@ -115,6 +125,14 @@ class ModelSlave(Fmi2Slave):
             self._fail("doStep failed", err, current_time)
             return False
         return True
+
+    # -- FMU state: the whole internal state, not only the registered variables --
+    def _get_fmu_state(self):
+        attrs = {k: v for k, v in self.__dict__.items() if k not in _NOT_STATE}
+        return copy.deepcopy(attrs, {id(self): self})
+
+    def _set_fmu_state(self, state):
+        self.__dict__.update(copy.deepcopy(state, {id(self): self}))
 
 
 class ControllerSlave(ModelSlave):

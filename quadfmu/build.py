@@ -9,6 +9,15 @@ sha256 of all those sources (and the pythonfmu version) is unchanged.
 After pythonfmu writes the FMU, the modelDescription.xml is completed with
 UnitDefinitions and a ``unit`` on every physical variable (pythonfmu 0.7.0
 cannot declare units), from the unit tables of the adapters.
+
+Portability (Linux): pythonfmu's binary does not link libpython, so a host that
+is not a Python process cannot load it.  The build compiles
+``fmus/native/quadfmu_pyboot.c`` with the system C compiler (``$CC`` or ``cc``)
+into ``binaries/linux64/<modelIdentifier>.so`` and keeps pythonfmu's binary
+beside it as ``libpythonfmu-export.so``: the wrapper loads the building
+interpreter's libpython globally, sets PYTHONHOME/PYTHONPATH (where unset) to
+the building interpreter's prefix and site-packages, then forwards every FMI
+call (see the C file).  The win64 binary is pythonfmu's, untouched.
 """
 from __future__ import annotations
 
@@ -19,7 +28,9 @@ import inspect
 import io
 import json
 import os
+import subprocess
 import sys
+import sysconfig
 import zipfile
 from pathlib import Path
 from xml.etree import ElementTree as ET
@@ -29,6 +40,8 @@ FMU_SOURCES = REPO / "fmus"
 BUNDLED_PACKAGES = ("plant", "controllers")
 DEFAULT_OUT = REPO / "build" / "fmus"
 HASH_FILE = ".build-hashes.json"
+NATIVE_SOURCE = FMU_SOURCES / "native" / "quadfmu_pyboot.c"
+CORE_BINARY = "libpythonfmu-export.so"   # pythonfmu's binary, renamed (see the C file)
 
 # unit name -> SI base-unit exponents (FMI 2.0 BaseUnit attributes)
 BASE_UNITS = {
@@ -65,11 +78,27 @@ def _bundled_files() -> list[Path]:
     return files
 
 
+def python_runtime() -> dict[str, str]:
+    """What the Linux wrapper bakes in: the building interpreter's libpython and paths."""
+    libdir = sysconfig.get_config_var("LIBDIR") or ""
+    soname = sysconfig.get_config_var("INSTSONAME") or sysconfig.get_config_var("LDLIBRARY") or ""
+    paths = sysconfig.get_paths()
+    site = [paths["purelib"]] + ([paths["platlib"]] if paths["platlib"] != paths["purelib"] else [])
+    return {
+        "libpython": str(Path(libdir) / soname),
+        "soname": soname,
+        "pythonhome": sys.base_prefix,
+        "pythonpath": os.pathsep.join(site),
+        "version": f"{sys.version_info.major}.{sys.version_info.minor}",
+    }
+
+
 def source_hash(script: Path) -> str:
     import pythonfmu
 
     h = hashlib.sha256(f"pythonfmu {pythonfmu.__version__}\n".encode())
-    for f in [script] + _bundled_files():
+    h.update(json.dumps(python_runtime(), sort_keys=True).encode())
+    for f in [script, NATIVE_SOURCE] + _bundled_files():
         h.update(str(f.relative_to(REPO)).encode())
         h.update(f.read_bytes())
     return h.hexdigest()
@@ -117,6 +146,59 @@ def _add_units(fmu: Path, units: dict[str, str]) -> None:
     tmp.replace(fmu)
 
 
+def _c_string(text: str) -> str:
+    """A C string literal (json escaping is valid C for these paths)."""
+    return json.dumps(text)
+
+
+def compile_wrapper(out_dir: Path) -> Path:
+    """Compile fmus/native/quadfmu_pyboot.c for this interpreter (cached by content)."""
+    import fmpy
+
+    rt = python_runtime()
+    if not Path(rt["libpython"]).exists():
+        raise RuntimeError(
+            f"quadfmu build: {rt['libpython']} not found; the FMUs need a Python built with "
+            "--enable-shared (sysconfig Py_ENABLE_SHARED=1) so that non-Python hosts can load them")
+    include = Path(fmpy.__file__).parent / "c-code"
+    cc = os.environ.get("CC", "cc")
+    defines = {"QUADFMU_LIBPYTHON": rt["libpython"], "QUADFMU_LIBPYTHON_SONAME": rt["soname"],
+               "QUADFMU_PYTHONHOME": rt["pythonhome"], "QUADFMU_PYTHONPATH": rt["pythonpath"]}
+    key = hashlib.sha256(NATIVE_SOURCE.read_bytes() + json.dumps([cc, defines]).encode()).hexdigest()[:16]
+    native = out_dir / ".native"
+    target = native / f"quadfmu_pyboot-{key}.so"
+    if target.exists():
+        return target
+    native.mkdir(parents=True, exist_ok=True)
+    tmp = target.with_suffix(f".{os.getpid()}.tmp")
+    cmd = [cc, "-shared", "-fPIC", "-O2", "-fvisibility=hidden", "-Wall", f"-I{include}",
+           *[f"-D{k}={_c_string(v)}" for k, v in defines.items()],
+           str(NATIVE_SOURCE), "-o", str(tmp), "-ldl", "-lpthread"]
+    try:
+        subprocess.run(cmd, check=True, capture_output=True, text=True)
+    except FileNotFoundError as err:
+        raise RuntimeError(f"quadfmu build needs a C compiler ({cc!r}): {err}") from err
+    except subprocess.CalledProcessError as err:
+        raise RuntimeError(f"compiling {NATIVE_SOURCE.name} failed:\n{err.stderr}") from err
+    tmp.replace(target)
+    return target
+
+
+def _install_wrapper(fmu: Path, wrapper: Path) -> None:
+    """binaries/linux64/<id>.so -> libpythonfmu-export.so; the wrapper takes its name."""
+    with zipfile.ZipFile(fmu) as z:
+        members = {n: z.read(n) for n in z.namelist()}
+    mid = ET.fromstring(members["modelDescription.xml"]).find("CoSimulation").get("modelIdentifier")
+    name = f"binaries/linux64/{mid}.so"
+    members[f"binaries/linux64/{CORE_BINARY}"] = members.pop(name)
+    members[name] = wrapper.read_bytes()
+    tmp = fmu.with_suffix(".tmp")
+    with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
+        for n, data in members.items():
+            z.writestr(n, data)
+    tmp.replace(fmu)
+
+
 def build_all(out_dir: Path = DEFAULT_OUT, force: bool = False, verbose: bool = True) -> list[Path]:
     """Build every FMU whose sources changed; returns the FMU paths."""
     from pythonfmu.builder import FmuBuilder
@@ -126,6 +208,7 @@ def build_all(out_dir: Path = DEFAULT_OUT, force: bool = False, verbose: bool = 
     hash_path = out_dir / HASH_FILE
     hashes = json.loads(hash_path.read_text()) if hash_path.exists() else {}
     built = []
+    wrapper = None
     for script in fmu_scripts():
         cls = _model_class(script)
         fmu = out_dir / f"{cls.__name__}.fmu"
@@ -135,6 +218,8 @@ def build_all(out_dir: Path = DEFAULT_OUT, force: bool = False, verbose: bool = 
                 print(f"up to date  {fmu.relative_to(REPO) if fmu.is_relative_to(REPO) else fmu}")
             built.append(fmu)
             continue
+        if wrapper is None:
+            wrapper = compile_wrapper(out_dir)
         os.environ["QUADFMU_SOURCE_HASH"] = digest
         try:
             with contextlib.redirect_stdout(io.StringIO()):
@@ -142,9 +227,11 @@ def build_all(out_dir: Path = DEFAULT_OUT, force: bool = False, verbose: bool = 
                     script, dest=out_dir,
                     project_files=[FMU_SOURCES / "quadfmu_slave.py"] + [REPO / p for p in BUNDLED_PACKAGES],
                     canHandleVariableCommunicationStepSize=True,
+                    canGetAndSetFMUstate=True,
                 )
             probe = cls(instance_name="probe", resources=str(FMU_SOURCES))
             _add_units(Path(path), probe.units)
+            _install_wrapper(Path(path), wrapper)
         finally:
             os.environ.pop("QUADFMU_SOURCE_HASH", None)
         hashes[script.name] = digest
