@@ -49,9 +49,12 @@ def tracking(run: dict):
     return t, r, ref
 
 
-def flight_metrics(run: dict, drop_time: float | None = None, t_from: float = 0.0) -> dict[str, float]:
+def flight_metrics(run: dict, drop_time: float | None = None, t_from: float = 0.0,
+                   hold_end: float | None = None) -> dict[str, float]:
     """Path-following error (%), RMS and max error (m), chattering (N/s),
-    peak control variation (N), and the payload-drop recovery time (s)."""
+    peak control variation (N), and the payload-drop recovery time (s): the
+    time after ``drop_time`` until the altitude error stays within 5 cm up to
+    ``hold_end`` (the end of the hold at constant altitude; default: the run's end)."""
     out: dict[str, float] = {}
     tr = tracking(run)
     if tr is not None and len(tr[0]) > 2:
@@ -62,7 +65,8 @@ def flight_metrics(run: dict, drop_time: float | None = None, t_from: float = 0.
         out["rms_error_m"] = metrics.rms_error(t, r, ref)
         out["max_error_m"] = metrics.max_error(r, ref)
         if drop_time is not None and drop_time >= 0:
-            out["recovery_time_s"] = metrics.recovery_time(t, r[:, 2] - ref[:, 2], drop_time, tol=0.05)
+            w = t < hold_end if hold_end is not None else np.ones(len(t), bool)
+            out["recovery_time_s"] = metrics.recovery_time(t[w], r[w, 2] - ref[w, 2], drop_time, tol=0.05)
     c = roles(run)["ctrl"]
     if c:
         C = run[c]

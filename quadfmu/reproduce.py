@@ -68,7 +68,7 @@ class Runner:
                                out_dir=self.out / "runs" / f"{tag}-seed{k + 1}", backend=self.backend)
             data = res.load()
             meta = res.info.get("scenario", {}).get("meta", {}) if isinstance(res.info, dict) else {}
-            m = flight_metrics(data, drop_time=meta.get("drop_time"))
+            m = flight_metrics(data, drop_time=meta.get("drop_time"), hold_end=meta.get("hold_end"))
             runs.append({"status": res.status, "t_end": res.t_end, "message": res.message,
                          "wall_time": res.wall_time, "metrics": m, "dir": str(res.out_dir), "data": data})
             self.done += 1
@@ -175,11 +175,15 @@ def reproduce(out: Path, seeds: int = 1, only: str | None = None, backend: str =
                        "reproduced" if _all_completed(a) else "not reproduced", f"sign SMC: {_status(a)}"))
 
     if "smc_efficiency" in chosen:
-        rows, lowest = [], None
+        rows = []
+        base = R.results.get("spiral_smc_sign")
+        lowest = 0.75 if base and _all_completed(base) else None
+        if base:
+            rows.append(f"| 0.75 (experiment 1) | {_status(base)} | {_stat(base, 'rms_error_m', 3)} |")
         for eff in EFFICIENCIES:
             runs = R.run("spiral_smc_sign", {"faults.fault1_efficiency": eff}, tag=f"smc_eff_{eff}")
             rows.append(f"| {eff:.2f} | {_status(runs)} | {_stat(runs, 'rms_error_m', 3)} |")
-            if _all_completed(runs):
+            if _all_completed(runs) and (lowest is None or eff < lowest):
                 lowest = eff
         md += ["## 2. SMC with lower propeller efficiency", "",
                "The paper: \"this control law fails for lower values of the motor's efficiency\".", "",
@@ -189,7 +193,7 @@ def reproduce(out: Path, seeds: int = 1, only: str | None = None, backend: str =
         failed_lower = any(not _all_completed(R.results[f"smc_eff_{e}"]) for e in EFFICIENCIES)
         claims.append(("SMC fails for lower efficiencies",
                        "reproduced" if failed_lower else "not reproduced",
-                       f"lowest completing efficiency {fmt(lowest)} (tried {', '.join(map(str, EFFICIENCIES))})"))
+                       f"lowest completing efficiency {fmt(lowest)} (tried 0.75 and {', '.join(map(str, EFFICIENCIES))})"))
 
     if "smc_roll_fault" in chosen:
         r = R.run("spiral_smc_rollfault")
@@ -265,7 +269,7 @@ def reproduce(out: Path, seeds: int = 1, only: str | None = None, backend: str =
         rec = _mean(R.results["flight_test_asmc"], "recovery_time_s")
         claims.append(("ASMC returns to the reference altitude about 8 s after the drop",
                        "reproduced" if not math.isnan(rec) and 4.0 <= rec <= 12.0 else "not reproduced",
-                       f"recovery {fmt(rec, 1)} s (nan: not within 5 cm before the descent at 25 s)"))
+                       f"recovery {fmt(rec, 1)} s (n/a: not within 5 cm before the descent at 25 s)"))
 
     sys.stderr.write("\n")
     md[5:5] = ["## The paper's claims", "", "| claim | result | measured |", "|---|---|---|",

@@ -101,7 +101,7 @@ def flight_test(key: str, seed: int = 1) -> dict:
                        "+ 0..10 ms link, attitude 150 Hz; take off to 2 m, descend to 1 m, 1.5 m circle "
                        "at 1 m/s; one motor at 50 % from 58 s)",
         "stop": 80.0, "seed": seed,
-        "meta": {"controller": LABEL[key], "experiment": "flight_test", "drop_time": 17.0,
+        "meta": {"controller": LABEL[key], "experiment": "flight_test", "drop_time": 17.0, "hold_end": 25.0,
                  "fault_time": 58.0, "efficiency": 0.5},
         "instances": {
             "traj": {"fmu": "../build/fmus/Trajectory.fmu", "rate": 200, "parameters": {"trajectory": 3}},
