@@ -24,7 +24,9 @@ def run_closed_loop(controller, reference, duration, dt=0.005, plant_params=None
     Returns dict with t (n,), plant (n, 17), ctrl (n, 10), ref (n, 12).
     Stops early (keeping what was computed) if the plant raises.
     """
-    plant = Quadrotor(plant_params)
+    # no ground plane unless asked: the controller tests measure tracking from take-off at the
+    # origin, and their bounds were measured without a ground (the vehicle may sag below Z = 0)
+    plant = Quadrotor({"ground_contact": 0.0, **(plant_params or {})})
     n = int(round(duration / dt))
     ts, ys, us, rs = [], [], [], []
     for k in range(n):
