@@ -4,7 +4,8 @@ Every script ``fmus/*_fmu.py`` is one FMU (named after its model class, e.g.
 ``QuadrotorPlant.fmu``).  Each FMU bundles the script, ``fmus/quadfmu_slave.py``
 and the model packages ``plant/`` and ``controllers/`` in its resources, so it
 needs only Python and numpy/scipy at run time.  A build is skipped when the
-sha256 of all those sources (and the pythonfmu version) is unchanged.
+sha256 of all those sources (and the pythonfmu version, this file, the
+wrapper's C source and the interpreter it is built for) is unchanged.
 
 After pythonfmu writes the FMU, the modelDescription.xml is completed with
 UnitDefinitions and a ``unit`` on every physical variable (pythonfmu 0.7.0
@@ -98,6 +99,7 @@ def source_hash(script: Path) -> str:
 
     h = hashlib.sha256(f"pythonfmu {pythonfmu.__version__}\n".encode())
     h.update(json.dumps(python_runtime(), sort_keys=True).encode())
+    h.update(Path(__file__).read_bytes())  # this file post-processes every FMU
     for f in [script, NATIVE_SOURCE] + _bundled_files():
         h.update(str(f.relative_to(REPO)).encode())
         h.update(f.read_bytes())
@@ -185,13 +187,19 @@ def compile_wrapper(out_dir: Path) -> Path:
 
 
 def _install_wrapper(fmu: Path, wrapper: Path) -> None:
-    """binaries/linux64/<id>.so -> libpythonfmu-export.so; the wrapper takes its name."""
+    """binaries/linux64/<id>.so -> libpythonfmu-export.so; the wrapper takes its name.
+    generationTool names both tools (the binary is no longer pythonfmu's alone)."""
     with zipfile.ZipFile(fmu) as z:
         members = {n: z.read(n) for n in z.namelist()}
     mid = ET.fromstring(members["modelDescription.xml"]).find("CoSimulation").get("modelIdentifier")
     name = f"binaries/linux64/{mid}.so"
     members[f"binaries/linux64/{CORE_BINARY}"] = members.pop(name)
     members[name] = wrapper.read_bytes()
+    root = ET.fromstring(members["modelDescription.xml"])
+    from importlib.metadata import version
+
+    root.set("generationTool", f"quadfmu build {version('quadfmu')} ({root.get('generationTool')})")
+    members["modelDescription.xml"] = ET.tostring(root, encoding="UTF-8", xml_declaration=True)
     tmp = fmu.with_suffix(".tmp")
     with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
         for n, data in members.items():
