@@ -118,6 +118,15 @@ def _model_class(script: Path):
     return max(classes, key=lambda c: len(inspect.getmro(c)))
 
 
+def _write_members(fmu: Path, members: dict[str, bytes]) -> None:
+    """Rewrite the FMU archive with these members (name -> bytes), atomically."""
+    tmp = fmu.with_suffix(".tmp")
+    with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
+        for n, data in members.items():
+            z.writestr(n, data)
+    tmp.replace(fmu)
+
+
 def _add_units(fmu: Path, units: dict[str, str]) -> None:
     """Rewrite modelDescription.xml with UnitDefinitions and unit attributes."""
     with zipfile.ZipFile(fmu) as z:
@@ -141,11 +150,7 @@ def _add_units(fmu: Path, units: dict[str, str]) -> None:
             real.set("unit", u)
     ET.indent(root)
     members["modelDescription.xml"] = ET.tostring(root, encoding="UTF-8", xml_declaration=True)
-    tmp = fmu.with_suffix(".tmp")
-    with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
-        for n, data in members.items():
-            z.writestr(n, data)
-    tmp.replace(fmu)
+    _write_members(fmu, members)
 
 
 def _c_string(text: str) -> str:
@@ -200,11 +205,7 @@ def _install_wrapper(fmu: Path, wrapper: Path) -> None:
 
     root.set("generationTool", f"quadfmu build {version('quadfmu')} ({root.get('generationTool')})")
     members["modelDescription.xml"] = ET.tostring(root, encoding="UTF-8", xml_declaration=True)
-    tmp = fmu.with_suffix(".tmp")
-    with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
-        for n, data in members.items():
-            z.writestr(n, data)
-    tmp.replace(fmu)
+    _write_members(fmu, members)
 
 
 def build_all(out_dir: Path = DEFAULT_OUT, force: bool = False, verbose: bool = True) -> list[Path]:

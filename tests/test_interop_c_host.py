@@ -78,7 +78,7 @@ def test_plain_pythonfmu_binary_fails_in_c_host(fmu_dir, c_host, tmp_path):
     in a non-Python host; the wrapper is what makes it work."""
     from fmpy import extract
 
-    fmu = fmu_path(fmu_dir, SCRIPTS[0])
+    fmu = fmu_path(fmu_dir, "quadrotor_plant_fmu")  # needs numpy
     d = Path(extract(str(fmu), unzipdir=str(tmp_path / "plain")))
     lib = d / "binaries" / "linux64" / "libpythonfmu-export.so"
     wrapper = [p for p in lib.parent.glob("*.so") if p != lib][0]
@@ -89,3 +89,14 @@ def test_plain_pythonfmu_binary_fails_in_c_host(fmu_dir, c_host, tmp_path):
                          timeout=60)
     assert not res.stdout
     assert res.returncode == 2 and "undefined symbol: _Py_NoneStruct" in res.stderr, res.stderr
+
+
+def test_environment_of_the_host_wins(fmu_dir, c_host, tmp_path):
+    """PYTHONPATH set by the host is kept (README: override for another machine):
+    pointing it elsewhere hides numpy, and instantiation fails cleanly."""
+    fmu = fmu_path(fmu_dir, "quadrotor_plant_fmu")  # needs numpy
+    spec = tmp_path / "spec.txt"
+    write_spec(fmu, spec)
+    res = subprocess.run([str(c_host), str(_target(fmu, tmp_path)), str(spec)],
+                         env={"PYTHONPATH": str(tmp_path)}, capture_output=True, text=True, timeout=60)
+    assert res.returncode == 2 and "No module named" in res.stderr, res.stderr

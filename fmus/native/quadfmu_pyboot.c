@@ -6,12 +6,13 @@
  * that is not a Python process fails to load it (undefined symbol
  * _Py_NoneStruct), and the interpreter it starts would not find numpy.
  *
- * On the first fmi2Instantiate, unless the process already has a Python
- * interpreter (Py_IsInitialized is visible globally, e.g. fmpy), the wrapper
- *   1. sets PYTHONHOME and PYTHONPATH to the values baked in at build time,
- *      only where the environment does not set them already;
- *   2. loads libpython with RTLD_GLOBAL (so that extension modules such as
- *      numpy's, which do not link libpython, resolve its symbols);
+ * On the first fmi2Instantiate the wrapper
+ *   1. unless an interpreter is running (a Python host such as fmpy), sets
+ *      PYTHONHOME and PYTHONPATH to the values baked in at build time, only
+ *      where the environment does not set them already;
+ *   2. unless libpython is visible globally already (Py_IsInitialized found
+ *      by dlsym(RTLD_DEFAULT)), loads it with RTLD_GLOBAL, so that extension
+ *      modules such as numpy's, which do not link libpython, resolve its symbols;
  * then loads libpythonfmu-export.so from its own folder and forwards every
  * FMI call to it.
  *
@@ -82,10 +83,14 @@ static void boot(void)
     char path[4096];
     void *h;
 
-    if (dlsym(RTLD_DEFAULT, "Py_IsInitialized") == NULL) {
-        /* not a Python process: prepare and load the build's interpreter */
+    int (*is_initialized)(void) = (int (*)(void))dlsym(RTLD_DEFAULT, "Py_IsInitialized");
+    if (is_initialized == NULL || !is_initialized()) {
+        /* no running interpreter: pythonfmu will start one, with the build's paths */
         setenv("PYTHONHOME", QUADFMU_PYTHONHOME, 0);
         setenv("PYTHONPATH", QUADFMU_PYTHONPATH, 0);
+    }
+    if (is_initialized == NULL) {
+        /* libpython not loaded globally (not a Python process): load the build's */
         h = dlopen(QUADFMU_LIBPYTHON, RTLD_NOW | RTLD_GLOBAL);
         if (h == NULL)
             h = dlopen(QUADFMU_LIBPYTHON_SONAME, RTLD_NOW | RTLD_GLOBAL);
