@@ -120,6 +120,18 @@ def _overlay_error(runner: Runner, tags: list[str], labels: list[str], path: Pat
     plt.close(fig)
 
 
+# which experiments each claim of the paper is judged on (the fast-run test uses this)
+CLAIM_SOURCES = {
+    "SMC chatters; a boundary layer removes it": ("smc_spiral",),
+    "SMC survives one propeller at 75 %": ("smc_spiral",),
+    "SMC fails for lower efficiencies": ("smc_spiral", "smc_efficiency"),
+    "SMC crashes under the roll fault": ("smc_roll_fault",),
+    "MRAC and ASMC survive the roll fault and 50 %": ("mrac_faults", "asmc_faults"),
+    "MRAC's inputs vary more than ASMC's": ("mrac_faults", "asmc_faults"),
+    "ASMC has the smallest path-following error of SMC, MRAC, ASMC": ("table1",),
+    "ASMC returns to the reference altitude about 8 s after the drop": ("flight_test",),
+}
+
 EXPERIMENTS = ("smc_spiral", "smc_efficiency", "smc_roll_fault", "mrac_faults", "asmc_faults", "table1",
                "flight_test")
 
@@ -132,14 +144,15 @@ def reproduce(out: Path, seeds: int = 1, only: str | None = None, backend: str =
     if not (DEFAULT_OUT / "QuadrotorPlant.fmu").exists():
         print(f"FMUs missing in {DEFAULT_OUT}: run `quadfmu build` first", file=sys.stderr)
         return 2
-    chosen = [e for e in EXPERIMENTS if not only or only in e]
+    wanted = [w.strip() for w in only.split(",")] if only else []
+    chosen = [e for e in EXPERIMENTS if not wanted or any(w in e for w in wanted)]
     if not chosen:
         print(f"--only {only!r} matches no experiment; names: {', '.join(EXPERIMENTS)}", file=sys.stderr)
         return 2
     out.mkdir(parents=True, exist_ok=True)
     fig = out / "figures"
     fig.mkdir(exist_ok=True)
-    sizes = {"smc_spiral": 2, "smc_efficiency": len(EFFICIENCIES), "smc_roll_fault": 1, "mrac_faults": 1,
+    sizes = {"smc_spiral": 4, "smc_efficiency": len(EFFICIENCIES), "smc_roll_fault": 2, "mrac_faults": 1,
              "asmc_faults": 1, "table1": 5, "flight_test": 4}
     R = Runner(out, seeds, backend, sum(sizes[e] for e in chosen), stop)
     md = ["# quadfmu reproduction of the paper's experiments", "",
@@ -155,6 +168,9 @@ def reproduce(out: Path, seeds: int = 1, only: str | None = None, backend: str =
 
     if "smc_spiral" in chosen:
         a, b = R.run("spiral_smc_sign"), R.run("spiral_smc")
+        quiet = {f"sensor.noise_{g}": 0.0 for g in ("position", "velocity", "attitude", "rates", "rotors")}
+        a0 = R.run("spiral_smc_sign", quiet, tag="spiral_smc_sign_noise_free")
+        b0 = R.run("spiral_smc", quiet, tag="spiral_smc_noise_free")
         plot_run(a[0]["data"], fig, "SMC (sign): spiral, 75 % from 17 s", prefix="fig3-5_smc_sign_")
         plot_run(b[0]["data"], fig, "SMC (boundary layer)", prefix="fig3-5_smc_bl_")
         md += ["## 1. SMC on the spiral (Figures 3-5)", "",
@@ -164,13 +180,22 @@ def reproduce(out: Path, seeds: int = 1, only: str | None = None, backend: str =
                f"| SMC sign | {_status(a)} | {_stat(a, 'path_error_pct')} | {_stat(a, 'rms_error_m', 3)} | "
                f"{_stat(a, 'chattering_N_per_s', 1)} |",
                f"| SMC boundary layer | {_status(b)} | {_stat(b, 'path_error_pct')} | "
-               f"{_stat(b, 'rms_error_m', 3)} | {_stat(b, 'chattering_N_per_s', 1)} |", "",
+               f"{_stat(b, 'rms_error_m', 3)} | {_stat(b, 'chattering_N_per_s', 1)} |",
+               f"| SMC sign, noise-free feedback | {_status(a0)} | {_stat(a0, 'path_error_pct')} | "
+               f"{_stat(a0, 'rms_error_m', 3)} | {_stat(a0, 'chattering_N_per_s', 1)} |",
+               f"| SMC boundary layer, noise-free feedback | {_status(b0)} | {_stat(b0, 'path_error_pct')} | "
+               f"{_stat(b0, 'rms_error_m', 3)} | {_stat(b0, 'chattering_N_per_s', 2)} |", "",
+               "With noise-free feedback the sign law still switches at the sampling rate while the "
+               "boundary layer is smooth; with the paper's noise both pass the noise through their "
+               "high-gain loops.", "",
                "![](figures/fig3-5_smc_sign_trajectory3d.png) ![](figures/fig3-5_smc_sign_roll.png) "
                "![](figures/fig3-5_smc_sign_inputs.png) ![](figures/fig3-5_smc_bl_inputs.png)", ""]
         cs, cb = _mean(a, "chattering_N_per_s"), _mean(b, "chattering_N_per_s")
         claims.append(("SMC chatters; a boundary layer removes it",
                        "reproduced" if cs > 10 * cb else "not reproduced",
-                       f"chattering {fmt(cs, 1)} N/s (sign) vs {fmt(cb, 2)} N/s (boundary layer)"))
+                       f"with noise: {fmt(cs, 1)} N/s (sign) vs {fmt(cb, 2)} N/s (boundary layer); "
+                       f"noise-free: {fmt(_mean(a0, 'chattering_N_per_s'), 1)} vs "
+                       f"{fmt(_mean(b0, 'chattering_N_per_s'), 2)} N/s"))
         claims.append(("SMC survives one propeller at 75 %",
                        "reproduced" if _all_completed(a) else "not reproduced", f"sign SMC: {_status(a)}"))
 
@@ -196,14 +221,18 @@ def reproduce(out: Path, seeds: int = 1, only: str | None = None, backend: str =
                        f"lowest completing efficiency {fmt(lowest)} (tried 0.75 and {', '.join(map(str, EFFICIENCIES))})"))
 
     if "smc_roll_fault" in chosen:
-        r = R.run("spiral_smc_rollfault")
-        plot_run(r[0]["data"], fig, "SMC, roll fed back = 0 on [5, 9.8] s", prefix="smc_roll_fault_")
+        r = R.run("spiral_smc_sign_rollfault")
+        rb = R.run("spiral_smc_rollfault")
+        plot_run(r[0]["data"], fig, "SMC (sign), roll fed back = 0 on [5, 9.8] s", prefix="smc_roll_fault_")
         md += ["## 3. SMC with the roll fed back forced to zero on [5, 9.8] s", "",
-               f"Status: {_status(r)}; RMS {_stat(r, 'rms_error_m', 3)} m, max {_stat(r, 'max_error_m', 3)} m.",
+               f"Sign SMC: {_status(r)}; RMS {_stat(r, 'rms_error_m', 3)} m, max {_stat(r, 'max_error_m', 3)} m. "
+               f"Boundary-layer SMC: {_status(rb)}; RMS {_stat(rb, 'rms_error_m', 3)} m, max "
+               f"{_stat(rb, 'max_error_m', 3)} m.",
                "", "![](figures/smc_roll_fault_trajectory3d.png) ![](figures/smc_roll_fault_roll.png)", ""]
         crashed = any(x["status"] == "crashed" for x in r)
         claims.append(("SMC crashes under the roll fault", "reproduced" if crashed else "not reproduced",
-                       f"boundary-layer SMC: {_status(r)}, max error {_stat(r, 'max_error_m', 2)} m"))
+                       f"sign SMC: {_status(r)}, max error {_stat(r, 'max_error_m', 2)} m; boundary layer: "
+                       f"{_status(rb)}"))
 
     for key, label, figs in (("mrac", "MRAC", "Figures 6-8"), ("asmc", "ASMC", "Figures 9-10")):
         if f"{key}_faults" not in chosen:

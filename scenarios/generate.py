@@ -172,10 +172,10 @@ def all_scenarios() -> dict[str, dict]:
     out["spiral_smc"] = spiral("smc", "spiral_smc",
                                "Figures 3-5 with the boundary-layer SMC: spiral, noise, rotor 1 at 75 % from 17 s",
                                fault_time=17.0)
-    out["spiral_smc_rollfault"] = spiral("smc", "spiral_smc_rollfault",
-                                         "SMC with the roll fed back to the inner loop forced to 0 on [5, 9.8] s "
-                                         "(the paper: it crashed); no propeller fault",
-                                         eff=1.0, roll_fault=True)
+    for key, stem in (("smc_sign", "spiral_smc_sign_rollfault"), ("smc", "spiral_smc_rollfault")):
+        out[stem] = spiral(key, stem, f"{LABEL[key]} with the roll fed back to the inner loop forced to 0 on "
+                                      "[5, 9.8] s (the paper: it crashed); no propeller fault",
+                           eff=1.0, roll_fault=True)
     for key in ("mrac", "asmc", "smc", "pid"):
         out[f"spiral_{key}_faults"] = spiral(
             key, f"spiral_{key}_faults",

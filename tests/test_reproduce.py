@@ -23,3 +23,21 @@ def test_fast_reproduction_reports_numbers_recomputed_from_its_runs(fmu_dir, tmp
 def test_unknown_experiment_is_refused(fmu_dir, tmp_path, capsys):
     assert reproduce(tmp_path, only="no_such_thing") == 2
     assert "matches no experiment" in capsys.readouterr().err
+
+
+def test_claims_marked_reproduced_in_the_shipped_report_hold_in_a_fast_run(fmu_dir, tmp_path):
+    """Every claim the shipped report (docs/reproduction) marks reproduced is reproduced again by
+    a fast run (missions cut at 25 s: after the 17 s and 20 s propeller faults and the roll fault)."""
+    from pathlib import Path
+
+    from quadfmu.reproduce import CLAIM_SOURCES
+
+    shipped = json.loads((Path(__file__).resolve().parent.parent / "docs" / "reproduction" /
+                          "results.json").read_text())["claims"]
+    held = {c for c, verdict, _ in shipped if verdict == "reproduced"}
+    assert held and held <= set(CLAIM_SOURCES)
+    experiments = sorted({e for c in held for e in CLAIM_SOURCES[c]})
+    assert reproduce(tmp_path, only=",".join(experiments), stop=25.0) == 0
+    fast = {c: verdict for c, verdict, _ in json.loads((tmp_path / "results.json").read_text())["claims"]}
+    for claim in held:
+        assert fast.get(claim) == "reproduced", (claim, fast.get(claim))
