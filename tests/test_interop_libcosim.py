@@ -1,0 +1,65 @@
+"""Every FMU runs in libcosim (the Open Simulation Platform's master, through
+libcosimpy, in a subprocess) and gives fmpy's outputs for the same constant
+inputs, to 1e-12 (measured: all but the plant bit-identically; the plant differs
+in the last bit from step 2 on, cause not investigated yet)."""
+from __future__ import annotations
+
+import json
+import math
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from interop_support import DT, NSTEPS, SCRIPTS, fmu_path, input_rows, variables
+
+RUNNER = Path(__file__).parent / "libcosim_run.py"
+
+
+def _fmpy_constant_inputs(path, initial, out_vr):
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+
+    md = read_model_description(str(path))
+    d = extract(str(path))
+    fmu = FMU2Slave(guid=md.guid, unzipDirectory=d, modelIdentifier=md.coSimulation.modelIdentifier,
+                    instanceName="inst")
+    try:
+        fmu.instantiate()
+        fmu.setupExperiment(startTime=0.0)
+        fmu.enterInitializationMode()
+        fmu.setReal(list(initial), list(initial.values()))
+        fmu.exitInitializationMode()
+        rows = []
+        for k in range(NSTEPS):
+            fmu.doStep(currentCommunicationPoint=k * DT, communicationStepSize=DT)
+            rows.append(fmu.getReal(out_vr))
+        fmu.terminate()
+    finally:
+        fmu.freeInstance()
+        shutil.rmtree(d, ignore_errors=True)
+    return rows
+
+
+@pytest.mark.parametrize("script", SCRIPTS)
+def test_libcosim_matches_fmpy(fmu_dir, script):
+    from fmpy import read_model_description
+
+    path = fmu_path(fmu_dir, script)
+    md = read_model_description(str(path))
+    params, inputs, outputs = variables(md)
+    initial = {v.valueReference: float(v.start) for v in params}
+    initial.update(zip((v.valueReference for v in inputs), input_rows(md, inputs, 1)[0]))
+    out_vr = [v.valueReference for v in outputs]
+    spec = {"dt": DT, "nsteps": NSTEPS, "initial": initial, "outputs": out_vr}
+    res = subprocess.run([sys.executable, str(RUNNER), str(path)], input=json.dumps(spec),
+                         capture_output=True, text=True, timeout=60)
+    assert res.returncode == 0, f"{path.name}: libcosim run failed:\n{res.stderr[-3000:]}"
+    cosim = json.loads(res.stdout.strip().splitlines()[-1])
+    ref = _fmpy_constant_inputs(path, initial, out_vr)
+    assert len(cosim) == len(ref) and "step failed" not in cosim, cosim[-1]
+    for k, (a, b) in enumerate(zip(cosim, ref)):
+        for name, x, y in zip((v.name for v in outputs), a, b):
+            assert math.isclose(x, y, rel_tol=1e-12, abs_tol=1e-12), f"{path.name} step {k} {name}: {x} != {y}"
