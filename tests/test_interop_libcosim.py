@@ -1,7 +1,11 @@
 """Every FMU runs in libcosim (the Open Simulation Platform's master, through
-libcosimpy, in a subprocess) and gives fmpy's outputs for the same constant
-inputs, to 1e-12 (measured: all but the plant bit-identically; the plant differs
-in the last bit from step 2 on, cause not investigated yet)."""
+libcosimpy, in a subprocess) and gives fmpy's outputs bit-identically for the
+same constant inputs and the same times.  libcosim counts time in integer
+nanoseconds; measured: its calls are reproduced bit for bit by
+doStep(t_k, t_{k+1} - t_k) with t_k = k * 10**7 / 1e9, a step size that can
+differ from 0.01 in the last bit, which shows in the plant's outputs; with
+k * 0.01 and 0.01 the plant differed in the last bit from step 2 on.
+"""
 from __future__ import annotations
 
 import json
@@ -33,8 +37,10 @@ def _fmpy_constant_inputs(path, initial, out_vr):
         fmu.setReal(list(initial), list(initial.values()))
         fmu.exitInitializationMode()
         rows = []
+        ns = round(DT * 1e9)
         for k in range(NSTEPS):
-            fmu.doStep(currentCommunicationPoint=k * DT, communicationStepSize=DT)
+            t = k * ns / 1e9  # libcosim's times (see the module docstring)
+            fmu.doStep(currentCommunicationPoint=t, communicationStepSize=(k + 1) * ns / 1e9 - t)
             rows.append(fmu.getReal(out_vr))
         fmu.terminate()
     finally:
@@ -62,4 +68,4 @@ def test_libcosim_matches_fmpy(fmu_dir, script):
     assert len(cosim) == len(ref) and "step failed" not in cosim, cosim[-1]
     for k, (a, b) in enumerate(zip(cosim, ref)):
         for name, x, y in zip((v.name for v in outputs), a, b):
-            assert math.isclose(x, y, rel_tol=1e-12, abs_tol=1e-12), f"{path.name} step {k} {name}: {x} != {y}"
+            assert x == y or (math.isnan(x) and math.isnan(y)), f"{path.name} step {k} {name}: {x!r} != {y!r}"
