@@ -9,6 +9,7 @@ plant rests on the ground with zero thrust).
 """
 from __future__ import annotations
 
+import contextlib
 import math
 import shutil
 from pathlib import Path
@@ -46,49 +47,60 @@ def input_rows(md, inputs, nsteps: int = NSTEPS) -> list[list[float]]:
     return rows
 
 
+@contextlib.contextmanager
+def fmpy_instance(path: Path, md, instance_name: str = "inst"):
+    """An extracted FMU as fmpy's FMU2Slave (not yet instantiated); freed and removed after."""
+    from fmpy import extract
+    from fmpy.fmi2 import FMU2Slave
+
+    d = extract(str(path))
+    fmu = FMU2Slave(guid=md.guid, unzipDirectory=d, modelIdentifier=md.coSimulation.modelIdentifier,
+                    instanceName=instance_name)
+    try:
+        yield fmu
+    finally:
+        with contextlib.suppress(Exception):  # never instantiated, or already failed
+            fmu.freeInstance()
+        shutil.rmtree(d, ignore_errors=True)
+
+
 def run_fmpy(path: Path, nsteps: int = NSTEPS, dt: float = DT) -> list[str]:
     """The C host's protocol, driven through fmpy (same calls, same values, same text)."""
-    from fmpy import extract, read_model_description
+    from fmpy import read_model_description
     from fmpy.fmi1 import FMICallException
-    from fmpy.fmi2 import FMU2Slave
 
     md = read_model_description(str(path))
     params, inputs, outputs = variables(md)
-    d = extract(str(path))
-    fmu = FMU2Slave(guid=md.guid, unzipDirectory=d, modelIdentifier=md.coSimulation.modelIdentifier,
-                    instanceName="c_host")
     lines: list[str] = []
     out_vr = [v.valueReference for v in outputs]
     in_vr = [v.valueReference for v in inputs]
     call = ""
-    try:
-        fmu.instantiate(loggingOn=True)
-        call = "fmi2SetupExperiment"
-        fmu.setupExperiment(startTime=0.0)
-        call = "fmi2EnterInitializationMode"
-        fmu.enterInitializationMode()
-        if params:
-            call = "fmi2SetReal"
-            fmu.setReal([v.valueReference for v in params], [float(v.start) for v in params])
-        call = "fmi2ExitInitializationMode"
-        fmu.exitInitializationMode()
-        call = "fmi2GetReal"
-        lines.append(" ".join(["init"] + [repr(x) for x in fmu.getReal(out_vr)]))
-        for k, row in enumerate(input_rows(md, inputs, nsteps)):
-            if in_vr:
+    with fmpy_instance(path, md, "c_host") as fmu:
+        try:
+            fmu.instantiate(loggingOn=True)
+            call = "fmi2SetupExperiment"
+            fmu.setupExperiment(startTime=0.0)
+            call = "fmi2EnterInitializationMode"
+            fmu.enterInitializationMode()
+            if params:
                 call = "fmi2SetReal"
-                fmu.setReal(in_vr, row)
-            call = "fmi2DoStep"
-            fmu.doStep(currentCommunicationPoint=k * dt, communicationStepSize=dt)
+                fmu.setReal([v.valueReference for v in params], [float(v.start) for v in params])
+            call = "fmi2ExitInitializationMode"
+            fmu.exitInitializationMode()
             call = "fmi2GetReal"
-            lines.append(" ".join(["step", str(k)] + [repr(x) for x in fmu.getReal(out_vr)]))
-        call = "fmi2Terminate"
-        fmu.terminate()
-    except FMICallException as e:
-        lines.append(f"status {call} {e.status}")
-    finally:
-        fmu.freeInstance()
-        shutil.rmtree(d, ignore_errors=True)
+            lines.append(" ".join(["init"] + [repr(x) for x in fmu.getReal(out_vr)]))
+            for k, row in enumerate(input_rows(md, inputs, nsteps)):
+                if in_vr:
+                    call = "fmi2SetReal"
+                    fmu.setReal(in_vr, row)
+                call = "fmi2DoStep"
+                fmu.doStep(currentCommunicationPoint=k * dt, communicationStepSize=dt)
+                call = "fmi2GetReal"
+                lines.append(" ".join(["step", str(k)] + [repr(x) for x in fmu.getReal(out_vr)]))
+            call = "fmi2Terminate"
+            fmu.terminate()
+        except FMICallException as e:
+            lines.append(f"status {call} {e.status}")
     return lines
 
 

@@ -10,27 +10,19 @@ from __future__ import annotations
 
 import json
 import math
-import shutil
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
 
-from interop_support import DT, NSTEPS, SCRIPTS, fmu_path, input_rows, variables
+from interop_support import DT, NSTEPS, SCRIPTS, fmpy_instance, fmu_path, input_rows, variables
 
 RUNNER = Path(__file__).parent / "libcosim_run.py"
 
 
-def _fmpy_constant_inputs(path, initial, out_vr):
-    from fmpy import extract, read_model_description
-    from fmpy.fmi2 import FMU2Slave
-
-    md = read_model_description(str(path))
-    d = extract(str(path))
-    fmu = FMU2Slave(guid=md.guid, unzipDirectory=d, modelIdentifier=md.coSimulation.modelIdentifier,
-                    instanceName="inst")
-    try:
+def _fmpy_constant_inputs(path, md, initial, out_vr):
+    with fmpy_instance(path, md) as fmu:
         fmu.instantiate()
         fmu.setupExperiment(startTime=0.0)
         fmu.enterInitializationMode()
@@ -43,9 +35,6 @@ def _fmpy_constant_inputs(path, initial, out_vr):
             fmu.doStep(currentCommunicationPoint=t, communicationStepSize=(k + 1) * ns / 1e9 - t)
             rows.append(fmu.getReal(out_vr))
         fmu.terminate()
-    finally:
-        fmu.freeInstance()
-        shutil.rmtree(d, ignore_errors=True)
     return rows
 
 
@@ -64,7 +53,7 @@ def test_libcosim_matches_fmpy(fmu_dir, script):
                          capture_output=True, text=True, timeout=60)
     assert res.returncode == 0, f"{path.name}: libcosim run failed:\n{res.stderr[-3000:]}"
     cosim = json.loads(res.stdout.strip().splitlines()[-1])
-    ref = _fmpy_constant_inputs(path, initial, out_vr)
+    ref = _fmpy_constant_inputs(path, md, initial, out_vr)
     assert len(cosim) == len(ref) and "step failed" not in cosim, cosim[-1]
     for k, (a, b) in enumerate(zip(cosim, ref)):
         for name, x, y in zip((v.name for v in outputs), a, b):

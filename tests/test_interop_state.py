@@ -2,17 +2,14 @@
 get the state, step, restore, step again -> identical outputs (twice)."""
 from __future__ import annotations
 
-import shutil
-
 import pytest
 
-from interop_support import DT, SCRIPTS, fmu_path, input_rows, variables
+from interop_support import DT, SCRIPTS, fmpy_instance, fmu_path, input_rows, variables
 
 
 @pytest.mark.parametrize("script", SCRIPTS)
 def test_get_set_fmu_state_restores_everything(fmu_dir, script):
-    from fmpy import extract, read_model_description
-    from fmpy.fmi2 import FMU2Slave
+    from fmpy import read_model_description
 
     path = fmu_path(fmu_dir, script)
     md = read_model_description(str(path))
@@ -21,10 +18,7 @@ def test_get_set_fmu_state_restores_everything(fmu_dir, script):
     in_vr = [v.valueReference for v in inputs]
     out_vr = [v.valueReference for v in outputs]
     rows = input_rows(md, inputs, 30)
-    d = extract(str(path))
-    fmu = FMU2Slave(guid=md.guid, unzipDirectory=d, modelIdentifier=md.coSimulation.modelIdentifier,
-                    instanceName="state")
-    try:
+    with fmpy_instance(path, md, "state") as fmu:
         fmu.instantiate()
         fmu.setupExperiment(startTime=0.0)
         fmu.enterInitializationMode()
@@ -50,10 +44,7 @@ def test_get_set_fmu_state_restores_everything(fmu_dir, script):
         assert first == second == third, f"{path.name}: outputs after restoring the state differ"
         if in_vr:  # (an FMU without inputs may be idle at its defaults, e.g. Faults with no fault)
             assert first[0] != first[-1], f"{path.name}: outputs constant: the test would prove nothing"
-    finally:
         fmu.terminate()
-        fmu.freeInstance()
-        shutil.rmtree(d, ignore_errors=True)
 
 
 def test_pythonfmu_default_state_would_not_be_enough(fmu_dir):
