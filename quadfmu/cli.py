@@ -59,6 +59,13 @@ def _cmd_reproduce(args) -> int:
     return reproduce(Path(args.out), seeds=args.seeds, only=args.only, backend=args.backend)
 
 
+def _cmd_sweep(args) -> int:
+    from quadfmu.sweep import sweep_command
+
+    return sweep_command(args.sweep, out=args.out, scheduler=args.scheduler, workers=args.workers,
+                         keep_runs=args.keep_runs)
+
+
 def _tracking_summary(result) -> str | None:
     """The quadrotor-specific sentence of `quadfmu run`'s summary."""
     from quadfmu.analysis import summary_line
@@ -100,6 +107,15 @@ def build_parser() -> argparse.ArgumentParser:
                         "(smc_spiral, smc_efficiency, smc_roll_fault, mrac_faults, asmc_faults, table1, flight_test)")
     p.add_argument("--backend", default="fmi", choices=("fmi", "python"), help="default fmi")
     p.set_defaults(func=_cmd_reproduce)
+
+    p = sub.add_parser("sweep", help="a parameter sweep on Dask: DIR/results.csv, summary.md, plots")
+    p.add_argument("sweep", help="a sweep file (TOML), e.g. scenarios/sweeps/latency_study.toml")
+    p.add_argument("--scheduler", default=None, help="address of a running Dask scheduler "
+                   "(default: a local cluster of worker processes, started and stopped here)")
+    p.add_argument("--workers", type=int, default=None, help="local worker processes (default: one per core)")
+    p.add_argument("--out", default=None, help="output folder (default out/sweeps/NAME); rerun to resume")
+    p.add_argument("--keep-runs", action="store_true", help="keep every run's directory in DIR/runs/")
+    p.set_defaults(func=_cmd_sweep)
 
     try:  # the orchestrator's generic commands (run, info)
         from orchestrator.cli import add_run_subcommands
