@@ -13,6 +13,7 @@ Not a test: numbers depend on the machine and its load.
 from __future__ import annotations
 
 import argparse
+import os
 import shutil
 import sys
 import tempfile
@@ -34,7 +35,7 @@ def make_sweep(tmp: Path, n: int, stop: float) -> S.Sweep:
     p = tmp / "throughput.toml"
     p.write_text(f'name = "throughput"\nbase = [{bases}]\n[set]\nstop = {stop}\n'
                  f'[axes]\n"connections[mocap->ctrl].delay" = [{delays}]\n')
-    sw = S.load_sweep(p)
+    sw = S.load_sweep(p, fmu_store=tmp / "fmus")
     sw.runs = sw.runs[:n]
     return sw
 
@@ -69,6 +70,7 @@ def main() -> int:
     from quadfmu.build import DEFAULT_OUT, build_all
 
     build_all(DEFAULT_OUT, verbose=False)
+    load0 = os.getloadavg()[0]
     tmp = Path(tempfile.mkdtemp(prefix="quadfmu-sweep-bench-"))
     try:
         sw = make_sweep(tmp, a.runs, a.stop)
@@ -79,7 +81,8 @@ def main() -> int:
             print(f"{w} worker(s): {len(sw.runs)} runs of {a.stop:g} s in {wall:.1f} s "
                   f"({len(sw.runs) / wall:.2f} runs/s; cluster start-up {startup:.1f} s, not counted)")
         sp = res[1] / res[2]
-        print(f"speed-up 2 vs 1 worker: {sp:.2f}x (goal >= 1.7x on 2 cores)")
+        print(f"speed-up 2 vs 1 worker: {sp:.2f}x (goal >= 1.7x on 2 cores); {os.cpu_count()} cores, "
+              f"load average {load0:.1f} before, {os.getloadavg()[0]:.1f} after (other work shares the cores)")
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
     return 0

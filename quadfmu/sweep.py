@@ -21,7 +21,8 @@ every key is a scenario override as accepted by the orchestrator (`--set` keys:
     [random.draw]                           # uniform | loguniform | integers (inclusive) | choice
     "ctrl.mass_hat" = { uniform = [0.8, 1.0] }
 
-The runs are: bases x grid x zip groups x random draws. Every run is resolved with
+The runs are: bases x grid x zip groups x random draws (the same n draws at every grid
+point; with no [axes], n runs per base). Every run is resolved with
 ``orchestrator.load_scenario`` before anything runs; its key is the resolved
 scenario's ``fingerprint()`` (scenario and FMU hashes), which makes a sweep
 resumable: rows already in ``DIR/results.csv`` (completed, stopped or crashed)
@@ -495,6 +496,8 @@ def open_client(scheduler: str | None = None, workers: int | None = None):
     from dask.distributed import Client, LocalCluster
 
     dask.config.set(dask_config())
+    # a lost result is recomputed, a dead worker is a failed row: no log lines on the progress bar
+    logging.getLogger("distributed.client").setLevel(logging.ERROR)
     if scheduler:
         return Client(scheduler), None
     n = workers or os.cpu_count() or 1
@@ -706,6 +709,9 @@ def plot(sw: Sweep, rows: list[dict], out: Path) -> list[Path]:
                     if comp:
                         z[i, j] = sum(comp) / len(comp)
             im = a.imshow(z, origin="lower", aspect="auto", cmap="viridis")
+            for (i, j), v in np.ndenumerate(z):
+                if not np.isnan(v):
+                    a.text(j, i, f"{v:.3f}", ha="center", va="center", fontsize=7, color="w")
             a.set_xticks(range(len(xs)), [_cell(v) for v in xs], fontsize=7, rotation=45)
             a.set_yticks(range(len(ys)), [_cell(v) for v in ys], fontsize=7)
             a.set_xlabel(ax_x, fontsize=8), a.set_ylabel(ax_y, fontsize=8)
@@ -713,6 +719,21 @@ def plot(sw: Sweep, rows: list[dict], out: Path) -> list[Path]:
             fig.colorbar(im, ax=a)
         fig.tight_layout()
         p = out / f"heatmap_{_safe(ax_x)}__{_safe(ax_y)}.png"
+        fig.savefig(p, dpi=90)
+        plt.close(fig)
+        files.append(p)
+    for key in sw.random_keys:  # drawn values: one point per completed run
+        pts = [(_num(r.get(key)), _num(r["rms_error_m"]), r["controller"]) for r in rows
+               if r["status"] == "completed"]
+        if not pts or all(math.isnan(x) for x, _, _ in pts):
+            continue
+        fig, a = plt.subplots(figsize=(7, 3.8))
+        for g in groups:
+            a.plot([x for x, _, c in pts if c == g], [y for _, y, c in pts if c == g], "o", label=g, ms=4)
+        a.set_xlabel(key), a.set_ylabel("RMS error (m)"), a.grid(alpha=0.3), a.legend(fontsize=8)
+        a.set_title(f"{sw.name}: random draws (completed runs)", fontsize=10)
+        fig.tight_layout()
+        p = out / f"random_{_safe(key)}.png"
         fig.savefig(p, dpi=90)
         plt.close(fig)
         files.append(p)
