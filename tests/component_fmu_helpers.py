@@ -29,10 +29,10 @@ FMI2_ERROR = 3
 def init_error(path, params: dict) -> str:
     """Initialise with bad parameters and try one doStep.
 
-    pythonfmu 0.7.0 ignores the return value of exit_initialization_mode
-    (only an exception, i.e. fmi2Fatal, would fail it), so the shared base
-    (fmus/quadfmu_slave.py) reports bad parameters as an fmi2Error log message
-    at exitInitializationMode and fails every doStep.  Asserts exactly that
+    The shared base (fmus/quadfmu_slave.py) logs bad parameters with fmi2Error
+    at exitInitializationMode and fails every doStep; the FMU binary's wrapper
+    (fmus/native/quadfmu_pyboot.c) turns that into an fmi2Error status of
+    exitInitializationMode and of every later doStep.  Asserts exactly that
     and returns the error messages logged at initialisation."""
     path = str(path)
     name = Path(path).stem
@@ -48,15 +48,21 @@ def init_error(path, params: dict) -> str:
         fmu.setupExperiment(startTime=0.0)
         fmu.enterInitializationMode()
         fmu.setReal([vr[n] for n in params], [float(v) for v in params.values()])
-        fmu.exitInitializationMode()
+        try:
+            fmu.exitInitializationMode()
+        except Exception as err:  # noqa: BLE001 - fmpy raises on a non-OK status
+            assert "status 3" in str(err), f"{name}: {err}"
+        else:
+            raise AssertionError(f"{name}: exitInitializationMode returned OK for {params}")
         at_init = [m for status, m in log if status == FMI2_ERROR]
         assert at_init, f"{name}: no error logged at initialisation for {params}"
-        try:
-            fmu.doStep(currentCommunicationPoint=0.0, communicationStepSize=0.01)
-        except Exception:  # noqa: BLE001 - fmpy raises on a non-OK status
-            pass
-        else:
-            raise AssertionError(f"{name}: doStep succeeded after bad parameters {params}")
+        for _ in range(2):  # a host that keeps calling gets errors, not a crash
+            try:
+                fmu.doStep(currentCommunicationPoint=0.0, communicationStepSize=0.01)
+            except Exception as err:  # noqa: BLE001
+                assert "status 3" in str(err), f"{name}: {err}"
+            else:
+                raise AssertionError(f"{name}: doStep succeeded after bad parameters {params}")
     finally:
         fmu.freeInstance()
         shutil.rmtree(d, ignore_errors=True)

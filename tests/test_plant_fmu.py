@@ -58,17 +58,17 @@ def test_low_level_api_is_bit_identical_to_plant(plant_fmu, low_level):
 
 @pytest.mark.parametrize("name,value", [("mass", -1.0), ("Ixx", 0.0), ("arm_length", 0.0),
                                         ("k_thrust", 0.0), ("theta0", 1.5708)])
-def test_bad_parameter_gives_error_status_not_crash(plant_fmu, low_level, name, value):
-    fmu = low_level(plant_fmu, params={name: value})
-    for _ in range(3):  # a host that keeps calling gets errors, not a crash
-        with pytest.raises(Exception, match="status"):
-            fmu.step(0.0, 0.01)
+def test_bad_parameter_gives_error_status_not_crash(plant_fmu, name, value):
+    """fmi2Error at exitInitializationMode and at every later doStep, with the message logged."""
+    from component_fmu_helpers import init_error
+
+    assert name in init_error(plant_fmu, {name: value})
 
 
 def test_non_finite_input_gives_error_status(plant_fmu, low_level):
     fmu = low_level(plant_fmu)
     fmu.set({"T2": float("nan")})
-    with pytest.raises(Exception, match="status"):
+    with pytest.raises(Exception, match=r"status 3 \(error\)"):
         fmu.step(0.0, 0.01)
-    with pytest.raises(Exception, match="status"):
+    with pytest.raises(Exception, match=r"status 3 \(error\)"):
         fmu.step(0.01, 0.01)

@@ -25,9 +25,15 @@
  * finalizePythonInterpreter() once while everything is alive; the two later
  * releases then find an empty pointer.
  *
- * Statuses, callbacks and the fmi2Component are pythonfmu's, unchanged (so
- * exitInitializationMode still returns fmi2OK after bad parameters and a failed
- * doStep returns fmi2Discard, as with fmpy: see fmus/quadfmu_slave.py).
+ * Statuses: pythonfmu 0.7.0 ignores what the Python side returns from
+ * exit_initialization_mode (fmi2OK) and reports a do_step returning False as
+ * fmi2Discard.  The project's adapters never raise (an exception becomes
+ * fmi2Fatal, after which pythonfmu can crash the host); they log the problem
+ * with fmi2Error instead.  The wrapper interposes on the logger callback,
+ * counts the fmi2Error/fmi2Fatal messages of each instance, and turns an
+ * fmi2OK from exitInitializationMode and an fmi2Discard from doStep into
+ * fmi2Error when the instance has logged an error, so a host gets the error
+ * status the FMI standard asks for, with the message in its log.
  *
  * Build-time macros (string literals): QUADFMU_LIBPYTHON (absolute path),
  * QUADFMU_LIBPYTHON_SONAME, QUADFMU_PYTHONHOME, QUADFMU_PYTHONPATH.
@@ -122,6 +128,47 @@ static void boot(void)
         snprintf(boot_error, sizeof boot_error, "quadfmu: %s has no fmi2Instantiate", path);
 }
 
+/* ---- per-instance error bookkeeping (logger interposer) ---------------------- */
+typedef struct {
+    fmi2CallbackFunctions host;   /* the host's callbacks, copied */
+    fmi2CallbackFunctions mine;   /* what pythonfmu gets: our logger, environment = this record */
+    fmi2Component component;
+    int errors;                   /* messages logged with fmi2Error or fmi2Fatal */
+} instance_t;
+
+#define MAX_INSTANCES 4096
+static instance_t *instances[MAX_INSTANCES];
+static int n_instances;
+static pthread_mutex_t instances_lock = PTHREAD_MUTEX_INITIALIZER;
+
+static void interposed_logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status,
+                              fmi2String category, fmi2String message, ...)
+{
+    /* pythonfmu passes each message as the format string itself, with no
+     * arguments: forward it unchanged, exactly as the host would get it */
+    instance_t *r = (instance_t *)env;
+    if (status == fmi2Error || status == fmi2Fatal) r->errors++;
+    if (r->host.logger != NULL)
+        r->host.logger(r->host.componentEnvironment, name, status, category, message);
+}
+
+static instance_t *find_instance(fmi2Component c)
+{
+    instance_t *r = NULL;
+    pthread_mutex_lock(&instances_lock);
+    for (int i = 0; i < n_instances; i++)
+        if (instances[i]->component == c) { r = instances[i]; break; }
+    pthread_mutex_unlock(&instances_lock);
+    return r;
+}
+
+static fmi2Status upgraded(fmi2Component c, fmi2Status st, fmi2Status from)
+{
+    if (st != from) return st;
+    instance_t *r = find_instance(c);
+    return (r != NULL && r->errors > 0) ? fmi2Error : st;
+}
+
 /* ---- exported FMI functions ------------------------------------------------ */
 const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
 const char *fmi2GetVersion(void) { return fmi2Version; }
@@ -137,15 +184,45 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
                               strchr(boot_error, '%') ? "%s" : boot_error, boot_error);
         return NULL;
     }
+    instance_t *r = NULL;
+    if (functions != NULL && n_instances < MAX_INSTANCES) {
+        r = (instance_t *)calloc(1, sizeof *r);
+    }
+    if (r != NULL) {
+        r->host = *functions;
+        r->mine = *functions;
+        r->mine.logger = interposed_logger;
+        r->mine.componentEnvironment = r;
+        functions = &r->mine;
+    }
     fmi2Component c = core.Instantiate(instanceName, fmuType, fmuGUID, fmuResourceLocation, functions,
                                        visible, loggingOn);
     if (c) pthread_once(&exit_once, register_exit);  /* after pythonfmu created its static */
+    if (r != NULL) {
+        if (c == NULL) {
+            free(r);   /* pythonfmu logs nothing through it after a failed instantiate */
+        } else {
+            r->component = c;
+            pthread_mutex_lock(&instances_lock);
+            if (n_instances < MAX_INSTANCES) instances[n_instances++] = r;
+            pthread_mutex_unlock(&instances_lock);
+        }
+    }
     return c;
 }
 
 void fmi2FreeInstance(fmi2Component c)
 {
     if (core.FreeInstance) core.FreeInstance(c);
+    pthread_mutex_lock(&instances_lock);
+    for (int i = 0; i < n_instances; i++) {
+        if (instances[i]->component == c) {
+            free(instances[i]);
+            instances[i] = instances[--n_instances];
+            break;
+        }
+    }
+    pthread_mutex_unlock(&instances_lock);
 }
 
 /* before a successful fmi2Instantiate the core may be missing: fmi2Error, not a crash */
@@ -165,7 +242,11 @@ fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fm
 { FORWARD(SetupExperiment, toleranceDefined, tolerance, startTime, stopTimeDefined, stopTime) }
 
 fmi2Status fmi2EnterInitializationMode(fmi2Component c) { FORWARD0(EnterInitializationMode) }
-fmi2Status fmi2ExitInitializationMode(fmi2Component c) { FORWARD0(ExitInitializationMode) }
+fmi2Status fmi2ExitInitializationMode(fmi2Component c)
+{
+    if (core.ExitInitializationMode == NULL) return fmi2Error;
+    return upgraded(c, core.ExitInitializationMode(c), fmi2OK);
+}
 fmi2Status fmi2Terminate(fmi2Component c) { FORWARD0(Terminate) }
 fmi2Status fmi2Reset(fmi2Component c) { FORWARD0(Reset) }
 
@@ -211,7 +292,11 @@ fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReferenc
 
 fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2Real communicationStepSize,
                       fmi2Boolean noSetFMUStatePriorToCurrentPoint)
-{ FORWARD(DoStep, currentCommunicationPoint, communicationStepSize, noSetFMUStatePriorToCurrentPoint) }
+{
+    if (core.DoStep == NULL) return fmi2Error;
+    return upgraded(c, core.DoStep(c, currentCommunicationPoint, communicationStepSize,
+                                   noSetFMUStatePriorToCurrentPoint), fmi2Discard);
+}
 fmi2Status fmi2CancelStep(fmi2Component c) { FORWARD0(CancelStep) }
 
 fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status *value)
