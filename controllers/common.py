@@ -162,22 +162,27 @@ class Controller:
     # -- the per-step entry point ---------------------------------------------------------
     def step(self, t: float, dt: float, meas, ref) -> tuple:
         """Command at t: (T1..T4, u1..u4 after saturation, phi_ref, theta_ref)."""
-        for i, v in enumerate(meas):
-            if not math.isfinite(v):
-                raise ValueError(f"input {MEASUREMENT_NAMES[i]} = {v!r} at t = {t!r} s is not finite")
-        for i, v in enumerate(ref):
-            if not math.isfinite(v):
-                raise ValueError(f"input {REFERENCE_NAMES[i]} = {v!r} at t = {t!r} s is not finite")
+        tot = sum(meas) + sum(ref)
+        if tot - tot != 0.0:   # a non-finite input (or an overflowing sum: then none is)
+            for i, v in enumerate(meas):
+                if not math.isfinite(v):
+                    raise ValueError(f"input {MEASUREMENT_NAMES[i]} = {v!r} at t = {t!r} s is not finite")
+            for i, v in enumerate(ref):
+                if not math.isfinite(v):
+                    raise ValueError(f"input {REFERENCE_NAMES[i]} = {v!r} at t = {t!r} s is not finite")
         u1, u2, u3, u4, phi_ref, theta_ref = self.compute(t, dt, meas, ref)
-        T = allocate(u1, u2, u3, u4, self.p["arm_length_hat"], self.p["c_T_hat"], self.p["T_max_hat"])
-        w = wrench_from_thrusts(T[0], T[1], T[2], T[3], self.p["arm_length_hat"], self.p["c_T_hat"])
-        return (T[0], T[1], T[2], T[3], w[0], w[1], w[2], w[3], phi_ref, theta_ref)
+        p = self.p
+        l, cT = p["arm_length_hat"], p["c_T_hat"]
+        T1, T2, T3, T4 = allocate(u1, u2, u3, u4, l, cT, p["T_max_hat"])
+        w1, w2, w3, w4 = wrench_from_thrusts(T1, T2, T3, T4, l, cT)
+        return (T1, T2, T3, T4, w1, w2, w3, w4, phi_ref, theta_ref)
 
 
 def allocate(u1, u2, u3, u4, arm_length, c_T, T_max):
     """Rotor thrusts from the wrench: inverse of (6), clipped to [0, T_max]."""
-    T = thrusts_from_wrench(u1, u2, u3, u4, arm_length, c_T)
-    return tuple(min(max(Ti, 0.0), T_max) for Ti in T)
+    T1, T2, T3, T4 = thrusts_from_wrench(u1, u2, u3, u4, arm_length, c_T)
+    return (min(max(T1, 0.0), T_max), min(max(T2, 0.0), T_max), min(max(T3, 0.0), T_max),
+            min(max(T4, 0.0), T_max))
 
 
 def attitude_from_acceleration(ax: float, ay: float, az: float, psi_ref: float,

@@ -30,6 +30,7 @@ import copy
 import os
 import sys
 import uuid
+from operator import attrgetter
 
 from pythonfmu import Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Real
 from pythonfmu.enums import Fmi2Status
@@ -46,8 +47,9 @@ _GUID_NAMESPACE = uuid.UUID("6f1d5c1e-8a36-4a5e-9a55-2f4b1f0f4a11")
 # class creation (the import and each re-execution) adds one reference here,
 # which balances the stolen one.
 _MODULE_DICT_REFS: list = []
-# pythonfmu's per-instance bookkeeping: never part of an FMU state
-_NOT_STATE = frozenset(("vars", "log_queue", "instance_name", "resources", "visible", "guid"))
+# pythonfmu's per-instance bookkeeping and the get/set caches: never part of an FMU state
+_NOT_STATE = frozenset(("vars", "log_queue", "instance_name", "resources", "visible", "guid",
+                        "_real_names", "_get_cache", "_set_cache"))
 
 
 class ModelSlave(Fmi2Slave):
@@ -75,6 +77,9 @@ class ModelSlave(Fmi2Slave):
             self.guid = uuid.uuid5(_GUID_NAMESPACE, f"{type(self).__name__}:{src_hash}")
         self.failed = False
         self.units: dict[str, str] = {}
+        self._real_names: dict[int, str] = {}   # value reference -> attribute (every declared Real)
+        self._get_cache: dict = {}              # tuple of vrs -> attrgetter
+        self._set_cache: dict = {}              # tuple of vrs -> tuple of attribute names
         for name, unit, desc, start in self.PARAMETERS:
             self._declare(name, unit, desc, start, Fmi2Causality.parameter, Fmi2Variability.fixed, None)
         for name, unit, desc, start in self.INPUTS:
@@ -89,7 +94,59 @@ class ModelSlave(Fmi2Slave):
         kw = dict(causality=causality, variability=variability, description=desc)
         if initial is not None:
             kw["initial"] = initial
-        self.register_variable(Real(name, **kw))
+        var = Real(name, **kw)
+        self.register_variable(var)
+        self._real_names[var.value_reference] = name
+
+    # -- fast get_real / set_real ---------------------------------------------------
+    # pythonfmu's versions look every variable up, check its type and call a lambda
+    # getter/setter per variable (about 0.8 us each; 13 us for the plant's 17 outputs).
+    # Every variable declared here is a Real plain attribute, so a request for a tuple of
+    # value references becomes one attrgetter call (get) or one dict update (set), built
+    # at the first request and cached by the tuple.  Same values, same float() conversion;
+    # a request naming anything else (unknown vr, a variable registered another way, a
+    # name the class defines as a property) takes pythonfmu's path, errors included.
+    def get_real(self, vrs):
+        key = tuple(vrs)
+        g = self._get_cache.get(key)
+        if g is None:
+            g = self._get_cache[key] = self._fast_getter(key)
+        if g is False:
+            return super().get_real(vrs)
+        if len(key) == 1:
+            return [float(g(self))]
+        return list(map(float, g(self)))
+
+    def set_real(self, vrs, values):
+        key = tuple(vrs)
+        names = self._set_cache.get(key)
+        if names is None:
+            names = self._set_cache[key] = self._fast_setter(key)
+        if names is False or len(values) != len(names):
+            return super().set_real(vrs, values)
+        self.__dict__.update(zip(names, values))
+
+    def _plain_names(self, key):
+        names = []
+        for vr in key:
+            name = self._real_names.get(vr) if isinstance(vr, int) else None
+            if name is None or hasattr(type(self), name) or self.vars.get(vr) is None:
+                return None
+            names.append(name)
+        return tuple(names)
+
+    def _fast_getter(self, key):
+        names = self._plain_names(key)
+        return attrgetter(*names) if names else False
+
+    def _fast_setter(self, key):
+        names = self._plain_names(key)
+        if names is None:
+            return False
+        for vr in key:   # parameters are settable too; constants are not (pythonfmu: no setter)
+            if self.vars[vr].setter is None:
+                return False
+        return names
 
     # -- hooks for subclasses ---------------------------------------------------
     def setup(self) -> None:  # pragma: no cover - overridden
@@ -177,5 +234,4 @@ class ControllerSlave(ModelSlave):
 
     def step(self, t, dt):
         out = self.model.step(t, dt, self._read_meas(self), self._read_ref(self))
-        for name, value in zip(self._out_names, out):
-            setattr(self, name, value)
+        self.__dict__.update(zip(self._out_names, out))

@@ -31,5 +31,4 @@ class QuadrotorPlant(ModelSlave):
         self._publish()
 
     def _publish(self):
-        for name, value in zip(OUTPUT_NAMES, self.model.outputs()):
-            setattr(self, name, value)
+        self.__dict__.update(zip(OUTPUT_NAMES, self.model.outputs()))

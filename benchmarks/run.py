@@ -1,0 +1,351 @@
+"""Benchmark of the whole co-simulation (issue 8): one command, one table, one JSON file.
+
+    .venv/bin/python benchmarks/run.py            # or: make bench   (about 4 minutes on 2 cores)
+    .venv/bin/python benchmarks/run.py --reps 5 --json benchmarks/results/latest.json
+    .venv/bin/python benchmarks/run.py --quick     # 1 repetition, no 600 s run (a smoke test)
+
+What it measures, in one process (so the figures are comparable):
+
+1. missions: for each controller (SMC with boundary layer, MRAC, ASMC, PID) the shipped
+   ``scenarios/table1_<c>.toml`` (60 s spiral, noise, rotor 1 at 75 % from 20 s, everything at
+   200 Hz) and ``scenarios/flight_test_<c>.toml`` (80 s, mocap 250 Hz over a delayed link,
+   attitude 150 Hz), through the ``fmi`` and ``python`` backends, alternating (the order flips
+   every repetition), after one discarded warm-up run of each; median and spread (min..max) of
+   the wall time of ``run_scenario`` (setup + loop + run directory), real-time factor
+   (simulated s / wall s) and the ratio fmi / python of the medians;
+2. direct costs: one controller step (``Controller.step``, the whole law with allocation) and, for
+   ASMC, its adaptive-law RK4 step (``adapt``) alone; one plant step (``Quadrotor.step`` over one
+   5 ms communication step); the sensor, trajectory and fault models' per-sample calls; in
+   microseconds, median of 5 timing loops on inputs taken from a real run;
+3. FMI calls per simulated second (SetReal + DoStep + GetReal per instance step, from the steps
+   of a run), and the FMI cost per call estimated as (fmi - python) / calls;
+4. scaling: the ASMC table-1 scenario with stop = 10, 60 and 600 s through ``fmi``, each in a
+   fresh subprocess: wall time, wall per simulated second, and peak resident memory
+   (``resource.getrusage(RUSAGE_SELF).ru_maxrss`` of the child) -- memory is flat when the
+   600 s run needs no more than the 10 s run.
+
+Not part of the test suite (timings are not asserted anywhere).  The FMUs must be built
+(``quadfmu build``); they are rebuilt here only if missing.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+CONTROLLERS = ("smc", "mrac", "asmc", "pid")
+MISSIONS = (("spiral60", "table1_{c}.toml", "60 s spiral, 200 Hz, noise, rotor 75 % at 20 s"),
+            ("flight80", "flight_test_{c}.toml", "80 s flight test, mocap 250 Hz + 20..30 ms link, "
+                                                  "attitude 150 Hz"))
+GOALS = {"spiral60_fmi_wall_s": 1.0, "fmi_over_python": 1.5, "asmc_adapt_us": 33.0}
+
+
+# ----------------------------------------------------------------------------- helpers
+
+def machine() -> dict:
+    cpu = platform.processor() or ""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    try:
+        commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True,
+                                text=True, check=False).stdout.strip()
+        dirty = bool(subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=ROOT,
+                                    capture_output=True, text=True, check=False).stdout.strip())
+    except OSError:
+        commit, dirty = "", False
+    try:
+        load = os.getloadavg()
+    except OSError:
+        load = None
+    return {"cpu": cpu, "cores": os.cpu_count(), "python": platform.python_version(),
+            "platform": platform.platform(), "commit": commit, "dirty": dirty, "loadavg_at_start": load,
+            "date_utc": time.strftime("%Y-%m-%d %H:%M", time.gmtime())}
+
+
+def spread(xs):
+    xs = sorted(xs)
+    return {"median": statistics.median(xs), "min": xs[0], "max": xs[-1], "n": len(xs), "all": xs}
+
+
+def ensure_fmus():
+    fmus = ROOT / "build" / "fmus"
+    need = ("QuadrotorPlant", "Sensor", "Trajectory", "Faults", "SMC", "MRAC", "ASMC", "PID")
+    if not all((fmus / f"{n}.fmu").exists() for n in need):
+        from quadfmu.build import build_all
+        build_all()
+
+
+def run_once(scenario: Path, backend: str, overrides=None) -> dict:
+    from orchestrator import run_scenario
+
+    with tempfile.TemporaryDirectory(prefix="bench-") as d:
+        c0 = time.process_time()
+        res = run_scenario(str(scenario), overrides=overrides, out_dir=d, backend=backend)
+        cpu = time.process_time() - c0
+    if res.status in ("failed", "interrupted"):   # a crash (stop condition) is a result: SMC's flight test
+        raise RuntimeError(f"{scenario.name} ({backend}): {res.status}: {res.message}")
+    info = res.info
+    sim = info["simulated_s"]
+    n_in = {}
+    for c in info["connections"]:
+        n_in[c["to"].split(".")[0]] = True
+    steps = {k: v["steps"] for k, v in info["instances"].items()}
+    calls = sum(s * (3 if n_in.get(k) else 2) for k, s in steps.items())
+    setup = info["timing"].get("setup_s", 0.0)
+    loop = info["timing"].get("loop_s", res.wall_time - setup)   # a crashed run has no loop_s
+    return {"status": res.status, "wall_s": res.wall_time, "cpu_s": cpu, "loop_s": loop,
+            "setup_s": setup, "simulated_s": sim,
+            "instance_steps": sum(steps.values()), "fmi_calls": calls}
+
+
+# ----------------------------------------------------------------------------- 1. missions
+
+def bench_missions(reps: int, log) -> dict:
+    out = {}
+    for key, pattern, _ in MISSIONS:
+        for c in CONTROLLERS:
+            sc = ROOT / "scenarios" / pattern.format(c=c)
+            for be in ("fmi", "python"):      # warm-up: unzip, imports, caches
+                run_once(sc, be)
+            runs = {"fmi": [], "python": []}
+            for r in range(reps):
+                order = ("fmi", "python") if r % 2 == 0 else ("python", "fmi")
+                for be in order:
+                    runs[be].append(run_once(sc, be))
+            row = {"scenario": sc.name}
+            first = runs["fmi"][0]
+            row["simulated_s"] = first["simulated_s"]
+            row["status"] = first["status"]
+            row["instance_steps"] = first["instance_steps"]
+            row["fmi_calls_per_sim_s"] = first["fmi_calls"] / first["simulated_s"]
+            for be in ("fmi", "python"):
+                row[be] = {"wall_s": spread([x["wall_s"] for x in runs[be]]),
+                           "cpu_s": spread([x["cpu_s"] for x in runs[be]]),
+                           "loop_s": spread([x["loop_s"] for x in runs[be]]),
+                           "setup_s": spread([x["setup_s"] for x in runs[be]])}
+                row[be]["rtf"] = row["simulated_s"] / row[be]["wall_s"]["median"]
+                row[be]["us_per_instance_step"] = 1e6 * row[be]["loop_s"]["median"] / row["instance_steps"]
+            fm, pm = row["fmi"]["wall_s"]["median"], row["python"]["wall_s"]["median"]
+            row["fmi_over_python"] = fm / pm
+            row["fmi_us_per_call"] = 1e6 * (row["fmi"]["loop_s"]["median"] - row["python"]["loop_s"]["median"]) \
+                / first["fmi_calls"]
+            out[f"{key}_{c}"] = row
+            log(f"  {key:9s} {c:5s} fmi {fm:6.3f} s  python {pm:6.3f} s  ratio {fm / pm:4.2f}")
+    return out
+
+
+# ----------------------------------------------------------------------------- 2. direct costs
+
+def _time_calls(fn, n: int, repeat: int = 5) -> dict:
+    per = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        for _ in range(n):
+            fn()
+        per.append(1e6 * (time.perf_counter() - t0) / n)
+    return spread(per)
+
+
+def _recorded_inputs():
+    """A realistic measurement and reference: the state of a closed loop at t = 30 s."""
+    from controllers.pid import CascadedPIDController
+    from controllers.trajectories import make_trajectory
+    from plant.quadrotor import Quadrotor
+
+    plant = Quadrotor({"ground_contact": 0.0})
+    ctrl = CascadedPIDController()
+    traj = make_trajectory({"trajectory": 1})
+    dt, t = 0.005, 0.0
+    for k in range(6000):
+        t = k * dt
+        meas = plant.outputs()[:16]
+        ref = traj.at(t)[:12]
+        out = ctrl.step(t, dt, meas, ref)
+        plant.set_inputs(*out[:4])
+        plant.step(t, dt)
+    return t, tuple(plant.outputs()[:16]), tuple(traj.at(t)[:12]), tuple(out[:4])
+
+
+def bench_direct(n: int, log) -> dict:
+    from controllers.asmc import ASMCController
+    from controllers.mrac import MRACController
+    from controllers.pid import CascadedPIDController
+    from controllers.smc import SlidingModeController
+    from controllers.trajectories import make_trajectory
+    from plant.faults import RotorFaults
+    from plant.quadrotor import Quadrotor
+    from plant.sensors import Sensor
+
+    t, meas, ref, thrust = _recorded_inputs()
+    beliefs = {"mass_hat": 0.9, "Ixx_hat": 0.01599, "Iyy_hat": 0.01599, "Izz_hat": 0.02912}
+    dt = 0.005
+    out = {}
+    for name, cls in (("smc", SlidingModeController), ("mrac", MRACController), ("asmc", ASMCController),
+                      ("pid", CascadedPIDController)):
+        ctrl = cls(dict(beliefs))
+        ctrl.step(t, dt, meas, ref)
+        out[f"{name}_step_us"] = _time_calls(lambda c=ctrl: c.step(t, dt, meas, ref), n)
+    a = ASMCController(dict(beliefs))
+    a.step(t, dt, meas, ref)
+    s_, w_, Phi_, M_ = (0.1, 0.05, -0.02, 0.01), (0.3, -0.2, 0.1, 0.05), tuple(0.01 * k for k in range(9)), \
+        (-1.0, 1.0, 1.0, 1.0)
+    out["asmc_adapt_us"] = _time_calls(lambda: a.adapt(dt, s_, w_, Phi_, M_), n)
+    plant = Quadrotor()
+    plant.set_inputs(*thrust)
+    plant.state = list(plant.state)
+    out["plant_step_us"] = _time_calls(lambda: (plant.set_inputs(*thrust), plant.step(t, dt)), n)
+    plant2 = Quadrotor()
+    out["plant_outputs_us"] = _time_calls(plant2.outputs, n)
+    sen = Sensor({"seed": 1})
+    out["sensor_sample_us"] = _time_calls(lambda: sen.sample(t, meas), n)
+    traj = make_trajectory({"trajectory": 1})
+    out["trajectory_at_us"] = _time_calls(lambda: traj.at(t), n)
+    flt = RotorFaults({"fault1_rotor": 1, "fault1_start": 20.0, "fault1_efficiency": 0.75})
+    out["faults_us"] = _time_calls(lambda: flt.efficiencies(t), n)
+    for k, v in out.items():
+        log(f"  {k:22s} {v['median']:7.2f} us  ({v['min']:.2f}..{v['max']:.2f})")
+    return out
+
+
+# ----------------------------------------------------------------------------- 4. scaling
+
+_CHILD = r"""
+import json, resource, sys, tempfile, time
+sys.path.insert(0, {root!r})
+from orchestrator import run_scenario
+with tempfile.TemporaryDirectory() as d:
+    t0 = time.perf_counter()
+    r = run_scenario({sc!r}, overrides={{"stop": {stop}}}, out_dir=d, backend={be!r})
+    wall = time.perf_counter() - t0
+    print(json.dumps({{"status": r.status, "wall_s": r.wall_time, "loop_s": r.info["timing"].get("loop_s"),
+                      "simulated_s": r.info["simulated_s"],
+                      "maxrss_kib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss}}))
+"""
+
+
+def bench_scaling(lengths, log, backend="fmi") -> dict:
+    sc = str(ROOT / "scenarios" / "table1_asmc.toml")
+    out = {}
+    for stop in lengths:
+        code = _CHILD.format(root=str(ROOT), sc=sc, stop=stop, be=backend)
+        p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, check=False)
+        if p.returncode != 0:
+            raise RuntimeError(f"scaling run stop={stop}: {p.stderr[-2000:]}")
+        r = json.loads(p.stdout.strip().splitlines()[-1])
+        r["wall_per_sim_s_ms"] = 1e3 * r["wall_s"] / r["simulated_s"]
+        r["loop_per_sim_s_ms"] = 1e3 * r["loop_s"] / r["simulated_s"]
+        out[str(stop)] = r
+        log(f"  stop {stop:4d} s: wall {r['wall_s']:7.2f} s, {r['loop_per_sim_s_ms']:.2f} ms loop per simulated s, "
+            f"maxrss {r['maxrss_kib'] / 1024:.1f} MiB")
+    return out
+
+
+# ----------------------------------------------------------------------------- table
+
+def table(res: dict) -> str:
+    m = res["machine"]
+    lines = [f"quadfmu benchmark  {m['date_utc']} UTC  commit {m['commit']}{' (dirty)' if m['dirty'] else ''}",
+             f"machine: {m['cpu']}, {m['cores']} cores, Python {m['python']}; "
+             f"{res['config']['reps']} repetitions per backend, median (min..max)", ""]
+    lines.append("| mission | ctrl | fmi wall s | python wall s | fmi / python | RTF fmi | RTF python | "
+                 "fmi CPU s | python CPU s | FMI calls / sim s |")
+    lines.append("|---|---|---|---|---|---|---|---|---|---|")
+    for key, row in res["missions"].items():
+        mission, c = key.rsplit("_", 1)
+        f, p = row["fmi"], row["python"]
+        lines.append(f"| {mission} | {c.upper()} | {f['wall_s']['median']:.3f} ({f['wall_s']['min']:.3f}..{f['wall_s']['max']:.3f}) "
+                     f"| {p['wall_s']['median']:.3f} ({p['wall_s']['min']:.3f}..{p['wall_s']['max']:.3f}) "
+                     f"| {row['fmi_over_python']:.2f} | {f['rtf']:.0f}x | {p['rtf']:.0f}x "
+                     f"| {f['cpu_s']['median']:.3f} | {p['cpu_s']['median']:.3f} | {row['fmi_calls_per_sim_s']:.0f} |")
+    lines.append("")
+    d = res["direct"]
+    lines.append("| direct call | us median (min..max) |")
+    lines.append("|---|---|")
+    for k, v in d.items():
+        lines.append(f"| {k[:-3]} | {v['median']:.2f} ({v['min']:.2f}..{v['max']:.2f}) |")
+    lines.append("")
+    if res.get("scaling"):
+        lines.append("| mission length (ASMC spiral, fmi) | wall s | loop ms per sim s | peak RSS MiB |")
+        lines.append("|---|---|---|---|")
+        for k, v in res["scaling"].items():
+            lines.append(f"| {k} s | {v['wall_s']:.2f} | {v['loop_per_sim_s_ms']:.2f} | {v['maxrss_kib'] / 1024:.1f} |")
+        lines.append("")
+    g = res["goals"]
+    lines.append("goals: " + "; ".join(f"{k}: {v['measured']:.3g} (goal <= {v['goal']:g}) "
+                                        f"{'MET' if v['met'] else 'NOT MET'}" for k, v in g.items()))
+    return "\n".join(lines)
+
+
+def goals(res: dict) -> dict:
+    spiral = [r for k, r in res["missions"].items() if k.startswith("spiral60")]
+    worst = max(r["fmi"]["wall_s"]["median"] for r in spiral) if spiral else float("nan")
+    ratio = max(r["fmi_over_python"] for r in res["missions"].values()) if res["missions"] else float("nan")
+    adapt = res["direct"]["asmc_adapt_us"]["median"]
+    g = {"spiral60_fmi_wall_s (worst controller)": (worst, GOALS["spiral60_fmi_wall_s"]),
+         "fmi_over_python (worst)": (ratio, GOALS["fmi_over_python"]),
+         "asmc_adapt_us": (adapt, GOALS["asmc_adapt_us"])}
+    out = {k: {"measured": v, "goal": lim, "met": v <= lim} for k, (v, lim) in g.items()}
+    sc = res.get("scaling") or {}
+    if "10" in sc and "600" in sc:
+        lin = sc["600"]["loop_per_sim_s_ms"] / sc["60"]["loop_per_sim_s_ms"]
+        mem = sc["600"]["maxrss_kib"] / sc["10"]["maxrss_kib"]
+        out["loop cost per sim s, 600 s / 60 s (linear = 1)"] = {"measured": lin, "goal": 1.1, "met": lin <= 1.1}
+        out["peak RSS 600 s / 10 s (flat = 1)"] = {"measured": mem, "goal": 1.1, "met": mem <= 1.1}
+    return out
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--reps", type=int, default=3, help="repetitions per scenario and backend (default 3)")
+    ap.add_argument("--quick", action="store_true", help="1 repetition, no 600 s run, fewer direct calls")
+    ap.add_argument("--json", default=str(ROOT / "benchmarks" / "results" / "latest.json"),
+                    help="where to write the JSON (default benchmarks/results/latest.json)")
+    ap.add_argument("--skip", action="append", default=[], choices=["missions", "scaling"],
+                    help="skip a part (repeatable)")
+    args = ap.parse_args(argv)
+    os.chdir(ROOT)
+    sys.path.insert(0, str(ROOT))
+    reps = 1 if args.quick else args.reps
+
+    def log(msg):
+        print(msg, file=sys.stderr, flush=True)
+
+    ensure_fmus()
+    res = {"format": "quadfmu-benchmark/1", "machine": machine(),
+           "config": {"reps": reps, "quick": args.quick, "argv": sys.argv[1:]}, "missions": {}}
+    t0 = time.perf_counter()
+    if "missions" not in args.skip:
+        log("missions (fmi and python alternating):")
+        res["missions"] = bench_missions(reps, log)
+    log("direct calls:")
+    res["direct"] = bench_direct(2000 if args.quick else 20000, log)
+    if "scaling" not in args.skip:
+        log("scaling (fresh subprocess per length):")
+        res["scaling"] = bench_scaling((10, 60) if args.quick else (10, 60, 600), log)
+    res["goals"] = goals(res)
+    res["elapsed_s"] = time.perf_counter() - t0
+    text = table(res)
+    res["table"] = text
+    out = Path(args.json)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps(res, indent=2) + "\n")
+    print(text)
+    print(f"\nJSON: {out}  ({res['elapsed_s']:.0f} s)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
