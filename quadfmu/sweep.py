@@ -500,9 +500,20 @@ def open_client(scheduler: str | None = None, workers: int | None = None):
     logging.getLogger("distributed.client").setLevel(logging.ERROR)
     if scheduler:
         return Client(scheduler), None
+    import signal
+    import threading
+
     n = workers or os.cpu_count() or 1
-    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address="127.0.0.1:0",
-                           silence_logs=logging.CRITICAL, memory_limit=0)
+    # the worker processes inherit SIGINT ignored: Ctrl-C reaches this process only, which
+    # cancels the runs and closes the cluster (no traceback from every worker)
+    main = threading.current_thread() is threading.main_thread()
+    old = signal.signal(signal.SIGINT, signal.SIG_IGN) if main else None
+    try:
+        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                               dashboard_address="127.0.0.1:0", silence_logs=logging.CRITICAL, memory_limit=0)
+    finally:
+        if main:
+            signal.signal(signal.SIGINT, old)
     return Client(cluster), cluster
 
 
