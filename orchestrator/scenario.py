@@ -565,12 +565,15 @@ def resolve_fmu_path(text: str, base_dir: Path) -> tuple[Path | None, list[Path]
 def load_scenario(source, overrides: dict | None = None, check_backend: str | None = None) -> Scenario:
     """Load and completely validate a scenario.
 
-    ``source``: path to a TOML file, or a dict (already parsed; FMU paths then
+    ``source``: path to a TOML file or an SSP archive (``.ssp``, see ``orchestrator/ssp.py``), or a dict (already parsed; FMU paths then
     relative to the current directory unless the dict has ``_base_dir``).
     ``overrides``: {key: value}, see :func:`apply_overrides`.
     Raises :class:`ScenarioError` listing every problem."""
     overrides = dict(overrides or {})
     text = None
+    if isinstance(source, (str, Path)) and Path(source).suffix.lower() == ".ssp":
+        from .ssp import read_ssp  # an SSP archive: checked, then loaded as a scenario dict
+        source = read_ssp(source)
     if isinstance(source, (str, Path)):
         path = Path(source)
         try:
@@ -918,8 +921,11 @@ def load_scenario(source, overrides: dict | None = None, check_backend: str | No
         try:
             scen.order = dataflow_order(scen)
         except ValueError as e:
-            P.add(("connections",), str(e), "add a delay > 0 on one connection of the loop, or make "
-                  "one of its instances continuous")
+            if algorithm == "jacobi":  # every instance reads the previous point's values: no loop
+                scen.order = [n for n, i in instances.items() if not i.continuous]
+            else:
+                P.add(("connections",), str(e), "add a delay > 0 on one connection of the loop, make "
+                      "one of its instances continuous, or use algorithm = \"jacobi\"")
     if check_backend == "python":
         for name, inst in instances.items():
             if not inst.fmu.is_pythonfmu:

@@ -66,6 +66,12 @@ def _cmd_sweep(args) -> int:
                          keep_runs=args.keep_runs)
 
 
+def _cmd_export_ssp(args) -> int:
+    from quadfmu.ssp import export_command
+
+    return export_command(args.scenario, out=args.out, overrides=args.overrides)
+
+
 def _tracking_summary(result) -> str | None:
     """The quadrotor-specific sentence of `quadfmu run`'s summary."""
     from quadfmu.analysis import summary_line
@@ -116,6 +122,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default=None, help="output folder (default out/sweeps/NAME); rerun to resume")
     p.add_argument("--keep-runs", action="store_true", help="keep every run's directory in DIR/runs/")
     p.set_defaults(func=_cmd_sweep)
+
+    p = sub.add_parser("export-ssp", help="a scenario as an SSP 1.0 archive (FMUs inside; libcosim loads it, "
+                       "`quadfmu run system.ssp` runs it)")
+    p.add_argument("scenario", help="scenario file (.toml)")
+    p.add_argument("-o", "--out", default=None, help="archive to write (default NAME.ssp)")
+    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a scenario value before exporting (as for run)")
+    p.set_defaults(func=_cmd_export_ssp)
 
     try:  # the orchestrator's generic commands (run, info)
         from orchestrator.cli import add_run_subcommands
