@@ -21,9 +21,9 @@ def add_run_subcommands(subparsers, summary_hook: Callable | None = None) -> Non
     ``summary_hook(result: RunResult) -> str | None``: extra text for the end
     summary (e.g. a domain-specific tracking error); exceptions are reported,
     not raised."""
-    p = subparsers.add_parser("run", help="run a co-simulation scenario (TOML)",
+    p = subparsers.add_parser("run", help="run a co-simulation scenario (TOML) or SSP archive",
                               description="Run a co-simulation scenario and write a run directory.")
-    p.add_argument("scenario", help="scenario file (.toml)")
+    p.add_argument("scenario", help="scenario file (.toml) or SSP archive (.ssp)")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                    help="override a scenario value: INST.PARAM=V, INST.rate=HZ, seed=N, stop=S, "
                         "connections[INST.INPUT].delay=S (repeatable; V is a TOML value)")

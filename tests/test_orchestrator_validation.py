@@ -165,6 +165,9 @@ def test_algebraic_loop_is_named(fmus, tmp_path):
     # a delay on one link breaks the loop
     ok = BASE.format(**{k: str(v) for k, v in fmus.items()}) + extra + "delay = 0.02\n"
     load_scenario(write_scenario(tmp_path, ok, "ok.toml"))
+    # in Jacobi mode every instance reads the previous point's values: no algebraic loop
+    jacobi = BASE.format(**{k: str(v) for k, v in fmus.items()}) + extra
+    load_scenario(write_scenario(tmp_path, jacobi, "jacobi.toml"), {"algorithm": "jacobi"})
 
 
 def test_bad_stop_expression(fmus, tmp_path):
