@@ -13,7 +13,7 @@ which carries the resolved scenario as JSON.
 
 Reading (``read_ssp``) checks the archive completely before anything is instantiated (every
 problem names the SSD element) and returns a scenario dict for ``load_scenario``; the FMUs are
-unzipped into a cache folder keyed by the archive's sha256.  With the project's annotation the
+unzipped into a temporary folder of the process (one per archive content, removed at exit).  With the project's annotation the
 scenario is the exported one (the SSD is still authoritative for components, FMUs, connections
 and parameter values); without it, every component is a discrete instance at its step size
 hint (else the base step size) and the algorithm is Jacobi (what a fixed-step master such as
@@ -21,11 +21,13 @@ libcosim does: every instance reads the values of the previous step).
 """
 from __future__ import annotations
 
+import atexit
 import hashlib
 import json
 import math
 import os
 import re
+import shutil
 import tempfile
 import warnings
 import zipfile
@@ -280,8 +282,16 @@ def _bool(text: str) -> bool | None:
     return {"true": True, "1": True, "false": False, "0": False}.get(text.strip())
 
 
+_TMP: list[Path] = []
+
+
 def _cache_dir(data_sha: str) -> Path:
-    return Path(tempfile.gettempdir()) / f"orchestrator-ssp-{data_sha[:16]}"
+    """Where an archive's FMUs are unzipped: one folder per archive content in a temporary
+    folder of this process, removed at exit (an archive read twice is unzipped once)."""
+    if not _TMP:
+        _TMP.append(Path(tempfile.mkdtemp(prefix="orchestrator-ssp-")))
+        atexit.register(shutil.rmtree, _TMP[0], True)
+    return _TMP[0] / data_sha[:16]
 
 
 def _extract(z: zipfile.ZipFile, member: str, dest: Path) -> Path:
@@ -397,6 +407,9 @@ def read_ssp(path) -> dict:
                 P.append(f"{lab}: no source attribute; fix: source=\"resources/Model.fmu\"")
                 continue
             member = src[2:] if src.startswith("./") else src
+            if Path(member).is_absolute() or ".." in Path(member).parts:
+                P.append(f"{lab}: source {src!r} points outside the archive; fix: source=\"resources/Model.fmu\"")
+                continue
             if member not in names:
                 P.append(f"{lab}: source {src!r} is not in the archive; fix: put the FMU at {member} "
                          "in the archive or correct the source")
