@@ -181,8 +181,11 @@ class Controller:
 def allocate(u1, u2, u3, u4, arm_length, c_T, T_max):
     """Rotor thrusts from the wrench: inverse of (6), clipped to [0, T_max]."""
     T1, T2, T3, T4 = thrusts_from_wrench(u1, u2, u3, u4, arm_length, c_T)
-    return (min(max(T1, 0.0), T_max), min(max(T2, 0.0), T_max), min(max(T3, 0.0), T_max),
-            min(max(T4, 0.0), T_max))
+    # min(max(T, 0), T_max) written out (what the builtins return, signed zeros and NaN included)
+    T1, T2, T3, T4 = (0.0 if 0.0 > T1 else T1, 0.0 if 0.0 > T2 else T2,
+                      0.0 if 0.0 > T3 else T3, 0.0 if 0.0 > T4 else T4)
+    return (T_max if T_max < T1 else T1, T_max if T_max < T2 else T2,
+            T_max if T_max < T3 else T3, T_max if T_max < T4 else T4)
 
 
 def attitude_from_acceleration(ax: float, ay: float, az: float, psi_ref: float,

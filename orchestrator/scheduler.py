@@ -23,6 +23,7 @@ from __future__ import annotations
 import datetime as _dt
 import heapq
 import math
+import operator
 import time
 from collections import deque
 from dataclasses import dataclass, field
@@ -98,7 +99,7 @@ class _Ring:
 
 class _Inst:
     __slots__ = ("name", "spec", "b", "rank", "continuous", "period", "h", "out_names", "out_index",
-                 "in_names", "direct", "rings", "pubs", "writer", "rec_n", "conds", "sources",
+                 "in_names", "direct", "blocks", "rings", "pubs", "writer", "rec_n", "conds", "sources",
                  "steps", "first", "check")
 
     def __init__(self, name, spec, backend_obj):
@@ -109,7 +110,8 @@ class _Inst:
         self.out_names: list[str] = []
         self.out_index: dict[str, int] = {}
         self.in_names: list[str] = []
-        self.direct: list = []
+        self.direct: list = []      # (input index j, producer, output index i) of zero-delay connections
+        self.blocks: list = []      # the same grouped: (j0, j1, producer backend, itemgetter) ...
         self.rings: list = []
         self.pubs: list = []
         self.writer = None
@@ -137,6 +139,28 @@ class _Inst:
             if n < best:
                 best = n
         return best
+
+
+def _direct_blocks(direct):
+    """Split zero-delay inputs into blocks copied with one slice assignment
+    (consecutive inputs j0..j1-1 from one producer, read with an itemgetter: a grouped
+    connection's variables) and the remaining single copies.  Same values, same
+    destination: only fewer Python-level iterations per step."""
+    blocks, single, run = [], [], []
+
+    def close():
+        if len(run) > 1:
+            blocks.append((run[0][0], run[-1][0] + 1, run[0][1], operator.itemgetter(*(i for _, _, i in run))))
+        else:
+            single.extend(run)
+        run.clear()
+
+    for j, B, i in sorted(direct, key=lambda x: x[0]):
+        if run and (B is not run[-1][1] or j != run[-1][0] + 1):
+            close()
+        run.append((j, B, i))
+    close()
+    return single, blocks
 
 
 class _Cond:
@@ -347,7 +371,7 @@ class _Runner:
         for cond in self.conds:
             cond.args = tuple(self.insts[a].b for a in cond.args)
         for I in self.insts.values():
-            I.direct = [(j, P.b, i) for j, P, i in I.direct]
+            I.direct, I.blocks = _direct_blocks([(j, P.b, i) for j, P, i in I.direct])
         # writers
         for name, I in self.insts.items():
             if I.spec.record:
@@ -402,6 +426,8 @@ class _Runner:
             if jacobi:
                 for I in due:
                     buf = I.b.in_buf
+                    for j0, j1, B, g in I.blocks:
+                        buf[j0:j1] = g(B.vals)
                     for j, B, i in I.direct:
                         buf[j] = B.vals[i]
                     for j, ring in I.rings:
@@ -410,6 +436,8 @@ class _Runner:
                 b = I.b
                 if not jacobi:
                     buf = b.in_buf
+                    for j0, j1, B, g in I.blocks:
+                        buf[j0:j1] = g(B.vals)
                     for j, B, i in I.direct:
                         buf[j] = B.vals[i]
                     for j, ring in I.rings:

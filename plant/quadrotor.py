@@ -306,11 +306,16 @@ class Quadrotor:
             for i, v in enumerate((T1, T2, T3, T4, eta1, eta2, eta3, eta4)):
                 if not math.isfinite(v):
                     raise PlantError(INPUTS[i][0], v, "input must be finite")
+        # min(max(v, lo), hi) written out (what the builtins return, signed zeros included)
         Tmax = self.params["T_max"]
-        self._thrust_cmd = (min(max(T1, 0.0), Tmax), min(max(T2, 0.0), Tmax),
-                            min(max(T3, 0.0), Tmax), min(max(T4, 0.0), Tmax))
-        self._eta = (min(max(eta1, 0.0), 1.0), min(max(eta2, 0.0), 1.0),
-                     min(max(eta3, 0.0), 1.0), min(max(eta4, 0.0), 1.0))
+        T1, T2, T3, T4 = (0.0 if 0.0 > T1 else T1, 0.0 if 0.0 > T2 else T2,
+                          0.0 if 0.0 > T3 else T3, 0.0 if 0.0 > T4 else T4)
+        self._thrust_cmd = (Tmax if Tmax < T1 else T1, Tmax if Tmax < T2 else T2,
+                            Tmax if Tmax < T3 else T3, Tmax if Tmax < T4 else T4)
+        e1, e2, e3, e4 = (0.0 if 0.0 > eta1 else eta1, 0.0 if 0.0 > eta2 else eta2,
+                          0.0 if 0.0 > eta3 else eta3, 0.0 if 0.0 > eta4 else eta4)
+        self._eta = (1.0 if 1.0 < e1 else e1, 1.0 if 1.0 < e2 else e2,
+                     1.0 if 1.0 < e3 else e3, 1.0 if 1.0 < e4 else e4)
 
     def step(self, t: float, dt: float) -> None:
         """Advance from t to t + dt with the held inputs (RK4, substeps <= h_max)."""

@@ -1,0 +1,105 @@
+"""Fast paths against their reference paths (issue 8): bit-identical results.
+
+* fmus/quadfmu_slave.py: ModelSlave.get_real / set_real (cached attrgetter / dict update)
+  against pythonfmu's Fmi2Slave.get_real / set_real on the same instance, for every FMU
+  adapter, including single references, repeated and unordered ones, and the fallback
+  for references the fast path does not cover (errors as pythonfmu raises them);
+* controllers/mrac.py: the unrolled RK4 of the adaptive laws (sigma_mod = 0) against the
+  generic _rk4 through _rhs, on a noisy closed loop;
+* orchestrator/scheduler.py: the block copies of zero-delay inputs (_direct_blocks) cover
+  every input exactly once.
+(The plant's fast path: tests/test_plant_fast_path.py.)
+"""
+from __future__ import annotations
+
+import random
+import sys
+
+import pytest
+from pythonfmu import Fmi2Slave
+
+from quadfmu.build import FMU_SOURCES
+
+ADAPTERS = [("quadrotor_plant_fmu", "QuadrotorPlant"), ("sensor_fmu", "Sensor"), ("faults_fmu", "Faults"),
+            ("trajectory_fmu", "Trajectory"), ("asmc_fmu", "ASMC"), ("mrac_fmu", "MRAC"), ("smc_fmu", "SMC"),
+            ("pid_fmu", "PID")]
+
+
+def _adapter(module: str, cls: str):
+    sys.path.insert(0, str(FMU_SOURCES))
+    try:
+        mod = __import__(module)
+    finally:
+        sys.path.remove(str(FMU_SOURCES))
+    return getattr(mod, cls)
+
+
+@pytest.mark.parametrize("module,cls", ADAPTERS)
+def test_slave_get_set_real_equal_pythonfmu(module, cls):
+    S = _adapter(module, cls)
+    fast, ref = S(instance_name="fast"), S(instance_name="ref")
+    for s in (fast, ref):
+        s.exit_initialization_mode()
+    vrs = sorted(fast.vars)
+    rnd = random.Random(1)
+    requests = [vrs, vrs[:1], vrs[::-1], [vrs[-1], vrs[0], vrs[-1]], rnd.sample(vrs, min(5, len(vrs)))]
+    for req in requests:
+        assert fast.get_real(req) == Fmi2Slave.get_real(ref, req)
+        assert fast.get_real(list(req)) == Fmi2Slave.get_real(ref, req)   # cached: the same again
+    inputs = [vr for vr in vrs if fast.vars[vr].causality.name == "input"]
+    for k in range(3):
+        vals = [rnd.uniform(-1.0, 1.0) for _ in inputs]
+        fast.set_real(inputs, vals)
+        Fmi2Slave.set_real(ref, inputs, vals)
+        if inputs:
+            fast.do_step(0.01 * k, 0.01)
+            ref.do_step(0.01 * k, 0.01)
+        assert fast.get_real(vrs) == Fmi2Slave.get_real(ref, vrs)
+    unknown = max(vrs) + 1
+    with pytest.raises(KeyError):
+        fast.get_real([vrs[0], unknown])
+    with pytest.raises(KeyError):
+        fast.set_real([unknown], [1.0])
+    assert fast.get_real([]) == []
+
+
+def test_mrac_fast_rk4_is_bit_identical_to_reference():
+    from controllers.mrac import MRACController
+    from controllers.trajectories import make_trajectory
+    from plant.quadrotor import Quadrotor
+
+    def fly(fast: bool, params: dict):
+        rnd = random.Random(3)
+        q = Quadrotor({"ground_contact": 0.0})
+        c = MRACController(params)
+        c.fast_path = fast
+        traj = make_trajectory({"trajectory": 1})
+        out, t = [], 0.0
+        for k in range(2000):
+            dt = 0.005 if k % 4 else 0.0037
+            meas = [v + rnd.gauss(0.0, 0.01) for v in q.outputs()[:16]]
+            o = c.step(t, dt, meas, traj.at(t)[:12])
+            out.append(o + tuple(x for st in c.s for x in st))
+            q.set_inputs(*o[:4])
+            q.step(t, dt)
+            t += dt
+        return out
+
+    for params in ({}, {"mass_hat": 0.9, "Ixx_hat": 0.016}, {"init_nominal": 0.0}):
+        assert fly(True, params) == fly(False, params)
+
+
+def test_direct_blocks_cover_every_input_once():
+    from orchestrator.scheduler import _direct_blocks
+
+    A, B = object(), object()
+    direct = [(0, A, 3), (1, A, 4), (2, A, 9), (3, B, 0), (5, B, 1), (6, B, 2), (4, A, 0), (7, A, 1)]
+    single, blocks = _direct_blocks(direct)
+    vals = {A: list(range(100, 110)), B: list(range(200, 210))}
+    buf = [None] * 8
+    for j0, j1, P, g in blocks:
+        buf[j0:j1] = g(vals[P])
+    for j, P, i in single:
+        buf[j] = vals[P][i]
+    assert buf == [vals[P][i] for _, P, i in sorted(direct, key=lambda x: x[0])]
+    assert len(blocks) == 2 and len(single) == 3
