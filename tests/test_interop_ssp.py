@@ -187,3 +187,22 @@ def test_read_ssp_gives_a_plain_scenario_dict(fmu_dir, flight_ssp):
     # overrides apply to an archive as to a TOML file
     scen = load_scenario(flight_ssp, {"stop": 0.5, "ctrl.mass_hat": 1.0})
     assert float(scen.stop) == 0.5 and scen.instances["ctrl"].parameters["mass_hat"] == 1.0
+
+
+def test_the_ssd_is_valid_ssp_1_0(flight_ssp):
+    """Against the normative SSP 1.0 schemas (tests/ssp_schema/), the inline parameter sets
+    included; the annotations' contents are free-form in SSP (libcosim's element names are
+    checked above and by libcosim itself, tests/test_interop_libcosim_loop.py)."""
+    from lxml import etree
+
+    here = Path(__file__).parent / "ssp_schema"
+    wrapper = (f'<xs:schema xmlns:xs="http://www.w3.org/2001/XMLSchema">'
+               f'<xs:import namespace="{NS["ssd"]}" schemaLocation="SystemStructureDescription.xsd"/>'
+               f'<xs:import namespace="{NS["ssv"]}" schemaLocation="SystemStructureParameterValues.xsd"/>'
+               '</xs:schema>')
+    schema = etree.XMLSchema(etree.fromstring(wrapper.encode(), base_url=(here / "all.xsd").as_uri()))
+    with zipfile.ZipFile(flight_ssp) as z:
+        ssd = z.read("SystemStructure.ssd")
+    assert schema.validate(etree.fromstring(ssd)), [e.message for e in schema.error_log][:5]
+    broken = ssd.replace(b'kind="output"', b'kind="outpt"', 1)   # the check does check
+    assert not schema.validate(etree.fromstring(broken))
