@@ -573,6 +573,8 @@ def _apply_own(raw: dict, own: dict, where: str) -> None:
     for k in ("name", "description", "start", "stop", "algorithm", "seed", "stop_when", "meta"):
         if k in own:
             raw[k] = own[k]
+        elif k in ("algorithm", "seed", "stop_when", "meta"):
+            raw.pop(k, None)   # the scenario's default, not this reader's (jacobi for foreign SSPs)
     for name, spec in own.get("instances", {}).items():
         inst = raw["instances"].get(name)
         if inst is None:

@@ -206,3 +206,42 @@ def test_the_ssd_is_valid_ssp_1_0(flight_ssp):
     assert schema.validate(etree.fromstring(ssd)), [e.message for e in schema.error_log][:5]
     broken = ssd.replace(b'kind="output"', b'kind="outpt"', 1)   # the check does check
     assert not schema.validate(etree.fromstring(broken))
+
+
+def test_typed_values_and_an_edited_ssd(tmp_path):
+    """Integer connectors and values survive the round trip; connections edited in the SSD
+    (another tool) win over the project's annotation, with a warning."""
+    import warnings
+
+    from orchestrator.ssp import SspWarning
+    from orchestrator_support import generic_fmus
+
+    f = generic_fmus()
+    toml = tmp_path / "typed.toml"
+    toml.write_text(f'stop = 0.2\nseed = 3\n\n[instances.src]\nfmu = "{f["ClockSource"]}"\nrate = 100\n'
+                    'parameters = { offset = 0.25 }\n\n'
+                    f'[instances.t]\nfmu = "{f["TypedIO"]}"\nrate = 50\nparameters = {{ k_in = 3, gain = 2 }}\n\n'
+                    f'[instances.c]\nfmu = "{f["ClockConsumer"]}"\nrate = 100\n\n'
+                    '[[connections]]\nfrom = "src.time"\nto = "t.in_s"\ndelay = 0.01\n\n'
+                    '[[connections]]\nfrom = "t.pos"\nto = "c.u"\n')
+    ssp = tmp_path / "typed.ssp"
+    write_ssp(toml, ssp)
+    with zipfile.ZipFile(ssp) as z:
+        ssd = z.read("SystemStructure.ssd").decode()
+    assert '<ssd:Connector name="k_in" kind="input"' in ssd and "<ssc:Integer" in ssd
+    assert '<ssv:Integer value="3"' in ssd and '<ssv:Real value="2.0"' in ssd
+    assert '<ssc:Real unit="s"' in ssd                       # TypedIO.in_s declares a unit
+    d = read_ssp(ssp)
+    assert d["instances"]["t"]["parameters"] == {"k_in": 3, "gain": 2.0}
+    a = run_scenario(toml, out_dir=tmp_path / "a")
+    b = run_scenario(ssp, out_dir=tmp_path / "b")
+    for name in ("src.csv", "t.csv", "c.csv"):
+        assert filecmp.cmp(tmp_path / "a" / name, tmp_path / "b" / name, shallow=False), name
+    # another tool removed a connection: the SSD's connections are used, without the delays
+    edited = re.sub(r'<ssd:Connection startElement="t"[^>]*/>', "", ssd)
+    p = rewrite(ssp, tmp_path / "edited.ssp", {"SystemStructure.ssd": edited.encode()})
+    with warnings.catch_warnings(record=True) as w:
+        warnings.simplefilter("always")
+        scen = load_scenario(p)
+    assert any(issubclass(x.category, SspWarning) and "differ" in str(x.message) for x in w)
+    assert [(c.src, c.dst, c.delay) for c in scen.connections] == [("src", "t", 0)]
