@@ -49,7 +49,7 @@ def measure(sw: S.Sweep, workers: int, tmp: Path) -> tuple[float, float]:
     startup = time.perf_counter() - t0
     try:  # warm-up: one short run on every worker (FMU extraction, imports)
         r = sw.runs[0]
-        spec = {"key": "warm", "check": False, "scenario": r.scenario, "overrides": {**r.overrides, "stop": 1.0}}
+        spec = {"key": "warm", "check": None, "scenario": r.scenario, "overrides": {**r.overrides, "stop": 1.0}}
         wait([client.submit(S.run_task, spec, pure=False, workers=[w]) for w in client.scheduler_info()["workers"]])
         out = tmp / f"w{workers}"
         t1 = time.perf_counter()

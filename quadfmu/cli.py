@@ -56,7 +56,8 @@ def _cmd_plot(args) -> int:
 def _cmd_reproduce(args) -> int:
     from quadfmu.reproduce import reproduce
 
-    return reproduce(Path(args.out), seeds=args.seeds, only=args.only, backend=args.backend)
+    return reproduce(Path(args.out), seeds=args.seeds, only=args.only, backend=args.backend,
+                     sweeps=args.sweeps)
 
 
 def _cmd_sweep(args) -> int:
@@ -112,6 +113,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--only", default=None, help="run only the experiments whose names contain one of these comma-separated texts "
                         "(smc_spiral, smc_efficiency, smc_roll_fault, mrac_faults, asmc_faults, table1, flight_test)")
     p.add_argument("--backend", default="fmi", choices=("fmi", "python"), help="default fmi")
+    p.add_argument("--sweeps", action="store_true",
+                   help="also run scenarios/sweeps/ (latency, attitude rate; ~5 min on 2 cores) as section 8")
     p.set_defaults(func=_cmd_reproduce)
 
     p = sub.add_parser("sweep", help="a parameter sweep on Dask: DIR/results.csv, summary.md, plots")

@@ -137,7 +137,7 @@ EXPERIMENTS = ("smc_spiral", "smc_efficiency", "smc_roll_fault", "mrac_faults", 
 
 
 def reproduce(out: Path, seeds: int = 1, only: str | None = None, backend: str = "fmi",
-              stop: float | None = None) -> int:
+              stop: float | None = None, sweeps: bool = False) -> int:
     """Run the experiments (names containing ``only``), write out/report.md; 0 on success."""
     from quadfmu.build import DEFAULT_OUT
 
@@ -301,6 +301,10 @@ def reproduce(out: Path, seeds: int = 1, only: str | None = None, backend: str =
                        f"recovery {fmt(rec, 1)} s (n/a: not within 5 cm before the descent at 25 s)"))
 
     sys.stderr.write("\n")
+    if sweeps:  # section 8: the shipped sweeps (quadfmu sweep, on a local Dask cluster)
+        from quadfmu.sweep import report_section
+
+        md += report_section(out)
     md[5:5] = ["## The paper's claims", "", "| claim | result | measured |", "|---|---|---|",
                *[f"| {c} | **{s}** | {m} |" for c, s, m in claims], ""]
     (out / "report.md").write_text("\n".join(md) + "\n")

@@ -26,7 +26,9 @@ point; with no [axes], n runs per base). Every run is resolved with
 ``orchestrator.load_scenario`` before anything runs; its key is the resolved
 scenario's ``fingerprint()`` (scenario and FMU hashes), which makes a sweep
 resumable: rows already in ``DIR/results.csv`` (completed, stopped or crashed)
-are skipped, failed ones are run again.
+are skipped, failed ones are run again. Then the FMUs are copied into
+``DIR/fmus/<sha256>/`` and the runs point at the copies (``Run.check``: the
+fingerprint a worker must see, verified before it runs anything).
 
 Each run is one Dask task (:func:`run_task`), executed in a worker process that
 imports the orchestrator and keeps its extracted FMUs across tasks. A task whose
@@ -62,12 +64,13 @@ class SweepError(ScenarioError):
 
 @dataclass
 class Run:
-    key: str                    # Scenario.fingerprint() of the resolved scenario
+    key: str                    # Scenario.fingerprint() of the resolved scenario (FMUs in build/fmus)
     base: str                   # base scenario file (absolute)
     controller: str             # meta.controller of the base, else the base's stem
     values: dict                # varied key -> value (the CSV's axis columns)
     overrides: dict             # everything applied to the base ([set], the varied keys, FMU snapshots)
     scenario: dict = field(default_factory=dict, repr=False)  # the base as parsed (with _path)
+    check: str = ""             # fingerprint of what the worker loads (FMU snapshot paths): verified there
 
 
 @dataclass
@@ -79,6 +82,7 @@ class Sweep:
     axes: list[tuple[str, list[str], list[tuple]]]  # (axis name, keys, points) grid and zip axes
     random_keys: list[str]
     runs: list[Run] = field(default_factory=list)
+    description: str = ""
 
     @property
     def columns(self) -> list[str]:
@@ -250,7 +254,7 @@ def parse_sweep(path) -> Sweep:
     if P:
         raise SweepError(P)
     sw = Sweep(path=path, name=str(raw.get("name") or path.stem), bases=bases, fixed=fixed, axes=axes,
-               random_keys=random_keys)
+               random_keys=random_keys, description=str(raw.get("description", "")))
     sw._draws = draws  # type: ignore[attr-defined]
     return sw
 
@@ -309,26 +313,27 @@ def resolve(sw: Sweep, fmu_store: Path | None = None) -> Sweep:
                 msg = f"{sw.path}: {pr}"
                 if msg not in problems:
                     problems.append(msg)
+    fingerprints = []
     for base, vals, ov, scen in resolved:
         key = scen.fingerprint()
         if key in keys:
             problems.append(f"{sw.path}: two points give the same scenario ({keys[key]} and {vals}); "
                             "remove the duplicate value")
         keys[key] = vals
+        fingerprints.append(key)
     if problems:
         raise SweepError(problems)
     # the workers get the base as parsed (a dict), so they need no scenario files
     raws = {b: {**tomllib.loads(b.read_text(encoding="utf-8")), "_path": str(b)} for b in sw.bases}
     cache: dict = {}
-    for base, vals, ov, scen in resolved:
+    for key, (base, vals, ov, scen) in zip(fingerprints, resolved):
         if fmu_store is not None:
             ov = {**ov, **{f"{n}.fmu": str(_snapshot(i.fmu.path, fmu_store, cache))
                            for n, i in scen.instances.items()}}
             scen = load_scenario(raws[base], overrides=ov)
-        key = scen.fingerprint()
         shown = ({"base": base.stem} if len(sw.bases) > 1 else {}) | vals
         runs.append(Run(key=key, base=str(base), controller=labels[base], values=shown, overrides=ov,
-                        scenario=raws[base]))
+                        scenario=raws[base], check=scen.fingerprint()))
     sw.runs = runs
     return sw
 
@@ -355,7 +360,8 @@ def run_task(spec: dict) -> dict:
         from quadfmu.analysis import flight_metrics
 
         scen = load_scenario(spec["scenario"], overrides=spec["overrides"])
-        if spec.get("check", True) and scen.fingerprint() != spec["key"]:
+        expect = spec.get("check", spec["key"])  # None: no check
+        if expect and scen.fingerprint() != expect:
             raise RuntimeError("the resolved scenario differs on this worker (other scenario or FMU files "
                                "at the same paths: a worker needs the client's files, see README 'Sweeps')")
         res = run_scenario(scen, out_dir=out, progress=False)
@@ -554,7 +560,7 @@ def execute(sw: Sweep, out: Path, scheduler: str | None = None, workers: int | N
         bar = SweepProgress(len(pending), stats["skipped"]) if progress else None
         by_future = {}
         for i, run in enumerate(pending):
-            spec = {"key": run.key, "scenario": run.scenario, "overrides": run.overrides,
+            spec = {"key": run.key, "check": run.check, "scenario": run.scenario, "overrides": run.overrides,
                     "run_dir": str(out / "runs" / run.key[:16]) if keep_runs else None}
             fut = client.submit(run_task, spec, key=f"quadfmu-run-{run.key[:20]}-{os.getpid()}-{int(t0)}",
                                 pure=False, priority=-i)
@@ -759,6 +765,38 @@ def report(sw: Sweep, out: Path) -> list[Path]:
     rows = read_results(out / "results.csv")
     (out / "summary.md").write_text(summarize(sw, rows) + "\n")
     return [out / "summary.md", *plot(sw, rows, out)]
+
+
+# ----------------------------------------------------------------------------- reproduce report
+
+SHIPPED = Path(__file__).resolve().parent.parent / "scenarios" / "sweeps"
+REPORT_STUDIES = ("latency_study", "attitude_rate_study")
+
+
+def report_section(out: Path, workers: int | None = None) -> list[str]:
+    """`quadfmu reproduce --sweeps`: runs the shipped studies into out/sweeps/NAME (resumable),
+    copies their figures into out/figures and returns the report's section (markdown lines)."""
+    import shutil
+
+    md = ["## 8. Sweeps on the flight test: motion-capture latency and attitude rate (`quadfmu sweep`)", "",
+          "The study the paper could not do: each controller on the flight test against the fixed "
+          "mocap -> controller delay and against the attitude sensor's rate (shipped sweep files in "
+          "`scenarios/sweeps/`; every run in `sweeps/NAME/results.csv`).", ""]
+    (out / "figures").mkdir(parents=True, exist_ok=True)
+    for name in REPORT_STUDIES:
+        d = out / "sweeps" / name
+        sw = resolve(parse_sweep(SHIPPED / f"{name}.toml"), fmu_store=d / "fmus")
+        execute(sw, d, workers=workers)
+        files = report(sw, d)
+        lines = (d / "summary.md").read_text().splitlines()[1:]
+        md += [f"### {name}", "", sw.description, "",
+               *[("####" + ln[2:]) if ln.startswith("## ") else ln for ln in lines], ""]
+        for f in files[1:]:
+            dst = out / "figures" / f"sweep_{name}_{f.name}"
+            shutil.copyfile(f, dst)
+            md.append(f"![](figures/{dst.name})")
+        md.append("")
+    return md
 
 
 # ----------------------------------------------------------------------------- command

@@ -109,6 +109,8 @@ def test_sweep_on_two_workers_equals_one_by_one_and_resumes(tmp_path, fmu_dir):
     sw = S.load_sweep(_small_sweep(tmp_path), fmu_store=tmp_path / "out" / "fmus")
     assert len(sw.runs) == 4
     assert all(str(tmp_path) in r.overrides["ctrl.fmu"] for r in sw.runs)
+    # the key is the scenario resolved against build/fmus: the same whichever folder the sweep writes to
+    assert [r.key for r in sw.runs] == [r.key for r in S.load_sweep(_small_sweep(tmp_path)).runs]
     out = tmp_path / "out"
     stats = S.execute(sw, out, workers=2, progress=False)
     assert stats == {**stats, "total": 4, "skipped": 0, "completed": 4, "failed": 0}
@@ -117,7 +119,7 @@ def test_sweep_on_two_workers_equals_one_by_one_and_resumes(tmp_path, fmu_dir):
     for i, run in enumerate(sw.runs):  # the same scenarios run here, one by one, in this process
         res = run_scenario(run.base, overrides=run.overrides, out_dir=tmp_path / f"ref{i}")
         ref = flight_metrics(res.load())
-        assert load_scenario(run.base, overrides=run.overrides).fingerprint() == run.key
+        assert load_scenario(run.base, overrides=run.overrides).fingerprint() == run.check
         got = rows[run.key]
         assert got["status"] == res.status == "completed"
         assert "recovery_time_s" not in ref and got["recovery_time_s"] == "nan"  # stop before the drop
