@@ -269,11 +269,15 @@ def write_ssp(source, out_path, overrides: dict | None = None) -> list[str]:
 
 # ------------------------------------------------------------------------------------ import
 
-def _label(el, prefix_map={v: k for k, v in NS.items()}) -> str:  # noqa: B006 - constant
+_PREFIX = {uri: prefix for prefix, uri in NS.items()}
+
+
+def _label(el) -> str:
+    """An element as the messages name it: ``ssd:Component name='ctrl'``."""
     tag = el.tag
     if tag.startswith("{"):
         uri, local = tag[1:].split("}")
-        tag = f"{prefix_map.get(uri, uri)}:{local}"
+        tag = f"{_PREFIX.get(uri, uri)}:{local}"
     name = el.get("name")
     return f"{tag} name={name!r}" if name is not None else tag
 
@@ -344,8 +348,8 @@ def _parse_parameter_set(pset, where: str, P: list[str]) -> dict:
 
 
 def read_ssp(path) -> dict:
-    """An SSP archive (or an unpacked folder's SystemStructure.ssd) as a scenario dict for
-    ``load_scenario``.  Raises ScenarioError naming every bad element; nothing is instantiated."""
+    """An SSP archive as a scenario dict for ``load_scenario``.  Raises ScenarioError naming
+    every bad element; nothing is instantiated."""
     from .scenario import ScenarioError, read_fmu_info
 
     path = Path(path)
