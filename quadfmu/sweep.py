@@ -326,6 +326,7 @@ def resolve(sw: Sweep, fmu_store: Path | None = None) -> Sweep:
     # the workers get the base as parsed (a dict), so they need no scenario files
     raws = {b: {**tomllib.loads(b.read_text(encoding="utf-8")), "_path": str(b)} for b in sw.bases}
     cache: dict = {}
+    fmu_store = Path(fmu_store).resolve() if fmu_store is not None else None
     for key, (base, vals, ov, scen) in zip(fingerprints, resolved):
         if fmu_store is not None:
             ov = {**ov, **{f"{n}.fmu": str(_snapshot(i.fmu.path, fmu_store, cache))

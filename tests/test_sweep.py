@@ -151,7 +151,7 @@ def test_a_run_that_raises_is_a_failed_result(fmu_dir):
     assert row["status"] == "failed" and "differs on this worker" in row["reason"]
 
 
-def test_failing_and_worker_killing_runs_are_recorded_and_the_others_complete(tmp_path, capsys):
+def test_failing_and_worker_killing_runs_are_recorded_and_the_others_complete(tmp_path, capsys, monkeypatch):
     fmu = generic_fmus()["SweepCrasher"]
     _write(tmp_path, f"""
 stop = 1.0
@@ -166,7 +166,8 @@ base = "crash.toml"
 "c.crash_at" = [0.5, 0.5, 0.5, 0.5, 0.6]
 """)
     out = tmp_path / "out"
-    assert main(["sweep", str(p), "--workers", "2", "--out", str(out), "--keep-runs"]) == 1
+    monkeypatch.chdir(tmp_path)  # a relative --out (the FMU snapshot paths the workers get are absolute)
+    assert main(["sweep", str(p), "--workers", "2", "--out", "out", "--keep-runs"]) == 1
     rows = {r["c.mode"] + "/" + r["c.crash_at"]: r for r in _rows(out)}
     assert len(rows) == 5
     assert rows["0/0.5"]["status"] == rows["0/0.6"]["status"] == "completed"
