@@ -28,6 +28,4 @@ class Faults(ModelSlave):
         self._publish(t)
 
     def _publish(self, t):
-        d = self.__dict__
-        for name, v in zip(_NAMES, self.model.efficiencies(t)):
-            d[name] = v
+        self.__dict__.update(zip(_NAMES, self.model.efficiencies(t)))

@@ -1,4 +1,6 @@
 """Sensor.fmu: thin adapter over plant.sensors.Sensor (one instance per physical sensor)."""
+from operator import attrgetter
+
 from quadfmu_slave import ModelSlave
 
 from plant.quadrotor import OUTPUTS as PLANT_OUTPUTS
@@ -7,6 +9,7 @@ from plant.sensors import Sensor as SensorModel
 
 _UNITS = {n: u for n, u, _ in PLANT_OUTPUTS}
 _OUT_NAMES = tuple(f"{c}_m" for c in CHANNELS)
+_READ_INPUTS = attrgetter(*CHANNELS)
 
 
 class Sensor(ModelSlave):
@@ -36,11 +39,9 @@ class Sensor(ModelSlave):
         self._publish(self.model.reset([getattr(self, c) for c in CHANNELS]))
 
     def step(self, t, dt):
-        d = self.__dict__
-        self._publish(self.model.sample(t, [d[c] for c in CHANNELS]))
+        self._publish(self.model.sample(t, _READ_INPUTS(self)))
 
     def _publish(self, out):
         d = self.__dict__
-        for name, v in zip(_OUT_NAMES, out):
-            d[name] = v
+        d.update(zip(_OUT_NAMES, out))
         d["valid"] = self.model.valid

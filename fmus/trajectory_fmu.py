@@ -29,6 +29,4 @@ class Trajectory(ModelSlave):
         self._publish(t)
 
     def _publish(self, t):
-        d = self.__dict__
-        for name, v in zip(REF_NAMES, self.model.at(t)):
-            d[name] = v
+        self.__dict__.update(zip(REF_NAMES, self.model.at(t)))

@@ -161,6 +161,21 @@ def _compensate_pythonfmu_findclass(resources: Path) -> None:
         pass
 
 
+# pythonfmu's binary takes the GIL (PyGILState_Ensure) in every FMI call, so ctypes' default
+# (release the GIL around a foreign call) only adds a release and a re-acquisition per call.
+# The hot calls of a pythonfmu FMU (SetReal, GetReal, DoStep) are therefore made through a
+# PYFUNCTYPE prototype of the same function (as ctypes.pydll does), which keeps the GIL: the
+# same function, arguments and results; other Python threads still get the GIL at the
+# interpreter's switch interval while the FMU's Python code runs.  Other FMUs keep ctypes'
+# default (a C FMU must not block the host's other threads).
+KEEP_GIL_FOR_PYTHONFMU = True
+
+
+def _keep_gil(f):
+    proto = ctypes.PYFUNCTYPE(f.restype, *(f.argtypes or ()))
+    return proto(ctypes.cast(f, ctypes.c_void_p).value)
+
+
 class FmiInstance:
     """An FMU instance through fmpy (FMI 2.0 or 3.0 co-simulation)."""
 
@@ -284,6 +299,8 @@ class FmiInstance:
             self._set = fn["fmi2SetReal"]
             self._get = fn["fmi2GetReal"]
             self._do = fn["fmi2DoStep"]
+            if self.info.is_pythonfmu and KEEP_GIL_FOR_PYTHONFMU:
+                self._set, self._get, self._do = (_keep_gil(f) for f in (self._set, self._get, self._do))
             self.step = self._step2
 
     def read(self) -> int:

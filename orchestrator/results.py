@@ -38,11 +38,15 @@ class CsvWriter:
         self._f.write(",".join(cols) + "\n")
         self.rows = 0
 
-    def write(self, t: float, values) -> None:
+    def write(self, t, values) -> None:
+        """One row; ``t`` is the time (float) or its ``repr`` (the scheduler formats each
+        point's time once for every instance writing a row at it)."""
+        if t.__class__ is not str:
+            t = repr(t)
         if values:
-            self._f.write(f"{t!r},{','.join(map(_frepr, values))}\n")
+            self._f.write(f"{t},{','.join(map(_frepr, values))}\n")
         else:
-            self._f.write(f"{t!r}\n")
+            self._f.write(t + "\n")
         self.rows += 1
 
     def flush(self) -> None:

@@ -413,6 +413,7 @@ class _Runner:
         last_flush = perf()
         npts = 0
         due = []
+        t_text_tick, t_text = None, ""
         self.t_reached = S
         while heap:
             t = heap[0][0]
@@ -460,7 +461,9 @@ class _Runner:
                 for ring, i in I.pubs:
                     ring.publish(tv, vals[i])
                 if I.writer is not None:
-                    I.writer.write(tv / base, vals if I.rec_n == len(vals) else vals[:I.rec_n])
+                    if tv != t_text_tick:   # the time of a point is formatted once
+                        t_text_tick, t_text = tv, repr(tv / base)
+                    I.writer.write(t_text, vals if I.rec_n == len(vals) else vals[:I.rec_n])
                 if tv > self.t_reached:
                     self.t_reached = tv
                 for cond in I.conds:
