@@ -71,3 +71,15 @@ def test_reference_path_is_used_where_the_fast_path_does_not_apply():
             q.set_inputs(3.5, 3.0, 3.2, 3.1)
             q.step(0.0, 0.05)
         assert a.state == b.state
+
+
+def test_h_max_5ms_agrees_with_0_5ms_in_flight():
+    """The shipped h_max (5 ms) against a ten times finer reference on the noisy closed loop
+    above (15 s, no ground plane: in flight RK4 at 5 ms is converged; benchmarks/h_max_study.py
+    measured 3e-11 m over the 60 s spiral).  Stated tolerance: 1e-8 m and 1e-8 rad."""
+    coarse = _fly(True, {"h_max": 0.005, "ground_contact": 0.0})
+    fine = _fly(True, {"h_max": 0.0005, "ground_contact": 0.0})
+    assert len(coarse) == len(fine) == 3000
+    pos = max(max(abs(a[i] - b[i]) for i in (0, 1, 2)) for a, b in zip(coarse, fine))
+    ang = max(max(abs(a[i] - b[i]) for i in (6, 7, 8)) for a, b in zip(coarse, fine))
+    assert pos < 1e-8 and ang < 1e-8, (pos, ang)
