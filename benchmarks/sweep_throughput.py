@@ -1,13 +1,14 @@
 """Sweep throughput on Dask with 1 and 2 local worker processes, on the same runs (issue 9).
 
-    .venv/bin/python benchmarks/sweep_throughput.py [--runs 12] [--stop 30]
+    .venv/bin/python benchmarks/sweep_throughput.py [--runs 12] [--stop 30] [--reps 2]
 
 The runs: the flight test (all four controllers, cycling) cut at --stop seconds, with
 distinct mocap delays so that every run is a distinct scenario. For each worker
 count a LocalCluster is started first (its start-up is printed separately), one
 warm-up run per worker extracts the FMUs, then the timed part is from submitting
 the runs to the last result (results.csv written, as in `quadfmu sweep`).
-Prints runs/s for each and the speed-up; the goal on a 2-core machine is >= 1.7x.
+Prints runs/s for each and the speed-up of the best times (the worker counts alternate over
+--reps repetitions); the goal on a 2-core machine is >= 1.7x.
 Not a test: numbers depend on the machine and its load.
 """
 from __future__ import annotations
@@ -66,6 +67,7 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--runs", type=int, default=12)
     ap.add_argument("--stop", type=float, default=30.0, help="simulated seconds per run")
+    ap.add_argument("--reps", type=int, default=2, help="alternating repetitions; the best of each is compared")
     a = ap.parse_args()
     from quadfmu.build import DEFAULT_OUT, build_all
 
@@ -74,13 +76,15 @@ def main() -> int:
     tmp = Path(tempfile.mkdtemp(prefix="quadfmu-sweep-bench-"))
     try:
         sw = make_sweep(tmp, a.runs, a.stop)
-        res = {}
-        for w in (1, 2):
-            startup, wall = measure(sw, w, tmp)
-            res[w] = wall
-            print(f"{w} worker(s): {len(sw.runs)} runs of {a.stop:g} s in {wall:.1f} s "
-                  f"({len(sw.runs) / wall:.2f} runs/s; cluster start-up {startup:.1f} s, not counted)")
-        sp = res[1] / res[2]
+        res: dict[int, list[float]] = {1: [], 2: []}
+        for rep in range(a.reps):  # alternating, so that load from other work hits both alike
+            for w in (1, 2):
+                startup, wall = measure(sw, w, tmp / f"rep{rep}")
+                res[w].append(wall)
+                print(f"{w} worker(s): {len(sw.runs)} runs of {a.stop:g} s in {wall:.1f} s "
+                      f"({len(sw.runs) / wall:.2f} runs/s; cluster start-up {startup:.1f} s, not counted)")
+        sp = min(res[1]) / min(res[2])
+        print(f"best of {a.reps}: 1 worker {min(res[1]):.1f} s, 2 workers {min(res[2]):.1f} s")
         print(f"speed-up 2 vs 1 worker: {sp:.2f}x (goal >= 1.7x on 2 cores); {os.cpu_count()} cores, "
               f"load average {load0:.1f} before, {os.getloadavg()[0]:.1f} after (other work shares the cores)")
     finally:
