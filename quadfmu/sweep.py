@@ -2,7 +2,8 @@
 
 A sweep file (TOML) names one or several base scenarios and the keys to vary;
 every key is a scenario override as accepted by the orchestrator (`--set` keys:
-``INST.PARAM``, ``INST.rate``, ``INST.fmu``, ``connections[SRC->DST].delay``,
+``INST.PARAM``, ``INST.rate``, ``INST.fmu``, ``connections[TARGET].delay`` with
+TARGET ``inst.var`` or, for a grouped connection (``vars = ...``), ``SRC->DST``,
 ``seed``, ``stop``, ...)::
 
     name = "latency"                        # optional; default: the file name
@@ -83,6 +84,7 @@ class Sweep:
     random_keys: list[str]
     runs: list[Run] = field(default_factory=list)
     description: str = ""
+    draws: list[dict] = field(default_factory=lambda: [{}])  # the random draws ([{}]: none)
 
     @property
     def columns(self) -> list[str]:
@@ -253,10 +255,8 @@ def parse_sweep(path) -> Sweep:
             draws = [{k: _draw(rng, d) for k, d in dists.items()} for _ in range(n)]
     if P:
         raise SweepError(P)
-    sw = Sweep(path=path, name=str(raw.get("name") or path.stem), bases=bases, fixed=fixed, axes=axes,
-               random_keys=random_keys, description=str(raw.get("description", "")))
-    sw._draws = draws  # type: ignore[attr-defined]
-    return sw
+    return Sweep(path=path, name=str(raw.get("name") or path.stem), bases=bases, fixed=fixed, axes=axes,
+                 random_keys=random_keys, description=str(raw.get("description", "")), draws=draws)
 
 
 def points(sw: Sweep):
@@ -266,7 +266,7 @@ def points(sw: Sweep):
             vals = {}
             for (_, keys, _), pt in zip(sw.axes, combo):
                 vals.update(zip(keys, pt))
-            for d in sw._draws:  # type: ignore[attr-defined]
+            for d in sw.draws:
                 yield base, {**vals, **d}
 
 
