@@ -11,15 +11,20 @@ What it measures, in one process (so the figures are comparable):
    200 Hz) and ``scenarios/flight_test_<c>.toml`` (80 s, mocap 250 Hz over a delayed link,
    attitude 150 Hz), through the ``fmi`` and ``python`` backends, alternating (the order flips
    every repetition), after one discarded warm-up run of each; median and spread (min..max) of
-   the wall time of ``run_scenario`` (setup + loop + run directory), real-time factor
-   (simulated s / wall s) and the ratio fmi / python of the medians;
+   the wall time of ``run_scenario`` (setup + loop + run directory), its process CPU time (less
+   sensitive to other work on the machine), real-time factor (simulated s / wall s) and the
+   ratio fmi / python of the medians; plus the ``fmi`` run recording only the plant (every other
+   instance ``record = []``: the sweep configuration; the shipped scenarios record every
+   output of the sensor, trajectory, controller and faults, 49 more values per point);
 2. direct costs: one controller step (``Controller.step``, the whole law with allocation) and, for
    ASMC, its adaptive-law RK4 step (``adapt``) alone; one plant step (``Quadrotor.step`` over one
    5 ms communication step); the sensor, trajectory and fault models' per-sample calls; in
    microseconds, median of 5 timing loops on inputs taken from a real run;
 3. FMI calls per simulated second (SetReal + DoStep + GetReal per instance step, from the steps
    of a run), and the FMI cost per call estimated as (fmi - python) / calls;
-4. scaling: the ASMC table-1 scenario with stop = 10, 60 and 600 s through ``fmi``, each in a
+4. where the time goes: the python-backend loop of the ASMC spiral split into each instance's
+   set_real / do_step / get_real, the CSV rows and the master's own loop (instrumented run);
+5. scaling: the ASMC table-1 scenario with stop = 10, 60 and 600 s through ``fmi``, each in a
    fresh subprocess: wall time, wall per simulated second, and peak resident memory
    (``resource.getrusage(RUSAGE_SELF).ru_maxrss`` of the child) -- memory is flat when the
    600 s run needs no more than the 10 s run.
@@ -88,6 +93,13 @@ def ensure_fmus():
         build_all()
 
 
+def _instances(scenario: Path) -> list[str]:
+    import tomllib
+
+    with open(scenario, "rb") as f:
+        return list(tomllib.load(f)["instances"])
+
+
 def run_once(scenario: Path, backend: str, overrides=None) -> dict:
     from orchestrator import run_scenario
 
@@ -118,13 +130,15 @@ def bench_missions(reps: int, log) -> dict:
     for key, pattern, _ in MISSIONS:
         for c in CONTROLLERS:
             sc = ROOT / "scenarios" / pattern.format(c=c)
+            lean = {f"{n}.record": [] for n in _instances(sc) if n != "plant"}
             for be in ("fmi", "python"):      # warm-up: unzip, imports, caches
                 run_once(sc, be)
-            runs = {"fmi": [], "python": []}
+            runs = {"fmi": [], "python": [], "fmi_plant_only": []}
             for r in range(reps):
                 order = ("fmi", "python") if r % 2 == 0 else ("python", "fmi")
                 for be in order:
                     runs[be].append(run_once(sc, be))
+                runs["fmi_plant_only"].append(run_once(sc, "fmi", lean))
             row = {"scenario": sc.name}
             first = runs["fmi"][0]
             row["simulated_s"] = first["simulated_s"]
@@ -138,12 +152,70 @@ def bench_missions(reps: int, log) -> dict:
                            "setup_s": spread([x["setup_s"] for x in runs[be]])}
                 row[be]["rtf"] = row["simulated_s"] / row[be]["wall_s"]["median"]
                 row[be]["us_per_instance_step"] = 1e6 * row[be]["loop_s"]["median"] / row["instance_steps"]
+            row["fmi_plant_only"] = {"wall_s": spread([x["wall_s"] for x in runs["fmi_plant_only"]]),
+                                     "cpu_s": spread([x["cpu_s"] for x in runs["fmi_plant_only"]])}
             fm, pm = row["fmi"]["wall_s"]["median"], row["python"]["wall_s"]["median"]
             row["fmi_over_python"] = fm / pm
             row["fmi_us_per_call"] = 1e6 * (row["fmi"]["loop_s"]["median"] - row["python"]["loop_s"]["median"]) \
                 / first["fmi_calls"]
             out[f"{key}_{c}"] = row
-            log(f"  {key:9s} {c:5s} fmi {fm:6.3f} s  python {pm:6.3f} s  ratio {fm / pm:4.2f}")
+            log(f"  {key:9s} {c:5s} fmi {fm:6.3f} s  python {pm:6.3f} s  ratio {fm / pm:4.2f}  "
+                f"fmi recording the plant only {row['fmi_plant_only']['wall_s']['median']:6.3f} s")
+    return out
+
+
+# ----------------------------------------------------------------------------- where the time goes
+
+def bench_breakdown(scenario: Path, reps: int, log) -> dict:
+    """The python-backend loop of one mission split into its parts: per instance set_real,
+    do_step and get_real (the adapter and model code), the CSV rows, and the master's own loop
+    (the rest); timed with perf_counter around each call (adds ~0.1 us per call), fastest of
+    ``reps`` runs.  The FMI layer is the fmi loop minus the python loop of the missions table."""
+    from orchestrator import backends, results
+
+    perf = time.perf_counter
+    acc: dict = {}
+    orig_write = results.CsvWriter.write
+
+    def step(self, t, h):
+        n = self.name
+        t0 = perf()
+        if self._in_vr:
+            self._set(self._in_vr, self.in_buf)
+        t1 = perf()
+        ok = self._do(t, h)
+        t2 = perf()
+        self.vals = self._get(self._out_vr)
+        t3 = perf()
+        acc[n + ".set_real"] = acc.get(n + ".set_real", 0.0) + t1 - t0
+        acc[n + ".do_step"] = acc.get(n + ".do_step", 0.0) + t2 - t1
+        acc[n + ".get_real"] = acc.get(n + ".get_real", 0.0) + t3 - t2
+        return 0 if ok else 2
+
+    def write(self, t, values):
+        t0 = perf()
+        orig_write(self, t, values)
+        acc["csv rows"] = acc.get("csv rows", 0.0) + perf() - t0
+
+    best = None
+    saved = backends.PythonInstance.step, results.CsvWriter.write
+    backends.PythonInstance.step, results.CsvWriter.write = step, write
+    try:
+        for _ in range(reps):
+            acc.clear()
+            r = run_once(scenario, "python")
+            if best is None or r["loop_s"] < best[0]:
+                best = (r["loop_s"], dict(acc), r)
+    finally:
+        backends.PythonInstance.step, results.CsvWriter.write = saved
+    loop, parts, r = best
+    parts["master loop (rest)"] = loop - sum(parts.values())
+    ticks = r["simulated_s"] * 200.0
+    out = {"scenario": scenario.name, "loop_s": loop,
+           "parts": {k: {"s": v, "us_per_200Hz_tick": 1e6 * v / ticks, "share": v / loop}
+                     for k, v in sorted(parts.items(), key=lambda kv: -kv[1])}}
+    for k, v in out["parts"].items():
+        log(f"  {k:22s} {v['s']:6.3f} s  {v['us_per_200Hz_tick']:5.1f} us/tick  {100 * v['share']:4.1f} %")
     return out
 
 
@@ -261,15 +333,16 @@ def table(res: dict) -> str:
              f"machine: {m['cpu']}, {m['cores']} cores, Python {m['python']}; "
              f"{res['config']['reps']} repetitions per backend, median (min..max)", ""]
     lines.append("| mission | ctrl | fmi wall s | python wall s | fmi / python | RTF fmi | RTF python | "
-                 "fmi CPU s | python CPU s | FMI calls / sim s |")
-    lines.append("|---|---|---|---|---|---|---|---|---|---|")
+                 "fmi CPU s | python CPU s | fmi, plant recorded only: wall s | FMI calls / sim s |")
+    lines.append("|---|---|---|---|---|---|---|---|---|---|---|")
     for key, row in res["missions"].items():
         mission, c = key.rsplit("_", 1)
         f, p = row["fmi"], row["python"]
         lines.append(f"| {mission} | {c.upper()} | {f['wall_s']['median']:.3f} ({f['wall_s']['min']:.3f}..{f['wall_s']['max']:.3f}) "
                      f"| {p['wall_s']['median']:.3f} ({p['wall_s']['min']:.3f}..{p['wall_s']['max']:.3f}) "
                      f"| {row['fmi_over_python']:.2f} | {f['rtf']:.0f}x | {p['rtf']:.0f}x "
-                     f"| {f['cpu_s']['median']:.3f} | {p['cpu_s']['median']:.3f} | {row['fmi_calls_per_sim_s']:.0f} |")
+                     f"| {f['cpu_s']['median']:.3f} | {p['cpu_s']['median']:.3f} "
+                     f"| {row['fmi_plant_only']['wall_s']['median']:.3f} | {row['fmi_calls_per_sim_s']:.0f} |")
     lines.append("")
     d = res["direct"]
     lines.append("| direct call | us median (min..max) |")
@@ -277,6 +350,20 @@ def table(res: dict) -> str:
     for k, v in d.items():
         lines.append(f"| {k[:-3]} | {v['median']:.2f} ({v['min']:.2f}..{v['max']:.2f}) |")
     lines.append("")
+    if res.get("breakdown"):
+        b = res["breakdown"]
+        lines.append(f"| where the time goes: {b['scenario']}, python backend, loop {b['loop_s']:.3f} s "
+                     f"| s | us per 200 Hz point | share |")
+        lines.append("|---|---|---|---|")
+        for k, v in b["parts"].items():
+            lines.append(f"| {k} | {v['s']:.3f} | {v['us_per_200Hz_tick']:.1f} | {100 * v['share']:.0f} % |")
+        row = res["missions"].get("spiral60_asmc")
+        if row:
+            fmi_layer = row["fmi"]["loop_s"]["median"] - row["python"]["loop_s"]["median"]
+            lines.append(f"| FMI layer (fmi loop - python loop, medians) | {fmi_layer:.3f} | "
+                         f"{1e6 * fmi_layer / (row['simulated_s'] * 200):.1f} | "
+                         f"{row['fmi_us_per_call']:.2f} us per call |")
+        lines.append("")
     if res.get("scaling"):
         lines.append("| mission length (ASMC spiral, fmi) | wall s | loop ms per sim s | peak RSS MiB |")
         lines.append("|---|---|---|---|")
@@ -313,7 +400,7 @@ def main(argv=None) -> int:
     ap.add_argument("--quick", action="store_true", help="1 repetition, no 600 s run, fewer direct calls")
     ap.add_argument("--json", default=str(ROOT / "benchmarks" / "results" / "latest.json"),
                     help="where to write the JSON (default benchmarks/results/latest.json)")
-    ap.add_argument("--skip", action="append", default=[], choices=["missions", "scaling"],
+    ap.add_argument("--skip", action="append", default=[], choices=["missions", "breakdown", "scaling"],
                     help="skip a part (repeatable)")
     args = ap.parse_args(argv)
     os.chdir(ROOT)
@@ -330,6 +417,9 @@ def main(argv=None) -> int:
     if "missions" not in args.skip:
         log("missions (fmi and python alternating):")
         res["missions"] = bench_missions(reps, log)
+    if "breakdown" not in args.skip:
+        log("where the time goes (python backend, ASMC spiral):")
+        res["breakdown"] = bench_breakdown(ROOT / "scenarios" / "table1_asmc.toml", reps, log)
     log("direct calls:")
     res["direct"] = bench_direct(2000 if args.quick else 20000, log)
     if "scaling" not in args.skip:
