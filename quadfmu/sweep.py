@@ -605,14 +605,9 @@ def _num(s) -> float:
         return float("nan")
 
 
-def _axis_value(sw: Sweep, key: str, text: str):
-    for _, keys, pts in sw.axes:
-        if key in keys:
-            i = keys.index(key)
-            for p in pts:
-                if _cell(p[i]) == text:
-                    return p[i]
-    return text
+def _axis_values(sw: Sweep, key: str) -> list:
+    """The sorted values of a single-key grid axis."""
+    return sorted(p[0] for _, ks, pts in sw.axes if ks == [key] for p in pts)
 
 
 def _groups(rows: list[dict]) -> list[str]:
@@ -632,8 +627,7 @@ def summarize(sw: Sweep, rows: list[dict]) -> str:
           "completed ('>= v (all tried)': all completed); 'survives down to': the same from the largest "
           "value down.", ""]
     for ax in sw.grid_axes:
-        vals = [p[0] for name, ks, pts in sw.axes if ks == [ax] for p in pts]
-        order = sorted(vals)
+        order = _axis_values(sw, ax)
         md += [f"## `{ax}`", "", "| controller | " + " | ".join(_cell(v) for v in order) +
                " | survives up to | survives down to |", "|---" * (len(order) + 3) + "|"]
         for g in _groups(rows):
@@ -682,10 +676,19 @@ def plot(sw: Sweep, rows: list[dict], out: Path) -> list[Path]:
     plt = _plt()
     keys = {r.key for r in sw.runs}
     rows = [r for r in rows if r["key"] in keys]
-    files = []
+    files: list[Path] = []
     groups = _groups(rows)
+    if not groups:  # nothing in results.csv yet
+        return files
+
+    def save(fig, name: str) -> None:
+        fig.tight_layout()
+        fig.savefig(out / name, dpi=90)
+        plt.close(fig)
+        files.append(out / name)
+
     for ax in sw.grid_axes:
-        vals = sorted(p[0] for name, ks, pts in sw.axes if ks == [ax] for p in pts)
+        vals = _axis_values(sw, ax)
         fig, (a1, a2, a3) = plt.subplots(3, 1, figsize=(7, 7.5), sharex=True,
                                          gridspec_kw={"height_ratios": [2, 2, 1]})
         for g in groups:
@@ -707,16 +710,12 @@ def plot(sw: Sweep, rows: list[dict], out: Path) -> list[Path]:
             a.grid(alpha=0.3)
         a1.legend(fontsize=8)
         a1.set_title(f"{sw.name}: mean of the completed runs", fontsize=10)
-        fig.tight_layout()
-        p = out / f"{_safe(ax)}.png"
-        fig.savefig(p, dpi=90)
-        plt.close(fig)
-        files.append(p)
+        save(fig, f"{_safe(ax)}.png")
     import numpy as np
 
     for ax_x, ax_y in itertools.combinations(sw.grid_axes, 2):
-        xs = sorted(p[0] for name, ks, pts in sw.axes if ks == [ax_x] for p in pts)
-        ys = sorted(p[0] for name, ks, pts in sw.axes if ks == [ax_y] for p in pts)
+        xs = _axis_values(sw, ax_x)
+        ys = _axis_values(sw, ax_y)
         fig, axs = plt.subplots(1, len(groups), figsize=(4.2 * len(groups), 3.8), squeeze=False)
         for a, g in zip(axs[0], groups):
             z = np.full((len(ys), len(xs)), np.nan)
@@ -735,11 +734,7 @@ def plot(sw: Sweep, rows: list[dict], out: Path) -> list[Path]:
             a.set_xlabel(ax_x, fontsize=8), a.set_ylabel(ax_y, fontsize=8)
             a.set_title(f"{g}: RMS (m); blank = none completed", fontsize=8)
             fig.colorbar(im, ax=a)
-        fig.tight_layout()
-        p = out / f"heatmap_{_safe(ax_x)}__{_safe(ax_y)}.png"
-        fig.savefig(p, dpi=90)
-        plt.close(fig)
-        files.append(p)
+        save(fig, f"heatmap_{_safe(ax_x)}__{_safe(ax_y)}.png")
     for key in sw.random_keys:  # drawn values: one point per completed run
         pts = [(_num(r.get(key)), _num(r["rms_error_m"]), r["controller"]) for r in rows
                if r["status"] == "completed"]
@@ -750,11 +745,7 @@ def plot(sw: Sweep, rows: list[dict], out: Path) -> list[Path]:
             a.plot([x for x, _, c in pts if c == g], [y for _, y, c in pts if c == g], "o", label=g, ms=4)
         a.set_xlabel(key), a.set_ylabel("RMS error (m)"), a.grid(alpha=0.3), a.legend(fontsize=8)
         a.set_title(f"{sw.name}: random draws (completed runs)", fontsize=10)
-        fig.tight_layout()
-        p = out / f"random_{_safe(key)}.png"
-        fig.savefig(p, dpi=90)
-        plt.close(fig)
-        files.append(p)
+        save(fig, f"random_{_safe(key)}.png")
     return files
 
 

@@ -111,6 +111,8 @@ def test_sweep_on_two_workers_equals_one_by_one_and_resumes(tmp_path, fmu_dir):
     assert all(str(tmp_path) in r.overrides["ctrl.fmu"] for r in sw.runs)
     # the key is the scenario resolved against build/fmus: the same whichever folder the sweep writes to
     assert [r.key for r in sw.runs] == [r.key for r in S.load_sweep(_small_sweep(tmp_path)).runs]
+    (tmp_path / "empty").mkdir()  # a report before any result: the summary, no plots
+    assert S.report(sw, tmp_path / "empty") == [tmp_path / "empty" / "summary.md"]
     out = tmp_path / "out"
     stats = S.execute(sw, out, workers=2, progress=False)
     assert stats == {**stats, "total": 4, "skipped": 0, "completed": 4, "failed": 0}
@@ -185,3 +187,16 @@ def test_shipped_sweeps_validate(name, fmu_dir):
     sw = S.load_sweep(SCEN / "sweeps" / f"{name}.toml")
     assert len(sw.runs) in (40, 48) and {r.controller for r in sw.runs} == {
         "SMC (boundary layer)", "MRAC", "ASMC", "PID"}
+
+
+def test_reproduce_report_section_from_a_sweep(tmp_path, fmu_dir, monkeypatch):
+    studies = tmp_path / "sweeps"
+    studies.mkdir()
+    _small_sweep(tmp_path).rename(studies / "tiny.toml")
+    monkeypatch.setattr(S, "SHIPPED", studies)
+    monkeypatch.setattr(S, "REPORT_STUDIES", ("tiny",))
+    md = S.report_section(tmp_path / "report", workers=2)
+    assert "### tiny" in md and "#### `connections[mocap->ctrl].delay`" in md
+    figs = [ln for ln in md if ln.startswith("![](figures/sweep_tiny_")]
+    assert figs and all((tmp_path / "report" / ln[4:-1]).exists() for ln in figs)
+    assert len(_rows(tmp_path / "report" / "sweeps" / "tiny")) == 4
