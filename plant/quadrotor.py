@@ -364,6 +364,7 @@ class Quadrotor:
             thr = [eta[i] * k * omega_cmd[i] * omega_cmd[i] for i in range(4)]
         f = self.derivatives
         for _ in range(n):
+            s0 = s
             if ideal:
                 k1 = f(s, thr, omega_cmd)
                 s2 = [a + 0.5 * h * b for a, b in zip(s, k1)]
@@ -385,7 +386,7 @@ class Quadrotor:
                 self.state = s
                 raise PlantError("theta", s[7], "pitch reached +-pi/2, where the Euler kinematics (3) is singular")
             if s[2] > 0.0 and ground:
-                s = self._ground_contact(s)
+                s = self._ground_contact(s, s0)
         for i, v in enumerate(s):
             if not math.isfinite(v):
                 raise PlantError(STATE_NAMES[i], v, "state became non-finite")
@@ -445,6 +446,7 @@ class Quadrotor:
         ground = p["ground_contact"] == 1.0
         hh, h6 = 0.5 * h, h / 6.0
         for _ in range(n):
+            x0, y0, z0 = x, y, z
             hr1 = I_P * (o1 - o2 + o3 - o4)
             o1, o2, o3, o4 = o1 + 0.0, o2 + 0.0, o3 + 0.0, o4 + 0.0   # stage and end values
             hr = I_P * (o1 - o2 + o3 - o4)
@@ -474,6 +476,8 @@ class Quadrotor:
                 self.state = [x, y, z, u, v, w, ph, th, ps, wp, wq, wr, o1, o2, o3, o4]
                 raise PlantError("theta", th, "pitch reached +-pi/2, where the Euler kinematics (3) is singular")
             if z > 0.0 and ground:   # _ground_contact
+                if z0 >= 0.0:
+                    x, y = x0, y0
                 z = u = v = w = 0.0
         s = [x, y, z, u, v, w, ph, th, ps, wp, wq, wr, o1, o2, o3, o4]
         tot = x + y + z + u + v + w + ph + th + ps + wp + wq + wr + o1 + o2 + o3 + o4
@@ -484,16 +488,21 @@ class Quadrotor:
         self.state = s
 
     @staticmethod
-    def _ground_contact(s):
-        """The vehicle reached the ground plane Z = 0: an inelastic, frictional contact.
+    def _ground_contact(s, s0):
+        """The vehicle reached the ground plane Z = 0: an inelastic contact without sliding.
 
         Position is projected back to Z = 0 and the velocity of A is set to zero
-        (no bounce, no sliding); attitude and body rates are left to (3) and (5).
+        (no bounce); a vehicle that was already resting on the ground at the start
+        of the substep (``s0``) also keeps its horizontal position (static friction:
+        without it, a tilted thrust below the weight made it creep by a h / 2 per
+        substep). Attitude and body rates are left to (3) and (5).
         Not one of the paper's equations: the paper's vehicle takes off from the
         origin, and without a ground a controller whose mass estimate is low sinks
         below Z = 0 before its thrust builds up.
         """
         s = list(s)
+        if s0[2] >= 0.0:
+            s[0], s[1] = s0[0], s0[1]
         s[2] = 0.0
         s[3] = s[4] = s[5] = 0.0
         return s

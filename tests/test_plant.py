@@ -267,3 +267,10 @@ def test_ground_contact_holds_a_resting_vehicle_and_releases_it_when_thrust_exce
     out = run(q, [1.2 * hover_thrust(q)] * 4, 1.0)
     a = 0.2 * q.params["g"]
     assert out[2] == pytest.approx(-0.5 * a, rel=1e-3)  # took off from rest at the ground
+
+
+def test_vehicle_resting_under_tilted_thrust_does_not_creep():
+    """Ground plane: static friction, a tilted thrust below the weight does not slide the vehicle."""
+    q = Quadrotor({"theta0": 0.2})
+    out = run(q, [0.8 * hover_thrust(q)] * 4, 2.0)
+    assert out[0] == 0.0 and out[1] == 0.0 and out[2] == 0.0
