@@ -5,7 +5,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed-stamp
 
-.PHONY: demo test build validate clean
+.PHONY: demo test build validate clean bench
 
 $(STAMP): pyproject.toml
 	@$(PYTHON) -m venv $(VENV) || { echo "python3 -m venv failed; installing python3-venv"; \
@@ -26,6 +26,10 @@ demo: build
 test: build
 	$(BIN)/quadfmu validate
 	$(BIN)/python -m pytest -n 2 -q
+
+# the whole co-simulation's benchmark (issue 8; not part of the tests): a table and benchmarks/results/latest.json
+bench: build
+	$(BIN)/python benchmarks/run.py
 
 clean:
 	rm -rf build out .pytest_cache

@@ -172,8 +172,9 @@ KEEP_GIL_FOR_PYTHONFMU = True
 
 
 def _keep_gil(f):
-    proto = ctypes.PYFUNCTYPE(f.restype, *(f.argtypes or ()))
-    return proto(ctypes.cast(f, ctypes.c_void_p).value)
+    """The same C function as a PYFUNCTYPE without argtypes (called with ctypes objects built
+    once: ctypes' per-argument conversion is the larger part of a call's cost)."""
+    return ctypes.PYFUNCTYPE(f.restype)(ctypes.cast(f, ctypes.c_void_p).value)
 
 
 class FmiInstance:
@@ -299,15 +300,20 @@ class FmiInstance:
             self._set = fn["fmi2SetReal"]
             self._get = fn["fmi2GetReal"]
             self._do = fn["fmi2DoStep"]
+            # arguments as ctypes objects built once: valid for both kinds of prototype
+            self._c_arg = ctypes.c_void_p(self.fmu.component)
+            self._n_in_arg, self._n_out_arg = ctypes.c_size_t(len(in_vrs)), ctypes.c_size_t(len(out_vrs))
             if self.info.is_pythonfmu and KEEP_GIL_FOR_PYTHONFMU:
                 self._set, self._get, self._do = (_keep_gil(f) for f in (self._set, self._get, self._do))
-            self.step = self._step2
+                self.step = self._step2_raw
+            else:
+                self.step = self._step2
 
     def read(self) -> int:
         if self._fmi3:
             st = self._get(self.fmu.component, self._out_vr, self._n_out, self._out_buf, self._n_out)
         else:
-            st = self._get(self.fmu.component, self._out_vr, self._n_out, self._out_buf)
+            st = self._get(self._c_arg, self._out_vr, self._n_out_arg, self._out_buf)
         if st > 1:
             self.failed_call = "fmi3GetFloat64" if self._fmi3 else "fmi2GetReal"
             self.fatal = st >= 4
@@ -328,6 +334,26 @@ class FmiInstance:
         if st > worst:
             worst = st
         st = self._get(c, self._out_vr, self._n_out, self._out_buf)
+        if st > 1:
+            return self._bad("fmi2GetReal", st)
+        self.vals = self._out_buf[:]
+        return st if st > worst else worst
+
+    def _step2_raw(self, t: float, h: float) -> int:
+        """_step2 through the prototypes of _keep_gil (every argument a ctypes object)."""
+        c = self._c_arg
+        worst = 0
+        if self._n_in:
+            st = self._set(c, self._in_vr, self._n_in_arg, self.in_buf)
+            if st > 1:
+                return self._bad("fmi2SetReal", st)
+            worst = st
+        st = self._do(c, ctypes.c_double(t), ctypes.c_double(h), 1)
+        if st > 1:
+            return self._bad("fmi2DoStep", st)
+        if st > worst:
+            worst = st
+        st = self._get(c, self._out_vr, self._n_out_arg, self._out_buf)
         if st > 1:
             return self._bad("fmi2GetReal", st)
         self.vals = self._out_buf[:]
