@@ -26,8 +26,10 @@ What it measures, in one process (so the figures are comparable):
    set_real / do_step / get_real, the CSV rows and the master's own loop (instrumented run);
 5. scaling: the ASMC table-1 scenario with stop = 10, 60 and 600 s through ``fmi``, each in a
    fresh subprocess: wall time, wall per simulated second, and peak resident memory
-   (``resource.getrusage(RUSAGE_SELF).ru_maxrss`` of the child) -- memory is flat when the
-   600 s run needs no more than the 10 s run.
+   (VmHWM of the child from /proc/self/status: ``ru_maxrss`` can carry the forking parent's
+   peak; ``ru_maxrss`` where /proc is missing) -- memory is flat when the
+   600 s run needs no more than the 10 s run; the same run again under ``tracemalloc`` gives the
+   peak of the run's own Python allocations (less noisy than the RSS, which imports dominate).
 
 Not part of the test suite (timings are not asserted anywhere).  The FMUs must be built
 (``quadfmu build``); they are rebuilt here only if missing.
@@ -295,16 +297,33 @@ def bench_direct(n: int, log) -> dict:
 # ----------------------------------------------------------------------------- 4. scaling
 
 _CHILD = r"""
-import json, resource, sys, tempfile, time
+import json, resource, sys, tempfile, time, tracemalloc
 sys.path.insert(0, {root!r})
 from orchestrator import run_scenario
+
+
+def hwm():
+    # peak RSS of this process image: VmHWM (ru_maxrss can carry the forking parent's peak)
+    try:
+        for line in open("/proc/self/status"):
+            if line.startswith("VmHWM:"):
+                return int(line.split()[1])
+    except OSError:
+        pass
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+
+
 with tempfile.TemporaryDirectory() as d:
-    t0 = time.perf_counter()
     r = run_scenario({sc!r}, overrides={{"stop": {stop}}}, out_dir=d, backend={be!r})
-    wall = time.perf_counter() - t0
-    print(json.dumps({{"status": r.status, "wall_s": r.wall_time, "loop_s": r.info["timing"].get("loop_s"),
-                      "simulated_s": r.info["simulated_s"],
-                      "maxrss_kib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss}}))
+    out = {{"status": r.status, "wall_s": r.wall_time, "loop_s": r.info["timing"].get("loop_s"),
+           "simulated_s": r.info["simulated_s"],
+           "maxrss_kib": hwm()}}
+with tempfile.TemporaryDirectory() as d:   # again under tracemalloc: the run's own Python allocations
+    tracemalloc.start()
+    r = run_scenario({sc!r}, overrides={{"stop": {stop}}}, out_dir=d, backend={be!r})
+    out["traced_peak_kib"] = tracemalloc.get_traced_memory()[1] / 1024
+    tracemalloc.stop()
+print(json.dumps(out))
 """
 
 
@@ -321,7 +340,7 @@ def bench_scaling(lengths, log, backend="fmi") -> dict:
         r["loop_per_sim_s_ms"] = 1e3 * r["loop_s"] / r["simulated_s"]
         out[str(stop)] = r
         log(f"  stop {stop:4d} s: wall {r['wall_s']:7.2f} s, {r['loop_per_sim_s_ms']:.2f} ms loop per simulated s, "
-            f"maxrss {r['maxrss_kib'] / 1024:.1f} MiB")
+            f"maxrss {r['maxrss_kib'] / 1024:.1f} MiB, traced peak of a second run {r['traced_peak_kib'] / 1024:.2f} MiB")
     return out
 
 
@@ -365,10 +384,12 @@ def table(res: dict) -> str:
                          f"{row['fmi_us_per_call']:.2f} us per call |")
         lines.append("")
     if res.get("scaling"):
-        lines.append("| mission length (ASMC spiral, fmi) | wall s | loop ms per sim s | peak RSS MiB |")
-        lines.append("|---|---|---|---|")
+        lines.append("| mission length (ASMC spiral, fmi) | wall s | loop ms per sim s | peak RSS MiB "
+                     "| traced Python peak of a second run, MiB |")
+        lines.append("|---|---|---|---|---|")
         for k, v in res["scaling"].items():
-            lines.append(f"| {k} s | {v['wall_s']:.2f} | {v['loop_per_sim_s_ms']:.2f} | {v['maxrss_kib'] / 1024:.1f} |")
+            lines.append(f"| {k} s | {v['wall_s']:.2f} | {v['loop_per_sim_s_ms']:.2f} | {v['maxrss_kib'] / 1024:.1f} "
+                         f"| {v['traced_peak_kib'] / 1024:.2f} |")
         lines.append("")
     g = res["goals"]
     lines.append("goals: " + "; ".join(f"{k}: {v['measured']:.3g} (goal <= {v['goal']:g}) "
@@ -389,8 +410,10 @@ def goals(res: dict) -> dict:
     if "10" in sc and "600" in sc:
         lin = sc["600"]["loop_per_sim_s_ms"] / sc["60"]["loop_per_sim_s_ms"]
         mem = sc["600"]["maxrss_kib"] / sc["10"]["maxrss_kib"]
+        traced = sc["600"]["traced_peak_kib"] / sc["10"]["traced_peak_kib"]
         out["loop cost per sim s, 600 s / 60 s (linear = 1)"] = {"measured": lin, "goal": 1.1, "met": lin <= 1.1}
         out["peak RSS 600 s / 10 s (flat = 1)"] = {"measured": mem, "goal": 1.1, "met": mem <= 1.1}
+        out["traced Python peak 600 s / 10 s (flat = 1)"] = {"measured": traced, "goal": 1.1, "met": traced <= 1.1}
     return out
 
 
