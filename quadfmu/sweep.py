@@ -528,7 +528,8 @@ def _failed_row(run: Run, exc: BaseException) -> dict:
     from distributed import KilledWorker
 
     if isinstance(exc, KilledWorker):
-        reason = "the worker process died while running it (KilledWorker: an FMU took its host down)"
+        reason = ("the worker process died while running it, twice (KilledWorker: an FMU took its host "
+                  "down)")
     else:
         reason = f"{type(exc).__name__}: {exc}"
     return {"key": run.key, "status": "failed", "t_end_s": float("nan"), "reason": reason}
@@ -558,20 +559,40 @@ def execute(sw: Sweep, out: Path, scheduler: str | None = None, workers: int | N
             dask.config.set(dask_config())
         from dask.distributed import as_completed
 
+        from distributed import KilledWorker
+
         bar = SweepProgress(len(pending), stats["skipped"]) if progress else None
-        by_future = {}
-        for i, run in enumerate(pending):
-            spec = {"key": run.key, "check": run.check, "scenario": run.scenario, "overrides": run.overrides,
-                    "run_dir": str(out / "runs" / run.key[:16]) if keep_runs else None}
-            fut = client.submit(run_task, spec, key=f"quadfmu-run-{run.key[:20]}-{os.getpid()}-{int(t0)}",
+        by_future, specs, attempts = {}, {}, {}
+
+        def submit(run, i, attempt):
+            fut = client.submit(run_task, specs[run.key],
+                                key=f"quadfmu-run-{run.key[:20]}-{os.getpid()}-{int(t0)}-{attempt}",
                                 pure=False, priority=-i)
             by_future[fut] = run
+            attempts[run.key] = attempt
+            return fut
+
+        for i, run in enumerate(pending):
+            specs[run.key] = {"key": run.key, "check": run.check, "scenario": run.scenario,
+                              "overrides": run.overrides,
+                              "run_dir": str(out / "runs" / run.key[:16]) if keep_runs else None}
+            submit(run, i, 1)
         try:
-            for fut in as_completed(list(by_future)):
-                run = by_future[fut]
+            ac = as_completed(list(by_future))
+            for fut in ac:
+                run = by_future.pop(fut)
                 try:
                     row = fut.result()
-                except Exception as e:  # noqa: BLE001 - KilledWorker, a lost task: recorded
+                except KilledWorker as e:
+                    # a worker that dies fails every task it held, the run that killed it and
+                    # possibly one already handed to it: run each such task once more, alone
+                    # on a fresh worker; a run that kills its worker twice is the culprit
+                    if attempts[run.key] < 2:
+                        ac.add(submit(run, 0, 2))
+                        continue
+                    row = _failed_row(run, e)
+                    row["wall_time_s"] = float("nan")
+                except Exception as e:  # noqa: BLE001 - a lost task: recorded
                     row = _failed_row(run, e)
                     row["wall_time_s"] = float("nan")
                 row = {**row, "controller": run.controller, **run.values}
