@@ -32,6 +32,15 @@ CONTROLLERS = {"smc": "SMC", "smc_sign": "SMC", "mrac": "MRAC", "asmc": "ASMC", 
 LABEL = {"smc": "SMC (boundary layer)", "smc_sign": "SMC (sign)", "mrac": "MRAC", "asmc": "ASMC",
          "pid": "PID"}
 
+# What each instance records: what quadfmu/analysis.py and quadfmu plot read, plus a little context
+# (the CSV text is a third of a run's cost; set `record = "*"` in a copy to record every output).
+REC_TRAJ = ["x_ref", "y_ref", "z_ref", "psi_ref"]
+REC_CTRL = ["T1", "T2", "T3", "T4", "u1", "u2", "u3", "u4", "phi_ref", "theta_ref"]
+REC_FAULTS = ["eta1", "eta2", "eta3", "eta4"]
+REC_POS = ["x_m", "y_m", "z_m"]
+REC_ATT = ["phi_m", "theta_m", "psi_m"]
+REC_PLANT = ["x", "y", "z", "vx", "vy", "vz", "phi", "theta", "psi", "m_total"]
+
 STOP_WHEN = [
     # the plant's ground plane holds the vehicle at Z = 0: back on the ground after 5 s is a crash
     # (both references are well above ground by then)
@@ -72,16 +81,17 @@ def spiral(key: str, name: str, description: str, *, eff: float = 0.75, fault_ti
         "meta": {"controller": LABEL[key], "experiment": name, "fault_time": fault_time,
                  "efficiency": eff, "roll_fault": roll_fault},
         "instances": {
-            "traj": {"fmu": "../build/fmus/Trajectory.fmu", "rate": 200,
+            "traj": {"fmu": "../build/fmus/Trajectory.fmu", "rate": 200, "record": REC_TRAJ,
                      "parameters": {"trajectory": 1}},
-            "sensor": {"fmu": "../build/fmus/Sensor.fmu", "rate": 200, "parameters": sensor},
-            "ctrl": {"fmu": f"../build/fmus/{CONTROLLERS[key]}.fmu", "rate": 200,
+            "sensor": {"fmu": "../build/fmus/Sensor.fmu", "rate": 200, "record": REC_POS + REC_ATT,
+                       "parameters": sensor},
+            "ctrl": {"fmu": f"../build/fmus/{CONTROLLERS[key]}.fmu", "rate": 200, "record": REC_CTRL,
                      "parameters": _ctrl_params(key, BIASED)},
-            "faults": {"fmu": "../build/fmus/Faults.fmu", "rate": 200,
+            "faults": {"fmu": "../build/fmus/Faults.fmu", "rate": 200, "record": REC_FAULTS,
                        "parameters": {"fault1_rotor": 1, "fault1_start": fault_time,
                                       "fault1_efficiency": eff}},
             "plant": {"fmu": "../build/fmus/QuadrotorPlant.fmu", "continuous": True,
-                      "record": ["x", "y", "z", "vx", "vy", "vz", "phi", "theta", "psi", "m_total"]},
+                      "record": REC_PLANT},
         },
         "connections": [
             ("plant", "sensor", "*"), ("sensor", "ctrl", "*"), ("traj", "ctrl", "*"),
@@ -104,19 +114,20 @@ def flight_test(key: str, seed: int = 1) -> dict:
         "meta": {"controller": LABEL[key], "experiment": "flight_test", "drop_time": 17.0, "hold_end": 25.0,
                  "fault_time": 58.0, "efficiency": 0.5},
         "instances": {
-            "traj": {"fmu": "../build/fmus/Trajectory.fmu", "rate": 200, "parameters": {"trajectory": 3}},
-            "mocap": {"fmu": "../build/fmus/Sensor.fmu", "rate": 250,
+            "traj": {"fmu": "../build/fmus/Trajectory.fmu", "rate": 200, "record": REC_TRAJ,
+                     "parameters": {"trajectory": 3}},
+            "mocap": {"fmu": "../build/fmus/Sensor.fmu", "rate": 250, "record": REC_POS,
                       "parameters": {"seed": seed, "measure_attitude": 0, "measure_rates": 0,
                                      "measure_rotors": 0}},
-            "attitude": {"fmu": "../build/fmus/Sensor.fmu", "rate": 150,
+            "attitude": {"fmu": "../build/fmus/Sensor.fmu", "rate": 150, "record": REC_ATT,
                          "parameters": {"seed": seed + 1000, "measure_position": 0, "measure_velocity": 0}},
-            "ctrl": {"fmu": f"../build/fmus/{CONTROLLERS[key]}.fmu", "rate": 200,
+            "ctrl": {"fmu": f"../build/fmus/{CONTROLLERS[key]}.fmu", "rate": 200, "record": REC_CTRL,
                      "parameters": _ctrl_params(key, FLIGHT_TEST_BELIEFS)},
-            "faults": {"fmu": "../build/fmus/Faults.fmu", "rate": 200,
+            "faults": {"fmu": "../build/fmus/Faults.fmu", "rate": 200, "record": REC_FAULTS,
                        "parameters": {"fault1_rotor": 1, "fault1_start": 58.0, "fault1_efficiency": 0.5}},
             "plant": {"fmu": "../build/fmus/QuadrotorPlant.fmu", "continuous": True,
                       "parameters": {"mass": 1.38, "payload_mass": 0.364, "payload_drop_time": 17.0},
-                      "record": ["x", "y", "z", "vx", "vy", "vz", "phi", "theta", "psi", "m_total"]},
+                      "record": REC_PLANT},
         },
         "connections": [
             ("plant", "mocap", "*"), ("plant", "attitude", "*"),
