@@ -41,3 +41,10 @@ def test_claims_marked_reproduced_in_the_shipped_report_hold_in_a_fast_run(fmu_d
     fast = {c: verdict for c, verdict, _ in json.loads((tmp_path / "results.json").read_text())["claims"]}
     for claim in held:
         assert fast.get(claim) == "reproduced", (claim, fast.get(claim))
+
+
+def test_seeds_give_a_mean_with_a_95_percent_interval_over_different_noise(fmu_dir, tmp_path):
+    assert reproduce(tmp_path, only="smc_roll_fault", seeds=2, stop=8.0) == 0
+    runs = json.loads((tmp_path / "results.json").read_text())["runs"]["spiral_smc_rollfault"]
+    assert len(runs) == 2 and runs[0]["metrics"] != runs[1]["metrics"]   # another noise seed
+    assert " ± " in (tmp_path / "report.md").read_text()
