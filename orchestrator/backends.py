@@ -177,8 +177,9 @@ def _keep_gil(f):
     return ctypes.PYFUNCTYPE(f.restype)(ctypes.cast(f, ctypes.c_void_p).value)
 
 
-class FmiInstance:
-    """An FMU instance through fmpy (FMI 2.0 or 3.0 co-simulation)."""
+class _Instance:
+    """What both backends keep per instance: name, FMU info, last log lines, failure flags,
+    the unzipped folder (own or shared), and the buffers of the per-step values."""
 
     def __init__(self, name: str, info, unzip_dir: str | None = None):
         self.name = name
@@ -192,10 +193,17 @@ class FmiInstance:
         else:
             self._own_dir = False
         self.unzip_dir = unzip_dir
-        self.fmu = None
-        self.instantiated = False
         self.initialized = False
         self.vals: list[float] = []
+
+
+class FmiInstance(_Instance):
+    """An FMU instance through fmpy (FMI 2.0 or 3.0 co-simulation)."""
+
+    def __init__(self, name: str, info, unzip_dir: str | None = None):
+        super().__init__(name, info, unzip_dir)
+        self.fmu = None
+        self.instantiated = False
         self.in_buf = None
         self._fmi3 = info.fmi_major >= 3
 
@@ -458,24 +466,12 @@ def load_pythonfmu_class(resources: Path):
     return best[0], alias
 
 
-class PythonInstance:
+class PythonInstance(_Instance):
     """A pythonfmu FMU's slave class instantiated in this process (no FMI)."""
 
     def __init__(self, name: str, info, unzip_dir: str | None = None):
-        self.name = name
-        self.info = info
-        self.log: deque[str] = deque(maxlen=LOG_LINES)
-        self.n_errors = 0           # log messages with status Error or Fatal
-        self.failed_call = ""
-        self.fatal = False
-        if unzip_dir is None:
-            unzip_dir, self._own_dir = unzip(info)
-        else:
-            self._own_dir = False
-        self.unzip_dir = unzip_dir
+        super().__init__(name, info, unzip_dir)
         self.slave = None
-        self.initialized = False
-        self.vals: list[float] = []
         self.in_buf: list[float] = []
         self._alias = None
         self._resources = Path(self.unzip_dir) / "resources"
