@@ -37,9 +37,10 @@ RUNNER = HERE / "libcosim_ssp_run.py"
 CONTROLLERS = ["smc", "mrac", "asmc", "pid"]
 STOP = 2.0
 STEP_NS = 5_000_000  # 1/200 s: exact in libcosim's nanoseconds
-# every instance discrete at 200 Hz, fixed-step master semantics, every plant output recorded
+# every instance discrete at 200 Hz, fixed-step master semantics, every output of every instance
+# recorded (the shipped scenarios record only what the analysis reads)
 COMMON_STEP = {"stop": STOP, "plant.rate": 200, "plant.continuous": False, "algorithm": "jacobi",
-               "plant.record": "*"}
+               **{f"{inst}.record": "*" for inst in ("plant", "traj", "sensor", "ctrl", "faults")}}
 
 
 def real_outputs(scen) -> dict[str, list]:
