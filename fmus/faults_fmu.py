@@ -1,12 +1,10 @@
 """Faults.fmu: thin adapter over plant.faults.RotorFaults (propeller efficiency schedule)."""
-from quadfmu_slave import ModelSlave
+from quadfmu_slave import TimeSignalSlave
 
 from plant.faults import OUTPUTS, PARAMETERS, RotorFaults
 
-_NAMES = tuple(o[0] for o in OUTPUTS)
 
-
-class Faults(ModelSlave):
+class Faults(TimeSignalSlave):
     """Loss of propeller efficiency: outputs eta1..eta4 for the plant's
     efficiency inputs.  Up to 3 faults (rotor 1..4, start time, final
     efficiency, ramp time or step); faults on the same rotor multiply.
@@ -17,15 +15,8 @@ class Faults(ModelSlave):
     PARAMETERS = PARAMETERS
     OUTPUTS = OUTPUTS
 
-    def setup(self):
-        self.model = RotorFaults(self.parameter_values())
-        self._publish(getattr(self, "_start_time", 0.0))
+    def make_model(self, params):
+        return RotorFaults(params)
 
-    def setup_experiment(self, start_time, stop_time, tolerance):
-        self._start_time = float(start_time)
-
-    def step(self, t, dt):
-        self._publish(t)
-
-    def _publish(self, t):
-        self.__dict__.update(zip(_NAMES, self.model.efficiencies(t)))
+    def signal(self, t):
+        return self.model.efficiencies(t)

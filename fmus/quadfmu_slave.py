@@ -235,3 +235,31 @@ class ControllerSlave(ModelSlave):
     def step(self, t, dt):
         out = self.model.step(t, dt, self._read_meas(self), self._read_ref(self))
         self.__dict__.update(zip(self._out_names, out))
+
+
+class TimeSignalSlave(ModelSlave):
+    """Adapter for a model whose outputs depend on time only (a schedule, a reference).
+
+    Subclasses implement ``make_model(params)`` and ``signal(t)`` (the output values at t,
+    in the order of ``OUTPUTS``). After initialisation the outputs are the signal at the
+    experiment's start time; ``doStep(t, h)`` outputs the signal at t, held over [t, t + h).
+    """
+
+    _start_time = 0.0
+
+    def make_model(self, params: dict):  # pragma: no cover - overridden
+        raise NotImplementedError
+
+    def signal(self, t: float):  # pragma: no cover - overridden
+        raise NotImplementedError
+
+    def setup_experiment(self, start_time, stop_time, tolerance):
+        self._start_time = float(start_time)
+
+    def setup(self):
+        self.model = self.make_model(self.parameter_values())
+        self._signal_names = tuple(o[0] for o in self.OUTPUTS)
+        self.step(self._start_time, 0.0)
+
+    def step(self, t, dt):
+        self.__dict__.update(zip(self._signal_names, self.signal(t)))

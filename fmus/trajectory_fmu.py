@@ -1,10 +1,10 @@
 """Trajectory.fmu: thin adapter over controllers.trajectories (reference and derivatives)."""
-from quadfmu_slave import ModelSlave
+from quadfmu_slave import TimeSignalSlave
 
-from controllers.trajectories import OUTPUTS, PARAMETERS, REF_NAMES, make_trajectory
+from controllers.trajectories import OUTPUTS, PARAMETERS, make_trajectory
 
 
-class Trajectory(ModelSlave):
+class Trajectory(TimeSignalSlave):
     """Reference trajectory with analytic derivatives (velocity, acceleration,
     jerk, snap; yaw and its rates): 0 hover, 1 the paper's cylindrical spiral
     (1 m/s, climb 0.15 m/s), 2 circle, 3 the flight-test mission (take-off to
@@ -18,15 +18,8 @@ class Trajectory(ModelSlave):
     PARAMETERS = PARAMETERS
     OUTPUTS = tuple((n, u, d, 0.0) for n, u, d in OUTPUTS)
 
-    def setup_experiment(self, start_time, stop_time, tolerance):
-        self._start_time = float(start_time)
+    def make_model(self, params):
+        return make_trajectory(params)
 
-    def setup(self):
-        self.model = make_trajectory(self.parameter_values())
-        self._publish(getattr(self, "_start_time", 0.0))
-
-    def step(self, t, dt):
-        self._publish(t)
-
-    def _publish(self, t):
-        self.__dict__.update(zip(REF_NAMES, self.model.at(t)))
+    def signal(self, t):
+        return self.model.at(t)
