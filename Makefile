@@ -10,6 +10,12 @@ STAMP  := $(VENV)/.installed-stamp
 $(STAMP): pyproject.toml
 	@$(PYTHON) -m venv $(VENV) || { echo "python3 -m venv failed; installing python3-venv"; \
 	  apt-get update -q && apt-get install -y -q python3-venv && $(PYTHON) -m venv $(VENV); }
+	@$(BIN)/python -c "import pathlib, sys, sysconfig; \
+	  lib = pathlib.Path(sysconfig.get_config_var('LIBDIR') or '') / (sysconfig.get_config_var('INSTSONAME') or ''); \
+	  sys.exit(0 if lib.is_file() else 1)" || { \
+	  v=$$($(BIN)/python -c 'import sys; print("%d.%d" % sys.version_info[:2])'); \
+	  echo "the FMUs' C wrapper needs the shared libpython$$v: installing libpython$$v"; \
+	  apt-get update -q && apt-get install -y -q libpython$$v; }
 	$(BIN)/python -m pip install -q --upgrade pip
 	$(BIN)/python -m pip install -q -e '.[test]'
 	@touch $(STAMP)
