@@ -47,9 +47,7 @@ def cmd_run(args, summary_hook: Callable | None = None) -> int:
         res = run_scenario(args.scenario, overrides=overrides, out_dir=args.out, backend=args.backend,
                            progress=not args.quiet)
     except ScenarioError as e:
-        for line in e.problems:
-            print(f"error: {line}", file=sys.stderr)
-        print(f"{len(e.problems)} problem(s); nothing was run.", file=sys.stderr)
+        e.report(sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("\ninterrupted; partial results and run.json were written.", file=sys.stderr)

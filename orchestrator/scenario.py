@@ -47,6 +47,12 @@ class ScenarioError(Exception):
         self.problems = list(problems)
         super().__init__("\n".join(self.problems))
 
+    def report(self, stream, nothing: str = "nothing was run") -> None:
+        """One 'error: ...' line per problem, then the count (the CLIs' exit-2 message)."""
+        for line in self.problems:
+            print(f"error: {line}", file=stream)
+        print(f"{len(self.problems)} problem(s); {nothing}.", file=stream)
+
 
 # --------------------------------------------------------------------------- data model
 

@@ -19,9 +19,7 @@ def export_command(scenario: str, out: str | None = None, overrides: list[str] |
     try:
         notes = write_ssp(scenario, target, overrides=parse_set_args(overrides or []))
     except ScenarioError as e:
-        for line in e.problems:
-            print(f"error: {line}", file=sys.stderr)
-        print(f"{len(e.problems)} problem(s); nothing was written.", file=sys.stderr)
+        e.report(sys.stderr, "nothing was written")
         return 2
     if notes:
         print(f"warning: SSP cannot express all of this scenario; kept in the annotation "

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from controllers.metrics import position_error_norm
 from plant.quadrotor import Quadrotor
 
 
@@ -45,6 +46,7 @@ def run_closed_loop(controller, reference, duration, dt=0.005, plant_params=None
 
 
 def rms_position_error(res, t_from=0.0):
+    """RMS over the (uniform) samples from t_from of ||r - r_ref|| (controllers.metrics)."""
     sel = res["t"] >= t_from
-    e = res["plant"][sel, :3] - res["ref"][sel, :3]
-    return float(np.sqrt(np.mean(np.sum(e * e, axis=1))))
+    e = position_error_norm(res["plant"][sel, :3], res["ref"][sel, :3])
+    return float(np.sqrt(np.mean(e * e)))
