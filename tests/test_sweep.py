@@ -12,6 +12,7 @@ from orchestrator import load_scenario, run_scenario
 from orchestrator_support import generic_fmus
 from quadfmu.analysis import flight_metrics
 from quadfmu import sweep as S
+from quadfmu.sweep import studies as studies_mod
 from quadfmu.cli import main
 
 SCEN = Path(__file__).resolve().parent.parent / "scenarios"
@@ -193,8 +194,8 @@ def test_reproduce_report_section_from_a_sweep(tmp_path, fmu_dir, monkeypatch):
     studies = tmp_path / "sweeps"
     studies.mkdir()
     _small_sweep(tmp_path).rename(studies / "tiny.toml")
-    monkeypatch.setattr(S, "SHIPPED", studies)
-    monkeypatch.setattr(S, "REPORT_STUDIES", ("tiny",))
+    monkeypatch.setattr(studies_mod, "SHIPPED", studies)
+    monkeypatch.setattr(studies_mod, "REPORT_STUDIES", ("tiny",))
     md = S.report_section(tmp_path / "report", workers=2)
     assert "### tiny" in md and "#### `connections[mocap->ctrl].delay`" in md
     figs = [ln for ln in md if ln.startswith("![](figures/sweep_tiny_")]

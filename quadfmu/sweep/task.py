@@ -1,0 +1,55 @@
+"""The Dask task: one run of a sweep in a worker process (:func:`run_task`).
+
+Each run is one Dask task, executed in a worker process that
+imports the orchestrator and keeps its extracted FMUs across tasks. A task whose
+worker process dies (an FMU can take its host down) is recorded as failed:
+``distributed.scheduler.allowed-failures`` is 0 and ``worker-saturation`` 1.0
+for the sweep, so a dying worker takes down only the task it was running.
+"""
+from __future__ import annotations
+
+import os
+import time
+from pathlib import Path
+
+from .results import METRICS
+
+
+def run_task(spec: dict) -> dict:
+    """One run in a worker: run_scenario, flight metrics, a small dict (never raises)."""
+    import shutil
+    import tempfile
+
+    t0 = time.perf_counter()
+    row: dict = {"key": spec["key"], "worker_pid": os.getpid()}
+    keep = spec.get("run_dir")
+    out = Path(keep) if keep else Path(tempfile.mkdtemp(prefix="quadfmu-sweep-")) / "run"
+    try:
+        from orchestrator import load_scenario, run_scenario
+
+        from quadfmu.analysis import flight_metrics
+
+        scen = load_scenario(spec["scenario"], overrides=spec["overrides"])
+        expect = spec.get("check", spec["key"])  # None: no check
+        if expect and scen.fingerprint() != expect:
+            raise RuntimeError("the resolved scenario differs on this worker (other scenario or FMU files "
+                               "at the same paths: a worker needs the client's files, see README 'Sweeps')")
+        res = run_scenario(scen, out_dir=out, progress=False)
+        meta = res.info.get("scenario", {}).get("meta", {}) if isinstance(res.info, dict) else {}
+        drop = meta.get("drop_time")
+        if drop is not None and (res.t_end is None or res.t_end <= drop):
+            drop = None  # recovery applies only to runs that reach the drop
+        m = flight_metrics(res.load(), drop_time=drop, hold_end=meta.get("hold_end"))
+        reason = "" if res.status == "completed" else (res.message or "")
+        log = (res.info.get("status", {}) or {}).get("log") if isinstance(res.info, dict) else None
+        if res.status == "failed" and log:  # the FMU's last message says why
+            reason += " (" + " ".join(str(log[-1]).split())[-200:] + ")"
+        row.update({"status": res.status, "t_end_s": res.t_end, "reason": reason})
+        row.update({k: m.get(k, float("nan")) for k in METRICS})
+    except Exception as e:  # noqa: BLE001 - a failed run is a result
+        row.update({"status": "failed", "t_end_s": float("nan"), "reason": f"{type(e).__name__}: {e}"})
+    finally:
+        if not keep:
+            shutil.rmtree(out.parent, ignore_errors=True)
+    row["wall_time_s"] = time.perf_counter() - t0
+    return row
