@@ -48,3 +48,28 @@ def test_seeds_give_a_mean_with_a_95_percent_interval_over_different_noise(fmu_d
     runs = json.loads((tmp_path / "results.json").read_text())["runs"]["spiral_smc_rollfault"]
     assert len(runs) == 2 and runs[0]["metrics"] != runs[1]["metrics"]   # another noise seed
     assert " ± " in (tmp_path / "report.md").read_text()
+
+
+def test_the_experiment_registry_declares_each_name_and_claim_once():
+    """The claims table and CLAIM_SOURCES come from the registry: every claim is declared by one
+    experiment, an experiment's ``uses`` are registered before it, and a second registration of a
+    name or a ``uses`` of something not yet registered is refused."""
+    import pytest
+
+    from quadfmu.reproduce import CLAIM_SOURCES, EXPERIMENTS, REGISTRY, experiment
+    from quadfmu.reproduce.registry import Section
+
+    names = [e.name for e in REGISTRY]
+    assert len(names) == len(set(names)) and set(EXPERIMENTS) <= set(names)
+    declared = [c for e in REGISTRY for c in e.claims.values()]
+    assert len(declared) == len(set(declared)) == len(CLAIM_SOURCES)
+    for e in REGISTRY:
+        assert all(names.index(u) < names.index(e.name) for u in e.uses)
+    with pytest.raises(ValueError, match="registered twice"):
+        experiment(names[0], runs=1)(lambda R, sec: None)
+    with pytest.raises(ValueError, match="not registered before it"):
+        experiment("later_one", runs=1, uses=("no_such_experiment",))(lambda R, sec: None)
+    assert [e.name for e in REGISTRY] == names       # refused registrations leave it unchanged
+    sec = Section(REGISTRY[0])
+    with pytest.raises(KeyError):
+        sec.judge("not_a_declared_key", True, "")

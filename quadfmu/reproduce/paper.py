@@ -1,0 +1,175 @@
+"""The paper's experiments (sections 1-7 of the report) and the sweep studies (section 8),
+registered in report order. Every run is a shipped scenario in scenarios/ (see
+scenarios/generate.py for the choices) with the one gain set of each controller."""
+from __future__ import annotations
+
+import math
+
+from quadfmu.analysis import fmt, plot_run
+
+from .registry import experiment
+from .runner import all_completed, ci95, mean, overlay_error, stat, status
+
+EFFICIENCIES = (0.7, 0.6, 0.5, 0.4, 0.3)
+PAPER_TABLE1 = {"smc_sign": (18.15, 62.72), "mrac": (12.47, 13.11), "asmc": (3.18, 42.80)}
+
+
+@experiment("smc_spiral", runs=4, claims={
+    "chatter": "SMC chatters; a boundary layer removes it",
+    "survives_75": "SMC survives one propeller at 75 %"})
+def smc_spiral(R, sec):
+    fig = R.figures
+    a, b = R.run("spiral_smc_sign"), R.run("spiral_smc")
+    quiet = {f"sensor.noise_{g}": 0.0 for g in ("position", "velocity", "attitude", "rates", "rotors")}
+    a0 = R.run("spiral_smc_sign", quiet, tag="spiral_smc_sign_noise_free")
+    b0 = R.run("spiral_smc", quiet, tag="spiral_smc_noise_free")
+    plot_run(a[0]["data"], fig, "SMC (sign): spiral, 75 % from 17 s", prefix="fig3-5_smc_sign_")
+    plot_run(b[0]["data"], fig, "SMC (boundary layer)", prefix="fig3-5_smc_bl_")
+    sec.md += ["## 1. SMC on the spiral (Figures 3-5)", "",
+               "Rotor 1 at 75 % from 17 s (the text; Figure 3's caption says 20 s), noise at 200 Hz, "
+               "biased estimates.", "",
+               "| controller | status | path error % | RMS m | chattering N/s |", "|---|---|---|---|---|",
+               f"| SMC sign | {status(a)} | {stat(a, 'path_error_pct')} | {stat(a, 'rms_error_m', 3)} | "
+               f"{stat(a, 'chattering_N_per_s', 1)} |",
+               f"| SMC boundary layer | {status(b)} | {stat(b, 'path_error_pct')} | "
+               f"{stat(b, 'rms_error_m', 3)} | {stat(b, 'chattering_N_per_s', 1)} |",
+               f"| SMC sign, noise-free feedback | {status(a0)} | {stat(a0, 'path_error_pct')} | "
+               f"{stat(a0, 'rms_error_m', 3)} | {stat(a0, 'chattering_N_per_s', 1)} |",
+               f"| SMC boundary layer, noise-free feedback | {status(b0)} | {stat(b0, 'path_error_pct')} | "
+               f"{stat(b0, 'rms_error_m', 3)} | {stat(b0, 'chattering_N_per_s', 2)} |", "",
+               "With noise-free feedback the sign law still switches at the sampling rate while the "
+               "boundary layer is smooth; with the paper's noise both pass the noise through their "
+               "high-gain loops.", "",
+               "![](figures/fig3-5_smc_sign_trajectory3d.png) ![](figures/fig3-5_smc_sign_roll.png) "
+               "![](figures/fig3-5_smc_sign_inputs.png) ![](figures/fig3-5_smc_bl_inputs.png)", ""]
+    cs, cb = mean(a, "chattering_N_per_s"), mean(b, "chattering_N_per_s")
+    sec.judge("chatter", cs > 10 * cb,
+              f"with noise: {fmt(cs, 1)} N/s (sign) vs {fmt(cb, 2)} N/s (boundary layer); "
+              f"noise-free: {fmt(mean(a0, 'chattering_N_per_s'), 1)} vs "
+              f"{fmt(mean(b0, 'chattering_N_per_s'), 2)} N/s")
+    sec.judge("survives_75", all_completed(a), f"sign SMC: {status(a)}")
+
+
+@experiment("smc_efficiency", runs=len(EFFICIENCIES), uses=("smc_spiral",), claims={
+    "fails_lower": "SMC fails for lower efficiencies"})
+def smc_efficiency(R, sec):
+    rows = []
+    base = R.results.get("spiral_smc_sign")  # experiment 1's run at 0.75, when it ran
+    lowest = 0.75 if base and all_completed(base) else None
+    if base:
+        rows.append(f"| 0.75 (experiment 1) | {status(base)} | {stat(base, 'rms_error_m', 3)} |")
+    for eff in EFFICIENCIES:
+        runs = R.run("spiral_smc_sign", {"faults.fault1_efficiency": eff}, tag=f"smc_eff_{eff}")
+        rows.append(f"| {eff:.2f} | {status(runs)} | {stat(runs, 'rms_error_m', 3)} |")
+        if all_completed(runs) and (lowest is None or eff < lowest):
+            lowest = eff
+    sec.md += ["## 2. SMC with lower propeller efficiency", "",
+               "The paper: \"this control law fails for lower values of the motor's efficiency\".", "",
+               "| efficiency of rotor 1 from 17 s | status | RMS m |", "|---|---|---|", *rows, "",
+               f"Lowest efficiency at which the sign SMC still completes: **{fmt(lowest)}**"
+               if lowest is not None else "The sign SMC completed at none of these efficiencies.", ""]
+    failed_lower = any(not all_completed(R.results[f"smc_eff_{e}"]) for e in EFFICIENCIES)
+    sec.judge("fails_lower", failed_lower,
+              f"lowest completing efficiency {fmt(lowest)} (tried 0.75 and {', '.join(map(str, EFFICIENCIES))})")
+
+
+@experiment("smc_roll_fault", runs=2, claims={"crashes": "SMC crashes under the roll fault"})
+def smc_roll_fault(R, sec):
+    r = R.run("spiral_smc_sign_rollfault")
+    rb = R.run("spiral_smc_rollfault")
+    plot_run(r[0]["data"], R.figures, "SMC (sign), roll fed back = 0 on [5, 9.8] s", prefix="smc_roll_fault_")
+    sec.md += ["## 3. SMC with the roll fed back forced to zero on [5, 9.8] s", "",
+               f"Sign SMC: {status(r)}; RMS {stat(r, 'rms_error_m', 3)} m, max {stat(r, 'max_error_m', 3)} m. "
+               f"Boundary-layer SMC: {status(rb)}; RMS {stat(rb, 'rms_error_m', 3)} m, max "
+               f"{stat(rb, 'max_error_m', 3)} m.",
+               "", "![](figures/smc_roll_fault_trajectory3d.png) ![](figures/smc_roll_fault_roll.png)", ""]
+    crashed = any(x["status"] == "crashed" for x in r)
+    sec.judge("crashes", crashed, f"sign SMC: {status(r)}, max error {stat(r, 'max_error_m', 2)} m; "
+                                  f"boundary layer: {status(rb)}")
+
+
+def _faults_section(R, sec, key: str, label: str, figs: str, number: int) -> None:
+    """Sections 4 and 5: MRAC or ASMC on the spiral with the roll fault and 50 %."""
+    r = R.run(f"spiral_{key}_faults")
+    plot_run(r[0]["data"], R.figures, f"{label}: roll fault, 50 % from 20 s", prefix=f"{key}_faults_")
+    sec.md += [f"## {number}. {label} on the spiral with the roll fault and 50 % ({figs})", "",
+               f"Status: {status(r)}; path error {stat(r, 'path_error_pct')} %, RMS "
+               f"{stat(r, 'rms_error_m', 3)} m, max {stat(r, 'max_error_m', 3)} m, chattering "
+               f"{stat(r, 'chattering_N_per_s', 1)} N/s, peak thrust variation "
+               f"{stat(r, 'peak_thrust_variation_N', 2)} N.", "",
+               f"![](figures/{key}_faults_trajectory3d.png) ![](figures/{key}_faults_roll.png) "
+               f"![](figures/{key}_faults_inputs.png)", ""]
+
+
+@experiment("mrac_faults", runs=1)
+def mrac_faults(R, sec):
+    _faults_section(R, sec, "mrac", "MRAC", "Figures 6-8", 4)
+
+
+@experiment("asmc_faults", runs=1, uses=("mrac_faults",), claims={
+    "survive": "MRAC and ASMC survive the roll fault and 50 %",
+    "variation": "MRAC's inputs vary more than ASMC's"})
+def asmc_faults(R, sec):
+    _faults_section(R, sec, "asmc", "ASMC", "Figures 9-10", 5)
+    if "spiral_mrac_faults" not in R.results:  # the claims compare with MRAC: judged when both ran
+        return
+    m, a = R.results["spiral_mrac_faults"], R.results["spiral_asmc_faults"]
+    sec.judge("survive", all_completed(m) and all_completed(a), f"MRAC {status(m)}, ASMC {status(a)}")
+    vm, va = mean(m, "chattering_N_per_s"), mean(a, "chattering_N_per_s")
+    sec.judge("variation", vm > va, f"chattering MRAC {fmt(vm, 1)} vs ASMC {fmt(va, 1)} N/s")
+
+
+@experiment("table1", runs=5, claims={
+    "smallest": "ASMC has the smallest path-following error of SMC, MRAC, ASMC"})
+def table1(R, sec):
+    keys = ("smc_sign", "smc", "mrac", "asmc", "pid")
+    labels = ("SMC (sign)", "SMC (boundary layer)", "MRAC", "ASMC", "PID (not in the paper)")
+    rows = []
+    for key, lab in zip(keys, labels):
+        r = R.run(f"table1_{key}")
+        wall = ci95([x["wall_time"] for x in r])[0]
+        paper = PAPER_TABLE1.get(key)
+        rows.append(f"| {lab} | {status(r)} | {stat(r, 'path_error_pct')} | "
+                    f"{paper[0] if paper else '-'} | {stat(r, 'rms_error_m', 3)} | "
+                    f"{stat(r, 'max_error_m', 3)} | {stat(r, 'chattering_N_per_s', 1)} | "
+                    f"{stat(r, 'peak_thrust_variation_N', 2)} | {wall:.2f} | {paper[1] if paper else '-'} |")
+    overlay_error(R, [f"table1_{k}" for k in keys], list(labels), R.figures / "fig11_error.png",
+                  "Figure 11: path-following error, rotor 1 at 75 % from 20 s")
+    sec.md += ["## 6. Table 1 and Figure 11", "",
+               "Spiral, rotor 1 at 75 % from 20 s, noise, biased estimates. Wall time: this machine, "
+               "through the FMUs (the paper: Matlab/Simulink).", "",
+               "| controller | status | path error % | paper % | RMS m | max m | chattering N/s | "
+               "peak variation N | wall s | paper wall s |", "|---|---|---|---|---|---|---|---|---|---|",
+               *rows, "", "![](figures/fig11_error.png)", ""]
+    errs = {k: mean(R.results[f"table1_{k}"], "path_error_pct") for k in ("smc_sign", "mrac", "asmc")}
+    best = min(errs, key=lambda k: errs[k] if not math.isnan(errs[k]) else math.inf)
+    sec.judge("smallest", best == "asmc", ", ".join(f"{k} {fmt(v)} %" for k, v in errs.items()))
+
+
+@experiment("flight_test", runs=4, claims={
+    "recovery": "ASMC returns to the reference altitude about 8 s after the drop"})
+def flight_test(R, sec):
+    rows = []
+    for key, lab in (("asmc", "ASMC"), ("smc", "SMC (boundary layer)"), ("mrac", "MRAC"), ("pid", "PID")):
+        r = R.run(f"flight_test_{key}")
+        plot_run(r[0]["data"], R.figures, f"flight test, {lab}", prefix=f"flight_test_{key}_")
+        rows.append(f"| {lab} | {status(r)} | {stat(r, 'recovery_time_s', 1)} | "
+                    f"{stat(r, 'rms_error_m', 3)} | {stat(r, 'max_error_m', 3)} |")
+    sec.md += ["## 7. The flight test in simulation (Figures 13-14)", "",
+               "1.380 kg with a 0.364 kg payload dropped at 17 s (not told to the controller), estimates "
+               "0.91 kg, Ixx = Iyy = 0.0075, Izz = 0.013 kg m²; motion capture 250 Hz over a 20 ms + "
+               "[0, 10] ms jitter link, attitude 150 Hz; rotor 1 at 50 % from 58 s.", "",
+               "| controller | status | recovery after drop s | RMS m | max m |", "|---|---|---|---|---|",
+               *rows, "",
+               "![](figures/flight_test_asmc_altitude.png) ![](figures/flight_test_asmc_topview.png)", ""]
+    rec = mean(R.results["flight_test_asmc"], "recovery_time_s")
+    sec.judge("recovery", not math.isnan(rec) and 4.0 <= rec <= 12.0,
+              f"recovery {fmt(rec, 1)} s (n/a: not within 5 cm before the descent at 25 s)")
+
+
+@experiment("sweeps", runs=0, opt_in="sweeps")
+def sweeps(R, sec):
+    """Section 8: the shipped sweeps (quadfmu sweep, on a local Dask cluster)."""
+    from quadfmu.sweep import report_section
+
+    sec.md += report_section(R.out)
