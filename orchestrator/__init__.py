@@ -10,7 +10,10 @@ Public API::
 See orchestrator/README.md for the scenario format and the semantics.
 """
 from .results import load_run, load_run_info
-from .scenario import Scenario, ScenarioError, load_scenario, parse_set_args
+from .model import Scenario
+from .overrides import parse_set_args
+from .problems import ScenarioError
+from .scenario import load_scenario
 from .scheduler import RunResult, run_scenario, summary_text
 
 __all__ = ["run_scenario", "load_scenario", "load_run", "load_run_info", "RunResult", "Scenario",

@@ -36,6 +36,8 @@ import traceback
 from collections import deque
 from pathlib import Path
 
+from .fmufiles import sha256_file  # noqa: F401 - re-exported (run.json, tests)
+
 STATUS_NAMES = ["OK", "Warning", "Discard", "Error", "Fatal", "Pending"]
 LOG_LINES = 30
 
@@ -584,16 +586,6 @@ def make_instance(backend: str, name: str, info):
     except KeyError:
         raise ValueError(f"unknown backend {backend!r} (use fmi or python)") from None
     return cls(name, info)
-
-
-def sha256_file(path: Path) -> str:
-    import hashlib
-
-    h = hashlib.sha256()
-    with open(path, "rb") as f:
-        for chunk in iter(lambda: f.read(1 << 20), b""):
-            h.update(chunk)
-    return h.hexdigest()
 
 
 def package_versions() -> dict:

@@ -39,7 +39,8 @@ def add_run_subcommands(subparsers, summary_hook: Callable | None = None) -> Non
 
 
 def cmd_run(args, summary_hook: Callable | None = None) -> int:
-    from .scenario import ScenarioError, parse_set_args
+    from .overrides import parse_set_args
+    from .problems import ScenarioError
     from .scheduler import run_scenario, summary_text
 
     try:
@@ -63,7 +64,7 @@ def cmd_run(args, summary_hook: Callable | None = None) -> int:
 
 
 def cmd_info(args) -> int:
-    from .scenario import read_fmu_info
+    from .fmuinfo import read_fmu_info
 
     path = Path(args.fmu)
     if not path.exists():

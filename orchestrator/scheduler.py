@@ -29,9 +29,13 @@ from collections import deque
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .backends import FmuError, make_instance, package_versions, sha256_file, status_name
+from .backends import FmuError, make_instance, package_versions, status_name
+from .conditions import make_condition_function
+from .fmufiles import sha256_file
+from .model import Scenario
+from .problems import ScenarioError
 from .results import CsvWriter, load_run, write_json_atomic
-from .scenario import Scenario, ScenarioError, load_scenario, make_condition_function
+from .scenario import load_scenario
 
 _NEG_INF = float("-inf")
 FAILURE_STATES = ("crashed", "failed", "error", "interrupted")

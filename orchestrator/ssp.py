@@ -248,7 +248,8 @@ def build_ssd(scen, sources: dict[str, str]) -> bytes:
 def write_ssp(source, out_path, overrides: dict | None = None) -> list[str]:
     """Write scenario ``source`` (path, dict or loaded Scenario) as an SSP archive; return the
     notes of what only the project's annotation carries (see :func:`inexpressible`)."""
-    from .scenario import Scenario, load_scenario
+    from .model import Scenario
+    from .scenario import load_scenario
 
     scen = source if isinstance(source, Scenario) else load_scenario(source, overrides)
     sources = _resource_names(scen)
@@ -350,7 +351,8 @@ def _parse_parameter_set(pset, where: str, P: list[str]) -> dict:
 def read_ssp(path) -> dict:
     """An SSP archive as a scenario dict for ``load_scenario``.  Raises ScenarioError naming
     every bad element; nothing is instantiated."""
-    from .scenario import ScenarioError, read_fmu_info
+    from .fmuinfo import read_fmu_info
+    from .problems import ScenarioError
 
     path = Path(path)
     fname = str(path)

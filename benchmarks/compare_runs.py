@@ -1,0 +1,104 @@
+"""Behaviour check for refactorings: run every shipped scenario, keep the sha256 of every CSV.
+
+Use it before and after a change that must not change results (issue 16):
+
+    # 1. at the commit you start from (or the main commit you rebase onto), record a reference
+    .venv/bin/python benchmarks/compare_runs.py record /tmp/ref
+    # 2. after each step of your change
+    .venv/bin/python benchmarks/compare_runs.py check /tmp/ref
+
+``record DIR`` runs ``scenarios/*.toml`` (or the ``--scenarios`` given) through each backend
+(``--backends fmi python`` by default) into ``DIR/runs/<backend>/<scenario>/`` and writes
+``DIR/reference.json``: the sha256 of every CSV and each run's run.json without its
+volatile fields.  ``check DIR`` runs the same scenarios into a fresh temporary folder and
+compares: every CSV must be byte-identical, and run.json may differ only in wall times,
+timestamps, versions and the format name (``VOLATILE`` below).  Exit 0 when everything
+matches, 1 with one line per difference otherwise.  If main lands a deliberate behaviour
+change (a new control law, a sensor RNG), record a new reference at that main commit.
+
+Keep the reference outside the repository (it holds the run folders, a few hundred MB).
+"""
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import sys
+import tempfile
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+# run.json keys that legitimately change between two runs of the same scenario
+VOLATILE = {"format", "started_at", "finished_at", "wall_time_s", "real_time_factor", "versions",
+            "timing"}
+
+
+def _stable(obj):
+    """run.json without the volatile keys (at any depth)."""
+    if isinstance(obj, dict):
+        return {k: _stable(v) for k, v in obj.items() if k not in VOLATILE}
+    if isinstance(obj, list):
+        return [_stable(v) for v in obj]
+    return obj
+
+
+def run_all(out: Path, scenarios: list[Path], backends: list[str]) -> dict:
+    """Run every scenario through every backend into ``out``; return {key: {file: digest}}."""
+    from orchestrator import run_scenario
+
+    table = {}
+    for backend in backends:
+        for scn in scenarios:
+            d = out / "runs" / backend / scn.stem
+            res = run_scenario(scn, out_dir=d, backend=backend, progress=False)
+            entry = {"status": res.status}
+            for f in sorted(d.glob("*.csv")):
+                entry[f.name] = hashlib.sha256(f.read_bytes()).hexdigest()
+            info = json.loads((d / "run.json").read_text())
+            entry["run.json"] = hashlib.sha256(
+                json.dumps(_stable(info), sort_keys=True).encode()).hexdigest()
+            table[f"{backend}/{scn.stem}"] = entry
+            print(f"{backend:7s} {scn.stem:28s} {res.status:10s} {len(entry) - 2} CSV", flush=True)
+    return table
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("mode", choices=("record", "check"))
+    ap.add_argument("ref", type=Path, help="reference folder (outside the repository)")
+    ap.add_argument("--scenarios", nargs="*", type=Path, default=None,
+                    help="scenario files (default: scenarios/*.toml)")
+    ap.add_argument("--backends", nargs="*", default=["fmi", "python"])
+    args = ap.parse_args(argv)
+    scenarios = args.scenarios or sorted((ROOT / "scenarios").glob("*.toml"))
+    ref_file = args.ref / "reference.json"
+    if args.mode == "record":
+        args.ref.mkdir(parents=True, exist_ok=True)
+        table = run_all(args.ref, scenarios, args.backends)
+        ref_file.write_text(json.dumps(table, indent=1, sort_keys=True) + "\n")
+        print(f"reference of {len(table)} runs written to {ref_file}")
+        return 0
+    if not ref_file.is_file():
+        print(f"error: {ref_file}: no reference; fix: run `compare_runs.py record {args.ref}` first",
+              file=sys.stderr)
+        return 2
+    ref = json.loads(ref_file.read_text())
+    with tempfile.TemporaryDirectory(prefix="compare_runs-") as tmp:
+        now = run_all(Path(tmp), scenarios, args.backends)
+    bad = []
+    for key, entry in now.items():
+        want = ref.get(key)
+        if want is None:
+            bad.append(f"{key}: not in the reference")
+            continue
+        for f in sorted(set(entry) | set(want)):
+            if entry.get(f) != want.get(f):
+                bad.append(f"{key}: {f} differs ({want.get(f)} -> {entry.get(f)})")
+    for line in bad:
+        print(line)
+    print(f"{len(now)} runs compared: " + ("all identical" if not bad else f"{len(bad)} differences"))
+    return 1 if bad else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,147 @@
+"""Stop conditions: the expression compiler (a safe subset of Python) and the validator."""
+from __future__ import annotations
+
+import ast
+import math
+import re
+from fractions import Fraction
+
+from .model import REAL_TYPES, STOP_KEYS, InstanceSpec, StopCondition
+from .problems import Problems
+
+# names usable in stop_when expressions (besides instance.variable references)
+SAFE_FUNCS = {
+    "abs": abs, "min": min, "max": max,
+    **{n: getattr(math, n) for n in ("sqrt", "sin", "cos", "tan", "asin", "acos", "atan",
+                                     "atan2", "exp", "log", "log10", "hypot", "floor",
+                                     "ceil", "degrees", "radians", "isfinite", "isnan")},
+    "pi": math.pi, "e": math.e, "inf": math.inf,
+}
+
+
+_ALLOWED_NODES = (ast.Expression, ast.BoolOp, ast.BinOp, ast.UnaryOp, ast.Compare, ast.Call,
+                  ast.Constant, ast.Name, ast.Attribute, ast.Load, ast.And, ast.Or, ast.Not,
+                  ast.Add, ast.Sub, ast.Mult, ast.Div, ast.Mod, ast.Pow, ast.FloorDiv, ast.USub,
+                  ast.UAdd, ast.Eq, ast.NotEq, ast.Lt, ast.LtE, ast.Gt, ast.GtE, ast.IfExp)
+
+
+def compile_condition(expr: str, known: dict[str, set[str]]):
+    """Parse a stop expression; return (lambda_source, refs) or raise ValueError.
+
+    ``inst.var`` (or ``inst.a.b`` for a variable named ``a.b``) becomes an
+    argument; only arithmetic, comparisons, boolean operators and the
+    functions in SAFE_FUNCS are allowed."""
+    try:
+        tree = ast.parse(expr, mode="eval")
+    except SyntaxError as e:
+        raise ValueError(f"syntax error in {expr!r}: {e.msg}") from None
+    refs: list[tuple[str, str]] = []
+
+    def dotted(node):
+        names = []
+        while isinstance(node, ast.Attribute):
+            names.append(node.attr)
+            node = node.value
+        if isinstance(node, ast.Name):
+            names.append(node.id)
+            return list(reversed(names))
+        return None
+
+    class T(ast.NodeTransformer):
+        def visit_Attribute(self, node):
+            d = dotted(node)
+            if d is None or d[0] not in known:
+                raise ValueError(f"{ast.unparse(node)!r} is not INSTANCE.VARIABLE "
+                                 f"(instances: {', '.join(sorted(known))})")
+            inst, var = d[0], ".".join(d[1:])
+            if var not in known[inst]:
+                raise ValueError(f"{inst!r} has no Real variable {var!r}")
+            key = (inst, var)
+            if key not in refs:
+                refs.append(key)
+            return ast.copy_location(ast.Name(id=f"_a{refs.index(key)}", ctx=ast.Load()), node)
+
+        def visit_Name(self, node):
+            if node.id not in SAFE_FUNCS:
+                if node.id in known:
+                    raise ValueError(f"{node.id!r} is an instance; write {node.id}.VARIABLE")
+                raise ValueError(f"unknown name {node.id!r} (allowed functions: "
+                                 f"{', '.join(sorted(SAFE_FUNCS))})")
+            return node
+
+        def visit_Call(self, node):
+            if not isinstance(node.func, ast.Name) or node.func.id not in SAFE_FUNCS or node.keywords:
+                raise ValueError(f"call {ast.unparse(node.func)!r} not allowed (allowed: "
+                                 f"{', '.join(sorted(SAFE_FUNCS))})")
+            node.args = [self.visit(a) for a in node.args]
+            return node
+
+        def generic_visit(self, node):
+            if not isinstance(node, _ALLOWED_NODES):
+                raise ValueError(f"{type(node).__name__} not allowed in a stop expression")
+            return super().generic_visit(node)
+
+    new = T().visit(tree)
+    if not refs:
+        raise ValueError(f"{expr!r} references no INSTANCE.VARIABLE")
+    body = ast.unparse(new)
+    args = ", ".join(f"_a{i}" for i in range(len(refs)))
+    return f"lambda {args}: bool({body})", refs
+
+
+def make_condition_function(src: str):
+    return eval(src, {"__builtins__": {"bool": bool}, **SAFE_FUNCS})
+
+
+
+def validate_stop_conditions(raw: dict, instances: dict[str, InstanceSpec], raw_insts: dict,
+                             P: Problems) -> list[StopCondition]:
+    """The compiled ``stop_when`` conditions of ``raw``; every problem is added to ``P``
+    (expressions are compiled only when every instance loaded: their names are known)."""
+    stop_when: list[StopCondition] = []
+    raw_stop = raw.get("stop_when", [])
+    if isinstance(raw_stop, dict):
+        raw_stop = [raw_stop]
+    if not isinstance(raw_stop, list):
+        P.add(("stop_when",), "stop_when must be a list of tables", "write [[stop_when]] with expr = \"...\"")
+        raw_stop = []
+    known = {n: {v.name for v in i.fmu.variables.values() if v.type in REAL_TYPES}
+             for n, i in instances.items()}
+    for i, s in enumerate(raw_stop):
+        cond = _stop_condition(i, s, known, instances and len(instances) == len(raw_insts), P)
+        if cond is not None:
+            stop_when.append(cond)
+    return stop_when
+
+
+def _stop_condition(i: int, s, known: dict[str, set[str]], compile_it: bool,
+                    P: Problems) -> StopCondition | None:
+    keys = ("stop_when", i)
+    if isinstance(s, str):
+        s = {"expr": s}
+    if not isinstance(s, dict) or "expr" not in s:
+        P.add(keys, "a stop condition needs expr", "write { expr = \"plant.z > 0.05\", status = \"crashed\" }")
+        return None
+    for k in s:
+        if k not in STOP_KEYS:
+            P.add(keys + (k,), f"unknown key {k!r}", f"use one of {', '.join(sorted(STOP_KEYS))}")
+    after = P.frac(keys + ("after",), s.get("after", 0), "after") or Fraction(0)
+    status = s.get("status", "stopped")
+    if not isinstance(status, str) or not re.match(r"^[A-Za-z_][\w-]*$", status):
+        P.add(keys + ("status",), f"status must be a word, got {status!r}", "write e.g. status = \"crashed\"")
+        status = "stopped"
+    if status in ("completed", "running", "interrupted"):
+        P.add(keys + ("status",), f"status {status!r} is reserved", "use e.g. \"crashed\" or \"stopped\"")
+    if not isinstance(s["expr"], str):
+        P.add(keys + ("expr",), "expr must be a string", "write expr = \"plant.z > 0.05\"")
+        return None
+    if not compile_it:
+        return None
+    try:
+        src, refs = compile_condition(s["expr"], known)
+        make_condition_function(src)
+    except ValueError as e:
+        P.add(keys + ("expr",), str(e), "write a comparison of INSTANCE.VARIABLE values, "
+              "e.g. \"abs(plant.phi) > 1.396\"", needle=s["expr"])
+        return None
+    return StopCondition(i, s["expr"], after, status, str(s.get("message", "")), refs, src)
