@@ -12,6 +12,7 @@ class Faults(TimeSignalSlave):
     """
 
     description = " ".join(__doc__.split())
+    MODEL_MODULE = "plant.faults"   # the C twin: plant/faults.c
     PARAMETERS = PARAMETERS
     OUTPUTS = OUTPUTS
 

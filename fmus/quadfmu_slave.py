@@ -65,6 +65,9 @@ class ModelSlave(Fmi2Slave):
     version = QUADFMU_VERSION
     license = "MIT"
 
+    # how quadfmu.model_description describes the FMU (its module docstring):
+    SAMPLED = False       # outputs sampled at communication points (variability discrete)
+    FEEDTHROUGH = False   # outputs depend on the inputs at the same instant
     PARAMETERS: tuple = ()   # (name, unit, description, start)
     INPUTS: tuple = ()       # (name, unit, description, start)
     OUTPUTS: tuple = ()      # (name, unit, description, start)
@@ -206,6 +209,8 @@ class ControllerSlave(ModelSlave):
     """
 
     CONTROLLER = None
+    SAMPLED = True
+    FEEDTHROUGH = True
 
     def __init_subclass__(cls, **kwargs):
         super().__init_subclass__(**kwargs)
@@ -245,6 +250,7 @@ class TimeSignalSlave(ModelSlave):
     experiment's start time; ``doStep(t, h)`` outputs the signal at t, held over [t, t + h).
     """
 
+    SAMPLED = True
     _start_time = 0.0
 
     def make_model(self, params: dict):  # pragma: no cover - overridden

@@ -15,6 +15,7 @@ class Trajectory(TimeSignalSlave):
     """
 
     description = " ".join(__doc__.split())
+    MODEL_MODULE = "controllers.trajectories"   # the C twin: controllers/trajectories.c
     PARAMETERS = PARAMETERS
     OUTPUTS = tuple((n, u, d, 0.0) for n, u, d in OUTPUTS)
 

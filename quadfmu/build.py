@@ -36,6 +36,8 @@ import zipfile
 from pathlib import Path
 from xml.etree import ElementTree as ET
 
+from quadfmu.model_description import BASE_UNITS  # one unit table for every flavour
+
 REPO = Path(__file__).resolve().parent.parent
 FMU_SOURCES = REPO / "fmus"
 BUNDLED_PACKAGES = ("plant", "controllers")
@@ -44,31 +46,13 @@ HASH_FILE = ".build-hashes.json"
 NATIVE_SOURCE = FMU_SOURCES / "native" / "quadfmu_pyboot.c"
 CORE_BINARY = "libpythonfmu-export.so"   # pythonfmu's binary, renamed (see the C file)
 
-# unit name -> SI base-unit exponents (FMI 2.0 BaseUnit attributes)
-BASE_UNITS = {
-    "m": {"m": 1},
-    "s": {"s": 1},
-    "kg": {"kg": 1},
-    "N": {"kg": 1, "m": 1, "s": -2},
-    "rad": {"rad": 1},
-    "rad/s": {"rad": 1, "s": -1},
-    "rad/s2": {"rad": 1, "s": -2},
-    "m/s": {"m": 1, "s": -1},
-    "m/s2": {"m": 1, "s": -2},
-    "m/s3": {"m": 1, "s": -3},
-    "m/s4": {"m": 1, "s": -4},
-    "kg.m2": {"kg": 1, "m": 2},
-    "N.m": {"kg": 1, "m": 2, "s": -2},
-    "N.s/m": {"kg": 1, "s": -1},
-    "N.s2/rad2": {"kg": 1, "m": 1, "rad": -2},
-    "Hz": {"s": -1},
-    "1/s": {"s": -1},
-    "1/s2": {"s": -2},
-}
-
-
 def fmu_scripts() -> list[Path]:
     return sorted(FMU_SOURCES.glob("*_fmu.py"))
+
+
+def adapter_classes() -> list[tuple[Path, type]]:
+    """(script, adapter class) of every FMU script."""
+    return [(script, _model_class(script)) for script in fmu_scripts()]
 
 
 def _bundled_files() -> list[Path]:
@@ -135,7 +119,7 @@ def _add_units(fmu: Path, units: dict[str, str]) -> None:
     used = sorted({u for u in units.values() if u and u != "1"})
     unknown = [u for u in used if u not in BASE_UNITS]
     if unknown:
-        raise ValueError(f"{fmu.name}: unit(s) {unknown} have no entry in quadfmu.build.BASE_UNITS; add them")
+        raise ValueError(f"{fmu.name}: unit(s) {unknown} have no entry in quadfmu.model_description.BASE_UNITS; add them")
     if used:
         ud = ET.Element("UnitDefinitions")
         for u in used:
@@ -248,6 +232,9 @@ def build_all(out_dir: Path = DEFAULT_OUT, force: bool = False, verbose: bool = 
         if verbose:
             print(f"built       {Path(path).relative_to(REPO) if Path(path).is_relative_to(REPO) else path}")
         built.append(Path(path))
+    from quadfmu import native
+
+    built += native.build_native(adapter_classes(), out_dir, force=force, verbose=verbose)
     return built
 
 
@@ -255,4 +242,6 @@ def validate_all(out_dir: Path = DEFAULT_OUT) -> dict[str, list[str]]:
     """fmpy.validation.validate_fmu on every built FMU: name -> problems."""
     from fmpy.validation import validate_fmu
 
-    return {p.name: list(validate_fmu(str(p))) for p in sorted(Path(out_dir).glob("*.fmu"))}
+    out_dir = Path(out_dir)
+    fmus = sorted(out_dir.glob("*.fmu")) + sorted(out_dir.glob("native/*.fmu")) + sorted(out_dir.glob("native/fmi3/*.fmu"))
+    return {str(p.relative_to(out_dir)): list(validate_fmu(str(p))) for p in fmus}

@@ -1,0 +1,82 @@
+"""The native flavour (issue 12): every native FMU in build/fmus/native against its Python twin,
+and the framework's behaviour a host relies on.  Generic: every adapter with a C twin
+(tests/native_support.TWINS) is covered; a model adds its twin cases to TWIN_CASES and a bad
+parameter to BAD_PARAMETER."""
+from __future__ import annotations
+
+import subprocess
+import zipfile
+
+import pytest
+
+from native_support import NAMES, Driven, assert_bit_identical, native_fmu, run
+
+# name -> list of (parameters, stop time, step): run through both flavours, every output
+# compared bit for bit at every step.  Models with inputs add recorded inputs (see run()).
+TWIN_CASES = {
+    "Faults": [
+        ({}, 1.0, 0.01),
+        # the flight test's motor fault (scenarios/flight_test_*.toml), around its start
+        ({"fault1_rotor": 1.0, "fault1_start": 58.0, "fault1_efficiency": 0.5}, 59.0, 0.004),
+        # ramps, two faults on one rotor (they multiply), a step at a non-representable time
+        ({"fault1_rotor": 2.0, "fault1_start": 0.3, "fault1_efficiency": 0.25, "fault1_ramp": 0.7,
+          "fault2_rotor": 2.0, "fault2_start": 0.1, "fault2_efficiency": 0.8, "fault2_ramp": 0.33,
+          "fault3_rotor": 4.0, "fault3_start": 0.7, "fault3_efficiency": 0.0}, 1.5, 0.003),
+    ],
+}
+# name -> (parameters, text the error message must contain)
+BAD_PARAMETER = {
+    "Faults": ({"fault1_efficiency": 1.5}, "fault1_efficiency = 1.5: must be in [0, 1]"),
+}
+
+
+def _cases():
+    for name in NAMES:
+        for k, case in enumerate(TWIN_CASES.get(name, ())):
+            yield pytest.param(name, *case, id=f"{name}-{k}")
+
+
+def test_every_twin_has_cases():
+    missing = [n for n in NAMES if n not in TWIN_CASES or n not in BAD_PARAMETER]
+    assert not missing, f"add twin cases and a bad parameter for {missing} in tests/test_native.py"
+
+
+@pytest.mark.parametrize("name, params, stop, h", list(_cases()))
+def test_native_equals_python_bit_for_bit(fmu_dir, name, params, stop, h):
+    n = round(stop / h)
+    times = [k * h for k in range(n + 1)]
+    names_py, py = run(fmu_dir / f"{name}.fmu", params, times)
+    names_c, c = run(native_fmu(fmu_dir, name), params, times)
+    assert names_c == names_py
+    assert_bit_identical(c, py, names_c, f"{name} native vs python")
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_native_fmu_validates_and_needs_only_libc_and_libm(fmu_dir, name, tmp_path):
+    from fmpy.validation import validate_fmu
+
+    path = native_fmu(fmu_dir, name)
+    assert validate_fmu(str(path)) == []
+    so = tmp_path / f"{name}.so"
+    with zipfile.ZipFile(path) as z:
+        so.write_bytes(z.read(f"binaries/linux64/{name}.so"))
+    dyn = subprocess.run(["readelf", "-d", str(so)], capture_output=True, text=True, check=True).stdout
+    needed = [line.split("[")[1].rstrip("]") for line in dyn.splitlines() if "(NEEDED)" in line]
+    assert set(needed) <= {"libc.so.6", "libm.so.6"}, needed
+
+
+@pytest.mark.parametrize("logging", [True, False], ids=["logging-on", "logging-off"])
+@pytest.mark.parametrize("name", NAMES)
+def test_bad_parameter_is_an_error_naming_it(fmu_dir, name, logging):
+    params, text = BAD_PARAMETER[name]
+    f = Driven(native_fmu(fmu_dir, name), name="bad", params=params, logging=logging)
+    try:
+        with pytest.raises(Exception, match="status 3"):
+            f.init()
+        errors = [m for status, m in f.log if status == 3]
+        assert any(text in m and m.startswith("bad: bad parameter") for m in errors), f.log
+        for t in (0.0, 0.01):   # latched: every later step fails too
+            with pytest.raises(Exception, match="status 3"):
+                f.step(t, 0.01)
+    finally:
+        f.close()
