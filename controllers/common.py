@@ -217,12 +217,3 @@ def attitude_from_acceleration(ax: float, ay: float, az: float, psi_ref: float,
     theta = min(max(theta, -max_tilt), max_tilt)
     return phi, theta, u1
 
-
-def rk4_step(f, t: float, x: list, dt: float) -> list:
-    """One classical RK4 step of x' = f(t, x) for a list state (adaptive laws)."""
-    k1 = f(t, x)
-    k2 = f(t + 0.5 * dt, [a + 0.5 * dt * b for a, b in zip(x, k1)])
-    k3 = f(t + 0.5 * dt, [a + 0.5 * dt * b for a, b in zip(x, k2)])
-    k4 = f(t + dt, [a + dt * b for a, b in zip(x, k3)])
-    h6 = dt / 6.0
-    return [a + h6 * (b1 + 2.0 * b2 + 2.0 * b3 + b4) for a, b1, b2, b3, b4 in zip(x, k1, k2, k3, k4)]

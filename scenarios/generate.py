@@ -21,10 +21,12 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from plant.vehicles import load_vehicle
+
 HERE = Path(__file__).parent
 DEG = 0.017453292519943295
 
-F450 = {"mass": 1.2, "Ixx": 0.0123, "Iyy": 0.0123, "Izz": 0.0224}
+F450 = load_vehicle("f450")   # the plant's default vehicle (plant/vehicles/f450.toml)
 BIASED = {"mass_hat": round(0.75 * F450["mass"], 6), "Ixx_hat": round(1.3 * F450["Ixx"], 6),
           "Iyy_hat": round(1.3 * F450["Iyy"], 6), "Izz_hat": round(1.3 * F450["Izz"], 6)}
 FLIGHT_TEST_BELIEFS = {"mass_hat": 0.91, "Ixx_hat": 0.0075, "Iyy_hat": 0.0075, "Izz_hat": 0.013}

@@ -13,6 +13,8 @@ import tempfile
 import zipfile
 from pathlib import Path
 
+from quadfmu import build
+
 HERE = Path(__file__).parent
 SRC = HERE / "fmus_generic"
 
@@ -31,23 +33,8 @@ def _key() -> str:
         if p.is_file():
             h.update(p.name.encode() + p.read_bytes())
     h.update(Path(__file__).read_bytes())
+    h.update(Path(build.__file__).read_bytes())  # build._add_units writes the units
     return h.hexdigest()[:16]
-
-
-def _add_units(fmu: Path, units: dict[str, str]) -> None:
-    with zipfile.ZipFile(fmu) as z:
-        items = {n: z.read(n) for n in z.namelist()}
-    xml = items["modelDescription.xml"].decode()
-    defs = "".join(f'<Unit name="{u}"/>' for u in sorted(set(units.values())))
-    xml = xml.replace("<LogCategories>", f"<UnitDefinitions>{defs}</UnitDefinitions>\n\t<LogCategories>", 1)
-    for var, unit in units.items():
-        xml = re.sub(r'(<ScalarVariable name="' + re.escape(var) + r'"[^>]*>\s*<Real)', r'\1 unit="' + unit + '"', xml)
-    items["modelDescription.xml"] = xml.encode()
-    tmp = fmu.with_suffix(".tmp")
-    with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
-        for n, data in items.items():
-            z.writestr(n, data)
-    tmp.replace(fmu)
 
 
 def build_fmi3(dest: Path) -> Path | None:
@@ -93,7 +80,7 @@ def generic_fmus() -> dict[str, Path]:
                 extra = PROJECT_FILES.get(script.name, ())
                 fmu = Path(FmuBuilder.build_FMU(script, dest=root, project_files=[SRC / f for f in extra]))
                 if fmu.stem in UNITS:
-                    _add_units(fmu, UNITS[fmu.stem])
+                    build._add_units(fmu, UNITS[fmu.stem])
             build_fmi3(root)
             done.write_text("ok")
     return {p.stem: p for p in root.glob("*.fmu")}
