@@ -102,12 +102,17 @@ def cmd_info(args) -> int:
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m orchestrator",
-                                     description="Generic multirate FMI co-simulation orchestrator")
-    sub = parser.add_subparsers(dest="command", required=True)
-    add_run_subcommands(sub)
-    args = parser.parse_args(argv)
-    return args.func(args)
+    from .toplevel import guarded_main
+
+    def run() -> int:
+        parser = argparse.ArgumentParser(prog="python -m orchestrator",
+                                         description="Generic multirate FMI co-simulation orchestrator")
+        sub = parser.add_subparsers(dest="command", required=True)
+        add_run_subcommands(sub)
+        args = parser.parse_args(argv)
+        return args.func(args)
+
+    return guarded_main(run, prog="orchestrator")
 
 
 if __name__ == "__main__":

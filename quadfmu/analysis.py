@@ -102,11 +102,11 @@ def plot_run(run: dict, out_dir: Path, title: str = "", prefix: str = "") -> lis
     position error, control inputs, measured against true roll, altitude, top view."""
     plt = _plt()
     out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
     ro = roles(run)
     files = []
 
-    def save(fig, name):
+    def save(fig, name):   # the folder is made with the first figure: nothing to plot, no folder
+        out_dir.mkdir(parents=True, exist_ok=True)
         fig.tight_layout()
         p = out_dir / f"{prefix}{name}.png"
         fig.savefig(p, dpi=90)

@@ -41,7 +41,10 @@ from quadfmu.model_description import BASE_UNITS  # one unit table for every fla
 REPO = Path(__file__).resolve().parent.parent
 FMU_SOURCES = REPO / "fmus"
 BUNDLED_PACKAGES = ("plant", "controllers")
-DEFAULT_OUT = REPO / "build" / "fmus"
+# A source checkout (pyproject.toml beside the packages; the editable install of `make build`) builds
+# into its own build/fmus, which the shipped scenarios name; an installed wheel has no such folder
+# (REPO is site-packages), so it builds into build/fmus of the current directory.
+DEFAULT_OUT = (REPO if (REPO / "pyproject.toml").is_file() else Path.cwd()) / "build" / "fmus"
 HASH_FILE = ".build-hashes.json"
 NATIVE_SOURCE = FMU_SOURCES / "native" / "quadfmu_pyboot.c"
 CORE_BINARY = "libpythonfmu-export.so"   # pythonfmu's binary, renamed (see the C file)

@@ -47,8 +47,18 @@ def _cmd_plot(args) -> int:
         print(f"{run_dir}: not a run directory (no run.json); give the folder `quadfmu run` wrote",
               file=sys.stderr)
         return 2
+    run = {name: data for name, data in load_run(run_dir).items() if len(data.get("time", ())) > 0}
+    if not run:
+        print(f"{run_dir}: no recorded data (no instance CSV with a row); nothing to plot",
+              file=sys.stderr)
+        return 2
     out = Path(args.out) if args.out else run_dir / "plots"
-    for f in plot_run(load_run(run_dir), out, title=run_dir.name):
+    files = plot_run(run, out, title=run_dir.name)
+    if not files:
+        print(f"{run_dir}: no instance recorded what the plots need (the plant's x y z, the reference's "
+              f"x_ref y_ref z_ref, the controller's T1..T4); nothing to plot", file=sys.stderr)
+        return 2
+    for f in files:
         print(f"wrote {f}")
     return 0
 
@@ -144,8 +154,13 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
-    return int(args.func(args) or 0)
+    from orchestrator.toplevel import guarded_main
+
+    def run() -> int:
+        args = build_parser().parse_args(argv)
+        return args.func(args)
+
+    return guarded_main(run, prog="quadfmu")
 
 
 if __name__ == "__main__":

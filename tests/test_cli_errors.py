@@ -1,0 +1,89 @@
+"""What reaches the user when a command meets an expected condition or an unexpected error
+(issue 15): a closed stdout pipe, a run folder with nothing to plot, an exception nobody
+anticipated (one line and the file with the traceback), Ctrl-C outside a run."""
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+import pytest
+
+import quadfmu.build
+from quadfmu.cli import main
+
+QUADFMU = Path(sys.executable).parent / "quadfmu"
+
+
+def test_closed_stdout_pipe_ends_quietly(fmu_dir):
+    """`quadfmu info X | head`: the reader is gone before the command writes (its end of
+    the pipe is closed at once), so the write fails with EPIPE every time."""
+    p = subprocess.Popen([QUADFMU, "info", fmu_dir / "QuadrotorPlant.fmu"],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    p.stdout.close()
+    err = p.stderr.read().decode()
+    assert p.wait(timeout=60) == 141, err
+    assert err == ""
+
+
+def _run_dir(path: Path, instances: dict) -> Path:
+    path.mkdir()
+    (path / "run.json").write_text(json.dumps({"status": "completed", "instances": instances}))
+    return path
+
+
+def test_plot_without_csvs_exits_2_and_writes_nothing(tmp_path, capsys):
+    run = _run_dir(tmp_path / "run", {"plant": {"csv": "plant.csv"}, "ctrl": {"csv": "ctrl.csv"}})
+    assert main(["plot", str(run)]) == 2
+    assert "no recorded data" in capsys.readouterr().err
+    assert sorted(p.name for p in run.iterdir()) == ["run.json"]
+
+
+def test_plot_of_a_header_only_csv_exits_2(tmp_path, capsys):
+    run = _run_dir(tmp_path / "run", {"plant": {"csv": "plant.csv"}})
+    (run / "plant.csv").write_text("time [s],x [m],y [m],z [m]\n")
+    assert main(["plot", str(run), "--out", str(tmp_path / "figs")]) == 2
+    assert "no recorded data" in capsys.readouterr().err
+    assert not (tmp_path / "figs").exists()
+
+
+def test_plot_of_data_the_figures_do_not_use_exits_2(tmp_path, capsys):
+    run = _run_dir(tmp_path / "run", {"clock": {"csv": "clock.csv"}})
+    (run / "clock.csv").write_text("time [s],tick\n0.0,1.0\n0.1,2.0\n")
+    assert main(["plot", str(run)]) == 2
+    assert "nothing to plot" in capsys.readouterr().err
+    assert not (run / "plots").exists()
+
+
+def test_unexpected_error_is_one_line_and_a_traceback_file(tmp_path, monkeypatch, capsys):
+    def boom(*a, **k):
+        raise RuntimeError("something nobody anticipated\nsecond line of the message")
+
+    monkeypatch.setattr(quadfmu.build, "build_all", boom)
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
+    assert main(["build", "--out", str(tmp_path / "fmus")]) == 1
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1, err
+    assert err.startswith("quadfmu: unexpected error: RuntimeError: something nobody anticipated (full traceback: ")
+    (written,) = tmp_path.glob("quadfmu-traceback-*.txt")
+    assert str(written) in err
+    text = written.read_text()
+    assert "Traceback (most recent call last)" in text and "second line of the message" in text
+
+
+def test_ctrl_c_outside_a_run_exits_130(monkeypatch, capsys):
+    def interrupted(*a, **k):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(quadfmu.build, "validate_all", interrupted)
+    assert main(["validate"]) == 130
+    assert capsys.readouterr().err == "quadfmu: interrupted\n"
+
+
+@pytest.mark.parametrize("argv", [["--help"], ["nonsense"]])
+def test_argparse_exits_pass_through(argv):
+    with pytest.raises(SystemExit) as e:
+        main(argv)
+    assert e.value.code == (0 if argv == ["--help"] else 2)
