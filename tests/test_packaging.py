@@ -73,11 +73,11 @@ def test_wheel_install_builds_and_validates_the_fmus(tmp_path):
     assert Path(where[1]) == work / "build" / "fmus"
 
     _run([venv / "bin" / "quadfmu", "build"], cwd=work, env=env)
-    built = sorted(p.name for p in (work / "build" / "fmus").glob("*.fmu"))
-    expected = sorted(p.name for p in (REPO / "build" / "fmus").glob("*.fmu")) or built
-    assert built == expected and "QuadrotorPlant.fmu" in built
+    fmus = work / "build" / "fmus"
+    built = sorted(str(p.relative_to(fmus)) for p in fmus.rglob("*.fmu"))   # native/ flavour included
+    assert "QuadrotorPlant.fmu" in built
     out = _run([venv / "bin" / "quadfmu", "validate"], cwd=work, env=env).stdout
-    assert out.count(": ok") == len(built), out
+    assert sorted(line.removesuffix(": ok") for line in out.splitlines()) == built, out
     # the FMU bundles the installed model packages and runs the wrapper built for this venv
     with zipfile.ZipFile(work / "build" / "fmus" / "QuadrotorPlant.fmu") as z:
         members = z.namelist()
