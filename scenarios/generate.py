@@ -22,6 +22,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from plant.vehicles import load_vehicle
+from quadfmu.components import controller_fmus
 
 HERE = Path(__file__).parent
 DEG = 0.017453292519943295
@@ -30,9 +31,12 @@ F450 = load_vehicle("f450")   # the plant's default vehicle (plant/vehicles/f450
 BIASED = {"mass_hat": round(0.75 * F450["mass"], 6), "Ixx_hat": round(1.3 * F450["Ixx"], 6),
           "Iyy_hat": round(1.3 * F450["Iyy"], 6), "Izz_hat": round(1.3 * F450["Izz"], 6)}
 FLIGHT_TEST_BELIEFS = {"mass_hat": 0.91, "Ixx_hat": 0.0075, "Iyy_hat": 0.0075, "Izz_hat": 0.013}
-CONTROLLERS = {"smc": "SMC", "smc_sign": "SMC", "mrac": "MRAC", "asmc": "ASMC", "pid": "PID"}
-LABEL = {"smc": "SMC (boundary layer)", "smc_sign": "SMC (sign)", "mrac": "MRAC", "asmc": "ASMC",
-         "pid": "PID"}
+# every controller found in controllers/ with its FMU (quadfmu.components): NAME -> FMU model name
+CONTROLLER_FMUS = controller_fmus()
+VARIANTS = {"smc_sign": "smc"}   # scenario key -> its controller (the classical sign law: switching = 0)
+CONTROLLERS = {**CONTROLLER_FMUS, **{k: CONTROLLER_FMUS[c] for k, c in VARIANTS.items()}}
+# the label in meta.controller (plots, sweep summaries); a new controller: its FMU's name
+LABEL = {**CONTROLLERS, "smc": "SMC (boundary layer)", "smc_sign": "SMC (sign)"}
 
 # What each instance records: what quadfmu/analysis.py and quadfmu plot read, plus a little context
 # (the CSV text is a third of a run's cost; set `record = "*"` in a copy to record every output).
@@ -189,15 +193,15 @@ def all_scenarios() -> dict[str, dict]:
         out[stem] = spiral(key, stem, f"{LABEL[key]} with the roll fed back to the inner loop forced to 0 on "
                                       "[5, 9.8] s (the paper: it crashed); no propeller fault",
                            eff=1.0, roll_fault=True)
-    for key in ("mrac", "asmc", "smc", "pid"):
+    for key in CONTROLLER_FMUS:
         out[f"spiral_{key}_faults"] = spiral(
             key, f"spiral_{key}_faults",
             f"{LABEL[key]} on the spiral: roll fed back forced to 0 on [5, 9.8] s, rotor 1 at 50 % from 20 s, noise",
             eff=0.5, roll_fault=True)
-    for key in ("smc_sign", "smc", "mrac", "asmc", "pid"):
+    for key in (*VARIANTS, *CONTROLLER_FMUS):
         out[f"table1_{key}"] = spiral(key, f"table1_{key}",
                                       f"Table 1 / Figure 11: {LABEL[key]} on the spiral, rotor 1 at 75 % from 20 s, noise")
-    for key in ("asmc", "smc", "mrac", "pid"):
+    for key in CONTROLLER_FMUS:
         out[f"flight_test_{key}"] = flight_test(key)
     return out
 

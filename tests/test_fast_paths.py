@@ -13,30 +13,18 @@
 from __future__ import annotations
 
 import random
-import sys
 
 import pytest
 from pythonfmu import Fmi2Slave
 
-from quadfmu.build import FMU_SOURCES
+from quadfmu.components import adapters
 
-ADAPTERS = [("quadrotor_plant_fmu", "QuadrotorPlant"), ("sensor_fmu", "Sensor"), ("faults_fmu", "Faults"),
-            ("trajectory_fmu", "Trajectory"), ("asmc_fmu", "ASMC"), ("mrac_fmu", "MRAC"), ("smc_fmu", "SMC"),
-            ("pid_fmu", "PID")]
+ADAPTERS = sorted(adapters())   # every FMU script of fmus/ (quadfmu.components)
 
 
-def _adapter(module: str, cls: str):
-    sys.path.insert(0, str(FMU_SOURCES))
-    try:
-        mod = __import__(module)
-    finally:
-        sys.path.remove(str(FMU_SOURCES))
-    return getattr(mod, cls)
-
-
-@pytest.mark.parametrize("module,cls", ADAPTERS)
-def test_slave_get_set_real_equal_pythonfmu(module, cls):
-    S = _adapter(module, cls)
+@pytest.mark.parametrize("script", ADAPTERS)
+def test_slave_get_set_real_equal_pythonfmu(script):
+    S = adapters()[script]
     fast, ref = S(instance_name="fast"), S(instance_name="ref")
     for s in (fast, ref):
         s.exit_initialization_mode()

@@ -30,11 +30,12 @@ import pytest
 
 from orchestrator import load_scenario, run_scenario
 from orchestrator.ssp import write_ssp
+from quadfmu.components import controller_classes
 
 HERE = Path(__file__).parent
 ROOT = HERE.parent
 RUNNER = HERE / "libcosim_ssp_run.py"
-CONTROLLERS = ["smc", "mrac", "asmc", "pid"]
+CONTROLLERS = sorted(controller_classes())   # every controller of controllers/ (table1_<NAME>.toml each)
 STOP = 2.0
 STEP_NS = 5_000_000  # 1/200 s: exact in libcosim's nanoseconds
 # every instance discrete at 200 Hz, fixed-step master semantics, every output of every instance
