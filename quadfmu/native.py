@@ -194,7 +194,7 @@ def build_one(cls, script: Path, twin: Path, fmi: int, dest_dir: Path) -> Path:
 
 
 def build_native(adapters, fmus_dir: Path, force: bool = False, verbose: bool = True,
-                 versions=(2,)) -> list[Path]:
+                 versions=(2, 3)) -> list[Path]:
     """Build the native FMUs of every adapter (script, class) that has a C twin."""
     built = []
     for fmi in versions:

@@ -9,6 +9,8 @@ import zipfile
 
 import pytest
 
+from quadfmu import native
+
 from native_support import NAMES, Driven, assert_bit_identical, native_fmu, run
 
 # name -> list of (parameters, stop time, step): run through both flavours, every output
@@ -23,10 +25,22 @@ TWIN_CASES = {
           "fault2_rotor": 2.0, "fault2_start": 0.1, "fault2_efficiency": 0.8, "fault2_ramp": 0.33,
           "fault3_rotor": 4.0, "fault3_start": 0.7, "fault3_efficiency": 0.0}, 1.5, 0.003),
     ],
+    "Trajectory": [
+        ({}, 60.0, 0.005),                                     # the paper's spiral, 200 Hz
+        ({"trajectory": 3.0}, 80.0, 0.004),                    # the flight-test mission, 250 Hz
+        ({"trajectory": 0.0, "start_x": 0.3, "start_altitude": 0.2, "hover_x": -1.1, "hover_y": 2.5,
+          "hover_altitude": 1.7, "yaw": 0.4, "hover_transition_time": 3.3}, 4.0, 0.003),
+        ({"trajectory": 0.0, "hover_transition_time": 0.0}, 0.5, 0.01),
+        ({"trajectory": 2.0, "circle_radius": 0.7, "circle_speed": 1.9, "circle_altitude": 3.1,
+          "speed_ramp_time": 0.9, "start_y": -2.0}, 20.0, 0.007),
+        ({"trajectory": 1.0, "spiral_radius": 2.3, "spiral_climb_rate": -0.4, "spiral_speed": 0.6}, 30.0, 0.01),
+    ],
 }
 # name -> (parameters, text the error message must contain)
 BAD_PARAMETER = {
     "Faults": ({"fault1_efficiency": 1.5}, "fault1_efficiency = 1.5: must be in [0, 1]"),
+    "Trajectory": ({"trajectory": 3.0, "mission_descent_start": 4.0},
+                   "mission_descent_start = 4.0: must be >= mission_takeoff_time = 5.0"),
 }
 
 
@@ -51,15 +65,18 @@ def test_native_equals_python_bit_for_bit(fmu_dir, name, params, stop, h):
     assert_bit_identical(c, py, names_c, f"{name} native vs python")
 
 
+@pytest.mark.parametrize("fmi", [2, 3], ids=["fmi2", "fmi3"])
 @pytest.mark.parametrize("name", NAMES)
-def test_native_fmu_validates_and_needs_only_libc_and_libm(fmu_dir, name, tmp_path):
+def test_native_fmu_validates_and_needs_only_libc_and_libm(fmu_dir, name, fmi, tmp_path):
     from fmpy.validation import validate_fmu
 
-    path = native_fmu(fmu_dir, name)
+    path = native_fmu(fmu_dir, name, fmi)
     assert validate_fmu(str(path)) == []
     so = tmp_path / f"{name}.so"
     with zipfile.ZipFile(path) as z:
-        so.write_bytes(z.read(f"binaries/linux64/{name}.so"))
+        so.write_bytes(z.read(f"binaries/{native.platform_dir(fmi)}/{name}.so"))
+        assert not [n for n in z.namelist() if n.startswith("binaries/") and n.count("/") > 1
+                    and not n.startswith(f"binaries/{native.platform_dir(fmi)}/")], "a binary that never ran here"
     dyn = subprocess.run(["readelf", "-d", str(so)], capture_output=True, text=True, check=True).stdout
     needed = [line.split("[")[1].rstrip("]") for line in dyn.splitlines() if "(NEEDED)" in line]
     assert set(needed) <= {"libc.so.6", "libm.so.6"}, needed
@@ -80,3 +97,30 @@ def test_bad_parameter_is_an_error_naming_it(fmu_dir, name, logging):
                 f.step(t, 0.01)
     finally:
         f.close()
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_fmi3_equals_fmi2(fmu_dir, name):
+    """The same model source through both glues: identical outputs (every twin case, shortened)."""
+    for params, stop, h in TWIN_CASES[name]:
+        times = [k * h for k in range(min(round(stop / h), 2000) + 1)]
+        n2, a = run(native_fmu(fmu_dir, name, 2), params, times)
+        n3, b = run(native_fmu(fmu_dir, name, 3), params, times)
+        assert n2 == n3
+        assert_bit_identical(b, a, n3, f"{name} FMI 3.0 vs FMI 2.0")
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_bad_parameter_message_equals_python(fmu_dir, name):
+    """The C twin reports a bad parameter with the Python twin's words."""
+    params, _ = BAD_PARAMETER[name]
+    logs = []
+    for path in (fmu_dir / f"{name}.fmu", native_fmu(fmu_dir, name)):
+        f = Driven(path, name="bad", params=params)
+        try:
+            with pytest.raises(Exception):
+                f.init()
+            logs.append([m for status, m in f.log if status == 3])
+        finally:
+            f.close()
+    assert logs[0] == logs[1]
