@@ -24,11 +24,12 @@ import tomllib
 from pathlib import Path
 
 from plant.mixer import thrusts_from_wrench, wrench_from_thrusts
+from plant.parameters import table
 from plant.vehicles import load_vehicle
 
 GAINS_DIR = Path(__file__).parent / "gains"
 
-MEASUREMENTS = (
+MEASUREMENTS = table(
     ("x_m", "m", "measured position X (inertial, Z down)"),
     ("y_m", "m", "measured position Y"),
     ("z_m", "m", "measured position Z (altitude = -z)"),
@@ -47,7 +48,7 @@ MEASUREMENTS = (
     ("Omega4_m", "rad/s", "measured speed of rotor 4"),
 )
 
-REFERENCES = (
+REFERENCES = table(
     ("x_ref", "m", "reference position X"),
     ("y_ref", "m", "reference position Y"),
     ("z_ref", "m", "reference position Z (Z down)"),
@@ -62,7 +63,7 @@ REFERENCES = (
     ("psi_ddot_ref", "rad/s2", "reference yaw acceleration"),
 )
 
-OUTPUTS = (
+OUTPUTS = table(
     ("T1", "N", "commanded thrust of rotor 1, clipped to [0, T_max_hat]"),
     ("T2", "N", "commanded thrust of rotor 2"),
     ("T3", "N", "commanded thrust of rotor 3"),
@@ -75,31 +76,31 @@ OUTPUTS = (
     ("theta_ref", "rad", "reference pitch from the outer loop"),
 )
 
-# belief name, vehicle-file key, unit, description (defaults: the F450 vehicle file)
-BELIEFS = (
-    ("mass_hat", "mass", "kg", "controller's estimate of the mass"),
-    ("Ixx_hat", "Ixx", "kg.m2", "estimate of Ixx"),
-    ("Iyy_hat", "Iyy", "kg.m2", "estimate of Iyy"),
-    ("Izz_hat", "Izz", "kg.m2", "estimate of Izz"),
-    ("arm_length_hat", "arm_length", "m", "estimate of the arm length (mixer inverse)"),
-    ("c_T_hat", "c_T", "m", "estimate of the torque-to-thrust ratio (mixer inverse)"),
-    ("k_thrust_hat", "k_thrust", "N.s2/rad2", "estimate of the thrust coefficient"),
-    ("T_max_hat", "T_max", "N", "thrust limit per rotor used to clip the command"),
-    ("I_P_hat", "I_P", "kg.m2", "estimate of the propeller inertia"),
-    ("g", "g", "m/s2", "gravitational acceleration"),
+# the beliefs: NAME_hat estimates the vehicle file's NAME (g: g itself); defaults from the F450 file
+BELIEFS = table(
+    ("mass_hat", "kg", "controller's estimate of the mass"),
+    ("Ixx_hat", "kg.m2", "estimate of Ixx"),
+    ("Iyy_hat", "kg.m2", "estimate of Iyy"),
+    ("Izz_hat", "kg.m2", "estimate of Izz"),
+    ("arm_length_hat", "m", "estimate of the arm length (mixer inverse)"),
+    ("c_T_hat", "m", "estimate of the torque-to-thrust ratio (mixer inverse)"),
+    ("k_thrust_hat", "N.s2/rad2", "estimate of the thrust coefficient"),
+    ("T_max_hat", "N", "thrust limit per rotor used to clip the command"),
+    ("I_P_hat", "kg.m2", "estimate of the propeller inertia"),
+    ("g", "m/s2", "gravitational acceleration"),
 )
 
-MEASUREMENT_NAMES = tuple(m[0] for m in MEASUREMENTS)
-REFERENCE_NAMES = tuple(r[0] for r in REFERENCES)
-OUTPUT_NAMES = tuple(o[0] for o in OUTPUTS)
-BELIEF_NAMES = tuple(b[0] for b in BELIEFS)
+MEASUREMENT_NAMES = tuple(m.name for m in MEASUREMENTS)
+REFERENCE_NAMES = tuple(r.name for r in REFERENCES)
+OUTPUT_NAMES = tuple(o.name for o in OUTPUTS)
+BELIEF_NAMES = tuple(b.name for b in BELIEFS)
 TWO_PI = 2.0 * math.pi
 
 
 def default_beliefs(vehicle: str = "f450") -> dict[str, float]:
     """Beliefs equal to a vehicle file's values (scenarios bias them)."""
     v = load_vehicle(vehicle)
-    return {name: v[key] for name, key, _, _ in BELIEFS}
+    return {name: v[name.removesuffix("_hat")] for name in BELIEF_NAMES}
 
 
 def load_gains(controller: str) -> dict[str, float]:
@@ -126,6 +127,10 @@ class Controller:
 
     NAME = ""
     GAINS: tuple = ()
+
+    def __init_subclass__(cls, **kwargs):
+        super().__init_subclass__(**kwargs)
+        cls.GAINS = table(*cls.GAINS)   # the one table shape (plant.parameters.Var), whatever was written
 
     def __init__(self, params: dict[str, float] | None = None):
         p = default_beliefs()

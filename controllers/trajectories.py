@@ -61,10 +61,10 @@ from __future__ import annotations
 import math
 
 from controllers.common import REFERENCES
-from plant.parameters import checked, merged
+from plant.parameters import checked, merged, table
 
 # the controllers' reference inputs (controllers.common.REFERENCES) plus jerk and snap
-OUTPUTS = REFERENCES + (
+OUTPUTS = REFERENCES + table(
     ("jx_ref", "m/s3", "reference jerk X"),
     ("jy_ref", "m/s3", "reference jerk Y"),
     ("jz_ref", "m/s3", "reference jerk Z"),
@@ -72,10 +72,10 @@ OUTPUTS = REFERENCES + (
     ("sy_ref", "m/s4", "reference snap Y"),
     ("sz_ref", "m/s4", "reference snap Z"),
 )
-REF_NAMES = tuple(o[0] for o in OUTPUTS)
+REF_NAMES = tuple(o.name for o in OUTPUTS)
 TRAJECTORY_CODES = {0: "hover", 1: "spiral", 2: "circle", 3: "mission"}
 
-PARAMETERS = (   # (name, unit, description, default)
+PARAMETERS = table(   # (name, unit, description, default)
     ("trajectory", "1", "0 = hover, 1 = cylindrical spiral, 2 = circle, 3 = flight-test mission "
      "(take-off, hold, descent, circle)", 1.0),
     ("yaw", "rad", "constant reference yaw psi_ref", 0.0),
@@ -106,7 +106,7 @@ PARAMETERS = (   # (name, unit, description, default)
 
 
 def default_parameters() -> dict[str, float]:
-    return {name: start for name, _, _, start in PARAMETERS}
+    return {v.name: v.start for v in PARAMETERS}
 
 
 def _derivatives(coeffs):

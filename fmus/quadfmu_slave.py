@@ -1,7 +1,7 @@
 """Shared base of the project's pythonfmu adapters (bundled into every FMU).
 
-An adapter declares its variables as tables ``(name, unit, description, start)``
-and implements two hooks:
+An adapter declares its variables as tables of ``plant.parameters.Var`` rows
+``(name, unit, description, start)`` and implements two hooks:
 
 * ``setup(self)``: called once at exitInitializationMode; builds the model
   from the parameter attributes and sets the initial outputs.
@@ -35,6 +35,8 @@ from operator import attrgetter
 from pythonfmu import Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Real
 from pythonfmu.enums import Fmi2Status
 
+from plant.parameters import table
+
 QUADFMU_VERSION = "0.1.0"
 _GUID_NAMESPACE = uuid.UUID("6f1d5c1e-8a36-4a5e-9a55-2f4b1f0f4a11")
 
@@ -60,6 +62,8 @@ class ModelSlave(Fmi2Slave):
         module = sys.modules.get(cls.__module__)
         if module is not None:
             _MODULE_DICT_REFS.append(module.__dict__)
+        for attr in ("PARAMETERS", "INPUTS", "OUTPUTS"):   # one table shape: plant.parameters.Var rows
+            setattr(cls, attr, table(*getattr(cls, attr)))
 
     author = "quadfmu developers"
     version = QUADFMU_VERSION
@@ -68,9 +72,9 @@ class ModelSlave(Fmi2Slave):
     # how quadfmu.model_description describes the FMU (its module docstring):
     SAMPLED = False       # outputs sampled at communication points (variability discrete)
     FEEDTHROUGH = False   # outputs depend on the inputs at the same instant
-    PARAMETERS: tuple = ()   # (name, unit, description, start)
-    INPUTS: tuple = ()       # (name, unit, description, start)
-    OUTPUTS: tuple = ()      # (name, unit, description, start)
+    PARAMETERS: tuple = ()   # plant.parameters.Var rows (name, unit, description, start)
+    INPUTS: tuple = ()       # (plain tuples are turned into Var rows when the class is made)
+    OUTPUTS: tuple = ()
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -83,23 +87,22 @@ class ModelSlave(Fmi2Slave):
         self._real_names: dict[int, str] = {}   # value reference -> attribute (every declared Real)
         self._get_cache: dict = {}              # tuple of vrs -> attrgetter
         self._set_cache: dict = {}              # tuple of vrs -> tuple of attribute names
-        for name, unit, desc, start in self.PARAMETERS:
-            self._declare(name, unit, desc, start, Fmi2Causality.parameter, Fmi2Variability.fixed, None)
-        for name, unit, desc, start in self.INPUTS:
-            self._declare(name, unit, desc, start, Fmi2Causality.input, Fmi2Variability.continuous, None)
-        for name, unit, desc, start in self.OUTPUTS:
-            self._declare(name, unit, desc, start, Fmi2Causality.output, Fmi2Variability.continuous,
-                          Fmi2Initial.exact)
+        for v in self.PARAMETERS:
+            self._declare(v, Fmi2Causality.parameter, Fmi2Variability.fixed, None)
+        for v in self.INPUTS:
+            self._declare(v, Fmi2Causality.input, Fmi2Variability.continuous, None)
+        for v in self.OUTPUTS:
+            self._declare(v, Fmi2Causality.output, Fmi2Variability.continuous, Fmi2Initial.exact)
 
-    def _declare(self, name, unit, desc, start, causality, variability, initial):
-        setattr(self, name, float(start))
-        self.units[name] = unit
-        kw = dict(causality=causality, variability=variability, description=desc)
+    def _declare(self, v, causality, variability, initial):
+        setattr(self, v.name, float(v.start))
+        self.units[v.name] = v.unit
+        kw = dict(causality=causality, variability=variability, description=v.description)
         if initial is not None:
             kw["initial"] = initial
-        var = Real(name, **kw)
+        var = Real(v.name, **kw)
         self.register_variable(var)
-        self._real_names[var.value_reference] = name
+        self._real_names[var.value_reference] = v.name
 
     # -- fast get_real / set_real ---------------------------------------------------
     # pythonfmu's versions look every variable up, check its type and call a lambda
@@ -160,7 +163,7 @@ class ModelSlave(Fmi2Slave):
 
     def parameter_values(self) -> dict[str, float]:
         """Current parameter values by name."""
-        return {name: getattr(self, name) for name, _, _, _ in self.PARAMETERS}
+        return {v.name: getattr(self, v.name) for v in self.PARAMETERS}
 
     # -- FMI entry points (never raise) ---------------------------------------------
     def _fail(self, where: str, err: BaseException, t: float | None = None) -> None:
@@ -221,10 +224,10 @@ class ControllerSlave(ModelSlave):
                                         load_gains)
 
         beliefs, gains = default_beliefs(), load_gains(ctrl.NAME)
-        cls.PARAMETERS = (tuple((n, u, d, beliefs[n]) for n, _, u, d in BELIEFS)
-                          + tuple((n, u, d, gains[n]) for n, u, d in ctrl.GAINS))
-        cls.INPUTS = tuple((n, u, d, 0.0) for n, u, d in MEASUREMENTS + REFERENCES)
-        cls.OUTPUTS = tuple((n, u, d, 0.0) for n, u, d in OUTPUTS)
+        cls.PARAMETERS = (tuple(b._replace(start=beliefs[b.name]) for b in BELIEFS)
+                          + tuple(g._replace(start=gains[g.name]) for g in ctrl.GAINS))
+        cls.INPUTS = MEASUREMENTS + REFERENCES
+        cls.OUTPUTS = OUTPUTS
         cls.description = " ".join((ctrl.__doc__ or ctrl.NAME).split())
 
     def setup(self):
@@ -264,7 +267,7 @@ class TimeSignalSlave(ModelSlave):
 
     def setup(self):
         self.model = self.make_model(self.parameter_values())
-        self._signal_names = tuple(o[0] for o in self.OUTPUTS)
+        self._signal_names = tuple(o.name for o in self.OUTPUTS)
         self.step(self._start_time, 0.0)
 
     def step(self, t, dt):

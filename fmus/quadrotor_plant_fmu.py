@@ -16,9 +16,9 @@ class QuadrotorPlant(ModelSlave):
     """
 
     description = " ".join(__doc__.split())
-    PARAMETERS = tuple((n, u, d, _DEFAULTS[n]) for n, u, d in VEHICLE_PARAMETERS + INITIAL_CONDITIONS)
+    PARAMETERS = tuple(v._replace(start=_DEFAULTS[v.name]) for v in VEHICLE_PARAMETERS + INITIAL_CONDITIONS)
     INPUTS = INPUTS
-    OUTPUTS = tuple((n, u, d, 0.0) for n, u, d in OUTPUTS)
+    OUTPUTS = OUTPUTS
 
     def setup(self):
         self.model = Quadrotor(self.parameter_values())

@@ -3,11 +3,12 @@ from operator import attrgetter
 
 from quadfmu_slave import ModelSlave
 
+from plant.parameters import Var
 from plant.quadrotor import OUTPUTS as PLANT_OUTPUTS
 from plant.sensors import CHANNELS, PARAMETERS
 from plant.sensors import Sensor as SensorModel
 
-_UNITS = {n: u for n, u, _ in PLANT_OUTPUTS}
+_UNITS = {v.name: v.unit for v in PLANT_OUTPUTS}
 _OUT_NAMES = tuple(f"{c}_m" for c in CHANNELS)
 _READ_INPUTS = attrgetter(*CHANNELS)
 
@@ -27,12 +28,12 @@ class Sensor(ModelSlave):
 
     description = " ".join(__doc__.split())
     PARAMETERS = PARAMETERS
-    INPUTS = tuple((c, _UNITS[c], f"true {c} from the plant (sampled at the start of each step)", 0.0)
+    INPUTS = tuple(Var(c, _UNITS[c], f"true {c} from the plant (sampled at the start of each step)")
                    for c in CHANNELS)
-    OUTPUTS = tuple((f"{c}_m", _UNITS[c], f"measured {c} (held between samples; 0 if not measured)",
-                     0.0) for c in CHANNELS) + (
-        ("valid", "1", "1 = every measured channel fresh, 0 = a dropout fault window is active "
-         "(dropped channels hold their last value)", 1.0),)
+    OUTPUTS = tuple(Var(f"{c}_m", _UNITS[c], f"measured {c} (held between samples; 0 if not measured)")
+                    for c in CHANNELS) + (
+        Var("valid", "1", "1 = every measured channel fresh, 0 = a dropout fault window is active "
+            "(dropped channels hold their last value)", 1.0),)
 
     def setup(self):
         self.model = SensorModel(self.parameter_values())

@@ -17,7 +17,7 @@ class Trajectory(TimeSignalSlave):
     description = " ".join(__doc__.split())
     MODEL_MODULE = "controllers.trajectories"   # the C twin: controllers/trajectories.c
     PARAMETERS = PARAMETERS
-    OUTPUTS = tuple((n, u, d, 0.0) for n, u, d in OUTPUTS)
+    OUTPUTS = OUTPUTS
 
     def make_model(self, params):
         return make_trajectory(params)

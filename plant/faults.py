@@ -23,7 +23,7 @@ staircase at the FMU's rate.
 """
 from __future__ import annotations
 
-from plant.parameters import checked, integer, merged
+from plant.parameters import checked, integer, merged, table
 
 N_FAULTS = 3
 TIME_TOL = 1e-9
@@ -39,16 +39,16 @@ def _parameter_table():
             (f"fault{i}_ramp", "s", "duration of a linear ramp from 1 to the final efficiency; "
              "0 = step", 0.0),
         ]
-    return tuple(rows)
+    return table(*rows)
 
 
 PARAMETERS = _parameter_table()   # (name, unit, description, default)
-OUTPUTS = tuple((f"eta{r}", "1", f"efficiency of rotor {r} (1 = healthy), to the plant's eta{r}", 1.0)
-                for r in range(1, 5))
+OUTPUTS = table(*((f"eta{r}", "1", f"efficiency of rotor {r} (1 = healthy), to the plant's eta{r}", 1.0)
+                   for r in range(1, 5)))
 
 
 def default_parameters() -> dict[str, float]:
-    return {name: start for name, _, _, start in PARAMETERS}
+    return {v.name: v.start for v in PARAMETERS}
 
 
 class RotorFaults:

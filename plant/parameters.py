@@ -1,18 +1,38 @@
-"""Parameter tables of the component models (sensor, faults, trajectories).
+"""Variable tables of the models and their FMU adapters, and the parameter checks.
 
-A table is a tuple of ``(name, unit, description, default)`` rows, the same
-rows the FMU adapters declare.  Models merge user values over the defaults
-and check them with the helpers below, raising ValueError that names the
+One shape for every table in plant/, controllers/ and fmus/ (parameters, inputs, outputs,
+gains, beliefs): a tuple of :class:`Var` rows ``(name, unit, description, start)``, the
+same rows the FMU adapters declare.  Models merge user values over the defaults
+(:func:`merged`) and check them with the helpers below, raising ValueError that names the
 parameter and its value (the FMU base logs it as an FMU error).
 """
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
+
+
+class Var(NamedTuple):
+    """One variable of a model or an FMU.
+
+    Read the fields by name (``v.name``, ``v.start``): more fields with defaults may be added
+    (e.g. variability) without touching the tables or their readers.
+    """
+
+    name: str
+    unit: str            # "1": dimensionless; otherwise a unit of quadfmu.model_description.BASE_UNITS
+    description: str
+    start: float = 0.0   # start value (parameters: the default; its Python type gives the FMI type)
+
+
+def table(*rows) -> tuple[Var, ...]:
+    """A variable table from rows: :class:`Var` or plain ``(name, unit, description[, start])``."""
+    return tuple(r if isinstance(r, Var) else Var(*r) for r in rows)
 
 
 def merged(table, params: dict | None, what: str) -> dict[str, float]:
     """Defaults of ``table`` overridden by ``params`` (floats); unknown names raise."""
-    p = {name: default for name, _, _, default in table}
+    p = {v.name: v.start for v in table}
     if params:
         unknown = set(params) - set(p)
         if unknown:

@@ -58,6 +58,7 @@ import math
 import numpy as np
 
 from plant.mixer import SPIN_SIGNS, wrench_from_thrusts
+from plant.parameters import table
 from plant.vehicles import load_vehicle
 
 
@@ -70,7 +71,7 @@ class PlantError(ValueError):
 
 
 # name, unit, description  (defaults of vehicle parameters: plant/vehicles/f450.toml)
-VEHICLE_PARAMETERS = (
+VEHICLE_PARAMETERS = table(
     ("mass", "kg", "total mass at t0, including any payload"),
     ("Ixx", "kg.m2", "moment of inertia about body x through A (propellers excluded)"),
     ("Iyy", "kg.m2", "moment of inertia about body y through A (propellers excluded)"),
@@ -98,7 +99,7 @@ VEHICLE_PARAMETERS = (
      "until the thrust lifts it); 0: no ground"),
 )
 
-INITIAL_CONDITIONS = (
+INITIAL_CONDITIONS = table(
     ("x0", "m", "initial position X of A (inertial, Z down)"),
     ("y0", "m", "initial position Y of A"),
     ("z0", "m", "initial position Z of A (altitude is -z)"),
@@ -113,7 +114,7 @@ INITIAL_CONDITIONS = (
     ("r0", "rad/s", "initial body yaw rate"),
 )
 
-INPUTS = (
+INPUTS = table(
     ("T1", "N", "commanded thrust of rotor 1 (on +x)", 0.0),
     ("T2", "N", "commanded thrust of rotor 2 (on +y)", 0.0),
     ("T3", "N", "commanded thrust of rotor 3 (on -x)", 0.0),
@@ -124,7 +125,7 @@ INPUTS = (
     ("eta4", "1", "efficiency of rotor 4 (1 = healthy)", 1.0),
 )
 
-OUTPUTS = (
+OUTPUTS = table(
     ("x", "m", "position X of A in the inertial frame (Z down)"),
     ("y", "m", "position Y of A in the inertial frame"),
     ("z", "m", "position Z of A in the inertial frame (altitude = -z)"),
@@ -144,20 +145,20 @@ OUTPUTS = (
     ("m_total", "kg", "current total mass (drops with the payload)"),
 )
 
-OUTPUT_NAMES = tuple(o[0] for o in OUTPUTS)
+OUTPUT_NAMES = tuple(o.name for o in OUTPUTS)
 THETA_LIMIT = 0.5 * math.pi - 1e-6  # |theta| beyond this: Gamma of (3) singular
 
 
 def default_parameters(vehicle: str = "f450") -> dict[str, float]:
     """Vehicle parameters from the vehicle file plus zero initial conditions."""
     params = load_vehicle(vehicle)
-    params.update({name: 0.0 for name, _, _ in INITIAL_CONDITIONS})
+    params.update({v.name: v.start for v in INITIAL_CONDITIONS})
     return params
 
 
 def validate_parameters(p: dict[str, float]) -> None:
     """Raise PlantError naming the first non-physical parameter."""
-    for name, _, _ in VEHICLE_PARAMETERS + INITIAL_CONDITIONS:
+    for name in (v.name for v in VEHICLE_PARAMETERS + INITIAL_CONDITIONS):
         if name not in p:
             raise PlantError(name, None, "missing parameter")
         v = p[name]
@@ -305,7 +306,7 @@ class Quadrotor:
         if tot - tot != 0.0:   # a non-finite input (or an overflowing sum: then none is)
             for i, v in enumerate((T1, T2, T3, T4, eta1, eta2, eta3, eta4)):
                 if not math.isfinite(v):
-                    raise PlantError(INPUTS[i][0], v, "input must be finite")
+                    raise PlantError(INPUTS[i].name, v, "input must be finite")
         # min(max(v, lo), hi) written out (what the builtins return, signed zeros included)
         Tmax = self.params["T_max"]
         T1, T2, T3, T4 = (0.0 if 0.0 > T1 else T1, 0.0 if 0.0 > T2 else T2,

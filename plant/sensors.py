@@ -62,7 +62,7 @@ import math
 
 from numpy.random import PCG64, Generator
 
-from plant.parameters import checked, integer, merged
+from plant.parameters import checked, integer, merged, table
 
 CHANNELS = ("x", "y", "z", "vx", "vy", "vz", "phi", "theta", "psi", "p", "q", "r",
             "Omega1", "Omega2", "Omega3", "Omega4")
@@ -108,14 +108,14 @@ def _parameter_table():
             (f"fault{i}_start", "s", "window start: active for start <= t <= end", 0.0),
             (f"fault{i}_end", "s", "window end (>= start)", 0.0),
         ]
-    return tuple(rows)
+    return table(*rows)
 
 
 PARAMETERS = _parameter_table()   # (name, unit, description, default)
 
 
 def default_parameters() -> dict[str, float]:
-    return {name: start for name, _, _, start in PARAMETERS}
+    return {v.name: v.start for v in PARAMETERS}
 
 
 class Sensor:

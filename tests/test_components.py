@@ -15,6 +15,7 @@ import tomllib
 import pytest
 
 from quadfmu.components import adapters, controller_classes, controller_fmus
+from plant.parameters import Var
 from quadfmu.model_description import BASE_UNITS
 
 CONTROLLERS = controller_classes()
@@ -42,11 +43,11 @@ def hover_inputs() -> dict[str, float]:
 def check_adapter(cls) -> None:
     """The adapter contract (used for the shipped adapters and for the templates' scripts)."""
     rows = [*cls.PARAMETERS, *cls.INPUTS, *cls.OUTPUTS]
-    names = [r[0] for r in rows]
+    names = [r.name for r in rows]
     assert len(names) == len(set(names)), f"{cls.__name__}: a variable name is declared twice"
     for r in rows:
-        assert len(r) == 4, f"{cls.__name__}.{r[0]}: a table row is (name, unit, description, start)"
-        name, unit, desc, start = r
+        assert isinstance(r, Var), f"{cls.__name__}.{r[0]}: a table row is a plant.parameters.Var"
+        name, unit, desc, start = r.name, r.unit, r.description, r.start
         assert name.isidentifier() and isinstance(desc, str) and desc, f"{cls.__name__}.{name}"
         assert unit == "1" or unit in BASE_UNITS, (
             f"{cls.__name__}.{name}: unit {unit!r} unknown to the build: add it to "
@@ -55,12 +56,12 @@ def check_adapter(cls) -> None:
     inst = cls(instance_name="conformance")
     assert inst.exit_initialization_mode(), f"{cls.__name__}: initialisation with the default parameters failed"
     hover = hover_inputs()
-    missing = [r[0] for r in cls.INPUTS if r[0] not in hover]
+    missing = [r.name for r in cls.INPUTS if r.name not in hover]
     assert not missing, f"{cls.__name__}: no hover value for inputs {missing}: add them to hover_inputs()"
     for r in cls.INPUTS:
-        setattr(inst, r[0], hover[r[0]])
+        setattr(inst, r.name, hover[r.name])
     assert inst.do_step(1.0, DT), f"{cls.__name__}: doStep at hover failed"
-    bad = {r[0]: getattr(inst, r[0]) for r in cls.OUTPUTS if not math.isfinite(getattr(inst, r[0]))}
+    bad = {r.name: getattr(inst, r.name) for r in cls.OUTPUTS if not math.isfinite(getattr(inst, r.name))}
     assert not bad, f"{cls.__name__}: non-finite outputs at hover {bad}"
 
 
@@ -72,7 +73,7 @@ def test_controller_gains_file_holds_exactly_the_declared_gains(name):
     assert path.is_file(), f"controller {name!r} has no gains file {path}"
     data = tomllib.loads(path.read_text())
     in_file = set(data.get("gains", data))
-    declared = {g[0] for g in CONTROLLERS[name].GAINS}
+    declared = {g.name for g in CONTROLLERS[name].GAINS}
     assert in_file == declared, (f"{path.name}: missing {sorted(declared - in_file)}, "
                                  f"not declared by {CONTROLLERS[name].__name__}.GAINS {sorted(in_file - declared)}")
 

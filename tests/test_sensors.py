@@ -201,7 +201,7 @@ def test_names_and_units_match_the_plant_outputs_and_controller_inputs(fmu_dir):
 
     md = read_model_description(str(fmu_dir / "Sensor.fmu"))
     var = {v.name: v for v in md.modelVariables}
-    plant = {n: u for n, u, _ in OUTPUTS}
-    for c, (m, unit, _) in zip(CHANNELS, MEASUREMENTS):
+    plant = {v.name: v.unit for v in OUTPUTS}
+    for c, (m, unit, _, _) in zip(CHANNELS, MEASUREMENTS):
         assert m == f"{c}_m" and var[m].causality == "output" and var[c].causality == "input"
         assert var[c].unit == var[m].unit == unit == plant[c]
