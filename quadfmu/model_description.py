@@ -65,6 +65,7 @@ BASE_UNITS = {
     "Hz": {"s": -1},
     "1/s": {"s": -1},
     "1/s2": {"s": -2},
+    "1/s3": {"s": -3},
 }
 
 CAUSALITIES = ("parameter", "input", "output")

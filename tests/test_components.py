@@ -21,6 +21,8 @@ from quadfmu.model_description import BASE_UNITS
 CONTROLLERS = controller_classes()
 ADAPTERS = adapters()
 DT = 0.005
+# the templates a newcomer copies (controllers/README.md, fmus/README.md): each ships FMU_SCRIPT
+TEMPLATES = ("controllers.controller_template", "plant.sensor_template", "controllers.trajectory_template")
 
 
 def hover_inputs() -> dict[str, float]:
@@ -65,17 +67,24 @@ def check_adapter(cls) -> None:
     assert not bad, f"{cls.__name__}: non-finite outputs at hover {bad}"
 
 
-@pytest.mark.parametrize("name", sorted(CONTROLLERS))
+def _template_controller():
+    from controllers.controller_template import TemplateController
+
+    return TemplateController
+
+
+@pytest.mark.parametrize("name", [*sorted(CONTROLLERS), "template"])
 def test_controller_gains_file_holds_exactly_the_declared_gains(name):
     from controllers.common import GAINS_DIR
 
+    cls = CONTROLLERS[name] if name in CONTROLLERS else _template_controller()
     path = GAINS_DIR / f"{name}.toml"
     assert path.is_file(), f"controller {name!r} has no gains file {path}"
     data = tomllib.loads(path.read_text())
     in_file = set(data.get("gains", data))
-    declared = {g.name for g in CONTROLLERS[name].GAINS}
+    declared = {g.name for g in cls.GAINS}
     assert in_file == declared, (f"{path.name}: missing {sorted(declared - in_file)}, "
-                                 f"not declared by {CONTROLLERS[name].__name__}.GAINS {sorted(in_file - declared)}")
+                                 f"not declared by {cls.__name__}.GAINS {sorted(in_file - declared)}")
 
 
 def test_every_controller_has_an_fmu_script():
@@ -94,3 +103,68 @@ def test_discovery_finds_the_shipped_components():
     assert {"smc", "mrac", "asmc", "pid"} <= set(CONTROLLERS)
     assert {"QuadrotorPlant", "Sensor", "Faults", "Trajectory", "SMC", "MRAC", "ASMC", "PID"} <= {
         c.__name__ for c in ADAPTERS.values()}
+
+
+
+def _template_adapter(module: str):
+    """The adapter class that a template's FMU_SCRIPT defines, run as a script in fmus/ runs."""
+    import importlib
+    import sys
+
+    from quadfmu.build import FMU_SOURCES
+
+    if str(FMU_SOURCES) not in sys.path:
+        sys.path.insert(0, str(FMU_SOURCES))
+    from quadfmu_slave import ModelSlave
+
+    ns = {"__name__": f"{module.rsplit('.', 1)[1]}_fmu"}
+    exec(compile(importlib.import_module(module).FMU_SCRIPT, f"{module}.FMU_SCRIPT", "exec"), ns)
+    (cls,) = [c for c in ns.values() if isinstance(c, type) and issubclass(c, ModelSlave)
+              and c.__module__ == ns["__name__"]]
+    return cls
+
+
+@pytest.mark.parametrize("module", TEMPLATES)
+def test_template_fmu_script_meets_the_adapter_contract(module):
+    check_adapter(_template_adapter(module))
+
+
+def test_controller_template_holds_a_hover_with_true_and_biased_beliefs():
+    """From 0.5 m off and 10 degrees of roll: within 1 mm (true beliefs) and 5 cm (mass -25 %,
+    inertia +30 %: the altitude integrator removes the offset) over the last 5 s of 20 s."""
+    from closed_loop import hover_reference, rms_position_error, run_closed_loop
+
+    start = {"x0": 0.5, "z0": -1.0, "phi0": 0.17}
+    biased = {"mass_hat": 0.9, "Ixx_hat": 0.016, "Iyy_hat": 0.016, "Izz_hat": 0.029}
+    for beliefs, bound in (({}, 0.001), (biased, 0.05)):
+        res = run_closed_loop(_template_controller()(beliefs), hover_reference(), 20.0, plant_params=start)
+        assert res["t"][-1] > 19.9 and rms_position_error(res, 15.0) < bound, beliefs
+
+
+def test_trajectory_template_derivatives_are_analytic():
+    """Velocity .. snap of the template are the derivatives of its position (central differences)."""
+    import numpy as np
+
+    from controllers.trajectory_template import TemplateTrajectory
+
+    tr = TemplateTrajectory({"amplitude": 2.0, "period": 7.0})
+    h = 1e-5
+    for t in np.linspace(0.01, 20.0, 97):
+        r = np.array(tr.at(t))
+        d = (np.array(tr.at(t + h)) - np.array(tr.at(t - h))) / (2 * h)
+        for lo, hi in (((0, 1, 2), (4, 5, 6)), ((4, 5, 6), (8, 9, 10)), ((8, 9, 10), (12, 13, 14)),
+                       ((12, 13, 14), (15, 16, 17))):
+            assert np.allclose(d[list(lo)], r[list(hi)], atol=1e-5 * (1 + np.abs(r[list(hi)]).max()), rtol=0)
+
+
+def test_sensor_template_is_reproducible_and_checks_its_parameters():
+    import numpy as np
+
+    from plant.sensor_template import TemplateAltimeter
+
+    a, b = TemplateAltimeter({"seed": 3}), TemplateAltimeter({"seed": 3})
+    xs = [a.sample(0.01 * k, -1.0) for k in range(2000)]
+    assert xs == [b.sample(0.01 * k, -1.0) for k in range(2000)]
+    assert abs(np.mean(xs) - 1.0) < 0.01 and abs(np.std(xs) - 0.05) < 0.005
+    with pytest.raises(ValueError, match="noise_altitude"):
+        TemplateAltimeter({"noise_altitude": -1.0})
