@@ -22,6 +22,7 @@ from controllers.asmc import ASMCController  # noqa: E402
 from controllers.pid import CascadedPIDController  # noqa: E402
 from controllers.trajectories import make_trajectory  # noqa: E402
 from plant.quadrotor import Quadrotor  # noqa: E402
+from quadfmu.closed_loop import run_closed_loop  # noqa: E402
 
 BELIEFS = {"mass_hat": 0.9, "Ixx_hat": 0.01599, "Iyy_hat": 0.01599, "Izz_hat": 0.02912}
 H_MAX = (0.005, 0.0025, 0.001, 0.0005)
@@ -30,17 +31,12 @@ DT = 0.005
 
 
 def closed_loop(h_max: float, ctrl_cls, ground: float, stop: float = 60.0):
-    q = Quadrotor({"h_max": h_max, "ground_contact": ground})
-    c = ctrl_cls(dict(BELIEFS))
+    """The plant's outputs after each step (quadfmu.closed_loop), rotor 1 at 75 % from 20 s."""
     traj = make_trajectory({"trajectory": 1})
-    out = []
-    for k in range(round(stop / DT)):
-        t = k * DT
-        cmd = c.step(t, DT, q.outputs()[:16], traj.at(t)[:12])
-        q.set_inputs(*cmd[:4], 0.75 if t >= 20.0 else 1.0, 1.0, 1.0, 1.0)
-        q.step(t, DT)
-        out.append(q.outputs())
-    return out
+    res = run_closed_loop(ctrl_cls(dict(BELIEFS)), lambda t: traj.at(t)[:12], stop, dt=DT,
+                          plant_params={"h_max": h_max, "ground_contact": ground},
+                          eta=lambda t: (0.75 if t >= 20.0 else 1.0, 1.0, 1.0, 1.0))
+    return [*res["plant"][1:].tolist(), res["final"]]
 
 
 def open_loop(h_max: float, stop: float = 3.0):

@@ -237,20 +237,12 @@ def _recorded_inputs():
     """A realistic measurement and reference: the state of a closed loop at t = 30 s."""
     from controllers.pid import CascadedPIDController
     from controllers.trajectories import make_trajectory
-    from plant.quadrotor import Quadrotor
+    from quadfmu.closed_loop import run_closed_loop
 
-    plant = Quadrotor({"ground_contact": 0.0})
-    ctrl = CascadedPIDController()
     traj = make_trajectory({"trajectory": 1})
-    dt, t = 0.005, 0.0
-    for k in range(6000):
-        t = k * dt
-        meas = plant.outputs()[:16]
-        ref = traj.at(t)[:12]
-        out = ctrl.step(t, dt, meas, ref)
-        plant.set_inputs(*out[:4])
-        plant.step(t, dt)
-    return t, tuple(plant.outputs()[:16]), tuple(traj.at(t)[:12]), tuple(out[:4])
+    res = run_closed_loop(CascadedPIDController(), lambda t: traj.at(t)[:12], 30.0, dt=0.005)
+    t = float(res["t"][-1])
+    return t, tuple(res["final"][:16]), tuple(traj.at(t)[:12]), tuple(res["ctrl"][-1][:4].tolist())
 
 
 def bench_direct(n: int, log) -> dict:

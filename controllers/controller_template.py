@@ -15,7 +15,7 @@ To add a controller ``my_law`` (controllers/README.md "How to add a controller")
    exactly the names of ``GAINS`` (the conformance test checks it), a comment per gain on how
    it was chosen; one set for every scenario.
 3. The FMU script: write :data:`FMU_SCRIPT` (with your names) to ``fmus/my_law_fmu.py``.
-4. Tests: ``tests/closed_loop.py`` flies it in process; ``tests/test_components.py`` picks it up
+4. Tests: ``quadfmu.closed_loop.run_closed_loop`` flies it in process; ``tests/test_components.py`` picks it up
    by itself (gains file, FMU script, units, finite outputs at hover).
 5. ``python scenarios/generate.py`` writes its scenarios (``table1_my_law.toml``, ...).
 

@@ -1,7 +1,7 @@
 """Adaptive sliding mode control (controllers/asmc.py) and ASMC.fmu.
 
 Design identities (37), (43), (38)-(39); closed loop in process
-(tests/closed_loop.py, 200 Hz): hover recovery and spiral tracking with true
+(quadfmu/closed_loop.py, 200 Hz): hover recovery and spiral tracking with true
 and biased estimates; chattering against the classical sign SMC; robustness
 check with noise and the paper's faults; bad gains; the FMU through fmpy's
 low-level API, bit-identical to the Python call.
@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from controllers.asmc import GAMMA_THETA_PATTERN, ASMCController, gamma_theta, regressor
-from tests.closed_loop import hover_reference, rms_position_error, run_closed_loop
+from quadfmu.closed_loop import hover_reference, rms_position_error, run_closed_loop
 from tests.controller_fmu_helpers import fmu_init_error, in_fresh_process
 from tests.test_mrac import BIASED, DT, HOVER_IC, Perturbed, check_fmu_bit_identical, spiral_reference
 

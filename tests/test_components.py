@@ -132,7 +132,7 @@ def test_template_fmu_script_meets_the_adapter_contract(module):
 def test_controller_template_holds_a_hover_with_true_and_biased_beliefs():
     """From 0.5 m off and 10 degrees of roll: within 1 mm (true beliefs) and 5 cm (mass -25 %,
     inertia +30 %: the altitude integrator removes the offset) over the last 5 s of 20 s."""
-    from closed_loop import hover_reference, rms_position_error, run_closed_loop
+    from quadfmu.closed_loop import hover_reference, rms_position_error, run_closed_loop
 
     start = {"x0": 0.5, "z0": -1.0, "phi0": 0.17}
     biased = {"mass_hat": 0.9, "Ixx_hat": 0.016, "Iyy_hat": 0.016, "Izz_hat": 0.029}

@@ -1,6 +1,6 @@
 """MRAC with integral feedback (controllers/mrac.py) and MRAC.fmu.
 
-Design identities (31), (34); closed loop in process (tests/closed_loop.py,
+Design identities (31), (34); closed loop in process (quadfmu/closed_loop.py,
 200 Hz): hover recovery and spiral tracking with true and biased estimates;
 robustness check with noise and the paper's faults; bad gains; the FMU
 through fmpy's low-level API, bit-identical to the Python call.
@@ -14,7 +14,7 @@ import pytest
 
 from controllers.common import MEASUREMENT_NAMES, OUTPUT_NAMES, REFERENCE_NAMES
 from controllers.mrac import CHANNELS, MRACController
-from tests.closed_loop import hover_reference, rms_position_error, run_closed_loop
+from quadfmu.closed_loop import hover_reference, rms_position_error, run_closed_loop
 from tests.controller_fmu_helpers import fmu_init_error, fmu_run, in_fresh_process
 
 DT = 0.005

@@ -1,6 +1,6 @@
 """Cascaded PID baseline (controllers/pid.py) and PID.fmu.
 
-Closed loop in process (tests/closed_loop.py, 200 Hz): hover recovery and
+Closed loop in process (quadfmu/closed_loop.py, 200 Hz): hover recovery and
 spiral tracking with true and biased estimates, noise robustness, integrator
 anti-windup, yaw wrap, bad gains; the FMU through fmpy's low-level API,
 bit-identical to the Python call, and its error status on bad gains.
@@ -16,7 +16,7 @@ from controllers.common import default_beliefs
 from controllers.metrics import chattering
 from controllers.pid import CascadedPIDController
 from plant.mixer import thrusts_from_wrench, wrench_from_thrusts
-from tests.closed_loop import hover_reference, rms_position_error, run_closed_loop
+from quadfmu.closed_loop import hover_reference, rms_position_error, run_closed_loop
 from tests.controller_fmu_helpers import assert_fmu_matches_python, fmu_init_error, fmu_variables, \
     in_fresh_process
 from tests.test_smc import BIASED, DT, HOVER_IC, Noisy, _random_point, spiral_reference

@@ -1,6 +1,6 @@
 """Sliding mode control (controllers/smc.py) and SMC.fmu.
 
-Closed loop in process (tests/closed_loop.py, 200 Hz): hover recovery, spiral
+Closed loop in process (quadfmu/closed_loop.py, 200 Hz): hover recovery, spiral
 tracking with true and biased estimates, noise robustness, chattering of the
 sign law versus the boundary layer; design identities of (18)-(23); bad
 gains; the FMU through fmpy's low-level API, bit-identical to the Python call.
@@ -16,7 +16,7 @@ from controllers.common import default_beliefs
 from controllers.metrics import chattering
 from controllers.smc import SlidingModeController, beta, sat, sign
 from plant.mixer import thrusts_from_wrench, wrench_from_thrusts
-from tests.closed_loop import hover_reference, rms_position_error, run_closed_loop
+from quadfmu.closed_loop import hover_reference, rms_position_error, run_closed_loop
 from tests.controller_fmu_helpers import assert_fmu_matches_python, fmu_init_error, fmu_variables, \
     in_fresh_process
 

@@ -1,9 +1,17 @@
-"""In-process closed loop for tests (no FMI): plant + controller at a fixed rate.
+"""In-process closed loop (no FMI): plant + controller at a fixed rate, for tests, benchmarks
+and controller design in a notebook.  The one such loop of the project (the co-simulation of
+scenarios, with sensors, faults and delays, is the orchestrator's).
 
 At every sample t_k = k dt: the controller reads the plant's outputs (true
 state, no noise) and the reference at t_k, its thrusts are held over
 [t_k, t_k + dt) while the plant integrates.  Returns arrays of time, plant
 outputs, controller outputs.
+
+    from controllers.pid import CascadedPIDController
+    from quadfmu.closed_loop import hover_reference, rms_position_error, run_closed_loop
+
+    res = run_closed_loop(CascadedPIDController(), hover_reference(z=-1.0), 10.0)
+    rms_position_error(res, t_from=5.0)
 """
 from __future__ import annotations
 
@@ -22,7 +30,8 @@ def run_closed_loop(controller, reference, duration, dt=0.005, plant_params=None
     """Fly ``controller`` (a controllers.common.Controller) on ``reference(t) -> 12-tuple``.
 
     ``eta(t) -> 4-tuple`` gives rotor efficiencies (default healthy).
-    Returns dict with t (n,), plant (n, 17), ctrl (n, 10), ref (n, 12).
+    Returns dict with t (n,), plant (n, 17: the outputs at t_k, before the step), ctrl (n, 10),
+    ref (n, 12), and final (17 floats: the plant's outputs after the last step).
     Stops early (keeping what was computed) if the plant raises.
     """
     # no ground plane unless asked: the controller tests measure tracking from take-off at the
@@ -42,7 +51,8 @@ def run_closed_loop(controller, reference, duration, dt=0.005, plant_params=None
             plant.step(t, dt)
         except ValueError:
             break
-    return {"t": np.array(ts), "plant": np.array(ys), "ctrl": np.array(us), "ref": np.array(rs)}
+    return {"t": np.array(ts), "plant": np.array(ys), "ctrl": np.array(us), "ref": np.array(rs),
+            "final": list(plant.outputs())}
 
 
 def rms_position_error(res, t_from=0.0):
