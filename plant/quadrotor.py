@@ -214,10 +214,16 @@ class Quadrotor:
         self.dropped = False
         self._set_mass(p["mass"], p["Ixx"], p["Iyy"], p["Izz"])
         ph, th, ps = p["phi0"], p["theta0"], p["psi0"]
-        # body velocity from the inertial initial velocity: v_A = R^T v^I
-        R = rotation_matrix(ph, th, ps)
-        vb = R.T @ np.array([p["vx0"], p["vy0"], p["vz0"]])
-        self.state = [p["x0"], p["y0"], p["z0"], float(vb[0]), float(vb[1]), float(vb[2]),
+        # body velocity from the inertial initial velocity: v_A = R^T v^I, R of (2) written out
+        # as in derivatives() (plain floats: the C twin computes the same)
+        cph, sph = math.cos(ph), math.sin(ph)
+        cth, sth = math.cos(th), math.sin(th)
+        cps, sps = math.cos(ps), math.sin(ps)
+        vx, vy, vz = p["vx0"], p["vy0"], p["vz0"]
+        u = cps * cth * vx + sps * cth * vy + -sth * vz
+        v = (cps * sth * sph - sps * cph) * vx + (sps * sth * sph + cps * cph) * vy + cth * sph * vz
+        w = (cps * sth * cph + sps * sph) * vx + (sps * sth * cph - cps * sph) * vy + cth * cph * vz
+        self.state = [p["x0"], p["y0"], p["z0"], u, v, w,
                       ph, th, ps, p["p0"], p["q0"], p["r0"], 0.0, 0.0, 0.0, 0.0]
         self._thrust_cmd = (0.0, 0.0, 0.0, 0.0)
         self._eta = (1.0, 1.0, 1.0, 1.0)
@@ -229,13 +235,15 @@ class Quadrotor:
         self._has_rc = any(c != 0.0 for c in rc)
         if self._has_rc:
             # constant mass matrix of (4)-(5) in the unknowns (v_A', omega'), inverted once
-            rx = np.array([[0.0, -rc[2], rc[1]], [rc[2], 0.0, -rc[0]], [-rc[1], rc[0], 0.0]])
-            M = np.zeros((6, 6))
-            M[:3, :3] = m * np.eye(3)
-            M[:3, 3:] = -m * rx
-            M[3:, :3] = m * rx
-            M[3:, 3:] = np.diag([Ixx, Iyy, Izz])
-            self._minv = tuple(tuple(float(v) for v in row) for row in np.linalg.inv(M))
+            rx = ((0.0, -rc[2], rc[1]), (rc[2], 0.0, -rc[0]), (-rc[1], rc[0], 0.0))
+            M = [[m if i == j else 0.0 for j in range(3)] + [-m * rx[i][j] for j in range(3)]
+                 for i in range(3)]
+            M += [[m * rx[i][j] for j in range(3)] + [(Ixx, Iyy, Izz)[i] if i == j else 0.0
+                                                      for j in range(3)] for i in range(3)]
+            self._minv = _inverse(M)
+            if self._minv is None:
+                raise PlantError("r_Cx", rc[0], "makes the mass matrix of (4)-(5) singular (inertia "
+                                 "about A too small for the centre-of-mass offset)")
 
     # -- the equations of motion ---------------------------------------------
     def derivatives(self, s, thrusts, omega_cmd):
@@ -296,7 +304,8 @@ class Quadrotor:
                  My + rz * Fgx - rx * Fgz - m * (rz * cx - rx * cz),
                  Mz + rx * Fgy - ry * Fgx - m * (rx * cy - ry * cx))
             Mi = self._minv
-            du, dv, dw, dp, dq, dr = (sum(Mi[i][j] * b[j] for j in range(6)) for i in range(6))
+            du, dv, dw, dp, dq, dr = (Mi[i][0] * b[0] + Mi[i][1] * b[1] + Mi[i][2] * b[2] + Mi[i][3] * b[3]
+                                      + Mi[i][4] * b[4] + Mi[i][5] * b[5] for i in range(6))
         return [dx, dy, dz, du, dv, dw, dph, dth, dps, dp, dq, dr, dO[0], dO[1], dO[2], dO[3]]
 
     # -- integration ------------------------------------------------------------
@@ -522,6 +531,29 @@ class Quadrotor:
         vz = -sth * u + cth * sph * v + cth * cph * w
         return (s[0], s[1], s[2], vx, vy, vz, ph, th, ps, s[9], s[10], s[11],
                 s[12], s[13], s[14], s[15], self.m)
+
+
+def _inverse(M):
+    """Inverse of the square matrix M (list of rows) by Gauss-Jordan elimination with partial
+    pivoting (the first row of largest |pivot|), in plain floats so that the C twin
+    (plant/quadrotor.c, inverse()) computes the same bits; None if a pivot is 0."""
+    n = len(M)
+    a = [list(row) + [1.0 if i == j else 0.0 for j in range(n)] for i, row in enumerate(M)]
+    for c in range(n):
+        piv, best = c, abs(a[c][c])
+        for r in range(c + 1, n):
+            if abs(a[r][c]) > best:
+                piv, best = r, abs(a[r][c])
+        if best == 0.0:
+            return None
+        a[c], a[piv] = a[piv], a[c]
+        d = a[c][c]
+        a[c] = [x / d for x in a[c]]
+        for r in range(n):
+            if r != c:
+                f = a[r][c]
+                a[r] = [x - f * y for x, y in zip(a[r], a[c])]
+    return tuple(tuple(row[n:]) for row in a)
 
 
 STATE_NAMES = ("x", "y", "z", "u_body", "v_body", "w_body", "phi", "theta", "psi",

@@ -35,12 +35,20 @@ TWIN_CASES = {
           "speed_ramp_time": 0.9, "start_y": -2.0}, 20.0, 0.007),
         ({"trajectory": 1.0, "spiral_radius": 2.3, "spiral_climb_rate": -0.4, "spiral_speed": 0.6}, 30.0, 0.01),
     ],
+    # no inputs (thrust 0): resting on the ground; tumbling in free fall; the reference path
+    # (motor lag, centre-of-mass offset).  Recorded closed-loop inputs: tests/test_native_plant.py
+    "QuadrotorPlant": [
+        ({}, 1.0, 0.01),
+        ({"ground_contact": 0.0, "p0": 1.0, "q0": -0.5, "r0": 2.0, "vx0": 1.0, "phi0": 0.2}, 2.0, 0.007),
+        ({"tau_motor": 0.02, "r_Cz": 0.01, "ground_contact": 0.0, "q0": 0.3}, 1.0, 0.005),
+    ],
 }
 # name -> (parameters, text the error message must contain)
 BAD_PARAMETER = {
     "Faults": ({"fault1_efficiency": 1.5}, "fault1_efficiency = 1.5: must be in [0, 1]"),
     "Trajectory": ({"trajectory": 3.0, "mission_descent_start": 4.0},
                    "mission_descent_start = 4.0: must be >= mission_takeoff_time = 5.0"),
+    "QuadrotorPlant": ({"payload_mass": 1.5}, "payload_mass = 1.5: must be < mass = 1.2"),
 }
 
 
