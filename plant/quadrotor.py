@@ -57,7 +57,7 @@ import math
 
 import numpy as np
 
-from plant.mixer import SPIN_SIGNS, wrench_from_thrusts
+from plant.mixer import wrench_from_thrusts
 from plant.parameters import table
 from plant.vehicles import load_vehicle
 

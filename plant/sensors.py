@@ -77,7 +77,6 @@ GROUPS = (
 )
 N_FAULT_WINDOWS = 3
 FAULT_FORCE, FAULT_FREEZE, FAULT_DROPOUT = 0, 1, 2
-FAULT_MODES = (FAULT_FORCE, FAULT_FREEZE, FAULT_DROPOUT)
 BLOCK = 1024          # samples of noise generated at a time
 TIME_TOL = 1e-9       # s, fault-window endpoint tolerance
 MAX_SEED = 2 ** 53    # seeds are Reals holding integers: exact up to 2^53
