@@ -26,25 +26,31 @@ def hover_reference(x=0.0, y=0.0, z=-1.0, psi=0.0):
     return lambda t: ref
 
 
-def run_closed_loop(controller, reference, duration, dt=0.005, plant_params=None, eta=None):
+def run_closed_loop(controller, reference, duration, dt=0.005, plant_params=None, eta=None,
+                    sensor=None):
     """Fly ``controller`` (a controllers.common.Controller) on ``reference(t) -> 12-tuple``.
 
-    ``eta(t) -> 4-tuple`` gives rotor efficiencies (default healthy).
+    ``eta(t) -> 4-tuple`` gives rotor efficiencies (default healthy).  ``sensor``: a
+    :class:`plant.sensors.Sensor` sampled at every t_k between the plant and the controller
+    (noise, bias, faults; default: the controller reads the true state).
     Returns dict with t (n,), plant (n, 17: the outputs at t_k, before the step), ctrl (n, 10),
-    ref (n, 12), and final (17 floats: the plant's outputs after the last step).
-    Stops early (keeping what was computed) if the plant raises.
+    ref (n, 12), meas (n, 16: what the controller read), and final (17 floats: the plant's
+    outputs after the last step).  Stops early (keeping what was computed) if the plant raises.
     """
     # no ground plane unless asked: the controller tests measure tracking from take-off at the
     # origin, and their bounds were measured without a ground (the vehicle may sag below Z = 0)
     plant = Quadrotor({"ground_contact": 0.0, **(plant_params or {})})
     n = int(round(duration / dt))
-    ts, ys, us, rs = [], [], [], []
+    ts, ys, us, rs, ms = [], [], [], [], []
+    if sensor is not None:
+        sensor.reset(plant.outputs()[:16])
     for k in range(n):
         t = k * dt
         y = plant.outputs()
         r = reference(t)
-        u = controller.step(t, dt, y[:16], r)
-        ts.append(t), ys.append(y), us.append(u), rs.append(r)
+        m = y[:16] if sensor is None else tuple(sensor.sample(t, y[:16]))
+        u = controller.step(t, dt, m, r)
+        ts.append(t), ys.append(y), us.append(u), rs.append(r), ms.append(m)
         e = eta(t) if eta else (1.0, 1.0, 1.0, 1.0)
         plant.set_inputs(u[0], u[1], u[2], u[3], *e)
         try:
@@ -52,7 +58,7 @@ def run_closed_loop(controller, reference, duration, dt=0.005, plant_params=None
         except ValueError:
             break
     return {"t": np.array(ts), "plant": np.array(ys), "ctrl": np.array(us), "ref": np.array(rs),
-            "final": list(plant.outputs())}
+            "meas": np.array(ms), "final": list(plant.outputs())}
 
 
 def rms_position_error(res, t_from=0.0):
@@ -60,3 +66,4 @@ def rms_position_error(res, t_from=0.0):
     sel = res["t"] >= t_from
     e = position_error_norm(res["plant"][sel, :3], res["ref"][sel, :3])
     return float(np.sqrt(np.mean(e * e)))
+

@@ -8,7 +8,8 @@ controller adapter the module of its ``CONTROLLER``), ``quadfmu build`` writes
 * ``build/fmus/native/fmi3/<Name>.fmu``: FMI 3.0 co-simulation, ``binaries/x86_64-linux``;
 
 both source FMUs: ``sources/`` holds the framework (``fmus/c/``), the model's C
-file and the generated ``qf_variables.h`` (FMI 2.0: listed in the
+file, the files it shares with its package's other twins (:func:`shared_files`)
+and the generated ``qf_variables.h`` (FMI 2.0: listed in the
 modelDescription's ``SourceFiles``; FMI 3.0: ``sources/buildDescription.xml``).
 The variables come from the adapter's tables through
 :mod:`quadfmu.model_description` (the same description as the Python flavour),
@@ -24,6 +25,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -121,7 +123,7 @@ def _digest(info: md.ModelInfo, twin: Path, fmi: int) -> str:
                          "info": [info.model_identifier, info.description, info.feedthrough,
                                   info.default_experiment, [list(map(str, v.__dict__.values()))
                                                             for v in info.variables]]}).encode())
-    for f in [Path(__file__), Path(md.__file__), twin] + sorted(FRAMEWORK.glob("*.[ch]")):
+    for f in [Path(__file__), Path(md.__file__), twin, *shared_files(twin)] + sorted(FRAMEWORK.glob("*.[ch]")):
         h.update(f.name.encode())
         h.update(f.read_bytes())
     return h.hexdigest()
@@ -135,9 +137,41 @@ def _token(info: md.ModelInfo, twin: Path) -> str:
     return "{" + str(uuid.uuid5(_TOKEN_NAMESPACE, f"{info.model_identifier}:{h.hexdigest()}")) + "}"
 
 
+_LOCAL_INCLUDE = re.compile(r'^\s*#\s*include\s+"([^"/]+)"', re.M)
+
+
+def shared_files(twin: Path) -> list[Path]:
+    """The files a twin shares with other twins of its package: every ``#include "name.h"``
+    of the twin (recursively) that is neither the framework's nor the generated header is
+    ``name.h`` beside the twin, and ``name.c`` beside it, when there is one, is compiled too
+    (``controllers/common.h`` and ``common.c``, the C twin of ``controllers/common.py``,
+    serve every controller twin).  Headers first, in the order found."""
+    known = set(FRAMEWORK_HEADERS) | {VARIABLES_HEADER}
+    found: list[Path] = []
+    todo = [twin]
+    while todo:
+        src = todo.pop(0)
+        for name in _LOCAL_INCLUDE.findall(src.read_text()):
+            path = twin.parent / name
+            if name in known or path in found:
+                continue
+            if not path.is_file():
+                raise RuntimeError(f"{src.relative_to(REPO) if src.is_relative_to(REPO) else src}: "
+                                   f'#include "{name}": no such file beside {twin.name}')
+            found.append(path)
+            todo.append(path)
+            body = path.with_suffix(".c")
+            if path.suffix == ".h" and body.is_file() and body != twin and body not in found:
+                found.append(body)
+                todo.append(body)
+    return found
+
+
 def source_files(twin: Path, fmi: int) -> list[str]:
-    """The C files compiled into the binary (in sources/)."""
-    return [FRAMEWORK_CORE, GLUE[fmi], twin.name]
+    """The C files compiled into the binary (in sources/): the framework, the shared
+    ``.c`` files of the twin (:func:`shared_files`) and the twin."""
+    shared = [f.name for f in shared_files(twin) if f.suffix == ".c"]
+    return [FRAMEWORK_CORE, GLUE[fmi], *shared, twin.name]
 
 
 def compile_binary(src_dir: Path, sources: list[str], target: Path) -> None:
@@ -169,7 +203,8 @@ def build_one(cls, script: Path, twin: Path, fmi: int, dest_dir: Path) -> Path:
         src.mkdir()
         for f in FRAMEWORK_HEADERS + (FRAMEWORK_CORE, GLUE[fmi]):
             shutil.copy(FRAMEWORK / f, src / f)
-        shutil.copy(twin, src / twin.name)
+        for f in (*shared_files(twin), twin):
+            shutil.copy(f, src / f.name)
         origin = f"{script.relative_to(REPO)} (class {name})" if script.is_relative_to(REPO) else script.name
         (src / VARIABLES_HEADER).write_text(variables_header(info, token, origin))
         so = Path(tmp) / f"{name}.so"

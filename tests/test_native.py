@@ -11,10 +11,12 @@ import pytest
 
 from quadfmu import native
 
+from native_controller_cases import CONTROLLER_BAD_PARAMETER, CONTROLLER_TWIN_CASES
 from native_support import NAMES, Driven, assert_bit_identical, native_fmu, run
 
-# name -> list of (parameters, stop time, step): run through both flavours, every output
-# compared bit for bit at every step.  Models with inputs add recorded inputs (see run()).
+# name -> list of (parameters, stop time, step[, inputs]): run through both flavours, every output
+# compared bit for bit at every step.  Models with inputs add inputs(times) -> {name: column}
+# (the controllers: recorded in closed loops, tests/native_controller_cases.py).
 TWIN_CASES = {
     "Faults": [
         ({}, 1.0, 0.01),
@@ -42,6 +44,7 @@ TWIN_CASES = {
         ({"ground_contact": 0.0, "p0": 1.0, "q0": -0.5, "r0": 2.0, "vx0": 1.0, "phi0": 0.2}, 2.0, 0.007),
         ({"tau_motor": 0.02, "r_Cz": 0.01, "ground_contact": 0.0, "q0": 0.3}, 1.0, 0.005),
     ],
+    **CONTROLLER_TWIN_CASES,
 }
 # name -> (parameters, text the error message must contain)
 BAD_PARAMETER = {
@@ -49,13 +52,14 @@ BAD_PARAMETER = {
     "Trajectory": ({"trajectory": 3.0, "mission_descent_start": 4.0},
                    "mission_descent_start = 4.0: must be >= mission_takeoff_time = 5.0"),
     "QuadrotorPlant": ({"payload_mass": 1.5}, "payload_mass = 1.5: must be < mass = 1.2"),
+    **CONTROLLER_BAD_PARAMETER,
 }
 
 
 def _cases():
     for name in NAMES:
         for k, case in enumerate(TWIN_CASES.get(name, ())):
-            yield pytest.param(name, *case, id=f"{name}-{k}")
+            yield pytest.param(name, *case[:3], case[3] if len(case) > 3 else None, id=f"{name}-{k}")
 
 
 def test_every_twin_has_cases():
@@ -63,12 +67,17 @@ def test_every_twin_has_cases():
     assert not missing, f"add twin cases and a bad parameter for {missing} in tests/test_native.py"
 
 
-@pytest.mark.parametrize("name, params, stop, h", list(_cases()))
-def test_native_equals_python_bit_for_bit(fmu_dir, name, params, stop, h):
+def _inputs(case, times):
+    return case[3](times) if len(case) > 3 and case[3] is not None else None
+
+
+@pytest.mark.parametrize("name, params, stop, h, inputs", list(_cases()))
+def test_native_equals_python_bit_for_bit(fmu_dir, name, params, stop, h, inputs):
     n = round(stop / h)
     times = [k * h for k in range(n + 1)]
-    names_py, py = run(fmu_dir / f"{name}.fmu", params, times)
-    names_c, c = run(native_fmu(fmu_dir, name), params, times)
+    inp = _inputs((params, stop, h, inputs), times)
+    names_py, py = run(fmu_dir / f"{name}.fmu", params, times, inp)
+    names_c, c = run(native_fmu(fmu_dir, name), params, times, inp)
     assert names_c == names_py
     assert_bit_identical(c, py, names_c, f"{name} native vs python")
 
@@ -110,10 +119,12 @@ def test_bad_parameter_is_an_error_naming_it(fmu_dir, name, logging):
 @pytest.mark.parametrize("name", NAMES)
 def test_fmi3_equals_fmi2(fmu_dir, name):
     """The same model source through both glues: identical outputs (every twin case, shortened)."""
-    for params, stop, h in TWIN_CASES[name]:
+    for case in TWIN_CASES[name]:
+        params, stop, h = case[:3]
         times = [k * h for k in range(min(round(stop / h), 2000) + 1)]
-        n2, a = run(native_fmu(fmu_dir, name, 2), params, times)
-        n3, b = run(native_fmu(fmu_dir, name, 3), params, times)
+        inp = _inputs(case, times)
+        n2, a = run(native_fmu(fmu_dir, name, 2), params, times, inp)
+        n3, b = run(native_fmu(fmu_dir, name, 3), params, times, inp)
         assert n2 == n3
         assert_bit_identical(b, a, n3, f"{name} FMI 3.0 vs FMI 2.0")
 

@@ -1,0 +1,128 @@
+/* common.c -- C twin of controllers/common.py and controllers/outer_example2.py (see common.h).
+ * The mixer functions are the twins of plant/mixer.py's thrusts_from_wrench and
+ * wrench_from_thrusts, which controllers/common.py imports. */
+#include <math.h>
+
+#include "common.h"
+
+double qf_pymod(double a, double b) {
+    double mod = fmod(a, b);
+    if (mod != 0.0) {
+        if ((b < 0.0) != (mod < 0.0)) mod += b;
+    } else {
+        mod = copysign(0.0, b);
+    }
+    return mod;
+}
+
+#define QF_TWO_PI (2.0 * QF_PI)
+
+double qf_wrap_angle(double a) { return qf_pymod(a + QF_PI, QF_TWO_PI) - QF_PI; }
+
+int qf_controller_check_base(const QfVars *v, QfError *err) {
+    /* every parameter finite, in table order (the beliefs, then the gains) */
+#define QF_CHECK_FINITE(name, type, causality, start)                                              \
+    if ((causality) == QF_PARAMETER && (type) == QF_REAL && !isfinite((double)v->name))            \
+        return qf_fail(err, "%s = %s: must be finite", #name, QF_REPR((double)v->name));
+    QF_VARIABLES(QF_CHECK_FINITE)
+#undef QF_CHECK_FINITE
+    const struct { const char *name; double value; } positive[] = {
+        {"mass_hat", v->mass_hat}, {"Ixx_hat", v->Ixx_hat}, {"Iyy_hat", v->Iyy_hat},
+        {"Izz_hat", v->Izz_hat}, {"arm_length_hat", v->arm_length_hat},
+        {"k_thrust_hat", v->k_thrust_hat}, {"T_max_hat", v->T_max_hat}, {"g", v->g}};
+    for (size_t i = 0; i < sizeof positive / sizeof positive[0]; i++)
+        if (positive[i].value <= 0.0)
+            return qf_fail(err, "%s = %s: must be > 0", positive[i].name, QF_REPR(positive[i].value));
+    if (v->c_T_hat <= 0.0)
+        return qf_fail(err, "c_T_hat = %s: must be > 0 (mixer (6) invertible iff l c_T != 0)",
+                       QF_REPR(v->c_T_hat));
+    return 0;
+}
+
+int qf_controller_inputs(const QfVars *v, double t, double meas[QF_N_MEAS], double ref[QF_N_REF],
+                         QfError *err) {
+    static const char *const meas_names[QF_N_MEAS] = {
+        "x_m", "y_m", "z_m", "vx_m", "vy_m", "vz_m", "phi_m", "theta_m", "psi_m", "p_m", "q_m", "r_m",
+        "Omega1_m", "Omega2_m", "Omega3_m", "Omega4_m"};
+    static const char *const ref_names[QF_N_REF] = {
+        "x_ref", "y_ref", "z_ref", "psi_ref", "vx_ref", "vy_ref", "vz_ref", "psi_dot_ref",
+        "ax_ref", "ay_ref", "az_ref", "psi_ddot_ref"};
+    const double m[QF_N_MEAS] = {v->x_m, v->y_m, v->z_m, v->vx_m, v->vy_m, v->vz_m, v->phi_m,
+                                 v->theta_m, v->psi_m, v->p_m, v->q_m, v->r_m, v->Omega1_m,
+                                 v->Omega2_m, v->Omega3_m, v->Omega4_m};
+    const double r[QF_N_REF] = {v->x_ref, v->y_ref, v->z_ref, v->psi_ref, v->vx_ref, v->vy_ref,
+                                v->vz_ref, v->psi_dot_ref, v->ax_ref, v->ay_ref, v->az_ref,
+                                v->psi_ddot_ref};
+    for (int i = 0; i < QF_N_MEAS; i++) {
+        if (!isfinite(m[i]))
+            return qf_fail(err, "input %s = %s at t = %s s is not finite", meas_names[i], QF_REPR(m[i]),
+                           QF_REPR(t));
+        meas[i] = m[i];
+    }
+    for (int i = 0; i < QF_N_REF; i++) {
+        if (!isfinite(r[i]))
+            return qf_fail(err, "input %s = %s at t = %s s is not finite", ref_names[i], QF_REPR(r[i]),
+                           QF_REPR(t));
+        ref[i] = r[i];
+    }
+    return 0;
+}
+
+int qf_controller_outputs(QfVars *v, double u1, double u2, double u3, double u4, double phi_ref,
+                          double theta_ref, QfError *err) {
+    const double l = v->arm_length_hat, cT = v->c_T_hat, T_max = v->T_max_hat;
+    /* plant.mixer.thrusts_from_wrench */
+    if (l * cT == 0.0) return qf_fail(err, "mixer (6) is singular: arm_length * c_T must be nonzero");
+    const double a = 0.25 * u1, b = u2 / (2.0 * l), c = u3 / (2.0 * l), d = u4 / (4.0 * cT);
+    double T[4] = {a + c - d, a - b + d, a - c - d, a + b + d};
+    /* common.allocate: min(max(T, 0), T_max) */
+    for (int i = 0; i < 4; i++) {
+        T[i] = 0.0 > T[i] ? 0.0 : T[i];
+        T[i] = T_max < T[i] ? T_max : T[i];
+    }
+    v->T1 = T[0], v->T2 = T[1], v->T3 = T[2], v->T4 = T[3];
+    /* plant.mixer.wrench_from_thrusts */
+    v->u1 = T[0] + T[1] + T[2] + T[3];
+    v->u2 = l * (T[3] - T[1]);
+    v->u3 = l * (T[0] - T[2]);
+    v->u4 = cT * (-T[0] + T[1] - T[2] + T[3]);
+    v->phi_ref = phi_ref;
+    v->theta_ref = theta_ref;
+    return 0;
+}
+
+double qf_attitude_from_acceleration(double ax, double ay, double az, double psi_ref, double m_hat,
+                                     double g, double max_tilt, double *phi_out, double *theta_out) {
+    double fz = g - az;
+    if (fz < 0.1 * g) fz = 0.1 * g;
+    const double u1 = m_hat * sqrt(ax * ax + ay * ay + fz * fz);
+    const double ux = -m_hat * ax / u1;
+    const double uy = -m_hat * ay / u1;
+    const double sps = sin(psi_ref), cps = cos(psi_ref);
+    const double s_phi = ux * sps - uy * cps;
+    double phi = asin(qf_pymin(qf_pymax(s_phi, -1.0), 1.0));
+    const double s_th = (ux * cps + uy * sps) / cos(phi);
+    double theta = asin(qf_pymin(qf_pymax(s_th, -1.0), 1.0));
+    phi = qf_pymin(qf_pymax(phi, -max_tilt), max_tilt);
+    theta = qf_pymin(qf_pymax(theta, -max_tilt), max_tilt);
+    *phi_out = phi;
+    *theta_out = theta;
+    return u1;
+}
+
+int qf_validate_outer(double kp_xy, double kd_xy, double max_tilt, QfError *err) {
+    if (!(kp_xy > 0.0))
+        return qf_fail(err, "kp_xy = %s: must be > 0 (PD outer loop of Example 2)", QF_REPR(kp_xy));
+    if (!(kd_xy > 0.0))
+        return qf_fail(err, "kd_xy = %s: must be > 0 (PD outer loop of Example 2)", QF_REPR(kd_xy));
+    if (!(0.0 < max_tilt && max_tilt < 1.5707963267948966))
+        return qf_fail(err, "max_tilt = %s: must lie in (0, pi/2)", QF_REPR(max_tilt));
+    return 0;
+}
+
+void qf_outer_loop(const double meas[QF_N_MEAS], const double ref[QF_N_REF], double kp, double kd,
+                   double m_hat, double g, double max_tilt, double *phi_ref, double *theta_ref) {
+    const double ax = ref[R_AX] + kp * (ref[R_X] - meas[M_X]) + kd * (ref[R_VX] - meas[M_VX]);
+    const double ay = ref[R_AY] + kp * (ref[R_Y] - meas[M_Y]) + kd * (ref[R_VY] - meas[M_VY]);
+    qf_attitude_from_acceleration(ax, ay, ref[R_AZ], ref[R_PSI], m_hat, g, max_tilt, phi_ref, theta_ref);
+}
