@@ -1,0 +1,190 @@
+"""The Python API for notebooks and scripts (in the style of ``fmpy.simulate_fmu``).
+
+Run a scenario (a file or a dict) with overrides and get the results as numpy arrays,
+load an earlier run, run a sweep::
+
+    import quadfmu
+
+    run = quadfmu.simulate("scenarios/hover.toml", {"ctrl.mass_hat": 1.0}, stop_time=5.0)
+    run.status, run.t_end                 # "completed", 5.0
+    z = run["plant"]["z"]                 # numpy array; run["plant"]["time"] its sample times
+    run.array("plant")                    # the instance as one numpy structured array (fmpy's shape)
+    run.frame("plant")                    # a pandas DataFrame indexed by time (needs pandas)
+    run.metrics()                         # path-following error, RMS, chattering, recovery, ...
+
+    again = quadfmu.load(run.dir)         # the same run from its folder
+
+    sw = quadfmu.sweep("scenarios/sweeps/latency_study.toml", workers=2)
+    sw.rows                               # one dict per run (results.csv); sw.frame() as a DataFrame
+
+(In a script, call ``sweep`` under ``if __name__ == "__main__":``: the local cluster's worker
+processes import the main module; a notebook needs nothing.)
+
+A scenario dict is the TOML file as a dict (``tomllib.load``); its relative FMU paths are
+resolved against ``base_dir`` (default: the current folder). Overrides are the keys of
+``quadfmu run --set`` (``INST.PARAM``, ``INST.rate``, ``seed``, ``stop``,
+``"connections[SRC->DST].delay"``, ...). Bad input raises ``orchestrator.ScenarioError``
+(``.problems``: one line per problem, naming the key and the fix); a run that fails or
+crashes is returned with its status, not raised. pandas is optional: only ``frame`` needs it.
+The FMUs are built first when their sources changed (``quadfmu build``; ``build=False`` skips).
+An example that the tests execute: docs/api_example.py.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["Run", "SweepResult", "load", "simulate", "sweep"]
+
+
+def _frame(columns: dict, index: str | None = None):
+    try:
+        import pandas as pd
+    except ImportError:
+        raise ImportError("quadfmu: a DataFrame needs pandas, which quadfmu does not depend on: "
+                          "pip install pandas (or use .array() / the dict of numpy arrays)") from None
+    df = pd.DataFrame(columns)
+    return df.set_index(index) if index else df
+
+
+@dataclass
+class Run:
+    """One co-simulation run: its status (from run.json) and its recorded signals."""
+
+    dir: Path
+    status: str
+    t_end: float | None
+    message: str
+    exit_code: int | None
+    wall_time: float | None
+    info: dict = field(repr=False, default_factory=dict)   # run.json
+    _data: dict | None = field(default=None, repr=False)
+
+    @property
+    def ok(self) -> bool:
+        return self.exit_code == 0
+
+    @property
+    def data(self) -> dict[str, dict[str, np.ndarray]]:
+        """{instance: {"time": array, variable: array}} of every recorded instance (read once)."""
+        if self._data is None:
+            from orchestrator import load_run
+
+            self._data = load_run(self.dir)
+        return self._data
+
+    @property
+    def instances(self) -> list[str]:
+        return list(self.data)
+
+    def __getitem__(self, instance: str) -> dict[str, np.ndarray]:
+        try:
+            return self.data[instance]
+        except KeyError:
+            raise KeyError(f"{instance!r}: no recorded instance of that name in {self.dir}; "
+                           f"recorded: {', '.join(self.data) or 'none'}") from None
+
+    def array(self, instance: str) -> np.ndarray:
+        """The instance's signals as one numpy structured array (fields: time, then the variables)."""
+        cols = self[instance]
+        out = np.empty(len(cols["time"]), dtype=[(n, "f8") for n in cols])
+        for n, v in cols.items():
+            out[n] = v
+        return out
+
+    def frame(self, instance: str):
+        """The instance's signals as a pandas DataFrame indexed by time (pandas must be installed)."""
+        return _frame(self[instance], index="time")
+
+    def metrics(self) -> dict[str, float]:
+        """The flight metrics of the run (quadfmu.analysis.flight_metrics, as `quadfmu reproduce`
+        computes them: the payload-drop time and hold end from the scenario's [meta])."""
+        from quadfmu.analysis import flight_metrics
+
+        meta = (self.info.get("scenario") or {}).get("meta") or {}
+        return flight_metrics(self.data, drop_time=meta.get("drop_time"), hold_end=meta.get("hold_end"))
+
+
+def _run_from_info(run_dir: Path, info: dict) -> Run:
+    st = info.get("status") or {}
+    return Run(dir=run_dir, status=st.get("state", "unknown"), t_end=st.get("t"),
+               message=st.get("message", ""), exit_code=info.get("exit_code"),
+               wall_time=info.get("wall_time_s"), info=info)
+
+
+def simulate(scenario, overrides: dict | None = None, *, stop_time: float | None = None,
+             out_dir=None, backend: str = "fmi", base_dir=None, build: bool = True,
+             progress: bool = False) -> Run:
+    """Run a scenario; returns a :class:`Run` (the run folder is written as by ``quadfmu run``).
+
+    ``scenario``: a ``.toml`` or ``.ssp`` path, or a scenario dict; ``overrides``: as
+    ``--set``; ``stop_time``: the same as the override ``stop``; ``out_dir``: the run folder
+    (default ``runs/<name>-<timestamp>``); ``backend``: "fmi" or "python"; ``base_dir``: where
+    a dict's relative FMU paths start (default: the current folder)."""
+    from orchestrator import run_scenario
+
+    if build:
+        from quadfmu.build import DEFAULT_OUT, build_all
+
+        build_all(DEFAULT_OUT, verbose=False)
+    ov = dict(overrides or {})
+    if stop_time is not None:
+        ov["stop"] = stop_time
+    if isinstance(scenario, dict) and base_dir is not None:
+        scenario = {**scenario, "_base_dir": str(Path(base_dir))}
+    res = run_scenario(scenario, overrides=ov, out_dir=out_dir, backend=backend, progress=progress)
+    return Run(dir=Path(res.out_dir), status=res.status, t_end=res.t_end, message=res.message,
+               exit_code=res.exit_code, wall_time=res.wall_time, info=res.info)
+
+
+def load(run_dir) -> Run:
+    """An earlier run from its folder (``quadfmu run``, ``simulate`` or ``--keep-runs`` of a sweep)."""
+    from orchestrator import load_run_info
+
+    run_dir = Path(run_dir)
+    info = load_run_info(run_dir)
+    if not info:
+        raise FileNotFoundError(f"{run_dir}: not a run folder (no run.json); give the folder a run wrote")
+    return _run_from_info(run_dir, info)
+
+
+@dataclass
+class SweepResult:
+    """A finished sweep: its folder, the counts and one row per run (results.csv)."""
+
+    dir: Path
+    total: int
+    completed: int
+    failed: int
+    skipped: int
+    rows: list[dict] = field(repr=False, default_factory=list)
+    files: list[Path] = field(repr=False, default_factory=list)   # summary.md and the plots
+
+    def frame(self):
+        """results.csv as a pandas DataFrame (pandas must be installed)."""
+        cols = list(self.rows[0]) if self.rows else []
+        return _frame({c: [r.get(c) for r in self.rows] for c in cols})
+
+
+def sweep(path, *, out=None, workers: int | None = None, scheduler: str | None = None,
+          keep_runs: bool = False, progress: bool = False, build: bool = True) -> SweepResult:
+    """Run a sweep file as ``quadfmu sweep`` does (resumable into the same ``out``; default
+    ``out/sweeps/NAME``) and return its results. Raises ``quadfmu.sweep.SweepError`` (a
+    ScenarioError) with every problem of the file before anything runs."""
+    from quadfmu.sweep import execute, parse_sweep, read_results, report, resolve
+
+    sw = parse_sweep(path)
+    if build:
+        from quadfmu.build import DEFAULT_OUT, build_all
+
+        build_all(DEFAULT_OUT, verbose=False)
+    out = Path(out) if out else Path("out") / "sweeps" / sw.name
+    resolve(sw, fmu_store=out / "fmus")
+    stats = execute(sw, out, scheduler=scheduler, workers=workers, keep_runs=keep_runs, progress=progress)
+    files = report(sw, out)
+    keys = {r.key for r in sw.runs}
+    rows = [r for r in read_results(out / "results.csv") if r["key"] in keys]
+    return SweepResult(dir=out, total=stats["total"], completed=stats["completed"], failed=stats["failed"],
+                       skipped=stats["skipped"], rows=rows, files=files)
