@@ -140,103 +140,136 @@ def _base_label(path: Path) -> str:
 
 
 def parse_sweep(path) -> Sweep:
-    """Read and check a sweep file's structure (not the scenarios: see :func:`resolve`)."""
-    path = Path(path)
-    try:
-        raw = tomllib.loads(path.read_text(encoding="utf-8"))
-    except OSError as e:
-        raise SweepError([f"{path}: cannot read the sweep file ({e.strerror})"]) from None
-    except tomllib.TOMLDecodeError as e:
-        raise SweepError([f"{path}: TOML syntax error: {e} (keys with brackets such as "
-                          f"connections[mocap->ctrl].delay must be quoted)"]) from None
-    P: list[str] = []
-    for k in raw:
-        if k not in SWEEP_KEYS:
-            P.append(f"{path}: unknown key {k!r} (use {', '.join(sorted(SWEEP_KEYS))})")
-    base = raw.get("base")
-    bases: list[Path] = []
-    if base is None:
-        P.append(f"{path}: base: missing (the scenario file to vary, relative to the sweep file)")
-    else:
-        for b in base if isinstance(base, list) else [base]:
-            if not isinstance(b, str):
-                P.append(f"{path}: base: {b!r} is not a path string")
+    """Read and check a sweep file's structure (not the scenarios: see :func:`resolve`);
+    raises :class:`SweepError` with every problem found (one line each, naming the key)."""
+    return _Parser(Path(path)).parse()
+
+
+class _Parser:
+    """One sweep file: each section checked by its own method, problems collected in ``P``."""
+
+    def __init__(self, path: Path):
+        self.path = path
+        self.P: list[str] = []
+        self.seen: dict[str, str] = {}   # varied or fixed key -> the section that gives it
+
+    def problem(self, msg: str) -> None:
+        self.P.append(f"{self.path}: {msg}")
+
+    def parse(self) -> Sweep:
+        raw = self.read()
+        bases = self.structure(raw)
+        if self.P:
+            raise SweepError(self.P)
+        fixed = _flatten(raw.get("set", {}))
+        self.seen = {k: "set" for k in fixed}
+        axes = self.axes(raw.get("axes", {})) + self.zips(raw.get("zip", {}))
+        random_keys, draws = self.random(raw.get("random"))
+        if self.P:
+            raise SweepError(self.P)
+        path = self.path
+        return Sweep(path=path, name=str(raw.get("name") or path.stem), bases=bases, fixed=fixed, axes=axes,
+                     random_keys=random_keys, description=str(raw.get("description", "")), draws=draws)
+
+    def read(self) -> dict:
+        path = self.path
+        try:
+            return tomllib.loads(path.read_text(encoding="utf-8"))
+        except OSError as e:
+            raise SweepError([f"{path}: cannot read the sweep file ({e.strerror})"]) from None
+        except tomllib.TOMLDecodeError as e:
+            raise SweepError([f"{path}: TOML syntax error: {e} (keys with brackets such as "
+                              f"connections[mocap->ctrl].delay must be quoted)"]) from None
+
+    def structure(self, raw: dict) -> list[Path]:
+        """The top-level keys, the base scenarios (absolute paths) and the section types."""
+        for k in raw:
+            if k not in SWEEP_KEYS:
+                self.problem(f"unknown key {k!r} (use {', '.join(sorted(SWEEP_KEYS))})")
+        base = raw.get("base")
+        bases: list[Path] = []
+        if base is None:
+            self.problem("base: missing (the scenario file to vary, relative to the sweep file)")
+        else:
+            for b in base if isinstance(base, list) else [base]:
+                if not isinstance(b, str):
+                    self.problem(f"base: {b!r} is not a path string")
+                    continue
+                p = (self.path.parent / b).resolve()
+                if not p.is_file():
+                    self.problem(f"base: {b!r}: no such scenario file ({p})")
+                bases.append(p)
+            if isinstance(base, list) and not base:
+                self.problem("base: empty list")
+        for sect in ("set", "axes", "zip", "random"):
+            if sect in raw and not isinstance(raw[sect], dict):
+                self.problem(f"{sect}: must be a table ([{sect}])")
+        return bases
+
+    def claim(self, key: str, where: str) -> None:
+        if key in self.seen:
+            self.problem(f"{where}: {key!r} is also given in [{self.seen[key]}]")
+        self.seen[key] = where
+
+    def axes(self, table: dict) -> list[tuple[str, list[str], list[tuple]]]:
+        """[axes]: one grid axis per key."""
+        out = []
+        for key, values in _flatten(table).items():
+            self.claim(key, "axes")
+            if not isinstance(values, list) or not values:
+                self.problem(f"axes.{key}: expected a non-empty list of values, got {values!r}")
                 continue
-            p = (path.parent / b).resolve()
-            if not p.is_file():
-                P.append(f"{path}: base: {b!r}: no such scenario file ({p})")
-            bases.append(p)
-        if isinstance(base, list) and not base:
-            P.append(f"{path}: base: empty list")
-    for sect in ("set", "axes", "zip", "random"):
-        if sect in raw and not isinstance(raw[sect], dict):
-            P.append(f"{path}: {sect}: must be a table ([{sect}])")
-    if P:
-        raise SweepError(P)
+            out.append((key, [key], [(v,) for v in values]))
+        return out
 
-    fixed = _flatten(raw.get("set", {}))
-    axes: list[tuple[str, list[str], list[tuple]]] = []
-    seen: dict[str, str] = {k: "set" for k in fixed}
+    def zips(self, groups: dict) -> list[tuple[str, list[str], list[tuple]]]:
+        """[zip.NAME]: one axis per group, its keys varied together."""
+        out = []
+        for group, table in groups.items():
+            if not isinstance(table, dict) or not table:
+                self.problem(f"zip.{group}: expected a table of KEY = [values]")
+                continue
+            flat = _flatten(table)
+            lens = {k: len(v) if isinstance(v, list) else -1 for k, v in flat.items()}
+            for k, n in lens.items():
+                self.claim(k, f"zip.{group}")
+                if n <= 0:
+                    self.problem(f"zip.{group}.{k}: expected a non-empty list of values")
+            if len({n for n in lens.values()}) > 1:
+                self.problem(f"zip.{group}: the lists differ in length "
+                             f"({', '.join(f'{k}: {n}' for k, n in lens.items())})")
+                continue
+            if all(n > 0 for n in lens.values()):
+                out.append((group, list(flat), list(zip(*flat.values()))))
+        return out
 
-    def claim(key: str, where: str) -> None:
-        if key in seen:
-            P.append(f"{path}: {where}: {key!r} is also given in [{seen[key]}]")
-        seen[key] = where
-
-    for key, values in _flatten(raw.get("axes", {})).items():
-        claim(key, "axes")
-        if not isinstance(values, list) or not values:
-            P.append(f"{path}: axes.{key}: expected a non-empty list of values, got {values!r}")
-            continue
-        axes.append((key, [key], [(v,) for v in values]))
-    for group, table in raw.get("zip", {}).items():
-        if not isinstance(table, dict) or not table:
-            P.append(f"{path}: zip.{group}: expected a table of KEY = [values]")
-            continue
-        flat = _flatten(table)
-        lens = {k: len(v) if isinstance(v, list) else -1 for k, v in flat.items()}
-        for k, n in lens.items():
-            claim(k, f"zip.{group}")
-            if n <= 0:
-                P.append(f"{path}: zip.{group}.{k}: expected a non-empty list of values")
-        if len({n for n in lens.values()}) > 1:
-            P.append(f"{path}: zip.{group}: the lists differ in length "
-                     f"({', '.join(f'{k}: {n}' for k, n in lens.items())})")
-            continue
-        if all(n > 0 for n in lens.values()):
-            axes.append((group, list(flat), list(zip(*flat.values()))))
-
-    rand = raw.get("random")
-    random_keys: list[str] = []
-    draws: list[dict] = [{}]
-    if rand is not None:
+    def random(self, rand: dict | None) -> tuple[list[str], list[dict]]:
+        """[random]: (the drawn keys, the n draws); ([], [{}]) without the section."""
+        if rand is None:
+            return [], [{}]
         for k in rand:
             if k not in RANDOM_KEYS:
-                P.append(f"{path}: random.{k}: unknown key (use n, seed, draw)")
+                self.problem(f"random.{k}: unknown key (use n, seed, draw)")
         n, seed, dists = rand.get("n"), rand.get("seed"), _flatten(rand.get("draw", {}), leaf=_is_dist)
         if not isinstance(n, int) or isinstance(n, bool) or n < 1:
-            P.append(f"{path}: random.n: expected an integer >= 1, got {n!r}")
+            self.problem(f"random.n: expected an integer >= 1, got {n!r}")
         if not isinstance(seed, int) or isinstance(seed, bool) or seed < 0:
-            P.append(f"{path}: random.seed: expected an integer >= 0 (draws are reproducible from it), "
-                     f"got {seed!r}")
+            self.problem(f"random.seed: expected an integer >= 0 (draws are reproducible from it), "
+                         f"got {seed!r}")
         if not dists:
-            P.append(f"{path}: random.draw: no keys to draw (e.g. \"ctrl.mass_hat\" = {{ uniform = [0.8, 1.0] }})")
+            self.problem("random.draw: no keys to draw (e.g. \"ctrl.mass_hat\" = { uniform = [0.8, 1.0] })")
         for k, d in dists.items():
-            claim(k, "random.draw")
+            self.claim(k, "random.draw")
             if not isinstance(d, dict) or not _is_dist(d):
-                P.append(f"{path}: random.draw.{k}: expected {{ uniform | loguniform | integers | choice = [...] }}")
-            elif (msg := _check_dist(f"{path}: random.draw.{k}", d)):
-                P.append(msg)
-        if not P:
-            import numpy as np
+                self.problem(f"random.draw.{k}: expected {{ uniform | loguniform | integers | choice = [...] }}")
+            elif (msg := _check_dist(f"{self.path}: random.draw.{k}", d)):
+                self.P.append(msg)
+        if self.P:
+            return [], [{}]
+        import numpy as np
 
-            rng = np.random.default_rng(seed)
-            random_keys = list(dists)
-            draws = [{k: _draw(rng, d) for k, d in dists.items()} for _ in range(n)]
-    if P:
-        raise SweepError(P)
-    return Sweep(path=path, name=str(raw.get("name") or path.stem), bases=bases, fixed=fixed, axes=axes,
-                 random_keys=random_keys, description=str(raw.get("description", "")), draws=draws)
+        rng = np.random.default_rng(seed)
+        return list(dists), [{k: _draw(rng, d) for k, d in dists.items()} for _ in range(n)]
 
 
 def points(sw: Sweep):
