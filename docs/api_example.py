@@ -53,7 +53,7 @@ def main(out: Path) -> None:
     sweep_file = out / "mass_belief.toml"
     sweep_file.write_text(f'name = "mass_belief"\nbase = "{HOVER}"\n[set]\nstop = 3.0\n'
                           '[axes]\n"ctrl.mass_hat" = [0.9, 1.2]\n')
-    sw = quadfmu.sweep(sweep_file, out=out / "sweep", workers=1)
+    sw = quadfmu.run_sweep(sweep_file, out=out / "sweep", workers=1)
     print(f"sweep: {sw.completed} completed, {sw.failed} failed")
     for row in sw.rows:
         print(f"  mass_hat {row['ctrl.mass_hat']}: {row['status']}, RMS {float(row['rms_error_m']):.3f} m")

@@ -1,11 +1,11 @@
 """quadfmu: FMI co-simulation components for robust quadrotor flight control.
 
-The Python API (quadfmu/api.py, imported on first use): ``simulate``, ``load``, ``sweep``,
+The Python API (quadfmu/api.py, imported on first use): ``simulate``, ``load``, ``run_sweep``,
 ``Run``, ``SweepResult``; the command line: ``quadfmu --help``.
 """
 from __future__ import annotations
 
-_API = ("Run", "SweepResult", "load", "simulate", "sweep")
+_API = ("Run", "SweepResult", "load", "run_sweep", "simulate")
 __all__ = list(_API)
 
 

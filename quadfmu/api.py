@@ -14,10 +14,10 @@ load an earlier run, run a sweep::
 
     again = quadfmu.load(run.dir)         # the same run from its folder
 
-    sw = quadfmu.sweep("scenarios/sweeps/latency_study.toml", workers=2)
+    sw = quadfmu.run_sweep("scenarios/sweeps/latency_study.toml", workers=2)
     sw.rows                               # one dict per run (results.csv); sw.frame() as a DataFrame
 
-(In a script, call ``sweep`` under ``if __name__ == "__main__":``: the local cluster's worker
+(In a script, call ``run_sweep`` under ``if __name__ == "__main__":``: the local cluster's worker
 processes import the main module; a notebook needs nothing.)
 
 A scenario dict is the TOML file as a dict (``tomllib.load``); its relative FMU paths are
@@ -36,7 +36,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["Run", "SweepResult", "load", "simulate", "sweep"]
+__all__ = ["Run", "SweepResult", "load", "run_sweep", "simulate"]
 
 
 def _frame(columns: dict, index: str | None = None):
@@ -168,7 +168,7 @@ class SweepResult:
         return _frame({c: [r.get(c) for r in self.rows] for c in cols})
 
 
-def sweep(path, *, out=None, workers: int | None = None, scheduler: str | None = None,
+def run_sweep(path, *, out=None, workers: int | None = None, scheduler: str | None = None,
           keep_runs: bool = False, progress: bool = False, build: bool = True) -> SweepResult:
     """Run a sweep file as ``quadfmu sweep`` does (resumable into the same ``out``; default
     ``out/sweeps/NAME``) and return its results. Raises ``quadfmu.sweep.SweepError`` (a

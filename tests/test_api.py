@@ -1,4 +1,4 @@
-"""The Python API (quadfmu/api.py): simulate, load, sweep; the example in docs/ runs."""
+"""The Python API (quadfmu/api.py): simulate, load, run_sweep; the example in docs/ runs."""
 from __future__ import annotations
 
 import subprocess
@@ -57,3 +57,14 @@ def test_bad_input_is_a_scenario_error_and_a_missing_run_is_named(fmu_dir, tmp_p
     run = quadfmu.simulate(HOVER, stop_time=0.1, out_dir=tmp_path / "ok", build=False)
     with pytest.raises(KeyError, match="recorded: traj, sensor, ctrl, faults, plant"):
         run["no_such_instance"]
+
+
+def test_the_api_names_do_not_shadow_the_subpackages():
+    """``from quadfmu import sweep`` is the package (quadfmu/sweep/), not an API function."""
+    import importlib.util
+
+    for name in quadfmu.__all__:
+        assert importlib.util.find_spec(f"quadfmu.{name}") is None, name
+    from quadfmu import sweep
+
+    assert hasattr(sweep, "parse_sweep")
