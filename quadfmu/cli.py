@@ -67,20 +67,50 @@ def _cmd_reproduce(args) -> int:
     from quadfmu.reproduce import reproduce
 
     return reproduce(Path(args.out), seeds=args.seeds, only=args.only, backend=args.backend,
-                     sweeps=args.sweeps)
+                     sweeps=args.sweeps, flavour=args.flavour)
 
 
 def _cmd_sweep(args) -> int:
     from quadfmu.sweep import sweep_command
 
     return sweep_command(args.sweep, out=args.out, scheduler=args.scheduler, workers=args.workers,
-                         keep_runs=args.keep_runs)
+                         keep_runs=args.keep_runs, flavour=args.flavour)
 
 
 def _cmd_export_ssp(args) -> int:
     from quadfmu.ssp import export_command
 
-    return export_command(args.scenario, out=args.out, overrides=args.overrides)
+    return export_command(args.scenario, out=args.out, overrides=args.overrides, flavour=args.flavour)
+
+
+def _with_flavour(run):
+    """`quadfmu run`: the orchestrator's generic command, with --flavour applied as INST.fmu
+    overrides (quadfmu.native.flavour_overrides) before it parses them."""
+    def cmd(args) -> int:
+        import json
+
+        from orchestrator.overrides import parse_set_args
+        from orchestrator.problems import ScenarioError
+
+        from quadfmu.native import flavour_overrides
+
+        if args.flavour != "python":
+            try:
+                ov = flavour_overrides(args.scenario, parse_set_args(args.overrides), args.flavour)
+            except ScenarioError as e:
+                e.report(sys.stderr)
+                return 2
+            args.overrides = list(args.overrides) + [f"{k}={json.dumps(v)}" for k, v in ov.items()
+                                                     if k.endswith(".fmu")]
+        return run(args)
+
+    return cmd
+
+
+def _add_flavour(p) -> None:
+    from quadfmu.native import FLAVOUR_CHOICES, FLAVOUR_HELP
+
+    p.add_argument("--flavour", choices=FLAVOUR_CHOICES, default="python", help=FLAVOUR_HELP)
 
 
 def _tracking_summary(result) -> str | None:
@@ -125,6 +155,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--backend", default="fmi", choices=("fmi", "python"), help="default fmi")
     p.add_argument("--sweeps", action="store_true",
                    help="also run scenarios/sweeps/ (latency, attitude rate; ~5 min on 2 cores) as section 8")
+    _add_flavour(p)
     p.set_defaults(func=_cmd_reproduce)
 
     p = sub.add_parser("sweep", help="a parameter sweep on Dask: DIR/results.csv, summary.md, plots")
@@ -134,6 +165,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--workers", type=int, default=None, help="local worker processes (default: one per core)")
     p.add_argument("--out", default=None, help="output folder (default out/sweeps/NAME); rerun to resume")
     p.add_argument("--keep-runs", action="store_true", help="keep every run's directory in DIR/runs/")
+    _add_flavour(p)
     p.set_defaults(func=_cmd_sweep)
 
     p = sub.add_parser("export-ssp", help="a scenario as an SSP 1.0 archive (FMUs inside; libcosim loads it, "
@@ -142,6 +174,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("-o", "--out", default=None, help="archive to write (default NAME.ssp)")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                    help="override a scenario value before exporting (as for run)")
+    _add_flavour(p)
     p.set_defaults(func=_cmd_export_ssp)
 
     try:  # the orchestrator's generic commands (run, info)
@@ -150,6 +183,9 @@ def build_parser() -> argparse.ArgumentParser:
         pass
     else:
         add_run_subcommands(sub, summary_hook=_tracking_summary)
+        run = sub.choices["run"]
+        _add_flavour(run)
+        run.set_defaults(func=_with_flavour(run.get_default("func")))
     return parser
 
 

@@ -8,7 +8,8 @@ import zipfile
 from pathlib import Path
 
 
-def export_command(scenario: str, out: str | None = None, overrides: list[str] | None = None) -> int:
+def export_command(scenario: str, out: str | None = None, overrides: list[str] | None = None,
+                   flavour: str = "python") -> int:
     """Write SCENARIO (with ``--set`` overrides) to OUT (default: NAME.ssp here).  Exit code 0,
     or 2 for a bad scenario (every problem printed, nothing written).  What SSP cannot express
     is printed as a warning on stderr, naming what went into the project's own annotation."""
@@ -17,7 +18,10 @@ def export_command(scenario: str, out: str | None = None, overrides: list[str] |
 
     target = Path(out) if out else Path(Path(scenario).stem + ".ssp")
     try:
-        notes = write_ssp(scenario, target, overrides=parse_set_args(overrides or []))
+        from quadfmu.native import flavour_overrides
+
+        notes = write_ssp(scenario, target,
+                          overrides=flavour_overrides(scenario, parse_set_args(overrides or []), flavour))
     except ScenarioError as e:
         e.report(sys.stderr, "nothing was written")
         return 2

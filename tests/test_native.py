@@ -5,6 +5,7 @@ parameter to BAD_PARAMETER."""
 from __future__ import annotations
 
 import subprocess
+from pathlib import Path
 import zipfile
 
 import pytest
@@ -143,3 +144,43 @@ def test_bad_parameter_message_equals_python(fmu_dir, name):
         finally:
             f.close()
     assert logs[0] == logs[1]
+
+
+def test_flavour_swaps_every_fmu_for_its_twin_with_the_same_csvs(tmp_path):
+    """--flavour (quadfmu.native.flavour_overrides, used by run, reproduce, sweep, export-ssp):
+    the time-only components of a shipped scenario (its trajectory and faults) through each
+    flavour give byte-identical CSVs; a component without a twin is an error naming it."""
+    import tomllib
+
+    from orchestrator import run_scenario
+    from orchestrator.problems import ScenarioError
+
+    from quadfmu.build import REPO
+    from quadfmu.native import flavour_overrides
+
+    src = REPO / "scenarios" / "flight_test_pid.toml"
+    raw = tomllib.loads(src.read_text())
+    raw["instances"] = {k: v for k, v in raw["instances"].items() if k in ("traj", "faults")}
+    for k in ("connections", "stop_when"):
+        raw.pop(k, None)
+    raw.update(stop=60.0, _base_dir=str(src.parent))
+    raw["instances"]["faults"].setdefault("record", ["eta1", "eta2", "eta3", "eta4"])
+    csvs = {}
+    for flavour in ("python", "native", "native-fmi3"):
+        ov = flavour_overrides(raw, {"faults.fault1_start": 30.0, "faults.fault1_ramp": 0.5}, flavour)
+        res = run_scenario(raw, overrides=ov, out_dir=tmp_path / flavour, progress=False)
+        assert res.status == "completed", res.message
+        csvs[flavour] = {p.name: p.read_bytes() for p in sorted((tmp_path / flavour).glob("*.csv"))}
+        assert set(csvs[flavour]) == {"traj.csv", "faults.csv"}
+        swapped = {k: Path(v) for k, v in ov.items() if k.endswith(".fmu")}
+        if flavour == "python":
+            assert not swapped
+        else:
+            assert set(swapped) == {"traj.fmu", "faults.fmu"}
+            assert all(p.parent == native.out_dir_of(REPO / "build" / "fmus", native.FLAVOURS[flavour])
+                       for p in swapped.values()), swapped
+    assert csvs["native"] == csvs["python"]
+    assert csvs["native-fmi3"] == csvs["python"]
+    if "QuadrotorPlant" not in NAMES:   # until the plant's twin exists
+        with pytest.raises(ScenarioError, match="instances.plant.fmu: QuadrotorPlant.fmu has no native twin"):
+            flavour_overrides(src, {}, "native")

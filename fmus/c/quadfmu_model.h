@@ -45,6 +45,15 @@
 
 #include <stddef.h>
 
+/* No floating-point contraction (fused multiply-add) in any model, also when a foreign host
+ * compiles sources/ with its own flags (e.g. fmpy.build: CMake, -std=gnu99, where GCC would
+ * contract on FMA platforms): the twins must round like Python, one operation at a time. */
+#if defined(__clang__)
+#pragma STDC FP_CONTRACT OFF
+#elif defined(__GNUC__)
+#pragma GCC optimize("fp-contract=off")
+#endif
+
 #if defined(__GNUC__) && !defined(_WIN32)
 #define QF_INTERNAL __attribute__((visibility("hidden")))
 #else

@@ -41,9 +41,10 @@ __all__ = ["CLAIM_SOURCES", "EXPERIMENTS", "REGISTRY", "Claim", "Experiment", "R
            "experiment", "reproduce"]
 
 
-def _header(backend: str, seeds: int, stop: float | None) -> list[str]:
+def _header(backend: str, seeds: int, stop: float | None, flavour: str = "python") -> list[str]:
     return ["# quadfmu reproduction of the paper's experiments", "",
-            f"Backend `{backend}`, {seeds} noise seed(s) per experiment"
+            f"Backend `{backend}`" + (f", FMU flavour `{flavour}`" if flavour != "python" else "")
+            + f", {seeds} noise seed(s) per experiment"
             + (" (mean ± 95 % interval)" if seeds > 1 else " (one run, as the paper)")
             + (f", missions cut at {stop} s (fast mode)" if stop else "") + ".",
             "Metrics (`controllers/metrics.py`): path-following error = 100 ∫||r − r_ref|| dt / ∫||r_ref|| dt "
@@ -65,7 +66,7 @@ def _section(e: Experiment, R: Runner) -> Section:
 
 
 def reproduce(out: Path, seeds: int = 1, only: str | None = None, backend: str = "fmi",
-              stop: float | None = None, sweeps: bool = False) -> int:
+              stop: float | None = None, sweeps: bool = False, flavour: str = "python") -> int:
     """Run the experiments (names containing ``only``), write out/report.md; 0 on success."""
     from quadfmu.build import DEFAULT_OUT
 
@@ -81,12 +82,12 @@ def reproduce(out: Path, seeds: int = 1, only: str | None = None, backend: str =
     extra = [e for e in REGISTRY if e.opt_in is not None and flags.get(e.opt_in)]
     out.mkdir(parents=True, exist_ok=True)
     (out / "figures").mkdir(exist_ok=True)
-    R = Runner(out, seeds, backend, sum(e.runs for e in chosen), stop)
+    R = Runner(out, seeds, backend, sum(e.runs for e in chosen), stop, flavour)
     sections = [_section(e, R) for e in chosen]
     sys.stderr.write("\n")  # the progress line ends before the opt-in sections (they print their own)
     sections += [_section(e, R) for e in extra]
     claims = [c for s in sections for c in s.claims]
-    md = _header(backend, seeds, stop) + _claims_table(claims) + [ln for s in sections for ln in s.md]
+    md = _header(backend, seeds, stop, flavour) + _claims_table(claims) + [ln for s in sections for ln in s.md]
     (out / "report.md").write_text("\n".join(md) + "\n")
     summary = {tag: [{k: v for k, v in r.items() if k != "data"} for r in runs] for tag, runs in R.results.items()}
     (out / "results.json").write_text(json.dumps({"claims": claims, "runs": summary}, indent=1, default=str))

@@ -172,4 +172,4 @@ def sweeps(R, sec):
     """Section 8: the shipped sweeps (quadfmu sweep, on a local Dask cluster)."""
     from quadfmu.sweep import report_section
 
-    sec.md += report_section(R.out)
+    sec.md += report_section(R.out, flavour=R.flavour)

@@ -29,8 +29,9 @@ def ci95(values: list[float]) -> tuple[float, float]:
 class Runner:
     """Runs scenarios (with seeds), keeps results, shows progress."""
 
-    def __init__(self, out: Path, seeds: int, backend: str, total: int, stop: float | None = None):
-        self.out, self.seeds, self.backend, self.stop = out, seeds, backend, stop
+    def __init__(self, out: Path, seeds: int, backend: str, total: int, stop: float | None = None,
+                 flavour: str = "python"):
+        self.out, self.seeds, self.backend, self.stop, self.flavour = out, seeds, backend, stop, flavour
         self.figures = out / "figures"
         self.total, self.done, self.t0 = total * seeds, 0, time.time()
         self.results: dict[str, list[dict]] = {}
@@ -45,6 +46,8 @@ class Runner:
     def run(self, scenario: str, overrides: dict | None = None, tag: str | None = None) -> list[dict]:
         from orchestrator import run_scenario
 
+        from quadfmu.native import flavour_overrides
+
         tag = tag or scenario
         runs = []
         for k in range(self.seeds):
@@ -57,6 +60,7 @@ class Runner:
             if self.stop is not None:
                 ov["stop"] = self.stop
             self._progress(f"{tag} seed {k + 1}")
+            ov = flavour_overrides(SCEN / f"{scenario}.toml", ov, self.flavour)
             res = run_scenario(SCEN / f"{scenario}.toml", overrides=ov,
                                out_dir=self.out / "runs" / f"{tag}-seed{k + 1}", backend=self.backend)
             data = res.load()

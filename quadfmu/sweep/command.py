@@ -11,7 +11,7 @@ from .summary import report
 
 
 def sweep_command(path, out: Path | None = None, scheduler: str | None = None, workers: int | None = None,
-                  keep_runs: bool = False) -> int:
+                  keep_runs: bool = False, flavour: str = "python") -> int:
     """`quadfmu sweep`: 0 all runs ended (completed / stopped / crashed), 1 some failed, 2 bad input."""
     try:
         sw = parse_sweep(path)
@@ -27,7 +27,7 @@ def sweep_command(path, out: Path | None = None, scheduler: str | None = None, w
     build_all(DEFAULT_OUT, verbose=False)  # FMUs reach the workers as files: built before submission
     out = Path(out) if out else Path("out") / "sweeps" / sw.name
     try:
-        resolve(sw, fmu_store=out / "fmus")
+        resolve(sw, fmu_store=out / "fmus", flavour=flavour)
     except SweepError as e:
         for pr in e.problems:
             print(pr, file=sys.stderr)

@@ -34,12 +34,15 @@ def _snapshot(src: Path, store: Path, cache: dict) -> Path:
     return cache[src]
 
 
-def resolve(sw: Sweep, fmu_store: Path | None = None) -> Sweep:
+def resolve(sw: Sweep, fmu_store: Path | None = None, flavour: str = "python") -> Sweep:
     """Resolve and validate every run with ``load_scenario`` (the FMUs must be built);
     raises :class:`SweepError` with every distinct problem. With ``fmu_store``, once
     everything is valid, each run's FMUs are snapshotted there (see :func:`_snapshot`)
-    and the runs point at the copies."""
+    and the runs point at the copies. ``flavour``: every FMU of build/fmus swapped for its
+    twin (``quadfmu.native.flavour_overrides``)."""
     from orchestrator import load_scenario
+
+    from quadfmu.native import flavour_overrides
 
     problems: list[str] = []
     runs, keys = [], {}
@@ -48,6 +51,7 @@ def resolve(sw: Sweep, fmu_store: Path | None = None) -> Sweep:
     for base, vals in points(sw):
         ov = {**sw.fixed, **vals}
         try:  # from the file: messages with its line numbers
+            ov = flavour_overrides(base, ov, flavour)
             resolved.append((base, vals, ov, load_scenario(base, overrides=ov)))
         except ScenarioError as e:
             for pr in e.problems:

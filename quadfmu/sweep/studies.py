@@ -12,7 +12,7 @@ SHIPPED = Path(__file__).resolve().parents[2] / "scenarios" / "sweeps"
 REPORT_STUDIES = ("latency_study", "attitude_rate_study")
 
 
-def report_section(out: Path, workers: int | None = None) -> list[str]:
+def report_section(out: Path, workers: int | None = None, flavour: str = "python") -> list[str]:
     """`quadfmu reproduce --sweeps`: runs the shipped studies into out/sweeps/NAME (resumable),
     copies their figures into out/figures and returns the report's section (markdown lines)."""
     import shutil
@@ -24,7 +24,7 @@ def report_section(out: Path, workers: int | None = None) -> list[str]:
     (out / "figures").mkdir(parents=True, exist_ok=True)
     for name in REPORT_STUDIES:
         d = out / "sweeps" / name
-        sw = resolve(parse_sweep(SHIPPED / f"{name}.toml"), fmu_store=d / "fmus")
+        sw = resolve(parse_sweep(SHIPPED / f"{name}.toml"), fmu_store=d / "fmus", flavour=flavour)
         execute(sw, d, workers=workers)
         files = report(sw, d)
         lines = (d / "summary.md").read_text().splitlines()[1:]
