@@ -19,9 +19,19 @@ FMI = pytest.mark.parametrize("fmi", [2, 3], ids=["fmi2", "fmi3"])
 ERROR = 3
 
 
-def _times(name, n_max=400):
-    params, stop, h = TWIN_CASES[name][-1]
-    return params, [k * h for k in range(min(round(stop / h), n_max) + 1)]
+def _case(name, n_max=400):
+    """(parameters, times, inputs or None) of the model's last twin case, at most n_max steps."""
+    case = TWIN_CASES[name][-1]
+    params, stop, h = case[:3]
+    times = [k * h for k in range(min(round(stop / h), n_max) + 1)]
+    inputs = case[3](times) if len(case) > 3 and case[3] is not None else None
+    return params, times, inputs
+
+
+def _step(f, inputs, times, k):
+    if inputs:
+        f.set({n: col[k] for n, col in inputs.items()})
+    f.step(times[k], times[k + 1] - times[k])
 
 
 def _logger2(log):
@@ -87,10 +97,12 @@ def test_wrong_token_and_model_exchange_give_null_with_a_message(fmu_dir, name, 
 @FMI
 @pytest.mark.parametrize("name", NAMES)
 def test_bad_step_size_and_backward_time_are_errors(fmu_dir, name, fmi):
-    params, _ = _times(name)
+    params, times, inputs = _case(name)
     f = Driven(native_fmu(fmu_dir, name, fmi), params=params)
     try:
         f.init()
+        if inputs:
+            f.set({n: col[0] for n, col in inputs.items()})
         f.step(0.0, 0.01)
         for t, h, text in ((0.01, 0.0, "communication step size h = 0.0: must be > 0"),
                            (0.01, -0.01, "communication step size h = -0.01: must be > 0"),
@@ -109,7 +121,7 @@ def test_bad_step_size_and_backward_time_are_errors(fmu_dir, name, fmi):
 @FMI
 @pytest.mark.parametrize("name", NAMES)
 def test_state_restored_many_times_and_serialised(fmu_dir, name, fmi):
-    params, times = _times(name)
+    params, times, inputs = _case(name)
     f = Driven(native_fmu(fmu_dir, name, fmi), params=params)
     g = Driven(native_fmu(fmu_dir, name, fmi), params=params, name="other")
     try:
@@ -118,14 +130,14 @@ def test_state_restored_many_times_and_serialised(fmu_dir, name, fmi):
         g.init()
         half = len(times) // 2
         for k in range(half):
-            f.step(times[k], times[k + 1] - times[k])
+            _step(f, inputs, times, k)
         get, put = ((f.fmu.getFMUState, f.fmu.setFMUState) if f.fmi3 else (f.fmu.getFMUstate, f.fmu.setFMUstate))
         state = get()
 
         def rest():
             rows = []
             for k in range(half, len(times) - 1):
-                f.step(times[k], times[k + 1] - times[k])
+                _step(f, inputs, times, k)
                 rows.append(f.get(outs))
             return np.array(rows, dtype=float)
 
@@ -209,15 +221,15 @@ def test_simulate_fmu_three_times_in_one_process_then_another_fmu(fmu_dir):
     """fmpy's own simulate_fmu: each native FMU three times (identical results), and two
     different native FMUs one after the other in the same process."""
     results = {}
-    for name in NAMES * 1:
-        params, times = _times(name, n_max=200)
+    for name in NAMES:
+        params, times, _ = _case(name, n_max=200)   # inputs at their start values
         runs = [simulate_fmu(str(native_fmu(fmu_dir, name)), start_values=params, stop_time=times[-1],
                              output_interval=times[1]) for _ in range(3)]
         for r in runs[1:]:
             assert r.tobytes() == runs[0].tobytes(), name
         results[name] = runs[0]
     for name in NAMES:   # and again after the others ran
-        params, times = _times(name, n_max=200)
+        params, times, _ = _case(name, n_max=200)
         again = simulate_fmu(str(native_fmu(fmu_dir, name)), start_values=params, stop_time=times[-1],
                              output_interval=times[1])
         assert again.tobytes() == results[name].tobytes(), name
@@ -244,7 +256,7 @@ def test_rebuilt_from_sources_by_fmpy_gives_the_same_outputs(fmu_dir, name, fmi,
         for p in sorted(unzipped.rglob("*")):
             if p.is_file():
                 z.write(p, p.relative_to(unzipped).as_posix())
-    params, times = _times(name)
-    names, a = run(path, params, times)
-    _, b = run(rebuilt, params, times)
+    params, times, inputs = _case(name)
+    names, a = run(path, params, times, inputs)
+    _, b = run(rebuilt, params, times, inputs)
     assert_bit_identical(b, a, names, f"{name} rebuilt from sources")
