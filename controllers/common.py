@@ -120,7 +120,8 @@ class Controller:
     """Base of every autopilot.
 
     Subclasses set ``NAME`` (the gains file stem) and ``GAINS`` (a table of
-    ``(name, unit, description)``), implement :meth:`validate` (raise
+    ``plant.parameters.Var(name, unit, description)`` rows; the values come from
+    ``controllers/gains/<NAME>.toml``), implement :meth:`validate` (raise
     ValueError naming a parameter) and :meth:`compute` returning the wrench
     and the outer-loop angles.  :meth:`step` is the per-step entry point.
     """

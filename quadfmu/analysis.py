@@ -99,79 +99,110 @@ def _plt():
 
 def plot_run(run: dict, out_dir: Path, title: str = "", prefix: str = "") -> list[Path]:
     """Standard figures of a run as PNG: 3-D trajectory against the reference,
-    position error, control inputs, measured against true roll, altitude, top view."""
+    position error, control inputs, measured against true roll, altitude, top view
+    (each figure whose data the run recorded; nothing to plot: no folder)."""
     plt = _plt()
     out_dir = Path(out_dir)
     ro = roles(run)
+    sig = {role: (run.get(name) if name else None) for role, name in ro.items()}
     files = []
-
-    def save(fig, name):   # the folder is made with the first figure: nothing to plot, no folder
+    for name, figure in _FIGURES:
+        fig = figure(plt, run, sig, title)
+        if fig is None:
+            continue
         out_dir.mkdir(parents=True, exist_ok=True)
         fig.tight_layout()
-        p = out_dir / f"{prefix}{name}.png"
-        fig.savefig(p, dpi=90)
+        path = out_dir / f"{prefix}{name}.png"
+        fig.savefig(path, dpi=90)
         plt.close(fig)
-        files.append(p)
-
-    P = run.get(ro["plant"]) if ro["plant"] else None
-    R = run.get(ro["traj"]) if ro["traj"] else None
-    if P is not None:
-        fig = plt.figure(figsize=(6.5, 5.5))
-        ax = fig.add_subplot(projection="3d")
-        ax.plot(P["x"], P["y"], -P["z"], label="quadrotor", lw=1.2)
-        if R is not None:
-            ax.plot(R["x_ref"], R["y_ref"], -R["z_ref"], "--", label="reference", lw=1.0)
-        ax.set_xlabel("X (m)"), ax.set_ylabel("Y (m)"), ax.set_zlabel("altitude -Z (m)")
-        ax.legend()
-        ax.set_title(title or "trajectory")
-        save(fig, "trajectory3d")
-
-        fig, ax = plt.subplots(figsize=(6.5, 3.2))
-        ax.plot(P["time"], -P["z"], label="altitude")
-        if R is not None:
-            ax.plot(R["time"], -R["z_ref"], "--", label="reference")
-        ax.set_xlabel("time (s)"), ax.set_ylabel("altitude -z (m)"), ax.legend(), ax.grid(alpha=0.3)
-        ax.set_title(title)
-        save(fig, "altitude")
-
-        fig, ax = plt.subplots(figsize=(5, 5))
-        ax.plot(P["x"], P["y"], label="quadrotor", lw=1.0)
-        if R is not None:
-            ax.plot(R["x_ref"], R["y_ref"], "--", label="reference")
-        ax.set_aspect("equal"), ax.set_xlabel("X (m)"), ax.set_ylabel("Y (m)"), ax.legend(), ax.grid(alpha=0.3)
-        ax.set_title(title or "top view")
-        save(fig, "topview")
-
-    tr = tracking(run)
-    if tr is not None:
-        t, r, ref = tr
-        fig, ax = plt.subplots(figsize=(6.5, 3.2))
-        ax.plot(t, metrics.position_error_norm(r, ref))
-        ax.set_xlabel("time (s)"), ax.set_ylabel("||r - r_ref|| (m)"), ax.grid(alpha=0.3)
-        ax.set_title(title or "position error")
-        save(fig, "error")
-
-    if ro["ctrl"]:
-        C = run[ro["ctrl"]]
-        fig, axs = plt.subplots(4, 1, figsize=(6.5, 7), sharex=True)
-        labels = [("u1", "u1 (N)"), ("u2", "u2 (N m)"), ("u3", "u3 (N m)"), ("u4", "u4 (N m)")]
-        for ax, (k, lab) in zip(axs, labels):
-            if k in C:
-                ax.plot(C["time"], C[k], lw=0.6)
-            ax.set_ylabel(lab), ax.grid(alpha=0.3)
-        axs[-1].set_xlabel("time (s)")
-        axs[0].set_title(title or "control inputs")
-        save(fig, "inputs")
-
-    if ro["sensor"] and P is not None:
-        S = run[ro["sensor"]]
-        fig, ax = plt.subplots(figsize=(6.5, 3.2))
-        ax.plot(S["time"], np.degrees(S["phi_m"]), lw=0.5, label="measured roll")
-        ax.plot(P["time"], np.degrees(P["phi"]), lw=1.0, label="true roll")
-        ax.set_xlabel("time (s)"), ax.set_ylabel("roll (deg)"), ax.legend(), ax.grid(alpha=0.3)
-        ax.set_title(title or "roll")
-        save(fig, "roll")
+        files.append(path)
     return files
+
+
+# one function per figure: (plt, run, {role: that instance's signals or None}, title) -> figure or None
+
+def _fig_trajectory3d(plt, run, sig, title):
+    P, R = sig["plant"], sig["traj"]
+    if P is None:
+        return None
+    fig = plt.figure(figsize=(6.5, 5.5))
+    ax = fig.add_subplot(projection="3d")
+    ax.plot(P["x"], P["y"], -P["z"], label="quadrotor", lw=1.2)
+    if R is not None:
+        ax.plot(R["x_ref"], R["y_ref"], -R["z_ref"], "--", label="reference", lw=1.0)
+    ax.set_xlabel("X (m)"), ax.set_ylabel("Y (m)"), ax.set_zlabel("altitude -Z (m)")
+    ax.legend()
+    ax.set_title(title or "trajectory")
+    return fig
+
+
+def _fig_altitude(plt, run, sig, title):
+    P, R = sig["plant"], sig["traj"]
+    if P is None:
+        return None
+    fig, ax = plt.subplots(figsize=(6.5, 3.2))
+    ax.plot(P["time"], -P["z"], label="altitude")
+    if R is not None:
+        ax.plot(R["time"], -R["z_ref"], "--", label="reference")
+    ax.set_xlabel("time (s)"), ax.set_ylabel("altitude -z (m)"), ax.legend(), ax.grid(alpha=0.3)
+    ax.set_title(title)
+    return fig
+
+
+def _fig_topview(plt, run, sig, title):
+    P, R = sig["plant"], sig["traj"]
+    if P is None:
+        return None
+    fig, ax = plt.subplots(figsize=(5, 5))
+    ax.plot(P["x"], P["y"], label="quadrotor", lw=1.0)
+    if R is not None:
+        ax.plot(R["x_ref"], R["y_ref"], "--", label="reference")
+    ax.set_aspect("equal"), ax.set_xlabel("X (m)"), ax.set_ylabel("Y (m)"), ax.legend(), ax.grid(alpha=0.3)
+    ax.set_title(title or "top view")
+    return fig
+
+
+def _fig_error(plt, run, sig, title):
+    tr = tracking(run)
+    if tr is None:
+        return None
+    t, r, ref = tr
+    fig, ax = plt.subplots(figsize=(6.5, 3.2))
+    ax.plot(t, metrics.position_error_norm(r, ref))
+    ax.set_xlabel("time (s)"), ax.set_ylabel("||r - r_ref|| (m)"), ax.grid(alpha=0.3)
+    ax.set_title(title or "position error")
+    return fig
+
+
+def _fig_inputs(plt, run, sig, title):
+    C = sig["ctrl"]
+    if C is None:
+        return None
+    fig, axs = plt.subplots(4, 1, figsize=(6.5, 7), sharex=True)
+    labels = [("u1", "u1 (N)"), ("u2", "u2 (N m)"), ("u3", "u3 (N m)"), ("u4", "u4 (N m)")]
+    for ax, (k, lab) in zip(axs, labels):
+        if k in C:
+            ax.plot(C["time"], C[k], lw=0.6)
+        ax.set_ylabel(lab), ax.grid(alpha=0.3)
+    axs[-1].set_xlabel("time (s)")
+    axs[0].set_title(title or "control inputs")
+    return fig
+
+
+def _fig_roll(plt, run, sig, title):
+    S, P = sig["sensor"], sig["plant"]
+    if S is None or P is None:
+        return None
+    fig, ax = plt.subplots(figsize=(6.5, 3.2))
+    ax.plot(S["time"], np.degrees(S["phi_m"]), lw=0.5, label="measured roll")
+    ax.plot(P["time"], np.degrees(P["phi"]), lw=1.0, label="true roll")
+    ax.set_xlabel("time (s)"), ax.set_ylabel("roll (deg)"), ax.legend(), ax.grid(alpha=0.3)
+    ax.set_title(title or "roll")
+    return fig
+
+
+_FIGURES = (("trajectory3d", _fig_trajectory3d), ("altitude", _fig_altitude), ("topview", _fig_topview),
+            ("error", _fig_error), ("inputs", _fig_inputs), ("roll", _fig_roll))
 
 
 def fmt(v: float, nd: int = 2) -> str:
