@@ -84,10 +84,22 @@ def libcosim_step_sizes(monkeypatch):
     monkeypatch.setattr(FmiInstance, "configure", patched)
 
 
+@pytest.mark.parametrize("flavour", ["python", "native"])
 @pytest.mark.parametrize("ctrl", CONTROLLERS)
-def test_libcosim_runs_the_exported_closed_loop_like_our_jacobi_mode(fmu_dir, tmp_path, monkeypatch, ctrl):
+def test_libcosim_runs_the_exported_closed_loop_like_our_jacobi_mode(fmu_dir, tmp_path, monkeypatch, ctrl,
+                                                                    flavour):
+    """flavour native: the SSP of `quadfmu export-ssp --flavour native` (the C twins inside)."""
+    from orchestrator.problems import ScenarioError
+
+    from quadfmu.native import flavour_overrides
+
     ssp = tmp_path / f"{ctrl}.ssp"
-    write_ssp(ROOT / "scenarios" / f"table1_{ctrl}.toml", ssp, overrides=COMMON_STEP)
+    toml = ROOT / "scenarios" / f"table1_{ctrl}.toml"
+    try:
+        overrides = flavour_overrides(toml, COMMON_STEP, flavour)
+    except ScenarioError as e:
+        pytest.skip(f"no twin yet: {e.problems[0].split(' (')[0]}")
+    write_ssp(toml, ssp, overrides=overrides)
     scen = load_scenario(ssp)
     assert {(i.continuous, i.period) for i in scen.instances.values()} == {(False, Fraction(1, 200))}
     outs = real_outputs(scen)
