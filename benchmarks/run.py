@@ -48,7 +48,15 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
-CONTROLLERS = ("smc", "mrac", "asmc", "pid")
+
+
+def _controllers() -> tuple[str, ...]:
+    """Every controller of controllers/ (quadfmu.components): each has table1_<c> and flight_test_<c>."""
+    from quadfmu.components import controller_classes
+
+    return tuple(controller_classes())
+
+
 MISSIONS = (("spiral60", "table1_{c}.toml", "60 s spiral, 200 Hz, noise, rotor 75 % at 20 s"),
             ("flight80", "flight_test_{c}.toml", "80 s flight test, mocap 250 Hz + 20..30 ms link, "
                                                   "attitude 150 Hz"))
@@ -89,7 +97,9 @@ def spread(xs):
 
 def ensure_fmus():
     fmus = ROOT / "build" / "fmus"
-    need = ("QuadrotorPlant", "Sensor", "Trajectory", "Faults", "SMC", "MRAC", "ASMC", "PID")
+    from quadfmu.components import adapters
+
+    need = [cls.__name__ for cls in adapters().values()]   # every FMU script of fmus/
     if not all((fmus / f"{n}.fmu").exists() for n in need):
         from quadfmu.build import build_all
         build_all()
@@ -130,7 +140,7 @@ def run_once(scenario: Path, backend: str, overrides=None) -> dict:
 def bench_missions(reps: int, log) -> dict:
     out = {}
     for key, pattern, _ in MISSIONS:
-        for c in CONTROLLERS:
+        for c in _controllers():
             sc = ROOT / "scenarios" / pattern.format(c=c)
             lean = {f"{n}.record": [] for n in _instances(sc) if n != "plant"}
             for be in ("fmi", "python"):      # warm-up: unzip, imports, caches
@@ -247,20 +257,17 @@ def _recorded_inputs():
 
 def bench_direct(n: int, log) -> dict:
     from controllers.asmc import ASMCController
-    from controllers.mrac import MRACController
-    from controllers.pid import CascadedPIDController
-    from controllers.smc import SlidingModeController
     from controllers.trajectories import make_trajectory
     from plant.faults import RotorFaults
     from plant.quadrotor import Quadrotor
     from plant.sensors import Sensor
+    from quadfmu.components import controller_classes
 
     t, meas, ref, thrust = _recorded_inputs()
     beliefs = {"mass_hat": 0.9, "Ixx_hat": 0.01599, "Iyy_hat": 0.01599, "Izz_hat": 0.02912}
     dt = 0.005
     out = {}
-    for name, cls in (("smc", SlidingModeController), ("mrac", MRACController), ("asmc", ASMCController),
-                      ("pid", CascadedPIDController)):
+    for name, cls in controller_classes().items():
         ctrl = cls(dict(beliefs))
         ctrl.step(t, dt, meas, ref)
         out[f"{name}_step_us"] = _time_calls(lambda c=ctrl: c.step(t, dt, meas, ref), n)

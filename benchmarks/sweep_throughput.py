@@ -26,7 +26,9 @@ sys.path.insert(0, str(REPO))
 
 from quadfmu import sweep as S  # noqa: E402
 
-CONTROLLERS = ("smc", "mrac", "asmc", "pid")
+from quadfmu.components import controller_classes  # noqa: E402
+
+CONTROLLERS = tuple(controller_classes())   # every controller of controllers/, cycling
 
 
 def make_sweep(tmp: Path, n: int, stop: float) -> S.Sweep:
