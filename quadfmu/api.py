@@ -152,7 +152,7 @@ def load(run_dir) -> Run:
 
 @dataclass
 class SweepResult:
-    """A finished sweep: its folder, the counts and one row per run (results.csv)."""
+    """A finished sweep: its folder, the counts and one row per run (as in results.csv)."""
 
     dir: Path
     total: int
@@ -173,18 +173,13 @@ def run_sweep(path, *, out=None, workers: int | None = None, scheduler: str | No
     """Run a sweep file as ``quadfmu sweep`` does (resumable into the same ``out``; default
     ``out/sweeps/NAME``) and return its results. Raises ``quadfmu.sweep.SweepError`` (a
     ScenarioError) with every problem of the file before anything runs."""
-    from quadfmu.sweep import execute, parse_sweep, read_results, report, resolve
+    from quadfmu.sweep import parse_sweep, read_results, run_in_folder
 
     sw = parse_sweep(path)
-    if build:
-        from quadfmu.build import DEFAULT_OUT, build_all
-
-        build_all(DEFAULT_OUT, verbose=False)
     out = Path(out) if out else Path("out") / "sweeps" / sw.name
-    resolve(sw, fmu_store=out / "fmus")
-    stats = execute(sw, out, scheduler=scheduler, workers=workers, keep_runs=keep_runs, progress=progress)
-    files = report(sw, out)
-    keys = {r.key for r in sw.runs}
-    rows = [r for r in read_results(out / "results.csv") if r["key"] in keys]
+    stats, files = run_in_folder(sw, out, scheduler=scheduler, workers=workers, keep_runs=keep_runs,
+                                 progress=progress, build=build)
+    order = {r.key: i for i, r in enumerate(sw.runs)}
+    rows = sorted((r for r in read_results(out) if r.get("key") in order), key=lambda r: order[r["key"]])
     return SweepResult(dir=out, total=stats["total"], completed=stats["completed"], failed=stats["failed"],
                        skipped=stats["skipped"], rows=rows, files=files)

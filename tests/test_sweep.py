@@ -4,6 +4,8 @@ that fail or kill their worker process."""
 from __future__ import annotations
 
 import csv
+import json
+import sqlite3
 from pathlib import Path
 
 import pytest
@@ -135,12 +137,24 @@ def test_sweep_on_two_workers_equals_one_by_one_and_resumes(tmp_path, fmu_dir):
     # rerun into the same folder: everything skipped, nothing started
     stats = S.execute(sw, out, workers=2, progress=False)
     assert (stats["skipped"], stats["completed"], stats["failed"]) == (4, 0, 0)
-    # an interrupted sweep (two rows written): only the two missing runs run again
-    lines = (out / "results.csv").read_text().splitlines(keepends=True)
-    (out / "results.csv").write_text("".join(lines[:3]))
+    # results.csv is an export, never read back: a torn last line of it changes nothing
+    text = (out / "results.csv").read_text()
+    (out / "results.csv").write_text(text[: text.rindex(",", 0, len(text) - 1)])
     stats = S.execute(sw, out, workers=2, progress=False)
-    assert (stats["skipped"], stats["completed"], stats["failed"]) == (2, 2, 0)
-    assert sorted(r["key"] for r in _rows(out)) == sorted(r.key for r in sw.runs)
+    assert (stats["skipped"], stats["completed"], stats["failed"]) == (4, 0, 0)
+    assert (out / "results.csv").read_text() == text
+    # an interrupted sweep (two rows stored), a row whose JSON is torn and a foreign row:
+    # only the three runs without a complete row of this sweep run again
+    con = sqlite3.connect(out / "results.sqlite")
+    with con:
+        con.execute("DELETE FROM results WHERE key IN (?, ?)", (sw.runs[1].key, sw.runs[3].key))
+        con.execute("UPDATE results SET row = substr(row, 1, 40) WHERE key = ?", (sw.runs[2].key,))
+        row = {**_rows(out)[0], "key": "from-another-sweep"}
+        con.execute("INSERT INTO results VALUES ('from-another-sweep', 'completed', ?, 'now')", (json.dumps(row),))
+    con.close()
+    stats = S.execute(sw, out, workers=2, progress=False)
+    assert (stats["skipped"], stats["completed"], stats["failed"]) == (1, 3, 0)
+    assert [r["key"] for r in _rows(out)] == [r.key for r in sw.runs]   # the sweep's order
     files = S.report(sw, out)
     assert (out / "summary.md").read_text().count("(1/1)") == 4
     assert any(f.suffix == ".png" for f in files)

@@ -6,43 +6,77 @@ from pathlib import Path
 
 from .execution import execute
 from .resolve import resolve
-from .spec import SweepError, parse_sweep
+from .spec import Sweep, SweepError, parse_sweep
 from .summary import report
+
+
+def run_in_folder(sw: Sweep, out: Path, *, scheduler: str | None = None, workers: int | None = None,
+                  keep_runs: bool = False, progress: bool = True, build: bool = True,
+                  flavour: str = "python", announce: bool = False) -> tuple[dict, list[Path]]:
+    """A parsed sweep into folder ``out``, as `quadfmu sweep`, ``quadfmu.run_sweep`` and the
+    reproduce section do it: lock the folder (one sweep per folder: a second one stops here,
+    before it builds or resolves anything), build the FMUs (``build``), resolve every run and
+    snapshot its FMUs (of ``flavour``, see :func:`resolve`) into ``out/fmus``, run what is not
+    done, write the summary and plots.
+    Returns (the counts of :func:`execute`, the files of :func:`report`). Raises
+    :class:`SweepError` for bad input or an unusable / busy folder (bad input leaves no folder
+    that this call created)."""
+    from orchestrator.folderlock import FolderBusy, FolderUnusable, lock_folder
+
+    out = Path(out)
+    created = not out.exists()
+    try:
+        lock = lock_folder(out, "sweep")
+    except (FolderBusy, FolderUnusable) as e:
+        raise SweepError([f"--out {e}"]) from None
+    with lock:
+        if build:
+            from quadfmu.build import DEFAULT_OUT, build_all
+
+            build_all(DEFAULT_OUT, verbose=False)  # FMUs reach the workers as files: built before submission
+        try:
+            resolve(sw, fmu_store=out / "fmus", flavour=flavour)
+        except SweepError:
+            if created:
+                _remove_empty(out)
+            raise
+        if announce:
+            print(f"sweep {sw.name}: {len(sw.runs)} runs -> {out}", file=sys.stderr)
+        stats = execute(sw, out, scheduler=scheduler, workers=workers, keep_runs=keep_runs, progress=progress)
+        return stats, report(sw, out)
 
 
 def sweep_command(path, out: Path | None = None, scheduler: str | None = None, workers: int | None = None,
                   keep_runs: bool = False, flavour: str = "python") -> int:
-    """`quadfmu sweep`: 0 all runs ended (completed / stopped / crashed), 1 some failed, 2 bad input."""
+    """`quadfmu sweep`: 0 all runs ended (completed / stopped / crashed), 1 some failed, 2 bad input
+    (a busy or unusable --out included), 130 interrupted."""
+    out = Path(out) if out else None
     try:
         sw = parse_sweep(path)
-    except SweepError as e:
-        for pr in e.problems:
-            print(pr, file=sys.stderr)
-        return 2
-    from quadfmu.build import DEFAULT_OUT, build_all
-
-    if workers is not None and workers < 1:
-        print("--workers: must be >= 1", file=sys.stderr)
-        return 2
-    build_all(DEFAULT_OUT, verbose=False)  # FMUs reach the workers as files: built before submission
-    out = Path(out) if out else Path("out") / "sweeps" / sw.name
-    try:
-        resolve(sw, fmu_store=out / "fmus", flavour=flavour)
-    except SweepError as e:
-        for pr in e.problems:
-            print(pr, file=sys.stderr)
-        return 2
-    print(f"sweep {sw.name}: {len(sw.runs)} runs -> {out}", file=sys.stderr)
-    try:
-        stats = execute(sw, out, scheduler=scheduler, workers=workers, keep_runs=keep_runs)
+        if workers is not None and workers < 1:
+            raise SweepError(["--workers: must be >= 1"])
+        out = out or Path("out") / "sweeps" / sw.name
+        stats, files = run_in_folder(sw, out, scheduler=scheduler, workers=workers, keep_runs=keep_runs,
+                                     flavour=flavour, announce=True)
     except SweepError as e:
         for pr in e.problems:
             print(pr, file=sys.stderr)
         return 2
     except KeyboardInterrupt:
-        print(f"\ninterrupted; finished runs are in {out / 'results.csv'} (rerun to resume)", file=sys.stderr)
+        where = f"; finished runs are in {out / 'results.sqlite'} and {out / 'results.csv'} (rerun to resume)"
+        print("\ninterrupted" + (where if out else ""), file=sys.stderr)
         return 130
-    files = report(sw, out)
     print(f"{stats['completed']} ran, {stats['failed']} failed, {stats['skipped']} already done "
           f"({stats['wall_s']:.0f} s); wrote {out / 'results.csv'}, " + ", ".join(str(f) for f in files))
     return 1 if stats["failed"] else 0
+
+
+def _remove_empty(out: Path) -> None:
+    from orchestrator.folderlock import LOCK_NAME
+
+    try:
+        if [p.name for p in out.iterdir()] == [LOCK_NAME]:
+            (out / LOCK_NAME).unlink()
+            out.rmdir()
+    except OSError:
+        pass

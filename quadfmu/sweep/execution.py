@@ -7,7 +7,7 @@ import time
 from pathlib import Path
 
 from .progress import SweepProgress
-from .results import ResultsFile, csv_columns
+from .results import ResultsStore
 from .spec import Run, Sweep
 from .task import run_task
 
@@ -63,14 +63,23 @@ def _failed_row(run: Run, exc: BaseException) -> dict:
 def execute(sw: Sweep, out: Path, scheduler: str | None = None, workers: int | None = None,
             keep_runs: bool = False, progress: bool = True, client=None) -> dict:
     """Run the sweep's pending runs; returns {"total", "skipped", "completed", "failed", "wall_s"}.
-    ``client``: an existing dask Client to use (not closed here)."""
-    out.mkdir(parents=True, exist_ok=True)
-    res = ResultsFile(out / "results.csv", csv_columns(sw))
+    ``client``: an existing dask Client to use (not closed here). Holds ``out``'s lock for the
+    duration (raises ``orchestrator.folderlock.FolderBusy`` if another process writes there)."""
+    from orchestrator.folderlock import lock_folder
+
+    with lock_folder(out, "sweep"):
+        res = ResultsStore(out, sw)
+        try:
+            return _execute(sw, out, res, scheduler, workers, keep_runs, progress, client)
+        finally:
+            res.close()
+
+
+def _execute(sw: Sweep, out: Path, res: ResultsStore, scheduler, workers, keep_runs, progress, client) -> dict:
     pending = [r for r in sw.runs if r.key not in res.done]
     stats = {"total": len(sw.runs), "skipped": len(sw.runs) - len(pending), "completed": 0, "failed": 0}
     t0 = time.perf_counter()
     if not pending:
-        res.close()
         stats["wall_s"] = 0.0
         return stats
     own = client is None
@@ -121,7 +130,7 @@ def execute(sw: Sweep, out: Path, scheduler: str | None = None, workers: int | N
                     row = _failed_row(run, e)
                     row["wall_time_s"] = float("nan")
                 row = {**row, "controller": run.controller, **run.values}
-                res.append(row)
+                res.add(row)
                 ok = row["status"] != "failed"
                 stats["completed" if ok else "failed"] += 1
                 if bar:
@@ -133,7 +142,6 @@ def execute(sw: Sweep, out: Path, scheduler: str | None = None, workers: int | N
             if bar:
                 bar.finish()
     finally:
-        res.close()
         if own and client is not None:
             client.close()
         if cluster is not None:

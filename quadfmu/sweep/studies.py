@@ -3,10 +3,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .execution import execute
-from .resolve import resolve
+from .command import run_in_folder
 from .spec import parse_sweep
-from .summary import report
 
 SHIPPED = Path(__file__).resolve().parents[2] / "scenarios" / "sweeps"
 REPORT_STUDIES = ("latency_study", "attitude_rate_study")
@@ -24,9 +22,8 @@ def report_section(out: Path, workers: int | None = None, flavour: str = "python
     (out / "figures").mkdir(parents=True, exist_ok=True)
     for name in REPORT_STUDIES:
         d = out / "sweeps" / name
-        sw = resolve(parse_sweep(SHIPPED / f"{name}.toml"), fmu_store=d / "fmus", flavour=flavour)
-        execute(sw, d, workers=workers)
-        files = report(sw, d)
+        sw = parse_sweep(SHIPPED / f"{name}.toml")
+        _, files = run_in_folder(sw, d, workers=workers, build=False, flavour=flavour)
         lines = (d / "summary.md").read_text().splitlines()[1:]
         md += [f"### {name}", "", sw.description, "",
                *[("####" + ln[2:]) if ln.startswith("## ") else ln for ln in lines], ""]

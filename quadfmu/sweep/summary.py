@@ -166,6 +166,6 @@ def _safe(key: str) -> str:
 
 
 def report(sw: Sweep, out: Path) -> list[Path]:
-    rows = read_results(out / "results.csv")
+    rows = read_results(out)
     (out / "summary.md").write_text(summarize(sw, rows) + "\n")
     return [out / "summary.md", *plot(sw, rows, out)]

@@ -1,0 +1,103 @@
+"""A sweep's folder against concurrent writers and a killed writer (issue 15): one sweep per
+folder (the second fails at once, naming the first), and a sweep killed with SIGKILL resumes
+with every run stored exactly once."""
+from __future__ import annotations
+
+import os
+import signal
+import sqlite3
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+from orchestrator.folderlock import holder
+from orchestrator_support import generic_fmus
+from quadfmu.cli import main
+
+QUADFMU = Path(sys.executable).parent / "quadfmu"
+
+
+def _slow_sweep(tmp: Path, n: int) -> Path:
+    """n runs of 1 s wall each (20 steps that sleep 50 ms): slow enough to act on mid-sweep."""
+    (tmp / "slow.toml").write_text(f"""
+stop = 1.0
+[instances.c]
+fmu = "{generic_fmus()['SweepCrasher']}"
+rate = 20
+parameters = {{ sleep = 0.05 }}
+""")
+    p = tmp / "sweep.toml"
+    p.write_text(f'name = "slow"\nbase = "slow.toml"\n[axes]\n"c.crash_at" = {[10.0 + i for i in range(n)]}\n')
+    return p
+
+
+def _start(tmp: Path, sweep: Path, out: Path) -> subprocess.Popen:
+    return subprocess.Popen([QUADFMU, "sweep", sweep, "--workers", "1", "--out", out], cwd=tmp,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)   # its own process group: the workers die with it
+
+
+def _wait_for(cond, proc: subprocess.Popen, timeout: float = 120.0):
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < timeout:
+        value = cond()
+        if value:
+            return value
+        assert proc.poll() is None, f"the sweep ended early: {proc.communicate()}"
+        time.sleep(0.05)
+    raise AssertionError("timed out")
+
+
+def _stored(out: Path) -> list[str]:
+    """The keys in the database, read while the sweep writes (a second connection)."""
+    if not (out / "results.sqlite").exists():
+        return []
+    con = sqlite3.connect(f"{(out / 'results.sqlite').as_uri()}?mode=ro", uri=True, timeout=30)
+    try:
+        return [k for (k,) in con.execute("SELECT key FROM results")]
+    except sqlite3.OperationalError:   # the table is not created yet
+        return []
+    finally:
+        con.close()
+
+
+def test_a_second_sweep_into_the_same_folder_fails_at_once(tmp_path, fmu_dir, capsys):
+    sweep, out = _slow_sweep(tmp_path, 3), tmp_path / "out"
+    first = _start(tmp_path, sweep, out)
+    try:
+        record = _wait_for(lambda: (holder(out) or {}).get("pid") and holder(out), first)  # record written
+        assert record["pid"] == first.pid and record["what"] == "sweep"
+        t0 = time.monotonic()
+        assert main(["sweep", str(sweep), "--workers", "1", "--out", str(out)]) == 2
+        assert time.monotonic() - t0 < 5   # at once: nothing built, resolved or run
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and f"in use by sweep pid {first.pid}" in err, err
+        stdout, stderr = first.communicate(timeout=180)
+    finally:
+        if first.poll() is None:
+            os.killpg(first.pid, signal.SIGKILL)
+    assert first.returncode == 0, stderr
+    assert "3 ran, 0 failed, 0 already done" in stdout
+    assert sorted(_stored(out)) == sorted(set(_stored(out))) and len(_stored(out)) == 3
+    assert holder(out) is None   # the first sweep ended: the folder is free
+
+
+def test_a_killed_sweep_resumes_with_every_run_exactly_once(tmp_path, fmu_dir, capsys):
+    sweep, out = _slow_sweep(tmp_path, 5), tmp_path / "out"
+    first = _start(tmp_path, sweep, out)
+    try:
+        _wait_for(lambda: len(_stored(out)) >= 2, first)
+    finally:
+        os.killpg(first.pid, signal.SIGKILL)
+    first.communicate(timeout=60)
+    assert first.returncode == -signal.SIGKILL
+    done = _stored(out)
+    assert 2 <= len(done) < 5
+    assert holder(out) is None   # the kernel released the dead sweep's lock
+    assert main(["sweep", str(sweep), "--workers", "1", "--out", str(out)]) == 0
+    assert f"{5 - len(done)} ran, 0 failed, {len(done)} already done" in capsys.readouterr().out
+    keys = _stored(out)
+    assert len(keys) == len(set(keys)) == 5 and set(done) <= set(keys)
+    csv_keys = [ln.split(",", 1)[0] for ln in (out / "results.csv").read_text().splitlines()[1:]]
+    assert sorted(csv_keys) == sorted(keys)
