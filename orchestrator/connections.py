@@ -114,14 +114,18 @@ def _connection(i: int, c, instances: dict[str, InstanceSpec], raw_insts: dict,
         for k in c:
             if k not in CONNECTION_KEYS:
                 P.add(keys + (k,), f"unknown key {k!r}", f"use one of {', '.join(sorted(CONNECTION_KEYS))}")
-    ovd = P.override(f"connections[{parts[1]}].delay", f"connections[{i}].delay")
+    # the --set keys that can have given this connection's delay / jitter (apply_overrides'
+    # selectors: the target, the index, "src -> dst", and a grouped connection's "SRC->DST")
+    sels = [parts[1], str(i), f"{parts[0]}->{parts[1]}",
+            f"{parts[0].split('.', 1)[0]}->{parts[1].split('.', 1)[0]}"]
+    ovd = P.override(*(f"connections[{s}].delay" for s in sels))
+    ovj = P.override(*(f"connections[{s}].jitter" for s in sels))
     delay = P.frac(keys + ("delay",), c.get("delay", 0) if isinstance(c, dict) else 0, "delay", ovd)
-    jitter = P.frac(keys + ("jitter",), c.get("jitter", 0) if isinstance(c, dict) else 0, "jitter",
-                    P.override(f"connections[{parts[1]}].jitter", f"connections[{i}].jitter"))
+    jitter = P.frac(keys + ("jitter",), c.get("jitter", 0) if isinstance(c, dict) else 0, "jitter", ovj)
     if delay is not None and delay < 0:
         P.add(keys + ("delay",), f"negative delay {c['delay']!r}", "use a delay >= 0 s", override=ovd)
     if jitter is not None and jitter < 0:
-        P.add(keys + ("jitter",), f"negative jitter {c['jitter']!r}", "use a jitter bound >= 0 s")
+        P.add(keys + ("jitter",), f"negative jitter {c['jitter']!r}", "use a jitter bound >= 0 s", override=ovj)
     ends = [_end(keys, role, ref, instances, raw_insts, P) for role, ref in (("from", parts[0]), ("to", parts[1]))]
     if None in ends:
         return None

@@ -129,7 +129,8 @@ class Problems:
         msg = f"{where}: {keystr(keys) or '(top level)'}: {message}"
         if fix:
             msg += f"; fix: {fix}"
-        self.items.append(msg)
+        if msg not in self.items:   # one line per problem: a grouped connection's variables share theirs
+            self.items.append(msg)
 
     def frac(self, keys: tuple, value, what: str, override_key: str | None = None) -> Fraction | None:
         """``value`` as an exact time (see timebase.to_fraction), or None after adding a problem."""
@@ -140,8 +141,14 @@ class Problems:
             return None
 
     def override(self, *cands: str) -> str | None:
-        """The first of the candidate ``--set`` keys that was given (the source of a value)."""
+        """The ``--set`` key, as given, of the first candidate that was given (the source of a
+        value); keys compare without blanks and quotes (``connections["a -> b"].delay``)."""
+        given = {_norm(k): k for k in self.override_keys}
         for c in cands:
-            if c in self.override_keys:
-                return c
+            if _norm(c) in given:
+                return given[_norm(c)]
         return None
+
+
+def _norm(key: str) -> str:
+    return "".join(ch for ch in str(key) if not ch.isspace() and ch not in "\"'")

@@ -87,3 +87,31 @@ def test_argparse_exits_pass_through(argv):
     with pytest.raises(SystemExit) as e:
         main(argv)
     assert e.value.code == (0 if argv == ["--help"] else 2)
+
+
+FLIGHT = Path(__file__).resolve().parent.parent / "scenarios" / "flight_test_mrac.toml"
+
+
+def _problems(capsys) -> list[str]:
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err[-1].endswith("nothing was run."), err
+    return err[:-1]
+
+
+def test_a_grouped_connection_problem_is_one_line(tmp_path, fmu_dir, capsys):
+    text = FLIGHT.read_text().replace("../build/fmus", str(fmu_dir))
+    assert "delay = 0.02\n" in text   # the mocap -> ctrl group (six variables)
+    bad = tmp_path / "bad.toml"
+    bad.write_text(text.replace("delay = 0.02\n", "delay = -0.02\n", 1))
+    assert main(["run", str(bad), "--quiet", "--out", str(tmp_path / "run")]) == 2
+    (line,) = _problems(capsys)
+    assert f"{bad}:" in line and "negative delay -0.02" in line
+    assert not (tmp_path / "run").exists()
+
+
+@pytest.mark.parametrize("key", ["connections[mocap->ctrl].delay", 'connections["mocap -> ctrl"].delay',
+                                 "connections[4].delay", "connections[traj->ctrl].jitter"])
+def test_a_bad_override_is_named_not_the_scenario_line(key, tmp_path, fmu_dir, capsys):
+    assert main(["run", str(FLIGHT), "--quiet", "--set", f"{key}=-0.01", "--out", str(tmp_path / "r")]) == 2
+    (line,) = _problems(capsys)
+    assert f"{FLIGHT}: --set {key}:" in line and "negative" in line, line
