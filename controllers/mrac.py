@@ -32,7 +32,10 @@ n = 3, N = 3; together the block-diagonal (24)-(35) with n = 12, m = 4):
   s^3 + a_d s^2 + a_p s + a_i (gains Aref_<c>_p, _d, _i; must be Hurwitz).
   (35): y_ref = a_i / (s^3 + a_d s^2 + a_p s + a_i) y_cmd, unit DC gain.
 * P from the Lyapunov equation (34) 0 = A_ref^T P + P A_ref + Q, Q = Q_scale 1_3,
-  solved once at initialisation with scipy.linalg.solve_continuous_lyapunov.
+  solved once at initialisation by :func:`lyapunov` (the 6 unknowns of the symmetric P,
+  Gaussian elimination in plain floats: no scipy at run time, and a libm-only C twin
+  can do the same operations; agrees with scipy.linalg.solve_continuous_lyapunov to
+  rounding, tests/test_mrac.py).
 * control law (32): v = q_cmd'' + Pi_x^T x - Pi_Phi^T Phi(x)  (notes 1 and 4),
   q_cmd'' = (az_ref, 0, 0, psi_ddot_ref).
 * adaptive laws (33): Pi_x' = -Gamma_x x e^T P B, Pi_Phi' = Gamma_Phi Phi e^T P B,
@@ -97,6 +100,50 @@ def _regressor(c, zd, phd, thd, psd, om_bar):
     return (1.0, phd * thd, psd)
 
 
+def lyapunov(A, Q):
+    """P solving the Lyapunov equation (34) A^T P + P A + Q = 0 (A n x n, Q symmetric).
+
+    The unknowns are the n (n + 1) / 2 entries p_ij, i <= j, of the symmetric P, in
+    row order (p11, p12, p13, p22, p23, p33 for n = 3); row (i, j) of the linear system
+    is the (i, j) entry of A^T P + P A = -Q.  Solved by Gaussian elimination with
+    partial pivoting (the first largest |pivot|), then back substitution, all in
+    Python floats.  A unique solution exists when A is Hurwitz (checked before).
+    Returns P as a list of n lists.
+    """
+    n = len(A)
+    idx = [(i, j) for i in range(n) for j in range(i, n)]
+    pos = {ij: k for k, ij in enumerate(idx)}
+    m = len(idx)
+    M = [[0.0] * m for _ in range(m)]
+    rhs = [0.0] * m
+    for r, (i, j) in enumerate(idx):
+        for k in range(n):
+            M[r][pos[(k, j) if k <= j else (j, k)]] += A[k][i]   # (A^T P)_ij = sum_k A_ki P_kj
+            M[r][pos[(i, k) if i <= k else (k, i)]] += A[k][j]   # (P A)_ij = sum_k P_ik A_kj
+        rhs[r] = -Q[i][j]
+    for c in range(m):
+        piv = max(range(c, m), key=lambda r: abs(M[r][c]))
+        if M[piv][c] == 0.0:
+            raise ValueError("the Lyapunov equation (34) has no unique solution (A_ref not Hurwitz)")
+        if piv != c:
+            M[c], M[piv] = M[piv], M[c]
+            rhs[c], rhs[piv] = rhs[piv], rhs[c]
+        for r in range(c + 1, m):
+            f = M[r][c] / M[c][c]
+            if f != 0.0:
+                row, prow = M[r], M[c]
+                for k in range(c, m):
+                    row[k] -= f * prow[k]
+                rhs[r] -= f * rhs[c]
+    x = [0.0] * m
+    for c in range(m - 1, -1, -1):
+        acc = rhs[c]
+        for k in range(c + 1, m):
+            acc -= M[c][k] * x[k]
+        x[c] = acc / M[c][c]
+    return [[x[pos[(i, j) if i <= j else (j, i)]] for j in range(n)] for i in range(n)]
+
+
 class MRACController(Controller):
     """MRAC with integral feedback (24)-(35), inner loop of Example 6 (feedback
     linearisation), outer loop of Example 2 (S6)-(S10). Gains: reference model
@@ -121,7 +168,6 @@ class MRACController(Controller):
     def design(self):
         """Per channel: dict(A, B, B_ref, C, A_ref, K_x, Lambda, Q, P) as numpy arrays."""
         import numpy as np
-        from scipy.linalg import solve_continuous_lyapunov
 
         out = []
         for c in CHANNELS:
@@ -139,7 +185,7 @@ class MRACController(Controller):
                 raise ValueError(f"Aref_{c}_p, Aref_{c}_d, Aref_{c}_i = ({ap!r}, {ad!r}, {ai!r}): A_ref of channel {c} "
                                  f"is not Hurwitz (eigenvalues {np.round(ev, 4).tolist()}); "
                                  f"need a_d > 0, a_i > 0, a_p a_d > a_i")
-            P = solve_continuous_lyapunov(A_ref.T, -Q)       # (34)
+            P = np.array(lyapunov(A_ref.tolist(), Q.tolist()))   # (34)
             out.append(dict(A=A, B=B, B_ref=B_ref, C=C, A_ref=A_ref, K_x=K_x, Lambda=Lam, Q=Q, P=P))
         return out
 

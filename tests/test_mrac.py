@@ -8,12 +8,13 @@ through fmpy's low-level API, bit-identical to the Python call.
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from controllers.common import MEASUREMENT_NAMES, OUTPUT_NAMES, REFERENCE_NAMES
-from controllers.mrac import CHANNELS, MRACController
+from controllers.mrac import CHANNELS, MRACController, lyapunov
 from quadfmu.closed_loop import hover_reference, rms_position_error, run_closed_loop
 from tests.controller_fmu_helpers import fmu_init_error, fmu_run, in_fresh_process
 
@@ -76,6 +77,34 @@ def test_reference_model_is_31_and_P_solves_34():
         i = CHANNELS.index(c)
         assert all(type(v) is float for v in ctrl._PB[i])
         np.testing.assert_allclose(ctrl._PB[i], (P @ B).ravel(), rtol=0, atol=0)
+
+
+def test_lyapunov_solve_agrees_with_scipy_to_rounding():
+    """(34) solved in plain Python (no scipy at run time) = scipy's Bartels-Stewart solve."""
+    scipy_linalg = pytest.importorskip("scipy.linalg")
+    rng = np.random.default_rng(5)
+    for _ in range(20):
+        ap, ad, ai = rng.uniform(0.5, 50.0), rng.uniform(1.0, 30.0), rng.uniform(0.05, 5.0)
+        if ap * ad <= ai:
+            continue
+        A = np.array([[0.0, 1.0, 0.0], [-ap, -ad, -ai], [1.0, 0.0, 0.0]])
+        Q = rng.uniform(0.1, 10.0) * np.eye(3)
+        ref = scipy_linalg.solve_continuous_lyapunov(A.T, -Q)
+        P = np.array(lyapunov(A.tolist(), Q.tolist()))
+        assert np.max(np.abs(P - ref)) <= 1e-12 * np.max(np.abs(ref)), (ap, ad, ai)
+        np.testing.assert_array_equal(P, P.T)
+
+
+def test_mrac_needs_no_scipy():
+    """The FMU's MRAC runs where scipy is not installed (scipy hidden from the import)."""
+    code = ("import sys; sys.modules['scipy'] = None\n"
+            "from controllers.mrac import MRACController\n"
+            "MRACController({}).design(); print('ok')")
+    import subprocess
+    import sys as _sys
+    res = subprocess.run([_sys.executable, "-c", code], capture_output=True, text=True, timeout=60,
+                         cwd=str(Path(__file__).resolve().parent.parent))
+    assert res.stdout.strip() == "ok", res.stderr
 
 
 def test_gains_are_in_the_papers_ranges():
