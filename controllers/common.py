@@ -24,7 +24,7 @@ import tomllib
 from pathlib import Path
 
 from plant.mixer import thrusts_from_wrench, wrench_from_thrusts
-from plant.parameters import table
+from plant.parameters import finite_inputs, table
 from plant.vehicles import load_vehicle
 
 GAINS_DIR = Path(__file__).parent / "gains"
@@ -168,14 +168,8 @@ class Controller:
     # -- the per-step entry point ---------------------------------------------------------
     def step(self, t: float, dt: float, meas, ref) -> tuple:
         """Command at t: (T1..T4, u1..u4 after saturation, phi_ref, theta_ref)."""
-        tot = sum(meas) + sum(ref)
-        if tot - tot != 0.0:   # a non-finite input (or an overflowing sum: then none is)
-            for i, v in enumerate(meas):
-                if not math.isfinite(v):
-                    raise ValueError(f"input {MEASUREMENT_NAMES[i]} = {v!r} at t = {t!r} s is not finite")
-            for i, v in enumerate(ref):
-                if not math.isfinite(v):
-                    raise ValueError(f"input {REFERENCE_NAMES[i]} = {v!r} at t = {t!r} s is not finite")
+        finite_inputs(MEASUREMENT_NAMES, meas, t)
+        finite_inputs(REFERENCE_NAMES, ref, t)
         u1, u2, u3, u4, phi_ref, theta_ref = self.compute(t, dt, meas, ref)
         p = self.p
         l, cT = p["arm_length_hat"], p["c_T_hat"]

@@ -56,3 +56,14 @@ def checked(p: dict, name: str, positive: bool = False, nonneg: bool = False) ->
         need = "> 0" if positive else (">= 0" if nonneg else "finite")
         raise ValueError(f"{name} = {v!r}: must be {need}")
     return float(v)
+
+
+def finite_inputs(names, values, t: float) -> None:
+    """Raise ValueError naming the first non-finite input (the sensor's and the controllers'
+    message: ``input NAME = VALUE at t = T s is not finite``).  One sum checks all values
+    at once: a NaN or infinity (or an overflowing sum, then none is) makes it non-finite."""
+    tot = sum(values)
+    if tot - tot != 0.0:
+        for name, v in zip(names, values):
+            if not math.isfinite(v):
+                raise ValueError(f"input {name} = {v!r} at t = {t!r} s is not finite")

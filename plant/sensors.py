@@ -62,7 +62,7 @@ import math
 
 from numpy.random import PCG64, Generator
 
-from plant.parameters import checked, integer, merged, table
+from plant.parameters import checked, finite_inputs, integer, merged, table
 
 CHANNELS = ("x", "y", "z", "vx", "vy", "vz", "phi", "theta", "psi", "p", "q", "r",
             "Omega1", "Omega2", "Omega3", "Omega4")
@@ -180,7 +180,10 @@ class Sensor:
     def sample(self, t: float, y) -> list[float]:
         """One sample at time ``t`` of the true values ``y`` (16 floats in
         :data:`CHANNELS` order): returns the 16 published values (held until
-        the next sample); ``self.valid`` is 0.0 while a dropout is active."""
+        the next sample); ``self.valid`` is 0.0 while a dropout is active.
+        A non-finite true value raises ValueError naming the input (as the
+        controllers do); the sensor's state is then unchanged."""
+        finite_inputs(CHANNELS, y, t)
         i = self._row
         if i == BLOCK:
             self._rows = self._gen.standard_normal((BLOCK, N_CHANNELS)).tolist()

@@ -139,6 +139,19 @@ def test_bad_parameters_raise_with_name_and_value(params, name):
         Sensor(params)
 
 
+@pytest.mark.parametrize("value", [math.nan, math.inf, -math.inf])
+def test_non_finite_input_raises_naming_it_and_leaves_the_state(value):
+    """As the controllers: a non-finite true value is an error naming the input, t and value
+    (the FMU reports it as fmi2Error); the sample is not taken."""
+    s, ref = Sensor({"seed": 3}), Sensor({"seed": 3})
+    y = [0.1 * i for i in range(N_CHANNELS)]
+    bad = list(y)
+    bad[CHANNELS.index("theta")] = value
+    with pytest.raises(ValueError, match=rf"input theta = {value!r} at t = 0.5 s is not finite"):
+        s.sample(0.5, bad)
+    assert s.sample(0.5, y) == ref.sample(0.5, y) and s.samples == 1
+
+
 def test_fmu_bad_parameter_is_an_error_naming_it(fmu_dir):
     msg = init_error(fmu_dir / "Sensor.fmu", {"fault1_channel": 6, "fault1_start": 9.8, "fault1_end": 5.0})
     assert "fault1_end = 5.0" in msg
