@@ -16,6 +16,11 @@ $(STAMP): pyproject.toml
 	  v=$$($(BIN)/python -c 'import sys; print("%d.%d" % sys.version_info[:2])'); \
 	  echo "the FMUs' C wrapper needs the shared libpython$$v: installing libpython$$v"; \
 	  apt-get update -q && apt-get install -y -q libpython$$v; }
+	@$(BIN)/python -c "import pathlib, sys, sysconfig; \
+	  sys.exit(0 if (pathlib.Path(sysconfig.get_paths()['include']) / 'Python.h').is_file() else 1)" || { \
+	  v=$$($(BIN)/python -c 'import sys; print("%d.%d" % sys.version_info[:2])'); \
+	  echo "the FMUs' C wrapper needs the Python headers (Python.h): installing libpython$$v-dev"; \
+	  apt-get update -q && apt-get install -y -q libpython$$v-dev; }
 	$(BIN)/python -m pip install -q --upgrade pip
 	$(BIN)/python -m pip install -q -e '.[test]'
 	@touch $(STAMP)

@@ -22,13 +22,14 @@ Generators, the failed flag, ...) except pythonfmu's own bookkeeping, and
 ``_set_fmu_state`` restores a deep copy, so a state can be restored many times.
 The state is a Python object (not serialisable: canSerializeFMUstate stays false).
 
-This module has a unique name (it is placed first on the host's sys.path).
+Inside an FMU this module, like everything in the FMU's resources, is imported
+under a prefix of its extraction folder (fmus/native/quadfmu_boot.py), so FMUs
+never share it.
 """
 from __future__ import annotations
 
 import copy
 import os
-import sys
 import uuid
 from operator import attrgetter
 
@@ -41,14 +42,6 @@ QUADFMU_VERSION = "0.1.0"
 _GUID_NAMESPACE = uuid.UUID("6f1d5c1e-8a36-4a5e-9a55-2f4b1f0f4a11")
 
 
-# pythonfmu 0.7.0's C++ findClass() re-executes the FMU script in its module's
-# dict at every fmi2Instantiate and then Py_DECREFs that dict although
-# PyModule_GetDict returned a borrowed reference: each instantiation steals one
-# reference, and a script whose dict has few referrers (a three-line adapter)
-# is freed after one or two instantiations, which crashes the host. Every
-# class creation (the import and each re-execution) adds one reference here,
-# which balances the stolen one.
-_MODULE_DICT_REFS: list = []
 # pythonfmu's per-instance bookkeeping and the get/set caches: never part of an FMU state
 _NOT_STATE = frozenset(("vars", "log_queue", "instance_name", "resources", "visible", "guid",
                         "_real_names", "_get_cache", "_set_cache"))
@@ -59,9 +52,6 @@ class ModelSlave(Fmi2Slave):
 
     def __init_subclass__(cls, **kwargs):
         super().__init_subclass__(**kwargs)
-        module = sys.modules.get(cls.__module__)
-        if module is not None:
-            _MODULE_DICT_REFS.append(module.__dict__)
         for attr in ("PARAMETERS", "INPUTS", "OUTPUTS"):   # one table shape: plant.parameters.Var rows
             setattr(cls, attr, table(*getattr(cls, attr)))
 

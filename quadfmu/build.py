@@ -3,7 +3,7 @@
 Every script ``fmus/*_fmu.py`` is one FMU (named after its model class, e.g.
 ``QuadrotorPlant.fmu``).  Each FMU bundles the script, ``fmus/quadfmu_slave.py``
 and the model packages ``plant/`` and ``controllers/`` in its resources, so it
-needs only Python and numpy/scipy at run time.  A build is skipped when the
+needs only Python and numpy at run time.  A build is skipped when the
 sha256 of all those sources (and the pythonfmu version, this file, the
 wrapper's C source and the interpreter it is built for) is unchanged.
 
@@ -18,7 +18,9 @@ into ``binaries/linux64/<modelIdentifier>.so`` and keeps pythonfmu's binary
 beside it as ``libpythonfmu-export.so``: the wrapper loads the building
 interpreter's libpython globally, sets PYTHONHOME/PYTHONPATH (where unset) to
 the building interpreter's prefix and site-packages, then forwards every FMI
-call (see the C file).  The win64 binary is pythonfmu's, untouched.
+call (see the C file), with each extraction folder's Python code in its own
+module namespace (``fmus/native/quadfmu_boot.py``).  pythonfmu's win64 binary
+is removed (untested, and without the wrapper's fixes).
 """
 from __future__ import annotations
 
@@ -47,6 +49,9 @@ BUNDLED_PACKAGES = ("plant", "controllers")
 DEFAULT_OUT = (REPO if (REPO / "pyproject.toml").is_file() else Path.cwd()) / "build" / "fmus"
 HASH_FILE = ".build-hashes.json"
 NATIVE_SOURCE = FMU_SOURCES / "native" / "quadfmu_pyboot.c"
+# the Python half of the binary and pythonfmu's entry module (see quadfmu_boot.py): resources/<name>
+BOOT_FILES = ("quadfmu_boot.py", "quadfmu_entry.py")   # in fmus/native/
+ENTRY_MODULE = "quadfmu_entry"
 CORE_BINARY = "libpythonfmu-export.so"   # pythonfmu's binary, renamed (see the C file)
 
 def fmu_scripts() -> list[Path]:
@@ -64,6 +69,10 @@ def _bundled_files() -> list[Path]:
         files += sorted(p for p in (REPO / pkg).rglob("*")
                         if p.is_file() and "__pycache__" not in p.parts and p.suffix in (".py", ".toml"))
     return files
+
+
+def _boot_files() -> list[Path]:
+    return [NATIVE_SOURCE.parent / name for name in BOOT_FILES]
 
 
 def python_runtime() -> dict[str, str]:
@@ -87,7 +96,7 @@ def source_hash(script: Path) -> str:
     h = hashlib.sha256(f"pythonfmu {pythonfmu.__version__}\n".encode())
     h.update(json.dumps(python_runtime(), sort_keys=True).encode())
     h.update(Path(__file__).read_bytes())  # this file post-processes every FMU
-    for f in [script, NATIVE_SOURCE] + _bundled_files():
+    for f in [script, NATIVE_SOURCE, *_boot_files()] + _bundled_files():
         h.update(str(f.relative_to(REPO)).encode())
         h.update(f.read_bytes())
     return h.hexdigest()
@@ -155,19 +164,25 @@ def compile_wrapper(out_dir: Path) -> Path:
             f"quadfmu build: {rt['libpython']} not found; the FMUs need a Python built with "
             "--enable-shared (sysconfig Py_ENABLE_SHARED=1) so that non-Python hosts can load them")
     include = Path(fmpy.__file__).parent / "c-code"
+    py_include = Path(sysconfig.get_paths()["include"])
+    if not (py_include / "Python.h").exists():
+        raise RuntimeError(
+            f"quadfmu build: {py_include / 'Python.h'} not found; the FMUs' C wrapper needs the building "
+            f"Python's headers (Debian: apt-get install libpython{rt['version']}-dev)")
     cc = os.environ.get("CC", "cc")
     defines = {"QUADFMU_LIBPYTHON": rt["libpython"], "QUADFMU_LIBPYTHON_SONAME": rt["soname"],
                "QUADFMU_PYTHONHOME": rt["pythonhome"], "QUADFMU_PYTHONPATH": rt["pythonpath"]}
-    key = hashlib.sha256(NATIVE_SOURCE.read_bytes() + json.dumps([cc, defines]).encode()).hexdigest()[:16]
+    key = hashlib.sha256(NATIVE_SOURCE.read_bytes()
+                         + json.dumps([cc, defines, str(py_include)]).encode()).hexdigest()[:16]
     native = out_dir / ".native"
     target = native / f"quadfmu_pyboot-{key}.so"
     if target.exists():
         return target
     native.mkdir(parents=True, exist_ok=True)
     tmp = target.with_suffix(f".{os.getpid()}.tmp")
-    cmd = [cc, "-shared", "-fPIC", "-O2", "-fvisibility=hidden", "-Wall", f"-I{include}",
+    cmd = [cc, "-shared", "-fPIC", "-O2", "-fvisibility=hidden", "-Wall", f"-I{py_include}", f"-I{include}",
            *[f"-D{k}={_c_string(v)}" for k, v in defines.items()],
-           str(NATIVE_SOURCE), "-o", str(tmp), "-ldl", "-lpthread"]
+           str(NATIVE_SOURCE), "-o", str(tmp), "-ldl", "-lpthread", "-lm"]
     try:
         subprocess.run(cmd, check=True, capture_output=True, text=True)
     except FileNotFoundError as err:
@@ -178,16 +193,26 @@ def compile_wrapper(out_dir: Path) -> Path:
     return target
 
 
-def _install_wrapper(fmu: Path, wrapper: Path) -> None:
+def _install_wrapper(fmu: Path, wrapper: Path, script: Path) -> None:
     """binaries/linux64/<id>.so -> libpythonfmu-export.so; the wrapper takes its name.
+    The boot files go to resources/, slavemodule.txt names the entry module,
+    quadfmu_script.txt the adapter script (see fmus/native/quadfmu_boot.py) and
+    quadfmu_guid.txt the GUID the wrapper checks.
+    pythonfmu's win64 binary is dropped: it has never run here and lacks the wrapper.
     generationTool names both tools (the binary is no longer pythonfmu's alone)."""
     with zipfile.ZipFile(fmu) as z:
-        members = {n: z.read(n) for n in z.namelist()}
-    mid = ET.fromstring(members["modelDescription.xml"]).find("CoSimulation").get("modelIdentifier")
+        members = {n: z.read(n) for n in z.namelist() if not n.startswith("binaries/win64/")}
+    md = ET.fromstring(members["modelDescription.xml"])
+    mid = md.find("CoSimulation").get("modelIdentifier")
     name = f"binaries/linux64/{mid}.so"
     members[f"binaries/linux64/{CORE_BINARY}"] = members.pop(name)
     members[name] = wrapper.read_bytes()
-    root = ET.fromstring(members["modelDescription.xml"])
+    for f in _boot_files():
+        members[f"resources/{f.name}"] = f.read_bytes()
+    members["resources/slavemodule.txt"] = ENTRY_MODULE.encode()
+    members["resources/quadfmu_script.txt"] = script.stem.encode()
+    members["resources/quadfmu_guid.txt"] = md.get("guid").encode()
+    root = md
     from importlib.metadata import version
 
     root.set("generationTool", f"quadfmu build {version('quadfmu')} ({root.get('generationTool')})")
@@ -227,7 +252,7 @@ def build_all(out_dir: Path = DEFAULT_OUT, force: bool = False, verbose: bool = 
                 )
             probe = cls(instance_name="probe", resources=str(FMU_SOURCES))
             _add_units(Path(path), probe.units)
-            _install_wrapper(Path(path), wrapper)
+            _install_wrapper(Path(path), wrapper, script)
         finally:
             os.environ.pop("QUADFMU_SOURCE_HASH", None)
         hashes[script.name] = digest

@@ -1,49 +1,86 @@
-/* quadfmu_pyboot.c: the FMI 2.0 binary of every quadfmu FMU (Linux).
+/* quadfmu_pyboot.c: the FMI 2.0 binary of every quadfmu pythonfmu FMU (Linux).
  *
  * `quadfmu build` compiles this file into binaries/linux64/<modelIdentifier>.so
  * and moves pythonfmu's own binary next to it as libpythonfmu-export.so.  The
- * wrapper exists because pythonfmu's binary does not link libpython: a host
- * that is not a Python process fails to load it (undefined symbol
- * _Py_NoneStruct), and the interpreter it starts would not find numpy.
+ * wrapper exists because pythonfmu 0.7.0's binary does not link libpython (a
+ * host that is not a Python process fails to load it: undefined symbol
+ * _Py_NoneStruct), aborts the host when the interpreter cannot start, shares
+ * one module namespace between every FMU of a process, drops error messages
+ * and statuses when the host did not enable logging, and checks none of the
+ * FMI calling rules.  It forwards every FMI call to pythonfmu's binary and
+ * adds:
  *
- * On the first fmi2Instantiate the wrapper
- *   1. unless an interpreter is running (a Python host such as fmpy), sets
- *      PYTHONHOME and PYTHONPATH to the values baked in at build time, only
- *      where the environment does not set them already;
- *   2. unless libpython is visible globally already (Py_IsInitialized found
- *      by dlsym(RTLD_DEFAULT)), loads it with RTLD_GLOBAL, so that extension
- *      modules such as numpy's, which do not link libpython, resolve its symbols;
- * then loads libpythonfmu-export.so from its own folder and forwards every
- * FMI call to it.
+ * Start-up (first fmi2Instantiate of the process).  Unless an interpreter is
+ * running already (a Python host such as fmpy: its interpreter is used):
+ *   1. unless libpython is visible globally (Py_IsInitialized found by
+ *      dlsym(RTLD_DEFAULT)), loads the build's libpython with RTLD_GLOBAL (the
+ *      absolute path baked in at build time, else its soname on the library
+ *      path), so that extension modules such as numpy's resolve its symbols;
+ *   2. starts it with PyConfig and Py_InitializeFromConfig (the API that
+ *      reports failure instead of aborting the process): home = the build's
+ *      sys.base_prefix unless PYTHONHOME is set, PYTHONPATH (the build's
+ *      site-packages) unless PYTHONPATH is set; the process environment is not
+ *      changed; no signal handlers are installed.  The interpreter is never
+ *      finalized (a host may load and unload FMUs any number of times).
+ * Any failure (no libpython, a different libpython version, a Python that
+ * cannot start, e.g. a missing standard library) makes this and every later
+ * fmi2Instantiate return NULL with a message saying what is missing.
  *
- * Exit: pythonfmu 0.7.0 releases its interpreter state twice at process exit
- * (a function-local static shared_ptr destroyed by the exit handlers, then
- * reset again by its __attribute__((destructor))), a use-after-free that
- * corrupted the heap in a C host ("free(): corrupted unsorted chunks").  After
- * the first instantiation the wrapper registers an atexit handler, which runs
- * before that static's destructor, and calls pythonfmu's exported
- * finalizePythonInterpreter() once while everything is alive; the two later
- * releases then find an empty pointer.
+ * Isolation (every fmi2Instantiate).  resources/quadfmu_boot.py (executed by
+ * path, see its docstring) imports the FMU's Python code under a prefix unique
+ * to the extraction folder and hands pythonfmu's findClass the adapter class
+ * through a per-call entry module; if that fails (e.g. numpy missing)
+ * fmi2Instantiate returns NULL with the Python error.  pythonfmu's findClass
+ * releases one reference to the entry module's __dict__ that it does not own
+ * (PyModule_GetDict returns a borrowed reference): the wrapper adds that
+ * reference before the call.
  *
- * Statuses: pythonfmu 0.7.0 ignores what the Python side returns from
- * exit_initialization_mode (fmi2OK) and reports a do_step returning False as
- * fmi2Discard.  The project's adapters never raise (an exception becomes
- * fmi2Fatal, after which pythonfmu can crash the host); they log the problem
- * with fmi2Error instead.  The wrapper interposes on the logger callback,
- * counts the fmi2Error/fmi2Fatal messages of each instance, and turns an
- * fmi2OK from exitInitializationMode and an fmi2Discard from doStep into
- * fmi2Error when the instance has logged an error, so a host gets the error
- * status the FMI standard asks for, with the message in its log.
+ * Calling rules checked here, once for every FMU (each a message and
+ * fmi2Error, or NULL from fmi2Instantiate): fmuType must be fmi2CoSimulation;
+ * fmuGUID must be the guid of the FMU's modelDescription.xml; fmi2DoStep's
+ * communication step size must be finite and > 0, and its communication point
+ * must be the previous one plus its step size (the experiment's start time for
+ * the first step; relative tolerance 1e-9 of the time, at most 1e-6 of the
+ * step) -- a point going backwards or jumping ahead is rejected.  fmi2Get/Set
+ * FMUstate carry the expected time with the state; fmi2Reset forgets it.
+ *
+ * Statuses and messages.  pythonfmu 0.7.0 ignores what exit_initialization_mode
+ * returns (fmi2OK), reports a do_step returning False as fmi2Discard, and
+ * sends messages to the host only when the host enabled logging.  The wrapper
+ * instantiates pythonfmu with logging always on, receives every message
+ * through its own logger, counts the fmi2Error/fmi2Fatal ones per instance
+ * and returns fmi2Error from any call during which one was logged; after an
+ * error every fmi2DoStep returns fmi2Error (the FMI error state) until
+ * fmi2Reset.  To the host it forwards error and fatal messages always, the
+ * others when the host enabled logging (fmi2SetDebugLogging categories
+ * respected).
+ *
+ * Exit: pythonfmu 0.7.0 releases its static interpreter-state pointer twice at
+ * process exit (a function-local static shared_ptr destroyed by the exit
+ * handlers, then reset again by its __attribute__((destructor))), a
+ * use-after-free that corrupted the heap in a C host.  After the first
+ * instantiation the wrapper registers an atexit handler, which runs before
+ * that static's destructor, and calls pythonfmu's exported
+ * finalizePythonInterpreter() once; the later releases find an empty pointer.
  *
  * Build-time macros (string literals): QUADFMU_LIBPYTHON (absolute path),
- * QUADFMU_LIBPYTHON_SONAME, QUADFMU_PYTHONHOME, QUADFMU_PYTHONPATH.
+ * QUADFMU_LIBPYTHON_SONAME, QUADFMU_PYTHONHOME, QUADFMU_PYTHONPATH.  Python.h
+ * is the building interpreter's: its PyConfig/PyStatus layout is used only
+ * with that interpreter's libpython (checked by version); every other Python
+ * function called is in the stable ABI, looked up at run time, so the binary
+ * works in a Python host of another minor version too.
  */
-#define _GNU_SOURCE
+#include <Python.h>
+#undef Py_CompileString   /* a macro of the full API; the stable-ABI function is what we call */
+
 #include <dlfcn.h>
+#include <math.h>
 #include <pthread.h>
+#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 
 #include "fmi2Functions.h"
 
@@ -52,8 +89,9 @@
 #endif
 
 #define CORE_NAME "libpythonfmu-export.so"
+#define BOOT_NAME "quadfmu_boot.py"
 
-/* ---- forwarded functions ------------------------------------------------ */
+/* ---- pythonfmu's functions ------------------------------------------------ */
 #define FMI2_FUNCS(X) \
     X(SetDebugLogging) X(Instantiate) X(FreeInstance) X(SetupExperiment) \
     X(EnterInitializationMode) X(ExitInitializationMode) X(Terminate) X(Reset) \
@@ -70,10 +108,48 @@ static struct {
 #undef X
 } core;
 
+/* ---- the Python C API, looked up at run time (stable ABI except PyConfig) --- */
+#define PY_FUNCS(X) \
+    X(int, Py_IsInitialized, (void)) \
+    X(const char *, Py_GetVersion, (void)) \
+    X(void, PyConfig_InitPythonConfig, (PyConfig *)) \
+    X(PyStatus, PyConfig_SetBytesString, (PyConfig *, wchar_t **, const char *)) \
+    X(PyStatus, Py_InitializeFromConfig, (const PyConfig *)) \
+    X(void, PyConfig_Clear, (PyConfig *)) \
+    X(int, PyStatus_Exception, (PyStatus)) \
+    X(PyThreadState *, PyEval_SaveThread, (void)) \
+    X(PyGILState_STATE, PyGILState_Ensure, (void)) \
+    X(void, PyGILState_Release, (PyGILState_STATE)) \
+    X(PyObject *, Py_CompileString, (const char *, const char *, int)) \
+    X(PyObject *, PyEval_EvalCode, (PyObject *, PyObject *, PyObject *)) \
+    X(PyObject *, PyEval_GetBuiltins, (void)) \
+    X(PyObject *, PyDict_New, (void)) \
+    X(int, PyDict_SetItemString, (PyObject *, const char *, PyObject *)) \
+    X(PyObject *, PyDict_GetItemString, (PyObject *, const char *)) \
+    X(PyObject *, PyObject_GetAttrString, (PyObject *, const char *)) \
+    X(PyObject *, PyUnicode_DecodeFSDefault, (const char *)) \
+    X(const char *, PyUnicode_AsUTF8AndSize, (PyObject *, Py_ssize_t *)) \
+    X(PyObject *, PyObject_CallFunctionObjArgs, (PyObject *, ...)) \
+    X(PyObject *, PyObject_Str, (PyObject *)) \
+    X(int, PyObject_IsTrue, (PyObject *)) \
+    X(PyObject *, PyModule_GetDict, (PyObject *)) \
+    X(PyObject *, PyBool_FromLong, (long)) \
+    X(void, PyErr_Fetch, (PyObject **, PyObject **, PyObject **)) \
+    X(void, Py_IncRef, (PyObject *)) \
+    X(void, Py_DecRef, (PyObject *))
+
+static struct {
+#define X(ret, name, args) ret (*name) args;
+    PY_FUNCS(X)
+#undef X
+} py;
+
 static pthread_once_t boot_once = PTHREAD_ONCE_INIT;
-static char boot_error[2048];
+static char boot_error[4096];
+static char here[4096];          /* this binary's folder, with a trailing '/' */
 static void *core_handle;
 static pthread_once_t exit_once = PTHREAD_ONCE_INIT;
+static pthread_mutex_t boot_lock = PTHREAD_MUTEX_INITIALIZER;
 
 static void release_python(void)
 {
@@ -83,38 +159,102 @@ static void release_python(void)
 
 static void register_exit(void) { atexit(release_python); }
 
+static int resolve_python(void)
+{
+#define X(ret, name, args) \
+    py.name = (ret (*) args)dlsym(RTLD_DEFAULT, #name); \
+    if (py.name == NULL) { \
+        snprintf(boot_error, sizeof boot_error, "quadfmu: the Python library in this process has no %s", #name); \
+        return -1; \
+    }
+    PY_FUNCS(X)
+#undef X
+    return 0;
+}
+
+static int start_python(void)
+{
+    /* PyConfig's layout is this header's: only for the same minor version */
+    const char *v = py.Py_GetVersion();
+    char want[16];
+    snprintf(want, sizeof want, "%d.%d.", PY_MAJOR_VERSION, PY_MINOR_VERSION);
+    if (strncmp(v, want, strlen(want)) != 0) {
+        snprintf(boot_error, sizeof boot_error,
+                 "quadfmu: the process has libpython %.20s loaded but not started; this FMU was built "
+                 "for Python %d.%d and cannot start another version", v, PY_MAJOR_VERSION, PY_MINOR_VERSION);
+        return -1;
+    }
+    PyConfig config;
+    PyStatus st;
+    py.PyConfig_InitPythonConfig(&config);
+    config.install_signal_handlers = 0;
+    config.parse_argv = 0;
+    const char *home = getenv("PYTHONHOME"), *path = getenv("PYTHONPATH");
+    if (home == NULL || !home[0]) {
+        home = QUADFMU_PYTHONHOME;
+        st = py.PyConfig_SetBytesString(&config, &config.home, home);
+        if (py.PyStatus_Exception(st)) goto failed;
+    }
+    if (path == NULL || !path[0]) {
+        path = QUADFMU_PYTHONPATH;
+        st = py.PyConfig_SetBytesString(&config, &config.pythonpath_env, path);
+        if (py.PyStatus_Exception(st)) goto failed;
+    }
+    st = py.Py_InitializeFromConfig(&config);
+    if (py.PyStatus_Exception(st)) goto failed;
+    py.PyConfig_Clear(&config);
+    py.PyEval_SaveThread();   /* release the GIL: every call takes it with PyGILState_Ensure */
+    return 0;
+failed:
+    py.PyConfig_Clear(&config);
+    char stdlib[4200], missing[4400] = "";
+    struct stat sb;
+    snprintf(stdlib, sizeof stdlib, "%s/lib/python%d.%d/encodings/__init__.py", home, PY_MAJOR_VERSION,
+             PY_MINOR_VERSION);
+    if (stat(stdlib, &sb) != 0) snprintf(missing, sizeof missing, " (%s does not exist)", stdlib);
+    snprintf(boot_error, sizeof boot_error,
+             "quadfmu: the Python interpreter (libpython %s, Python home %s%s, PYTHONPATH %s) did not start: "
+             "%s%s%s. The FMU needs a Python %d.%d installation with its standard library at that home "
+             "(or PYTHONHOME pointing to one) and numpy on the path",
+             v, home, missing, path, st.func ? st.func : "", st.func ? ": " : "",
+             st.err_msg ? st.err_msg : "unknown error", PY_MAJOR_VERSION, PY_MINOR_VERSION);
+    return -1;
+}
+
 static void boot(void)
 {
     Dl_info self;
-    char path[4096];
     void *h;
 
-    int (*is_initialized)(void) = (int (*)(void))dlsym(RTLD_DEFAULT, "Py_IsInitialized");
-    if (is_initialized == NULL || !is_initialized()) {
-        /* no running interpreter: pythonfmu will start one, with the build's paths */
-        setenv("PYTHONHOME", QUADFMU_PYTHONHOME, 0);
-        setenv("PYTHONPATH", QUADFMU_PYTHONPATH, 0);
-    }
-    if (is_initialized == NULL) {
-        /* libpython not loaded globally (not a Python process): load the build's */
-        h = dlopen(QUADFMU_LIBPYTHON, RTLD_NOW | RTLD_GLOBAL);
-        if (h == NULL)
-            h = dlopen(QUADFMU_LIBPYTHON_SONAME, RTLD_NOW | RTLD_GLOBAL);
-        if (h == NULL) {
-            snprintf(boot_error, sizeof boot_error,
-                     "quadfmu: cannot load libpython (%s, or %s on the library path): %s",
-                     QUADFMU_LIBPYTHON, QUADFMU_LIBPYTHON_SONAME, dlerror());
-            return;
-        }
-    }
     if (!dladdr((void *)&boot, &self) || self.dli_fname == NULL) {
         snprintf(boot_error, sizeof boot_error, "quadfmu: cannot locate the FMU binary");
         return;
     }
-    snprintf(path, sizeof path, "%s", self.dli_fname);
-    char *slash = strrchr(path, '/');
-    if (slash) slash[1] = '\0'; else path[0] = '\0';
-    strncat(path, CORE_NAME, sizeof path - strlen(path) - 1);
+    snprintf(here, sizeof here, "%s", self.dli_fname);
+    char *slash = strrchr(here, '/');
+    if (slash) slash[1] = '\0'; else here[0] = '\0';
+
+    if (dlsym(RTLD_DEFAULT, "Py_IsInitialized") == NULL) {
+        /* libpython not loaded globally (not a Python process): load the build's */
+        h = dlopen(QUADFMU_LIBPYTHON, RTLD_NOW | RTLD_GLOBAL);
+        if (h == NULL) {
+            char first[1024];
+            snprintf(first, sizeof first, "%s", dlerror());
+            h = dlopen(QUADFMU_LIBPYTHON_SONAME, RTLD_NOW | RTLD_GLOBAL);
+            if (h == NULL) {
+                snprintf(boot_error, sizeof boot_error,
+                         "quadfmu: cannot load libpython: %s; and %s on the library path: %s. The FMU needs "
+                         "the shared library of Python %d.%d (install it, or add its folder to LD_LIBRARY_PATH)",
+                         first, QUADFMU_LIBPYTHON_SONAME, dlerror(), PY_MAJOR_VERSION, PY_MINOR_VERSION);
+                return;
+            }
+        }
+    }
+    if (resolve_python() != 0) return;
+    if (!py.Py_IsInitialized() && start_python() != 0) return;
+
+    char path[4200];
+    snprintf(path, sizeof path, "%s%s", here, CORE_NAME);
     h = dlopen(path, RTLD_NOW | RTLD_LOCAL);
     if (h == NULL) {
         snprintf(boot_error, sizeof boot_error, "quadfmu: cannot load %s: %s", path, dlerror());
@@ -128,45 +268,202 @@ static void boot(void)
         snprintf(boot_error, sizeof boot_error, "quadfmu: %s has no fmi2Instantiate", path);
 }
 
-/* ---- per-instance error bookkeeping (logger interposer) ---------------------- */
+/* ---- instances ----------------------------------------------------------- */
 typedef struct {
     fmi2CallbackFunctions host;   /* the host's callbacks, copied */
     fmi2CallbackFunctions mine;   /* what pythonfmu gets: our logger, environment = this record */
-    fmi2Component component;
+    fmi2Component component;      /* pythonfmu's */
+    char *name;
+    char *resources;              /* decoded path of the resources folder */
     int errors;                   /* messages logged with fmi2Error or fmi2Fatal */
+    int logging;                  /* the host's fmi2SetDebugLogging / loggingOn */
+    size_t ncategories;
+    char **categories;
+    int have_time;
+    double next_time;             /* the communication point the next fmi2DoStep must have */
 } instance_t;
 
-#define MAX_INSTANCES 4096
-static instance_t *instances[MAX_INSTANCES];
-static int n_instances;
-static pthread_mutex_t instances_lock = PTHREAD_MUTEX_INITIALIZER;
+typedef struct {                  /* what fmi2GetFMUstate hands the host */
+    fmi2FMUstate inner;
+    int errors, have_time;
+    double next_time;
+} state_t;
+
+static void emit(const fmi2CallbackFunctions *f, fmi2String name, fmi2Status status, fmi2String category,
+                 const char *message)
+{
+    if (f == NULL || f->logger == NULL) return;
+    /* the logger is printf-like: a message with '%' goes as the argument of "%s" */
+    if (strchr(message, '%'))
+        f->logger(f->componentEnvironment, name, status, category, "%s", message);
+    else
+        f->logger(f->componentEnvironment, name, status, category, message);
+}
+
+static int wanted(const instance_t *r, fmi2Status status, fmi2String category)
+{
+    if (status == fmi2Error || status == fmi2Fatal) return 1;
+    if (!r->logging) return 0;
+    if (r->ncategories == 0) return 1;
+    for (size_t i = 0; i < r->ncategories; i++)
+        if (category && strcmp(category, r->categories[i]) == 0) return 1;
+    return 0;
+}
+
+static void report(instance_t *r, fmi2Status status, const char *fmt, ...)
+{
+    char msg[2048];
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(msg, sizeof msg, fmt, ap);
+    va_end(ap);
+    if (status == fmi2Error || status == fmi2Fatal) r->errors++;
+    const char *category = status == fmi2Error ? "logStatusError" : status == fmi2Fatal ? "logStatusFatal" : "logAll";
+    if (wanted(r, status, category)) emit(&r->host, r->name, status, category, msg);
+}
 
 static void interposed_logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status,
                               fmi2String category, fmi2String message, ...)
 {
-    /* pythonfmu passes each message as the format string itself, with no
-     * arguments: forward it unchanged, exactly as the host would get it */
+    /* pythonfmu passes each message as the format string itself, with no arguments */
     instance_t *r = (instance_t *)env;
     if (status == fmi2Error || status == fmi2Fatal) r->errors++;
-    if (r->host.logger != NULL)
-        r->host.logger(r->host.componentEnvironment, name, status, category, message);
+    if (message && wanted(r, status, category)) emit(&r->host, name, status, category, message);
 }
 
-static instance_t *find_instance(fmi2Component c)
+static void clear_categories(instance_t *r)
 {
-    instance_t *r = NULL;
-    pthread_mutex_lock(&instances_lock);
-    for (int i = 0; i < n_instances; i++)
-        if (instances[i]->component == c) { r = instances[i]; break; }
-    pthread_mutex_unlock(&instances_lock);
-    return r;
+    for (size_t i = 0; i < r->ncategories; i++) free(r->categories[i]);
+    free(r->categories);
+    r->categories = NULL;
+    r->ncategories = 0;
 }
 
-static fmi2Status upgraded(fmi2Component c, fmi2Status st, fmi2Status from)
+static void free_record(instance_t *r)
 {
-    if (st != from) return st;
-    instance_t *r = find_instance(c);
-    return (r != NULL && r->errors > 0) ? fmi2Error : st;
+    clear_categories(r);
+    free(r->name);
+    free(r->resources);
+    free(r);
+}
+
+/* an error logged during the call makes it fmi2Error (pythonfmu says OK or Discard) */
+static fmi2Status checked(instance_t *r, int errors_before, fmi2Status st)
+{
+    if (r->errors > errors_before && st != fmi2Fatal) return fmi2Error;
+    return st;
+}
+
+/* file:///p, file:/p, file://localhost/p or a plain path; %XX decoded; no trailing '/' */
+static char *resource_path(const char *uri)
+{
+    const char *p = uri;
+    if (strncmp(p, "file://localhost/", 17) == 0) p += 16;
+    else if (strncmp(p, "file://", 7) == 0) p += 7;
+    else if (strncmp(p, "file:", 5) == 0) p += 5;
+    char *out = malloc(strlen(p) + 1), *o = out;
+    if (out == NULL) return NULL;
+    for (; *p; p++) {
+        unsigned int byte;
+        if (p[0] == '%' && p[1] && p[2] && sscanf(p + 1, "%2x", &byte) == 1) { *o++ = (char)byte; p += 2; }
+        else *o++ = *p;
+    }
+    *o = '\0';
+    while (o - out > 1 && o[-1] == '/') *--o = '\0';
+    return out;
+}
+
+/* resources/quadfmu_guid.txt (written by the build: the guid of modelDescription.xml, which
+ * hosts such as fmpy do not extract); 0 on success */
+static int model_guid(const char *resources, char *guid, size_t size, char *why, size_t why_size)
+{
+    char path[4200];
+    snprintf(path, sizeof path, "%s/quadfmu_guid.txt", resources);
+    FILE *f = fopen(path, "rb");
+    if (f == NULL) { snprintf(why, why_size, "cannot read %s", path); return -1; }
+    size_t n = fread(guid, 1, size - 1, f);
+    fclose(f);
+    guid[n] = '\0';
+    while (n > 0 && (guid[n - 1] == '\n' || guid[n - 1] == '\r' || guid[n - 1] == ' ')) guid[--n] = '\0';
+    if (n == 0) { snprintf(why, why_size, "%s is empty", path); return -1; }
+    return 0;
+}
+
+/* the pending Python exception as text (GIL held) */
+static void python_error(char *out, size_t size, const char *what)
+{
+    PyObject *t = NULL, *v = NULL, *tb = NULL;
+    py.PyErr_Fetch(&t, &v, &tb);
+    const char *text = NULL;
+    PyObject *s = v ? py.PyObject_Str(v) : NULL;
+    if (s) text = py.PyUnicode_AsUTF8AndSize(s, NULL);
+    snprintf(out, size, "quadfmu: %s: %s", what, text ? text : "unknown Python error");
+    if (s) py.Py_DecRef(s);
+    if (t) py.Py_DecRef(t);
+    if (v) py.Py_DecRef(v);
+    if (tb) py.Py_DecRef(tb);
+}
+
+/* quadfmu_boot.py as a module: executed once per process and content (cached in sys.modules
+ * under a name with the sha256 of the file, so a copy of this binary that the host unloads and
+ * loads again leaves nothing behind); a new reference or NULL with err set (GIL held) */
+static const char BOOT_LOADER[] =
+    "import hashlib, sys, types\n"
+    "src = open(path, 'rb').read()\n"
+    "key = '_quadfmu_boot_' + hashlib.sha256(src).hexdigest()[:16]\n"
+    "boot = sys.modules.get(key)\n"
+    "if boot is None:\n"
+    "    boot = types.ModuleType(key)\n"
+    "    boot.__file__ = path\n"
+    "    exec(compile(src, path, 'exec'), boot.__dict__)\n"
+    "    sys.modules[key] = boot\n";
+
+static PyObject *boot_module(const char *resources, char *err, size_t size)
+{
+    char path[4200];
+    snprintf(path, sizeof path, "%s/%s", resources, BOOT_NAME);
+    PyObject *ns = py.PyDict_New();
+    PyObject *file = py.PyUnicode_DecodeFSDefault(path);
+    PyObject *code = py.Py_CompileString(BOOT_LOADER, "<quadfmu_pyboot>", Py_file_input);
+    PyObject *res = NULL, *boot = NULL;
+    if (ns && file && code && py.PyDict_SetItemString(ns, "__builtins__", py.PyEval_GetBuiltins()) == 0
+        && py.PyDict_SetItemString(ns, "path", file) == 0)
+        res = py.PyEval_EvalCode(code, ns, ns);
+    if (res == NULL) {
+        python_error(err, size, path);
+    } else {
+        boot = py.PyDict_GetItemString(ns, "boot");
+        if (boot) py.Py_IncRef(boot);
+        py.Py_DecRef(res);
+    }
+    if (ns) py.Py_DecRef(ns);
+    if (file) py.Py_DecRef(file);
+    if (code) py.Py_DecRef(code);
+    return boot;
+}
+
+/* boot.<fn>(a, b) (GIL held); a new reference or NULL with err set */
+static PyObject *boot_call(const char *resources, const char *fn, char *err, size_t size, PyObject *a, PyObject *b)
+{
+    PyObject *boot = boot_module(resources, err, size);
+    if (boot == NULL) return NULL;
+    PyObject *f = py.PyObject_GetAttrString(boot, fn);
+    PyObject *res = f ? py.PyObject_CallFunctionObjArgs(f, a, b, NULL) : NULL;
+    if (res == NULL) python_error(err, size, fn);
+    if (f) py.Py_DecRef(f);
+    py.Py_DecRef(boot);
+    return res;
+}
+
+/* boot.error (GIL held) */
+static void boot_error_text(const char *resources, char *out, size_t size)
+{
+    PyObject *boot = boot_module(resources, out, size);
+    PyObject *e = boot ? py.PyObject_GetAttrString(boot, "error") : NULL;
+    const char *text = e ? py.PyUnicode_AsUTF8AndSize(e, NULL) : NULL;
+    snprintf(out, size, "quadfmu: %s", text && text[0] ? text : "the FMU's Python code did not load");
+    if (e) py.Py_DecRef(e);
+    if (boot) py.Py_DecRef(boot);
 }
 
 /* ---- exported FMI functions ------------------------------------------------ */
@@ -177,78 +474,142 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
                               fmi2String fmuResourceLocation, const fmi2CallbackFunctions *functions,
                               fmi2Boolean visible, fmi2Boolean loggingOn)
 {
+    if (instanceName == NULL) instanceName = "";
+    if (functions == NULL) return NULL;
+    instance_t *r = (instance_t *)calloc(1, sizeof *r);
+    if (r == NULL) return NULL;
+    r->host = *functions;
+    r->mine = *functions;
+    r->mine.logger = interposed_logger;
+    r->mine.componentEnvironment = r;
+    r->name = strdup(instanceName);
+    r->logging = loggingOn != fmi2False;
+    char msg[4096];
+
     pthread_once(&boot_once, boot);
     if (boot_error[0]) {
-        if (functions && functions->logger)
-            functions->logger(functions->componentEnvironment, instanceName, fmi2Fatal, "logStatusFatal",
-                              strchr(boot_error, '%') ? "%s" : boot_error, boot_error);
-        return NULL;
+        report(r, fmi2Fatal, "%s", boot_error);
+        goto fail;
     }
-    instance_t *r = NULL;
-    if (functions != NULL && n_instances < MAX_INSTANCES) {
-        r = (instance_t *)calloc(1, sizeof *r);
+    if (fmuType != fmi2CoSimulation) {
+        report(r, fmi2Error, "fmi2Instantiate: this FMU is co-simulation only; fmuType %d (%s) requested",
+               (int)fmuType, fmuType == fmi2ModelExchange ? "fmi2ModelExchange" : "unknown");
+        goto fail;
     }
-    if (r != NULL) {
-        r->host = *functions;
-        r->mine = *functions;
-        r->mine.logger = interposed_logger;
-        r->mine.componentEnvironment = r;
-        functions = &r->mine;
+    if (fmuResourceLocation == NULL || (r->resources = resource_path(fmuResourceLocation)) == NULL
+        || r->resources[0] != '/') {
+        report(r, fmi2Error, "fmi2Instantiate: fmuResourceLocation %s is not a file: URI or absolute path "
+               "of the FMU's resources folder", fmuResourceLocation ? fmuResourceLocation : "(null)");
+        goto fail;
     }
-    fmi2Component c = core.Instantiate(instanceName, fmuType, fmuGUID, fmuResourceLocation, functions,
-                                       visible, loggingOn);
-    if (c) pthread_once(&exit_once, register_exit);  /* after pythonfmu created its static */
-    if (r != NULL) {
-        if (c == NULL) {
-            free(r);   /* pythonfmu logs nothing through it after a failed instantiate */
-        } else {
-            r->component = c;
-            pthread_mutex_lock(&instances_lock);
-            if (n_instances < MAX_INSTANCES) instances[n_instances++] = r;
-            pthread_mutex_unlock(&instances_lock);
-        }
+    char guid[256];
+    if (model_guid(r->resources, guid, sizeof guid, msg, sizeof msg) != 0) {
+        report(r, fmi2Error, "fmi2Instantiate: cannot check the GUID: %s", msg);
+        goto fail;
     }
-    return c;
+    if (fmuGUID == NULL || strcmp(fmuGUID, guid) != 0) {
+        report(r, fmi2Error, "fmi2Instantiate: GUID %s does not match this FMU's %s (its modelDescription.xml): "
+               "the host read the model description of another build", fmuGUID ? fmuGUID : "(null)", guid);
+        goto fail;
+    }
+
+    /* the FMU's Python code in its own namespace; pythonfmu's findClass gets the class */
+    pthread_mutex_lock(&boot_lock);
+    PyGILState_STATE gs = py.PyGILState_Ensure();
+    PyObject *entry = NULL, *res_path = NULL;
+    msg[0] = '\0';
+    res_path = py.PyUnicode_DecodeFSDefault(r->resources);
+    entry = res_path ? boot_call(r->resources, "enter", msg, sizeof msg, res_path, NULL) : NULL;
+    if (entry != NULL && !py.PyObject_IsTrue(entry)) {
+        boot_error_text(r->resources, msg, sizeof msg);
+        py.Py_DecRef(entry);
+        entry = NULL;
+    }
+    if (entry != NULL) py.Py_IncRef(py.PyModule_GetDict(entry));   /* the reference findClass releases */
+    py.PyGILState_Release(gs);
+    pthread_mutex_unlock(&boot_lock);
+    if (res_path == NULL || entry == NULL) {
+        if (res_path) { gs = py.PyGILState_Ensure(); py.Py_DecRef(res_path); py.PyGILState_Release(gs); }
+        report(r, fmi2Fatal, "fmi2Instantiate: %s", msg[0] ? msg : "quadfmu: Python error");
+        goto fail;
+    }
+
+    r->component = core.Instantiate(instanceName, fmuType, fmuGUID, r->resources, &r->mine, visible, fmi2True);
+
+    gs = py.PyGILState_Ensure();
+    PyObject *ok = py.PyBool_FromLong(r->component != NULL);
+    PyObject *left = boot_call(r->resources, "leave", msg, sizeof msg, entry, ok);
+    if (left) py.Py_DecRef(left);
+    py.Py_DecRef(ok);
+    py.Py_DecRef(entry);
+    py.Py_DecRef(res_path);
+    py.PyGILState_Release(gs);
+    if (r->component == NULL) goto fail;   /* pythonfmu logged why (forwarded: fatal) */
+    if (left == NULL) report(r, fmi2Warning, "fmi2Instantiate: %s", msg);
+    pthread_once(&exit_once, register_exit);  /* after pythonfmu created its static */
+    return r;
+fail:
+    free_record(r);
+    return NULL;
 }
 
 void fmi2FreeInstance(fmi2Component c)
 {
-    if (core.FreeInstance) core.FreeInstance(c);
-    pthread_mutex_lock(&instances_lock);
-    for (int i = 0; i < n_instances; i++) {
-        if (instances[i]->component == c) {
-            free(instances[i]);
-            instances[i] = instances[--n_instances];
-            break;
-        }
-    }
-    pthread_mutex_unlock(&instances_lock);
+    instance_t *r = (instance_t *)c;
+    if (r == NULL) return;
+    core.FreeInstance(r->component);
+    PyGILState_STATE gs = py.PyGILState_Ensure();
+    char msg[1024];
+    PyObject *res_path = py.PyUnicode_DecodeFSDefault(r->resources);
+    PyObject *res = res_path ? boot_call(r->resources, "release", msg, sizeof msg, res_path, NULL) : NULL;
+    if (res) py.Py_DecRef(res);
+    if (res_path) py.Py_DecRef(res_path);
+    py.PyGILState_Release(gs);
+    free_record(r);
 }
 
-/* before a successful fmi2Instantiate the core may be missing: fmi2Error, not a crash */
-#define FORWARD(name, ...) \
-    if (core.name == NULL) return fmi2Error; \
-    return core.name(c, __VA_ARGS__);
-#define FORWARD0(name) \
-    if (core.name == NULL) return fmi2Error; \
-    return core.name(c);
+#define UNWRAP instance_t *r = (instance_t *)c; if (r == NULL) return fmi2Error; int before = r->errors;
+#define FORWARD(name, ...) UNWRAP return checked(r, before, core.name(r->component, __VA_ARGS__));
+#define FORWARD0(name) UNWRAP return checked(r, before, core.name(r->component));
 
 fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t nCategories,
                                const fmi2String categories[])
-{ FORWARD(SetDebugLogging, loggingOn, nCategories, categories) }
+{
+    /* pythonfmu keeps logging everything to the wrapper, which filters */
+    instance_t *r = (instance_t *)c;
+    if (r == NULL) return fmi2Error;
+    clear_categories(r);
+    r->logging = loggingOn != fmi2False;
+    if (r->logging && nCategories > 0 && categories != NULL) {
+        r->categories = calloc(nCategories, sizeof *r->categories);
+        if (r->categories == NULL) return fmi2Error;
+        for (size_t i = 0; i < nCategories; i++)
+            if (categories[i]) r->categories[r->ncategories++] = strdup(categories[i]);
+    }
+    return fmi2OK;
+}
 
 fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fmi2Real tolerance,
                                fmi2Real startTime, fmi2Boolean stopTimeDefined, fmi2Real stopTime)
-{ FORWARD(SetupExperiment, toleranceDefined, tolerance, startTime, stopTimeDefined, stopTime) }
+{
+    UNWRAP
+    fmi2Status st = checked(r, before, core.SetupExperiment(r->component, toleranceDefined, tolerance, startTime,
+                                                            stopTimeDefined, stopTime));
+    if (st <= fmi2Warning) { r->have_time = 1; r->next_time = startTime; }
+    return st;
+}
 
 fmi2Status fmi2EnterInitializationMode(fmi2Component c) { FORWARD0(EnterInitializationMode) }
-fmi2Status fmi2ExitInitializationMode(fmi2Component c)
-{
-    if (core.ExitInitializationMode == NULL) return fmi2Error;
-    return upgraded(c, core.ExitInitializationMode(c), fmi2OK);
-}
+fmi2Status fmi2ExitInitializationMode(fmi2Component c) { FORWARD0(ExitInitializationMode) }
 fmi2Status fmi2Terminate(fmi2Component c) { FORWARD0(Terminate) }
-fmi2Status fmi2Reset(fmi2Component c) { FORWARD0(Reset) }
+
+fmi2Status fmi2Reset(fmi2Component c)
+{
+    UNWRAP
+    fmi2Status st = checked(r, before, core.Reset(r->component));
+    if (st <= fmi2Warning) { r->errors = 0; r->have_time = 0; }
+    return st;
+}
 
 fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[])
 { FORWARD(GetReal, vr, nvr, value) }
@@ -267,16 +628,79 @@ fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t
 fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2String value[])
 { FORWARD(SetString, vr, nvr, value) }
 
-fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) { FORWARD(GetFMUstate, FMUstate) }
-fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate) { FORWARD(SetFMUstate, FMUstate) }
-fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) { FORWARD(FreeFMUstate, FMUstate) }
+/* a state is pythonfmu's plus the wrapper's bookkeeping (expected time, errors) */
+fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate)
+{
+    UNWRAP
+    if (FMUstate == NULL) return fmi2Error;
+    state_t *s = (state_t *)*FMUstate;
+    if (s == NULL) {
+        s = (state_t *)calloc(1, sizeof *s);
+        if (s == NULL) return fmi2Error;
+    } else if (s->inner != NULL) {
+        core.FreeFMUstate(r->component, &s->inner);
+        s->inner = NULL;
+    }
+    fmi2Status st = checked(r, before, core.GetFMUstate(r->component, &s->inner));
+    s->errors = r->errors;
+    s->have_time = r->have_time;
+    s->next_time = r->next_time;
+    *FMUstate = s;
+    return st;
+}
+
+fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate)
+{
+    UNWRAP
+    state_t *s = (state_t *)FMUstate;
+    if (s == NULL) return fmi2Error;
+    fmi2Status st = checked(r, before, core.SetFMUstate(r->component, s->inner));
+    if (st <= fmi2Warning) {
+        r->errors = s->errors;
+        r->have_time = s->have_time;
+        r->next_time = s->next_time;
+    }
+    return st;
+}
+
+fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate)
+{
+    UNWRAP
+    if (FMUstate == NULL || *FMUstate == NULL) return fmi2OK;
+    state_t *s = (state_t *)*FMUstate;
+    fmi2Status st = s->inner ? checked(r, before, core.FreeFMUstate(r->component, &s->inner)) : fmi2OK;
+    free(s);
+    *FMUstate = NULL;
+    return st;
+}
+
 fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate FMUstate, size_t *size)
-{ FORWARD(SerializedFMUstateSize, FMUstate, size) }
+{
+    UNWRAP
+    if (FMUstate == NULL) return fmi2Error;
+    return checked(r, before, core.SerializedFMUstateSize(r->component, ((state_t *)FMUstate)->inner, size));
+}
+
 fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate, fmi2Byte serializedState[], size_t size)
-{ FORWARD(SerializeFMUstate, FMUstate, serializedState, size) }
+{
+    UNWRAP
+    if (FMUstate == NULL) return fmi2Error;
+    return checked(r, before, core.SerializeFMUstate(r->component, ((state_t *)FMUstate)->inner,
+                                                     serializedState, size));
+}
+
 fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedState[], size_t size,
                                    fmi2FMUstate *FMUstate)
-{ FORWARD(DeSerializeFMUstate, serializedState, size, FMUstate) }
+{
+    UNWRAP
+    if (FMUstate == NULL) return fmi2Error;
+    state_t *s = (state_t *)calloc(1, sizeof *s);
+    if (s == NULL) return fmi2Error;
+    fmi2Status st = checked(r, before, core.DeSerializeFMUstate(r->component, serializedState, size, &s->inner));
+    if (st > fmi2Warning) { free(s); return st; }
+    *FMUstate = s;
+    return st;
+}
 
 fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference vUnknown_ref[], size_t nUnknown,
                                         const fmi2ValueReference vKnown_ref[], size_t nKnown,
@@ -290,13 +714,37 @@ fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReferenc
                                         const fmi2Integer order[], fmi2Real value[])
 { FORWARD(GetRealOutputDerivatives, vr, nvr, order, value) }
 
-fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2Real communicationStepSize,
-                      fmi2Boolean noSetFMUStatePriorToCurrentPoint)
+fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSetFMUStatePriorToCurrentPoint)
 {
-    if (core.DoStep == NULL) return fmi2Error;
-    return upgraded(c, core.DoStep(c, currentCommunicationPoint, communicationStepSize,
-                                   noSetFMUStatePriorToCurrentPoint), fmi2Discard);
+    UNWRAP
+    if (r->errors > 0) {
+        report(r, fmi2Error, "fmi2DoStep at t = %.17g: the instance is in the error state (an error was "
+               "reported earlier); only fmi2Reset, fmi2Terminate or fmi2FreeInstance can follow", t);
+        return fmi2Error;
+    }
+    if (!isfinite(h) || !(h > 0.0)) {
+        report(r, fmi2Error, "fmi2DoStep at t = %.17g: communication step size %.17g must be a finite "
+               "number > 0", t, h);
+        return fmi2Error;
+    }
+    if (!isfinite(t)) {
+        report(r, fmi2Error, "fmi2DoStep: communication point %.17g is not finite", t);
+        return fmi2Error;
+    }
+    if (r->have_time) {
+        double tol = fmin(1e-9 * fmax(1.0, fabs(r->next_time)), 1e-6 * h);
+        if (fabs(t - r->next_time) > tol) {
+            report(r, fmi2Error, "fmi2DoStep: communication point t = %.17g %s: expected %.17g (the start "
+                   "time, then the previous communication point plus its step size)", t,
+                   t < r->next_time ? "goes backwards" : "jumps ahead", r->next_time);
+            return fmi2Error;
+        }
+    }
+    fmi2Status st = checked(r, before, core.DoStep(r->component, t, h, noSetFMUStatePriorToCurrentPoint));
+    if (st <= fmi2Warning) { r->have_time = 1; r->next_time = t + h; }
+    return st;
 }
+
 fmi2Status fmi2CancelStep(fmi2Component c) { FORWARD0(CancelStep) }
 
 fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status *value)
