@@ -718,8 +718,8 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSet
 {
     UNWRAP
     if (r->errors > 0) {
-        report(r, fmi2Error, "fmi2DoStep at t = %.17g: the instance is in the error state (an error was "
-               "reported earlier); only fmi2Reset, fmi2Terminate or fmi2FreeInstance can follow", t);
+        /* the message of the adapter base and of the native flavour */
+        report(r, fmi2Error, "%s: instance failed earlier; terminate it", r->name);
         return fmi2Error;
     }
     if (!isfinite(h) || !(h > 0.0)) {
