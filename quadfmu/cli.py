@@ -150,8 +150,10 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("reproduce", help="rerun the paper's experiments and write report.md")
     p.add_argument("--out", default="out/reproduce", help="output folder (default out/reproduce)")
     p.add_argument("--seeds", type=int, default=1, help="noise seeds per experiment (mean and 95 %% interval)")
+    from quadfmu.reproduce import EXPERIMENTS   # the registry's names, in report order
+
     p.add_argument("--only", default=None, help="run only the experiments whose names contain one of these comma-separated texts "
-                        "(smc_spiral, smc_efficiency, smc_roll_fault, mrac_faults, asmc_faults, table1, flight_test)")
+                        f"({', '.join(EXPERIMENTS)})")
     p.add_argument("--backend", default="fmi", choices=("fmi", "python"), help="default fmi")
     p.add_argument("--sweeps", action="store_true",
                    help="also run scenarios/sweeps/ (latency, attitude rate; ~5 min on 2 cores) as section 8")
