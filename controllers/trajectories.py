@@ -77,7 +77,7 @@ TRAJECTORY_CODES = {0: "hover", 1: "spiral", 2: "circle", 3: "mission"}
 
 PARAMETERS = table(   # (name, unit, description, default)
     ("trajectory", "1", "0 = hover, 1 = cylindrical spiral, 2 = circle, 3 = flight-test mission "
-     "(take-off, hold, descent, circle)", 1.0),
+     "(take-off, hold, descent, circle)", 1),   # an int start: an Integer variable
     ("yaw", "rad", "constant reference yaw psi_ref", 0.0),
     ("start_x", "m", "start point X (take-off point; entry point of spiral and circle)", 0.0),
     ("start_y", "m", "start point Y", 0.0),

@@ -33,7 +33,7 @@ import os
 import uuid
 from operator import attrgetter
 
-from pythonfmu import Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Real
+from pythonfmu import Boolean, Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Integer, Real
 from pythonfmu.enums import Fmi2Status
 
 from plant.parameters import table
@@ -85,14 +85,20 @@ class ModelSlave(Fmi2Slave):
             self._declare(v, Fmi2Causality.output, Fmi2Variability.continuous, Fmi2Initial.exact)
 
     def _declare(self, v, causality, variability, initial):
-        setattr(self, v.name, float(v.start))
+        from plant.parameters import fmi_type
+
+        kind = fmi_type(v.start)   # the start's Python type: float Real, int Integer, bool Boolean
+        setattr(self, v.name, {"Real": float, "Integer": int, "Boolean": bool}[kind](v.start))
         self.units[v.name] = v.unit
+        if kind != "Real" and variability == Fmi2Variability.continuous:
+            variability = Fmi2Variability.discrete   # FMI: Integer and Boolean are never continuous
         kw = dict(causality=causality, variability=variability, description=v.description)
         if initial is not None:
             kw["initial"] = initial
-        var = Real(v.name, **kw)
+        var = {"Real": Real, "Integer": Integer, "Boolean": Boolean}[kind](v.name, **kw)
         self.register_variable(var)
-        self._real_names[var.value_reference] = v.name
+        if kind == "Real":
+            self._real_names[var.value_reference] = v.name
 
     # -- fast get_real / set_real ---------------------------------------------------
     # pythonfmu's versions look every variable up, check its type and call a lambda

@@ -33,7 +33,7 @@ def _parameter_table():
     rows = []
     for i in range(1, N_FAULTS + 1):
         rows += [
-            (f"fault{i}_rotor", "1", "rotor 1..4 that loses efficiency; 0 = no fault", 0.0),
+            (f"fault{i}_rotor", "1", "rotor 1..4 that loses efficiency; 0 = no fault", 0),   # Integer
             (f"fault{i}_start", "s", "time the loss begins", 20.0),
             (f"fault{i}_efficiency", "1", "final efficiency in [0, 1] (0.5 = 50 %)", 0.5),
             (f"fault{i}_ramp", "s", "duration of a linear ramp from 1 to the final efficiency; "

@@ -25,6 +25,19 @@ class Var(NamedTuple):
     start: float = 0.0   # start value (parameters: the default; its Python type gives the FMI type)
 
 
+def fmi_type(start) -> str:
+    """The FMI type of a table row, from its start value's Python type (one rule for every
+    table and both FMU flavours): bool -> Boolean, int -> Integer (switches, seeds, codes),
+    float -> Real."""
+    if isinstance(start, bool):
+        return "Boolean"
+    if isinstance(start, int):
+        return "Integer"
+    if isinstance(start, float):
+        return "Real"
+    raise TypeError(f"start value {start!r}: use a float (Real), an int (Integer) or a bool (Boolean)")
+
+
 def table(*rows) -> tuple[Var, ...]:
     """A variable table from rows: :class:`Var` or plain ``(name, unit, description[, start])``."""
     return tuple(r if isinstance(r, Var) else Var(*r) for r in rows)

@@ -14,7 +14,8 @@ Source: the adapter class in ``fmus/*_fmu.py`` (a ``quadfmu_slave.ModelSlave``):
 * The **type** follows the start value's Python type, one rule for every table:
   ``bool`` -> Boolean, ``int`` -> Integer, ``float`` -> Real (so a switch,
   seed or code is declared by an integer start, e.g. ``("fault1_rotor", "1",
-  "...", 0)``).  ``variable_type`` implements it.
+  "...", 0)``).  ``plant.parameters.fmi_type`` implements it (bundled in the
+  pythonfmu FMUs, whose base class ``fmus/quadfmu_slave.py`` registers the same types).
 * Units: every physical variable names its unit; ``"1"`` (dimensionless) is
   written without a unit attribute.  Every unit used must be in
   :data:`BASE_UNITS` (SI base-unit exponents for UnitDefinitions).
@@ -44,6 +45,8 @@ from __future__ import annotations
 import datetime as _dt
 from dataclasses import dataclass, field
 from xml.etree import ElementTree as ET
+
+from plant.parameters import fmi_type
 
 # unit name -> SI base-unit exponents (FMI BaseUnit attributes)
 BASE_UNITS = {
@@ -79,16 +82,7 @@ LOG_CATEGORIES = (
 )
 
 
-def variable_type(start) -> str:
-    """The FMI type of a table row, from its start value: bool -> Boolean, int -> Integer,
-    float -> Real."""
-    if isinstance(start, bool):
-        return "Boolean"
-    if isinstance(start, int):
-        return "Integer"
-    if isinstance(start, float):
-        return "Real"
-    raise TypeError(f"start value {start!r}: use a float (Real), an int (Integer) or a bool (Boolean)")
+variable_type = fmi_type   # bool -> Boolean, int -> Integer, float -> Real (plant.parameters)
 
 
 @dataclass(frozen=True)

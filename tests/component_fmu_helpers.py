@@ -26,6 +26,23 @@ def _capturing_callbacks(log: list):
 FMI2_ERROR = 3
 
 
+def set_typed(fmu, md, values: dict) -> None:
+    """FMI 2.0 set of each value with its variable's declared type (Real, Integer, Boolean)."""
+    var = {v.name: v for v in md.modelVariables}
+    by_type: dict = {}
+    for n, x in values.items():
+        by_type.setdefault(var[n].type, []).append((var[n].valueReference, x))
+    for t, items in by_type.items():
+        vrs, xs = [i[0] for i in items], [i[1] for i in items]
+        if t == "Real":
+            fmu.setReal(vrs, [float(x) for x in xs])
+        elif t == "Integer":
+            assert all(x == int(x) for x in xs), f"integer variables set to {xs}"
+            fmu.setInteger(vrs, [int(x) for x in xs])
+        else:
+            fmu.setBoolean(vrs, [bool(x) for x in xs])
+
+
 def init_error(path, params: dict) -> str:
     """Initialise with bad parameters and try one doStep.
 
@@ -47,7 +64,7 @@ def init_error(path, params: dict) -> str:
     try:
         fmu.setupExperiment(startTime=0.0)
         fmu.enterInitializationMode()
-        fmu.setReal([vr[n] for n in params], [float(v) for v in params.values()])
+        set_typed(fmu, md, params)
         try:
             fmu.exitInitializationMode()
         except Exception as err:  # noqa: BLE001 - fmpy raises on a non-OK status

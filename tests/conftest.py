@@ -43,7 +43,9 @@ class LowLevelFMU:
         self.fmu.exitInitializationMode()
 
     def set(self, values: dict) -> None:
-        self.fmu.setReal([self.vr[k] for k in values], [float(v) for v in values.values()])
+        from component_fmu_helpers import set_typed
+
+        set_typed(self.fmu, self.md, values)
 
     def get(self, names) -> list[float]:
         return self.fmu.getReal([self.vr[n] for n in names])

@@ -28,7 +28,14 @@ def test_slave_get_set_real_equal_pythonfmu(script):
     fast, ref = S(instance_name="fast"), S(instance_name="ref")
     for s in (fast, ref):
         s.exit_initialization_mode()
-    vrs = sorted(fast.vars)
+    from pythonfmu import Real
+
+    vrs = sorted(vr for vr, v in fast.vars.items() if isinstance(v, Real))
+    others = sorted(vr for vr, v in fast.vars.items() if not isinstance(v, Real))   # Integer, Boolean
+    for vr in others:   # a Real request naming one of them is refused by both paths
+        for s in (fast, ref):
+            with pytest.raises(TypeError):
+                Fmi2Slave.get_real(s, [vr]) if s is ref else s.get_real([vrs[0], vr])
     rnd = random.Random(1)
     requests = [vrs, vrs[:1], vrs[::-1], [vrs[-1], vrs[0], vrs[-1]], rnd.sample(vrs, min(5, len(vrs)))]
     for req in requests:
