@@ -36,7 +36,7 @@ from operator import attrgetter
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Integer, Real
 from pythonfmu.enums import Fmi2Status
 
-from plant.parameters import table
+from plant.parameters import fmi_type, table
 
 QUADFMU_VERSION = "0.1.0"
 _GUID_NAMESPACE = uuid.UUID("6f1d5c1e-8a36-4a5e-9a55-2f4b1f0f4a11")
@@ -85,8 +85,6 @@ class ModelSlave(Fmi2Slave):
             self._declare(v, Fmi2Causality.output, Fmi2Variability.continuous, Fmi2Initial.exact)
 
     def _declare(self, v, causality, variability, initial):
-        from plant.parameters import fmi_type
-
         kind = fmi_type(v.start)   # the start's Python type: float Real, int Integer, bool Boolean
         setattr(self, v.name, {"Real": float, "Integer": int, "Boolean": bool}[kind](v.start))
         self.units[v.name] = v.unit
