@@ -9,8 +9,8 @@ Inner loop on q_3..q_6 = (z, phi, theta, psi) (indices i = 1..4 below):
 * sliding surface (38)-(39): e = q - q_ref (yaw error wrapped), eta = q_ref' - K e,
   sigma = q' - eta = e' + K e, K = diag(K_z, K_phi, K_theta, K_psi) > 0.
   (39) is printed "q_ref' - K q - q_ref"; the bracket belongs around q - q_ref.
-  q_ref' = (vz_ref, 0, 0, psi_dot_ref), q_ref'' = (az_ref, 0, 0, psi_ddot_ref)
-  (the outer loop's phi_ref, theta_ref are used without their derivatives).
+  q_ref' = (vz_ref, phi_ref', theta_ref', psi_dot_ref) (deviation 6; 0 for roll and pitch
+  with ref_rates = 0), q_ref'' = (az_ref, 0, 0, psi_ddot_ref).
   eta' = q_ref'' - K e'.
 * control law (40): a = Pi_1 (eta' - K sigma) + Pi_2 Phi (+ d, deviation 3), then
   u1 = (mass_hat g + a_1) / (cos phi cos theta), (u2, u3, u4) = (a_2, a_3, a_4).
@@ -40,11 +40,24 @@ Deviations / safeguards (off = the paper's law, all parameters):
    regressor (37) has no constant, so a mass error (and the payload drop, and a
    weak rotor) leaves a steady error; gamma_0_<c> = 0 is the paper's law.
 4. leakage: -sigma_mod (Pi - Pi(t0)) in (41)-(42) (0 = off).
+5. projection (``projection`` = 1, controllers/adaptation.py): every adapted entry
+   theta' = Proj(theta, raw law) stays in an interval from physical bounds:
+   Pi_1,11 in [-mass_factor mass_hat, -mass_hat / mass_factor], Pi_1,jj in
+   [I_hat / inertia_factor, inertia_factor I_hat], |Pi_1,ij| <= Pi_1_cross_max (i != j),
+   |Pi_2,1j| <= Pi_2_max_z, |Pi_2,ij| <= Pi_2_max_att (i > 1), |d_1| <= d_max_z,
+   |d_i| <= d_max_att (i > 1).  Inside the intervals shrunk by 1/sqrt(1 + proj_eps) the
+   law is the raw one.  Without it the regressor (eta' - K sigma) of (41), which holds
+   -K sigma, drives the diagonal of Pi_1 one way on every transient and noise sample
+   (controllers/README.md, issue 14).
+6. reference rates (``ref_rates`` = 1): q_ref' = (vz_ref, phi_ref', theta_ref', psi_dot_ref)
+   with phi_ref', theta_ref' the derivative of the outer loop (controllers/outer_example2.py);
+   q_ref'' keeps 0 for roll and pitch.
 
 Integration: the command at t uses the states at t; then (41)-(42) (and d) are
 advanced across [t, t + dt] by one classical RK4 step with the measurement held
-(zero-order hold, like the plant's input).  With sigma_mod = 0 the right-hand
-side is constant over the step and RK4 equals the Euler step exactly.  The
+(zero-order hold, like the plant's input), :func:`controllers.adaptation.rk4_proj`.
+With sigma_mod = 0 and every stage inside the projection's untouched interval the
+right-hand side is constant over the step and RK4 equals the Euler step exactly.  The
 per-step path is plain floats; the active entries (nonzero gains) are listed
 once at initialisation.
 """
@@ -52,7 +65,8 @@ from __future__ import annotations
 
 import math
 
-from controllers.common import Controller, wrap_angle
+from controllers.adaptation import interval, rk4_proj
+from controllers.common import Controller, ReferenceJerk, wrap_angle
 from controllers.outer_example2 import OUTER_GAINS, outer_loop, validate_outer
 
 CHANNELS = ("z", "phi", "theta", "psi")
@@ -88,8 +102,28 @@ class ASMCController(Controller):
              + tuple((f"gamma_0_{c}", "1", f"constant-regressor gain of channel {c} (deviation 3); 0 = paper")
                      for c in CHANNELS)
              + (("sigma_mod", "1/s", "leakage -sigma_mod (Pi - Pi(t0)) in (41)-(42); 0 = the paper's law"),
-                ("init_beliefs", "1", "1: Pi_1(t0) = diag(-mass_hat, Ixx_hat, Iyy_hat, Izz_hat); 0: Pi_1(t0) = 0"))
+                ("init_beliefs", "1", "1: Pi_1(t0) = diag(-mass_hat, Ixx_hat, Iyy_hat, Izz_hat); 0: Pi_1(t0) = 0"),
+                ("projection", "1", "1: smooth projection keeps every adapted entry in its interval (deviation 5); "
+                                    "0: unbounded, the paper's laws"),
+                ("proj_eps", "1", "projection boundary layer: the law is untouched inside each interval shrunk by "
+                                  "1/sqrt(1 + proj_eps); > 0"),
+                ("mass_factor", "1", "Pi_1,11 (= -mass) kept in [-mass_factor mass_hat, -mass_hat/mass_factor]; > 1"),
+                ("inertia_factor", "1", "Pi_1,jj (= inertia) kept in [I_hat/inertia_factor, inertia_factor I_hat]; > 1"),
+                ("Pi_1_cross_max", "1", "bound on |Pi_1,ij|, i != j (SI unit of the entry); > 0"),
+                ("Pi_2_max_z", "N.s/m", "bound on |Pi_2,1j| (altitude row, ideal: drag coefficient); > 0"),
+                ("Pi_2_max_att", "kg.m2", "bound on |Pi_2,ij|, i > 1 (attitude rows: inertia differences, I_P); > 0"),
+                ("d_max_z", "N", "bound on |d_1| (constant force: mass error and rotor loss); > 0"),
+                ("d_max_att", "N.m", "bound on |d_i|, i > 1 (constant moments: rotor loss, offsets); > 0"))
              + OUTER_GAINS)
+    ADAPTED = (("Pi1_11", "kg", "adapted Pi_1,11 of (41) (ideal: -mass)"),
+                ("Pi1_22", "kg.m2", "adapted Pi_1,22 (ideal: Ixx)"),
+                ("Pi1_33", "kg.m2", "adapted Pi_1,33 (ideal: Iyy)"),
+                ("Pi1_44", "kg.m2", "adapted Pi_1,44 (ideal: Izz)"),
+                ("mass_est", "kg", "mass implied by the adaptation, -Pi_1,11"),
+                ("d_z", "N", "adapted constant force d_1 (deviation 3)"),
+                ("d_phi", "N.m", "adapted constant roll moment d_2"),
+                ("d_theta", "N.m", "adapted constant pitch moment d_3"),
+                ("d_psi", "N.m", "adapted constant yaw moment d_4"))
 
     def validate(self):
         import numpy as np
@@ -123,6 +157,7 @@ class ASMCController(Controller):
         if p["init_beliefs"] not in (0.0, 1.0):
             raise ValueError(f"init_beliefs = {p['init_beliefs']!r}: must be 0 or 1")
         validate_outer(p)
+        self._bounds = self.projection_bounds() if p["projection"] == 1.0 else None
         # constants of the per-step path (plain floats)
         self._K = tuple(float(p[f"K_{c}"]) for c in CHANNELS)
         self.Gamma_eta = [[float(v) for v in row] for row in G]
@@ -139,9 +174,54 @@ class ASMCController(Controller):
             g0 = float(p[f"gamma_0_{CHANNELS[i]}"])
             if g0 != 0.0:
                 act.append((52 + i, g0, i, 2, i))
+        if self._bounds is not None:
+            act = [a + (self._bounds[a[0]],) for a in act]
         self._active = tuple(act)
         self._lam = float(p["sigma_mod"])
         self._mg = p["mass_hat"] * p["g"]
+        self._ref_rates = p["ref_rates"] == 1.0
+
+    def projection_bounds(self):
+        """Interval of every state entry (Pi_1 16, Pi_2 36, d 4) from the physical bounds
+        (deviation 5), as :func:`controllers.adaptation.interval` constants.  ValueError naming the
+        parameter on bad bounds, or when Pi_1(t0) lies outside (init_beliefs = 0)."""
+        p = self.p
+        if p["projection"] not in (0.0, 1.0):
+            raise ValueError(f"projection = {p['projection']!r}: must be 0 (off) or 1 (on)")
+        for name in ("mass_factor", "inertia_factor"):
+            if not p[name] > 1.0:
+                raise ValueError(f"{name} = {p[name]!r}: must be > 1 (the estimate's interval is "
+                                 f"[belief/{name}, belief*{name}])")
+        for name in ("proj_eps", "Pi_1_cross_max", "Pi_2_max_z", "Pi_2_max_att", "d_max_z", "d_max_att"):
+            if not p[name] > 0.0:
+                raise ValueError(f"{name} = {p[name]!r}: must be > 0 (bound of the projection)")
+        if p["init_beliefs"] != 1.0:
+            raise ValueError("init_beliefs = 0 with projection = 1: Pi_1(t0) = 0 lies outside the projection's "
+                             "intervals; set init_beliefs = 1 or projection = 0")
+        eps, mf, jf = p["proj_eps"], p["mass_factor"], p["inertia_factor"]
+        m, I = p["mass_hat"], (p["Ixx_hat"], p["Iyy_hat"], p["Izz_hat"])
+        b = []
+        for i in range(4):
+            for j in range(4):
+                if i != j:
+                    lo, hi = -p["Pi_1_cross_max"], p["Pi_1_cross_max"]
+                elif i == 0:
+                    lo, hi = -mf * m, -m / mf
+                else:
+                    lo, hi = I[i - 1] / jf, jf * I[i - 1]
+                b.append(interval(lo, hi, eps))
+        for i in range(4):
+            bound = p["Pi_2_max_z"] if i == 0 else p["Pi_2_max_att"]
+            b += [interval(-bound, bound, eps)] * 9
+        for i in range(4):
+            bound = p["d_max_z"] if i == 0 else p["d_max_att"]
+            b.append(interval(-bound, bound, eps))
+        return tuple(b)
+
+    def adapted(self):
+        """Values of ``ADAPTED`` (the FMU's adaptation outputs)."""
+        y = self.y
+        return (y[0], y[5], y[10], y[15], -y[0], y[52], y[53], y[54], y[55])
 
     def reset(self):
         p = self.p
@@ -151,6 +231,7 @@ class ASMCController(Controller):
             y[0], y[5], y[10], y[15] = -p["mass_hat"], p["Ixx_hat"], p["Iyy_hat"], p["Izz_hat"]
         self.y = y
         self.y0 = list(y)
+        self._jerk = ReferenceJerk()
 
     # -- per step ------------------------------------------------------------------
     def compute(self, t, dt, meas, ref):
@@ -164,11 +245,11 @@ class ASMCController(Controller):
         psd = (sph * qr + cph * rr) / cth
         zd = meas[5]
         om_bar = meas[12] - meas[13] + meas[14] - meas[15]   # Omega_bar_P, measured
-        phi_ref, theta_ref = outer_loop(meas, ref, p["kp_xy"], p["kd_xy"], p["mass_hat"], p["g"],
-                                        p["max_tilt"])
+        phi_ref, theta_ref, dphr, dthr = outer_loop(meas, ref, p["kp_xy"], p["kd_xy"], p["mass_hat"], p["g"],
+                                                    p["max_tilt"], self._jerk(t, ref) if self._ref_rates else None)
         K1, K2, K3, K4 = self._K
         e1, e2, e3, e4 = meas[2] - ref[2], phi - phi_ref, theta - theta_ref, wrap_angle(meas[8] - ref[3])
-        ed1, ed2, ed3, ed4 = zd - ref[6], phd, thd, psd - ref[7]
+        ed1, ed2, ed3, ed4 = zd - ref[6], phd - dphr, thd - dthr, psd - ref[7]
         s = (ed1 + K1 * e1, ed2 + K2 * e2, ed3 + K3 * e3, ed4 + K4 * e4)            # (38)-(39)
         # w = eta' - K sigma, eta' = q_ref'' - K e'
         w = (ref[10] - K1 * ed1 - K1 * s[0], -K2 * ed2 - K2 * s[1],
@@ -192,6 +273,11 @@ class ASMCController(Controller):
     def adapt(self, dt, s, w, Phi, M):
         """One RK4 step of (41)-(42) (and d) across dt with sigma, w, Phi, M held."""
         y, y0, lam = self.y, self.y0, self._lam
+        if self._bounds is not None:
+            for k, g, i, kind, j, b in self._active:
+                r = -M[i] * g * s[i] * (w[j] if kind == 0 else Phi[j] if kind == 1 else 1.0)
+                y[k] = rk4_proj(y[k], (r, r, r, r), lam if kind != 2 else 0.0, y0[k], b, dt)
+            return
         h2, h6 = 0.5 * dt, dt / 6.0
         for k, g, i, kind, j in self._active:
             r = -M[i] * g * s[i] * (w[j] if kind == 0 else Phi[j] if kind == 1 else 1.0)

@@ -128,10 +128,13 @@ class Controller:
 
     NAME = ""
     GAINS: tuple = ()
+    # adapted quantities a user may watch: table (name, unit, description), values from adapted()
+    ADAPTED: tuple = ()
 
     def __init_subclass__(cls, **kwargs):
         super().__init_subclass__(**kwargs)
         cls.GAINS = table(*cls.GAINS)   # the one table shape (plant.parameters.Var), whatever was written
+        cls.ADAPTED = table(*cls.ADAPTED)
 
     def __init__(self, params: dict[str, float] | None = None):
         p = default_beliefs()
@@ -160,6 +163,10 @@ class Controller:
 
     def reset(self) -> None:
         """Reset internal (adaptive, integral) states."""
+
+    def adapted(self) -> tuple:
+        """Current values of ``ADAPTED`` (after the last :meth:`step`: the states at t + dt)."""
+        return ()
 
     def compute(self, t: float, dt: float, meas, ref):
         """Return (u1, u2, u3, u4, phi_ref, theta_ref) at t; integrate states over dt."""
@@ -216,4 +223,74 @@ def attitude_from_acceleration(ax: float, ay: float, az: float, psi_ref: float,
     phi = min(max(phi, -max_tilt), max_tilt)
     theta = min(max(theta, -max_tilt), max_tilt)
     return phi, theta, u1
+
+
+def attitude_rates_from_acceleration(ax: float, ay: float, az: float, psi_ref: float,
+                                     dax: float, day: float, daz: float, psi_dot_ref: float,
+                                     g: float, max_tilt: float):
+    """Time derivatives (phi_ref', theta_ref') of :func:`attitude_from_acceleration` along
+    (ax', ay', az', psi_ref'): the chain rule through (S9)-(S10), analytic (tested against finite
+    differences).  A clipped angle (|angle| at max_tilt) has rate 0; so has the vertical component
+    where it is floored at 0.1 g.  m_hat cancels as in the angles themselves."""
+    fz, dfz = g - az, -daz
+    if fz < 0.1 * g:
+        fz, dfz = 0.1 * g, 0.0
+    n = math.sqrt(ax * ax + ay * ay + fz * fz)
+    dn = (ax * dax + ay * day + fz * dfz) / n
+    ux, uy = -ax / n, -ay / n
+    dux = -(dax * n - ax * dn) / (n * n)
+    duy = -(day * n - ay * dn) / (n * n)
+    sps, cps = math.sin(psi_ref), math.cos(psi_ref)
+    s_phi = min(max(ux * sps - uy * cps, -1.0), 1.0)
+    ds_phi = dux * sps - duy * cps + (ux * cps + uy * sps) * psi_dot_ref
+    phi = math.asin(s_phi)
+    cphi = math.cos(phi)
+    dphi = ds_phi / cphi if cphi > 1e-9 else 0.0
+    q = ux * cps + uy * sps
+    dq = dux * cps + duy * sps + (-ux * sps + uy * cps) * psi_dot_ref
+    s_th = q / cphi
+    ds_th = (dq * cphi + q * math.sin(phi) * dphi) / (cphi * cphi)
+    s_th_c = min(max(s_th, -1.0), 1.0)
+    cth = math.sqrt(max(1.0 - s_th_c * s_th_c, 0.0))
+    dth = ds_th / cth if cth > 1e-9 else 0.0
+    if abs(phi) >= max_tilt:
+        dphi = 0.0
+    if abs(math.asin(s_th_c)) >= max_tilt:
+        dth = 0.0
+    return dphi, dth
+
+
+def horizontal_acceleration_estimate(phi: float, theta: float, psi: float, az_ref: float, g: float):
+    """Inertial horizontal acceleration (ax, ay) implied by the measured attitude if the altitude loop
+    tracks its reference (vertical acceleration az_ref): the thrust per unit mass is
+    (g - az_ref) / (cos phi cos theta) along -R e3, so a_xy = -(g - az_ref) (R e3)_xy / (R e3)_z
+    with R of (2).  Independent of the mass estimate."""
+    sph, cph = math.sin(phi), math.cos(phi)
+    sth, cth = math.sin(theta), math.cos(theta)
+    sps, cps = math.sin(psi), math.cos(psi)
+    k = -(g - az_ref) / (cph * cth)
+    return k * (cph * sth * cps + sph * sps), k * (cph * sth * sps - sph * cps)
+
+
+class ReferenceJerk:
+    """Backward difference of the reference acceleration (ax_ref, ay_ref, az_ref) between two
+    controller calls: the reference jerk the attitude-reference rates need (the common interface
+    carries the reference up to the acceleration).  0 at the first call and whenever time does not
+    advance."""
+
+    __slots__ = ("t", "a")
+
+    def __init__(self):
+        self.t = None
+        self.a = (0.0, 0.0, 0.0)
+
+    def __call__(self, t: float, ref) -> tuple:
+        a = (ref[8], ref[9], ref[10])
+        if self.t is None or not t > self.t:
+            j = (0.0, 0.0, 0.0)
+        else:
+            h = 1.0 / (t - self.t)
+            j = ((a[0] - self.a[0]) * h, (a[1] - self.a[1]) * h, (a[2] - self.a[2]) * h)
+        self.t, self.a = t, a
+        return j
 

@@ -67,12 +67,24 @@ Deviations from the paper (all documented in controllers/README.md):
    xi(t0) = 0 the loop commands a_p q(t0) at t0.  Writing x in the errors
    q - q_cmd (y_cmd = 0) and adding the commanded acceleration q_cmd'' to v
    keeps (27)-(35) unchanged otherwise; yaw errors use wrap_angle (no 2 pi jump).
+5. Projection (``projection`` = 1, controllers/adaptation.py) in (33): every entry
+   of Pi stays in an interval from physical bounds.  With the beliefs in the
+   feedback linearisation, Lambda_c = belief / true value (z: mass_hat / m; roll,
+   pitch, yaw: I_hat / I), so the ideal Pi_x = K_x / Lambda lies in
+   [mass_factor K_x, K_x / mass_factor] (z) and [inertia_factor K_x, K_x /
+   inertia_factor] (attitude); |Pi_Phi,1| <= Pi_Phi_1_max_z (m/s2, the constant
+   acceleration: mass error g (m/m_hat - 1), a weak rotor) or Pi_Phi_1_max_att
+   (rad/s2); |Pi_Phi,2|, |Pi_Phi,3| <= Pi_Phi_max.
+6. Reference rates (``ref_rates`` = 1): y' = q' - q_cmd' with q_cmd' = (vz_ref,
+   phi_ref', theta_ref', psi_dot_ref), phi_ref', theta_ref' the derivative of the
+   outer loop (controllers/outer_example2.py); q_cmd'' keeps 0 for roll and pitch.
 """
 from __future__ import annotations
 
 import math
 
-from controllers.common import Controller, wrap_angle
+from controllers.adaptation import interval, proj1, rk4_proj
+from controllers.common import Controller, ReferenceJerk, wrap_angle
 from controllers.outer_example2 import OUTER_GAINS, outer_loop, validate_outer
 
 CHANNELS = ("z", "phi", "theta", "psi")
@@ -162,7 +174,24 @@ class MRACController(Controller):
         ("Q_scale", "1", "(34) Q = Q_scale * identity (every channel); > 0 (P scales with it)"),
         ("sigma_mod", "1/s", "leakage -sigma_mod (Pi - Pi(t0)) added to (33); 0 = the paper's law"),
         ("init_nominal", "1", "1: Pi_x(t0) = K_x (nominal design); 0: Pi(t0) = 0 as in (33)"),
+        ("projection", "1", "1: smooth projection keeps every entry of Pi in its interval (deviation 5); "
+                            "0: unbounded, the paper's law (33)"),
+        ("proj_eps", "1", "projection boundary layer: (33) untouched inside each interval shrunk by "
+                          "1/sqrt(1 + proj_eps); > 0"),
+        ("mass_factor", "1", "Pi_x of z kept in [mass_factor K_x, K_x/mass_factor] (m/m_hat within the factor); > 1"),
+        ("inertia_factor", "1", "Pi_x of roll, pitch, yaw kept in [inertia_factor K_x, K_x/inertia_factor]; > 1"),
+        ("Pi_Phi_1_max_z", "m/s2", "bound on |Pi_Phi,1| of z (constant acceleration: mass error, rotor loss); > 0"),
+        ("Pi_Phi_1_max_att", "rad/s2", "bound on |Pi_Phi,1| of roll, pitch, yaw (constant angular acceleration); > 0"),
+        ("Pi_Phi_max", "1", "bound on |Pi_Phi,2|, |Pi_Phi,3| of every channel (SI unit of the entry); > 0"),
     ) + OUTER_GAINS
+    ADAPTED = (tuple((f"Pix_{c}_{k}", "1", f"adapted Pi_x entry on {v} of channel {c} (33) (ideal K_x / Lambda)")
+                     for c in CHANNELS for k, v in (("p", "y"), ("d", "y'"), ("i", "xi")))
+               + tuple((f"PiPhi_{c}_{k}", "1", f"adapted Pi_Phi,{k} of channel {c} (33)")
+                       for c in CHANNELS for k in (1, 2, 3))
+               + (("mass_est", "kg", "mass implied by the adaptation: mass_hat Pi_x,z,p / K_x,z,p"),
+                  ("Ixx_est", "kg.m2", "Ixx implied by the adaptation: Ixx_hat Pi_x,phi,p / K_x,phi,p"),
+                  ("Iyy_est", "kg.m2", "Iyy implied: Iyy_hat Pi_x,theta,p / K_x,theta,p"),
+                  ("Izz_est", "kg.m2", "Izz implied: Izz_hat Pi_x,psi,p / K_x,psi,p")))
 
     # -- design ------------------------------------------------------------------
     def design(self):
@@ -209,12 +238,51 @@ class MRACController(Controller):
         self._Kx = tuple(tuple(float(v) for v in d["K_x"].ravel()) for d in des)
         self._gx = (p["Gamma_x_q"], p["Gamma_x_qd"], p["Gamma_x_xi"])
         self._gphi = (p["Gamma_Phi_1"], p["Gamma_Phi_2"], p["Gamma_Phi_3"])
+        self._bounds = self.projection_bounds() if p["projection"] == 1.0 else None
+        self._ref_rates = p["ref_rates"] == 1.0
+
+    def projection_bounds(self):
+        """Per channel the intervals of the six entries of Pi (Pi_x, Pi_Phi), deviation 5.
+        ValueError naming the parameter on bad bounds or when Pi(t0) lies outside them."""
+        p = self.p
+        if p["projection"] not in (0.0, 1.0):
+            raise ValueError(f"projection = {p['projection']!r}: must be 0 (off) or 1 (on)")
+        for name in ("mass_factor", "inertia_factor"):
+            if not p[name] > 1.0:
+                raise ValueError(f"{name} = {p[name]!r}: must be > 1 (Pi_x lies within [{name} K_x, K_x/{name}])")
+        for name in ("proj_eps", "Pi_Phi_1_max_z", "Pi_Phi_1_max_att", "Pi_Phi_max"):
+            if not p[name] > 0.0:
+                raise ValueError(f"{name} = {p[name]!r}: must be > 0 (bound of the projection)")
+        if p["init_nominal"] != 1.0:
+            raise ValueError("init_nominal = 0 with projection = 1: Pi_x(t0) = 0 lies outside the projection's "
+                             "intervals; set init_nominal = 1 or projection = 0")
+        eps = p["proj_eps"]
+        out = []
+        for c in range(4):
+            f = p["mass_factor"] if c == 0 else p["inertia_factor"]
+            b = [interval(f * k, k / f, eps) for k in self._Kx[c]]
+            c1 = p["Pi_Phi_1_max_z"] if c == 0 else p["Pi_Phi_1_max_att"]
+            b += [interval(-c1, c1, eps), interval(-p["Pi_Phi_max"], p["Pi_Phi_max"], eps),
+                  interval(-p["Pi_Phi_max"], p["Pi_Phi_max"], eps)]
+            out.append(tuple(b))
+        return tuple(out)
+
+    def adapted(self):
+        """Values of ``ADAPTED``: Pi_x and Pi_Phi of every channel, then the implied mass and inertias."""
+        s, p, K = self.s, self.p, self._Kx
+        return (tuple(st[k] for st in s for k in (4, 5, 6)) + tuple(st[k] for st in s for k in (7, 8, 9))
+                + (p["mass_hat"] * s[0][4] / K[0][0], p["Ixx_hat"] * s[1][4] / K[1][0],
+                   p["Iyy_hat"] * s[2][4] / K[2][0], p["Izz_hat"] * s[3][4] / K[3][0]))
 
     def reset(self):
         self.started = False
         # per channel: [xr0, xr1, xr2, xi, Pi_x0, Pi_x1, Pi_x2, Pi_Phi0, Pi_Phi1, Pi_Phi2]
         self.s = [[0.0] * 10 for _ in CHANNELS]
         self.s0 = [[0.0] * 10 for _ in CHANNELS]
+        self._jerk = ReferenceJerk()
+        if self.p["init_nominal"] == 1.0:   # Pi_x(t0) = K_x also before the first step (adapted())
+            for c in range(4):
+                self.s[c][4:7] = self._Kx[c]
 
     # -- per step ------------------------------------------------------------------
     def compute(self, t, dt, meas, ref):
@@ -229,12 +297,12 @@ class MRACController(Controller):
         thd = cph * qr - sph * rr
         psd = (sph * qr + cph * rr) / cth
         om_bar = meas[12] - meas[13] + meas[14] - meas[15]
-        phi_ref, theta_ref = outer_loop(meas, ref, p["kp_xy"], p["kd_xy"], p["mass_hat"], p["g"],
-                                        p["max_tilt"])
-        # tracking-error coordinates (note 4): y = q - y_cmd, commanded rates and accelerations
-        # (phi_ref, theta_ref: rates and accelerations not available, taken as 0)
+        phi_ref, theta_ref, dphr, dthr = outer_loop(meas, ref, p["kp_xy"], p["kd_xy"], p["mass_hat"], p["g"],
+                                                    p["max_tilt"], self._jerk(t, ref) if self._ref_rates else None)
+        # tracking-error coordinates (note 4): y = q - y_cmd, commanded rates (note 6) and accelerations
+        # (phi_ref, theta_ref: accelerations taken as 0)
         ex = (meas[2] - ref[2], phi - phi_ref, theta - theta_ref, wrap_angle(meas[8] - ref[3]))
-        exd = (meas[5] - ref[6], phd, thd, psd - ref[7])
+        exd = (meas[5] - ref[6], phd - dphr, thd - dthr, psd - ref[7])
         ff = (ref[10], 0.0, 0.0, ref[11])
 
         if not self.started:
@@ -294,6 +362,10 @@ class MRACController(Controller):
             y0 = self.s0[c]
             for k in range(4, 10):
                 d[k] -= lam * (y[k] - y0[k])
+        if self._bounds is not None:
+            b = self._bounds[c]
+            for k in range(4, 10):
+                d[k] = proj1(y[k], d[k], b[k - 4])
         return d
 
     def _rk4_fast(self, c, y, x0, x1, ph, dt):
@@ -322,6 +394,18 @@ class MRACController(Controller):
         s4 = p0 * (x0 - v0) + p1 * (x1 - v1) + p2 * (v3 - v2)
         d4 = a0 * v0 + a1 * v1 + a2 * v2
         h6 = dt / 6.0
+        if self._bounds is not None:   # (33) with Proj: the stage values of Pi are needed
+            b = self._bounds[c]
+            return [y0 + h6 * (y1 + 2.0 * z1 + 2.0 * w1 + v1),
+                    y1 + h6 * (d1 + 2.0 * d2 + 2.0 * d3 + d4),
+                    y2 + h6 * (y0 + 2.0 * z0 + 2.0 * w0 + v0),
+                    y3 + h6 * (x0 + 2.0 * x0 + 2.0 * x0 + x0),
+                    rk4_proj(y[4], (G0 * s1, G0 * s2, G0 * s3, G0 * s4), 0.0, 0.0, b[0], dt),
+                    rk4_proj(y[5], (G1 * s1, G1 * s2, G1 * s3, G1 * s4), 0.0, 0.0, b[1], dt),
+                    rk4_proj(y[6], (n2 * y3 * s1, n2 * z3 * s2, n2 * w3 * s3, n2 * v3 * s4), 0.0, 0.0, b[2], dt),
+                    rk4_proj(y[7], (F0 * s1, F0 * s2, F0 * s3, F0 * s4), 0.0, 0.0, b[3], dt),
+                    rk4_proj(y[8], (F1 * s1, F1 * s2, F1 * s3, F1 * s4), 0.0, 0.0, b[4], dt),
+                    rk4_proj(y[9], (F2 * s1, F2 * s2, F2 * s3, F2 * s4), 0.0, 0.0, b[5], dt)]
         return [y0 + h6 * (y1 + 2.0 * z1 + 2.0 * w1 + v1),
                 y1 + h6 * (d1 + 2.0 * d2 + 2.0 * d3 + d4),
                 y2 + h6 * (y0 + 2.0 * z0 + 2.0 * w0 + v0),
@@ -341,4 +425,10 @@ class MRACController(Controller):
         k3 = f(c, [a + h2 * b for a, b in zip(y, k2)], x0, x1, ph)
         k4 = f(c, [a + dt * b for a, b in zip(y, k3)], x0, x1, ph)
         h6 = dt / 6.0
-        return [a + h6 * (b1 + 2.0 * b2 + 2.0 * b3 + b4) for a, b1, b2, b3, b4 in zip(y, k1, k2, k3, k4)]
+        out = [a + h6 * (b1 + 2.0 * b2 + 2.0 * b3 + b4) for a, b1, b2, b3, b4 in zip(y, k1, k2, k3, k4)]
+        if self._bounds is not None:   # the discrete-time clip of controllers.adaptation.rk4_proj
+            b = self._bounds[c]
+            for k in range(4, 10):
+                lo, hi = b[k - 4][5], b[k - 4][6]
+                out[k] = lo if out[k] < lo else (hi if out[k] > hi else out[k])
+        return out

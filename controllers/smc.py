@@ -48,15 +48,20 @@ theta, 1, 1, 1) (the paper's E = 1_4 with its z-up thrust sign and small
 angles).  f2 = (g, -I^-1 (omega x I omega + omega x h)) with the rotor angular
 momentum h = I_P sum s_i Omega_i e3 from the measured rotor speeds (the
 inertial counter-torque I_P sum s_i Omega_i' is not measured: it is in
-delta).  Reference rates: Z_dot_ref, psi_dot_ref from the reference; the outer
-loop gives phi_ref, theta_ref without derivatives, so p_ref = q_ref = 0 (as
-in Example 4, where phi_ref = theta_ref = 0).  Yaw errors are wrapped.
+delta).  Reference rates: Z_dot_ref, psi_dot_ref from the reference; p_ref,
+q_ref = phi_ref', theta_ref' (``ref_rates`` = 1): the time derivative of the outer
+loop's F / m_hat (reference jerk by backward difference, the vehicle's horizontal
+acceleration from the measured attitude, beta_x, beta_y held, the boundary layer's
+slope inside the layer), through the chain rule of (S9)-(S10); ``ref_rates`` = 0
+takes them as 0 (as in Example 4, where phi_ref = theta_ref = 0); omega_ref' is 0.
+Yaw errors are wrapped.
 """
 from __future__ import annotations
 
 import math
 
-from controllers.common import Controller, attitude_from_acceleration, wrap_angle
+from controllers.common import (Controller, ReferenceJerk, attitude_from_acceleration,
+                                attitude_rates_from_acceleration, horizontal_acceleration_estimate, wrap_angle)
 
 SWITCHING_SIGN = 0
 SWITCHING_BOUNDARY_LAYER = 1
@@ -115,6 +120,8 @@ class SlidingModeController(Controller):
                          "(d_rotor, l_hat d_rotor, l_hat d_rotor, c_T_hat d_rotor), >= 0"),
         ("max_tilt", "rad", "limit on |phi_ref| and |theta_ref| from the outer loop, in (0, pi/2)"),
         ("min_tilt_cos", "1", "lower clamp of cos(phi) cos(theta) in E_11 (keeps E invertible), in (0, 1]"),
+        ("ref_rates", "1", "1: p_ref, q_ref = phi_ref', theta_ref' from the outer loop's derivative "
+                           "(controllers/README.md); 0: taken as 0 (Example 4)"),
     )
 
     def validate(self) -> None:
@@ -140,6 +147,8 @@ class SlidingModeController(Controller):
             raise ValueError(f"max_tilt = {p['max_tilt']!r}: must lie in (0, pi/2)")
         if not 0.0 < p["min_tilt_cos"] <= 1.0:
             raise ValueError(f"min_tilt_cos = {p['min_tilt_cos']!r}: must lie in (0, 1]")
+        if p["ref_rates"] not in (0.0, 1.0):
+            raise ValueError(f"ref_rates = {p['ref_rates']!r}: must be 0 (rates taken as 0) or 1 (from the outer loop)")
 
     def reset(self) -> None:
         # precomputed constants of the per-step law (no allocation per step)
@@ -160,6 +169,8 @@ class SlidingModeController(Controller):
         self._IP = p["I_P_hat"]  # h = I_P sum s_i Omega_i, s = SPIN_SIGNS = (+1, -1, +1, -1)
         self.last_sigma = (0.0,) * 6
         self.last_beta = (0.0,) * 6
+        self._ref_rates = p["ref_rates"] == 1.0
+        self._jerk = ReferenceJerk()
 
     def compute(self, t, dt, meas, ref):
         p = self.p
@@ -185,6 +196,23 @@ class SlidingModeController(Controller):
         fx = m * anx - bx * sw(sx * ibw)      # (18) + (20): desired horizontal force
         fy = m * any_ - by * sw(sy * ibw)
         phr, thr, _ = attitude_from_acceleration(fx / m, fy / m, azr, psr, m, g, p["max_tilt"])
+        if self._ref_rates:
+            # phi_ref', theta_ref': derivative of the desired acceleration F/m_hat (beta held; the
+            # boundary layer's slope inside the layer, 0 for sign), chain rule through (S9)-(S10)
+            jx, jy, jz = self._jerk(t, ref)
+            ahx, ahy = horizontal_acceleration_estimate(ph, th, ps, azr, g)
+            dsx, dsy = ahx - axr + Kx * evx, ahy - ayr + Ky * evy
+            dax = jx - Kx * (ahx - axr)
+            day = jy - Ky * (ahy - ayr)
+            if sw is sat:
+                if abs(sx * ibw) < 1.0:
+                    dax -= bx / m * ibw * dsx
+                if abs(sy * ibw) < 1.0:
+                    day -= by / m * ibw * dsy
+            dphr, dthr = attitude_rates_from_acceleration(fx / m, fy / m, azr, psr, dax, day, jz, psdr, g,
+                                                          p["max_tilt"])
+        else:
+            dphr = dthr = 0.0
 
         # ---- inner loop, Example 4
         # altitude: Z'' = g + m^-1 E_11 u1, E_11 = -cos(phi) cos(theta)
@@ -200,12 +228,13 @@ class SlidingModeController(Controller):
         # attitude: omega' = I^-1 (u - omega x I omega - omega x h) + delta
         h = self._IP * (O1 - O2 + O3 - O4)     # sum s_i Omega_i, s = SPIN_SIGNS
         er = wr - psdr
-        sph = wp + Kph * (ph - phr)
-        sth = wq + Kth * (th - thr)
+        ep, eq = wp - dphr, wq - dthr           # e_omega: p_ref, q_ref = phi_ref', theta_ref' (small angles)
+        sph = ep + Kph * (ph - phr)
+        sth = eq + Kth * (th - thr)
         sps = er + Kps * wrap_angle(ps - psr)
         # u_eq (18): omega x I_hat omega + omega x h - I_hat (K e_omega - omega_ref')
-        n2 = (Izz - Iyy) * wq * wr + wq * h - Ixx * Kph * wp
-        n3 = (Ixx - Izz) * wp * wr - wp * h - Iyy * Kth * wq
+        n2 = (Izz - Iyy) * wq * wr + wq * h - Ixx * Kph * ep
+        n3 = (Ixx - Izz) * wp * wr - wp * h - Iyy * Kth * eq
         n4 = (Iyy - Ixx) * wp * wq + Izz * (psddr - Kps * er)
         b2 = cx + (ri * abs(n2) + d23) * ik2
         b3 = cy + (ri * abs(n3) + d23) * ik3

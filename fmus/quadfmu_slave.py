@@ -221,7 +221,7 @@ class ControllerSlave(ModelSlave):
         cls.PARAMETERS = (tuple(b._replace(start=beliefs[b.name]) for b in BELIEFS)
                           + tuple(g._replace(start=gains[g.name]) for g in ctrl.GAINS))
         cls.INPUTS = MEASUREMENTS + REFERENCES
-        cls.OUTPUTS = OUTPUTS
+        cls.OUTPUTS = OUTPUTS + ctrl.ADAPTED
         cls.description = " ".join((ctrl.__doc__ or ctrl.NAME).split())
 
     def setup(self):
@@ -233,10 +233,14 @@ class ControllerSlave(ModelSlave):
         self._read_meas = attrgetter(*MEASUREMENT_NAMES)
         self._read_ref = attrgetter(*REFERENCE_NAMES)
         self._out_names = OUTPUT_NAMES
+        self._adapted_names = tuple(a.name for a in self.CONTROLLER.ADAPTED)
+        self.__dict__.update(zip(self._adapted_names, self.model.adapted()))
 
     def step(self, t, dt):
         out = self.model.step(t, dt, self._read_meas(self), self._read_ref(self))
         self.__dict__.update(zip(self._out_names, out))
+        if self._adapted_names:
+            self.__dict__.update(zip(self._adapted_names, self.model.adapted()))
 
 
 class TimeSignalSlave(ModelSlave):

@@ -42,6 +42,10 @@ LABEL = {**CONTROLLERS, "smc": "SMC (boundary layer)", "smc_sign": "SMC (sign)"}
 # (the CSV text is a third of a run's cost; set `record = "*"` in a copy to record every output).
 REC_TRAJ = ["x_ref", "y_ref", "z_ref", "psi_ref"]
 REC_CTRL = ["T1", "T2", "T3", "T4", "u1", "u2", "u3", "u4", "phi_ref", "theta_ref"]
+# the flight test also records what the adaptation does (the adaptive controllers' extra outputs)
+REC_ADAPTED = {"asmc": ["Pi1_11", "Pi1_22", "Pi1_33", "Pi1_44", "mass_est", "d_z", "d_phi", "d_theta", "d_psi"],
+               "mrac": ["Pix_z_p", "Pix_phi_p", "PiPhi_z_1", "PiPhi_phi_1", "PiPhi_theta_1",
+                        "mass_est", "Ixx_est", "Iyy_est", "Izz_est"]}
 REC_FAULTS = ["eta1", "eta2", "eta3", "eta4"]
 REC_POS = ["x_m", "y_m", "z_m"]
 REC_ATT = ["phi_m", "theta_m", "psi_m"]
@@ -127,7 +131,8 @@ def flight_test(key: str, seed: int = 1) -> dict:
                                      "measure_rotors": 0}},
             "attitude": {"fmu": "../build/fmus/Sensor.fmu", "rate": 150, "record": REC_ATT,
                          "parameters": {"seed": seed + 1000, "measure_position": 0, "measure_velocity": 0}},
-            "ctrl": {"fmu": f"../build/fmus/{CONTROLLERS[key]}.fmu", "rate": 200, "record": REC_CTRL,
+            "ctrl": {"fmu": f"../build/fmus/{CONTROLLERS[key]}.fmu", "rate": 200,
+                     "record": REC_CTRL + REC_ADAPTED.get(key, []),
                      "parameters": _ctrl_params(key, FLIGHT_TEST_BELIEFS)},
             "faults": {"fmu": "../build/fmus/Faults.fmu", "rate": 200, "record": REC_FAULTS,
                        "parameters": {"fault1_rotor": 1, "fault1_start": 58.0, "fault1_efficiency": 0.5}},

@@ -40,7 +40,7 @@ def test_regressor_uses_measured_rotor_speeds():
     """Omega_bar_P = Omega1_m - Omega2_m + Omega3_m - Omega4_m enters Phi_2, Phi_3 (hence u2, u3)."""
     meas = [0, 0, -1, 0, 0, 0, 0, 0, 0, 0.3, -0.2, 0.1, 530.0, 510.0, 525.0, 515.0]
     ref = [0, 0, -1] + [0] * 9
-    a = asmc(gamma_2=5.0, gamma_5=5.0)
+    a = asmc(gamma_2=5.0, gamma_5=5.0, projection=0.0)
     a.step(0.0, DT, meas, ref)
     ob = 530.0 - 510.0 + 525.0 - 515.0
     # after one step Pi_2 entries (2, 3) and (3, 2) moved by -M Gamma sigma Phi dt with Phi = ob * rate
@@ -65,7 +65,7 @@ def test_gamma_theta_43():
 
 def test_sliding_surface_38_39():
     """sigma = e' + K e with eta = q_ref' - K (q - q_ref); checked through the adaptive law (41)."""
-    a = asmc(Gamma_eta_22=1.0)
+    a = asmc(Gamma_eta_22=1.0, projection=0.0, ref_rates=0.0)
     y0 = list(a.y)
     meas = [0, 0, -1, 0, 0, 0, 0.1, 0, 0, 0.2, 0, 0, 520.0, 520.0, 520.0, 520.0]
     ref = [0, 0, -1] + [0] * 9
@@ -148,7 +148,7 @@ def test_non_positive_definite_symmetric_gamma_eta_is_rejected():
 
 def test_rk4_step_is_exact_for_the_leakage_ode():
     """With leakage the adaptive law is y' = r - lam (y - y0): RK4 matches exp to O(dt^5)."""
-    a = asmc(sigma_mod=2.0, Gamma_eta_22=1.0)
+    a = asmc(sigma_mod=2.0, Gamma_eta_22=1.0, projection=0.0)
     s, w, Phi, M = (0.0, 0.5, 0.0, 0.0), (0.0, -3.0, 0.0, 0.0), (0.0,) * 9, (-1.0, 1.0, 1.0, 1.0)
     a.y[5] = a.y0[5] + 0.1
     r = -1.0 * 0.5 * -3.0

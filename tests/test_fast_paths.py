@@ -80,7 +80,9 @@ def test_mrac_fast_rk4_is_bit_identical_to_reference():
             t += dt
         return out
 
-    for params in ({}, {"mass_hat": 0.9, "Ixx_hat": 0.016}, {"init_nominal": 0.0}):
+    tight = {"mass_hat": 0.9, "Pi_Phi_1_max_z": 0.5, "Pi_Phi_1_max_att": 0.2, "Pi_Phi_max": 1e-4,
+             "mass_factor": 1.001, "ref_rates": 1.0}   # projection active on every kind of entry
+    for params in ({}, {"mass_hat": 0.9, "Ixx_hat": 0.016}, {"init_nominal": 0.0, "projection": 0.0}, tight):
         assert fly(True, params) == fly(False, params)
 
 
