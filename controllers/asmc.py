@@ -65,7 +65,7 @@ from __future__ import annotations
 
 import math
 
-from controllers.adaptation import interval, rk4_proj
+from controllers.adaptation import check_bound_parameters, interval, rk4_proj
 from controllers.common import Controller, ReferenceJerk, wrap_angle
 from controllers.outer_example2 import OUTER_GAINS, outer_loop, validate_outer
 
@@ -157,6 +157,8 @@ class ASMCController(Controller):
         if p["init_beliefs"] not in (0.0, 1.0):
             raise ValueError(f"init_beliefs = {p['init_beliefs']!r}: must be 0 or 1")
         validate_outer(p)
+        check_bound_parameters(p, ("mass_factor", "inertia_factor"),
+                               ("Pi_1_cross_max", "Pi_2_max_z", "Pi_2_max_att", "d_max_z", "d_max_att"), "init_beliefs")
         self._bounds = self.projection_bounds() if p["projection"] == 1.0 else None
         # constants of the per-step path (plain floats)
         self._K = tuple(float(p[f"K_{c}"]) for c in CHANNELS)
@@ -183,21 +185,9 @@ class ASMCController(Controller):
 
     def projection_bounds(self):
         """Interval of every state entry (Pi_1 16, Pi_2 36, d 4) from the physical bounds
-        (deviation 5), as :func:`controllers.adaptation.interval` constants.  ValueError naming the
-        parameter on bad bounds, or when Pi_1(t0) lies outside (init_beliefs = 0)."""
+        (deviation 5), as :func:`controllers.adaptation.interval` constants (parameters checked by
+        :func:`controllers.adaptation.check_bound_parameters`)."""
         p = self.p
-        if p["projection"] not in (0.0, 1.0):
-            raise ValueError(f"projection = {p['projection']!r}: must be 0 (off) or 1 (on)")
-        for name in ("mass_factor", "inertia_factor"):
-            if not p[name] > 1.0:
-                raise ValueError(f"{name} = {p[name]!r}: must be > 1 (the estimate's interval is "
-                                 f"[belief/{name}, belief*{name}])")
-        for name in ("proj_eps", "Pi_1_cross_max", "Pi_2_max_z", "Pi_2_max_att", "d_max_z", "d_max_att"):
-            if not p[name] > 0.0:
-                raise ValueError(f"{name} = {p[name]!r}: must be > 0 (bound of the projection)")
-        if p["init_beliefs"] != 1.0:
-            raise ValueError("init_beliefs = 0 with projection = 1: Pi_1(t0) = 0 lies outside the projection's "
-                             "intervals; set init_beliefs = 1 or projection = 0")
         eps, mf, jf = p["proj_eps"], p["mass_factor"], p["inertia_factor"]
         m, I = p["mass_hat"], (p["Ixx_hat"], p["Iyy_hat"], p["Izz_hat"])
         b = []

@@ -83,7 +83,7 @@ from __future__ import annotations
 
 import math
 
-from controllers.adaptation import interval, proj1, rk4_proj
+from controllers.adaptation import check_bound_parameters, interval, proj1, rk4_proj
 from controllers.common import Controller, ReferenceJerk, wrap_angle
 from controllers.outer_example2 import OUTER_GAINS, outer_loop, validate_outer
 
@@ -238,24 +238,15 @@ class MRACController(Controller):
         self._Kx = tuple(tuple(float(v) for v in d["K_x"].ravel()) for d in des)
         self._gx = (p["Gamma_x_q"], p["Gamma_x_qd"], p["Gamma_x_xi"])
         self._gphi = (p["Gamma_Phi_1"], p["Gamma_Phi_2"], p["Gamma_Phi_3"])
+        check_bound_parameters(p, ("mass_factor", "inertia_factor"),
+                               ("Pi_Phi_1_max_z", "Pi_Phi_1_max_att", "Pi_Phi_max"), "init_nominal")
         self._bounds = self.projection_bounds() if p["projection"] == 1.0 else None
         self._ref_rates = p["ref_rates"] == 1.0
 
     def projection_bounds(self):
-        """Per channel the intervals of the six entries of Pi (Pi_x, Pi_Phi), deviation 5.
-        ValueError naming the parameter on bad bounds or when Pi(t0) lies outside them."""
+        """Per channel the intervals of the six entries of Pi (Pi_x, Pi_Phi), deviation 5
+        (parameters checked by :func:`controllers.adaptation.check_bound_parameters`)."""
         p = self.p
-        if p["projection"] not in (0.0, 1.0):
-            raise ValueError(f"projection = {p['projection']!r}: must be 0 (off) or 1 (on)")
-        for name in ("mass_factor", "inertia_factor"):
-            if not p[name] > 1.0:
-                raise ValueError(f"{name} = {p[name]!r}: must be > 1 (Pi_x lies within [{name} K_x, K_x/{name}])")
-        for name in ("proj_eps", "Pi_Phi_1_max_z", "Pi_Phi_1_max_att", "Pi_Phi_max"):
-            if not p[name] > 0.0:
-                raise ValueError(f"{name} = {p[name]!r}: must be > 0 (bound of the projection)")
-        if p["init_nominal"] != 1.0:
-            raise ValueError("init_nominal = 0 with projection = 1: Pi_x(t0) = 0 lies outside the projection's "
-                             "intervals; set init_nominal = 1 or projection = 0")
         eps = p["proj_eps"]
         out = []
         for c in range(4):
