@@ -32,8 +32,12 @@ def _spiral():
 @functools.lru_cache(maxsize=None)
 def recorded(kind: str):
     """(times, plant inputs by name, plant parameters) recorded from one closed loop."""
-    from controllers.asmc import ASMCController
+    from controllers.asmc import ASMCController as _ASMC
     from controllers.pid import CascadedPIDController
+
+    def ASMCController(p):   # the inputs as first recorded (issue 14's default laws change them, and
+        # the lag-drag-offset replay, open loop on another plant, then pitches through 90 degrees)
+        return _ASMC({**p, "projection": 0.0, "ref_rates": 0.0})
 
     if kind == "asmc_clipped":   # commands outside [0, T_max], efficiencies outside [0, 1]
         ctrl = _Excursions(ASMCController({"mass_hat": 0.9}))
