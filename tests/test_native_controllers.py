@@ -33,7 +33,7 @@ def test_fmu_state_holds_the_adaptive_and_integral_states(fmu_dir, name, fmi):
 
     path = native_fmu(fmu_dir, name, fmi)
     f = Driven(path, name="ctrl", params=params)
-    fresh = Driven(path, name="fresh", params=params)
+    fresh = Driven(path, name="fresh", params=params, start_time=times[k0])   # it starts where f is
     try:
         f.init()
         fresh.init()

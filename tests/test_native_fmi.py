@@ -107,8 +107,8 @@ def test_bad_step_size_and_backward_time_are_errors(fmu_dir, name, fmi):
         for t, h, text in ((0.01, 0.0, "communication step size h = 0.0: must be > 0"),
                            (0.01, -0.01, "communication step size h = -0.01: must be > 0"),
                            (0.01, float("nan"), "communication step size h = nan"),
-                           (0.005, 0.01, "communication point t = 0.005 s goes backwards (the previous step "
-                            "ended at 0.01 s)")):
+                           (0.005, 0.01, "communication point t = 0.005 s goes backwards: expected 0.01 s"),
+                           (0.02, 0.01, "communication point t = 0.02 s jumps ahead: expected 0.01 s")):
             n = len(f.log)
             with pytest.raises(Exception, match="status 3|Error"):
                 f.step(t, h)

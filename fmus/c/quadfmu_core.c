@@ -193,10 +193,12 @@ int qf_do_step(QfInstance *inst, double t, double h) {
                inst->name, QF_REPR(t), QF_REPR(h));
         return QF_ERROR;
     }
-    /* backwards: before the end of the previous step by more than rounding (1e-9 relative) */
-    if (!isfinite(t) || t < d->time - 1e-9 * fmax(1.0, fabs(d->time))) {
-        qf_log(inst, QF_ERROR, "%s: DoStep: communication point t = %s s goes backwards (the previous step"
-               " ended at %s s)", inst->name, QF_REPR(t), QF_REPR(d->time));
+    /* t must be the start time, then the previous point plus its step size (tolerance 1e-9 of
+     * the time, at most 1e-6 of the step: the same rule as the pythonfmu flavour's wrapper) */
+    if (!isfinite(t) || fabs(t - d->time) > fmin(1e-9 * fmax(1.0, fabs(d->time)), 1e-6 * h)) {
+        qf_log(inst, QF_ERROR, "%s: DoStep: communication point t = %s s %s: expected %s s (the start time,"
+               " then the previous communication point plus its step size)", inst->name, QF_REPR(t),
+               t < d->time ? "goes backwards" : (isfinite(t) ? "jumps ahead" : "is not finite"), QF_REPR(d->time));
         return QF_ERROR;
     }
     if (qf_step(&d->v, qf_model_state(d), t, h, &err) != 0) {

@@ -26,7 +26,7 @@
  *   with a message naming the parameter and its value (the Python twin's
  *   message, e.g. "fault1_efficiency = 1.5: must be in [0, 1]").
  * qf_step: one communication step, called by DoStep(t, h) with h > 0 and t
- *   not before the end of the previous step (the framework checks both).
+ *   the end of the previous step (the start time first; the framework checks both).
  *   A discrete model samples its inputs at t and writes the outputs valid at
  *   t (held over [t, t + h)); a continuous model integrates over [t, t + h]
  *   and writes the outputs at t + h.  Return 0 or qf_fail(err, ...).
