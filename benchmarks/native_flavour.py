@@ -1,9 +1,10 @@
 """The native flavour against the pythonfmu flavour, measured in one run (issue 12; issue 17's
 fast path).  Not a test: timings depend on the machine and its load; compare the ratios.
 
-1. Per component with a C twin: one instance of each flavour through fmpy's low-level FMI 2.0
-   API, N steps of (set every input, doStep, get every output) at 200 Hz; microseconds per step
-   (median of 5 loops) and the ratio python / native.  Inputs: their start values (the plant's
+1. Per component with a C twin: one instance of each flavour, N steps of (set every input,
+   doStep, get every output) at 200 Hz; microseconds per step (median of 5 loops) and the ratio
+   python / native, through fmpy's FMU2Slave methods and through the raw FMI functions (ctypes,
+   argument arrays built once: the FMU's own cost).  Inputs: their start values (the plant's
    thrusts at hover, so it flies).
 2. Per shipped scenario whose every component has a twin: `run_scenario` wall time through the
    `python` and the `native` flavour (one warm-up, then median of 3), ratio.
@@ -26,7 +27,9 @@ ROOT = Path(__file__).resolve().parent.parent
 HOVER = {"QuadrotorPlant": {f"T{i}": 1.2 * 9.81 / 4 for i in range(1, 5)}}
 
 
-def _loop_us(path: Path, steps: int, reps: int = 5) -> float:
+def _loop_us(path: Path, steps: int, reps: int = 5, raw: bool = False) -> float:
+    """Median microseconds per step; raw: the FMI functions called directly through ctypes with
+    the argument arrays built once (the FMU's own cost plus ctypes), else fmpy's methods."""
     import shutil
 
     from fmpy import extract, read_model_description
@@ -48,16 +51,32 @@ def _loop_us(path: Path, steps: int, reps: int = 5) -> float:
             fmu.setupExperiment(startTime=0.0)
             fmu.enterInitializationMode()
             fmu.exitInitializationMode()
-            h, t0 = 0.005, time.perf_counter()
-            for k in range(steps):
-                if in_vr:
-                    fmu.setReal(in_vr, in_val)
-                fmu.doStep(k * h, h)
-                fmu.getReal(outs)
+            h = 0.005
+            if raw:
+                import ctypes
+
+                n_in, n_out = len(in_vr), len(outs)
+                a_in_vr, a_in = (ctypes.c_uint * n_in)(*in_vr), (ctypes.c_double * n_in)(*in_val)
+                a_out_vr, a_out = (ctypes.c_uint * n_out)(*outs), (ctypes.c_double * n_out)()
+                c, set_real, do_step, get_real = fmu.component, fmu.fmi2SetReal, fmu.fmi2DoStep, fmu.fmi2GetReal
+                t0 = time.perf_counter()
+                for k in range(steps):
+                    if n_in:
+                        set_real(c, a_in_vr, n_in, a_in)
+                    do_step(c, k * h, h, 1)
+                    get_real(c, a_out_vr, n_out, a_out)
+            else:
+                t0 = time.perf_counter()
+                for k in range(steps):
+                    if in_vr:
+                        fmu.setReal(in_vr, in_val)
+                    fmu.doStep(k * h, h)
+                    fmu.getReal(outs)
             times.append((time.perf_counter() - t0) / steps * 1e6)
             fmu.terminate()
-            fmu.freeInstance()
+            fmu.fmi2FreeInstance(fmu.component)   # freeInstance() would also unload the library
     finally:
+        fmu.freeLibrary()
         shutil.rmtree(d, ignore_errors=True)
     return statistics.median(times)
 
@@ -69,10 +88,13 @@ def components(steps: int) -> list[dict]:
     rows = []
     for _, cls, _ in native.twins(adapter_classes()):
         name = cls.__name__
-        py = _loop_us(DEFAULT_OUT / f"{name}.fmu", steps)
-        c = _loop_us(native.out_dir_of(DEFAULT_OUT, 2) / f"{name}.fmu", steps)
-        rows.append({"component": name, "python_us": py, "native_us": c, "ratio": py / c})
-        print(f"{name:16s} python {py:8.2f} us/step  native {c:7.2f} us/step  python/native {py / c:6.1f}x",
+        paths = (DEFAULT_OUT / f"{name}.fmu", native.out_dir_of(DEFAULT_OUT, 2) / f"{name}.fmu")
+        py, c = (_loop_us(p, steps) for p in paths)
+        py_raw, c_raw = (_loop_us(p, steps, raw=True) for p in paths)
+        rows.append({"component": name, "python_us": py, "native_us": c, "ratio": py / c,
+                     "python_raw_us": py_raw, "native_raw_us": c_raw, "raw_ratio": py_raw / c_raw})
+        print(f"{name:16s} through fmpy: python {py:7.1f} native {c:6.1f} us/step ({py / c:4.1f}x);  "
+              f"raw ctypes: python {py_raw:7.1f} native {c_raw:6.2f} us/step ({py_raw / c_raw:5.1f}x)",
               flush=True)
     return rows
 
