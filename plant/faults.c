@@ -83,8 +83,4 @@ int qf_setup(QfVars *v, struct QfState *s, double t0, QfError *err) {
     return 0;
 }
 
-int qf_step(QfVars *v, struct QfState *s, double t, double h, QfError *err) {
-    (void)h, (void)err;
-    publish(v, s, t);
-    return 0;
-}
+QF_TIME_SIGNAL_STEP(publish)   /* outputs at t, held over [t, t + h) */

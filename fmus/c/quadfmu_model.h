@@ -91,4 +91,15 @@ QF_INTERNAL int qf_fail(QfError *err, const char *fmt, ...)
 /* Python's repr() of a float (shortest round-trip text, "1.0", "inf", "nan") */
 QF_INTERNAL const char *qf_repr(double x, char buf[32]);
 #define QF_REPR(x) qf_repr((x), (char[32]){0})
+
+/* A model whose outputs depend on time only (the C side of fmus/quadfmu_slave.py's
+ * TimeSignalSlave: Faults, Trajectory): write its outputs at t in a function
+ * `static void fn(QfVars *v, const struct QfState *s, double t)`, call it at the end of
+ * qf_setup with t0, and let this define qf_step: the outputs at t, held over [t, t + h). */
+#define QF_TIME_SIGNAL_STEP(fn)                                                              \
+    int qf_step(QfVars *v, struct QfState *s, double t, double h, QfError *err) {           \
+        (void)h, (void)err;                                                                  \
+        fn(v, s, t);                                                                         \
+        return 0;                                                                            \
+    }
 #endif
