@@ -80,6 +80,26 @@ def regressor(zd, phd, thd, psd, om_bar):
     return (zd, om_bar * phd, om_bar * thd, thd * psd, phd * psd, phd * thd, phd * phd, thd * thd, psd * psd)
 
 
+def cholesky_pivot(G):
+    """(j, d) of the first Cholesky pivot d <= 0 of the symmetric G (list of lists), None if G is
+    positive definite (every pivot > 0).  Plain floats, the C twin's operations (no numpy)."""
+    n = len(G)
+    L = [[0.0] * n for _ in range(n)]
+    for j in range(n):
+        d = G[j][j]
+        for k in range(j):
+            d -= L[j][k] * L[j][k]
+        if not d > 0.0:
+            return j, d
+        L[j][j] = math.sqrt(d)
+        for i in range(j + 1, n):
+            acc = G[i][j]
+            for k in range(j):
+                acc -= L[i][k] * L[j][k]
+            L[i][j] = acc / L[j][j]
+    return None
+
+
 def gamma_theta(gammas):
     """Gamma_Theta of (43) as a 4 x 9 list of lists."""
     G = [[0.0] * 9 for _ in range(4)]
@@ -126,26 +146,24 @@ class ASMCController(Controller):
                 ("d_psi", "N.m", "adapted constant yaw moment d_4"))
 
     def validate(self):
-        import numpy as np
-
         p = self.p
         for c in CHANNELS:
             if not p[f"K_{c}"] > 0.0:
                 raise ValueError(f"K_{c} = {p[f'K_{c}']!r}: K of (39) must be positive definite")
-        G = np.array([[p[f"Gamma_eta_{i}{j}"] for j in range(1, 5)] for i in range(1, 5)])
+        G = [[p[f"Gamma_eta_{i}{j}"] for j in range(1, 5)] for i in range(1, 5)]
         for i in range(4):
             for j in range(i + 1, 4):
-                if abs(G[i, j] - G[j, i]) > 1e-12 * max(1.0, abs(G[i, j])):
-                    raise ValueError(f"Gamma_eta_{i + 1}{j + 1} = {G[i, j]!r}: Gamma_eta must be symmetric "
-                                     f"(Gamma_eta_{j + 1}{i + 1} = {G[j, i]!r})")
+                if abs(G[i][j] - G[j][i]) > 1e-12 * max(1.0, abs(G[i][j])):
+                    raise ValueError(f"Gamma_eta_{i + 1}{j + 1} = {G[i][j]!r}: Gamma_eta must be symmetric "
+                                     f"(Gamma_eta_{j + 1}{i + 1} = {G[j][i]!r})")
         for i in range(4):
-            if not G[i, i] > 0.0:
-                raise ValueError(f"Gamma_eta_{i + 1}{i + 1} = {G[i, i]!r}: Gamma_eta of (41) must be positive "
+            if not G[i][i] > 0.0:
+                raise ValueError(f"Gamma_eta_{i + 1}{i + 1} = {G[i][i]!r}: Gamma_eta of (41) must be positive "
                                  f"definite (diagonal entries > 0)")
-        ev = np.linalg.eigvalsh(G)
-        if not ev.min() > 0.0:
+        bad = cholesky_pivot(G)
+        if bad is not None:
             raise ValueError(f"Gamma_eta_11..Gamma_eta_44: Gamma_eta is not positive definite "
-                             f"(eigenvalues {np.round(ev, 6).tolist()})")
+                             f"(Cholesky pivot {bad[0] + 1} = {bad[1]!r} <= 0)")
         for k in range(1, 10):
             if not p[f"gamma_{k}"] > 0.0:
                 raise ValueError(f"gamma_{k} = {p[f'gamma_{k}']!r}: (43) needs gamma_j > 0")

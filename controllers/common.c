@@ -110,19 +110,89 @@ double qf_attitude_from_acceleration(double ax, double ay, double az, double psi
     return u1;
 }
 
-int qf_validate_outer(double kp_xy, double kd_xy, double max_tilt, QfError *err) {
+void qf_attitude_rates_from_acceleration(double ax, double ay, double az, double psi_ref, double dax,
+                                         double day, double daz, double psi_dot_ref, double g,
+                                         double max_tilt, double *dphi_out, double *dth_out) {
+    double fz = g - az, dfz = -daz;
+    if (fz < 0.1 * g) fz = 0.1 * g, dfz = 0.0;
+    const double n = sqrt(ax * ax + ay * ay + fz * fz);
+    const double dn = (ax * dax + ay * day + fz * dfz) / n;
+    const double ux = -ax / n, uy = -ay / n;
+    const double dux = -(dax * n - ax * dn) / (n * n);
+    const double duy = -(day * n - ay * dn) / (n * n);
+    const double sps = sin(psi_ref), cps = cos(psi_ref);
+    const double s_phi = qf_pymin(qf_pymax(ux * sps - uy * cps, -1.0), 1.0);
+    const double ds_phi = dux * sps - duy * cps + (ux * cps + uy * sps) * psi_dot_ref;
+    const double phi = asin(s_phi);
+    const double cphi = cos(phi);
+    double dphi = cphi > 1e-9 ? ds_phi / cphi : 0.0;
+    const double q = ux * cps + uy * sps;
+    const double dq = dux * cps + duy * sps + (-ux * sps + uy * cps) * psi_dot_ref;
+    const double s_th = q / cphi;
+    const double ds_th = (dq * cphi + q * sin(phi) * dphi) / (cphi * cphi);
+    const double s_th_c = qf_pymin(qf_pymax(s_th, -1.0), 1.0);
+    const double cth = sqrt(qf_pymax(1.0 - s_th_c * s_th_c, 0.0));
+    double dth = cth > 1e-9 ? ds_th / cth : 0.0;
+    if (fabs(phi) >= max_tilt) dphi = 0.0;
+    if (fabs(asin(s_th_c)) >= max_tilt) dth = 0.0;
+    *dphi_out = dphi;
+    *dth_out = dth;
+}
+
+void qf_horizontal_acceleration_estimate(double phi, double theta, double psi, double az_ref, double g,
+                                         double *ax, double *ay) {
+    const double sph = sin(phi), cph = cos(phi);
+    const double sth = sin(theta), cth = cos(theta);
+    const double sps = sin(psi), cps = cos(psi);
+    const double k = -(g - az_ref) / (cph * cth);
+    *ax = k * (cph * sth * cps + sph * sps);
+    *ay = k * (cph * sth * sps - sph * cps);
+}
+
+void qf_reference_jerk(QfReferenceJerk *rj, double t, const double ref[QF_N_REF], double j[3]) {
+    const double a[3] = {ref[R_AX], ref[R_AY], ref[R_AZ]};
+    if (!rj->has_t || !(t > rj->t)) {
+        j[0] = j[1] = j[2] = 0.0;
+    } else {
+        const double h = 1.0 / (t - rj->t);
+        for (int i = 0; i < 3; i++) j[i] = (a[i] - rj->a[i]) * h;
+    }
+    rj->has_t = 1;
+    rj->t = t;
+    for (int i = 0; i < 3; i++) rj->a[i] = a[i];
+}
+
+int qf_validate_outer(double kp_xy, double kd_xy, double max_tilt, double ref_rates, QfError *err) {
     if (!(kp_xy > 0.0))
         return qf_fail(err, "kp_xy = %s: must be > 0 (PD outer loop of Example 2)", QF_REPR(kp_xy));
     if (!(kd_xy > 0.0))
         return qf_fail(err, "kd_xy = %s: must be > 0 (PD outer loop of Example 2)", QF_REPR(kd_xy));
     if (!(0.0 < max_tilt && max_tilt < 1.5707963267948966))
         return qf_fail(err, "max_tilt = %s: must lie in (0, pi/2)", QF_REPR(max_tilt));
+    return qf_check_ref_rates(ref_rates, err);
+}
+
+int qf_check_ref_rates(double ref_rates, QfError *err) {
+    if (!(ref_rates == 0.0 || ref_rates == 1.0))
+        return qf_fail(err, "ref_rates = %s: must be 0 (rates taken as 0) or 1 (from the outer loop)",
+                       QF_REPR(ref_rates));
     return 0;
 }
 
 void qf_outer_loop(const double meas[QF_N_MEAS], const double ref[QF_N_REF], double kp, double kd,
-                   double m_hat, double g, double max_tilt, double *phi_ref, double *theta_ref) {
+                   double m_hat, double g, double max_tilt, const double *jerk, double *phi_ref,
+                   double *theta_ref, double *dphi_ref, double *dtheta_ref) {
     const double ax = ref[R_AX] + kp * (ref[R_X] - meas[M_X]) + kd * (ref[R_VX] - meas[M_VX]);
     const double ay = ref[R_AY] + kp * (ref[R_Y] - meas[M_Y]) + kd * (ref[R_VY] - meas[M_VY]);
     qf_attitude_from_acceleration(ax, ay, ref[R_AZ], ref[R_PSI], m_hat, g, max_tilt, phi_ref, theta_ref);
+    if (jerk == NULL) {
+        *dphi_ref = *dtheta_ref = 0.0;
+        return;
+    }
+    double ahx, ahy;
+    qf_horizontal_acceleration_estimate(meas[M_PHI], meas[M_THETA], meas[M_PSI], ref[R_AZ], g, &ahx, &ahy);
+    const double dax = jerk[0] + kp * (ref[R_VX] - meas[M_VX]) + kd * (ref[R_AX] - ahx);
+    const double day = jerk[1] + kp * (ref[R_VY] - meas[M_VY]) + kd * (ref[R_AY] - ahy);
+    qf_attitude_rates_from_acceleration(ax, ay, ref[R_AZ], ref[R_PSI], dax, day, jerk[2], ref[R_PSI_DOT], g,
+                                        max_tilt, dphi_ref, dtheta_ref);
 }

@@ -45,10 +45,26 @@ QF_INTERNAL double qf_attitude_from_acceleration(double ax, double ay, double az
                                                  double m_hat, double g, double max_tilt,
                                                  double *phi, double *theta);
 
-/* outer_example2.validate_outer and outer_loop (kp_xy, kd_xy, max_tilt) */
-QF_INTERNAL int qf_validate_outer(double kp_xy, double kd_xy, double max_tilt, QfError *err);
+/* common.attitude_rates_from_acceleration: (phi_ref', theta_ref') along (ax', ay', az', psi_ref') */
+QF_INTERNAL void qf_attitude_rates_from_acceleration(double ax, double ay, double az, double psi_ref,
+                                                     double dax, double day, double daz,
+                                                     double psi_dot_ref, double g, double max_tilt,
+                                                     double *dphi, double *dth);
+/* common.horizontal_acceleration_estimate: (ax, ay) implied by the measured attitude */
+QF_INTERNAL void qf_horizontal_acceleration_estimate(double phi, double theta, double psi, double az_ref,
+                                                     double g, double *ax, double *ay);
+/* common.ReferenceJerk: backward difference of (ax_ref, ay_ref, az_ref) between calls */
+typedef struct { int has_t; double t; double a[3]; } QfReferenceJerk;
+QF_INTERNAL void qf_reference_jerk(QfReferenceJerk *rj, double t, const double ref[QF_N_REF], double j[3]);
+
+/* outer_example2.validate_outer and outer_loop (kp_xy, kd_xy, max_tilt, ref_rates); jerk NULL:
+ * the rates are 0 (ref_rates = 0) */
+/* the ref_rates check of SMC and of validate_outer (0 or 1) */
+QF_INTERNAL int qf_check_ref_rates(double ref_rates, QfError *err);
+QF_INTERNAL int qf_validate_outer(double kp_xy, double kd_xy, double max_tilt, double ref_rates,
+                                  QfError *err);
 QF_INTERNAL void qf_outer_loop(const double meas[QF_N_MEAS], const double ref[QF_N_REF], double kp,
-                               double kd, double m_hat, double g, double max_tilt, double *phi_ref,
-                               double *theta_ref);
+                               double kd, double m_hat, double g, double max_tilt, const double *jerk,
+                               double *phi_ref, double *theta_ref, double *dphi_ref, double *dtheta_ref);
 
 #endif

@@ -209,11 +209,10 @@ class MRACController(Controller):
             K_x = np.array([[-ap], [-ad], [-ai]])
             A_ref = A + B @ Lam @ K_x.T                      # (31)
             Q = self.p["Q_scale"] * np.eye(3)
-            ev = np.linalg.eigvals(A_ref)
-            if not np.all(ev.real < 0.0):
+            # Routh-Hurwitz for s^3 + a_d s^2 + a_p s + a_i (exact, plain floats: the C twin's test)
+            if not (ad > 0.0 and ai > 0.0 and ap * ad > ai):
                 raise ValueError(f"Aref_{c}_p, Aref_{c}_d, Aref_{c}_i = ({ap!r}, {ad!r}, {ai!r}): A_ref of channel {c} "
-                                 f"is not Hurwitz (eigenvalues {np.round(ev, 4).tolist()}); "
-                                 f"need a_d > 0, a_i > 0, a_p a_d > a_i")
+                                 f"is not Hurwitz; need a_d > 0, a_i > 0, a_p a_d > a_i")
             P = np.array(lyapunov(A_ref.tolist(), Q.tolist()))   # (34)
             out.append(dict(A=A, B=B, B_ref=B_ref, C=C, A_ref=A_ref, K_x=K_x, Lambda=Lam, Q=Q, P=P))
         return out

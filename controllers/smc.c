@@ -12,6 +12,8 @@ struct QfState {
     double ik[6];               /* 1 / (1 - k_i) of (21): x, y, u1..u4 */
     double c[4];                /* c_i = G_hat_i^-1 c: m c, Ixx c, Iyy c, Izz c */
     double d[3];                /* d_i of (22): d_rotor, l_hat d_rotor, c_T_hat d_rotor */
+    int ref_rates;              /* p_ref, q_ref = phi_ref', theta_ref' (else 0) */
+    QfReferenceJerk jerk;
 };
 const size_t qf_state_size = sizeof(struct QfState);
 
@@ -51,6 +53,7 @@ int qf_setup(QfVars *v, struct QfState *s, double t0, QfError *err) {
         return qf_fail(err, "max_tilt = %s: must lie in (0, pi/2)", QF_REPR(v->max_tilt));
     if (!(0.0 < v->min_tilt_cos && v->min_tilt_cos <= 1.0))
         return qf_fail(err, "min_tilt_cos = %s: must lie in (0, 1]", QF_REPR(v->min_tilt_cos));
+    if (qf_check_ref_rates(v->ref_rates, err)) return 1;
 
     /* SlidingModeController.reset: the constants of the per-step law */
     s->sign = v->switching == 0.0;
@@ -64,6 +67,8 @@ int qf_setup(QfVars *v, struct QfState *s, double t0, QfError *err) {
     s->d[0] = v->d_rotor;
     s->d[1] = v->arm_length_hat * v->d_rotor;
     s->d[2] = v->c_T_hat * v->d_rotor;
+    s->ref_rates = v->ref_rates == 1.0;
+    s->jerk.has_t = 0;
     return 0;
 }
 
@@ -100,6 +105,25 @@ int qf_step(QfVars *v, struct QfState *s, double t, double h, QfError *err) {
     const double fy = m * any_ - by * sw(sy * ibw);
     double phr, thr;
     qf_attitude_from_acceleration(fx / m, fy / m, azr, psr, m, g, v->max_tilt, &phr, &thr);
+    double dphr, dthr;
+    if (s->ref_rates) {
+        /* phi_ref', theta_ref': derivative of F / m_hat (beta held; the boundary layer's slope
+         * inside the layer, 0 for sign), chain rule through (S9)-(S10) */
+        double j[3], ahx, ahy;
+        qf_reference_jerk(&s->jerk, t, ref, j);
+        qf_horizontal_acceleration_estimate(ph, th, ps, azr, g, &ahx, &ahy);
+        const double dsx = ahx - axr + Kx * evx, dsy = ahy - ayr + Ky * evy;
+        double dax = j[0] - Kx * (ahx - axr);
+        double day = j[1] - Ky * (ahy - ayr);
+        if (!s->sign) {
+            if (fabs(sx * ibw) < 1.0) dax -= bx / m * ibw * dsx;
+            if (fabs(sy * ibw) < 1.0) day -= by / m * ibw * dsy;
+        }
+        qf_attitude_rates_from_acceleration(fx / m, fy / m, azr, psr, dax, day, j[2], psdr, g, v->max_tilt,
+                                            &dphr, &dthr);
+    } else {
+        dphr = dthr = 0.0;
+    }
 
     /* inner loop, Example 4: altitude */
     double cc = cos(ph) * cos(th);
@@ -113,11 +137,12 @@ int qf_step(QfVars *v, struct QfState *s, double t, double h, QfError *err) {
     /* attitude */
     const double hP = v->I_P_hat * (O1 - O2 + O3 - O4);
     const double er = wr - psdr;
-    const double sph = wp + Kph * (ph - phr);
-    const double sth = wq + Kth * (th - thr);
+    const double ep = wp - dphr, eq = wq - dthr;   /* e_omega: p_ref, q_ref = phi_ref', theta_ref' */
+    const double sph = ep + Kph * (ph - phr);
+    const double sth = eq + Kth * (th - thr);
     const double sps = er + Kps * qf_wrap_angle(ps - psr);
-    const double n2 = (Izz - Iyy) * wq * wr + wq * hP - Ixx * Kph * wp;
-    const double n3 = (Ixx - Izz) * wp * wr - wp * hP - Iyy * Kth * wq;
+    const double n2 = (Izz - Iyy) * wq * wr + wq * hP - Ixx * Kph * ep;
+    const double n3 = (Ixx - Izz) * wp * wr - wp * hP - Iyy * Kth * eq;
     const double n4 = (Iyy - Ixx) * wp * wq + Izz * (psddr - Kps * er);
     const double b2 = cx + (ri * fabs(n2) + d23) * ik2;
     const double b3 = cy + (ri * fabs(n3) + d23) * ik3;

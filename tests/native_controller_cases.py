@@ -70,7 +70,29 @@ CONTROLLER_TWIN_CASES = {
                      "I_lim_vz": 1.0, "I_lim_rate": 0.5}, "spiral_faults", 15.0),
     ],
 }
+CONTROLLER_TWIN_CASES["SMC"].append(   # phi_ref', theta_ref' from the outer loop's derivative
+    case("SMC", {**SPIRAL_BELIEFS, "ref_rates": 1.0}, "spiral_faults", 15.0))
+CONTROLLER_TWIN_CASES.update({
+    "MRAC": [
+        case("MRAC", FLIGHT_BELIEFS, "flight", 25.0),                       # shipped gains: projection on
+        # reference rates on, leakage (the general RK4 path) with projection, bounds tight enough to act
+        case("MRAC", {**SPIRAL_BELIEFS, "ref_rates": 1.0, "sigma_mod": 0.2, "Pi_Phi_1_max_z": 1.0,
+                      "Pi_Phi_max": 0.05}, "spiral_faults", 15.0),
+        case("MRAC", {**SPIRAL_BELIEFS, "projection": 0.0}, "spiral", 15.0, 0.004),   # the paper's (33)
+    ],
+    "ASMC": [
+        case("ASMC", FLIGHT_BELIEFS, "flight", 25.0),                       # shipped gains: projection, ref rates
+        case("ASMC", {**SPIRAL_BELIEFS, "projection": 0.0, "sigma_mod": 0.5}, "spiral_faults", 15.0),   # leakage
+        # unbounded with Pi_1(t0) = 0 and coupled Gamma_eta entries (the paper's initialisation)
+        case("ASMC", {**SPIRAL_BELIEFS, "projection": 0.0, "init_beliefs": 0.0, "ref_rates": 0.0,
+                      "Gamma_eta_12": 0.001, "Gamma_eta_21": 0.001}, "spiral", 8.0, 0.004),
+    ],
+})
 CONTROLLER_BAD_PARAMETER = {
     "SMC": ({"k_u3": 1.0}, "k_u3 = 1.0: (21)-(22) need k_i in [0, 1)"),
     "PID": ({"tau_d": 0.0}, "tau_d = 0.0: the derivative filter time constant must be > 0"),
+    "MRAC": ({"Aref_phi_i": 1.0e4}, "Aref_phi_p, Aref_phi_d, Aref_phi_i = (240.0, 24.5, 10000.0): A_ref of channel "
+                                   "phi is not Hurwitz; need a_d > 0, a_i > 0, a_p a_d > a_i"),
+    "ASMC": ({"Gamma_eta_12": 1.0, "Gamma_eta_21": 1.0},
+             "Gamma_eta_11..Gamma_eta_44: Gamma_eta is not positive definite (Cholesky pivot 2 = -0.095 <= 0)"),
 }
