@@ -42,13 +42,19 @@ QUADFMU_VERSION = "0.1.0"
 _GUID_NAMESPACE = uuid.UUID("6f1d5c1e-8a36-4a5e-9a55-2f4b1f0f4a11")
 
 
+def _variability(start, sampled: bool):
+    """Inputs and outputs: discrete when sampled at communication points (SAMPLED), as
+    quadfmu.model_description describes them (Integer/Boolean: always discrete, below)."""
+    return Fmi2Variability.discrete if sampled else Fmi2Variability.continuous
+
+
 # pythonfmu's per-instance bookkeeping and the get/set caches: never part of an FMU state
 _NOT_STATE = frozenset(("vars", "log_queue", "instance_name", "resources", "visible", "guid",
                         "_real_names", "_get_cache", "_set_cache"))
 
 
 class ModelSlave(Fmi2Slave):
-    """Base class: variable tables -> registered Real variables, safe hooks."""
+    """Base class: variable tables -> registered Real / Integer / Boolean variables, safe hooks."""
 
     def __init_subclass__(cls, **kwargs):
         super().__init_subclass__(**kwargs)
@@ -77,12 +83,13 @@ class ModelSlave(Fmi2Slave):
         self._real_names: dict[int, str] = {}   # value reference -> attribute (every declared Real)
         self._get_cache: dict = {}              # tuple of vrs -> attrgetter
         self._set_cache: dict = {}              # tuple of vrs -> tuple of attribute names
+        sampled = self.SAMPLED
         for v in self.PARAMETERS:
             self._declare(v, Fmi2Causality.parameter, Fmi2Variability.fixed, None)
         for v in self.INPUTS:
-            self._declare(v, Fmi2Causality.input, Fmi2Variability.continuous, None)
+            self._declare(v, Fmi2Causality.input, _variability(v.start, sampled), None)
         for v in self.OUTPUTS:
-            self._declare(v, Fmi2Causality.output, Fmi2Variability.continuous, Fmi2Initial.exact)
+            self._declare(v, Fmi2Causality.output, _variability(v.start, sampled), Fmi2Initial.exact)
 
     def _declare(self, v, causality, variability, initial):
         kind = fmi_type(v.start)   # the start's Python type: float Real, int Integer, bool Boolean

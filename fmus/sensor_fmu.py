@@ -27,6 +27,8 @@ class Sensor(ModelSlave):
     """
 
     description = " ".join(__doc__.split())
+    SAMPLED = True        # one sample per doStep, held: discrete outputs
+    FEEDTHROUGH = True    # the sample at t is of the inputs set at t
     PARAMETERS = PARAMETERS
     INPUTS = tuple(Var(c, _UNITS[c], f"true {c} from the plant (sampled at the start of each step)")
                    for c in CHANNELS)

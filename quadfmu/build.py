@@ -7,9 +7,10 @@ needs only Python and numpy at run time.  A build is skipped when the
 sha256 of all those sources (and the pythonfmu version, this file, the
 wrapper's C source and the interpreter it is built for) is unchanged.
 
-After pythonfmu writes the FMU, the modelDescription.xml is completed with
-UnitDefinitions and a ``unit`` on every physical variable (pythonfmu 0.7.0
-cannot declare units), from the unit tables of the adapters.
+After pythonfmu writes the FMU, its modelDescription.xml is replaced by the one
+``quadfmu.model_description`` writes for the native flavour too (units, types,
+variabilities, output dependencies, DefaultExperiment; pythonfmu 0.7.0 cannot
+declare most of them), keeping pythonfmu's GUID.
 
 Portability (Linux): pythonfmu's binary does not link libpython, so a host that
 is not a Python process cannot load it.  The build compiles
@@ -149,6 +150,35 @@ def _add_units(fmu: Path, units: dict[str, str]) -> None:
     _write_members(fmu, members)
 
 
+def _describe(fmu: Path, cls, probe) -> None:
+    """modelDescription.xml from quadfmu.model_description (the native flavour's generator:
+    DefaultExperiment, units, Integer/Boolean types, discrete variability of sampled
+    outputs, output dependencies), keeping pythonfmu's GUID; checks that the variables the
+    adapter registers with pythonfmu are the described ones (name, value reference, type,
+    causality, variability)."""
+    import pythonfmu
+
+    from quadfmu.model_description import describe, fmi2_xml
+
+    info = describe(cls)
+    registered = [(v.name, v.value_reference, type(v).__name__, v.causality.name, v.variability.name)
+                  for v in probe.vars.values()]
+    described = [(v.name, v.vr, v.type, v.causality, v.variability) for v in info.variables]
+    if registered != described:
+        diff = [(a, b) for a, b in zip(registered, described) if a != b] or (len(registered), len(described))
+        raise RuntimeError(f"{fmu.name}: the adapter registers other variables than quadfmu.model_description "
+                           f"describes (registered, described): {diff}")
+    with zipfile.ZipFile(fmu) as z:
+        members = {n: z.read(n) for n in z.namelist()}
+    guid = ET.fromstring(members["modelDescription.xml"]).get("guid")
+    from importlib.metadata import version
+
+    members["modelDescription.xml"] = fmi2_xml(
+        info, guid=guid, generation_tool=f"PythonFMU {pythonfmu.__version__}", version=version("quadfmu"),
+        can_serialize_state=False, needs_execution_tool=True)
+    _write_members(fmu, members)
+
+
 def _c_string(text: str) -> str:
     """A C string literal (json escaping is valid C for these paths)."""
     return json.dumps(text)
@@ -251,7 +281,7 @@ def build_all(out_dir: Path = DEFAULT_OUT, force: bool = False, verbose: bool = 
                     canGetAndSetFMUstate=True,
                 )
             probe = cls(instance_name="probe", resources=str(FMU_SOURCES))
-            _add_units(Path(path), probe.units)
+            _describe(Path(path), cls, probe)
             _install_wrapper(Path(path), wrapper, script)
         finally:
             os.environ.pop("QUADFMU_SOURCE_HASH", None)

@@ -64,3 +64,69 @@ def test_guid_stable_for_identical_sources_and_changes_with_a_source(tmp_path, m
         f.write("\n# a changed model source\n")
     build.build_all(tmp_path / "c", force=True, verbose=False)
     assert _guid(tmp_path / "c") != _guid(tmp_path / "a")
+
+
+def _variables(root):
+    out = []
+    for sv in root.iter("ScalarVariable"):
+        (typed,) = list(sv)
+        out.append((sv.get("name"), sv.get("valueReference"), typed.tag, sv.get("causality"),
+                    sv.get("variability"), typed.get("unit"), typed.get("start")))
+    return out
+
+
+@pytest.mark.parametrize("script", SCRIPTS)
+def test_model_description_is_the_shared_generators(fmu_dir, script):
+    """One generator (quadfmu.model_description) for both flavours (issue 13): the pythonfmu FMU
+    has a DefaultExperiment, output dependencies per FEEDTHROUGH, discrete variability for the
+    outputs of sampled models, the start values' types; where a native twin is built, its
+    variables are the same, attribute for attribute."""
+    from quadfmu.build import _model_class, fmu_scripts
+    from quadfmu.model_description import describe
+
+    path = fmu_path(fmu_dir, script)
+    root = _md(path)
+    info = describe(_model_class(next(p for p in fmu_scripts() if p.stem == script)))
+    exp = root.find("DefaultExperiment")
+    assert exp is not None and float(exp.get("stepSize")) > 0, path.name
+    outputs = [v for v in info.variables if v.causality == "output"]
+    unknowns = root.find("ModelStructure").find("Outputs").findall("Unknown")
+    assert [int(u.get("index")) for u in unknowns] == [v.vr + 1 for v in outputs]
+    inputs = " ".join(str(v.vr + 1) for v in info.variables if v.causality == "input")
+    assert {u.get("dependencies") for u in unknowns} == {inputs if info.feedthrough else ""}, path.name
+    sampled = bool(getattr(_model_class(next(p for p in fmu_scripts() if p.stem == script)), "SAMPLED"))
+    assert {v[4] for v in _variables(root) if v[3] == "output"} == {"discrete" if sampled else "continuous"}
+    assert [(v[0], int(v[1]), v[2]) for v in _variables(root)] == [(v.name, v.vr, v.type) for v in info.variables]
+    native = fmu_dir / "native" / path.name
+    if native.exists():
+        assert _variables(_md(native)) == _variables(root), f"{path.name}: the flavours' variables differ"
+
+
+def test_integer_and_boolean_starts_register_integer_and_boolean_variables():
+    """A table row's FMI type follows its start value (int -> Integer, bool -> Boolean) in the
+    adapter base as in quadfmu.model_description, so a switch, seed or code declared with an
+    integer start is an Integer variable in both flavours (the build checks the agreement)."""
+    sys.path.insert(0, str(build.FMU_SOURCES))
+    from quadfmu_slave import ModelSlave
+
+    from quadfmu.model_description import describe
+
+    class Typed(ModelSlave):
+        SAMPLED = True
+        PARAMETERS = (("seed", "1", "an integer", 7), ("on", "1", "a switch", True), ("gain", "1", "a real", 0.5))
+        INPUTS = (("u", "m", "input", 0.0),)
+        OUTPUTS = (("y", "m", "output", 0.0), ("code", "1", "an integer output", 0))
+
+        def step(self, t, dt):
+            self.y = self.gain * self.u
+            self.code = self.seed + int(self.on)
+
+    s = Typed(instance_name="typed")
+    registered = [(v.name, type(v).__name__, v.variability.name) for v in s.vars.values()]
+    assert registered == [(v.name, v.type, v.variability) for v in describe(Typed).variables]
+    assert [r[1] for r in registered] == ["Integer", "Boolean", "Real", "Real", "Real", "Integer"]
+    s.set_integer([0], [11])
+    s.set_boolean([1], [False])
+    s.exit_initialization_mode()
+    assert s.do_step(0.0, 0.1)
+    assert s.get_integer([5]) == [11] and s.get_boolean([1]) == [False] and s.get_real([2]) == [0.5]
