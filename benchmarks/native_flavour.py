@@ -9,7 +9,7 @@ fast path).  Not a test: timings depend on the machine and its load; compare the
 2. Per shipped scenario whose every component has a twin: `run_scenario` wall time through the
    `python` and the `native` flavour (one warm-up, then median of 3), ratio.
 
-    .venv/bin/python benchmarks/native_flavour.py [--steps 2000] [--skip-scenarios]
+    .venv/bin/python benchmarks/native_flavour.py [--steps 2000] [--skip-scenarios] [--scenarios table1,flight]
 """
 from __future__ import annotations
 
@@ -99,7 +99,7 @@ def components(steps: int) -> list[dict]:
     return rows
 
 
-def scenarios() -> list[dict]:
+def scenarios(only: str | None = None) -> list[dict]:
     from orchestrator import run_scenario
     from orchestrator.problems import ScenarioError
 
@@ -107,6 +107,8 @@ def scenarios() -> list[dict]:
 
     rows = []
     for scen in sorted((ROOT / "scenarios").glob("*.toml")):
+        if only and not any(w in scen.stem for w in only.split(",")):
+            continue
         try:
             ov = {"python": {}, "native": flavour_overrides(scen, {}, "native")}
         except ScenarioError as e:
@@ -134,6 +136,8 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--steps", type=int, default=2000)
     ap.add_argument("--skip-scenarios", action="store_true")
+    ap.add_argument("--scenarios", default=None, help="only scenarios whose names contain one of these "
+                    "comma-separated texts")
     args = ap.parse_args(argv)
     from quadfmu.build import build_all
 
@@ -143,7 +147,7 @@ def main(argv=None) -> int:
     print(f"commit {commit}, load average {os.getloadavg()[0]:.1f}, Python {sys.version.split()[0]}")
     result = {"commit": commit, "load": os.getloadavg()[0], "components": components(args.steps)}
     if not args.skip_scenarios:
-        result["scenarios"] = scenarios()
+        result["scenarios"] = scenarios(args.scenarios)
     out = ROOT / "benchmarks" / "results" / "native_flavour.json"
     out.write_text(json.dumps(result, indent=1))
     print(f"wrote {out}")
