@@ -184,3 +184,34 @@ def test_flavour_swaps_every_fmu_for_its_twin_with_the_same_csvs(tmp_path):
     if "QuadrotorPlant" not in NAMES:   # until the plant's twin exists
         with pytest.raises(ScenarioError, match="instances.plant.fmu: QuadrotorPlant.fmu has no native twin"):
             flavour_overrides(src, {}, "native")
+
+
+def test_native_builds_are_cached_and_tokens_follow_the_sources(fmu_dir, capsys):
+    """quadfmu build rebuilds a native FMU only when what goes into it changes; the GUID /
+    instantiation token is derived from those inputs (the same in FMI 2.0 and 3.0)."""
+    from fmpy import read_model_description
+
+    from quadfmu.build import adapter_classes
+
+    paths = [native_fmu(fmu_dir, n, fmi) for n in NAMES for fmi in (2, 3)]
+    import fcntl
+
+    with open(fmu_dir / ".build.lock", "w") as lock:   # the conftest's lock: parallel-safe
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        before = {p: p.stat().st_mtime_ns for p in paths}
+        native.build_native(adapter_classes(), fmu_dir, verbose=True)
+        after = {p: p.stat().st_mtime_ns for p in paths}
+    assert "built " not in capsys.readouterr().out
+    assert after == before
+    for n in NAMES:
+        tokens = {read_model_description(str(native_fmu(fmu_dir, n, fmi))).guid for fmi in (2, 3)}
+        assert len(tokens) == 1, (n, tokens)
+    twins = {cls.__name__: (cls, twin) for _, cls, twin in native.twins(adapter_classes())}
+    from quadfmu import model_description as md
+
+    cls, twin = twins[NAMES[0]]
+    info = md.describe(cls)
+    assert native._token(info, twin) == read_model_description(str(native_fmu(fmu_dir, NAMES[0]))).guid
+    changed = md.ModelInfo(info.model_identifier, info.description + " (changed)", info.variables,
+                           info.feedthrough, info.default_experiment)
+    assert native._token(changed, twin) != native._token(info, twin)
