@@ -8,11 +8,15 @@ Use it before and after a change that must not change results (issue 16):
     .venv/bin/python benchmarks/compare_runs.py check /tmp/ref
 
 ``record DIR`` runs ``scenarios/*.toml`` (or the ``--scenarios`` given) through each backend
-(``--backends fmi python`` by default) into ``DIR/runs/<backend>/<scenario>/`` and writes
+(every registered backend by default: fmi, python) into ``DIR/runs/<backend>/<scenario>/`` and writes
 ``DIR/reference.json``: the sha256 of every CSV and each run's run.json without its
 volatile fields.  ``check DIR`` runs the same scenarios into a fresh temporary folder and
 compares: every CSV must be byte-identical, and run.json may differ only in wall times,
-timestamps, versions and the format name (``VOLATILE`` below).  Exit 0 when everything
+timestamps, versions, the format name and the FMU files' sha256 and GUID (``VOLATILE``
+below; a check with FMU files other than the reference's says so: the FMUs are rebuilt
+when their sources change, record the reference again then).  To record the reference of
+another commit with this worktree's FMUs and interpreter, run it from a checkout of that
+commit with ``PYTHONPATH=<checkout>`` (and ``build`` linked to these FMUs).  Exit 0 when everything
 matches, 1 with one line per difference otherwise.  If main lands a deliberate behaviour
 change (a new control law, a sensor RNG), record a new reference at that main commit.
 
@@ -30,7 +34,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 # run.json keys that legitimately change between two runs of the same scenario
 VOLATILE = {"format", "started_at", "finished_at", "wall_time_s", "real_time_factor", "versions",
-            "timing"}
+            "timing", "sha256", "guid", "scenario_file"}   # scenario_file: the checkout's path
 
 
 def _stable(obj):
@@ -40,6 +44,11 @@ def _stable(obj):
     if isinstance(obj, list):
         return [_stable(v) for v in obj]
     return obj
+
+
+def _run_json_digest(run_dir: Path) -> str:
+    info = json.loads((run_dir / "run.json").read_text())
+    return hashlib.sha256(json.dumps(_stable(info), sort_keys=True).encode()).hexdigest()
 
 
 def run_all(out: Path, scenarios: list[Path], backends: list[str]) -> dict:
@@ -55,10 +64,10 @@ def run_all(out: Path, scenarios: list[Path], backends: list[str]) -> dict:
             for f in sorted(d.glob("*.csv")):
                 entry[f.name] = hashlib.sha256(f.read_bytes()).hexdigest()
             info = json.loads((d / "run.json").read_text())
-            entry["run.json"] = hashlib.sha256(
-                json.dumps(_stable(info), sort_keys=True).encode()).hexdigest()
+            entry["run.json"] = _run_json_digest(d)
+            entry["fmus"] = {n: i["sha256"] for n, i in info["instances"].items()}
             table[f"{backend}/{scn.stem}"] = entry
-            print(f"{backend:7s} {scn.stem:28s} {res.status:10s} {len(entry) - 2} CSV", flush=True)
+            print(f"{backend:7s} {scn.stem:28s} {res.status:10s} {len(entry) - 3} CSV", flush=True)
     return table
 
 
@@ -68,9 +77,13 @@ def main(argv=None) -> int:
     ap.add_argument("ref", type=Path, help="reference folder (outside the repository)")
     ap.add_argument("--scenarios", nargs="*", type=Path, default=None,
                     help="scenario files (default: scenarios/*.toml)")
-    ap.add_argument("--backends", nargs="*", default=["fmi", "python"])
+    ap.add_argument("--backends", nargs="*", default=None, help="default: every registered backend")
     args = ap.parse_args(argv)
     scenarios = args.scenarios or sorted((ROOT / "scenarios").glob("*.toml"))
+    if args.backends is None:
+        from orchestrator.backends import BACKENDS
+
+        args.backends = list(BACKENDS)
     ref_file = args.ref / "reference.json"
     if args.mode == "record":
         args.ref.mkdir(parents=True, exist_ok=True)
@@ -83,16 +96,24 @@ def main(argv=None) -> int:
               file=sys.stderr)
         return 2
     ref = json.loads(ref_file.read_text())
+    for key, entry in ref.items():   # run.json digests with this version's VOLATILE keys
+        if (args.ref / "runs" / key / "run.json").is_file():
+            entry["run.json"] = _run_json_digest(args.ref / "runs" / key)
     with tempfile.TemporaryDirectory(prefix="compare_runs-") as tmp:
         now = run_all(Path(tmp), scenarios, args.backends)
     bad = []
+    fmus_now = {f for e in now.values() for f in e.get("fmus", {}).values()}
+    fmus_ref = {f for e in ref.values() for f in e.get("fmus", {}).values()}
+    if fmus_now != fmus_ref:
+        print("note: the FMU files are not those of the reference (rebuilt from changed sources?); "
+              "differences may come from them: record the reference again with these FMUs")
     for key, entry in now.items():
         want = ref.get(key)
         if want is None:
             bad.append(f"{key}: not in the reference")
             continue
         for f in sorted(set(entry) | set(want)):
-            if entry.get(f) != want.get(f):
+            if f != "fmus" and entry.get(f) != want.get(f):
                 bad.append(f"{key}: {f} differs ({want.get(f)} -> {entry.get(f)})")
     for line in bad:
         print(line)

@@ -14,6 +14,9 @@ import sys
 from pathlib import Path
 from typing import Callable
 
+from .backends import BACKENDS
+from .backends import DEFAULT as DEFAULT_BACKEND
+
 
 def add_run_subcommands(subparsers, summary_hook: Callable | None = None) -> None:
     """Register ``run`` and ``info`` on an argparse subparsers object.
@@ -28,8 +31,9 @@ def add_run_subcommands(subparsers, summary_hook: Callable | None = None) -> Non
                    help="override a scenario value: INST.PARAM=V, INST.rate=HZ, seed=N, stop=S, "
                         "connections[INST.INPUT].delay=S (repeatable; V is a TOML value)")
     p.add_argument("--out", default=None, help="run directory (default runs/<name>-<timestamp>)")
-    p.add_argument("--backend", choices=("fmi", "python"), default="fmi",
-                   help="fmi: through the FMUs with fmpy (default); python: pythonfmu slave classes in process")
+    p.add_argument("--backend", choices=tuple(BACKENDS), default=DEFAULT_BACKEND,
+                   help="; ".join(f"{n}: {c.HELP}" + (" (default)" if n == DEFAULT_BACKEND else "")
+                                  for n, c in BACKENDS.items()))
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=lambda args: cmd_run(args, summary_hook))
 
@@ -68,7 +72,7 @@ def cmd_info(args) -> int:
 
     path = Path(args.fmu)
     if not path.exists():
-        print(f"error: {path}: no such file; fix: check the path (build the FMUs with quadfmu build)",
+        print(f"error: {path}: no such file; fix: check the path (build the FMU first)",
               file=sys.stderr)
         return 2
     try:

@@ -35,58 +35,67 @@ def compile_condition(expr: str, known: dict[str, set[str]]):
         tree = ast.parse(expr, mode="eval")
     except SyntaxError as e:
         raise ValueError(f"syntax error in {expr!r}: {e.msg}") from None
-    refs: list[tuple[str, str]] = []
-
-    def dotted(node):
-        names = []
-        while isinstance(node, ast.Attribute):
-            names.append(node.attr)
-            node = node.value
-        if isinstance(node, ast.Name):
-            names.append(node.id)
-            return list(reversed(names))
-        return None
-
-    class T(ast.NodeTransformer):
-        def visit_Attribute(self, node):
-            d = dotted(node)
-            if d is None or d[0] not in known:
-                raise ValueError(f"{ast.unparse(node)!r} is not INSTANCE.VARIABLE "
-                                 f"(instances: {', '.join(sorted(known))})")
-            inst, var = d[0], ".".join(d[1:])
-            if var not in known[inst]:
-                raise ValueError(f"{inst!r} has no Real variable {var!r}")
-            key = (inst, var)
-            if key not in refs:
-                refs.append(key)
-            return ast.copy_location(ast.Name(id=f"_a{refs.index(key)}", ctx=ast.Load()), node)
-
-        def visit_Name(self, node):
-            if node.id not in SAFE_FUNCS:
-                if node.id in known:
-                    raise ValueError(f"{node.id!r} is an instance; write {node.id}.VARIABLE")
-                raise ValueError(f"unknown name {node.id!r} (allowed functions: "
-                                 f"{', '.join(sorted(SAFE_FUNCS))})")
-            return node
-
-        def visit_Call(self, node):
-            if not isinstance(node.func, ast.Name) or node.func.id not in SAFE_FUNCS or node.keywords:
-                raise ValueError(f"call {ast.unparse(node.func)!r} not allowed (allowed: "
-                                 f"{', '.join(sorted(SAFE_FUNCS))})")
-            node.args = [self.visit(a) for a in node.args]
-            return node
-
-        def generic_visit(self, node):
-            if not isinstance(node, _ALLOWED_NODES):
-                raise ValueError(f"{type(node).__name__} not allowed in a stop expression")
-            return super().generic_visit(node)
-
-    new = T().visit(tree)
-    if not refs:
+    t = _References(known)
+    new = t.visit(tree)
+    if not t.refs:
         raise ValueError(f"{expr!r} references no INSTANCE.VARIABLE")
     body = ast.unparse(new)
-    args = ", ".join(f"_a{i}" for i in range(len(refs)))
-    return f"lambda {args}: bool({body})", refs
+    args = ", ".join(f"_a{i}" for i in range(len(t.refs)))
+    return f"lambda {args}: bool({body})", t.refs
+
+
+def _dotted(node) -> list[str] | None:
+    names = []
+    while isinstance(node, ast.Attribute):
+        names.append(node.attr)
+        node = node.value
+    if isinstance(node, ast.Name):
+        names.append(node.id)
+        return list(reversed(names))
+    return None
+
+
+class _References(ast.NodeTransformer):
+    """Replaces each ``INST.VAR`` by an argument ``_aK`` (``refs[K]``); refuses anything else
+    but the allowed nodes, names and calls."""
+
+    def __init__(self, known: dict[str, set[str]]):
+        self.known = known
+        self.refs: list[tuple[str, str]] = []
+
+    def visit_Attribute(self, node):
+        known, refs = self.known, self.refs
+        d = _dotted(node)
+        if d is None or d[0] not in known:
+            raise ValueError(f"{ast.unparse(node)!r} is not INSTANCE.VARIABLE "
+                             f"(instances: {', '.join(sorted(known))})")
+        inst, var = d[0], ".".join(d[1:])
+        if var not in known[inst]:
+            raise ValueError(f"{inst!r} has no Real variable {var!r}")
+        key = (inst, var)
+        if key not in refs:
+            refs.append(key)
+        return ast.copy_location(ast.Name(id=f"_a{refs.index(key)}", ctx=ast.Load()), node)
+
+    def visit_Name(self, node):
+        if node.id not in SAFE_FUNCS:
+            if node.id in self.known:
+                raise ValueError(f"{node.id!r} is an instance; write {node.id}.VARIABLE")
+            raise ValueError(f"unknown name {node.id!r} (allowed functions: "
+                             f"{', '.join(sorted(SAFE_FUNCS))})")
+        return node
+
+    def visit_Call(self, node):
+        if not isinstance(node.func, ast.Name) or node.func.id not in SAFE_FUNCS or node.keywords:
+            raise ValueError(f"call {ast.unparse(node.func)!r} not allowed (allowed: "
+                             f"{', '.join(sorted(SAFE_FUNCS))})")
+        node.args = [self.visit(a) for a in node.args]
+        return node
+
+    def generic_visit(self, node):
+        if not isinstance(node, _ALLOWED_NODES):
+            raise ValueError(f"{type(node).__name__} not allowed in a stop expression")
+        return super().generic_visit(node)
 
 
 def make_condition_function(src: str):

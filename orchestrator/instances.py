@@ -62,14 +62,14 @@ def _fmu(name: str, spec: dict, base_dir: Path, P: Problems) -> FmuInfo | None:
         if fpath is None:
             P.add(keys + ("fmu",), f"FMU file not found: {spec['fmu']!r} (looked in "
                   f"{', '.join(str(t) for t in tried)})",
-                  "build the FMUs (quadfmu build) or correct the path, relative to the scenario file",
+                  "build the FMUs or correct the path, relative to the scenario file",
                   override=P.override(f"{name}.fmu", f"instances.{name}.fmu"))
         else:
             try:
                 return read_fmu_info(fpath)
             except Exception as e:  # noqa: BLE001 - any corrupt FMU
                 P.add(keys + ("fmu",), f"cannot read {fpath}: {e}",
-                      "rebuild the FMU; check it with `quadfmu info`")
+                      "rebuild the FMU; check it with `python -m orchestrator info`")
     return None
 
 

@@ -18,7 +18,6 @@ from typing import Any
 from .fmufiles import sha256_file
 from .timebase import TimeBase
 
-ALGORITHMS = ("gauss-seidel", "jacobi")
 TOP_KEYS = {"name", "description", "start", "stop", "algorithm", "seed", "instances",
             "connections", "stop_when", "meta"}
 INSTANCE_KEYS = {"fmu", "rate", "period", "phase", "continuous", "parameters", "record",

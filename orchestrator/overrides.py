@@ -45,54 +45,62 @@ def apply_overrides(raw: dict, overrides: dict) -> list[tuple[str, str]]:
     bad = []
     for key, value in overrides.items():
         m = _CONN_RX.match(key)
-        if m:
-            sel, sub = m.group("sel").strip().strip("\"'"), m.group("key")
-            conns = raw.get("connections", [])
-            idx = None
-            if sel.isdigit():
-                idx = int(sel)
-                if idx >= len(conns):
-                    idx = None
-            else:
-                for i, c in enumerate(conns):
-                    parts = conn_parts(c)
-                    if parts and (parts[1] == sel or f"{parts[0]}->{parts[1]}" == sel.replace(" ", "")):
-                        idx = i
-                        break
-            if idx is None:
-                bad.append((key, f"no connection with target or index {sel!r}"))
-                continue
-            c = conns[idx]
-            if isinstance(c, str):
-                parts = conn_parts(c)
-                c = conns[idx] = {"from": parts[0], "to": parts[1]}
-            c[sub] = value
-            continue
-        parts = key.split(".")
-        if len(parts) == 1 and parts[0] in TOP_KEYS - {"instances", "connections", "stop_when", "meta"}:
-            raw[parts[0]] = value
-            continue
-        if parts[0] == "meta" and len(parts) >= 2:
-            d = raw.setdefault("meta", {})
-            for p in parts[1:-1]:
-                d = d.setdefault(p, {})
-            d[parts[-1]] = value
-            continue
-        if parts[0] == "instances":
-            parts = parts[1:]
-        insts = raw.get("instances", {})
-        if len(parts) >= 2 and parts[0] in insts:
-            inst = insts[parts[0]]
-            rest = parts[1:]
-            if rest[0] == "parameters" and len(rest) >= 2:
-                inst.setdefault("parameters", {})[".".join(rest[1:])] = value
-            elif len(rest) == 1 and rest[0] in INSTANCE_KEYS - {"parameters"}:
-                inst[rest[0]] = value
-            else:
-                inst.setdefault("parameters", {})[".".join(rest)] = value
-            continue
-        if len(parts) >= 2:
-            bad.append((key, f"unknown instance {parts[0]!r} (instances: {', '.join(insts) or 'none'})"))
-        else:
-            bad.append((key, "unknown key (use INST.PARAM, INST.rate, connections[TARGET].delay, seed, stop, ...)"))
+        problem = _connection_override(raw, m, value) if m else _key_override(raw, key, value)
+        if problem:
+            bad.append((key, problem))
     return bad
+
+
+def _connection_override(raw: dict, m: re.Match, value) -> str | None:
+    """``connections[TARGET].KEY = value``; the problem, or None when applied."""
+    sel, sub = m.group("sel").strip().strip("\"'"), m.group("key")
+    conns = raw.get("connections", [])
+    idx = None
+    if sel.isdigit():
+        idx = int(sel)
+        if idx >= len(conns):
+            idx = None
+    else:
+        for i, c in enumerate(conns):
+            parts = conn_parts(c)
+            if parts and (parts[1] == sel or f"{parts[0]}->{parts[1]}" == sel.replace(" ", "")):
+                idx = i
+                break
+    if idx is None:
+        return f"no connection with target or index {sel!r}"
+    c = conns[idx]
+    if isinstance(c, str):
+        parts = conn_parts(c)
+        c = conns[idx] = {"from": parts[0], "to": parts[1]}
+    c[sub] = value
+    return None
+
+
+def _key_override(raw: dict, key: str, value) -> str | None:
+    """A top-level, ``meta.`` or instance key; the problem, or None when applied."""
+    parts = key.split(".")
+    if len(parts) == 1 and parts[0] in TOP_KEYS - {"instances", "connections", "stop_when", "meta"}:
+        raw[parts[0]] = value
+        return None
+    if parts[0] == "meta" and len(parts) >= 2:
+        d = raw.setdefault("meta", {})
+        for p in parts[1:-1]:
+            d = d.setdefault(p, {})
+        d[parts[-1]] = value
+        return None
+    if parts[0] == "instances":
+        parts = parts[1:]
+    insts = raw.get("instances", {})
+    if len(parts) >= 2 and parts[0] in insts:
+        inst = insts[parts[0]]
+        rest = parts[1:]
+        if rest[0] == "parameters" and len(rest) >= 2:
+            inst.setdefault("parameters", {})[".".join(rest[1:])] = value
+        elif len(rest) == 1 and rest[0] in INSTANCE_KEYS - {"parameters"}:
+            inst[rest[0]] = value
+        else:
+            inst.setdefault("parameters", {})[".".join(rest)] = value
+        return None
+    if len(parts) >= 2:
+        return f"unknown instance {parts[0]!r} (instances: {', '.join(insts) or 'none'})"
+    return "unknown key (use INST.PARAM, INST.rate, connections[TARGET].delay, seed, stop, ...)"

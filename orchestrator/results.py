@@ -27,22 +27,30 @@ _HDR_RX = re.compile(r"^(?P<name>.*?)(?: \[(?P<unit>[^\]]*)\])?$")
 
 class CsvWriter:
     """Streams rows ``time, values...`` to ``path``; flushed by the caller
-    (the scheduler flushes all writers about once per wall second) and on close."""
+    (the recorder flushes all writers about once per wall second) and on close."""
 
-    __slots__ = ("path", "_f", "rows")
+    __slots__ = ("path", "_f", "rows", "_n", "_tt")
 
-    def __init__(self, path: Path, names: list[str], units: list[str | None]):
+    def __init__(self, path: Path, names: list[str], units: list[str | None], time_text: list | None = None):
         self.path = Path(path)
         self._f = open(self.path, "w", encoding="utf-8", newline="\n", buffering=1 << 16)
         cols = ["time [s]"] + [f"{n} [{u}]" if u else n for n, u in zip(names, units)]
         self._f.write(",".join(cols) + "\n")
         self.rows = 0
+        self._n = len(names)
+        # [time, its text]: shared by the writers of one run, so a point's time is formatted once
+        self._tt = time_text if time_text is not None else [None, ""]
 
     def write(self, t, values) -> None:
-        """One row; ``t`` is the time (float) or its ``repr`` (the scheduler formats each
-        point's time once for every instance writing a row at it)."""
-        if t.__class__ is not str:
-            t = repr(t)
+        """One row; ``t`` is the time (float, or its text); ``values`` the recorded values
+        first (longer lists are cut to the recorded columns)."""
+        tt = self._tt
+        if t != tt[0]:
+            tt[0] = t
+            tt[1] = t if t.__class__ is str else repr(t)
+        t = tt[1]
+        if len(values) != self._n:
+            values = values[:self._n]
         if values:
             self._f.write(f"{t},{','.join(map(_frepr, values))}\n")
         else:
@@ -114,15 +122,6 @@ def load_run(run_dir) -> dict[str, dict[str, np.ndarray]]:
             continue
         names, _units, arr = read_csv(p)
         out[name] = {n: arr[:, i].copy() for i, n in enumerate(names)}
-    return out
-
-
-def load_units(run_dir) -> dict[str, dict[str, str | None]]:
-    run_dir = Path(run_dir)
-    out = {}
-    for p in sorted(run_dir.glob("*.csv")):
-        names, units, _ = read_csv(p)
-        out[p.stem] = dict(zip(names, units))
     return out
 
 

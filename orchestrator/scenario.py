@@ -6,7 +6,7 @@ can be checked before an FMU is instantiated; all problems are collected and rai
 together as a :class:`ScenarioError` whose lines each name the file, the line (where it
 can be found), the key, the problem and the fix.  The checks live beside what they check:
 ``instances.py``, ``connections.py``, ``conditions.py`` (stop conditions) and
-``dataflow.py`` (algebraic loops); this module checks the top level and puts them together.
+``algorithms/`` (the order at a point, algebraic loops); this module checks the top level and puts them together.
 """
 from __future__ import annotations
 
@@ -15,19 +15,19 @@ import tomllib
 from fractions import Fraction
 from pathlib import Path
 
-from .conditions import make_condition_function, validate_stop_conditions
+from . import algorithms
+from .backends import BACKENDS
+from .conditions import validate_stop_conditions
 from .connections import validate_connections
-from .dataflow import dataflow_order
-from .fmuinfo import read_fmu_info
-from .model import ALGORITHMS, TOP_KEYS, Scenario
-from .overrides import apply_overrides, parse_set_args
 from .instances import validate_instances
+from .model import TOP_KEYS, Scenario
+from .overrides import apply_overrides, parse_set_args
 from .problems import Problems, ScenarioError
+from .ssp_read import read_ssp
 from .timebase import TimeBase
 
 # the names other modules import from here (the public loading API)
-__all__ = ["load_scenario", "Scenario", "ScenarioError", "parse_set_args", "read_fmu_info",
-           "make_condition_function"]
+__all__ = ["load_scenario", "Scenario", "ScenarioError", "parse_set_args"]
 
 
 def load_scenario(source, overrides: dict | None = None, check_backend: str | None = None) -> Scenario:
@@ -56,11 +56,9 @@ def load_scenario(source, overrides: dict | None = None, check_backend: str | No
                     overrides=overrides, timebase=timebase)
     if not P.items:
         _order(scen, P)
-    if check_backend == "python":
-        for name, inst in instances.items():
-            if not inst.fmu.is_pythonfmu:
-                P.add(("instances", name, "fmu"), f"{inst.fmu.path.name} is not a pythonfmu FMU; the python "
-                      "backend can only run pythonfmu FMUs", "use --backend fmi")
+    if check_backend is not None and check_backend in BACKENDS:
+        for name, problem, fix in BACKENDS[check_backend].check(scen):
+            P.add(("instances", name, "fmu"), problem, fix)
     if P.items:
         raise ScenarioError(P.items)
     return scen
@@ -70,8 +68,7 @@ def _read_source(source):
     """(raw dict, path or None, TOML text or None, folder for relative FMU paths)."""
     text = None
     if isinstance(source, (str, Path)) and Path(source).suffix.lower() == ".ssp":
-        from .ssp import read_ssp  # an SSP archive: checked, then loaded as a scenario dict
-        source = read_ssp(source)
+        source = read_ssp(source)  # an SSP archive: checked, then loaded as a scenario dict
     if isinstance(source, (str, Path)):
         path = Path(source)
         try:
@@ -107,9 +104,9 @@ def _top_level(raw: dict, P: Problems):
     if start is not None and stop is not None and stop <= start:
         P.add(("stop",), f"stop ({stop}) must be after start ({start})", "increase stop",
               override=P.override("stop"))
-    algorithm = raw.get("algorithm", "gauss-seidel")
-    if algorithm not in ALGORITHMS:
-        P.add(("algorithm",), f"unknown algorithm {algorithm!r}", f"use one of {', '.join(ALGORITHMS)}",
+    algorithm = raw.get("algorithm", algorithms.DEFAULT)
+    if algorithm not in algorithms.REGISTRY:
+        P.add(("algorithm",), f"unknown algorithm {algorithm!r}", f"use one of {', '.join(algorithms.REGISTRY)}",
               override=P.override("algorithm"))
     seed = raw.get("seed", 0)
     if not isinstance(seed, int) or isinstance(seed, bool) or seed < 0:
@@ -140,12 +137,9 @@ def _timebase(start, stop, instances, connections) -> TimeBase:
 
 
 def _order(scen: Scenario, P: Problems) -> None:
-    """The dataflow order of the discrete instances (algebraic loops: Gauss-Seidel only)."""
+    """The order of the discrete instances at a point, from the scenario's algorithm."""
+    alg = algorithms.get(scen.algorithm)
     try:
-        scen.order = dataflow_order(scen)
+        scen.order = alg.order(scen)
     except ValueError as e:
-        if scen.algorithm == "jacobi":  # every instance reads the previous point's values: no loop
-            scen.order = [n for n, i in scen.instances.items() if not i.continuous]
-        else:
-            P.add(("connections",), str(e), "add a delay > 0 on one connection of the loop, make "
-                  "one of its instances continuous, or use algorithm = \"jacobi\"")
+        P.add(("connections",), str(e), alg.loop_fix)

@@ -72,12 +72,5 @@ class TimeBase:
             raise TimeError(f"{seconds} s is not a multiple of 1/{self.ticks_per_second} s")
         return int(n)
 
-    def seconds(self, ticks: int) -> Fraction:
-        return Fraction(ticks, self.ticks_per_second)
-
-    def to_float(self, ticks) -> float:
-        """The exact time rounded once to the nearest double."""
-        return ticks / self.ticks_per_second
-
     def __repr__(self) -> str:
         return f"TimeBase(1/{self.ticks_per_second} s)"

@@ -5,6 +5,9 @@ import argparse
 import sys
 from pathlib import Path
 
+from orchestrator.backends import BACKENDS
+from orchestrator.backends import DEFAULT as BACKEND_DEFAULT
+
 
 def _cmd_build(args) -> int:
     from quadfmu.build import build_all
@@ -154,7 +157,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p.add_argument("--only", default=None, help="run only the experiments whose names contain one of these comma-separated texts "
                         f"({', '.join(EXPERIMENTS)})")
-    p.add_argument("--backend", default="fmi", choices=("fmi", "python"), help="default fmi")
+    p.add_argument("--backend", default=BACKEND_DEFAULT, choices=tuple(BACKENDS), help=f"default {BACKEND_DEFAULT}")
     p.add_argument("--sweeps", action="store_true",
                    help="also run scenarios/sweeps/ (latency, attitude rate; ~5 min on 2 cores) as section 8")
     _add_flavour(p)

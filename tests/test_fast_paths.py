@@ -6,7 +6,7 @@
   for references the fast path does not cover (errors as pythonfmu raises them);
 * controllers/mrac.py: the unrolled RK4 of the adaptive laws (sigma_mod = 0) against the
   generic _rk4 through _rhs, on a noisy closed loop;
-* orchestrator/scheduler.py: the block copies of zero-delay inputs (_direct_blocks) cover
+* orchestrator/links.py: the block copies of zero-delay inputs (direct_blocks) cover
   every input exactly once.
 (The plant's fast path: tests/test_plant_fast_path.py.)
 """
@@ -87,7 +87,7 @@ def test_mrac_fast_rk4_is_bit_identical_to_reference():
 
 
 def test_direct_blocks_cover_every_input_once():
-    from orchestrator.scheduler import _direct_blocks
+    from orchestrator.links import direct_blocks as _direct_blocks
 
     A, B = object(), object()
     direct = [(0, A, 3), (1, A, 4), (2, A, 9), (3, B, 0), (5, B, 1), (6, B, 2), (4, A, 0), (7, A, 1)]

@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 
 from orchestrator import load_scenario, run_scenario
-from orchestrator.ssp import NS, OSP_ANNOTATION, OWN_ANNOTATION, read_ssp, write_ssp
+from orchestrator.ssp import LEGACY_ANNOTATIONS, NS, OSP_ANNOTATION, OWN_ANNOTATION, read_ssp, write_ssp
 from quadfmu.cli import main
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -127,8 +127,8 @@ def test_scenario_to_ssp_to_run_is_bit_identical(fmu_dir, flight_ssp, tmp_path, 
 def test_an_ssp_without_the_project_annotation_runs_as_a_fixed_step_master(fmu_dir, flight_ssp, tmp_path):
     with zipfile.ZipFile(flight_ssp) as z:
         ssd = z.read("SystemStructure.ssd").decode()
-    foreign = re.sub(r"<ssd:Annotations>\s*<ssc:Annotation type=\"org.quadfmu.scenario\">.*?</ssd:Annotations>",
-                     "", ssd, flags=re.S)
+    foreign = re.sub(r"<ssd:Annotations>\s*<ssc:Annotation type=\"" + re.escape(OWN_ANNOTATION)
+                     + r"\">.*?</ssd:Annotations>", "", ssd, flags=re.S)
     assert OWN_ANNOTATION not in foreign
     p = rewrite(flight_ssp, tmp_path / "foreign.ssp", {"SystemStructure.ssd": foreign.encode()})
     scen = load_scenario(p)
@@ -137,6 +137,26 @@ def test_an_ssp_without_the_project_annotation_runs_as_a_fixed_step_master(fmu_d
         "traj": 0.005, "mocap": 0.004, "attitude": 1 / 150, "ctrl": 0.005, "faults": 0.005,
         "plant": 1 / 3000}
     assert not any(c.delay for c in scen.connections)
+
+
+def test_an_archive_with_the_earlier_annotation_name_reads_the_same(fmu_dir, flight_ssp, tmp_path):
+    """Archives written before the annotation was renamed (type org.quadfmu.scenario, its
+    Scenario element in urn:org.quadfmu:scenario) still give the exported scenario."""
+    (old_type, old_ns), = LEGACY_ANNOTATIONS.items()
+    with zipfile.ZipFile(flight_ssp) as z:
+        ssd = z.read("SystemStructure.ssd").decode()
+    assert f'type="{OWN_ANNOTATION}"' in ssd and NS["sc"] in ssd
+    legacy = ssd.replace(f'type="{OWN_ANNOTATION}"', f'type="{old_type}"').replace(NS["sc"], old_ns)
+    p = rewrite(flight_ssp, tmp_path / "legacy.ssp", {"SystemStructure.ssd": legacy.encode()})
+    new, old = read_ssp(flight_ssp), read_ssp(p)
+    for d in (new, old):   # each archive content is unzipped into its own folder
+        base = d.pop("_base_dir")
+        d.pop("_path")
+        for inst in d["instances"].values():
+            inst["fmu"] = inst["fmu"].replace(base, "")
+    assert old == new
+    scen = load_scenario(p)
+    assert scen.algorithm == "gauss-seidel" and scen.stop_when and any(c.delay for c in scen.connections)
 
 
 def _fails(path: Path, tmp_path: Path, capsys, *needles):

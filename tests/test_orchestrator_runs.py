@@ -268,3 +268,36 @@ def test_many_instantiations_of_a_thin_pythonfmu_module_in_one_process(fmus, tmp
                           cwd=Path(__file__).resolve().parents[1])
     assert proc.returncode == 0 and "ok" in proc.stdout, proc.stdout + proc.stderr[-2000:]
     assert load_run(tmp_path / "r2")["t5"]["n"][-1] == 10.0
+
+
+def test_every_registered_algorithm_keeps_the_contract(fmus, tmp_path):
+    """Each algorithm of the registry reads every due instance before stepping it, steps each
+    exactly once, and runs a mixed-rate scenario with delays, jitter and a continuous instance."""
+    from orchestrator import algorithms
+
+    assert algorithms.ALGORITHMS == tuple(algorithms.REGISTRY) and algorithms.DEFAULT == "gauss-seidel"
+    for name, alg in algorithms.REGISTRY.items():
+        assert alg.name == name and isinstance(alg.loop_fix, str)
+        calls = []
+        alg.point(["a", "b", "c"], 7, lambda I, t: calls.append(("read", I, t)),
+                  lambda I, t: calls.append(("step", I, t)))
+        assert sorted(calls) == sorted((k, i, 7) for k in ("read", "step") for i in "abc"), name
+        assert all(calls.index(("read", i, 7)) < calls.index(("step", i, 7)) for i in "abc"), name
+        scen = write_scenario(tmp_path, fmt(MIX, fmus).replace('seed = 3', f'seed = 3\nalgorithm = "{name}"'))
+        res = run_scenario(scen, out_dir=tmp_path / f"run-{name}")
+        assert res.status == "completed" and res.info["algorithm"] == name
+        assert res.info["instances"]["c150"]["rows"] == 3 * 150
+
+
+def test_backend_choices_come_from_the_registry():
+    import argparse
+
+    from orchestrator.backends import BACKENDS
+    from orchestrator.cli import add_run_subcommands
+
+    parser = argparse.ArgumentParser()
+    add_run_subcommands(parser.add_subparsers())
+    for name in BACKENDS:
+        assert parser.parse_args(["run", "x.toml", "--backend", name]).backend == name
+    with pytest.raises(SystemExit):
+        parser.parse_args(["run", "x.toml", "--backend", "no-such-backend"])

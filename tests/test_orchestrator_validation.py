@@ -143,7 +143,7 @@ def test_missing_fmu_file(fmus, tmp_path):
     base = BASE.replace('"{ClockConsumer}"', '"../build/fmus/NoSuch.fmu"', 1)
     p = problems(fmus, tmp_path, "", base=base)
     assert "instances.c.fmu: FMU file not found: '../build/fmus/NoSuch.fmu'" in p[0]
-    assert "quadfmu build" in p[0]
+    assert "build the FMUs" in p[0]
     assert p[0].split(":")[1] == str(line_of(tmp_path / "scenario.toml", "NoSuch"))
 
 

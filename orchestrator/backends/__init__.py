@@ -1,0 +1,90 @@
+"""Backends: how one FMU instance is driven.
+
+The contract is :class:`Backend` below (what the scheduler calls, in this order:
+``create``, ``setup``, ``configure``, ``read``, then ``step`` per point, ``close``);
+``BACKENDS`` maps each backend's name to its class (the CLI's ``--backend`` choices and
+``run_scenario``'s check come from it).
+
+* ``fmi`` (``fmi.py``, ``fmi2.py``, ``fmi3.py``): fmpy's low-level FMU2Slave / FMU3Slave,
+  the FMI functions called through their ctypes pointers with prebuilt arrays;
+* ``python`` (``python.py``): a pythonfmu FMU's slave class in this process, no FMI.
+
+The same floats reach the model code in the same order of calls, so the recorded results
+are bit-identical.  ``unzip.py`` holds the unzip cache, ``fmilog.py`` the FMI 2.0 log
+dispatch, ``pythonfmu_fixes.py`` the workarounds for pythonfmu's binary.
+"""
+from __future__ import annotations
+
+from typing import Protocol
+
+from ..fmufiles import sha256_file  # noqa: F401 - re-exported (run.json, sweeps)
+from .base import FmuError, Instance, status_name
+from . import fmi2, fmi3  # noqa: F401 - importing registers the FMI versions
+from .fmi import FmiInstance
+from .python import PythonInstance, load_pythonfmu_class
+from .unzip import cleanup_extracted, unzip
+
+
+class Backend(Protocol):
+    """One FMU instance driven by a backend.
+
+    * ``create(name, info)`` (classmethod): the instance object (nothing loaded yet);
+    * ``check(scen) -> [(instance, problem, fix)]`` (staticmethod): what this backend cannot
+      run, checked while loading (``--backend``), before anything is instantiated;
+    * ``setup(start, params)``: instantiate, setupExperiment, enter initialization mode,
+      set start values, exit initialization mode (raises :class:`FmuError`);
+    * ``configure(in_vrs, out_vrs)``: prebuild the buffers of the hot path;
+    * ``in_buf``: the input values; the scheduler writes ``in_buf[j]`` before ``step``;
+    * ``step(t, h) -> status``: set all inputs, doStep(t, h), get all outputs into ``vals``
+      (a fresh list of floats); status is the worst FMI status (0 ok, 1 warning,
+      2 discard, 3 error, 4 fatal);
+    * ``read() -> status``: get the outputs into ``vals`` without stepping (after
+      initialization);
+    * ``close()``: terminate and free (after a fatal status: free only), remove the
+      unzipped folder; never raises;
+    * ``HELP``: one line for the ``--backend`` help;
+    * ``log`` (the last log lines, a deque of str), ``n_errors`` (log messages with status
+      Error or Fatal), ``failed_call`` (the FMI function that returned the bad status),
+      ``fatal``.
+    """
+
+    HELP: str           # one line for the --backend help
+    in_buf: object
+    vals: list
+    log: object
+    n_errors: int
+    failed_call: str
+    fatal: bool
+
+    @classmethod
+    def create(cls, name: str, info) -> "Backend": ...
+
+    @staticmethod
+    def check(scen) -> list[tuple[str, str, str]]: ...
+
+    def setup(self, start: float, params: dict) -> None: ...
+
+    def configure(self, in_vrs: list[int], out_vrs: list[int]) -> None: ...
+
+    def step(self, t: float, h: float) -> int: ...
+
+    def read(self) -> int: ...
+
+    def close(self) -> None: ...
+
+
+BACKENDS: dict[str, type] = {"fmi": FmiInstance, "python": PythonInstance}
+DEFAULT = "fmi"
+
+
+def make_instance(backend: str, name: str, info) -> Backend:
+    try:
+        cls = BACKENDS[backend]
+    except KeyError:
+        raise ValueError(f"unknown backend {backend!r} (use {' or '.join(BACKENDS)})") from None
+    return cls.create(name, info)
+
+
+__all__ = ["BACKENDS", "DEFAULT", "Backend", "FmiInstance", "FmuError", "Instance", "PythonInstance",
+           "cleanup_extracted", "load_pythonfmu_class", "make_instance", "sha256_file", "status_name",
+           "unzip"]

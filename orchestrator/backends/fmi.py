@@ -1,0 +1,136 @@
+"""The ``fmi`` backend: an FMU instance through fmpy's low-level classes (FMU2Slave,
+FMU3Slave), the FMI functions called through their ctypes pointers with prebuilt
+value-reference and value arrays.  What both FMI versions share is here; instantiation,
+the function names and the stepping of each version are in ``fmi2.py`` and ``fmi3.py``."""
+from __future__ import annotations
+
+import ctypes
+import shutil
+
+from .base import FmuError, Instance, start_value_groups, status_name
+from .fmilog import SINKS
+
+LEAKED: list = []      # fmpy objects of instances that returned fatal (never freed)
+
+
+class FmiInstance(Instance):
+    """An FMU instance through fmpy; :meth:`create` returns the subclass of the FMU's FMI version."""
+
+    HELP = "through the FMUs with fmpy"
+
+    # per FMI version: the names of the calls (for messages) and the setters by value kind
+    SET_CALLS: dict[str, str] = {}
+    EXIT_INIT = TERMINATE = FREE = GET_REAL = ""
+
+    VERSIONS: dict[int, type] = {}     # FMI major version -> subclass (fmi2.py, fmi3.py add theirs)
+
+    @classmethod
+    def create(cls, name: str, info) -> "FmiInstance":
+        return cls.VERSIONS[3 if info.fmi_major >= 3 else 2](name, info)
+
+    def __init__(self, name: str, info, unzip_dir: str | None = None):
+        super().__init__(name, info, unzip_dir)
+        self.fmu = None
+        self.instantiated = False
+        self.in_buf = None
+
+    # -- logging
+    def _logger2(self, env, inst_name, status, category, message):
+        try:
+            cat = category.decode("utf-8", "replace") if category else ""
+            msg = message.decode("utf-8", "replace") if message else ""
+            self.log.append(f"[{status_name(status)}] {cat + ': ' if cat else ''}{msg}")
+            if status >= 3:
+                self.n_errors += 1
+        except Exception:  # noqa: BLE001 - never raise into C
+            pass
+
+    def _instantiate(self, start: float) -> None:
+        """Instantiate and enter initialization mode (set ``failed_call`` before each call)."""
+        raise NotImplementedError
+
+    def _setters(self) -> dict:
+        """kind (real / int / bool / str) -> fmpy setter of this FMI version."""
+        raise NotImplementedError
+
+    def _bind(self, fn: dict, n_in: int, n_out: int) -> None:
+        """Bind ``self.step`` and ``self._get`` to this version's functions ``fn``."""
+        raise NotImplementedError
+
+    def _read_outputs(self) -> int:
+        raise NotImplementedError
+
+    def setup(self, start: float, params: dict):
+        from fmpy.fmi1 import FMICallException
+
+        try:
+            self._instantiate(start)
+            setters = self._setters()
+            for kind, (vrs, values) in start_value_groups(self.info, params).items():
+                self.failed_call = self.SET_CALLS[kind]
+                setters[kind](vrs, values)
+            self.failed_call = self.EXIT_INIT
+            self.fmu.exitInitializationMode()
+            self.initialized = True
+            self.failed_call = ""
+        except FMICallException as e:
+            self.fatal = e.status >= 4
+            raise FmuError(self.name, e.function, e.status, self.log) from None
+        except Exception as e:  # noqa: BLE001 - e.g. failed to instantiate / load library
+            raise FmuError(self.name, self.failed_call or "load", 3, self.log, str(e)) from None
+
+    def configure(self, in_vrs: list[int], out_vrs: list[int]):
+        c_uint, c_double = ctypes.c_uint32, ctypes.c_double
+        self._n_in, self._n_out = len(in_vrs), len(out_vrs)
+        self._in_vr = (c_uint * len(in_vrs))(*in_vrs)
+        self._out_vr = (c_uint * len(out_vrs))(*out_vrs)
+        self.in_buf = (c_double * len(in_vrs))()
+        self._out_buf = (c_double * len(out_vrs))()
+        self._bind(self.fmu._functions, len(in_vrs), len(out_vrs))
+
+    def read(self) -> int:
+        st = self._read_outputs()
+        if st > 1:
+            self.failed_call = self.GET_REAL
+            self.fatal = st >= 4
+        self.vals = self._out_buf[:]
+        return st
+
+    def _bad(self, call: str, st: int) -> int:
+        self.failed_call = call
+        if st >= 4:
+            self.fatal = True
+        return st
+
+    def close(self):
+        f = self.fmu
+        try:
+            if f is not None and self.instantiated:
+                if not self.fatal and self.initialized:
+                    try:
+                        f._functions[self.TERMINATE](f.component)
+                    except Exception:  # noqa: BLE001
+                        pass
+                # After a fatal status the instance is left alone: pythonfmu instances corrupt
+                # the heap if freed after a Python exception (measured: segfault in the next
+                # garbage collection), so the instance and its library are leaked on purpose.
+                if not self.fatal:
+                    try:
+                        f._functions[self.FREE](f.component)
+                    except Exception:  # noqa: BLE001
+                        pass
+            if f is not None and not self.fatal:
+                try:
+                    f.freeLibrary()
+                except Exception:  # noqa: BLE001
+                    pass
+            elif f is not None:
+                LEAKED.append(f)
+        finally:
+            if SINKS.get(self.name.encode("utf-8")) is self:
+                del SINKS[self.name.encode("utf-8")]
+            self.fmu = None
+            self.instantiated = False
+            if self._own_dir and self.unzip_dir:
+                shutil.rmtree(self.unzip_dir, ignore_errors=True)
+                self.unzip_dir = None

@@ -1,0 +1,109 @@
+"""FMI 2.0 co-simulation through fmpy's FMU2Slave: instantiation with the shared logger,
+and the hot path (SetReal, DoStep, GetReal through prebuilt ctypes arguments)."""
+from __future__ import annotations
+
+import ctypes
+from pathlib import Path
+
+from . import pythonfmu_fixes
+from .fmi import FmiInstance
+from .fmilog import SINKS, shared_fmi2_logger
+
+
+class Fmi2Instance(FmiInstance):
+    SET_CALLS = {"real": "fmi2SetReal", "int": "fmi2SetInteger", "bool": "fmi2SetBoolean",
+                 "str": "fmi2SetString"}
+    EXIT_INIT, TERMINATE, FREE, GET_REAL = ("fmi2ExitInitializationMode", "fmi2Terminate",
+                                            "fmi2FreeInstance", "fmi2GetReal")
+
+    def _instantiate(self, start: float) -> None:
+        from fmpy import calloc, free
+        from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
+                               fmi2CallbackFunctions)
+
+        info = self.info
+        self.fmu = FMU2Slave(guid=info.guid, unzipDirectory=self.unzip_dir,
+                             modelIdentifier=info.model_identifier, instanceName=self.name)
+        cb = fmi2CallbackFunctions()
+        SINKS[self.name.encode("utf-8")] = self
+        cb.logger = shared_fmi2_logger()
+        cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        try:
+            from fmpy.logging import addLoggerProxy
+            addLoggerProxy(ctypes.byref(cb))
+        except Exception:  # noqa: BLE001 - proxy only formats varargs
+            pass
+        self._callbacks = cb
+        self.failed_call = "fmi2Instantiate"
+        if info.is_pythonfmu:
+            pythonfmu_fixes.compensate_pythonfmu_findclass(Path(self.unzip_dir) / "resources")
+        self.fmu.instantiate(callbacks=cb, loggingOn=True)
+        self.instantiated = True
+        self.failed_call = "fmi2SetupExperiment"
+        self.fmu.setupExperiment(startTime=start)
+        self.failed_call = "fmi2EnterInitializationMode"
+        self.fmu.enterInitializationMode()
+
+    def _setters(self) -> dict:
+        f = self.fmu
+        return {"real": f.setReal, "int": f.setInteger, "bool": f.setBoolean, "str": f.setString}
+
+    def _bind(self, fn: dict, n_in: int, n_out: int) -> None:
+        self._set = fn["fmi2SetReal"]
+        self._get = fn["fmi2GetReal"]
+        self._do = fn["fmi2DoStep"]
+        # arguments as ctypes objects built once: valid for both kinds of prototype
+        self._c_arg = ctypes.c_void_p(self.fmu.component)
+        self._n_in_arg, self._n_out_arg = ctypes.c_size_t(n_in), ctypes.c_size_t(n_out)
+        if self.info.is_pythonfmu and pythonfmu_fixes.KEEP_GIL_FOR_PYTHONFMU:
+            keep = pythonfmu_fixes.keep_gil
+            self._set, self._get, self._do = (keep(f) for f in (self._set, self._get, self._do))
+            self.step = self._step_raw
+        else:
+            self.step = self._step
+
+    def _read_outputs(self) -> int:
+        return self._get(self._c_arg, self._out_vr, self._n_out_arg, self._out_buf)
+
+    def _step(self, t: float, h: float) -> int:
+        c = self.fmu.component
+        worst = 0
+        if self._n_in:
+            st = self._set(c, self._in_vr, self._n_in, self.in_buf)
+            if st > 1:
+                return self._bad("fmi2SetReal", st)
+            worst = st
+        st = self._do(c, t, h, 1)
+        if st > 1:
+            return self._bad("fmi2DoStep", st)
+        if st > worst:
+            worst = st
+        st = self._get(c, self._out_vr, self._n_out, self._out_buf)
+        if st > 1:
+            return self._bad("fmi2GetReal", st)
+        self.vals = self._out_buf[:]
+        return st if st > worst else worst
+
+    def _step_raw(self, t: float, h: float) -> int:
+        """_step through the prototypes of keep_gil (every argument a ctypes object)."""
+        c = self._c_arg
+        worst = 0
+        if self._n_in:
+            st = self._set(c, self._in_vr, self._n_in_arg, self.in_buf)
+            if st > 1:
+                return self._bad("fmi2SetReal", st)
+            worst = st
+        st = self._do(c, ctypes.c_double(t), ctypes.c_double(h), 1)
+        if st > 1:
+            return self._bad("fmi2DoStep", st)
+        if st > worst:
+            worst = st
+        st = self._get(c, self._out_vr, self._n_out_arg, self._out_buf)
+        if st > 1:
+            return self._bad("fmi2GetReal", st)
+        self.vals = self._out_buf[:]
+        return st if st > worst else worst
+
+
+FmiInstance.VERSIONS[2] = Fmi2Instance

@@ -1,0 +1,74 @@
+"""FMI 3.0 co-simulation through fmpy's FMU3Slave (Float64 inputs and outputs)."""
+from __future__ import annotations
+
+import ctypes
+
+from .fmi import FmiInstance
+
+
+class Fmi3Instance(FmiInstance):
+    SET_CALLS = {"real": "fmi3SetFloat64", "int": "fmi3SetInt32", "bool": "fmi3SetBoolean",
+                 "str": "fmi3SetString"}
+    EXIT_INIT, TERMINATE, FREE, GET_REAL = ("fmi3ExitInitializationMode", "fmi3Terminate",
+                                            "fmi3FreeInstance", "fmi3GetFloat64")
+
+    def _logger3(self, env, status, category, message):
+        self._logger2(env, None, status, category, message)
+
+    def _instantiate(self, start: float) -> None:
+        from fmpy.fmi3 import FMU3Slave
+
+        info = self.info
+        self.fmu = FMU3Slave(guid=info.guid, unzipDirectory=self.unzip_dir,
+                             modelIdentifier=info.model_identifier, instanceName=self.name)
+        self.failed_call = "fmi3InstantiateCoSimulation"
+        self.fmu.instantiate(loggingOn=True, logMessage=self._logger3)
+        self.instantiated = True
+        self.failed_call = "fmi3EnterInitializationMode"
+        self.fmu.enterInitializationMode(startTime=start)
+
+    def _setters(self) -> dict:
+        f = self.fmu
+        return {"real": f.setFloat64, "int": f.setInt32, "bool": f.setBoolean, "str": f.setString}
+
+    def _bind(self, fn: dict, n_in: int, n_out: int) -> None:
+        self._set = fn["fmi3SetFloat64"]
+        self._get = fn["fmi3GetFloat64"]
+        self._do3 = fn["fmi3DoStep"]
+        self._ev = ctypes.c_bool()
+        self._term = ctypes.c_bool()
+        self._early = ctypes.c_bool()
+        self._last = ctypes.c_double()
+        self._pev, self._pterm = ctypes.pointer(self._ev), ctypes.pointer(self._term)
+        self._pearly, self._plast = ctypes.pointer(self._early), ctypes.pointer(self._last)
+        self.step = self._step
+
+    def _read_outputs(self) -> int:
+        return self._get(self.fmu.component, self._out_vr, self._n_out, self._out_buf, self._n_out)
+
+    def _step(self, t: float, h: float) -> int:
+        c = self.fmu.component
+        worst = 0
+        n = self._n_in
+        if n:
+            st = self._set(c, self._in_vr, n, self.in_buf, n)
+            if st > 1:
+                return self._bad("fmi3SetFloat64", st)
+            worst = st
+        st = self._do3(c, t, h, True, self._pev, self._pterm, self._pearly, self._plast)
+        if st > 1:
+            return self._bad("fmi3DoStep", st)
+        if self._term.value:
+            self.log.append("[Discard] fmi3DoStep: the FMU requested termination (terminateSimulation)")
+            return self._bad("fmi3DoStep", 2)
+        if st > worst:
+            worst = st
+        n = self._n_out
+        st = self._get(c, self._out_vr, n, self._out_buf, n)
+        if st > 1:
+            return self._bad("fmi3GetFloat64", st)
+        self.vals = self._out_buf[:]
+        return st if st > worst else worst
+
+
+FmiInstance.VERSIONS[3] = Fmi3Instance

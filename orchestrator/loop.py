@@ -1,0 +1,123 @@
+"""The master loop: communication points in time order, each handed to the algorithm.
+
+:func:`master_loop` keeps a heap of (next tick, rank, instance); at each point it pops
+the due instances and calls ``algorithm.point(due, t, read, step)``.  ``read`` copies an
+instance's inputs (slice copies, direct copies, histories); ``step`` steps it, checks the
+status and finiteness, publishes into histories, hands the row to the recorder, checks the
+stop conditions and schedules the instance's next point.  Observers' ``periodic`` runs
+about every 256 points.  A failure or a stop condition ends the loop with :class:`Stop`.
+
+``read`` and ``step`` are deliberately long closures over local names: they run once per
+instance per point (the hot path), and every attribute lookup or call saved here is
+measured in ``benchmarks/run.py``.
+"""
+from __future__ import annotations
+
+import heapq
+import math
+
+from .backends import status_name
+
+
+class Stop(Exception):
+    """The end of a run before stop: a failure or a stop condition (status, tick, message)."""
+
+    def __init__(self, status: str, tick: int | None, message: str, **extra):
+        super().__init__(message)
+        self.status, self.tick, self.message, self.extra = status, tick, message, extra
+
+
+def master_loop(run, algorithm, periodic: list) -> None:
+    """Run every point before ``run.E``; ``run`` has ``insts``, ``S``, ``E``, ``base`` and
+    receives ``tick`` (the current point) and ``t_reached`` (the latest output time)."""
+    S, E, base = run.S, run.E, run.base
+    heap = []
+    for I in run.insts.values():
+        first = S if I.continuous else S + I.spec.phase_ticks
+        if first < E:
+            heap.append((first, I.rank, I))
+    heapq.heapify(heap)
+    heappop, heappush = heapq.heappop, heapq.heappush
+    point = algorithm.point
+    tf = 0.0
+
+    def read(I, t):
+        buf = I.b.in_buf
+        for j0, j1, B, g in I.blocks:
+            buf[j0:j1] = g(B.vals)
+        for j, B, i in I.direct:
+            buf[j] = B.vals[i]
+        for j, ring in I.rings:
+            buf[j] = ring.read(t)
+
+    def step(I, t):
+        b = I.b
+        if I.continuous:
+            nt = I.next_point(t, E)
+            st = b.step(tf, (nt - t) / base)
+            tv = nt
+        else:
+            nt = t + I.period
+            st = b.step(tf, I.h)
+            tv = t
+        if st > 1:
+            fail_step(I, t, st, base)
+        I.steps += 1
+        vals = b.vals
+        s = sum(vals)
+        if s - s != 0.0:
+            fail_nonfinite(I, t, tv, base)
+        for ring, i in I.pubs:
+            ring.publish(tv, vals[i])
+        row = I.row
+        if row is not None:
+            row(tv / base, vals)
+        if tv > run.t_reached:
+            run.t_reached = tv
+        for cond in I.conds:
+            if tv >= cond.after and cond.fn(*cond.args):
+                condition(cond, tv, base)
+        if nt < E:
+            heappush(heap, (nt, I.rank, I))
+
+    npts = 0
+    due = []
+    run.t_reached = S
+    while heap:
+        t = heap[0][0]
+        if t >= E:
+            break
+        tf = t / base
+        run.tick = t
+        due.clear()
+        while heap and heap[0][0] == t:
+            due.append(heappop(heap)[2])
+        point(due, t, read, step)
+        npts += 1
+        if npts & 255 == 0:
+            tr = run.t_reached / base
+            for f in periodic:
+                f(tr)
+    run.t_reached = E   # all points before stop are done; continuous instances are at stop
+
+
+def fail_step(I, t: int, st: int, base: int):
+    b = I.b
+    raise Stop("failed", t, f"{I.name}: {b.failed_call} at t={t / base!r} s returned "
+               f"{status_name(st)}", instance=I.name, fmi_status=status_name(st), call=b.failed_call)
+
+
+def fail_nonfinite(I, t: int, tv: int, base: int):
+    bad = [n for n, v in zip(I.out_names, I.b.vals) if not math.isfinite(v)]
+    raise Stop("failed", tv, f"{I.name}: non-finite output {', '.join(bad)} after the step at "
+               f"t={t / base!r} s", instance=I.name, fmi_status="OK", call="non-finite output",
+               variables=bad)
+
+
+def condition(cond, tv: int, base: int):
+    sc = cond.spec
+    msg = f"stop condition {sc.expr!r} true at t={tv / base!r} s"
+    if sc.message:
+        msg += f": {sc.message}"
+    raise Stop(sc.status, tv, msg, condition={"index": sc.index, "expr": sc.expr,
+                                              "status": sc.status, "message": sc.message})
