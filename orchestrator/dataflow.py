@@ -1,4 +1,6 @@
-"""The dataflow graph of the discrete instances: their order and the algebraic-loop check."""
+"""The dataflow graph of the discrete start-of-step instances (stepsemantics.py): their order
+and the algebraic-loop check (an instance with standard semantics breaks a loop: a consumer
+reads its outputs of the current point, computed by its previous step)."""
 from __future__ import annotations
 
 from .model import InstanceSpec, Scenario
@@ -14,7 +16,7 @@ def feeds_through(inst: InstanceSpec, out_var: str, in_var: str) -> bool:
 def dataflow_order(scen: Scenario) -> list[str]:
     """Topological order of the discrete instances over their zero-delay
     direct-feedthrough connections; raises ValueError naming a loop."""
-    names = [n for n, i in scen.instances.items() if not i.continuous]
+    names = [n for n, i in scen.instances.items() if not i.end_of_step]
     edges: dict[str, set[str]] = {n: set() for n in names}
     # an edge src -> dst exists when a value written by src at t can be read by dst at t
     # and dst's outputs depend on that input (dst's output at t depends on src at t)

@@ -3,7 +3,10 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import xml.etree.ElementTree as ET
+
 from .model import FmuInfo, Variable
+from .stepsemantics import declared
 
 
 _FMU_CACHE: dict[tuple, FmuInfo] = {}
@@ -38,6 +41,7 @@ def read_fmu_info(path: Path) -> FmuInfo:
             deps[u.variable.name] = {d.name for d in u.dependencies}
     with zipfile.ZipFile(path) as z:
         is_py = "resources/slavemodule.txt" in z.namelist()
+        root = ET.fromstring(z.read("modelDescription.xml"))
     info = FmuInfo(
         path=path.resolve(), fmi_version=md.fmiVersion,
         guid=md.guid if md.fmiVersion.startswith("2") else (md.instantiationToken or md.guid),
@@ -45,8 +49,22 @@ def read_fmu_info(path: Path) -> FmuInfo:
         generation_tool=md.generationTool, variables=variables, dependencies=deps,
         is_pythonfmu=is_py,
         can_handle_variable_step=bool(getattr(md.coSimulation, "canHandleVariableCommunicationStepSize", True)),
+        step_semantics=declared(root), unsupported=_unsupported(md),
     )
     _FMU_CACHE[key] = info
     return info
 
 
+
+def _unsupported(md) -> list[str]:
+    """What this orchestrator cannot run, one line per feature (refused at load)."""
+    out = []
+    clocks = [v.name for v in md.modelVariables if v.type == "Clock"]
+    if clocks:
+        out.append(f"clocks are not supported (Clock variable(s) {', '.join(clocks[:5])}); "
+                   "use an FMU without clocks")
+    arrays = [v.name for v in md.modelVariables if getattr(v, "dimensions", None)]
+    if arrays:
+        out.append(f"array variable(s) {', '.join(arrays[:5])} not supported (FMI 3.0 arrays are "
+                   "neither connected nor recorded yet); use an FMU with scalar variables")
+    return out

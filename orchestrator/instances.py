@@ -14,6 +14,8 @@ from .fmuinfo import read_fmu_info
 from .model import INSTANCE_KEYS, REAL_TYPES, FmuInfo, InstanceSpec
 from .paths import resolve_fmu_path
 from .problems import Problems
+from .stepsemantics import STANDARD, START
+from .stepsemantics import VALUES as SEMANTICS
 from .vartypes import check_value_type, close_names
 
 
@@ -43,12 +45,16 @@ def _instance(name: str, spec, base_dir: Path, P: Problems) -> InstanceSpec | No
         if k not in INSTANCE_KEYS:
             P.add(keys + (k,), f"unknown key {k!r}", f"use one of {', '.join(sorted(INSTANCE_KEYS))}")
     info = _fmu(name, spec, base_dir, P)
+    if info is not None:
+        for line in info.unsupported:
+            P.add(keys + ("fmu",), f"{info.model_name} ({name}): {line}")
     cont, period, phase = _timing(name, spec, info, P)
+    semantics = _step_semantics(name, spec, info, cont, P)
     params = _parameters(name, spec, info, P)
     rec_list = _record(name, spec, info, P)
     if info is None:
         return None
-    return InstanceSpec(name, info, cont, period, phase, dict(params), rec_list)
+    return InstanceSpec(name, info, cont, period, phase, dict(params), rec_list, semantics)
 
 
 def _fmu(name: str, spec: dict, base_dir: Path, P: Problems) -> FmuInfo | None:
@@ -104,6 +110,24 @@ def _timing(name: str, spec: dict, info: FmuInfo | None, P: Problems):
         P.add(keys + ("continuous",), f"{info.model_name} cannot handle variable communication "
               "step sizes", "give it a fixed rate instead of continuous = true")
     return cont, period, phase
+
+
+def _step_semantics(name: str, spec: dict, info: FmuInfo | None, cont: bool, P: Problems) -> str:
+    """The instance's step semantics: the scenario's ``step_semantics``, else the FMU's
+    declaration (orchestrator/stepsemantics.py); continuous instances are standard."""
+    keys = ("instances", name, "step_semantics")
+    v = spec.get("step_semantics")
+    if v is None:
+        return STANDARD if cont or info is None else info.step_semantics
+    if v not in SEMANTICS:
+        P.add(keys, f"step_semantics must be one of {', '.join(map(repr, SEMANTICS))}, got {v!r}",
+              f"write step_semantics = \"{STANDARD}\" (the FMI standard's) or \"{START}\"",
+              override=P.override(f"{name}.step_semantics"))
+        return STANDARD if cont or info is None else info.step_semantics
+    if cont and v != STANDARD:
+        P.add(keys, f"a continuous instance has standard step semantics, got {v!r}",
+              "remove step_semantics or continuous = true", override=P.override(f"{name}.step_semantics"))
+    return v
 
 
 def _positive(name: str, key: str, value, unit: str, fix: str, P: Problems):

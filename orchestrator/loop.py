@@ -59,7 +59,7 @@ def master_loop(run, algorithm, periodic: list) -> None:
         else:
             nt = t + I.period
             st = b.step(tf, I.h)
-            tv = t
+            tv = nt if I.end else t
         if st > 1:
             fail_step(I, t, st, base)
         I.steps += 1

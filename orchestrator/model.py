@@ -20,8 +20,8 @@ from .timebase import TimeBase
 
 TOP_KEYS = {"name", "description", "start", "stop", "algorithm", "seed", "instances",
             "connections", "stop_when", "meta"}
-INSTANCE_KEYS = {"fmu", "rate", "period", "phase", "continuous", "parameters", "record",
-                 "description"}
+INSTANCE_KEYS = {"fmu", "rate", "period", "phase", "continuous", "step_semantics", "parameters",
+                 "record", "description"}
 CONNECTION_KEYS = {"from", "to", "delay", "jitter", "vars"}
 STOP_KEYS = {"expr", "after", "status", "message"}
 REAL_TYPES = ("Real", "Float64", "Float32")
@@ -52,6 +52,8 @@ class FmuInfo:
     dependencies: dict[str, set[str] | None]
     is_pythonfmu: bool
     can_handle_variable_step: bool
+    step_semantics: str = "standard"    # declared by the FMU (stepsemantics.py)
+    unsupported: list[str] = field(default_factory=list)   # features refused at load, one line each
 
     @property
     def fmi_major(self) -> int:
@@ -67,9 +69,15 @@ class InstanceSpec:
     phase: Fraction
     parameters: dict[str, Any]
     record: list[str]
+    step_semantics: str = "standard"   # "standard" or "start-of-step" (stepsemantics.py)
     # filled by the scheduler's planning
     period_ticks: int = 0
     phase_ticks: int = 0
+
+    @property
+    def end_of_step(self) -> bool:
+        """Outputs after doStep(t, h) valid at t + h (standard semantics or continuous)."""
+        return self.continuous or self.step_semantics == "standard"
 
 
 @dataclass

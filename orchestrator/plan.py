@@ -20,13 +20,14 @@ class Inst:
 
     __slots__ = ("name", "spec", "b", "rank", "continuous", "period", "h", "out_names", "out_index",
                  "in_names", "direct", "blocks", "rings", "pubs", "row", "rec_n", "conds", "sources",
-                 "steps")
+                 "steps", "end")
 
     def __init__(self, name, spec):
         self.name = name
         self.spec = spec
         self.b = None               # the backend object (bound at setup)
         self.continuous = spec.continuous
+        self.end = spec.end_of_step   # outputs after a step valid at its end (stepsemantics.py)
         self.out_names: list[str] = []
         self.out_index: dict[str, int] = {}
         self.in_names: list[str] = []
@@ -87,7 +88,7 @@ def make_plan(scen: Scenario, algorithm) -> Plan:
 def _instances(scen: Scenario, plan: Plan) -> None:
     ranks = {n: r for r, n in enumerate(scen.order)}
     for name, spec in scen.instances.items():
-        if spec.continuous:
+        if spec.end_of_step:
             ranks[name] = len(ranks)
     # output lists: recorded first, in the scenario's order
     for name, spec in scen.instances.items():
@@ -111,7 +112,7 @@ def _connections(scen: Scenario, plan: Plan, algorithm) -> None:
         j = len(C.in_names)
         C.in_names.append(c.dst_var)
         d_ticks = tb.ticks(c.delay)
-        use_ring = d_ticks > 0 or c.jitter > 0 or algorithm.history_link(P.continuous, C.continuous)
+        use_ring = d_ticks > 0 or c.jitter > 0 or algorithm.history_link(P.end, C.end)
         if use_ring:
             rng = np.random.default_rng([scen.seed, c.index]) if c.jitter > 0 else None
             ring = Ring(d_ticks, float(c.jitter * plan.base), rng)

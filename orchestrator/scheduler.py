@@ -134,7 +134,7 @@ class _Runner:
         for I in self.insts.values():
             for ring, i in I.pubs:
                 ring.q.append((NEG_INF, I.b.vals[i]))
-            if I.continuous and I.row is not None:
+            if I.end and I.row is not None:
                 I.row(t0, I.b.vals)
 
     def _register_observers(self):

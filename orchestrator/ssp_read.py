@@ -373,7 +373,7 @@ def _apply_own(raw: dict, own: dict, where: str) -> None:
             continue
         if any(k in spec for k in _TIMING):
             inst.pop("period", None)
-        for k in _TIMING + ("record", "description"):
+        for k in _TIMING + ("step_semantics", "record", "description"):
             if k in spec:
                 inst[k] = spec[k]
     ssd_set = sorted((c["from"], c["to"]) for c in raw["connections"])

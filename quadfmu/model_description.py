@@ -23,6 +23,10 @@ Source: the adapter class in ``fmus/*_fmu.py`` (a ``quadfmu_slave.ModelSlave``):
   communication points (``variability="discrete"``); False: continuous (a
   plant integrating over the step).  Integer and Boolean variables are always
   discrete (parameters: fixed).
+* Step semantics: every description carries the orchestrator's step-semantics annotation
+  (``orchestrator/stepsemantics.py``): ``start-of-step`` for a SAMPLED component (``doStep(t,
+  h)`` computes the outputs at t from the inputs at t and holds them), ``standard`` otherwise
+  (the plant: outputs are the state at t + h).
 * ``FEEDTHROUGH`` (default False): the outputs depend on the inputs at the
   same instant (a controller, a sensor) and ``ModelStructure`` lists every
   input as a dependency of every output; False: no output depends on an input
@@ -46,6 +50,8 @@ import datetime as _dt
 from dataclasses import dataclass, field
 from xml.etree import ElementTree as ET
 
+from orchestrator.stepsemantics import START, STANDARD
+from orchestrator.stepsemantics import annotation as _step_annotation
 from plant.parameters import fmi_type
 
 # unit name -> SI base-unit exponents (FMI BaseUnit attributes)
@@ -104,6 +110,14 @@ class ModelInfo:
     variables: list[Variable]
     feedthrough: bool
     default_experiment: dict = field(default_factory=lambda: dict(DEFAULT_EXPERIMENT))
+    sampled: bool = False
+
+    @property
+    def step_semantics(self) -> str:
+        """What the step-semantics annotation says (orchestrator/stepsemantics.py): a sampled
+        component computes its outputs at the start of the step; the others (the plant)
+        leave the state at the end of the step, the FMI standard's semantics."""
+        return START if self.sampled else STANDARD
 
     def of(self, causality: str) -> list[Variable]:
         return [v for v in self.variables if v.causality == causality]
@@ -145,7 +159,7 @@ def describe(cls) -> ModelInfo:
     exp.update(getattr(cls, "DEFAULT_EXPERIMENT", None) or {})
     return ModelInfo(cls.__name__, " ".join((getattr(cls, "description", None) or cls.__name__).split()),
                      variables(cls.PARAMETERS, cls.INPUTS, cls.OUTPUTS, sampled=sampled),
-                     bool(getattr(cls, "FEEDTHROUGH", False)), exp)
+                     bool(getattr(cls, "FEEDTHROUGH", False)), exp, sampled)
 
 
 def _num(x) -> str:
@@ -162,9 +176,10 @@ def _dependencies(info: ModelInfo, key) -> str:
     return " ".join(str(key(v)) for v in info.of("input")) if info.feedthrough else ""
 
 
-def _common(root, units, info):
-    """UnitDefinitions, LogCategories, DefaultExperiment (same in FMI 2.0 and 3.0), then
-    ModelVariables: yields (variable, its common attributes, the ModelVariables element)."""
+def _common(root, units, info, fmi_major: int):
+    """UnitDefinitions, LogCategories, DefaultExperiment (same in FMI 2.0 and 3.0), in FMI 2.0
+    the step-semantics VendorAnnotations, then ModelVariables: yields (variable, its common
+    attributes, the ModelVariables element)."""
     if units:
         ud = ET.SubElement(root, "UnitDefinitions")
         for u in units:
@@ -174,6 +189,8 @@ def _common(root, units, info):
     for name, desc in LOG_CATEGORIES:
         ET.SubElement(lc, "Category", name=name, description=desc)
     ET.SubElement(root, "DefaultExperiment", {k: _num(float(v)) for k, v in info.default_experiment.items()})
+    if fmi_major == 2:
+        _step_annotation(root, 2, info.step_semantics)
     mv = ET.SubElement(root, "ModelVariables")
     for v in info.variables:
         attrs = {"name": v.name, "valueReference": str(v.vr), "description": v.description,
@@ -206,7 +223,7 @@ def fmi2_xml(info: ModelInfo, *, guid: str, generation_tool: str, version: str =
         sf = ET.SubElement(cs, "SourceFiles")
         for f in source_files:
             ET.SubElement(sf, "File", name=f)
-    for v, attrs, mv in _common(root, info.units(), info):
+    for v, attrs, mv in _common(root, info.units(), info, 2):
         sv = ET.SubElement(mv, "ScalarVariable", attrs)
         typed = {"start": _num(v.start)}
         if v.unit and v.type == "Real":
@@ -245,7 +262,7 @@ def fmi3_xml(info: ModelInfo, *, token: str, generation_tool: str, version: str 
         "canHandleVariableCommunicationStepSize": "true", "maxOutputDerivativeOrder": "0",
         "providesIntermediateUpdate": "false", "canReturnEarlyAfterIntermediateUpdate": "false",
         "hasEventMode": "false", "providesEvaluateDiscreteStates": "false"})
-    for v, attrs, mv in _common(root, sorted(set(info.units()) | {"s"}), info):   # s: time's unit
+    for v, attrs, mv in _common(root, sorted(set(info.units()) | {"s"}), info, 3):   # s: time's unit
         if v.unit and v.type == "Real":
             attrs["unit"] = v.unit
         attrs["start"] = _num(v.start)
@@ -257,6 +274,7 @@ def fmi3_xml(info: ModelInfo, *, token: str, generation_tool: str, version: str 
     ms = ET.SubElement(root, "ModelStructure")
     for v in info.of("output"):
         ET.SubElement(ms, "Output", valueReference=str(v.vr), dependencies=_dependencies(info, lambda u: u.vr))
+    _step_annotation(root, 3, info.step_semantics)
     ET.indent(root)
     return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
 

@@ -37,33 +37,60 @@ def _key() -> str:
     return h.hexdigest()[:16]
 
 
-def build_fmi3(dest: Path) -> Path | None:
-    """Compile tests/fmus_generic/fmi3_counter.c into Counter3.fmu (None without gcc)."""
+def build_c_fmu(dest: Path, source: str, identifier: str, fmi_major: int) -> Path | None:
+    """Compile tests/fmus_generic/<source>.c with <source>_modelDescription.xml into
+    dest/<identifier>.fmu with the system compiler and fmpy's FMI headers (None without gcc).
+    fmpy loads every FMI function it knows: the ones the source does not define are
+    exported as stubs returning Error."""
     gcc = shutil.which("gcc") or shutil.which("cc")
     if gcc is None:
         return None
     import fmpy
 
     inc = Path(fmpy.__file__).parent / "c-code"
-    work = dest / "fmi3_build"
-    (work / "binaries" / "x86_64-linux").mkdir(parents=True, exist_ok=True)
-    so = work / "binaries" / "x86_64-linux" / "Counter3.so"
-    # fmpy loads every FMI 3 function it knows: export error-returning stubs for the rest
-    src = (SRC / "fmi3_counter.c").read_text()
-    implemented = set(re.findall(r"\b(fmi3\w+)\s*\(", src))
-    header = (inc / "fmi3Functions.h").read_text()
-    names = re.findall(r"^#define (fmi3\w+)\s+fmi3FullName", header, re.M)
+    work = dest / f"{identifier}_build"
+    platform = "x86_64-linux" if fmi_major >= 3 else "linux64"
+    (work / "binaries" / platform).mkdir(parents=True, exist_ok=True)
+    so = work / "binaries" / platform / f"{identifier}.so"
+    src = (SRC / f"{source}.c").read_text()
+    implemented = set(re.findall(rf"\b(fmi{fmi_major}\w+)\s*\(", src))
+    header = (inc / f"fmi{fmi_major}Functions.h").read_text()
+    names = re.findall(rf"^#define (fmi{fmi_major}\w+)\s+fmi{fmi_major}FullName", header, re.M)
     stubs = "".join(f"int {n}(void) {{ return 3; }}\n" for n in names if n not in implemented)
     (work / "stubs.c").write_text(stubs)
-    subprocess.run([gcc, "-shared", "-fPIC", "-O1", "-I", str(inc), "-o", str(so),
-                    str(SRC / "fmi3_counter.c"), str(work / "stubs.c")], check=True, capture_output=True)
-    shutil.copy(SRC / "fmi3_counter_modelDescription.xml", work / "modelDescription.xml")
-    fmu = dest / "Counter3.fmu"
+    # -ffp-contract=off: no fused multiply-add, the C arithmetic is Python's, bit for bit
+    subprocess.run([gcc, "-shared", "-fPIC", "-O1", "-ffp-contract=off", "-I", str(inc), "-o", str(so),
+                    str(SRC / f"{source}.c"), str(work / "stubs.c")], check=True, capture_output=True)
+    shutil.copy(SRC / f"{source}_modelDescription.xml", work / "modelDescription.xml")
+    fmu = dest / f"{identifier}.fmu"
     with zipfile.ZipFile(fmu, "w") as z:
         z.write(work / "modelDescription.xml", "modelDescription.xml")
-        z.write(so, "binaries/x86_64-linux/Counter3.so")
+        z.write(so, f"binaries/{platform}/{identifier}.so")
     shutil.rmtree(work)
     return fmu
+
+
+def build_fmi3(dest: Path) -> Path | None:
+    """Compile tests/fmus_generic/fmi3_counter.c into Counter3.fmu (None without gcc)."""
+    return build_c_fmu(dest, "fmi3_counter", "Counter3", 3)
+
+
+def declare_start_of_step(fmu: Path) -> None:
+    """The generic test FMUs are written in the project's convention (outputs computed at t,
+    held over the step): give them the step-semantics annotation the project's FMUs carry."""
+    import xml.etree.ElementTree as ET
+
+    from orchestrator.stepsemantics import annotation
+
+    with zipfile.ZipFile(fmu) as z:
+        members = {n: z.read(n) for n in z.namelist()}
+    root = ET.fromstring(members["modelDescription.xml"])
+    holder = ET.Element("x")
+    annotation(holder, 2)
+    mv = list(root).index(root.find("ModelVariables"))
+    root.insert(mv, holder[0])
+    members["modelDescription.xml"] = ET.tostring(root, encoding="UTF-8", xml_declaration=True)
+    build._write_members(fmu, members)
 
 
 def generic_fmus() -> dict[str, Path]:
@@ -81,7 +108,9 @@ def generic_fmus() -> dict[str, Path]:
                 fmu = Path(FmuBuilder.build_FMU(script, dest=root, project_files=[SRC / f for f in extra]))
                 if fmu.stem in UNITS:
                     build._add_units(fmu, UNITS[fmu.stem])
+                declare_start_of_step(fmu)
             build_fmi3(root)
+            build_c_fmu(root, "typed2", "Typed2", 2)     # standard step semantics, every FMI 2.0 type
             done.write_text("ok")
     return {p.stem: p for p in root.glob("*.fmu")}
 

@@ -1,7 +1,8 @@
 """The scheduling-algorithm contract and its registry.
 
 At each communication point the master loop (``orchestrator/loop.py``) collects the due
-instances (discrete ones in dataflow order, then continuous ones) and hands them to the
+instances (start-of-step discrete ones in dataflow order, then those with outputs at the end of
+the step: standard semantics and continuous) and hands them to the
 scenario's algorithm, which decides when each instance reads its inputs relative to the
 steps of the others.  An algorithm is one object with:
 
@@ -9,7 +10,8 @@ steps of the others.  An algorithm is one object with:
 * ``order(scen) -> list[str]``: the order of the discrete instances at a point (called
   once while loading; raise ``ValueError`` with a one-line reason, e.g. an algebraic loop,
   if the scenario cannot be run so; the loader reports it as a problem with ``loop_fix``);
-* ``history_link(producer_continuous, consumer_continuous) -> bool``: whether a zero-delay
+* ``history_link(producer_end, consumer_end) -> bool`` (each: outputs valid at the end of
+  the step, i.e. continuous or standard step semantics, ``stepsemantics.py``): whether a zero-delay
   connection must go through a value history (the value published at the point, not the
   producer's current output) instead of a direct copy (called once per connection while
   planning);
@@ -35,7 +37,7 @@ class Algorithm(Protocol):
 
     def order(self, scen) -> list[str]: ...
 
-    def history_link(self, producer_continuous: bool, consumer_continuous: bool) -> bool: ...
+    def history_link(self, producer_end: bool, consumer_end: bool) -> bool: ...
 
     def point(self, due: list, t: int, read: Callable, step: Callable) -> None: ...
 

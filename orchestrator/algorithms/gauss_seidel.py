@@ -17,10 +17,11 @@ class GaussSeidel:
     def order(self, scen) -> list[str]:
         return dataflow_order(scen)
 
-    def history_link(self, producer_continuous: bool, consumer_continuous: bool) -> bool:
-        # two continuous instances step one after the other at a point: the consumer must
-        # read the value the producer had at the point, not the one after its step
-        return producer_continuous and consumer_continuous
+    def history_link(self, producer_end: bool, consumer_end: bool) -> bool:
+        # two end-of-step instances (continuous or standard semantics) step one after the
+        # other at a point: the consumer must read the value the producer had at the point,
+        # not the one after its step
+        return producer_end and consumer_end
 
     def point(self, due, t, read, step) -> None:
         for I in due:

@@ -17,9 +17,9 @@ class Jacobi:
         try:
             return dataflow_order(scen)
         except ValueError:
-            return [n for n, i in scen.instances.items() if not i.continuous]
+            return [n for n, i in scen.instances.items() if not i.end_of_step]
 
-    def history_link(self, producer_continuous: bool, consumer_continuous: bool) -> bool:
+    def history_link(self, producer_end: bool, consumer_end: bool) -> bool:
         return False
 
     def point(self, due, t, read, step) -> None:

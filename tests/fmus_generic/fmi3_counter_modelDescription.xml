@@ -15,4 +15,7 @@
     <Output valueReference="4"/>
     <Output valueReference="5"/>
   </ModelStructure>
+  <Annotations>
+    <Annotation type="org.fmi-orchestrator.step-semantics"><StepSemantics outputs="start-of-step"/></Annotation>
+  </Annotations>
 </fmiModelDescription>
