@@ -80,6 +80,13 @@ def _cmd_sweep(args) -> int:
                          keep_runs=args.keep_runs, flavour=args.flavour)
 
 
+def _cmd_tune(args) -> int:
+    from quadfmu.tune import tune_command
+
+    return tune_command(args.tuning, trials=args.trials, out=args.out, scheduler=args.scheduler,
+                        workers=args.workers)
+
+
 def _cmd_export_ssp(args) -> int:
     from quadfmu.ssp import export_command
 
@@ -159,7 +166,7 @@ def build_parser() -> argparse.ArgumentParser:
                         f"({', '.join(EXPERIMENTS)})")
     p.add_argument("--backend", default=BACKEND_DEFAULT, choices=tuple(BACKENDS), help=f"default {BACKEND_DEFAULT}")
     p.add_argument("--sweeps", action="store_true",
-                   help="also run scenarios/sweeps/ (latency, attitude rate; ~5 min on 2 cores) as section 8")
+                   help="also run scenarios/sweeps/ (latency, attitude rate; ~5 min on 2 cores) as section 10")
     _add_flavour(p)
     p.set_defaults(func=_cmd_reproduce)
 
@@ -172,6 +179,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--keep-runs", action="store_true", help="keep every run's directory in DIR/runs/")
     _add_flavour(p)
     p.set_defaults(func=_cmd_sweep)
+
+    p = sub.add_parser("tune", help="find a controller's gains with Optuna, each trial's runs on Dask")
+    p.add_argument("tuning", help="a tuning file (TOML), e.g. scenarios/tuning/asmc.toml")
+    p.add_argument("--trials", type=int, default=None, help="finished trials the study should hold (default: the file's)")
+    p.add_argument("--scheduler", default=None, help="address of a running Dask scheduler "
+                                                    "(default: a local cluster)")
+    p.add_argument("--workers", type=int, default=None, help="local worker processes (default: one per core)")
+    p.add_argument("--out", default=None, help="output folder (default out/tune/NAME); rerun to resume")
+    p.set_defaults(func=_cmd_tune)
 
     p = sub.add_parser("export-ssp", help="a scenario as an SSP 1.0 archive (FMUs inside; libcosim loads it, "
                        "`quadfmu run system.ssp` runs it)")

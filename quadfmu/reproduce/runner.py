@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from quadfmu.analysis import flight_metrics, fmt, tracking
+from quadfmu.seeds import seed_overrides
 
 REPO = Path(__file__).resolve().parents[2]
 SCEN = REPO / "scenarios"
@@ -53,10 +54,7 @@ class Runner:
         for k in range(self.seeds):
             ov = dict(overrides or {})
             if k:
-                ov["seed"] = 1 + k
-                for inst, base in (("sensor", 0), ("mocap", 0), ("attitude", 1000)):
-                    if _has_instance(scenario, inst):
-                        ov[f"{inst}.seed"] = 1 + k + base
+                ov.update(seed_overrides(SCEN / f"{scenario}.toml", 1 + k))
             if self.stop is not None:
                 ov["stop"] = self.stop
             self._progress(f"{tag} seed {k + 1}")
@@ -71,10 +69,6 @@ class Runner:
             self.done += 1
         self.results[tag] = runs
         return runs
-
-
-def _has_instance(scenario: str, inst: str) -> bool:
-    return f"[instances.{inst}]" in (SCEN / f"{scenario}.toml").read_text()
 
 
 def stat(runs: list[dict], key: str, nd: int = 2) -> str:

@@ -1,0 +1,61 @@
+"""Tuning throughput: a short `quadfmu tune` study on the local cluster, in runs per second (issue 14).
+
+    .venv/bin/python benchmarks/tune_throughput.py [--tuning scenarios/tuning/asmc.toml] [--trials 20]
+                                                    [--workers 2]
+
+Runs the tuning file's study (its training runs: 3 runs of 30 s for the shipped files) for --trials
+trials into a fresh folder, pruning off (every trial runs all its runs), no held-out runs, and prints
+the wall time (cluster start-up separately), runs/s and the projected time of the issue's target, a
+study of 200 trials x 3 runs (goal: under 15 minutes on the 2-core machine), with the machine's load.
+Not a test: numbers depend on the machine and its load.
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(REPO))
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--tuning", default=str(REPO / "scenarios" / "tuning" / "asmc.toml"))
+    ap.add_argument("--trials", type=int, default=20)
+    ap.add_argument("--workers", type=int, default=2)
+    a = ap.parse_args()
+    from quadfmu.build import DEFAULT_OUT, build_all
+    from quadfmu.sweep import open_client
+    from quadfmu.tune import parse_tuning
+    from quadfmu.tune.study import open_study, resolve_runs, run_trials
+
+    build_all(DEFAULT_OUT, verbose=False)
+    tu = parse_tuning(a.tuning)
+    tu.pruning = False
+    out = Path(tempfile.mkdtemp(prefix="quadfmu-tune-bench-"))
+    train, _ = resolve_runs(tu, out / "fmus")
+    study = open_study(tu, out)
+    load0 = os.getloadavg()[0]
+    t0 = time.perf_counter()
+    client, cluster = open_client(None, a.workers)
+    t_start = time.perf_counter() - t0
+    try:
+        st = run_trials(tu, study, train, a.trials, client, progress=False)
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+    rate = st["runs"] / st["wall_s"]
+    print(f"{tu.name}: {a.trials} trials x {len(train)} runs on {a.workers} workers: {st['runs']} runs in "
+          f"{st['wall_s']:.1f} s ({rate:.2f} runs/s), cluster start {t_start:.1f} s; load average "
+          f"{load0:.1f} at the start, {os.getloadavg()[0]:.1f} at the end")
+    print(f"projected 200 trials x 3 runs: {600 / rate / 60:.1f} min (+ start-up)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

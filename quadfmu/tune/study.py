@@ -1,0 +1,293 @@
+"""Running a tuning study: the training runs resolved through the sweep machinery, Optuna's
+ask-and-tell loop with each trial's runs as Dask tasks, the held-out comparison.
+
+* Runs: every (scenario, seed) of [training] and [holdout] is a one-base sweep with the seed as
+  its axis (:func:`quadfmu.sweep.resolve`: checked with ``load_scenario``, FMUs snapshotted into
+  ``DIR/fmus/``); a trial's runs are those with the trial's gains as extra overrides, each one
+  :func:`quadfmu.sweep.run_task` on a worker (local cluster by default, ``--scheduler``).
+* Objective of a run: its RMS tracking error (m) + chattering_weight x its chattering (N/s); a
+  run that ended early (vehicle crashed) scores incomplete_penalty + the fraction of its
+  duration it did not fly; the trial's J is the mean over its runs.  A run that failed (an
+  exception, a dead worker) fails the trial (Optuna state FAIL, the reason kept); the study goes on.
+* Pruning: as a trial's runs finish, the running mean is reported (step = runs done) and
+  Optuna's MedianPruner may stop it (its remaining runs are cancelled).
+* Concurrency: as many trials in flight as there are workers (TPE with the constant liar), so
+  both cores stay busy while a trial waits for its last run.
+* Storage: ``DIR/study.db`` (SQLite).  A rerun resumes the study until it holds ``--trials``
+  finished trials; trials left running by an interruption are marked FAIL ("interrupted").
+  The hand-chosen gains (the controller's gains file) are enqueued as the first trial when they
+  lie in the ranges, so the study measures them on the same runs.
+"""
+from __future__ import annotations
+
+import math
+import os
+import tomllib
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from quadfmu.seeds import seed_overrides
+from quadfmu.sweep import Sweep, SweepError, resolve
+
+from .spec import RunSet, Tuning, TuningError
+
+
+@dataclass
+class TrainRun:
+    label: str        # "<scenario stem> seed N"
+    spec: dict        # run_task spec without the gains
+    stop: float       # the run's stop time (for the missing fraction)
+
+
+def _sweep_for(tu: Tuning, scenario: Path, own: dict, rs: RunSet, seeds: list) -> Sweep:
+    seed_keys = sorted(seed_overrides(scenario, 0))
+    pts = [tuple(seed_overrides(scenario, s)[k] for k in seed_keys) for s in seeds]
+    return Sweep(path=tu.path, name=tu.name, bases=[scenario], fixed={**rs.fixed, **own},
+                 axes=[("seed", seed_keys, pts)], random_keys=[])
+
+
+def resolve_runs(tu: Tuning, fmu_store: Path | None) -> tuple[list[TrainRun], list[TrainRun]]:
+    """(training runs, held-out runs), every one checked with load_scenario with the tuned gains at
+    their lower bounds (so an unknown gain of the FMU or a bad override is reported); TuningError with
+    every problem."""
+    from quadfmu.components import controller_fmus
+
+    problems: list[str] = []
+    want = controller_fmus().get(tu.controller, "")
+    low = {f"{tu.instance}.{g.name}": (g.choices[0] if g.choices else g.low) for g in tu.gains if not g.same_as}
+    out = []
+    for rs in (tu.training, tu.holdout):
+        runs = []
+        for scen, own, seeds in (rs.scenarios if rs else []):
+            raw = tomllib.loads(scen.read_text(encoding="utf-8"))
+            fmu = {**rs.fixed, **own}.get(f"{tu.instance}.fmu") or raw.get("instances", {}).get(
+                tu.instance, {}).get("fmu", "")
+            if Path(str(fmu)).stem != want:
+                problems.append(f"{tu.path}: {scen}: instance {tu.instance!r} runs {Path(str(fmu)).name or 'nothing'}, "
+                                f"not the {tu.controller} controller ({want}.fmu); choose another scenario, "
+                                f"instance = ..., or set \"{tu.instance}.fmu\"")
+                continue
+            sw = _sweep_for(tu, scen, {**own, **low}, rs, seeds or rs.seeds)
+            try:
+                resolve(sw, fmu_store=fmu_store)
+            except SweepError as e:
+                problems += [p for p in e.problems if p not in problems]
+                continue
+            for run in sw.runs:
+                ov = {k: v for k, v in run.overrides.items() if k not in low}
+                stop = float(ov.get("stop", run.scenario.get("stop", 0.0)))
+                seed = run.values.get("seed")
+                runs.append(TrainRun(f"{scen.stem} seed {seed}", {"key": run.key, "check": None,
+                                     "scenario": run.scenario, "overrides": ov, "run_dir": None}, stop))
+        out.append(runs)
+    if problems:
+        raise TuningError(problems)
+    return out[0], out[1]
+
+
+def run_objective(row: dict, stop: float, tu: Tuning) -> float | None:
+    """J of one run (module docstring); None if the run failed."""
+    st = row.get("status")
+    if st == "failed":
+        return None
+    if st == "completed":
+        rms, ch = row.get("rms_error_m", float("nan")), row.get("chattering_N_per_s", float("nan"))
+        if not (math.isfinite(rms) and math.isfinite(ch)):
+            return tu.incomplete_penalty + 1.0
+        return rms + tu.chattering_weight * ch
+    t_end = row.get("t_end_s") or 0.0
+    missing = 1.0 - min(max(t_end / stop, 0.0), 1.0) if stop > 0 else 1.0
+    return tu.incomplete_penalty + missing
+
+
+def _sampler(tu: Tuning):
+    import optuna
+
+    if tu.sampler == "cmaes":
+        return optuna.samplers.CmaEsSampler(seed=tu.sampler_seed, n_startup_trials=tu.startup_trials,
+                                            warn_independent_sampling=False)
+    if tu.sampler == "random":
+        return optuna.samplers.RandomSampler(seed=tu.sampler_seed)
+    return optuna.samplers.TPESampler(seed=tu.sampler_seed, n_startup_trials=tu.startup_trials,
+                                      constant_liar=True, multivariate=True)
+
+
+def open_study(tu: Tuning, out: Path):
+    import optuna
+
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    pruner = (optuna.pruners.MedianPruner(n_startup_trials=max(tu.startup_trials, 5), n_warmup_steps=0)
+              if tu.pruning else optuna.pruners.NopPruner())
+    out.mkdir(parents=True, exist_ok=True)
+    study = optuna.create_study(study_name=tu.name, storage=f"sqlite:///{out / 'study.db'}",
+                                sampler=_sampler(tu), pruner=pruner, direction="minimize",
+                                load_if_exists=True)
+    from optuna.trial import TrialState
+
+    for t in study.get_trials(deepcopy=False, states=(TrialState.RUNNING, TrialState.WAITING)):
+        if t.state == TrialState.RUNNING:   # left by an interruption or a crash of this process
+            study._storage.set_trial_user_attr(t._trial_id, "reason", "interrupted")
+            study.tell(t.number, state=TrialState.FAIL)
+    if not study.trials:
+        free = [g for g in tu.gains if not g.same_as]
+        hand = {g.name: tu.hand_chosen[g.name] for g in free if g.name in tu.hand_chosen}
+        if len(hand) == len(free) and all(g.contains(hand[g.name]) for g in free):
+            study.enqueue_trial(hand, user_attrs={"hand_chosen": True})
+    return study
+
+
+def finished(study) -> int:
+    from optuna.trial import TrialState
+
+    return sum(t.state in (TrialState.COMPLETE, TrialState.PRUNED, TrialState.FAIL) for t in study.trials)
+
+
+def run_trials(tu: Tuning, study, runs: list[TrainRun], n_trials: int, client, progress=True) -> dict:
+    """Ask-and-tell until the study holds n_trials finished trials; returns counts and wall time."""
+    import optuna
+    from dask.distributed import as_completed
+    from distributed import KilledWorker
+    from optuna.trial import TrialState
+
+    from quadfmu.sweep import run_task
+
+    t0 = time.perf_counter()
+    stats = {"complete": 0, "pruned": 0, "failed": 0, "runs": 0}
+    todo = n_trials - finished(study)
+    if todo <= 0:
+        stats["wall_s"] = 0.0
+        return stats
+    n_workers = max(1, len(client.scheduler_info().get("workers", {})) or 1)
+    inflight: dict = {}      # trial number -> dict(trial, futures, values, rows)
+    by_future: dict = {}
+    ac = as_completed()
+    asked = 0
+
+    def ask():
+        nonlocal asked
+        trial = study.ask()
+        gains: dict = {}
+        for g in tu.gains:
+            gains[g.name] = float(g.suggest(trial, gains))
+        futs = []
+        for i, r in enumerate(runs):
+            ov = {**r.spec["overrides"], **{f"{tu.instance}.{k}": v for k, v in gains.items()}}
+            spec = {**r.spec, "key": f"{r.spec['key']}-t{trial.number}", "overrides": ov}
+            f = client.submit(run_task, spec, key=f"quadfmu-tune-{tu.name}-{os.getpid()}-{int(t0)}-"
+                              f"{trial.number}-{i}", pure=False, priority=-trial.number)
+            by_future[f] = (trial.number, i)
+            futs.append(f)
+            ac.add(f)
+        inflight[trial.number] = {"trial": trial, "futures": futs, "values": {}, "rows": {}, "t0": time.time()}
+        asked += 1
+
+    def close(num, state, value=None, reason=""):
+        st = inflight.pop(num)
+        for f in st["futures"]:
+            if not f.done():
+                f.cancel()
+            by_future.pop(f, None)
+        trial = st["trial"]
+        rows = st["rows"]
+        rms = [rows[i].get("rms_error_m", float("nan")) for i in sorted(rows)]
+        ch = [rows[i].get("chattering_N_per_s", float("nan")) for i in sorted(rows)]
+        trial.set_user_attr("runs_done", len(rows))
+        trial.set_user_attr("mean_rms_m", float(sum(rms) / len(rms)) if rms else float("nan"))
+        trial.set_user_attr("mean_chattering_N_per_s", float(sum(ch) / len(ch)) if ch else float("nan"))
+        trial.set_user_attr("statuses", [rows[i].get("status") for i in sorted(rows)])
+        trial.set_user_attr("wall_s", time.time() - st["t0"])
+        if reason:
+            trial.set_user_attr("reason", reason[:500])
+        if state == TrialState.COMPLETE:
+            study.tell(trial, value)
+            stats["complete"] += 1
+        else:
+            study.tell(trial, state=state)
+            stats["pruned" if state == TrialState.PRUNED else "failed"] += 1
+        if progress:
+            _progress(study, tu, num, state, value, reason, finished(study), n_trials, t0, stats)
+
+    try:
+        while asked < todo and len(inflight) < n_workers:
+            ask()
+        for fut in ac:
+            if fut not in by_future:
+                continue      # a cancelled run of a pruned or failed trial
+            num, i = by_future.pop(fut)
+            st = inflight.get(num)
+            if st is None:
+                continue
+            try:
+                row = fut.result()
+            except KilledWorker as e:
+                row = {"status": "failed", "reason": f"the worker process died while running it ({e})"}
+            except Exception as e:  # noqa: BLE001 - a lost run fails its trial
+                row = {"status": "failed", "reason": f"{type(e).__name__}: {e}"}
+            stats["runs"] += 1
+            st["rows"][i] = row
+            j = run_objective(row, runs[i].stop, tu)
+            if j is None:
+                close(num, TrialState.FAIL, reason=f"{runs[i].label}: {row.get('reason', 'failed')}")
+            else:
+                st["values"][i] = j
+                vals = list(st["values"].values())
+                running = sum(vals) / len(vals)
+                if len(vals) == len(runs):
+                    close(num, TrialState.COMPLETE, running)
+                else:
+                    st["trial"].report(running, len(vals))
+                    if st["trial"].should_prune():
+                        close(num, TrialState.PRUNED, reason=f"running mean {running:.4g} after {len(vals)} runs")
+            while asked < todo and len(inflight) < n_workers:
+                ask()
+            if not inflight and asked >= todo:
+                break
+    except KeyboardInterrupt:
+        for num in list(inflight):
+            close(num, TrialState.FAIL, reason="interrupted")
+        raise
+    finally:
+        if progress:
+            sys.stderr.write("\n")
+    stats["wall_s"] = time.perf_counter() - t0
+    return stats
+
+
+def _progress(study, tu, num, state, value, reason, done, total, t0, stats):
+    from optuna.trial import TrialState
+
+    try:
+        best = study.best_trial
+        b = f"best {best.value:.4g} (#{best.number})"
+    except ValueError:
+        b = "no complete trial yet"
+    el = time.perf_counter() - t0
+    what = f"J = {value:.4g}" if state == TrialState.COMPLETE else (
+        "pruned" if state == TrialState.PRUNED else "FAILED")
+    rate = stats["runs"] / el if el > 0 else 0.0
+    sys.stderr.write(f"\r[{done}/{total}] trial {num}: {what:<14} {b}; {stats['runs']} runs, "
+                     f"{rate:.2f} runs/s, {el:.0f} s" + (" " * 10))
+    if state == TrialState.FAIL:
+        sys.stderr.write(f"\n  trial {num} failed: {reason}\n")
+    sys.stderr.flush()
+
+
+def evaluate(tu: Tuning, runs: list[TrainRun], gains: dict, client) -> list[dict]:
+    """Rows of runs (held-out or training) with the given gains (name -> value), on the cluster."""
+    from quadfmu.sweep import run_task
+
+    futs = []
+    for i, r in enumerate(runs):
+        ov = {**r.spec["overrides"], **{f"{tu.instance}.{k}": v for k, v in gains.items()}}
+        futs.append(client.submit(run_task, {**r.spec, "key": f"{r.spec['key']}-eval", "overrides": ov},
+                                  pure=False))
+    out = []
+    for r, f in zip(runs, futs):
+        try:
+            row = f.result()
+        except Exception as e:  # noqa: BLE001
+            row = {"status": "failed", "reason": f"{type(e).__name__}: {e}"}
+        out.append({**row, "label": r.label, "J": run_objective(row, r.stop, tu)})
+    return out
