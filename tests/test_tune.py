@@ -114,6 +114,8 @@ stop = 1.0
     study = optuna.load_study(study_name="tiny", storage=f"sqlite:///{out / 'study.db'}")
     assert len(study.trials) == 6
     assert study.trials[4].state.name == "FAIL" and study.trials[4].user_attrs["reason"] == "interrupted"
+    # the resumed sampler draws anew (seeded with the trials already held), it does not repeat
+    assert study.trials[5].params["K_psi"] not in {t.params.get("K_psi") for t in study.trials[:5]}
 
 
 def test_shipped_tuning_files_validate(fmu_dir):

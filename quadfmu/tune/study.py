@@ -102,15 +102,18 @@ def run_objective(row: dict, stop: float, tu: Tuning) -> float | None:
     return tu.incomplete_penalty + missing
 
 
-def _sampler(tu: Tuning):
+def _sampler(tu: Tuning, n_before: int = 0):
+    """The sampler, seeded with the file's seed plus the trials the study already holds: a resumed
+    study continues with new draws instead of repeating the first ones (still reproducible)."""
     import optuna
 
+    seed = tu.sampler_seed + n_before
     if tu.sampler == "cmaes":
-        return optuna.samplers.CmaEsSampler(seed=tu.sampler_seed, n_startup_trials=tu.startup_trials,
+        return optuna.samplers.CmaEsSampler(seed=seed, n_startup_trials=tu.startup_trials,
                                             warn_independent_sampling=False)
     if tu.sampler == "random":
-        return optuna.samplers.RandomSampler(seed=tu.sampler_seed)
-    return optuna.samplers.TPESampler(seed=tu.sampler_seed, n_startup_trials=tu.startup_trials,
+        return optuna.samplers.RandomSampler(seed=seed)
+    return optuna.samplers.TPESampler(seed=seed, n_startup_trials=tu.startup_trials,
                                       constant_liar=True, multivariate=True)
 
 
@@ -121,9 +124,15 @@ def open_study(tu: Tuning, out: Path):
     pruner = (optuna.pruners.MedianPruner(n_startup_trials=max(tu.startup_trials, 5), n_warmup_steps=0)
               if tu.pruning else optuna.pruners.NopPruner())
     out.mkdir(parents=True, exist_ok=True)
-    study = optuna.create_study(study_name=tu.name, storage=f"sqlite:///{out / 'study.db'}",
-                                sampler=_sampler(tu), pruner=pruner, direction="minimize",
-                                load_if_exists=True)
+    storage = f"sqlite:///{out / 'study.db'}"
+    n_before = 0
+    if (out / "study.db").exists():
+        try:
+            n_before = len(optuna.load_study(study_name=tu.name, storage=storage).trials)
+        except KeyError:   # another study's database: create_study adds this one
+            pass
+    study = optuna.create_study(study_name=tu.name, storage=storage, sampler=_sampler(tu, n_before),
+                                pruner=pruner, direction="minimize", load_if_exists=True)
     from optuna.trial import TrialState
 
     for t in study.get_trials(deepcopy=False, states=(TrialState.RUNNING, TrialState.WAITING)):
