@@ -205,5 +205,39 @@ _FIGURES = (("trajectory3d", _fig_trajectory3d), ("altitude", _fig_altitude), ("
             ("error", _fig_error), ("inputs", _fig_inputs), ("roll", _fig_roll))
 
 
+def plot_adaptation(run: dict, path: Path, title: str = "") -> Path | None:
+    """The adapted parameters an adaptive controller recorded (its ``ADAPTED`` outputs: the mass
+    and inertia estimates, the constant terms), against the plant's true mass; None if none."""
+    ro = roles(run)
+    C = run.get(ro["ctrl"]) if ro["ctrl"] else None
+    if C is None:
+        return None
+    panels = [(("mass_est",), "mass (kg)"), (("Pi1_22", "Pi1_33", "Pi1_44", "Ixx_est", "Iyy_est", "Izz_est"),
+                                             "inertia (kg m^2)"),
+              (("d_z", "PiPhi_z_1"), "constant term, altitude (N; MRAC: m/s^2)"),
+              (("d_phi", "d_theta", "d_psi", "PiPhi_phi_1", "PiPhi_theta_1"), "constant terms, attitude")]
+    panels = [(ks, lab) for ks, lab in panels if any(k in C for k in ks)]
+    if not panels:
+        return None
+    plt = _plt()
+    fig, axs = plt.subplots(len(panels), 1, figsize=(6.5, 2.0 * len(panels) + 0.8), sharex=True, squeeze=False)
+    P = run.get(ro["plant"]) if ro["plant"] else None
+    for ax, (ks, lab) in zip(axs[:, 0], panels):
+        for k in ks:
+            if k in C:
+                ax.plot(C["time"], C[k], lw=0.9, label=k)
+        if ks[0] == "mass_est" and P is not None and "m_total" in P:
+            ax.plot(P["time"], P["m_total"], "--", lw=0.9, label="true mass")
+        ax.set_ylabel(lab, fontsize=8), ax.grid(alpha=0.3), ax.legend(fontsize=7, loc="best")
+    axs[-1, 0].set_xlabel("time (s)")
+    axs[0, 0].set_title(title or "adapted parameters")
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    return path
+
+
 def fmt(v: float, nd: int = 2) -> str:
     return "n/a" if v is None or (isinstance(v, float) and math.isnan(v)) else f"{v:.{nd}f}"

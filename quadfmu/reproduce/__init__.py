@@ -12,7 +12,7 @@ registration order under the claims table assembled from their verdicts.
 |---|---|
 | :mod:`.registry` | :class:`Experiment`, :class:`Section`, :class:`Claim`, the ``@experiment`` decorator |
 | :mod:`.runner` | :class:`Runner` (runs a scenario with seeds, keeps results, progress) and the formatting helpers |
-| :mod:`.paper` | the paper's experiments (sections 1-7) and the sweep studies (section 8, ``--sweeps``) |
+| :mod:`.paper` | the paper's experiments (sections 1-7), delay tolerance (8), tuning (9) and the sweep studies (section 10, ``--sweeps``) |
 
 Adding an experiment: a function ``def my_experiment(R, sec)`` decorated with
 ``@experiment("my_experiment", runs=N, claims={"key": "the paper's claim"}, uses=(...))``

@@ -11,7 +11,7 @@ One module per concern, in the order a sweep goes through them:
 | :mod:`.progress` | the progress line on stderr |
 | :mod:`.execution` | the Dask settings, the client (local cluster or ``--scheduler``), :func:`execute` |
 | :mod:`.summary` | ``summary.md`` and the plots (:func:`report`) |
-| :mod:`.studies` | the shipped studies as section 8 of ``quadfmu reproduce --sweeps`` |
+| :mod:`.studies` | the shipped studies as section 10 of ``quadfmu reproduce --sweeps`` |
 | :mod:`.command` | :func:`run_in_folder` (lock, build, resolve, execute, report: what every caller does) and the ``quadfmu sweep`` command with its exit codes |
 
 Everything a caller needs is importable from here (``from quadfmu import sweep as S``).
