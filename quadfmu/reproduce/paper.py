@@ -238,11 +238,11 @@ def tuning(R, sec):
         if f.is_file():
             found = True
             lines = f.read_text().splitlines()
-            keep = [ln for ln in lines if ln.startswith("| **") or ln.startswith("Training J")]
-            sec.md += [f"**{key}** ([summary](../tuning/{key}/summary.md)):", "", *[
-                ln for ln in lines if ln.startswith("| run |") or ln.startswith("|---|---|---|")][:2],
-                *[ln for ln in keep if ln.startswith("| **")], "",
-                *[ln for ln in keep if ln.startswith("Training J")], ""]
+            head = [i for i, ln in enumerate(lines) if ln.startswith("| run |")]
+            table = lines[head[0]:head[0] + 2] if head else []
+            sec.md += [f"**{key}** ([summary](../tuning/{key}/summary.md)):", "", *table,
+                       *[ln for ln in lines if ln.startswith("| **")], "",
+                       *[ln for ln in lines if ln.startswith("Training J")], ""]
     if not found:
         sec.md += ["No study has been run (`quadfmu tune scenarios/tuning/asmc.toml`).", ""]
 
