@@ -6,7 +6,7 @@ import math
 import re
 from fractions import Fraction
 
-from .model import REAL_TYPES, STOP_KEYS, InstanceSpec, StopCondition
+from .model import NUMERIC_TYPES, STOP_KEYS, InstanceSpec, StopCondition
 from .problems import Problems
 
 # names usable in stop_when expressions (besides instance.variable references)
@@ -71,7 +71,7 @@ class _References(ast.NodeTransformer):
                              f"(instances: {', '.join(sorted(known))})")
         inst, var = d[0], ".".join(d[1:])
         if var not in known[inst]:
-            raise ValueError(f"{inst!r} has no Real variable {var!r}")
+            raise ValueError(f"{inst!r} has no numeric variable {var!r}")
         key = (inst, var)
         if key not in refs:
             refs.append(key)
@@ -114,7 +114,7 @@ def validate_stop_conditions(raw: dict, instances: dict[str, InstanceSpec], raw_
     if not isinstance(raw_stop, list):
         P.add(("stop_when",), "stop_when must be a list of tables", "write [[stop_when]] with expr = \"...\"")
         raw_stop = []
-    known = {n: {v.name for v in i.fmu.variables.values() if v.type in REAL_TYPES}
+    known = {n: {v.name for v in i.fmu.variables.values() if v.type in NUMERIC_TYPES}
              for n, i in instances.items()}
     for i, s in enumerate(raw_stop):
         cond = _stop_condition(i, s, known, instances and len(instances) == len(raw_insts), P)

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from fractions import Fraction
 
-from .model import CONNECTION_KEYS, REAL_TYPES, ConnectionSpec, InstanceSpec
+from .model import CONNECTION_KEYS, NUMERIC_TYPES, ConnectionSpec, InstanceSpec
 from .problems import Problems, keystr
 from .vartypes import type_class
 
@@ -144,9 +144,9 @@ def _connection(i: int, c, instances: dict[str, InstanceSpec], raw_insts: dict,
         P.add(keys, f"type mismatch: {si}.{sv} is {svar.type} but {di}.{dv} is {dvar.type}",
               "connect variables of the same type", needle=parts[0])
         return None
-    if svar.type not in REAL_TYPES:
-        P.add(keys, f"{si}.{sv} -> {di}.{dv}: only Real/Float64 connections are supported "
-              f"(got {svar.type})", "pass the value as a Real", needle=parts[0])
+    if svar.type not in NUMERIC_TYPES:
+        P.add(keys, f"{si}.{sv} -> {di}.{dv}: {svar.type} connections are not supported (numbers "
+              "and Booleans are)", "pass the value as a number", needle=parts[0])
         return None
     if svar.unit and dvar.unit and svar.unit != dvar.unit:
         P.add(keys, f"unit mismatch: {si}.{sv} is in {svar.unit!r} but {di}.{dv} expects {dvar.unit!r}",

@@ -11,7 +11,7 @@ from fractions import Fraction
 from pathlib import Path
 
 from .fmuinfo import read_fmu_info
-from .model import INSTANCE_KEYS, REAL_TYPES, FmuInfo, InstanceSpec
+from .model import INSTANCE_KEYS, NUMERIC_TYPES, FmuInfo, InstanceSpec
 from .paths import resolve_fmu_path
 from .problems import Problems
 from .stepsemantics import STANDARD, START
@@ -176,7 +176,7 @@ def _record(name: str, spec: dict, info: FmuInfo | None, P: Problems) -> list[st
     if info is None:
         return rec_list
     real_outputs = [v.name for v in info.variables.values()
-                    if v.causality == "output" and v.type in REAL_TYPES]
+                    if v.causality == "output" and v.type in NUMERIC_TYPES]
     if record is None or record == "*" or record == ["*"]:
         return real_outputs
     if not isinstance(record, list) or not all(isinstance(x, str) for x in record):
@@ -191,8 +191,8 @@ def _record(name: str, spec: dict, info: FmuInfo | None, P: Problems) -> list[st
         if var is None:
             P.add(keys + ("record",), f"{info.model_name} ({name}) has no variable {rv!r}",
                   f"record one of its variables{close_names(rv, info.variables)}", needle=f'"{rv}"')
-        elif var.type not in REAL_TYPES:
-            P.add(keys + ("record",), f"{name}.{rv} is {var.type}; only Real/Float64 "
+        elif var.type not in NUMERIC_TYPES:
+            P.add(keys + ("record",), f"{name}.{rv} is {var.type}; only numeric and Boolean "
                   "variables can be recorded", "remove it from record", needle=f'"{rv}"')
         elif rv not in rec_list:
             rec_list.append(rv)

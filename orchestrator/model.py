@@ -25,6 +25,9 @@ INSTANCE_KEYS = {"fmu", "rate", "period", "phase", "continuous", "step_semantics
 CONNECTION_KEYS = {"from", "to", "delay", "jitter", "vars"}
 STOP_KEYS = {"expr", "after", "status", "message"}
 REAL_TYPES = ("Real", "Float64", "Float32")
+# recorded, connected and usable in stop conditions (values: floats, ints, Booleans as 0/1)
+NUMERIC_TYPES = REAL_TYPES + ("Integer", "Enumeration", "Boolean", "Int8", "UInt8", "Int16", "UInt16",
+                              "Int32", "UInt32", "Int64", "UInt64")
 
 
 @dataclass

@@ -52,7 +52,11 @@ class CsvWriter:
         if len(values) != self._n:
             values = values[:self._n]
         if values:
-            self._f.write(f"{t},{','.join(map(_frepr, values))}\n")
+            try:
+                text = ','.join(map(_frepr, values))
+            except TypeError:      # Integer / Boolean columns (ints, booleans as 0/1)
+                text = ','.join(map(repr, values))
+            self._f.write(f"{t},{text}\n")
         else:
             self._f.write(t + "\n")
         self.rows += 1

@@ -118,7 +118,8 @@ class _Runner:
                            + (I.b.log[-1] if I.b.log else ""), instance=name, fmi_status="OK",
                            call="initialization (error logged)")
             vars_ = I.spec.fmu.variables
-            I.b.configure([vars_[v].vr for v in I.in_names], [vars_[v].vr for v in I.out_names])
+            I.b.configure([vars_[v].vr for v in I.in_names], [vars_[v].vr for v in I.out_names],
+                          [vars_[v].type for v in I.in_names], [vars_[v].type for v in I.out_names])
         for cond in self.conds:
             cond.args = tuple(self.insts[a].b for a in cond.args)
         for I in self.insts.values():

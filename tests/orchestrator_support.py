@@ -53,7 +53,7 @@ def build_c_fmu(dest: Path, source: str, identifier: str, fmi_major: int) -> Pat
     (work / "binaries" / platform).mkdir(parents=True, exist_ok=True)
     so = work / "binaries" / platform / f"{identifier}.so"
     src = (SRC / f"{source}.c").read_text()
-    implemented = set(re.findall(rf"\b(fmi{fmi_major}\w+)\s*\(", src))
+    implemented = set(re.findall(rf"\b(fmi{fmi_major}\w+)\s*[(,]", src))   # also GETTER(fmi3GetX, ...)
     header = (inc / f"fmi{fmi_major}Functions.h").read_text()
     names = re.findall(rf"^#define (fmi{fmi_major}\w+)\s+fmi{fmi_major}FullName", header, re.M)
     stubs = "".join(f"int {n}(void) {{ return 3; }}\n" for n in names if n not in implemented)
@@ -67,6 +67,15 @@ def build_c_fmu(dest: Path, source: str, identifier: str, fmi_major: int) -> Pat
         z.write(work / "modelDescription.xml", "modelDescription.xml")
         z.write(so, f"binaries/{platform}/{identifier}.so")
     shutil.rmtree(work)
+    return fmu
+
+
+def description_only_fmu(dest: Path, source: str, identifier: str) -> Path:
+    """dest/<identifier>.fmu holding only tests/fmus_generic/<source>_modelDescription.xml
+    (for what the orchestrator must refuse before loading any binary)."""
+    fmu = dest / f"{identifier}.fmu"
+    with zipfile.ZipFile(fmu, "w") as z:
+        z.write(SRC / f"{source}_modelDescription.xml", "modelDescription.xml")
     return fmu
 
 
@@ -111,6 +120,9 @@ def generic_fmus() -> dict[str, Path]:
                 declare_start_of_step(fmu)
             build_fmi3(root)
             build_c_fmu(root, "typed2", "Typed2", 2)     # standard step semantics, every FMI 2.0 type
+            build_c_fmu(root, "typed3", "Typed3", 3)     # FMI 3.0 scalar types
+            for src, ident in (("array3", "Array3"), ("clocked3", "Clocked3")):
+                description_only_fmu(root, src, ident)   # refused at load: no binary needed
             done.write_text("ok")
     return {p.stem: p for p in root.glob("*.fmu")}
 

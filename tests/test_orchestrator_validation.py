@@ -174,7 +174,7 @@ def test_bad_stop_expression(fmus, tmp_path):
     p = problems(fmus, tmp_path, '\n[[stop_when]]\nexpr = "__import__(\'os\').system(\'x\') or c.y > 1"\n')
     assert "stop_when[0].expr" in p[0] and "not allowed" in p[0]
     p = problems(fmus, tmp_path, '\n[[stop_when]]\nexpr = "c.nope > 1"\n')
-    assert "'c' has no Real variable 'nope'" in p[0]
+    assert "'c' has no numeric variable 'nope'" in p[0]
 
 
 def test_bad_override(fmus, tmp_path):

@@ -7,6 +7,7 @@ from __future__ import annotations
 import ctypes
 import shutil
 
+from ..model import REAL_TYPES
 from .base import FmuError, Instance, start_value_groups, status_name
 from .fmilog import SINKS
 
@@ -20,7 +21,7 @@ class FmiInstance(Instance):
 
     # per FMI version: the names of the calls (for messages) and the setters by value kind
     SET_CALLS: dict[str, str] = {}
-    EXIT_INIT = TERMINATE = FREE = GET_REAL = ""
+    EXIT_INIT = TERMINATE = FREE = GET_REAL = DO_STEP = ""
 
     VERSIONS: dict[int, type] = {}     # FMI major version -> subclass (fmi2.py, fmi3.py add theirs)
 
@@ -79,7 +80,13 @@ class FmiInstance(Instance):
         except Exception as e:  # noqa: BLE001 - e.g. failed to instantiate / load library
             raise FmuError(self.name, self.failed_call or "load", 3, self.log, str(e)) from None
 
-    def configure(self, in_vrs: list[int], out_vrs: list[int]):
+    # FMU variable type -> the fmpy accessor suffix (get<X>/set<X>) of this FMI version
+    ACCESSORS: dict[str, str] = {}
+
+    def configure(self, in_vrs: list[int], out_vrs: list[int], in_types=None, out_types=None):
+        if any(t not in REAL_TYPES for t in list(in_types or ()) + list(out_types or ())):
+            self._configure_typed(in_vrs, out_vrs, in_types, out_types)
+            return
         c_uint, c_double = ctypes.c_uint32, ctypes.c_double
         self._n_in, self._n_out = len(in_vrs), len(out_vrs)
         self._in_vr = (c_uint * len(in_vrs))(*in_vrs)
@@ -87,6 +94,68 @@ class FmiInstance(Instance):
         self.in_buf = (c_double * len(in_vrs))()
         self._out_buf = (c_double * len(out_vrs))()
         self._bind(self.fmu._functions, len(in_vrs), len(out_vrs))
+
+    def _configure_typed(self, in_vrs, out_vrs, in_types, out_types) -> None:
+        """Inputs and outputs of several types: one get/set call per type through fmpy's
+        methods (set up once here; the all-Real instances keep the raw ctypes path).
+        Integer and Enumeration values are ints, Booleans 0/1."""
+        f = self.fmu
+
+        def groups(vrs, types, prefix):
+            g: dict[str, tuple[list, list]] = {}
+            for j, (vr, t) in enumerate(zip(vrs, types)):
+                acc = self.ACCESSORS[t]
+                g.setdefault(acc, ([], []))
+                g[acc][0].append(vr)
+                g[acc][1].append(j)
+            conv = {"Real": float, "Float64": float, "Float32": float, "Boolean": bool}
+            return [(getattr(f, prefix + acc), prefix + acc, vrs_, idx,
+                     conv.get(acc, int) if prefix == "set" else (int if acc == "Boolean" else None))
+                    for acc, (vrs_, idx) in g.items()]
+
+        self._n_in, self._n_out = len(in_vrs), len(out_vrs)
+        self.in_buf = [0.0] * len(in_vrs)
+        self._typed_in = groups(in_vrs, in_types, "set")
+        self._typed_out = groups(out_vrs, out_types, "get")
+        self.step = self._step_typed
+        self.read = self._read_typed
+
+    def _get_typed(self) -> int:
+        from fmpy.fmi1 import FMICallException
+
+        vals = [0.0] * self._n_out
+        try:
+            for get, call, vrs, idx, conv in self._typed_out:
+                self.failed_call = call
+                got = get(vrs)
+                if conv is None:
+                    for p, v in zip(idx, got):
+                        vals[p] = v
+                else:
+                    for p, v in zip(idx, got):
+                        vals[p] = conv(v)
+        except FMICallException as e:
+            return self._bad(call, e.status)
+        self.failed_call = ""
+        self.vals = vals
+        return 0
+
+    def _read_typed(self) -> int:
+        return self._get_typed()
+
+    def _step_typed(self, t: float, h: float) -> int:
+        from fmpy.fmi1 import FMICallException
+
+        buf = self.in_buf
+        call = ""
+        try:
+            for set_, call, vrs, idx, conv in self._typed_in:
+                set_(vrs, [conv(buf[j]) for j in idx])
+            call = self.DO_STEP
+            self.fmu.doStep(t, h)
+        except FMICallException as e:
+            return self._bad(call, e.status)
+        return self._get_typed()
 
     def read(self) -> int:
         st = self._read_outputs()

@@ -11,6 +11,10 @@ class Fmi3Instance(FmiInstance):
                  "str": "fmi3SetString"}
     EXIT_INIT, TERMINATE, FREE, GET_REAL = ("fmi3ExitInitializationMode", "fmi3Terminate",
                                             "fmi3FreeInstance", "fmi3GetFloat64")
+    DO_STEP = "fmi3DoStep"
+    ACCESSORS = {t: t for t in ("Float64", "Float32", "Int8", "UInt8", "Int16", "UInt16", "Int32",
+                                "UInt32", "Int64", "UInt64", "Boolean")}
+    ACCESSORS["Enumeration"] = "Int64"
 
     def _logger3(self, env, status, category, message):
         self._logger2(env, None, status, category, message)
@@ -28,8 +32,21 @@ class Fmi3Instance(FmiInstance):
         self.fmu.enterInitializationMode(startTime=start)
 
     def _setters(self) -> dict:
+        """Start values by kind; a number kind is set with the setter of each variable's
+        exact type (value references are unique in FMI 3.0)."""
         f = self.fmu
-        return {"real": f.setFloat64, "int": f.setInt32, "bool": f.setBoolean, "str": f.setString}
+        types = {v.vr: v.type for v in self.info.variables.values()}
+
+        def by_type(vrs, values):
+            groups: dict[str, tuple[list, list]] = {}
+            for vr, x in zip(vrs, values):
+                g = groups.setdefault(self.ACCESSORS[types[vr]], ([], []))
+                g[0].append(vr)
+                g[1].append(x)
+            for acc, (vs, xs) in groups.items():
+                getattr(f, "set" + acc)(vs, xs)
+
+        return {"real": by_type, "int": by_type, "bool": f.setBoolean, "str": f.setString}
 
     def _bind(self, fn: dict, n_in: int, n_out: int) -> None:
         self._set = fn["fmi3SetFloat64"]

@@ -110,7 +110,7 @@ class PythonInstance(Instance):
                 self._drain()
             raise FmuError(self.name, call, 4, self.log, repr(e)) from None
 
-    def configure(self, in_vrs: list[int], out_vrs: list[int]):
+    def configure(self, in_vrs: list[int], out_vrs: list[int], in_types=None, out_types=None):
         self._in_vr = list(in_vrs)
         self._out_vr = list(out_vrs)
         self.in_buf = [0.0] * len(in_vrs)
@@ -119,6 +119,37 @@ class PythonInstance(Instance):
         self._get = s.get_real
         self._do = s.do_step
         self._q = s.log_queue
+        if any(t != "Real" for t in list(in_types or ()) + list(out_types or ())):
+            self._typed(s, in_vrs, out_vrs, in_types, out_types)
+
+    def _typed(self, s, in_vrs, out_vrs, in_types, out_types) -> None:
+        """Inputs/outputs of several types: one pythonfmu get/set call per type (the
+        fmi backend's grouping); Integer and Enumeration as ints, Booleans 0/1."""
+        acc = {"Real": (s.get_real, s.set_real, float), "Integer": (s.get_integer, s.set_integer, int),
+               "Enumeration": (s.get_integer, s.set_integer, int), "Boolean": (s.get_boolean, s.set_boolean, bool)}
+
+        def groups(vrs, types):
+            g: dict[str, tuple[list, list]] = {}
+            for j, (vr, t) in enumerate(zip(vrs, types)):
+                e = g.setdefault(t if t != "Enumeration" else "Integer", ([], []))
+                e[0].append(vr)
+                e[1].append(j)
+            return [(acc[t], vs, idx) for t, (vs, idx) in g.items()]
+
+        ins, outs, n_out = groups(in_vrs, in_types), groups(out_vrs, out_types), len(out_vrs)
+
+        def set_(_vrs, buf):
+            for (_, setter, conv), vs, idx in ins:
+                setter(vs, [conv(buf[j]) for j in idx])
+
+        def get_(_vrs):
+            vals = [0.0] * n_out
+            for (getter, _, conv), vs, idx in outs:
+                for p, v in zip(idx, getter(vs)):
+                    vals[p] = int(v) if conv is bool else v
+            return vals
+
+        self._set, self._get = set_, get_
 
     def read(self) -> int:
         try:
