@@ -25,6 +25,16 @@ ENDINGS = {signal.SIGINT: ("interrupted", 128 + signal.SIGINT),
            signal.SIGTERM: ("terminated", 128 + signal.SIGTERM)}
 
 
+class RunInterrupted(KeyboardInterrupt):
+    """Raised by ``run_scenario`` after a run that a signal ended, once the run directory is
+    finished and the handlers are restored: ``result`` (the RunResult), ``signum``. A
+    KeyboardInterrupt, so that a caller's loop over runs stops as it did on Ctrl-C."""
+
+    def __init__(self, result, signum: int):
+        super().__init__(f"{result.status} by {signal.Signals(signum).name}")
+        self.result, self.signum = result, signum
+
+
 class StopFlag:
     """``signum`` (0 until a signal arrives), ``at`` (its wall-clock time, s since the epoch),
     ``count`` (signals received)."""
