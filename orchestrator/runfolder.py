@@ -121,7 +121,10 @@ def run_state(run_dir) -> dict:
     without run.json, ValueError if it is not JSON."""
     run_dir = Path(run_dir)
     info = json.loads((run_dir / "run.json").read_text(encoding="utf-8"))
-    state = (info.get("status") or {}).get("state", "unknown")
+    if not isinstance(info, dict):
+        raise ValueError("run.json does not hold an object")
+    status = info.get("status")
+    state = str(status.get("state", "unknown")) if isinstance(status, dict) else "unknown"
     live = holder(run_dir) if state == "running" else None
     proc = info.get("process") or {}
     if state == "running" and live is None:
@@ -137,7 +140,7 @@ def describe_run(run_dir) -> list[str]:
     run_dir = Path(run_dir)
     st = run_state(run_dir)
     info, state = st["info"], st["state"]
-    status = info.get("status") or {}
+    status = info.get("status") if isinstance(info.get("status"), dict) else {}
     lines = [f"run {info.get('name', '')!r} in {run_dir}  (backend {info.get('backend')}, algorithm "
              f"{info.get('algorithm')}, seed {info.get('seed')}, started {info.get('started_at')})"]
     if info.get("scenario_file"):
