@@ -4,7 +4,8 @@ See ``orchestrator/README.md`` for the semantics (timing diagram included).
 In short, with integer ticks over the scenario's time base:
 
 * a discrete instance with period P and phase p is stepped at
-  ``start + p + k P < stop`` with ``doStep(t, P)``; its outputs after the step
+  ``start + p + k P < stop`` with ``doStep(t, P)`` (its setupExperiment start time is
+  ``start + p``, its initial outputs held before); its outputs after the step
   are valid at t and held until its next point;
 * a continuous instance (``continuous = true``) is stepped from every point of
   the instances connected to it (and of its own rate, if any) to the next one,
@@ -126,8 +127,12 @@ class _Runner:
 
     # ------------------------------------------------------------------ setup
     def _setup_instances(self):
-        t0 = self.S / self.base
         for name, I in self.insts.items():
+            # an instance's own time starts at its first communication point: the scenario's
+            # start for a continuous one, start + phase for a discrete one (its initial
+            # outputs are held until then); FMUs that check that doStep continues from the
+            # start time (FMI 2.0 4.2.1, the Reference FMUs) would refuse a later first step
+            t0 = (self.S + (0 if I.continuous else I.spec.phase_ticks)) / self.base
             I.b = make_instance(self.backend, name, I.spec.fmu)
             I.b.setup(t0, I.spec.parameters)
             if I.b.n_errors:
