@@ -46,6 +46,12 @@ TWIN_CASES = {
         ({"tau_motor": 0.02, "r_Cz": 0.01, "ground_contact": 0.0, "q0": 0.3}, 1.0, 0.005),
     ],
     **CONTROLLER_TWIN_CASES,
+    # inputs 0 (the noise, bias, latency and a dropout); recorded inputs: tests/test_native_plant.py
+    "Sensor": [
+        ({}, 1.0, 0.005),
+        ({"seed": 3.0, "delay_samples": 2.0, "bias_attitude": 0.1, "fault1_channel": 0.0,
+          "fault1_mode": 2.0, "fault1_start": 0.2, "fault1_end": 0.4}, 1.0, 0.004),
+    ],
 }
 # name -> (parameters, text the error message must contain)
 BAD_PARAMETER = {
@@ -54,6 +60,7 @@ BAD_PARAMETER = {
                    "mission_descent_start = 4.0: must be >= mission_takeoff_time = 5.0"),
     "QuadrotorPlant": ({"payload_mass": 1.5}, "payload_mass = 1.5: must be < mass = 1.2"),
     **CONTROLLER_BAD_PARAMETER,
+    "Sensor": ({"delay_samples": 1001.0}, "delay_samples = 1001.0: must be an integer in [0, 1000]"),
 }
 
 
