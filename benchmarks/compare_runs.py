@@ -59,7 +59,7 @@ def run_all(out: Path, scenarios: list[Path], backends: list[str]) -> dict:
     for backend in backends:
         for scn in scenarios:
             d = out / "runs" / backend / scn.stem
-            res = run_scenario(scn, out_dir=d, backend=backend, progress=False)
+            res = run_scenario(scn, out_dir=d, backend=backend, progress=False, force=True)
             entry = {"status": res.status}
             for f in sorted(d.glob("*.csv")):
                 entry[f.name] = hashlib.sha256(f.read_bytes()).hexdigest()

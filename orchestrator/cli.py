@@ -1,11 +1,12 @@
-"""Command line: ``run SCENARIO`` and ``info FMU``.
+"""Command line: ``run SCENARIO`` and ``info FMU|RUNDIR``.
 
 The project's console command registers these with
 ``orchestrator.cli.add_run_subcommands(subparsers, summary_hook=...)`` and then
 calls ``sys.exit(args.func(args))``.  Standalone: ``python -m orchestrator run ...``.
 
 Exit codes: 0 completed (or stopped by a non-failure condition), 1 failed or
-crashed, 2 bad input (nothing was run), 130 interrupted (Ctrl-C).
+crashed, 2 bad input (nothing was run: a busy or unusable --out included), 130
+interrupted (SIGINT, Ctrl-C), 143 terminated (SIGTERM); run.json records the same.
 """
 from __future__ import annotations
 
@@ -35,10 +36,13 @@ def add_run_subcommands(subparsers, summary_hook: Callable | None = None) -> Non
                    help="; ".join(f"{n}: {c.HELP}" + (" (default)" if n == DEFAULT_BACKEND else "")
                                   for n, c in BACKENDS.items()))
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--force", action="store_true",
+                   help="--out holds an earlier run: delete it first (default: refuse)")
     p.set_defaults(func=lambda args: cmd_run(args, summary_hook))
 
-    q = subparsers.add_parser("info", help="list an FMU's variables (causality, unit, start)")
-    q.add_argument("fmu", help="path to an .fmu file")
+    q = subparsers.add_parser("info", help="an FMU's variables (causality, unit, start), or how a run "
+                              "folder's run ended (or that it runs, or died)")
+    q.add_argument("fmu", help="path to an .fmu file or a run directory")
     q.set_defaults(func=cmd_info)
 
 
@@ -46,16 +50,20 @@ def cmd_run(args, summary_hook: Callable | None = None) -> int:
     from .overrides import parse_set_args
     from .problems import ScenarioError
     from .scheduler import run_scenario, summary_text
+    from .signals import RunInterrupted
 
     try:
         overrides = parse_set_args(args.overrides)
         res = run_scenario(args.scenario, overrides=overrides, out_dir=args.out, backend=args.backend,
-                           progress=not args.quiet)
+                           progress=not args.quiet, force=getattr(args, "force", False))
     except ScenarioError as e:
         e.report(sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print("\ninterrupted; partial results and run.json were written.", file=sys.stderr)
+    except RunInterrupted as e:   # the run directory is finished: the summary as for any ending
+        res = e.result
+        print(file=sys.stderr)
+    except KeyboardInterrupt:   # before the run started (while loading the scenario)
+        print("\ninterrupted; nothing was run.", file=sys.stderr)
         return 130
     extra = None
     if summary_hook is not None:
@@ -71,6 +79,8 @@ def cmd_info(args) -> int:
     from .fmuinfo import read_fmu_info
 
     path = Path(args.fmu)
+    if path.is_dir():
+        return _info_run(path)
     if not path.exists():
         print(f"error: {path}: no such file; fix: check the path (build the FMU first)",
               file=sys.stderr)
@@ -102,6 +112,22 @@ def cmd_info(args) -> int:
         print("  " + "  ".join(r[i].ljust(widths[i]) for i in range(6)) + "  " + r[6])
         if k == 0:
             print("  " + "  ".join("-" * w for w in widths) + "  " + "-" * 11)
+    return 0
+
+
+def _info_run(path: Path) -> int:
+    from .runfolder import describe_run
+
+    if not (path / "run.json").is_file():
+        print(f"error: {path}: a folder without run.json; fix: give an .fmu file or a run directory",
+              file=sys.stderr)
+        return 2
+    try:
+        lines = describe_run(path)
+    except ValueError as e:
+        print(f"error: {path / 'run.json'}: not JSON ({e}); the run folder is damaged", file=sys.stderr)
+        return 2
+    print("\n".join(lines))
     return 0
 
 

@@ -1,7 +1,9 @@
 """The master loop: communication points in time order, each handed to the algorithm.
 
 :func:`master_loop` keeps a heap of (next tick, rank, instance); at each point it pops
-the due instances and calls ``algorithm.point(due, t, read, step)``.  ``read`` copies an
+the due instances and calls ``algorithm.point(due, t, read, step)``; after each point it
+reads ``run.signals`` (a ``signals.StopFlag``) and ends the run by ``run.signal_stop`` when a
+SIGINT or SIGTERM has arrived (never inside an FMU call: the handlers only set the flag).  ``read`` copies an
 instance's inputs (slice copies, direct copies, histories); ``step`` steps it, checks the
 status and finiteness, publishes into histories, hands the row to the recorder, checks the
 stop conditions and schedules the instance's next point.  Observers' ``periodic`` runs
@@ -39,6 +41,7 @@ def master_loop(run, algorithm, periodic: list) -> None:
     heapq.heapify(heap)
     heappop, heappush = heapq.heappop, heapq.heappush
     point = algorithm.point
+    signals = run.signals
     tf = 0.0
 
     def read(I, t):
@@ -93,6 +96,8 @@ def master_loop(run, algorithm, periodic: list) -> None:
         while heap and heap[0][0] == t:
             due.append(heappop(heap)[2])
         point(due, t, read, step)
+        if signals.signum:
+            raise run.signal_stop(t)
         npts += 1
         if npts & 255 == 0:
             tr = run.t_reached / base

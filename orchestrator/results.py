@@ -36,6 +36,7 @@ class CsvWriter:
         self._f = open(self.path, "w", encoding="utf-8", newline="\n", buffering=1 << 16)
         cols = ["time [s]"] + [f"{n} [{u}]" if u else n for n, u in zip(names, units)]
         self._f.write(",".join(cols) + "\n")
+        self._f.flush()   # the header is on disk from the start: a killed run's CSV still names its columns
         self.rows = 0
         self._n = len(names)
         # [time, its text]: shared by the writers of one run, so a point's time is formatted once

@@ -4,7 +4,8 @@ See ``orchestrator/README.md`` for the semantics (timing diagram included).
 In short, with integer ticks over the scenario's time base:
 
 * a discrete instance with period P and phase p is stepped at
-  ``start + p + k P < stop`` with ``doStep(t, P)``; its outputs after the step
+  ``start + p + k P < stop`` with ``doStep(t, P)`` (its setupExperiment start time is
+  ``start + p``, its initial outputs held before); its outputs after the step
   are valid at t and held until its next point;
 * a continuous instance (``continuous = true``) is stepped from every point of
   the instances connected to it (and of its own rate, if any) to the next one,
@@ -21,6 +22,7 @@ In short, with integer ticks over the scenario's time base:
 from __future__ import annotations
 
 import datetime as _dt
+import errno
 import time
 import traceback
 from pathlib import Path
@@ -34,11 +36,17 @@ from .observers import CsvRecorder, ProgressObserver
 from .plan import make_plan
 from .problems import ScenarioError
 from .results import write_json_atomic
+from .runfolder import RunFolder, open_run_folder
 from .runinfo import base_info, finish_info
 from .scenario import load_scenario
+from .signals import ENDINGS, RunInterrupted, deferred_signals
 from .summary import RunResult, summary_text
 
-FAILURE_STATES = ("crashed", "failed", "error", "interrupted")
+FAILURE_STATES = ("crashed", "failed", "error", "interrupted", "terminated")
+# the exit code of a run that ends in one of these states (else 1 for a failure, 0)
+EXIT_CODES = {state: code for state, code in ENDINGS.values()}
+# errors of the results' filesystem: the run ends failed, saying so (not an internal error)
+_WRITE_ERRNOS = {errno.ENOSPC, errno.EDQUOT, errno.EFBIG, errno.EROFS, errno.EIO}
 
 
 def default_out_dir(scen: Scenario) -> Path:
@@ -53,18 +61,22 @@ def default_out_dir(scen: Scenario) -> Path:
 
 
 def run_scenario(scenario_or_path, overrides: dict | None = None, out_dir=None, backend: str = "fmi",
-                 progress: bool = False, progress_stream=None) -> RunResult:
+                 progress: bool = False, progress_stream=None, force: bool = False) -> RunResult:
     """Validate and run a scenario; write the run directory; return a RunResult.
 
     ``scenario_or_path``: a path to a TOML file, a dict, or a loaded Scenario.
     ``overrides``: {"plant.mass": 1.4, "seed": 3, "connections[sensor.u].delay": 0.01, ...}
-    ``out_dir``: run directory (created; default ``runs/<name>-<timestamp>``).
+    ``out_dir``: run directory (created; default ``runs/<name>-<timestamp>``); this run holds
+    its lock (``runfolder``): a second run into it raises ScenarioError naming the holder, and a
+    folder with an earlier run is refused unless ``force`` (then emptied first).
     ``backend``: a name of ``backends.BACKENDS``: "fmi" (fmpy) or "python" (pythonfmu
     classes in process).
-    Raises ScenarioError (nothing is instantiated) for bad input; FMU failures
-    and stop conditions are reported in the result, not raised.  A
-    KeyboardInterrupt finishes the run directory (status "interrupted") and
-    is re-raised."""
+    Raises ScenarioError (nothing is instantiated) for bad input, a busy or unusable
+    ``out_dir`` included; FMU failures and stop conditions are reported in the result, not
+    raised.  SIGINT / SIGTERM during the run (main thread) end it after the current
+    communication point: the run directory is finished (status "interrupted" / "terminated",
+    exit code 130 / 143) and :class:`~orchestrator.signals.RunInterrupted` (a
+    KeyboardInterrupt carrying the result) is raised once the signal handlers are restored."""
     if backend not in BACKENDS:
         raise ScenarioError([f"--backend {backend}: unknown backend; fix: use {' or '.join(BACKENDS)}"])
     if isinstance(scenario_or_path, Scenario):
@@ -77,19 +89,27 @@ def run_scenario(scenario_or_path, overrides: dict | None = None, out_dir=None, 
     else:
         scen = load_scenario(scenario_or_path, overrides, check_backend=backend)
     out = Path(out_dir) if out_dir is not None else default_out_dir(scen)
-    out.mkdir(parents=True, exist_ok=True)
-    observers = []
-    if progress:
-        observers.append(ProgressObserver(float(scen.start), float(scen.stop), stream=progress_stream,
-                                          label=scen.name))
-    return _Runner(scen, out, backend, observers).run()
+    folder = open_run_folder(out, force=force)
+    try:
+        observers = []
+        if progress:
+            observers.append(ProgressObserver(float(scen.start), float(scen.stop), stream=progress_stream,
+                                              label=scen.name))
+        with deferred_signals() as flag:
+            result = _Runner(scen, out, backend, observers, folder, flag).run()
+    finally:
+        folder.close()
+    if flag.signum:
+        raise RunInterrupted(result, flag.signum)
+    return result
 
 
 class _Runner:
     """One run: plan, run.json, instances set up, the master loop, every exit path."""
 
-    def __init__(self, scen: Scenario, out: Path, backend: str, observers: list):
+    def __init__(self, scen: Scenario, out: Path, backend: str, observers: list, folder: RunFolder, signals):
         self.scen, self.out, self.backend = scen, out, backend
+        self.folder, self.signals = folder, signals   # signals: the StopFlag master_loop reads
         self.algorithm = algorithms.get(scen.algorithm)
         self.recorder = CsvRecorder(out)
         self.observers = [self.recorder, *observers]
@@ -107,8 +127,12 @@ class _Runner:
 
     # ------------------------------------------------------------------ setup
     def _setup_instances(self):
-        t0 = self.S / self.base
         for name, I in self.insts.items():
+            # an instance's own time starts at its first communication point: the scenario's
+            # start for a continuous one, start + phase for a discrete one (its initial
+            # outputs are held until then); FMUs that check that doStep continues from the
+            # start time (FMI 2.0 4.2.1, the Reference FMUs) would refuse a later first step
+            t0 = (self.S + (0 if I.continuous else I.spec.phase_ticks)) / self.base
             I.b = make_instance(self.backend, name, I.spec.fmu)
             I.b.setup(t0, I.spec.parameters)
             if I.b.n_errors:
@@ -162,8 +186,9 @@ class _Runner:
         try:
             self._plan()
             self.info = base_info(scen, self.backend)
-            write_json_atomic(self.out / "run.json", self.info)
+            self.info["process"] = self.folder.process   # who writes it: a dead writer is recognised
             try:
+                write_json_atomic(self.out / "run.json", self.info)
                 status = self._simulate()
             except Stop as s:
                 status = {"state": s.status, "t": (s.tick / self.base) if s.tick is not None else None,
@@ -173,14 +198,18 @@ class _Runner:
                 t = (self.tick if self.tick is not None else self.S) / self.base
                 status = {"state": "failed", "t": t, "message": f"{e} at t={t!r} s",
                           "instance": e.instance, "fmi_status": status_name(e.status), "call": e.call}
-            except KeyboardInterrupt:
+            except KeyboardInterrupt:   # SIGINT not deferred (a handler of the caller's, or no main thread)
                 interrupted = True
                 t = (self.t_reached or self.S) / self.base
                 status = {"state": "interrupted", "t": t, "message": f"interrupted (Ctrl-C) at t={t!r} s"}
             except Exception as e:  # noqa: BLE001 - orchestrator bug or unexpected error: still finish
                 t = (self.tick if self.tick is not None else self.S) / self.base
-                status = {"state": "failed", "t": t, "message": f"internal error at t={t!r} s: {e!r}",
-                          "traceback": traceback.format_exc()}
+                if isinstance(e, OSError) and e.errno in _WRITE_ERRNOS:
+                    status = {"state": "failed", "t": t, "message": f"cannot write the results at t={t!r} s: "
+                              f"{e.filename or self.out}: {e.strerror}", "call": "writing the results"}
+                else:
+                    status = {"state": "failed", "t": t, "message": f"internal error at t={t!r} s: {e!r}",
+                              "traceback": traceback.format_exc()}
         finally:
             result = self._finish(status, time.perf_counter() - wall0)
         if interrupted:
@@ -192,6 +221,8 @@ class _Runner:
         scen = self.scen
         t_setup = time.perf_counter()
         self._setup_instances()
+        if self.signals.signum:   # a signal during the setup: no step is taken
+            raise self.signal_stop(self.S)
         t_loop = time.perf_counter()
         self.timing["setup_s"] = t_loop - t_setup
         master_loop(self, self.algorithm, [o.periodic for o in self.observers])
@@ -201,6 +232,15 @@ class _Runner:
                 o.close(self.t_reached / self.base)
         return {"state": "completed", "t": float(scen.stop),
                 "message": f"completed at t={float(scen.stop)!r} s"}
+
+    def signal_stop(self, tick: int) -> Stop:
+        """The end of a run by the signal in ``self.signals``, after the point at ``tick``
+        (every instance due at it has stepped and recorded its row)."""
+        flag = self.signals
+        state, _ = flag.ending
+        t = tick / self.base
+        at = _dt.datetime.fromtimestamp(flag.at, _dt.timezone.utc).isoformat(timespec="milliseconds")
+        return Stop(state, tick, f"{state} by {flag.name} at t={t!r} s", signal=flag.name, signal_at=at)
 
     def _finish(self, status: dict, wall: float) -> RunResult:
         """Close every instance and the recorder, write the final run.json (every exit path)."""
@@ -218,7 +258,7 @@ class _Runner:
         if state == "running":
             state = status["state"] = "failed"
         # a custom stop status (e.g. "landed", "stopped") is not a failure
-        exit_code = 1 if state in FAILURE_STATES else 0
+        exit_code = EXIT_CODES.get(state, 1) if state in FAILURE_STATES else 0
         t_end = status.get("t")
         if t_end is None:
             t_end = float(scen.start)
@@ -226,6 +266,7 @@ class _Runner:
             counts = {name: (I.steps, self.recorder.rows(name)) for name, I in self.insts.items()}
             finish_info(self.info, status, exit_code, t_end - float(scen.start), wall, self.timing,
                         counts, self.conn_modes)
+            self.folder.free_reserve()   # room for the last word on a full disk
             try:
                 write_json_atomic(self.out / "run.json", self.info)
             except Exception:  # noqa: BLE001

@@ -116,12 +116,13 @@ def _run_from_info(run_dir: Path, info: dict) -> Run:
 
 def simulate(scenario, overrides: dict | None = None, *, stop_time: float | None = None,
              out_dir=None, backend: str = "fmi", base_dir=None, build: bool = True,
-             progress: bool = False) -> Run:
+             progress: bool = False, force: bool = False) -> Run:
     """Run a scenario; returns a :class:`Run` (the run folder is written as by ``quadfmu run``).
 
     ``scenario``: a ``.toml`` or ``.ssp`` path, or a scenario dict; ``overrides``: as
     ``--set``; ``stop_time``: the same as the override ``stop``; ``out_dir``: the run folder
-    (default ``runs/<name>-<timestamp>``); ``backend``: "fmi" or "python"; ``base_dir``: where
+    (default ``runs/<name>-<timestamp>``; one holding an earlier run is refused unless
+    ``force``, which replaces it); ``backend``: "fmi" or "python"; ``base_dir``: where
     a dict's relative FMU paths start (default: the current folder)."""
     from orchestrator import run_scenario
 
@@ -134,20 +135,25 @@ def simulate(scenario, overrides: dict | None = None, *, stop_time: float | None
         ov["stop"] = stop_time
     if isinstance(scenario, dict) and base_dir is not None:
         scenario = {**scenario, "_base_dir": str(Path(base_dir))}
-    res = run_scenario(scenario, overrides=ov, out_dir=out_dir, backend=backend, progress=progress)
+    res = run_scenario(scenario, overrides=ov, out_dir=out_dir, backend=backend, progress=progress,
+                       force=force)
     return Run(dir=Path(res.out_dir), status=res.status, t_end=res.t_end, message=res.message,
                exit_code=res.exit_code, wall_time=res.wall_time, info=res.info)
 
 
 def load(run_dir) -> Run:
-    """An earlier run from its folder (``quadfmu run``, ``simulate`` or ``--keep-runs`` of a sweep)."""
-    from orchestrator import load_run_info
+    """An earlier run from its folder (``quadfmu run``, ``simulate`` or ``--keep-runs`` of a sweep).
+    ``status`` is run.json's, except ``"dead"`` for a run that says it is running while no live
+    process writes it (killed: see ``orchestrator.runfolder.run_state``)."""
+    import dataclasses
+
+    from orchestrator.runfolder import run_state
 
     run_dir = Path(run_dir)
-    info = load_run_info(run_dir)
-    if not info:
+    if not (run_dir / "run.json").is_file():
         raise FileNotFoundError(f"{run_dir}: not a run folder (no run.json); give the folder a run wrote")
-    return _run_from_info(run_dir, info)
+    st = run_state(run_dir)
+    return dataclasses.replace(_run_from_info(run_dir, st["info"]), status=st["state"])
 
 
 @dataclass

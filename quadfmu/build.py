@@ -91,12 +91,24 @@ def python_runtime() -> dict[str, str]:
     }
 
 
+def description_sources() -> list[Path]:
+    """The modules that write every FMU's modelDescription.xml (part of every build hash)."""
+    import orchestrator.stepsemantics
+
+    from quadfmu import model_description
+
+    return [Path(model_description.__file__), Path(orchestrator.stepsemantics.__file__)]
+
+
 def source_hash(script: Path) -> str:
     import pythonfmu
 
     h = hashlib.sha256(f"pythonfmu {pythonfmu.__version__}\n".encode())
     h.update(json.dumps(python_runtime(), sort_keys=True).encode())
     h.update(Path(__file__).read_bytes())  # this file post-processes every FMU
+    for f in description_sources():
+        h.update(f.name.encode())
+        h.update(f.read_bytes())
     for f in [script, NATIVE_SOURCE, *_boot_files()] + _bundled_files():
         h.update(str(f.relative_to(REPO)).encode())
         h.update(f.read_bytes())

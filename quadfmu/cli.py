@@ -50,6 +50,12 @@ def _cmd_plot(args) -> int:
         print(f"{run_dir}: not a run directory (no run.json); give the folder `quadfmu run` wrote",
               file=sys.stderr)
         return 2
+    from orchestrator.runfolder import run_state
+
+    state = run_state(run_dir)["state"]
+    if state in ("running", "dead"):
+        print(f"{run_dir}: note: the run {'is still running' if state == 'running' else 'died (its process was killed)'}; "
+              "plotting what it has written", file=sys.stderr)
     run = {name: data for name, data in load_run(run_dir).items() if len(data.get("time", ())) > 0}
     if not run:
         print(f"{run_dir}: no recorded data (no instance CSV with a row); nothing to plot",

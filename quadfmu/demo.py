@@ -23,7 +23,7 @@ def run_demo(out: Path) -> int:
     if not (DEFAULT_OUT / "QuadrotorPlant.fmu").exists():
         print(f"FMUs missing in {DEFAULT_OUT}: run `quadfmu build` first")
         return 2
-    res = run_scenario(SCENARIO, out_dir=out / "run", progress=True)
+    res = run_scenario(SCENARIO, out_dir=out / "run", progress=True, force=True)   # the demo's own folder
     data = res.load()
     print(summary_text(res, summary_line(data)))
     for f in plot_run(data, out / "plots", title="ASMC, spiral, roll fault, 50 % rotor"):

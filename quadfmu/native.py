@@ -123,7 +123,9 @@ def _digest(info: md.ModelInfo, twin: Path, fmi: int) -> str:
                          "info": [info.model_identifier, info.description, info.feedthrough,
                                   info.default_experiment, [list(map(str, v.__dict__.values()))
                                                             for v in info.variables]]}).encode())
-    for f in [Path(__file__), Path(md.__file__), twin, *shared_files(twin)] + sorted(FRAMEWORK.glob("*.[ch]")):
+    from quadfmu.build import description_sources
+
+    for f in [Path(__file__), *description_sources(), twin, *shared_files(twin)] + sorted(FRAMEWORK.glob("*.[ch]")):
         h.update(f.name.encode())
         h.update(f.read_bytes())
     return h.hexdigest()
@@ -252,6 +254,14 @@ def build_native(adapters, fmus_dir: Path, force: bool = False, verbose: bool = 
             if verbose:
                 print(f"built       {rel}")
             built.append(fmu)
+        # a native FMU whose twin no longer exists (removed, or built on another branch) would be
+        # picked up by --flavour: remove it
+        for stale in sorted(set(dest.glob("*.fmu")) - set(built)):
+            stale.unlink()
+            hashes.pop(stale.stem, None)
+            hash_path.write_text(json.dumps(hashes, indent=1))
+            if verbose:
+                print(f"removed     {stale.relative_to(REPO) if stale.is_relative_to(REPO) else stale} (no C twin)")
     return built
 
 

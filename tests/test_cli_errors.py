@@ -30,7 +30,7 @@ def test_closed_stdout_pipe_ends_quietly(fmu_dir):
 
 def _run_dir(path: Path, instances: dict) -> Path:
     path.mkdir()
-    (path / "run.json").write_text(json.dumps({"status": "completed", "instances": instances}))
+    (path / "run.json").write_text(json.dumps({"status": {"state": "completed"}, "instances": instances}))
     return path
 
 

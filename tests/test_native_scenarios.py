@@ -36,3 +36,22 @@ def test_shipped_scenario_native_equals_python(fmu_dir, scenario, tmp_path):
         assert runs[flavour][:2] == (status, t_end), (flavour, runs[flavour][:2], (status, t_end))
         for name, data in csvs.items():
             assert runs[flavour][2][name] == data, f"{scenario.stem}: {flavour} {name} differs from python"
+
+
+
+@pytest.mark.parametrize("twin", [None, "native", "native/fmi3"])
+def test_a_phased_instance_starts_its_own_time_at_its_first_point(fmu_dir, twin, tmp_path):
+    """Both flavours refuse a first doStep later than the setupExperiment start (as the
+    Reference FMUs do), so the orchestrator starts a phased discrete instance at start + phase
+    (here the trajectory, python flavour and its native twins); its initial outputs are held
+    until then."""
+    from orchestrator import run_scenario
+
+    ov = {"traj.phase": 0.001, "stop": 0.05}
+    if twin:
+        ov["traj.fmu"] = str(fmu_dir / twin / "Trajectory.fmu")
+    res = run_scenario(REPO / "scenarios" / "table1_pid.toml", overrides=ov,
+                       out_dir=tmp_path / "run", progress=False)
+    assert res.status == "completed", res.message
+    t = res.load()["traj"]["time"]
+    assert 0.001 in t.tolist() and t[-1] > 0.04

@@ -101,3 +101,12 @@ def test_a_killed_sweep_resumes_with_every_run_exactly_once(tmp_path, fmu_dir, c
     assert len(keys) == len(set(keys)) == 5 and set(done) <= set(keys)
     csv_keys = [ln.split(",", 1)[0] for ln in (out / "results.csv").read_text().splitlines()[1:]]
     assert sorted(csv_keys) == sorted(keys)
+
+
+def test_a_sweep_into_an_unusable_folder_is_one_line_and_exit_2(tmp_path, capsys):
+    sweep = _slow_sweep(tmp_path, 2)
+    f = tmp_path / "afile"
+    f.write_text("x")
+    assert main(["sweep", str(sweep), "--out", str(f)]) == 2
+    err = capsys.readouterr().err.splitlines()
+    assert err == [f"--out {f}: cannot write there (it exists and is not a folder); choose another folder"]
