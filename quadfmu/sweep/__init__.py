@@ -9,6 +9,7 @@ One module per concern, in the order a sweep goes through them:
 | :mod:`.task` | :func:`run_task`: one run in a worker process, returns a small dict (never raises) |
 | :mod:`.results` | the row schema (:data:`METRICS`), the database ``DIR/results.sqlite`` (:class:`ResultsStore`: one transaction per result, resuming) and its export ``DIR/results.csv`` |
 | :mod:`.progress` | the progress line on stderr |
+| :mod:`.cluster` | workers that share no filesystem with the client: the FMUs by content (a worker plugin per sha256), the workers' environment check, run folders as data |
 | :mod:`.execution` | the Dask settings, the client (local cluster or ``--scheduler``), :func:`execute` |
 | :mod:`.summary` | ``summary.md`` and the plots (:func:`report`) |
 | :mod:`.studies` | the shipped studies as section 10 of ``quadfmu reproduce --sweeps`` |

@@ -33,7 +33,7 @@ def run_in_folder(sw: Sweep, out: Path, *, scheduler: str | None = None, workers
         if build:
             from quadfmu.build import DEFAULT_OUT, build_all
 
-            build_all(DEFAULT_OUT, verbose=False)  # FMUs reach the workers as files: built before submission
+            build_all(DEFAULT_OUT, verbose=False)  # built before the snapshot the workers receive
         try:
             resolve(sw, fmu_store=out / "fmus", flavour=flavour)
         except SweepError:
@@ -42,7 +42,8 @@ def run_in_folder(sw: Sweep, out: Path, *, scheduler: str | None = None, workers
             raise
         if announce:
             print(f"sweep {sw.name}: {len(sw.runs)} runs -> {out}", file=sys.stderr)
-        stats = execute(sw, out, scheduler=scheduler, workers=workers, keep_runs=keep_runs, progress=progress)
+        stats = execute(sw, out, scheduler=scheduler, workers=workers, keep_runs=keep_runs, progress=progress,
+                        flavour=flavour)
         return stats, report(sw, out)
 
 

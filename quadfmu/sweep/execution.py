@@ -61,21 +61,25 @@ def _failed_row(run: Run, exc: BaseException) -> dict:
 
 
 def execute(sw: Sweep, out: Path, scheduler: str | None = None, workers: int | None = None,
-            keep_runs: bool = False, progress: bool = True, client=None) -> dict:
+            keep_runs: bool = False, progress: bool = True, client=None, flavour: str = "python") -> dict:
     """Run the sweep's pending runs; returns {"total", "skipped", "completed", "failed", "wall_s"}.
     ``client``: an existing dask Client to use (not closed here). Holds ``out``'s lock for the
-    duration (raises ``orchestrator.folderlock.FolderBusy`` if another process writes there)."""
+    duration (raises ``orchestrator.folderlock.FolderBusy`` if another process writes there).
+    Every worker's environment is checked first and the FMUs reach the workers by content
+    (:mod:`.cluster`; ``flavour`` says which versions matter): a worker needs no file of
+    this machine, and the results (and ``keep_runs``' folders) come back as data."""
     from orchestrator.folderlock import lock_folder
 
     with lock_folder(out, "sweep"):
         res = ResultsStore(out, sw)
         try:
-            return _execute(sw, out, res, scheduler, workers, keep_runs, progress, client)
+            return _execute(sw, out, res, scheduler, workers, keep_runs, progress, client, flavour)
         finally:
             res.close()
 
 
-def _execute(sw: Sweep, out: Path, res: ResultsStore, scheduler, workers, keep_runs, progress, client) -> dict:
+def _execute(sw: Sweep, out: Path, res: ResultsStore, scheduler, workers, keep_runs, progress, client,
+             flavour) -> dict:
     pending = [r for r in sw.runs if r.key not in res.done]
     stats = {"total": len(sw.runs), "skipped": len(sw.runs) - len(pending), "completed": 0, "failed": 0}
     t0 = time.perf_counter()
@@ -95,6 +99,14 @@ def _execute(sw: Sweep, out: Path, res: ResultsStore, scheduler, workers, keep_r
 
         from distributed import KilledWorker
 
+        from .cluster import check_workers, fmu_table, ship_fmus, unpack_folder
+
+        from dask.distributed import LocalCluster
+
+        local = isinstance(cluster or getattr(client, "cluster", None), LocalCluster)
+        check_workers(client, flavour)  # SweepError before any run: a worker that differs
+        fmus = fmu_table(pending)
+        ship_fmus(client, fmus)
         bar = SweepProgress(len(pending), stats["skipped"]) if progress else None
         by_future, specs, attempts = {}, {}, {}
 
@@ -107,9 +119,13 @@ def _execute(sw: Sweep, out: Path, res: ResultsStore, scheduler, workers, keep_r
             return fut
 
         for i, run in enumerate(pending):
-            specs[run.key] = {"key": run.key, "check": run.check, "scenario": run.scenario,
-                              "overrides": run.overrides,
-                              "run_dir": str(out / "runs" / run.key[:16]) if keep_runs else None}
+            # no fingerprint check on the worker (its FMU paths are its own): the sha256 of
+            # every FMU is verified there instead, the scenario travels as data
+            # --keep-runs: a local cluster's workers write DIR/runs/KEY themselves (a run that
+            # kills its worker leaves its folder); other workers return the folder as data
+            run_dir = str(out / "runs" / run.key[:16]) if keep_runs and local else (True if keep_runs else None)
+            specs[run.key] = {"key": run.key, "check": None, "fmus": fmus, "scenario": run.scenario,
+                              "overrides": run.overrides, "run_dir": run_dir}
             submit(run, i, 1)
         try:
             ac = as_completed(list(by_future))
@@ -129,6 +145,8 @@ def _execute(sw: Sweep, out: Path, res: ResultsStore, scheduler, workers, keep_r
                 except Exception as e:  # noqa: BLE001 - a lost task: recorded
                     row = _failed_row(run, e)
                     row["wall_time_s"] = float("nan")
+                if "run_files" in row:
+                    unpack_folder(row.pop("run_files"), out / "runs" / run.key[:16])
                 row = {**row, "controller": run.controller, **run.values}
                 res.add(row)
                 ok = row["status"] != "failed"

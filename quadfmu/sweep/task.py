@@ -1,7 +1,9 @@
 """The Dask task: one run of a sweep in a worker process (:func:`run_task`).
 
 Each run is one Dask task, executed in a worker process that
-imports the orchestrator and keeps its extracted FMUs across tasks. A task whose
+imports the orchestrator and keeps its extracted FMUs across tasks. With ``spec["fmus"]``
+({client path: sha256}) the FMUs are the worker's own verified copies
+(:mod:`.cluster`) and a kept run folder comes back as data (``row["run_files"]``). A task whose
 worker process dies (an FMU can take its host down) is recorded as failed:
 ``distributed.scheduler.allowed-failures`` is 0 and ``worker-saturation`` 1.0
 for the sweep, so a dying worker takes down only the task it was running.
@@ -16,20 +18,35 @@ from .results import METRICS
 
 
 def run_task(spec: dict) -> dict:
-    """One run in a worker: run_scenario, flight metrics, a small dict (never raises)."""
+    """One run in a worker: run_scenario, flight metrics, a small dict (never raises; on a worker
+    refused by the environment check it raises ``distributed.Reschedule``: the run goes elsewhere)."""
     import shutil
     import tempfile
 
+    fmus = spec.get("fmus")
+    if fmus is not None:
+        from .cluster import refused_here
+
+        if refused_here():  # a worker whose environment differs from the client's: not here
+            from distributed import Reschedule
+
+            raise Reschedule()
     t0 = time.perf_counter()
     row: dict = {"key": spec["key"], "worker_pid": os.getpid()}
-    keep = spec.get("run_dir")
-    out = Path(keep) if keep else Path(tempfile.mkdtemp(prefix="quadfmu-sweep-")) / "run"
+    keep = spec.get("run_dir")  # a folder, or True: the run's folder returns as data (row["run_files"])
+    ship = keep is True
+    out = Path(keep) if keep and not ship else Path(tempfile.mkdtemp(prefix="quadfmu-sweep-")) / "run"
     try:
         from orchestrator import load_scenario, run_scenario
 
         from quadfmu.analysis import flight_metrics
 
-        scen = load_scenario(spec["scenario"], overrides=spec["overrides"])
+        overrides = spec["overrides"]
+        if fmus is not None:  # FMUs by content (quadfmu.sweep.cluster): this worker's verified copies
+            from .cluster import localize
+
+            overrides = localize(overrides, fmus)
+        scen = load_scenario(spec["scenario"], overrides=overrides)
         expect = spec.get("check", spec["key"])  # None: no check
         if expect and scen.fingerprint() != expect:
             raise RuntimeError("the resolved scenario differs on this worker (other scenario or FMU files "
@@ -49,7 +66,11 @@ def run_task(spec: dict) -> dict:
     except Exception as e:  # noqa: BLE001 - a failed run is a result
         row.update({"status": "failed", "t_end_s": float("nan"), "reason": f"{type(e).__name__}: {e}"})
     finally:
-        if not keep:
+        if ship and out.is_dir():
+            from .cluster import pack_folder
+
+            row["run_files"] = pack_folder(out)
+        if not keep or ship:
             shutil.rmtree(out.parent, ignore_errors=True)
     row["wall_time_s"] = time.perf_counter() - t0
     return row
