@@ -59,13 +59,13 @@ class FMUFile(WorkerPlugin):
         os.replace(tmp, dst)
 
 
-def fmu_table(runs) -> dict[str, str]:
-    """{client path: sha256} of every FMU the runs name (their ``INST.fmu`` overrides)."""
+def fmu_table(overrides) -> dict[str, str]:
+    """{client path: sha256} of every FMU named by the ``INST.fmu`` keys of the override dicts."""
     from orchestrator.fmufiles import sha256_file
 
     table: dict[str, str] = {}
-    for run in runs:
-        for k, v in run.overrides.items():
+    for ov in overrides:
+        for k, v in ov.items():
             if k.endswith(".fmu") and v not in table:
                 table[v] = sha256_file(Path(v))
     return table
@@ -73,9 +73,10 @@ def fmu_table(runs) -> dict[str, str]:
 
 def ship_fmus(client, table: dict[str, str]) -> None:
     """Register one :class:`FMUFile` per distinct FMU (idempotent: a plugin already on the
-    scheduler is not sent again), so every worker, present or future, holds each by content."""
+    scheduler is not sent again), so every worker, present or future, holds each by content.
+    The scheduler keeps them for workers that join later (memory: the distinct FMUs used)."""
     for path, sha in sorted(table.items(), key=lambda kv: kv[1]):
-        client.register_plugin(FMUFile(sha, Path(path).name, Path(path).read_bytes()), name=f"quadfmu-fmu-{sha}")
+        client.register_plugin(FMUFile(sha, Path(path).name, Path(path).read_bytes()), name=f"quadfmu-fmu-{sha}-{Path(path).name}")
 
 
 def localize(overrides: dict, fmus: dict[str, str]) -> dict:
@@ -209,3 +210,13 @@ def check_workers(client, flavour: str, on_refused=None) -> None:
     say = on_refused or (lambda line: print(line, file=sys.stderr))
     client.subscribe_topic(REFUSED_TOPIC, lambda event: say(event[1]))
     client.register_plugin(EnvironmentCheck(here, flavour), name=EnvironmentCheck.name)
+
+
+def prepare_workers(client, overrides, flavour: str = "python") -> dict[str, str]:
+    """What a caller does before it submits :func:`quadfmu.sweep.run_task` tasks: check every
+    worker's environment (:func:`check_workers`), ship the FMUs the override dicts name
+    (:func:`ship_fmus`) and return their table, the ``"fmus"`` entry of each task's spec."""
+    check_workers(client, flavour)
+    table = fmu_table(overrides)
+    ship_fmus(client, table)
+    return table

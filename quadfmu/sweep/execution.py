@@ -99,14 +99,13 @@ def _execute(sw: Sweep, out: Path, res: ResultsStore, scheduler, workers, keep_r
 
         from distributed import KilledWorker
 
-        from .cluster import check_workers, fmu_table, ship_fmus, unpack_folder
+        from .cluster import prepare_workers, unpack_folder
 
         from dask.distributed import LocalCluster
 
         local = isinstance(cluster or getattr(client, "cluster", None), LocalCluster)
-        check_workers(client, flavour)  # SweepError before any run: a worker that differs
-        fmus = fmu_table(pending)
-        ship_fmus(client, fmus)
+        # SweepError before any run for a worker that differs; the FMUs by content
+        fmus = prepare_workers(client, [r.overrides for r in pending], flavour)
         bar = SweepProgress(len(pending), stats["skipped"]) if progress else None
         by_future, specs, attempts = {}, {}, {}
 
