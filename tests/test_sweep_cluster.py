@@ -229,3 +229,32 @@ def test_a_worker_with_another_quadfmu_version_is_refused(cluster):
     _wait(lambda: proc.poll() is not None, "the late worker to close", timeout=60)
     assert "odd2" not in _names(client)
     cluster.c.workers.pop("odd2")
+
+
+def test_a_tuning_study_runs_on_the_cluster(cluster, fmu_dir):
+    import optuna
+
+    from quadfmu.cli import main
+
+    d = cluster.out / "tune"
+    d.mkdir()
+    p = d / "tune.toml"
+    p.write_text(f"""
+name = "remote"
+controller = "asmc"
+[sampler]
+kind = "random"
+seed = 3
+pruning = false
+[gains]
+K_psi = [2.0, 4.0]
+[training]
+scenarios = ["{SCEN / 'hover.toml'}"]
+seeds = [101]
+[training.set]
+stop = 0.5
+""")
+    out = d / "out"
+    assert main(["tune", str(p), "--out", str(out), "--trials", "2", "--scheduler", cluster.address]) == 0
+    study = optuna.load_study(study_name="remote", storage=f"sqlite:///{out / 'study.db'}")
+    assert [t.state.name for t in study.trials] == ["COMPLETE", "COMPLETE"]

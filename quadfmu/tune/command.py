@@ -41,7 +41,7 @@ def _study(tu, out: Path, trials, scheduler, workers, progress) -> int:
     from .report import gains_file_text, importances, plots, summary, write_trials
     from .study import evaluate, finished, open_study, resolve_runs, run_trials
 
-    build_all(DEFAULT_OUT, verbose=False)   # FMUs reach the workers as files
+    build_all(DEFAULT_OUT, verbose=False)   # before the snapshot the workers receive
     try:
         train, held = resolve_runs(tu, out / "fmus")
     except TuningError as e:
@@ -57,6 +57,17 @@ def _study(tu, out: Path, trials, scheduler, workers, progress) -> int:
     client, cluster = open_client(scheduler, workers)
     stats = {"runs": 0, "complete": 0, "pruned": 0, "failed": 0, "wall_s": 0.0}
     try:
+        from quadfmu.sweep import SweepError
+        from quadfmu.sweep.cluster import prepare_workers
+
+        try:  # every worker's environment checked, the FMUs by content (README 'Sweeps')
+            fmus = prepare_workers(client, [r.spec["overrides"] for r in [*train, *(held or [])]])
+        except SweepError as e:
+            for pr in e.problems:
+                print(pr, file=sys.stderr)
+            return 2
+        for r in [*train, *(held or [])]:
+            r.spec["fmus"] = fmus
         try:
             stats = run_trials(tu, study, train, n, client, progress=progress)
         except KeyboardInterrupt:
