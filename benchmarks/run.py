@@ -187,7 +187,7 @@ def bench_breakdown(scenario: Path, reps: int, log) -> dict:
 
     perf = time.perf_counter
     acc: dict = {}
-    orig_write = results.CsvWriter.write
+    orig_write, orig_format = results.CsvWriter.write, results.format_rows
 
     def step(self, t, h):
         n = self.name
@@ -209,9 +209,15 @@ def bench_breakdown(scenario: Path, reps: int, log) -> dict:
         orig_write(self, t, values)
         acc["csv rows"] = acc.get("csv rows", 0.0) + perf() - t0
 
+    def format_rows(ts, vs):
+        t0 = perf()
+        text = orig_format(ts, vs)
+        acc["csv text"] = acc.get("csv text", 0.0) + perf() - t0
+        return text
+
     best = None
-    saved = backends.PythonInstance.step, results.CsvWriter.write
-    backends.PythonInstance.step, results.CsvWriter.write = step, write
+    saved = backends.PythonInstance.step, results.CsvWriter.write, results.format_rows
+    backends.PythonInstance.step, results.CsvWriter.write, results.format_rows = step, write, format_rows
     try:
         for _ in range(reps):
             acc.clear()
@@ -219,7 +225,7 @@ def bench_breakdown(scenario: Path, reps: int, log) -> dict:
             if best is None or r["loop_s"] < best[0]:
                 best = (r["loop_s"], dict(acc), r)
     finally:
-        backends.PythonInstance.step, results.CsvWriter.write = saved
+        backends.PythonInstance.step, results.CsvWriter.write, results.format_rows = saved
     loop, parts, r = best
     parts["master loop (rest)"] = loop - sum(parts.values())
     ticks = r["simulated_s"] * 200.0

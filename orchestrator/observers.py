@@ -34,19 +34,20 @@ class Observer(Protocol):
 
 
 class CsvRecorder:
-    """``<instance>.csv`` per recorded instance; flushed about once per wall second."""
+    """``<instance>.csv`` per recorded instance: rows kept in memory and written as text
+    in batches (every ``periodic`` call, about 256 points), flushed to disk about once per
+    wall second, everything written on ``close``."""
 
     def __init__(self, out_dir: Path, flush_interval: float = 1.0):
         self.out_dir = Path(out_dir)
         self.writers: dict[str, CsvWriter] = {}
         self.flush_interval = flush_interval
         self._last_flush = time.perf_counter()
-        self._time_text = [None, ""]     # one formatting of a point's time for every writer
 
     def register(self, name, names, units):
         if not names:
             return None
-        w = CsvWriter(self.out_dir / f"{name}.csv", list(names), units, time_text=self._time_text)
+        w = CsvWriter(self.out_dir / f"{name}.csv", list(names), units)
         self.writers[name] = w
         return w.write
 
@@ -56,9 +57,10 @@ class CsvRecorder:
 
     def periodic(self, t):
         now = time.perf_counter()
-        if now - self._last_flush > self.flush_interval:
-            for w in self.writers.values():
-                w.flush()
+        flush = now - self._last_flush > self.flush_interval
+        for w in self.writers.values():
+            w.flush() if flush else w.drain()
+        if flush:
             self._last_flush = now
 
     def close(self, t):

@@ -8,7 +8,7 @@
   generic _rk4 through _rhs, on a noisy closed loop;
 * orchestrator/links.py: the block copies of zero-delay inputs (direct_blocks) cover
   every input exactly once.
-(The plant's fast path: tests/test_plant_fast_path.py.)
+(The plant's fast path: tests/test_plant_fast_path.py; the CSV text's: tests/test_results_format.py.)
 """
 from __future__ import annotations
 
