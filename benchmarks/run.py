@@ -31,6 +31,13 @@ What it measures, in one process (so the figures are comparable):
    600 s run needs no more than the 10 s run; the same run again under ``tracemalloc`` gives the
    peak of the run's own Python allocations (less noisy than the RSS, which imports dominate).
 
+6. peers (issue 17, ``benchmarks/peers.py``): the ASMC spiral through ``fmi`` with the pythonfmu
+   FMUs, the same recording nothing, with the native C twins (mixed where a twin is missing),
+   libcosim on the exported SSP archive with the same native FMUs, and a plain-Python single
+   loop of the same models; wall and CPU time, alternating; issue 17's goals printed from their
+   ratios, with the load average at the start and the end (the machine is shared: the CPU-time
+   ratios are the less load-sensitive ones).
+
 Not part of the test suite (timings are not asserted anywhere).  The FMUs must be built
 (``quadfmu build``); they are rebuilt here only if missing.
 """
@@ -61,6 +68,12 @@ MISSIONS = (("spiral60", "table1_{c}.toml", "60 s spiral, 200 Hz, noise, rotor 7
             ("flight80", "flight_test_{c}.toml", "80 s flight test, mocap 250 Hz + 20..30 ms link, "
                                                   "attitude 150 Hz"))
 GOALS = {"spiral60_fmi_wall_s": 1.0, "fmi_over_python": 1.5, "asmc_adapt_us": 33.0}
+# issue 17's goals this benchmark does not measure yet, and where they are measured
+UNMEASURED_GOALS = {
+    "latency study (48 runs) on 2 workers, native flavour < 20 s; 1 -> 2 workers >= 1.8x":
+        "benchmarks/sweep_throughput.py (the native flavour needs a Sensor twin)",
+    "quadfmu reproduce --flavour native < 15 s": "needs a Sensor twin (scenarios use the Sensor)",
+}
 
 
 # ----------------------------------------------------------------------------- helpers
@@ -396,13 +409,47 @@ def table(res: dict) -> str:
             lines.append(f"| {k} s | {v['wall_s']:.2f} | {v['loop_per_sim_s_ms']:.2f} | {v['maxrss_kib'] / 1024:.1f} "
                          f"| {v['traced_peak_kib'] / 1024:.2f} |")
         lines.append("")
+    if res.get("peers"):
+        pv = res["peers"]["variants"]
+        lines.append(f"| peers: {res['peers']['scenario']} (60 s) | wall s median (min..max) | CPU s median (min..max) |")
+        lines.append("|---|---|---|")
+        for k, v in pv.items():
+            w, c = v["wall_s"], v["cpu_s"]
+            lines.append(f"| {k} | {w['median']:.3f} ({w['min']:.3f}..{w['max']:.3f}) "
+                         f"| {c['median']:.3f} ({c['min']:.3f}..{c['max']:.3f}) |")
+        if res["peers"]["native_missing"]:
+            lines.append(f"(native*: {', '.join(res['peers']['native_missing'])} without a native twin, "
+                         "kept as pythonfmu FMU)")
+        lines.append("")
+    la0, la1 = m.get("loadavg_at_start"), m.get("loadavg_at_end")
+    if la0:
+        lines.append(f"load average (1, 5, 15 min) at start {', '.join(f'{x:.1f}' for x in la0)}"
+                     + (f", at end {', '.join(f'{x:.1f}' for x in la1)}" if la1 else "")
+                     + f" on {m['cores']} cores")
+        lines.append("")
     g = res["goals"]
-    lines.append("goals: " + "; ".join(f"{k}: {v['measured']:.3g} (goal <= {v['goal']:g}) "
-                                        f"{'MET' if v['met'] else 'NOT MET'}" for k, v in g.items()))
+    lines.append("| goal | measured | limit | |")
+    lines.append("|---|---|---|---|")
+    for k, v in g.items():
+        if v["measured"] is None:
+            lines.append(f"| {k} | - | <= {v['goal']:g} | NOT MEASURED: {v.get('note', '')} |")
+        else:
+            verdict = "met" if v["met"] else "NOT MET"
+            note = f" ({v['note']})" if v.get("note") else ""
+            lines.append(f"| {k} | {v['measured']:.3g} | <= {v['goal']:g} | {verdict}{note} |")
+    for k, note in UNMEASURED_GOALS.items():
+        lines.append(f"| {k} | - | | NOT MEASURED here: {note} |")
     return "\n".join(lines)
 
 
 def goals(res: dict) -> dict:
+    out = {}
+    if res.get("peers"):
+        from peers import peer_goals
+
+        out.update(peer_goals(res["peers"]))
+    if not res.get("missions") or "direct" not in res:
+        return out
     spiral = [r for k, r in res["missions"].items() if k.startswith("spiral60")]
     worst = max(r["fmi"]["wall_s"]["median"] for r in spiral) if spiral else float("nan")
     ratio = max(r["fmi_over_python"] for r in res["missions"].values()) if res["missions"] else float("nan")
@@ -410,7 +457,7 @@ def goals(res: dict) -> dict:
     g = {"spiral60_fmi_wall_s (worst controller)": (worst, GOALS["spiral60_fmi_wall_s"]),
          "fmi_over_python (worst)": (ratio, GOALS["fmi_over_python"]),
          "asmc_adapt_us": (adapt, GOALS["asmc_adapt_us"])}
-    out = {k: {"measured": v, "goal": lim, "met": v <= lim} for k, (v, lim) in g.items()}
+    out.update({k: {"measured": v, "goal": lim, "met": v <= lim} for k, (v, lim) in g.items()})
     sc = res.get("scaling") or {}
     if "10" in sc and "600" in sc:
         lin = sc["600"]["loop_per_sim_s_ms"] / sc["60"]["loop_per_sim_s_ms"]
@@ -428,7 +475,7 @@ def main(argv=None) -> int:
     ap.add_argument("--quick", action="store_true", help="1 repetition, no 600 s run, fewer direct calls")
     ap.add_argument("--json", default=str(ROOT / "benchmarks" / "results" / "latest.json"),
                     help="where to write the JSON (default benchmarks/results/latest.json)")
-    ap.add_argument("--skip", action="append", default=[], choices=["missions", "breakdown", "scaling"],
+    ap.add_argument("--skip", action="append", default=[], choices=["missions", "breakdown", "scaling", "peers"],
                     help="skip a part (repeatable)")
     args = ap.parse_args(argv)
     os.chdir(ROOT)
@@ -453,7 +500,16 @@ def main(argv=None) -> int:
     if "scaling" not in args.skip:
         log("scaling (fresh subprocess per length):")
         res["scaling"] = bench_scaling((10, 60) if args.quick else (10, 60, 600), log)
+    if "peers" not in args.skip:
+        log("peers (ASMC spiral: fmi python / native, libcosim, plain-Python loop; alternating):")
+        from peers import bench_peers
+
+        res["peers"] = bench_peers(reps, log)
     res["goals"] = goals(res)
+    try:
+        res["machine"]["loadavg_at_end"] = os.getloadavg()
+    except OSError:
+        pass
     res["elapsed_s"] = time.perf_counter() - t0
     text = table(res)
     res["table"] = text
