@@ -101,7 +101,10 @@ def cmd_info(args) -> int:
     if md.author or md.version:
         print(f"  author: {md.author or '-'}  version: {md.version or '-'}")
     print(f"  pythonfmu: {'yes' if info.is_pythonfmu else 'no'}  "
-          f"variable step: {'yes' if info.can_handle_variable_step else 'no'}")
+          f"variable step: {'yes' if info.can_handle_variable_step else 'no'}  "
+          f"step semantics: {info.step_semantics}")
+    for line in info.unsupported:
+        print(f"  not supported: {line}")
     rows = [("name", "causality", "variability", "type", "unit", "start", "description")]
     order = {"parameter": 0, "calculatedParameter": 1, "input": 2, "output": 3, "local": 4, "independent": 5}
     for v in sorted(info.variables.values(), key=lambda v: (order.get(v.causality, 9), v.vr)):
