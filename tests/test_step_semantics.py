@@ -41,7 +41,7 @@ def test_declared_semantics(fmus, fmu_dir):
     assert read_fmu_info(fmus["ClockSource"]).step_semantics == "start-of-step"
     assert read_fmu_info(fmu_dir / "SMC.fmu").step_semantics == "start-of-step"
     assert read_fmu_info(fmu_dir / "Sensor.fmu").step_semantics == "start-of-step"
-    assert read_fmu_info(fmu_dir / "QuadrotorPlant.fmu").step_semantics == "standard"
+    assert read_fmu_info(fmu_dir / "QuadrotorPlant.fmu").step_semantics == "start-of-step"
     native = fmu_dir / "native" / "fmi3" / "SMC.fmu"
     if native.exists():
         assert read_fmu_info(native).step_semantics == "start-of-step"
