@@ -20,13 +20,15 @@ class Sensor(ModelSlave):
     One sample per doStep: doStep(t, h) samples the inputs as set at t and
     holds the measured outputs over [t, t + h); the sampling rate is the rate
     the host steps the instance at.  Unmeasured channels output 0.  Noise:
-    numpy PCG64(seed), 16 normals per sample in channel order, so the same
-    seed gives bit-identical measurements whatever the step sizes.  Angle
+    splitmix64(seed) with Box-Muller (plant/noise.py), 16 normals per sample
+    in channel order, so the same seed gives bit-identical measurements
+    whatever the step sizes.  Angle
     noise default: 2 degrees standard deviation (the paper's 'variance 0.188'
     does not match its '2 degrees').  See plant/sensors.py.
     """
 
     description = " ".join(__doc__.split())
+    MODEL_MODULE = "plant.sensors"   # the C twin: plant/sensors.c
     SAMPLED = True        # one sample per doStep, held: discrete outputs
     FEEDTHROUGH = True    # the sample at t is of the inputs set at t
     PARAMETERS = PARAMETERS

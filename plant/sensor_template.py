@@ -24,8 +24,7 @@ output held over [t, t + h); the sampling rate is the rate the host steps the in
 """
 from __future__ import annotations
 
-from numpy.random import PCG64, Generator
-
+from plant.noise import NormalStream
 from plant.parameters import Var, checked, integer, merged
 
 MAX_SEED = 2 ** 53   # seeds are Reals holding integers: exact up to 2^53
@@ -66,14 +65,15 @@ class Altimeter(ModelSlave):
 
 class TemplateAltimeter:
     """altitude_m = -z + bias_altitude + noise_altitude n_k, n_k standard normals from
-    ``numpy.random.Generator(PCG64(seed))``, one per sample (same seed: same measurements)."""
+    :class:`plant.noise.NormalStream` (the specified generator a C twin can match bit for
+    bit), the first of each row of two, one row per sample (same seed: same measurements)."""
 
     def __init__(self, params: dict | None = None):
         p = merged(PARAMETERS, params, "altimeter")
         self.seed = integer(p, "seed", 0, MAX_SEED)
         self.std = checked(p, "noise_altitude", nonneg=True)
         self.bias = checked(p, "bias_altitude")
-        self._gen = Generator(PCG64(self.seed))
+        self._noise = NormalStream(self.seed, 2)
 
     def reset(self, z: float) -> float:
         """The output before the first sample: no noise (no random number drawn)."""
@@ -81,4 +81,4 @@ class TemplateAltimeter:
 
     def sample(self, t: float, z: float) -> float:
         """One sample at time t of the true z."""
-        return -z + self.bias + self.std * float(self._gen.standard_normal())
+        return -z + self.bias + self.std * self._noise.row()[0]

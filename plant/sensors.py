@@ -24,13 +24,15 @@ Measurement of sample k (taken at time t_k, the start of the step):
     next sample.
 
 Noise: n_k is row k of one stream of standard normals from
-``numpy.random.Generator(PCG64(seed))``, 16 numbers per sample in channel
+:class:`plant.noise.NormalStream` (splitmix64 seeded with ``seed``, Box-Muller
+with the C library's log/sqrt/cos/sin: one specified algorithm, which the C twin
+plant/sensors.c computes bit for bit), 16 numbers per sample in channel
 order, drawn for every channel whether it is measured or not, so the noise of
 a channel does not depend on which other channels are measured, on the noise
 levels or on the step sizes: the same seed gives bit-identical measurements.
-Rows are generated in blocks of ``BLOCK`` samples (standard_normal fills a
-(BLOCK, 16) array row-major, so the stream is the same as one row at a time).
-Give every instance its own seed: different seeds give independent streams.
+Rows are generated in blocks of ``BLOCK`` samples (the same stream as one row
+at a time).  Give every instance its own seed: different seeds give
+independent streams.
 
 The paper's noise level: "variance 0.188, which corresponds to an uncertainty
 of 2 degrees in the Euler angles" -- the two figures disagree (a standard
@@ -60,8 +62,7 @@ from __future__ import annotations
 
 import math
 
-from numpy.random import PCG64, Generator
-
+from plant.noise import NormalStream
 from plant.parameters import checked, finite_inputs, integer, merged, table
 
 CHANNELS = ("x", "y", "z", "vx", "vy", "vz", "phi", "theta", "psi", "p", "q", "r",
@@ -80,6 +81,7 @@ FAULT_FORCE, FAULT_FREEZE, FAULT_DROPOUT = 0, 1, 2
 BLOCK = 1024          # samples of noise generated at a time
 TIME_TOL = 1e-9       # s, fault-window endpoint tolerance
 MAX_SEED = 2 ** 53    # seeds are Reals holding integers: exact up to 2^53
+MAX_DELAY = 1000      # samples of latency (the C twin's delay line is fixed memory: 1000 x 16 doubles)
 
 
 def _parameter_table():
@@ -127,7 +129,7 @@ class Sensor:
     def __init__(self, params: dict | None = None):
         p = merged(PARAMETERS, params, "sensor")
         self.seed = integer(p, "seed", 0, MAX_SEED)
-        self.delay = integer(p, "delay_samples", 0, 10 ** 6)
+        self.delay = integer(p, "delay_samples", 0, MAX_DELAY)
         std = [0.0] * N_CHANNELS
         bias = [0.0] * N_CHANNELS
         measured = []
@@ -158,9 +160,7 @@ class Sensor:
             # [channel, mode, value, lo, hi, active at previous sample, held value]
             windows.append([ch, mode, value, start - TIME_TOL, end + TIME_TOL, False, 0.0])
         self._windows = windows
-        self._gen = Generator(PCG64(self.seed))
-        self._rows: list = []
-        self._row = BLOCK
+        self._noise = NormalStream(self.seed, N_CHANNELS, BLOCK)
         self.samples = 0
         self.valid = 1.0
         self.reset([0.0] * N_CHANNELS)
@@ -184,12 +184,7 @@ class Sensor:
         A non-finite true value raises ValueError naming the input (as the
         controllers do); the sensor's state is then unchanged."""
         finite_inputs(CHANNELS, y, t)
-        i = self._row
-        if i == BLOCK:
-            self._rows = self._gen.standard_normal((BLOCK, N_CHANNELS)).tolist()
-            i = 0
-        n = self._rows[i]
-        self._row = i + 1
+        n = self._noise.row()
         self.samples += 1
         m = [0.0] * N_CHANNELS
         for c, b, s in self._ch:
