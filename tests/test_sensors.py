@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from component_fmu_helpers import init_error
 
-from plant.noise import NormalStream, box_muller, mix64, splitmix64
+from plant.noise import NormalStream
 from plant.sensors import BLOCK, CHANNELS, GROUPS, N_CHANNELS, Sensor
 
 OUT = [f"{c}_m" for c in CHANNELS]
@@ -21,45 +21,15 @@ def _samples(sensor, n, y=None, t0=0.0, dt=0.005):
     return np.array([sensor.sample(t0 + k * dt, y) for k in range(n)])
 
 
-def test_noise_stream_is_the_specified_algorithm():
-    """plant/noise.py: splitmix64 (the reference code's outputs from state 0 are
-    0xE220A8397B1DCDAF, 0x6E789E6AA1B965F4, 0x06C45D188009454F), seeded with mix(seed + G),
-    Box-Muller of the top 53 bits; the numpy blocks equal the plain-int definition, across
-    block boundaries and whatever the block size."""
-    x, outs = 0, []
-    for _ in range(3):
-        x, o = splitmix64(x)
-        outs.append(o)
-    assert outs == [0xE220A8397B1DCDAF, 0x6E789E6AA1B965F4, 0x06C45D188009454F]
-    assert splitmix64(7)[1] == mix64(7 + 0x9E3779B97F4A7C15)
-    x = splitmix64(7)[1]            # x_0
-    outs = []
-    for _ in range(5 * N_CHANNELS):
-        x, o = splitmix64(x)
-        outs.append(o)
-    ref = [v for i in range(0, len(outs), 2) for v in box_muller(outs[i], outs[i + 1])]
-    for block in (1, 2, 3, BLOCK):
-        g = NormalStream(7, N_CHANNELS, block)
-        assert [v for _ in range(5) for v in g.row()] == ref
-    # the sensor draws one row per sample, from the same stream
+def test_the_sensor_draws_one_row_of_the_noise_stream_per_sample():
+    """The noise is plant.noise.NormalStream(seed) (its algorithm: tests/test_noise.py), one
+    row of N_CHANNELS normals per sample in channel order, scaled by each group's std."""
+    g = NormalStream(7, N_CHANNELS, BLOCK)
+    ref = [g.row() for _ in range(5)]
     m = _samples(Sensor({"seed": 7, "bias_position": 0.0, "measure_rotors": 1}), 5)
     stds = [next(g[3] for g in GROUPS if c in g[1]) for c in range(N_CHANNELS)]
-    assert m.tolist() == [[0.0 + 0.0 + stds[c] * ref[k * N_CHANNELS + c] for c in range(N_CHANNELS)]
+    assert m.tolist() == [[0.0 + 0.0 + stds[c] * ref[k][c] for c in range(N_CHANNELS)]
                           for k in range(5)]
-
-
-def test_noise_stream_is_standard_normal():
-    """200000 normals: mean, variance, skewness, kurtosis and tail fractions of N(0, 1)."""
-    g = NormalStream(123, N_CHANNELS)
-    x = np.array([g.row() for _ in range(12500)]).ravel()
-    n = len(x)
-    assert abs(x.mean()) < Z / math.sqrt(n)
-    assert abs(x.var() - 1.0) < Z * math.sqrt(2.0 / n)
-    assert abs(np.mean(x ** 3)) < Z * math.sqrt(15.0 / n)
-    assert abs(np.mean(x ** 4) - 3.0) < Z * math.sqrt(96.0 / n)
-    for k, p in ((1.0, 0.3173105), (2.0, 0.0455003), (3.0, 0.0026998)):
-        frac = np.mean(np.abs(x) > k)
-        assert abs(frac - p) < Z * math.sqrt(p * (1 - p) / n), (k, frac)
 
 
 def test_noise_mean_std_and_channel_independence():
