@@ -108,8 +108,23 @@ def master_loop(run, algorithm, periodic: list) -> None:
 
 def fail_step(I, t: int, st: int, base: int):
     b = I.b
+    if b.end_at is not None:
+        ended_by_fmu(I, t, base)
     raise Stop("failed", t, f"{I.name}: {b.failed_call} at t={t / base!r} s returned "
                f"{status_name(st)}", instance=I.name, fmi_status=status_name(st), call=b.failed_call)
+
+
+def ended_by_fmu(I, t: int, base: int):
+    """The FMU asked to end the simulation (FMI 2.0 fmi2Terminated, FMI 3.0
+    terminateSimulation) after its step at t: its last row (stamped when its outputs are
+    valid: ``b.end_at``, or t for start-of-step semantics), then the run ends "stopped"
+    (exit code 0), as fmpy's master ends it."""
+    b = I.b
+    t_end = b.end_at if I.end else t / base
+    if I.row is not None:
+        I.row(t_end, b.vals)
+    raise Stop("stopped", t, f"{I.name}: the FMU requested the end of the simulation at t={t_end!r} s",
+               t=t_end, instance=I.name, call=b.failed_call)
 
 
 def fail_nonfinite(I, t: int, tv: int, base: int):

@@ -172,3 +172,24 @@ def test_fmi3_arrays_and_clocks_refused_at_load(fmus, tmp_path, fmu, needle):
         load_scenario(write_scenario(tmp_path, text))
     hits = [p for p in e.value.problems if needle in p]
     assert len(hits) == 1 and "instances.a.fmu" in hits[0], e.value.problems
+
+
+def test_fmu_requested_end_stops_the_run_as_fmpy(fmus, tmp_path):
+    """An FMU that asks to end the simulation (FMI 2.0: Discard from fmi2DoStep with
+    fmi2Terminated) ends the run "stopped" (exit code 0) with its last row at
+    fmi2LastSuccessfulTime, the rows fmpy.simulate_fmu gives."""
+    from fmpy import simulate_fmu
+
+    fmu = fmus["Typed2"]
+    text = f'stop = 1.0\n[instances.a]\nfmu = "{fmu}"\nrate = 128\nparameters = {{ stop_after = 5 }}\n'
+    res = _run(tmp_path, text)
+    assert res.status == "stopped" and res.exit_code == 0, res.message
+    assert "requested the end of the simulation at t=0.0390625 s" in res.message
+    assert res.t_end == 5 / 128 and res.info["status"]["instance"] == "a"
+    d = res.load()["a"]
+    ref = simulate_fmu(str(fmu), stop_time=1.0, output_interval=1 / 128, output=OUTS,
+                       start_values={"stop_after": 5})
+    assert len(d["time"]) == len(ref) == 6
+    assert np.array_equal(d["time"], ref["time"])
+    for v in OUTS:
+        assert np.array_equal(d[v], ref[v].astype(float)), v

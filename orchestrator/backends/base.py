@@ -54,6 +54,9 @@ class Instance:
         self.n_errors = 0           # log messages with status Error or Fatal
         self.failed_call = ""
         self.fatal = False
+        # the time the outputs are valid at when the FMU asked to end the simulation
+        # (FMI 2.0 fmi2Terminated after Discard, FMI 3.0 terminateSimulation); None otherwise
+        self.end_at: float | None = None
         if unzip_dir is None:
             unzip_dir, self._own_dir = unzip(info)
         else:

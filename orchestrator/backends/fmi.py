@@ -152,9 +152,11 @@ class FmiInstance(Instance):
             for set_, call, vrs, idx, conv in self._typed_in:
                 set_(vrs, [conv(buf[j]) for j in idx])
             call = self.DO_STEP
-            self.fmu.doStep(t, h)
+            term = self.fmu.doStep(t, h)
         except FMICallException as e:
-            return self._bad(call, e.status)
+            return self._step_failed(call, e.status, t, h)
+        if isinstance(term, tuple) and term[1]:       # FMI 3.0: terminateSimulation
+            return self._terminated(term[3] if term[2] else t + h)
         return self._get_typed()
 
     def read(self) -> int:
@@ -164,6 +166,21 @@ class FmiInstance(Instance):
             self.fatal = st >= 4
         self.vals = self._out_buf[:]
         return st
+
+    def _step_failed(self, call: str, st: int, t: float, h: float) -> int:
+        """A status > Warning from a call of a step (FMI 2.0 overrides it for Discard)."""
+        return self._bad(call, st)
+
+    def _terminated(self, t_end: float) -> int:
+        """The FMU asked to end the simulation after a step whose outputs are valid at
+        ``t_end``: read them, keep ``end_at``; the status Discard makes the loop end the run
+        (``loop.fail_step``: status stopped, the last row recorded)."""
+        self.end_at = t_end
+        st = self.read()
+        if st > 1:
+            return st
+        self.log.append(f"[OK] {self.DO_STEP}: the FMU requested the end of the simulation at t={t_end!r} s")
+        return self._bad(self.DO_STEP, 2)
 
     def _bad(self, call: str, st: int) -> int:
         self.failed_call = call

@@ -65,6 +65,20 @@ class Fmi2Instance(FmiInstance):
         else:
             self.step = self._step
 
+    def _step_failed(self, call: str, st: int, t: float, h: float) -> int:
+        """Discard from fmi2DoStep with fmi2Terminated true: the FMU asks to end the
+        simulation (its outputs valid at fmi2LastSuccessfulTime, as fmpy's master reads them).
+        Not for an FMU that logged an error (a failed step), nor for a pythonfmu FMU (pythonfmu
+        0.7.0 answers fmi2Terminated true after any do_step() that returned False)."""
+        if call == "fmi2DoStep" and st == 2 and not self.n_errors and not self.info.is_pythonfmu:
+            from fmpy.fmi2 import fmi2LastSuccessfulTime, fmi2Terminated
+            try:
+                if self.fmu.getBooleanStatus(fmi2Terminated):
+                    return self._terminated(self.fmu.getRealStatus(fmi2LastSuccessfulTime))
+            except Exception:  # noqa: BLE001 - the status query is optional: a failed step
+                pass
+        return self._bad(call, st)
+
     def _read_outputs(self) -> int:
         return self._get(self._c_arg, self._out_vr, self._n_out_arg, self._out_buf)
 
@@ -78,7 +92,7 @@ class Fmi2Instance(FmiInstance):
             worst = st
         st = self._do(c, t, h, 1)
         if st > 1:
-            return self._bad("fmi2DoStep", st)
+            return self._step_failed("fmi2DoStep", st, t, h)
         if st > worst:
             worst = st
         st = self._get(c, self._out_vr, self._n_out, self._out_buf)
@@ -98,7 +112,7 @@ class Fmi2Instance(FmiInstance):
             worst = st
         st = self._do(c, ctypes.c_double(t), ctypes.c_double(h), 1)
         if st > 1:
-            return self._bad("fmi2DoStep", st)
+            return self._step_failed("fmi2DoStep", st, t, h)
         if st > worst:
             worst = st
         st = self._get(c, self._out_vr, self._n_out_arg, self._out_buf)

@@ -76,8 +76,7 @@ class Fmi3Instance(FmiInstance):
         if st > 1:
             return self._bad("fmi3DoStep", st)
         if self._term.value:
-            self.log.append("[Discard] fmi3DoStep: the FMU requested termination (terminateSimulation)")
-            return self._bad("fmi3DoStep", 2)
+            return self._terminated(self._last.value if self._early.value else t + h)
         if st > worst:
             worst = st
         n = self._n_out

@@ -5,14 +5,16 @@
  * Integer: 0 n (output: steps), 1 m (input 3), 2 mi (output: m*n), 3 phase (output,
  * Enumeration 1..3: n % 3 + 1).  Boolean: 0 odd (output: n odd), 1 b (input false),
  * 2 nb (output: not b).  String: 0 label (parameter "abc"), 1 tag (output: label, then
- * label + "!" once n > 2).  Other FMI 2.0 functions are stubs (built by the test). */
+ * label + "!" once n > 2).  Integer 4 stop_after (parameter 0): if > 0, the step that
+ * makes n = stop_after returns Discard with fmi2Terminated true (the FMU asks to end the
+ * simulation; fmi2LastSuccessfulTime t + h).  Other FMI 2.0 functions are stubs. */
 #include <stdlib.h>
 #include <string.h>
 #include <stdio.h>
 #include "fmi2Functions.h"
 
 typedef struct {
-    double r[4]; int i[4]; int b[3]; char label[64]; char tag[80];
+    double r[4]; int i[5]; double t_last; int terminated; int b[3]; char label[64]; char tag[80];
     fmi2CallbackFunctions cb;
 } Inst;
 
@@ -59,7 +61,7 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n,
 }
 fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Integer v[]) {
     Inst *s = (Inst *)c;
-    for (size_t k = 0; k < n; k++) { if (vr[k] > 3) return bad(s, "no such Integer"); v[k] = s->i[vr[k]]; }
+    for (size_t k = 0; k < n; k++) { if (vr[k] > 4) return bad(s, "no such Integer"); v[k] = s->i[vr[k]]; }
     return fmi2OK;
 }
 fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Boolean v[]) {
@@ -81,7 +83,7 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n,
 }
 fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Integer v[]) {
     Inst *s = (Inst *)c;
-    for (size_t k = 0; k < n; k++) { if (vr[k] != 1) return bad(s, "Integer cannot be set"); s->i[1] = v[k]; }
+    for (size_t k = 0; k < n; k++) { if (vr[k] != 1 && vr[k] != 4) return bad(s, "Integer cannot be set"); s->i[vr[k]] = v[k]; }
     return fmi2OK;
 }
 fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Boolean v[]) {
@@ -102,5 +104,16 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noPri
     s->r[2] = s->r[2] + h * (s->r[0] * s->r[1] - s->r[2]);
     s->i[0] += 1;
     outputs(s);
+    if (s->i[4] > 0 && s->i[0] >= s->i[4]) { s->terminated = 1; s->t_last = t + h; return fmi2Discard; }
+    return fmi2OK;
+}
+fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind k, fmi2Boolean *v) {
+    if (k != fmi2Terminated) return fmi2Discard;
+    *v = ((Inst *)c)->terminated;
+    return fmi2OK;
+}
+fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind k, fmi2Real *v) {
+    if (k != fmi2LastSuccessfulTime) return fmi2Discard;
+    *v = ((Inst *)c)->t_last;
     return fmi2OK;
 }
