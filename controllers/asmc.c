@@ -81,6 +81,7 @@ int qf_setup(QfVars *v, struct QfState *s, double t0, QfError *err) {
     if (!(v->init_beliefs == 0.0 || v->init_beliefs == 1.0))
         return qf_fail(err, "init_beliefs = %s: must be 0 or 1", QF_REPR(v->init_beliefs));
     if (qf_validate_outer(v->kp_xy, v->kd_xy, v->max_tilt, v->ref_rates, err)) return 1;
+    if (qf_check_allocation(v->allocation, err)) return 1;
     const QfNamedValue factors[] = {{"mass_factor", v->mass_factor}, {"inertia_factor", v->inertia_factor}};
     const QfNamedValue bounds[] = {{"Pi_1_cross_max", v->Pi_1_cross_max}, {"Pi_2_max_z", v->Pi_2_max_z},
                                    {"Pi_2_max_att", v->Pi_2_max_att}, {"d_max_z", v->d_max_z},
@@ -206,7 +207,7 @@ int qf_step(QfVars *v, struct QfState *st, double t, double dt, QfError *err) {
     const double M[4] = {cc > 0.0 ? -1.0 : 1.0, 1.0, cph > 0.0 ? 1.0 : -1.0, cph / cth > 0.0 ? 1.0 : -1.0};
     adapt(st, dt, s, w, Phi, M);
     const double u1 = (st->mg + a[0]) / cc;
-    if (qf_controller_outputs(v, u1, a[1], a[2], a[3], phi_ref, theta_ref, err)) return 1;
+    if (qf_controller_outputs(v, u1, a[1], a[2], a[3], phi_ref, theta_ref, v->allocation == 1.0, err)) return 1;
     write_adapted(v, st);
     return 0;
 }

@@ -66,7 +66,7 @@ from __future__ import annotations
 import math
 
 from controllers.adaptation import check_bound_parameters, interval, rk4_proj
-from controllers.common import Controller, ReferenceJerk, wrap_angle
+from controllers.common import ALLOCATION_GAIN, Controller, ReferenceJerk, check_allocation, wrap_angle
 from controllers.outer_example2 import OUTER_GAINS, outer_loop, validate_outer
 
 CHANNELS = ("z", "phi", "theta", "psi")
@@ -134,7 +134,7 @@ class ASMCController(Controller):
                 ("Pi_2_max_att", "kg.m2", "bound on |Pi_2,ij|, i > 1 (attitude rows: inertia differences, I_P); > 0"),
                 ("d_max_z", "N", "bound on |d_1| (constant force: mass error and rotor loss); > 0"),
                 ("d_max_att", "N.m", "bound on |d_i|, i > 1 (constant moments: rotor loss, offsets); > 0"))
-             + OUTER_GAINS)
+             + OUTER_GAINS + (ALLOCATION_GAIN,))
     ADAPTED = (("Pi1_11", "kg", "adapted Pi_1,11 of (41) (ideal: -mass)"),
                 ("Pi1_22", "kg.m2", "adapted Pi_1,22 (ideal: Ixx)"),
                 ("Pi1_33", "kg.m2", "adapted Pi_1,33 (ideal: Iyy)"),
@@ -175,6 +175,7 @@ class ASMCController(Controller):
         if p["init_beliefs"] not in (0.0, 1.0):
             raise ValueError(f"init_beliefs = {p['init_beliefs']!r}: must be 0 or 1")
         validate_outer(p)
+        check_allocation(p)
         check_bound_parameters(p, ("mass_factor", "inertia_factor"),
                                ("Pi_1_cross_max", "Pi_2_max_z", "Pi_2_max_att", "d_max_z", "d_max_att"), "init_beliefs")
         self._bounds = self.projection_bounds() if p["projection"] == 1.0 else None

@@ -68,13 +68,39 @@ int qf_controller_inputs(const QfVars *v, double t, double meas[QF_N_MEAS], doub
     return 0;
 }
 
+int qf_check_allocation(double allocation, QfError *err) {
+    if (!(allocation == 0.0 || allocation == 1.0))
+        return qf_fail(err, "allocation = %s: must be 0 (inverse of (6) clipped per rotor) or 1 "
+                       "(prioritised: roll and pitch, then thrust, then yaw)", QF_REPR(allocation));
+    return 0;
+}
+
 int qf_controller_outputs(QfVars *v, double u1, double u2, double u3, double u4, double phi_ref,
-                          double theta_ref, QfError *err) {
+                          double theta_ref, int prioritised, QfError *err) {
     const double l = v->arm_length_hat, cT = v->c_T_hat, T_max = v->T_max_hat;
-    /* plant.mixer.thrusts_from_wrench */
-    if (l * cT == 0.0) return qf_fail(err, "mixer (6) is singular: arm_length * c_T must be nonzero");
-    const double a = 0.25 * u1, b = u2 / (2.0 * l), c = u3 / (2.0 * l), d = u4 / (4.0 * cT);
-    double T[4] = {a + c - d, a - b + d, a - c - d, a + b + d};
+    double T[4];
+    if (prioritised) {
+        /* common.allocate_prioritised: roll and pitch, then thrust, then yaw */
+        double a = 0.25 * u1, b = u2 / (2.0 * l), c = u3 / (2.0 * l), d = u4 / (4.0 * cT);
+        const double h = 0.5 * T_max, ab = fabs(b), ac = fabs(c);
+        double m = ac > ab ? ac : ab;
+        if (m > h) {
+            const double k = h / m;
+            b = b * k, c = c * k, m = h;
+        }
+        const double hi = T_max - m;
+        a = a < m ? m : (a > hi ? hi : a);
+        T[0] = a + c, T[1] = a - b, T[2] = a - c, T[3] = a + b;
+        const double d_hi = qf_pymin(qf_pymin(qf_pymin(T_max - T[1], T_max - T[3]), T[0]), T[2]);
+        const double d_lo = -qf_pymin(qf_pymin(qf_pymin(T[1], T[3]), T_max - T[0]), T_max - T[2]);
+        d = d < d_lo ? d_lo : (d > d_hi ? d_hi : d);
+        T[0] = T[0] - d, T[1] = T[1] + d, T[2] = T[2] - d, T[3] = T[3] + d;
+    } else {
+        /* plant.mixer.thrusts_from_wrench */
+        if (l * cT == 0.0) return qf_fail(err, "mixer (6) is singular: arm_length * c_T must be nonzero");
+        const double a = 0.25 * u1, b = u2 / (2.0 * l), c = u3 / (2.0 * l), d = u4 / (4.0 * cT);
+        T[0] = a + c - d, T[1] = a - b + d, T[2] = a - c - d, T[3] = a + b + d;
+    }
     /* common.allocate: min(max(T, 0), T_max) */
     for (int i = 0; i < 4; i++) {
         T[i] = 0.0 > T[i] ? 0.0 : T[i];

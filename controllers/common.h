@@ -35,10 +35,13 @@ QF_INTERNAL int qf_controller_check_base(const QfVars *v, QfError *err);
 QF_INTERNAL int qf_controller_inputs(const QfVars *v, double t, double meas[QF_N_MEAS],
                                      double ref[QF_N_REF], QfError *err);
 
-/* Controller.step, last part: allocate (inverse of (6), clipped to [0, T_max_hat]), the wrench
- * of the clipped thrusts, written to T1..T4, u1..u4, phi_ref, theta_ref */
+/* Controller.step, last part: allocate (inverse of (6), clipped to [0, T_max_hat]; prioritised != 0:
+ * common.allocate_prioritised), the wrench of the clipped thrusts, written to T1..T4, u1..u4,
+ * phi_ref, theta_ref */
 QF_INTERNAL int qf_controller_outputs(QfVars *v, double u1, double u2, double u3, double u4,
-                                      double phi_ref, double theta_ref, QfError *err);
+                                      double phi_ref, double theta_ref, int prioritised, QfError *err);
+/* common.check_allocation: the gain allocation is 0 or 1 */
+QF_INTERNAL int qf_check_allocation(double allocation, QfError *err);
 
 /* common.attitude_from_acceleration: Example 2 (S6)-(S10); returns u1, writes phi, theta */
 QF_INTERNAL double qf_attitude_from_acceleration(double ax, double ay, double az, double psi_ref,

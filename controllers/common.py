@@ -155,6 +155,8 @@ class Controller:
             raise ValueError(f"c_T_hat = {p['c_T_hat']!r}: must be > 0 (mixer (6) invertible iff l c_T != 0)")
         self.p = p
         self.validate()
+        # the gain ALLOCATION_GAIN of the laws that have it (checked by check_allocation in validate())
+        self._prioritised = p.get("allocation", 0.0) == 1.0
         self.reset()
 
     # -- to override ---------------------------------------------------------------
@@ -180,7 +182,8 @@ class Controller:
         u1, u2, u3, u4, phi_ref, theta_ref = self.compute(t, dt, meas, ref)
         p = self.p
         l, cT = p["arm_length_hat"], p["c_T_hat"]
-        T1, T2, T3, T4 = allocate(u1, u2, u3, u4, l, cT, p["T_max_hat"])
+        T1, T2, T3, T4 = (allocate_prioritised if self._prioritised else allocate)(u1, u2, u3, u4, l, cT,
+                                                                                p["T_max_hat"])
         w1, w2, w3, w4 = wrench_from_thrusts(T1, T2, T3, T4, l, cT)
         return (T1, T2, T3, T4, w1, w2, w3, w4, phi_ref, theta_ref)
 
@@ -189,6 +192,52 @@ def allocate(u1, u2, u3, u4, arm_length, c_T, T_max):
     """Rotor thrusts from the wrench: inverse of (6), clipped to [0, T_max]."""
     T1, T2, T3, T4 = thrusts_from_wrench(u1, u2, u3, u4, arm_length, c_T)
     # min(max(T, 0), T_max) written out (what the builtins return, signed zeros and NaN included)
+    T1, T2, T3, T4 = (0.0 if 0.0 > T1 else T1, 0.0 if 0.0 > T2 else T2,
+                      0.0 if 0.0 > T3 else T3, 0.0 if 0.0 > T4 else T4)
+    return (T_max if T_max < T1 else T1, T_max if T_max < T2 else T2,
+            T_max if T_max < T3 else T3, T_max if T_max < T4 else T4)
+
+
+# the gain of a law that chooses its allocation (MRAC, ASMC); a law without it clips per rotor
+ALLOCATION_GAIN = ("allocation", "1", "0: inverse of (6) clipped per rotor to [0, T_max_hat]; 1: prioritised "
+                                      "(roll and pitch, then thrust, then yaw; controllers/README.md)")
+
+
+def check_allocation(p: dict) -> None:
+    """ValueError unless the gain ``allocation`` is 0 or 1."""
+    if p["allocation"] not in (0.0, 1.0):
+        raise ValueError(f"allocation = {p['allocation']!r}: must be 0 (inverse of (6) clipped per rotor) or 1 "
+                         f"(prioritised: roll and pitch, then thrust, then yaw)")
+
+
+def allocate_prioritised(u1, u2, u3, u4, arm_length, c_T, T_max):
+    """Rotor thrusts from the wrench with priorities when the rotors saturate: roll and pitch
+    first, then the collective thrust, then yaw (what flight stacks do; controllers/README.md).
+
+    With a = u1/4, b = u2/(2l), c = u3/(2l), d = u4/(4 c_T) the inverse of (6) is
+    (a + c - d, a - b + d, a - c - d, a + b + d).  1. roll and pitch: if max(|b|, |c|) > T_max/2
+    both are scaled by the same factor (the moment's direction kept); 2. thrust: a clamped to
+    [m, T_max - m], m = max(|b|, |c|), so that a +- b, a +- c lie in [0, T_max]; 3. yaw: d clamped
+    to what the four rotors have left.  Continuous in the wrench, and the inverse of (6) itself
+    whenever no clamp acts (in particular wherever (6) is feasible with a in [m, T_max - m]: every
+    unsaturated flight here).  The result is clipped to [0, T_max] (rounding)."""
+    a = 0.25 * u1
+    b = u2 / (2.0 * arm_length)
+    c = u3 / (2.0 * arm_length)
+    d = u4 / (4.0 * c_T)
+    h = 0.5 * T_max
+    ab, ac = abs(b), abs(c)
+    m = ac if ac > ab else ab
+    if m > h:
+        k = h / m
+        b, c, m = b * k, c * k, h
+    hi = T_max - m
+    a = m if a < m else (hi if a > hi else a)
+    T1, T2, T3, T4 = a + c, a - b, a - c, a + b
+    d_hi = min(T_max - T2, T_max - T4, T1, T3)
+    d_lo = -min(T2, T4, T_max - T1, T_max - T3)
+    d = d_lo if d < d_lo else (d_hi if d > d_hi else d)
+    T1, T2, T3, T4 = T1 - d, T2 + d, T3 - d, T4 + d
     T1, T2, T3, T4 = (0.0 if 0.0 > T1 else T1, 0.0 if 0.0 > T2 else T2,
                       0.0 if 0.0 > T3 else T3, 0.0 if 0.0 > T4 else T4)
     return (T_max if T_max < T1 else T1, T_max if T_max < T2 else T2,

@@ -106,6 +106,7 @@ int qf_setup(QfVars *v, struct QfState *s, double t0, QfError *err) {
     if (!(v->init_nominal == 0.0 || v->init_nominal == 1.0))
         return qf_fail(err, "init_nominal = %s: must be 0 or 1", QF_REPR(v->init_nominal));
     if (qf_validate_outer(v->kp_xy, v->kd_xy, v->max_tilt, v->ref_rates, err)) return 1;
+    if (qf_check_allocation(v->allocation, err)) return 1;
     /* design: per channel A_ref (31), the Hurwitz check, P of (34) */
     const double aref[N_CH][3] = {{v->Aref_z_p, v->Aref_z_d, v->Aref_z_i},
                                   {v->Aref_phi_p, v->Aref_phi_d, v->Aref_phi_i},
@@ -319,7 +320,7 @@ int qf_step(QfVars *v, struct QfState *s, double t, double dt, QfError *err) {
     const double u2 = Ix * w0 + (Iz - Iy) * qr * rr + qr * h;
     const double u3 = Iy * w1 + (Ix - Iz) * pr * rr - pr * h;
     const double u4 = Iz * w2 + (Iy - Ix) * pr * qr;
-    if (qf_controller_outputs(v, u1, u2, u3, u4, phi_ref, theta_ref, err)) return 1;
+    if (qf_controller_outputs(v, u1, u2, u3, u4, phi_ref, theta_ref, v->allocation == 1.0, err)) return 1;
     write_adapted(v, s);
     return 0;
 }

@@ -78,13 +78,17 @@ Deviations from the paper (all documented in controllers/README.md):
 6. Reference rates (``ref_rates`` = 1): y' = q' - q_cmd' with q_cmd' = (vz_ref,
    phi_ref', theta_ref', psi_dot_ref), phi_ref', theta_ref' the derivative of the
    outer loop (controllers/outer_example2.py); q_cmd'' keeps 0 for roll and pitch.
+7. Allocation (``allocation`` = 1): when the rotors saturate, roll and pitch before thrust
+   before yaw (controllers.common.allocate_prioritised), not the per-rotor clip of the
+   inverse of (6): the clip zeroed the roll moment when the roll measurement returned after
+   the roll fault (controllers/README.md, "Allocation under saturation").
 """
 from __future__ import annotations
 
 import math
 
 from controllers.adaptation import check_bound_parameters, interval, proj1, rk4_proj
-from controllers.common import Controller, ReferenceJerk, wrap_angle
+from controllers.common import ALLOCATION_GAIN, Controller, ReferenceJerk, check_allocation, wrap_angle
 from controllers.outer_example2 import OUTER_GAINS, outer_loop, validate_outer
 
 CHANNELS = ("z", "phi", "theta", "psi")
@@ -183,7 +187,7 @@ class MRACController(Controller):
         ("Pi_Phi_1_max_z", "m/s2", "bound on |Pi_Phi,1| of z (constant acceleration: mass error, rotor loss); > 0"),
         ("Pi_Phi_1_max_att", "rad/s2", "bound on |Pi_Phi,1| of roll, pitch, yaw (constant angular acceleration); > 0"),
         ("Pi_Phi_max", "1", "bound on |Pi_Phi,2|, |Pi_Phi,3| of every channel (SI unit of the entry); > 0"),
-    ) + OUTER_GAINS
+    ) + OUTER_GAINS + (ALLOCATION_GAIN,)
     ADAPTED = (tuple((f"Pix_{c}_{k}", "1", f"adapted Pi_x entry on {v} of channel {c} (33) (ideal K_x / Lambda)")
                      for c in CHANNELS for k, v in (("p", "y"), ("d", "y'"), ("i", "xi")))
                + tuple((f"PiPhi_{c}_{k}", "1", f"adapted Pi_Phi,{k} of channel {c} (33)")
@@ -230,6 +234,7 @@ class MRACController(Controller):
         if p["init_nominal"] not in (0.0, 1.0):
             raise ValueError(f"init_nominal = {p['init_nominal']!r}: must be 0 or 1")
         validate_outer(p)
+        check_allocation(p)
         des = self.design()
         # plain floats for the per-step path (computed once)
         self._Aref = tuple(tuple(float(v) for v in d["A_ref"][1]) for d in des)   # row 2: -a_p, -a_d, -a_i

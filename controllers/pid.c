@@ -111,5 +111,5 @@ int qf_step(QfVars *v, struct QfState *s, double t, double dt, QfError *err) {
     iw[0] = clamp(iw[0] + v->Ki_rate_rp * ewp * dt, lim_w);
     iw[1] = clamp(iw[1] + v->Ki_rate_rp * ewq * dt, lim_w);
     iw[2] = clamp(iw[2] + v->Ki_rate_yaw * ewr * dt, lim_w);
-    return qf_controller_outputs(v, u1, u2, u3, u4, phr, thr, err);
+    return qf_controller_outputs(v, u1, u2, u3, u4, phr, thr, 0, err);
 }

@@ -150,5 +150,5 @@ int qf_step(QfVars *v, struct QfState *s, double t, double h, QfError *err) {
     const double u2 = n2 - b2 * sw(sph * iba);
     const double u3 = n3 - b3 * sw(sth * iba);
     const double u4 = n4 - b4 * sw(sps * iba);
-    return qf_controller_outputs(v, u1, u2, u3, u4, phr, thr, err);
+    return qf_controller_outputs(v, u1, u2, u3, u4, phr, thr, 0, err);
 }

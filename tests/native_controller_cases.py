@@ -79,6 +79,9 @@ CONTROLLER_TWIN_CASES.update({
         case("MRAC", {**SPIRAL_BELIEFS, "ref_rates": 1.0, "sigma_mod": 0.2, "Pi_Phi_1_max_z": 1.0,
                       "Pi_Phi_max": 0.05}, "spiral_faults", 15.0),
         case("MRAC", {**SPIRAL_BELIEFS, "projection": 0.0}, "spiral", 15.0, 0.004),   # the paper's (33)
+        # shipped gains through the roll fault: the rotors saturate when the roll returns at 9.8 s
+        # (the prioritised allocation's clamps act; tests/test_allocation.py)
+        case("MRAC", SPIRAL_BELIEFS, "spiral_faults", 11.0),
     ],
     "ASMC": [
         case("ASMC", FLIGHT_BELIEFS, "flight", 25.0),                       # shipped gains: projection, ref rates
