@@ -34,7 +34,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 # run.json keys that legitimately change between two runs of the same scenario
 VOLATILE = {"format", "started_at", "finished_at", "wall_time_s", "real_time_factor", "versions",
-            "timing", "sha256", "guid", "scenario_file"}   # scenario_file: the checkout's path
+            "timing", "sha256", "guid", "scenario_file", "process"}   # scenario_file: the checkout's path; process: pid
 
 
 def _stable(obj):

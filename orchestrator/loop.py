@@ -9,6 +9,11 @@ status and finiteness, publishes into histories, hands the row to the recorder, 
 stop conditions and schedules the instance's next point.  Observers' ``periodic`` runs
 about every 256 points.  A failure or a stop condition ends the loop with :class:`Stop`.
 
+Between the points before the schedule's periodic part and the rest, the periodic part runs
+compiled (``lean.py``: one generated function per point of one cycle, every branch resolved
+once per run); ``LEAN = False`` runs the reference loop below alone, and the tests compare
+the two (tests/test_lean_loop.py).
+
 ``read`` and ``step`` are deliberately long closures over local names: they run once per
 instance per point (the hot path), and every attribute lookup or call saved here is
 measured in ``benchmarks/run.py``.
@@ -19,6 +24,7 @@ import heapq
 import math
 
 from .backends import status_name
+from .lean import compile_lean, initial_heap
 
 
 class Stop(Exception):
@@ -29,20 +35,21 @@ class Stop(Exception):
         self.status, self.tick, self.message, self.extra = status, tick, message, extra
 
 
+LEAN = True   # the compiled periodic part (lean.py); False: the reference loop alone
+
+
 def master_loop(run, algorithm, periodic: list) -> None:
     """Run every point before ``run.E``; ``run`` has ``insts``, ``S``, ``E``, ``base`` and
-    receives ``tick`` (the current point) and ``t_reached`` (the latest output time)."""
+    receives ``tick`` (the current point) and ``t_reached`` (the latest output time).
+    The reference loop runs the points before the schedule's periodic part, the compiled
+    cycles of ``lean.py`` the periodic part, the reference loop again the rest."""
     S, E, base = run.S, run.E, run.base
-    heap = []
-    for I in run.insts.values():
-        first = S if I.continuous else S + I.spec.phase_ticks
-        if first < E:
-            heap.append((first, I.rank, I))
-    heapq.heapify(heap)
+    heap = initial_heap(run.insts.values(), S, E)
     heappop, heappush = heapq.heappop, heapq.heappush
     point = algorithm.point
     signals = run.signals
     tf = 0.0
+    npts = 0
 
     def read(I, t):
         buf = I.b.in_buf
@@ -55,12 +62,11 @@ def master_loop(run, algorithm, periodic: list) -> None:
 
     def step(I, t):
         b = I.b
+        nt = I.next_tick(t, E)
         if I.continuous:
-            nt = I.next_point(t, E)
             st = b.step(tf, (nt - t) / base)
             tv = nt
         else:
-            nt = t + I.period
             st = b.step(tf, I.h)
             tv = nt if I.end else t
         if st > 1:
@@ -83,26 +89,59 @@ def master_loop(run, algorithm, periodic: list) -> None:
         if nt < E:
             heappush(heap, (nt, I.rank, I))
 
-    npts = 0
-    due = []
+    def reference(until):
+        """The points before ``until`` from the heap."""
+        nonlocal tf, npts
+        due = []
+        while heap:
+            t = heap[0][0]
+            if t >= until:
+                break
+            tf = t / base
+            run.tick = t
+            due.clear()
+            while heap and heap[0][0] == t:
+                due.append(heappop(heap)[2])
+            point(due, t, read, step)
+            if signals.signum:
+                raise run.signal_stop(t)
+            npts += 1
+            if npts & 255 == 0:
+                tr = run.t_reached / base
+                for f in periodic:
+                    f(tr)
+
+    def compiled(lean):
+        """The periodic part: ``lean.cycles`` times the cycle's point functions."""
+        nonlocal npts
+        T, L, points = lean.T, lean.L, lean.points
+        for c in range(lean.cycles):
+            t0 = T + c * L
+            for off, fn in points:
+                t = t0 + off
+                run.tick = t
+                fn(t, t / base)
+                if signals.signum:
+                    raise run.signal_stop(t)
+                npts += 1
+                if npts & 255 == 0:
+                    tr = run.t_reached / base
+                    for f in periodic:
+                        f(tr)
+
     run.t_reached = S
-    while heap:
-        t = heap[0][0]
-        if t >= E:
-            break
-        tf = t / base
-        run.tick = t
-        due.clear()
-        while heap and heap[0][0] == t:
-            due.append(heappop(heap)[2])
-        point(due, t, read, step)
-        if signals.signum:
-            raise run.signal_stop(t)
-        npts += 1
-        if npts & 255 == 0:
-            tr = run.t_reached / base
-            for f in periodic:
-                f(tr)
+    lean = compile_lean(run, algorithm, {"fail_step": fail_step, "fail_nonfinite": fail_nonfinite,
+                                         "condition": condition}) if LEAN else None
+    if lean is None:
+        reference(E)
+    else:
+        reference(lean.T)
+        if sorted((t, r) for t, r, _ in heap) != sorted((t, r) for t, r, _ in lean.snapshot):
+            raise RuntimeError("lean loop: the heap at the periodic part is not the compiled one")
+        compiled(lean)
+        heap = lean.heap_at(lean.cycles)
+        heapq.heapify(heap)
+        reference(E)
     run.t_reached = E   # all points before stop are done; continuous instances are at stop
 
 

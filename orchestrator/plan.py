@@ -48,6 +48,11 @@ class Inst:
             self.out_names.append(var)
         return i
 
+    def next_tick(self, t: int, stop: int) -> int:
+        """The tick this instance steps to from its point t (its next point, or stop for a
+        continuous instance; a discrete one's next point may be >= stop: it is not stepped)."""
+        return self.next_point(t, stop) if self.continuous else t + self.period
+
     def next_point(self, t: int, stop: int) -> int:
         """Next communication point of a continuous instance after tick t."""
         best = stop

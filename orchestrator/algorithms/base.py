@@ -17,8 +17,10 @@ steps of the others.  An algorithm is one object with:
   planning);
 * ``point(due, t, read, step) -> None``: one communication point; ``read(I, t)`` copies
   instance I's inputs, ``step(I, t)`` steps it (and records, publishes, checks stop
-  conditions).  Every due instance is read and stepped exactly once.  This is the hot
-  loop: keep it a plain ``for`` over ``due``;
+  conditions).  Every due instance is read and stepped exactly once, in an order that
+  depends on ``due`` alone (not on ``t`` or on values): the lean loop (``lean.py``) calls it
+  once per point of the schedule's cycle with recording ``read`` / ``step`` and replays
+  what it did;
 * ``ssp_note``: None if a fixed-step SSP master (every instance reads the previous step's
   values) runs the scenario the same way, else the note ``write_ssp`` adds about it.
 
