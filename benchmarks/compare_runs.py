@@ -13,7 +13,7 @@ Use it before and after a change that must not change results (issue 16):
 volatile fields.  ``check DIR`` runs the same scenarios into a fresh temporary folder and
 compares: every CSV must be byte-identical, and run.json may differ only in wall times,
 timestamps, versions, the format name and the FMU files' sha256 and GUID (``VOLATILE``
-below; a check with FMU files other than the reference's says so: the FMUs are rebuilt
+of orchestrator/runinfo.py; a check with FMU files other than the reference's says so: the FMUs are rebuilt
 when their sources change, record the reference again then).  To record the reference of
 another commit with this worktree's FMUs and interpreter, run it from a checkout of that
 commit with ``PYTHONPATH=<checkout>`` (and ``build`` linked to these FMUs).  Exit 0 when everything
@@ -32,23 +32,12 @@ import tempfile
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-# run.json keys that legitimately change between two runs of the same scenario
-VOLATILE = {"format", "started_at", "finished_at", "wall_time_s", "real_time_factor", "versions",
-            "timing", "sha256", "guid", "scenario_file", "process"}   # scenario_file: the checkout's path; process: pid
+sys.path.insert(0, str(ROOT))
 
-
-def _stable(obj):
-    """run.json without the volatile keys (at any depth)."""
-    if isinstance(obj, dict):
-        return {k: _stable(v) for k, v in obj.items() if k not in VOLATILE}
-    if isinstance(obj, list):
-        return [_stable(v) for v in obj]
-    return obj
-
-
+from orchestrator.runinfo import stable_info  # noqa: E402
 def _run_json_digest(run_dir: Path) -> str:
     info = json.loads((run_dir / "run.json").read_text())
-    return hashlib.sha256(json.dumps(_stable(info), sort_keys=True).encode()).hexdigest()
+    return hashlib.sha256(json.dumps(stable_info(info), sort_keys=True).encode()).hexdigest()
 
 
 def run_all(out: Path, scenarios: list[Path], backends: list[str]) -> dict:

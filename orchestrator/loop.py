@@ -89,9 +89,20 @@ def master_loop(run, algorithm, periodic: list) -> None:
         if nt < E:
             heappush(heap, (nt, I.rank, I))
 
+    def after_point(t):
+        """A signal ends the run after the point; the observers' periodic hook."""
+        nonlocal npts
+        if signals.signum:
+            raise run.signal_stop(t)
+        npts += 1
+        if npts & 255 == 0:
+            tr = run.t_reached / base
+            for f in periodic:
+                f(tr)
+
     def reference(until):
         """The points before ``until`` from the heap."""
-        nonlocal tf, npts
+        nonlocal tf
         due = []
         while heap:
             t = heap[0][0]
@@ -103,17 +114,10 @@ def master_loop(run, algorithm, periodic: list) -> None:
             while heap and heap[0][0] == t:
                 due.append(heappop(heap)[2])
             point(due, t, read, step)
-            if signals.signum:
-                raise run.signal_stop(t)
-            npts += 1
-            if npts & 255 == 0:
-                tr = run.t_reached / base
-                for f in periodic:
-                    f(tr)
+            after_point(t)
 
     def compiled(lean):
         """The periodic part: ``lean.cycles`` times the cycle's point functions."""
-        nonlocal npts
         T, L, points = lean.T, lean.L, lean.points
         for c in range(lean.cycles):
             t0 = T + c * L
@@ -121,13 +125,7 @@ def master_loop(run, algorithm, periodic: list) -> None:
                 t = t0 + off
                 run.tick = t
                 fn(t, t / base)
-                if signals.signum:
-                    raise run.signal_stop(t)
-                npts += 1
-                if npts & 255 == 0:
-                    tr = run.t_reached / base
-                    for f in periodic:
-                        f(tr)
+                after_point(t)
 
     run.t_reached = S
     lean = compile_lean(run, algorithm, {"fail_step": fail_step, "fail_nonfinite": fail_nonfinite,

@@ -112,3 +112,18 @@ def finish_info(info: dict, status: dict, exit_code: int, sim: float, wall: floa
         info["instances"][name]["rows"] = rows
     for k, mode in enumerate(conn_modes):
         info["connections"][k]["transfer"] = mode
+
+
+# run.json keys that legitimately change between two runs of the same scenario (at any depth)
+VOLATILE = frozenset({"format", "started_at", "finished_at", "wall_time_s", "real_time_factor", "versions",
+                      "timing", "sha256", "guid", "scenario_file", "process"})
+# scenario_file: the checkout's path; process: the writer's pid and start time
+
+
+def stable_info(obj):
+    """run.json content without the ``VOLATILE`` keys: equal for two runs with equal results."""
+    if isinstance(obj, dict):
+        return {k: stable_info(v) for k, v in obj.items() if k not in VOLATILE}
+    if isinstance(obj, list):
+        return [stable_info(v) for v in obj]
+    return obj

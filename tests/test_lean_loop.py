@@ -15,24 +15,11 @@ from orchestrator import algorithms, load_scenario, loop, run_scenario
 from orchestrator.lean import _schedule, compile_lean
 from orchestrator.plan import make_plan
 from orchestrator_support import generic_fmus, write_scenario
+from orchestrator.runinfo import stable_info
+from test_orchestrator_runs import FAIL
 from test_orchestrator_timing import CHAIN, CLOCK, INTEG, JITTER
 
 ROOT = Path(__file__).resolve().parents[1]
-VOLATILE = {"started_at", "finished_at", "wall_time_s", "real_time_factor", "timing", "process"}
-
-FAILING = """
-stop = 2.0
-[instances.src]
-fmu = "{ClockSource}"
-rate = 100
-[instances.f]
-fmu = "{Failing}"
-rate = 50
-parameters = {{ fail_at = 1.3, mode = {mode} }}
-[[connections]]
-from = "src.time"
-to = "f.u"
-"""
 
 STOP = CHAIN + """
 [[stop_when]]
@@ -45,14 +32,6 @@ status = "crashed"
 @pytest.fixture(scope="module")
 def fmus():
     return generic_fmus()
-
-
-def _stable(obj):
-    if isinstance(obj, dict):
-        return {k: _stable(v) for k, v in obj.items() if k not in VOLATILE}
-    if isinstance(obj, list):
-        return [_stable(v) for v in obj]
-    return obj
 
 
 def _run(scen, out: Path, lean: bool, monkeypatch, **kw):
@@ -68,7 +47,7 @@ def _run(scen, out: Path, lean: bool, monkeypatch, **kw):
     if lean:   # the periodic part did run compiled (else the comparison would prove nothing)
         assert compiled and compiled[0] is not None and compiled[0].cycles > 1
     files = {f.name: f.read_bytes() for f in sorted(out.glob("*.csv"))}
-    return res, files, _stable(json.loads((out / "run.json").read_text()))
+    return res, files, stable_info(json.loads((out / "run.json").read_text()))
 
 
 def _same(scen, tmp_path, monkeypatch, **kw):
@@ -83,8 +62,8 @@ CASES = {"clock": (CLOCK, {"stop": 1.0}), "jitter": (JITTER.replace("{seed}", "3
          "chain-gs": (CHAIN.replace("{algo}", "gauss-seidel"), {}),
          "chain-jacobi": (CHAIN.replace("{algo}", "jacobi"), {}),
          "continuous": (INTEG, {}), "stop-condition": (STOP.replace("{algo}", "gauss-seidel"), {}),
-         "fails": (FAILING.replace("{mode}", "0"), {}), "raises": (FAILING.replace("{mode}", "1"), {}),
-         "nan": (FAILING.replace("{mode}", "2"), {})}
+         "fails": (FAIL.replace("{mode}", "0"), {}), "raises": (FAIL.replace("{mode}", "1"), {}),
+         "nan": (FAIL.replace("{mode}", "2"), {})}
 
 
 @pytest.mark.parametrize("case", sorted(CASES))
@@ -93,7 +72,7 @@ def test_lean_equals_reference(fmus, tmp_path, monkeypatch, case):
     scen = write_scenario(tmp_path, text.format(**{k: str(v) for k, v in fmus.items()}))
     res = _same(scen, tmp_path, monkeypatch, overrides=ov or None)
     if case in ("fails", "raises", "nan"):
-        assert res.status == "failed" and res.t_end >= 1.3
+        assert res.status == "failed" and res.t_end == 0.5
     if case == "stop-condition":
         assert res.status == "crashed" and res.t_end == 0.51
 
