@@ -25,7 +25,10 @@ _ALLOWED_NODES = (ast.Expression, ast.BoolOp, ast.BinOp, ast.UnaryOp, ast.Compar
                   ast.UAdd, ast.Eq, ast.NotEq, ast.Lt, ast.LtE, ast.Gt, ast.GtE, ast.IfExp)
 
 
-def compile_condition(expr: str, known: dict[str, set[str]]):
+_NUMBER = NUMERIC_TYPES
+
+
+def compile_condition(expr: str, known: dict[str, set[str]], types: dict | None = None):
     """Parse a stop expression; return (lambda_source, refs) or raise ValueError.
 
     ``inst.var`` (or ``inst.a.b`` for a variable named ``a.b``) becomes an
@@ -35,7 +38,7 @@ def compile_condition(expr: str, known: dict[str, set[str]]):
         tree = ast.parse(expr, mode="eval")
     except SyntaxError as e:
         raise ValueError(f"syntax error in {expr!r}: {e.msg}") from None
-    t = _References(known)
+    t = _References(known, types or {})
     new = t.visit(tree)
     if not t.refs:
         raise ValueError(f"{expr!r} references no INSTANCE.VARIABLE")
@@ -59,18 +62,35 @@ class _References(ast.NodeTransformer):
     """Replaces each ``INST.VAR`` by an argument ``_aK`` (``refs[K]``); refuses anything else
     but the allowed nodes, names and calls."""
 
-    def __init__(self, known: dict[str, set[str]]):
+    def __init__(self, known: dict[str, set[str]], types: dict):
         self.known = known
+        self.types = types      # {instance: {variable: type}}: names of the wrong type
         self.refs: list[tuple[str, str]] = []
 
     def visit_Attribute(self, node):
-        known, refs = self.known, self.refs
         d = _dotted(node)
-        if d is None or d[0] not in known:
+        if d is None or d[0] not in self.known:
             raise ValueError(f"{ast.unparse(node)!r} is not INSTANCE.VARIABLE "
-                             f"(instances: {', '.join(sorted(known))})")
-        inst, var = d[0], ".".join(d[1:])
+                             f"(instances: {', '.join(sorted(self.known))})")
+        return self._ref(d[0], ".".join(d[1:]), node)
+
+    def visit_Subscript(self, node):
+        """An FMI 3.0 array element ``INST.y[2]`` / ``INST.A[1, 2]`` (1-based, integer literals)."""
+        d = _dotted(node.value)
+        elts = node.slice.elts if isinstance(node.slice, ast.Tuple) else [node.slice]
+        if d is None or d[0] not in self.known or len(d) < 2 or not all(
+                isinstance(e, ast.Constant) and type(e.value) is int for e in elts):
+            raise ValueError(f"{ast.unparse(node)!r} is not INSTANCE.ARRAY[i] or INSTANCE.ARRAY[i, j] "
+                             "with integer indices")
+        return self._ref(d[0], f"{'.'.join(d[1:])}[{','.join(str(e.value) for e in elts)}]", node)
+
+    def _ref(self, inst: str, var: str, node):
+        known, refs = self.known, self.refs
         if var not in known[inst]:
+            t = self.types.get(inst, {}).get(var)
+            if t is not None:
+                raise ValueError(f"{inst}.{var} is {t}{' (an array)' if t in _NUMBER else ''}; "
+                                 "stop conditions take numeric and Boolean scalars or array elements")
             raise ValueError(f"{inst!r} has no numeric variable {var!r}")
         key = (inst, var)
         if key not in refs:
@@ -114,17 +134,18 @@ def validate_stop_conditions(raw: dict, instances: dict[str, InstanceSpec], raw_
     if not isinstance(raw_stop, list):
         P.add(("stop_when",), "stop_when must be a list of tables", "write [[stop_when]] with expr = \"...\"")
         raw_stop = []
-    known = {n: {v.name for v in i.fmu.variables.values() if v.type in NUMERIC_TYPES}
+    known = {n: {v.name for v in i.fmu.variables.values() if v.type in NUMERIC_TYPES and not v.shape}
              for n, i in instances.items()}
+    known_all = {n: {v.name: v.type for v in i.fmu.variables.values()} for n, i in instances.items()}
     for i, s in enumerate(raw_stop):
-        cond = _stop_condition(i, s, known, instances and len(instances) == len(raw_insts), P)
+        cond = _stop_condition(i, s, known, instances and len(instances) == len(raw_insts), P, known_all)
         if cond is not None:
             stop_when.append(cond)
     return stop_when
 
 
 def _stop_condition(i: int, s, known: dict[str, set[str]], compile_it: bool,
-                    P: Problems) -> StopCondition | None:
+                    P: Problems, known_all: dict | None = None) -> StopCondition | None:
     keys = ("stop_when", i)
     if isinstance(s, str):
         s = {"expr": s}
@@ -147,7 +168,7 @@ def _stop_condition(i: int, s, known: dict[str, set[str]], compile_it: bool,
     if not compile_it:
         return None
     try:
-        src, refs = compile_condition(s["expr"], known)
+        src, refs = compile_condition(s["expr"], known, known_all)
         make_condition_function(src)
     except ValueError as e:
         P.add(keys + ("expr",), str(e), "write a comparison of INSTANCE.VARIABLE values, "

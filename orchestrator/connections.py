@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from fractions import Fraction
 
-from .model import CONNECTION_KEYS, NUMERIC_TYPES, ConnectionSpec, InstanceSpec
+from .model import CONNECTION_KEYS, RECORDABLE_TYPES, ConnectionSpec, InstanceSpec
 from .problems import Problems, keystr
 from .vartypes import type_class
 
@@ -144,10 +144,17 @@ def _connection(i: int, c, instances: dict[str, InstanceSpec], raw_insts: dict,
         P.add(keys, f"type mismatch: {si}.{sv} is {svar.type} but {di}.{dv} is {dvar.type}",
               "connect variables of the same type", needle=parts[0])
         return None
-    if svar.type not in NUMERIC_TYPES:
-        P.add(keys, f"{si}.{sv} -> {di}.{dv}: {svar.type} connections are not supported (numbers "
-              "and Booleans are)", "pass the value as a number", needle=parts[0])
+    if svar.type not in RECORDABLE_TYPES:
+        P.add(keys, f"{si}.{sv} -> {di}.{dv}: {svar.type} connections are not supported (numbers, "
+              "Booleans and Strings are)", "pass the value as a number", needle=parts[0])
         return None
+    for iname, vname, var, part in ((si, sv, svar, parts[0]), (di, dv, dvar, parts[1])):
+        if var.shape:
+            P.add(keys, f"{iname}.{vname} is an array ({'x'.join(map(str, var.shape))}); connections "
+                  "link single values", f"connect its elements, e.g. {iname}.{vname}[1]"
+                  + ("" if len(var.shape) == 1 else "...") + " (a grouped connection: vars = { ... })",
+                  needle=part)
+            return None
     if svar.unit and dvar.unit and svar.unit != dvar.unit:
         P.add(keys, f"unit mismatch: {si}.{sv} is in {svar.unit!r} but {di}.{dv} expects {dvar.unit!r}",
               "connect variables with the same unit (or convert in an FMU)", needle=parts[0])

@@ -7,6 +7,7 @@ import xml.etree.ElementTree as ET
 
 from .model import FmuInfo, Variable
 from .stepsemantics import declared
+from .vartypes import element_names
 
 
 _FMU_CACHE: dict[tuple, FmuInfo] = {}
@@ -31,8 +32,11 @@ def read_fmu_info(path: Path) -> FmuInfo:
         unit = v.unit
         if unit is None and v.declaredType is not None:
             unit = getattr(v.declaredType, "unit", None)
-        variables[v.name] = Variable(v.name, int(v.valueReference), v.type, v.causality or "local",
-                                     v.variability, unit, v.start, v.description)
+        var = Variable(v.name, int(v.valueReference), v.type, v.causality or "local",
+                       v.variability, unit, v.start, v.description)
+        variables[v.name] = var
+        if getattr(v, "dimensions", None) and v.type in ARRAY_TYPES:
+            _add_elements(var, v, variables)
     deps: dict[str, set[str] | None] = {}
     for u in md.outputs:
         if u.dependencies is None:
@@ -56,6 +60,24 @@ def read_fmu_info(path: Path) -> FmuInfo:
 
 
 
+# the FMI 3.0 types whose arrays are handled element-wise (String, Binary and Clock arrays are refused)
+ARRAY_TYPES = ("Float64", "Float32", "Int8", "UInt8", "Int16", "UInt16", "Int32", "UInt32", "Int64",
+               "UInt64", "Boolean", "Enumeration")
+
+
+def _add_elements(var: Variable, v, variables: dict) -> None:
+    """An FMI 3.0 array: its shape from the <Dimension> elements (start=, or valueReference= of
+    a structural parameter: that parameter's start; fixed at load), then one Variable per
+    element (vartypes.element_names), each with its share of the array's start values."""
+    var.shape = tuple(int(d) for d in v.shape)
+    var.dim_params = tuple(d.variable.name for d in v.dimensions if getattr(d, "variable", None) is not None)
+    starts = v.start.split() if isinstance(v.start, str) else []
+    for k, name in enumerate(element_names(var.name, var.shape)):
+        variables[name] = Variable(name, var.vr, var.type, var.causality, var.variability, var.unit,
+                                   starts[k] if k < len(starts) else None, var.description,
+                                   array=var.name, element=k)
+
+
 def _unsupported(md) -> list[str]:
     """What this orchestrator cannot run, one line per feature (refused at load)."""
     out = []
@@ -63,8 +85,9 @@ def _unsupported(md) -> list[str]:
     if clocks:
         out.append(f"clocks are not supported (Clock variable(s) {', '.join(clocks[:5])}); "
                    "use an FMU without clocks")
-    arrays = [v.name for v in md.modelVariables if getattr(v, "dimensions", None)]
+    arrays = [v.name for v in md.modelVariables if getattr(v, "dimensions", None) and v.type not in ARRAY_TYPES]
     if arrays:
-        out.append(f"array variable(s) {', '.join(arrays[:5])} not supported (FMI 3.0 arrays are "
-                   "neither connected nor recorded yet); use an FMU with scalar variables")
+        out.append(f"array variable(s) {', '.join(arrays[:5])} not supported (arrays of String, Binary "
+                   "and Clock variables are not handled; numbers and Booleans are); use an FMU "
+                   "without them")
     return out

@@ -11,7 +11,7 @@ from fractions import Fraction
 from pathlib import Path
 
 from .fmuinfo import read_fmu_info
-from .model import INSTANCE_KEYS, NUMERIC_TYPES, FmuInfo, InstanceSpec
+from .model import INSTANCE_KEYS, RECORDABLE_TYPES, FmuInfo, InstanceSpec
 from .paths import resolve_fmu_path
 from .problems import Problems
 from .stepsemantics import STANDARD, START
@@ -159,6 +159,13 @@ def _parameters(name: str, spec: dict, info: FmuInfo | None, P: Problems) -> dic
             P.add(pk, f"{info.model_name} ({name}) has no variable {pname!r}",
                   f"use one of its parameters{close}", override=ov)
             continue
+        if var.causality == "structuralParameter":
+            users = [v.name for v in info.variables.values() if pname in v.dim_params]
+            P.add(pk, f"{name}.{pname} is a structural parameter"
+                  + (f" (the size of array(s) {', '.join(users[:5])})" if users else "")
+                  + "; changing it (configuration mode) is not supported, array sizes are fixed at load",
+                  f"remove it: the FMU's start value {var.start} is used", override=ov)
+            continue
         if var.causality in ("output", "calculatedParameter", "independent") or var.variability == "constant":
             P.add(pk, f"{name}.{pname} cannot be set (causality {var.causality}, variability "
                   f"{var.variability})", "set a parameter or input instead", override=ov)
@@ -176,7 +183,7 @@ def _record(name: str, spec: dict, info: FmuInfo | None, P: Problems) -> list[st
     if info is None:
         return rec_list
     real_outputs = [v.name for v in info.variables.values()
-                    if v.causality == "output" and v.type in NUMERIC_TYPES]
+                    if v.causality == "output" and v.type in RECORDABLE_TYPES and not v.shape]
     if record is None or record == "*" or record == ["*"]:
         return real_outputs
     if not isinstance(record, list) or not all(isinstance(x, str) for x in record):
@@ -191,9 +198,11 @@ def _record(name: str, spec: dict, info: FmuInfo | None, P: Problems) -> list[st
         if var is None:
             P.add(keys + ("record",), f"{info.model_name} ({name}) has no variable {rv!r}",
                   f"record one of its variables{close_names(rv, info.variables)}", needle=f'"{rv}"')
-        elif var.type not in NUMERIC_TYPES:
-            P.add(keys + ("record",), f"{name}.{rv} is {var.type}; only numeric and Boolean "
+        elif var.type not in RECORDABLE_TYPES:
+            P.add(keys + ("record",), f"{name}.{rv} is {var.type}; only numeric, Boolean and String "
                   "variables can be recorded", "remove it from record", needle=f'"{rv}"')
+        elif var.shape:      # a whole array: its elements
+            rec_list.extend(n for n, e in info.variables.items() if e.array == rv and n not in rec_list)
         elif rv not in rec_list:
             rec_list.append(rv)
     return rec_list

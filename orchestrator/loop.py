@@ -165,7 +165,7 @@ def ended_by_fmu(I, t: int, base: int):
 
 
 def fail_nonfinite(I, t: int, tv: int, base: int):
-    bad = [n for n, v in zip(I.out_names, I.b.vals) if not math.isfinite(v)]
+    bad = [n for n, v in zip(I.out_names, I.b.vals) if not isinstance(v, str) and not math.isfinite(v)]
     raise Stop("failed", tv, f"{I.name}: non-finite output {', '.join(bad)} after the step at "
                f"t={t / base!r} s", instance=I.name, fmi_status="OK", call="non-finite output",
                variables=bad)

@@ -28,6 +28,8 @@ REAL_TYPES = ("Real", "Float64", "Float32")
 # recorded, connected and usable in stop conditions (values: floats, ints, Booleans as 0/1)
 NUMERIC_TYPES = REAL_TYPES + ("Integer", "Enumeration", "Boolean", "Int8", "UInt8", "Int16", "UInt16",
                               "Int32", "UInt32", "Int64", "UInt64")
+# recorded and connected (String values: vartypes.Text, quoted in the CSV); not in stop conditions
+RECORDABLE_TYPES = NUMERIC_TYPES + ("String",)
 
 
 @dataclass
@@ -40,6 +42,14 @@ class Variable:
     unit: str | None
     start: str | None
     description: str | None
+    # FMI 3.0 arrays: the array itself has its shape (fixed at load) and ``dim_params`` (the
+    # structural parameters its dimensions come from); each element is a Variable of its own
+    # named ``y[2]`` / ``A[1,2]`` (1-based, row-major) with ``array`` (the array's name) and
+    # ``element`` (its 0-based position in the row-major serialization)
+    shape: tuple[int, ...] = ()
+    dim_params: tuple[str, ...] = ()
+    array: str | None = None
+    element: int = 0
 
 
 @dataclass

@@ -14,6 +14,8 @@ Layout of a run directory::
 """
 from __future__ import annotations
 
+import csv
+import io
 import itertools
 import json
 import os
@@ -41,7 +43,7 @@ class CsvWriter:
     def __init__(self, path: Path, names: list[str], units: list[str | None]):
         self.path = Path(path)
         self._f = open(self.path, "wb", buffering=1 << 16)
-        cols = ["time [s]"] + [f"{n} [{u}]" if u else n for n, u in zip(names, units)]
+        cols = [csv_cell(c) for c in ["time [s]"] + [f"{n} [{u}]" if u else n for n, u in zip(names, units)]]
         self._f.write((",".join(cols) + "\n").encode("utf-8"))
         self._f.flush()   # the header is on disk from the start: a killed run's CSV still names its columns
         self.rows = 0
@@ -81,10 +83,28 @@ class CsvWriter:
                 f.close()
 
 
+def quote(s: str) -> str:
+    """A String value as a CSV field (RFC 4180): always between double quotes (so the text
+    "1.5" stays a string), a double quote inside written twice; commas and line breaks are
+    kept as they are, inside the quotes."""
+    return '"' + s.replace('"', '""') + '"'
+
+
+def csv_cell(name: str) -> str:
+    """A header cell: quoted (RFC 4180) only if it holds a comma, a quote or a line break
+    (an array element ``A[1,2]``)."""
+    return quote(name) if any(c in name for c in ',"\r\n') else name
+
+
+def _cell(v) -> str:
+    return quote(v) if isinstance(v, str) else repr(v)
+
+
 def format_rows_reference(ts: list, vs: list) -> bytes:
     """CSV text of rows ``ts[i], vs[i]...``: ``repr()`` of the time (its text if a str),
     ``float.__repr__`` of every value (shortest round-trip text: the floats are exact), or
-    ``repr`` of every value of a row holding ints (Integer / Boolean outputs).
+    ``repr`` of every value of a row holding ints (Integer / Boolean outputs) and
+    :func:`quote` of its String values.
     The definition of the CSV format; :func:`format_rows` is its fast path."""
     out = []
     for t, values in zip(ts, vs):
@@ -94,8 +114,8 @@ def format_rows_reference(ts: list, vs: list) -> bytes:
             continue
         try:
             text = ','.join(map(_frepr, values))
-        except TypeError:      # Integer / Boolean columns (ints, booleans as 0/1)
-            text = ','.join(map(repr, values))
+        except TypeError:      # Integer / Boolean columns (ints, booleans as 0/1), Strings
+            text = ','.join(map(_cell, values))
         out.append(f"{t},{text}\n")
     return "".join(out).encode("utf-8")
 
@@ -160,18 +180,34 @@ def write_json_atomic(path: Path, data: dict) -> None:
 
 def read_csv(path: Path) -> tuple[list[str], list[str | None], np.ndarray]:
     """(names, units, 2-D array); a truncated last line (a run killed while
-    writing) is ignored."""
-    with open(path, encoding="utf-8") as f:
-        header = f.readline().rstrip("\n")
-        lines = f.read().split("\n")
+    writing) is ignored.  A file with String columns (quoted fields) is read with the csv
+    module: the array is then of dtype object (floats, and str for the String values)."""
+    with open(path, encoding="utf-8", newline="") as f:
+        header = f.readline().rstrip("\r\n")
+        body = f.read()
     names, units = [], []
-    for col in header.split(","):
+    for col in (next(csv.reader([header])) if '"' in header else header.split(",")):
         m = _HDR_RX.match(col)
         names.append(m.group("name"))
         units.append(m.group("unit"))
     ncol = len(names)
     rows = []
-    for ln in lines:
+    if '"' in body:
+        reader = csv.reader(io.StringIO(body), quoting=csv.QUOTE_NONNUMERIC, strict=True)
+        try:
+            for parts in reader:
+                if not parts:
+                    continue
+                if len(parts) != ncol:
+                    break
+                rows.append(parts)
+        except (csv.Error, ValueError):
+            pass
+        arr = np.empty((len(rows), ncol), dtype=object)
+        for i, r in enumerate(rows):
+            arr[i, :] = r
+        return names, units, arr
+    for ln in body.split("\n"):
         if not ln:
             continue
         parts = ln.split(",")
@@ -183,6 +219,13 @@ def read_csv(path: Path) -> tuple[list[str], list[str | None], np.ndarray]:
             break
     arr = np.array(rows, dtype=float).reshape(len(rows), ncol)
     return names, units, arr
+
+
+def _column(col: np.ndarray) -> np.ndarray:
+    """A column of read_csv's array: floats, or (a String column) an object array of str."""
+    if col.dtype == object and not any(isinstance(x, str) for x in col):
+        return col.astype(float)
+    return col.copy()
 
 
 def load_run(run_dir) -> dict[str, dict[str, np.ndarray]]:
@@ -201,7 +244,7 @@ def load_run(run_dir) -> dict[str, dict[str, np.ndarray]]:
         if not p.exists():
             continue
         names, _units, arr = read_csv(p)
-        out[name] = {n: arr[:, i].copy() for i, n in enumerate(names)}
+        out[name] = {n: _column(arr[:, i]) for i, n in enumerate(names)}
     return out
 
 

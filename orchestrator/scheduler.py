@@ -142,8 +142,9 @@ class _Runner:
                            + (I.b.log[-1] if I.b.log else ""), instance=name, fmi_status="OK",
                            call="initialization (error logged)")
             vars_ = I.spec.fmu.variables
-            I.b.configure([vars_[v].vr for v in I.in_names], [vars_[v].vr for v in I.out_names],
-                          [vars_[v].type for v in I.in_names], [vars_[v].type for v in I.out_names])
+            ins, outs = [vars_[v] for v in I.in_names], [vars_[v] for v in I.out_names]
+            I.b.configure([v.vr for v in ins], [v.vr for v in outs], [v.type for v in ins],
+                          [v.type for v in outs], ins, outs)
         for cond in self.conds:
             cond.args = tuple(self.insts[a].b for a in cond.args)
         for I in self.insts.values():

@@ -173,7 +173,7 @@ def _component(elements, n: str, inst, source: str, base: Fraction) -> None:
     comp = ET.SubElement(elements, q("ssd:Component"), name=n, source=source, type=FMU_MIME)
     conns = ET.SubElement(comp, q("ssd:Connectors"))
     for v in sorted(inst.fmu.variables.values(), key=lambda v: v.vr):
-        if v.causality not in ("input", "output") or v.type not in SSC_TYPE:
+        if v.causality not in ("input", "output") or v.type not in SSC_TYPE or v.shape:   # arrays: their elements
             continue
         c = ET.SubElement(conns, q("ssd:Connector"), name=v.name, kind=v.causality)
         if v.description:

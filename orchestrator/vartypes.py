@@ -6,6 +6,17 @@ import difflib
 from .model import REAL_TYPES, Variable
 
 
+class Text(str):
+    """A String value in an instance's output values: a str that a sum of the values ignores
+    (``0 + Text("a") == 0``), so the loop's non-finite check (``sum(vals)``) needs no per-type
+    branch; the CSV writes it quoted (``results``)."""
+
+    __slots__ = ()
+
+    def __radd__(self, other):
+        return other
+
+
 def type_class(t: str) -> str:
     if t in REAL_TYPES:
         return "Real"
@@ -15,6 +26,8 @@ def type_class(t: str) -> str:
 
 
 def check_value_type(var: Variable, v) -> str | None:
+    if var.shape:
+        return _check_array(var, v)
     tc = type_class(var.type)
     if tc == "Real":
         if isinstance(v, bool) or not isinstance(v, (int, float)):
@@ -31,6 +44,50 @@ def check_value_type(var: Variable, v) -> str | None:
     else:
         return f"type {var.type} cannot be set from a scenario"
     return None
+
+
+def flat_array_value(var: Variable, v) -> list:
+    """A whole-array value (a flat list of every element in row-major order, or nested lists
+    of the array's shape) as the flat list; ValueError if it does not fit the shape."""
+    def flat(x, shape):
+        if not shape:
+            if isinstance(x, list):
+                raise ValueError("too many nesting levels")
+            return [x]
+        if not isinstance(x, list) or len(x) != shape[0]:
+            raise ValueError(f"expected {shape[0]} values at this level")
+        return [e for y in x for e in flat(y, shape[1:])]
+
+    n = 1
+    for d in var.shape:
+        n *= d
+    if isinstance(v, list) and len(v) == n and not any(isinstance(x, list) for x in v):
+        return list(v)
+    return flat(v, var.shape)
+
+
+def _check_array(var: Variable, v) -> str | None:
+    shape = "x".join(map(str, var.shape))
+    try:
+        values = flat_array_value(var, v)
+    except ValueError:
+        return (f"expected an array of {shape} values (a flat list in row-major order, or nested "
+                f"lists), got {v!r}")
+    elem = Variable(var.name, var.vr, var.type, var.causality, var.variability, None, None, None)
+    for x in values:
+        err = check_value_type(elem, x)
+        if err:
+            return f"an element: {err}"
+    return None
+
+
+def element_names(name: str, shape: tuple[int, ...]) -> list[str]:
+    """``y[1]``, ``y[2]``, ... / ``A[1,1]``, ``A[1,2]``, ...: 1-based indices in row-major order
+    (the order FMI 3.0 serializes an array's values in)."""
+    import itertools
+
+    return [f"{name}[{','.join(str(i + 1) for i in idx)}]"
+            for idx in itertools.product(*(range(d) for d in shape))]
 
 
 def close_names(name: str, variables: dict) -> str:

@@ -121,7 +121,8 @@ def generic_fmus() -> dict[str, Path]:
             build_fmi3(root)
             build_c_fmu(root, "typed2", "Typed2", 2)     # standard step semantics, every FMI 2.0 type
             build_c_fmu(root, "typed3", "Typed3", 3)     # FMI 3.0 scalar types
-            for src, ident in (("array3", "Array3"), ("clocked3", "Clocked3")):
+            build_c_fmu(root, "array3", "Array3", 3)     # FMI 3.0 arrays
+            for src, ident in (("clocked3", "Clocked3"),):
                 description_only_fmu(root, src, ident)   # refused at load: no binary needed
             done.write_text("ok")
     return {p.stem: p for p in root.glob("*.fmu")}

@@ -1,6 +1,7 @@
 """Every FMI 2.0 type through the orchestrator (issue 18): Integer, Boolean, Enumeration and
 Real outputs recorded (numbers as numbers, Booleans 0/1), connected, used in stop
-conditions; every type settable as a start value; values equal to fmpy.simulate_fmu's."""
+conditions; String outputs recorded (quoted) and connected; every type settable as a start
+value; values equal to fmpy.simulate_fmu's."""
 from __future__ import annotations
 
 import numpy as np
@@ -43,12 +44,13 @@ parameters = {{ k = 2.0, m = 4, b = true, label = "xyz" }}
     ref = simulate_fmu(str(fmu), stop_time=1.0, output_interval=1 / 128, output=OUTS,
                        start_values={"k": 2.0, "m": 4, "b": True, "label": "xyz"})
     assert np.array_equal(d["time"], ref["time"])
-    for v in OUTS:                                    # every numeric output, by default
+    for v in OUTS:                                    # every output, by default
         assert np.array_equal(d[v], ref[v].astype(float)), v
+    assert list(d["tag"]) == ["xyz"] * 3 + ["xyz!"] * 126      # the String output (n > 2 from t = 3/128)
     lines = (res.out_dir / "a.csv").read_text().splitlines()
-    assert lines[0] == "time [s],x,y,n,mi,phase,odd,nb"
+    assert lines[0] == "time [s],x,y,n,mi,phase,odd,nb,tag"
     row = lines[4].split(",")                         # t = 3/128: n = 3, mi = 12, phase 1, odd, not b
-    assert row[3:] == ["3", "12", "1", "1", "0"], row
+    assert row[3:] == ["3", "12", "1", "1", "0", '"xyz!"'], row
 
 
 CONNECTED = """
@@ -108,7 +110,7 @@ rate = 50
 
 @pytest.mark.parametrize("extra, needle", [
     ('[[connections]]\nfrom = "a.odd"\nto = "b.m"\n', "type mismatch"),
-    ('[[connections]]\nfrom = "a.tag"\nto = "b.u"\n', "a.tag"),
+    ('[[connections]]\nfrom = "a.tag"\nto = "b.u"\n', "type mismatch: a.tag is String but b.u is Real"),
 ])
 def test_incompatible_connections_refused_at_load(fmus, tmp_path, extra, needle):
     text = f"""
@@ -125,11 +127,39 @@ rate = 100
     assert any(needle in p for p in e.value.problems), e.value.problems
 
 
-def test_string_not_recorded(fmus, tmp_path):
-    text = f'stop = 1.0\n[instances.a]\nfmu = "{fmus["Typed2"]}"\nrate = 100\nrecord = ["tag"]\n'
+def test_strings_connected_and_quoted_in_the_csv(fmus, tmp_path):
+    """a.tag -> b.note (String -> String); a label with a quote, a comma and a line break is
+    written as one RFC 4180 field and read back unchanged; a String stop condition is refused."""
+    label = 'say "hi", then\nbye'
+    text = f"""
+stop = 0.05
+[instances.a]
+fmu = "{fmus['Typed2']}"
+rate = 100
+record = ["n", "tag"]
+parameters = {{ label = "say \\"hi\\", then\\nbye" }}
+[instances.b]
+fmu = "{fmus['Typed2']}"
+rate = 100
+record = ["tag", "n"]
+[[connections]]
+from = "a.tag"
+to = "b.note"
+"""
+    res = _run(tmp_path, text)
+    assert res.status == "completed", res.message
+    d = res.load()
+    a_tag = [label] * 3 + [label + "!"] * 3              # at t = 0, 0.01, ..., 0.05 (standard semantics)
+    assert list(d["a"]["tag"]) == a_tag
+    # b's step from t reads a's tag at t (its value after the step is stamped t + h)
+    assert list(d["b"]["tag"]) == ["abc"] + ["abc" + x for x in a_tag[:2]] + ["abc!" + x for x in a_tag[2:5]]
+    assert np.array_equal(d["a"]["n"], np.arange(6.0))
+    raw = (res.out_dir / "a.csv").read_text()
+    assert '\n0.01,1,"say ""hi"", then\nbye"\n' in raw, raw
+    bad = text + '[[stop_when]]\nexpr = "a.tag == 1"\n'
     with pytest.raises(ScenarioError) as e:
-        load_scenario(write_scenario(tmp_path, text))
-    assert any("a.tag is String" in p for p in e.value.problems), e.value.problems
+        load_scenario(write_scenario(tmp_path, bad, "bad.toml"))
+    assert any("a.tag is String" in p and "stop_when[0].expr" in p for p in e.value.problems), e.value.problems
 
 
 FMI3_OUTS = ["x", "n", "big", "m", "odd", "f32", "mode", "u32"]
@@ -163,10 +193,9 @@ parameters = {{ k = 2.0, i16 = -5, u8 = 200, u = 0.25 }}
 
 
 @pytest.mark.parametrize("fmu, needle", [
-    ("Array3", "array variable(s) y not supported"),
     ("Clocked3", "clocks are not supported (Clock variable(s) tick)"),
 ])
-def test_fmi3_arrays_and_clocks_refused_at_load(fmus, tmp_path, fmu, needle):
+def test_fmi3_clocks_refused_at_load(fmus, tmp_path, fmu, needle):
     text = f'stop = 1.0\n[instances.a]\nfmu = "{fmus[fmu]}"\nrate = 100\n'
     with pytest.raises(ScenarioError) as e:
         load_scenario(write_scenario(tmp_path, text))
@@ -193,3 +222,92 @@ def test_fmu_requested_end_stops_the_run_as_fmpy(fmus, tmp_path):
     assert np.array_equal(d["time"], ref["time"])
     for v in OUTS:
         assert np.array_equal(d[v], ref[v].astype(float)), v
+
+
+ARRAY_OUTS = ["x[1]", "x[2]", "k[1]", "k[2]", "k[3]", "flags[1]", "flags[2]", "s"]
+
+
+def _element(ref, name):
+    base, idx = name.split("[")
+    return ref[base][:, int(idx[:-1]) - 1]
+
+
+def test_fmi3_arrays_element_wise_equal_fmpy(fmus, tmp_path):
+    """Array3: arrays recorded element-wise (x[1], x[2], ...: 1-based, row-major), a parameter
+    array set whole (A, nested lists) and an input array element-wise (u[2]: u[1] keeps its
+    start), every value bit-identical to fmpy.simulate_fmu's at 128 Hz."""
+    from fmpy import simulate_fmu
+
+    fmu = fmus["Array3"]
+    text = f"""
+stop = 1.0
+[instances.a]
+fmu = "{fmu}"
+rate = 128
+parameters = {{ A = [[2.0, 0.5], [0.0, 1.0]], "u[2]" = 0.25 }}
+"""
+    res = _run(tmp_path, text)
+    assert res.status == "completed", res.message
+    d = res.load()["a"]
+    ref = simulate_fmu(str(fmu), stop_time=1.0, output_interval=1 / 128,
+                       start_values={"A": [2.0, 0.5, 0.0, 1.0], "u": [0.5, 0.25]})
+    assert list(d) == ["time"] + ARRAY_OUTS
+    assert np.array_equal(d["time"], ref["time"])
+    for v in ARRAY_OUTS:
+        r = ref[v] if "[" not in v else _element(ref, v)
+        assert np.array_equal(d[v], r.astype(float)), v
+    h = 1 / 128
+    assert d["x[1]"][1] == 1.0 + h * (2.0 * 0.5 + 0.5 * 0.25 - 1.0)
+    assert (res.out_dir / "a.csv").read_text().splitlines()[0] == "time [s]," + ",".join(ARRAY_OUTS)
+
+
+def test_fmi3_array_elements_connected_stop_condition_and_fmu_end(fmus, tmp_path):
+    fmu = fmus["Array3"]
+    text = f"""
+stop = 1.0
+[instances.a]
+fmu = "{fmu}"
+rate = 128
+record = ["k"]
+[instances.b]
+fmu = "{fmu}"
+rate = 128
+record = ["x[1]"]
+parameters = {{ stop_after = 20 }}
+[[connections]]
+from = "a.x[1]"
+to = "b.u[2]"
+[[stop_when]]
+expr = "a.k[3] >= 30 and a.flags[1]"
+"""
+    res = _run(tmp_path, text)
+    assert res.status == "stopped" and "stop condition" in res.message, res.message
+    d = res.load()
+    assert res.t_end == 11 / 128 and list(d["a"]) == ["time", "k[1]", "k[2]", "k[3]"]   # k[3] = 33, odd
+    h = 1 / 128
+    assert d["b"]["x[1]"][1] == 1.0 + h * (1.0 * 0.5 + 2.0 * 1.0 - 1.0)      # u[2] = a.x[1](0) = 1
+    # the FMU's own end (terminateSimulation) before the condition: stopped at 5 steps
+    res = _run(tmp_path, text.replace("stop_after = 20", "stop_after = 5"), "end")
+    assert res.status == "stopped" and "requested the end" in res.message, res.message
+    assert res.t_end == 5 / 128 and len(res.load()["b"]["time"]) == 6
+
+
+@pytest.mark.parametrize("extra, needle", [
+    ("[instances.a.parameters]\nn = 3\n", "a.n is a structural parameter (the size of array(s) A, u, x)"),
+    ('[instances.a.parameters]\nA = [1.0, 2.0]\n', "a.A: expected an array of 2x2 values"),
+    ('[[connections]]\nfrom = "a.x"\nto = "b.u"\n', "a.x is an array (2); connections link single values"),
+    ('[[stop_when]]\nexpr = "a.x > 1"\n', "a.x is Float64 (an array)"),
+])
+def test_fmi3_array_misuse_refused_at_load(fmus, tmp_path, extra, needle):
+    text = f"""
+stop = 1.0
+[instances.a]
+fmu = "{fmus['Array3']}"
+rate = 100
+[instances.b]
+fmu = "{fmus['Array3']}"
+rate = 100
+""" + extra
+    with pytest.raises(ScenarioError) as e:
+        load_scenario(write_scenario(tmp_path, text))
+    assert sum(needle in p for p in e.value.problems) == 1, e.value.problems

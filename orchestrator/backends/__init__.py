@@ -33,10 +33,12 @@ class Backend(Protocol):
       run, checked while loading (``--backend``), before anything is instantiated;
     * ``setup(start, params)``: instantiate, setupExperiment, enter initialization mode,
       set start values, exit initialization mode (raises :class:`FmuError`);
-    * ``configure(in_vrs, out_vrs)``: prebuild the buffers of the hot path;
+    * ``configure(in_vrs, out_vrs, in_types, out_types, in_vars, out_vars)``: prebuild the
+      buffers of the hot path (the types and ``model.Variable`` objects of the inputs and
+      outputs: per-type calls, FMI 3.0 array elements, all decided here);
     * ``in_buf``: the input values; the scheduler writes ``in_buf[j]`` before ``step``;
     * ``step(t, h) -> status``: set all inputs, doStep(t, h), get all outputs into ``vals``
-      (a fresh list of floats); status is the worst FMI status (0 ok, 1 warning,
+      (a fresh list of floats, ints, vartypes.Text); status is the worst FMI status (0 ok, 1 warning,
       2 discard, 3 error, 4 fatal);
     * ``read() -> status``: get the outputs into ``vals`` without stepping (after
       initialization);
@@ -45,7 +47,8 @@ class Backend(Protocol):
     * ``HELP``: one line for the ``--backend`` help;
     * ``log`` (the last log lines, a deque of str), ``n_errors`` (log messages with status
       Error or Fatal), ``failed_call`` (the FMI function that returned the bad status),
-      ``fatal``.
+      ``fatal``, ``end_at`` (None, or the time the outputs are valid at when the FMU asked
+      to end the simulation: the step then returns Discard and the loop ends the run stopped).
     """
 
     HELP: str           # one line for the --backend help
@@ -64,7 +67,8 @@ class Backend(Protocol):
 
     def setup(self, start: float, params: dict) -> None: ...
 
-    def configure(self, in_vrs: list[int], out_vrs: list[int]) -> None: ...
+    def configure(self, in_vrs: list[int], out_vrs: list[int], in_types=None, out_types=None,
+                  in_vars=None, out_vars=None) -> None: ...
 
     def step(self, t: float, h: float) -> int: ...
 

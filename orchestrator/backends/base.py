@@ -23,23 +23,74 @@ class FmuError(Exception):
         super().__init__(msg)
 
 
+_INT_TYPES = ("Integer", "Enumeration", "Int32", "Int64", "Int16", "Int8", "UInt8", "UInt16", "UInt32", "UInt64")
+
+
+def value_kind(t: str) -> tuple[str, type]:
+    """(kind real / int / bool / str, the Python conversion) of an FMU variable type."""
+    if t in ("Real", "Float64", "Float32"):
+        return "real", float
+    if t in _INT_TYPES:
+        return "int", int
+    if t == "Boolean":
+        return "bool", bool
+    return "str", str
+
+
+def array_start(info, name: str) -> list:
+    """The start values of FMI 3.0 array ``name``, flat in row-major order (modelDescription's
+    start attribute; zeros / false where it gives none)."""
+    var = info.variables[name]
+    kind, conv = value_kind(var.type)
+    vals = []
+    for e in (v for v in info.variables.values() if v.array == name):
+        x = e.start
+        if x is None:
+            vals.append(conv(0))
+        elif kind == "bool":
+            vals.append(x in ("true", "1"))
+        else:
+            vals.append(conv(float(x)) if kind == "real" else conv(x))
+    return vals
+
+
+def array_values(info, name: str, params: dict) -> list:
+    """All values of FMI 3.0 array ``name``, flat in row-major order: the scenario's whole
+    value (``params[name]``) or the start values, then the scenario's element values."""
+    from ..vartypes import flat_array_value
+
+    var = info.variables[name]
+    _, conv = value_kind(var.type)
+    full = [conv(x) for x in flat_array_value(var, params[name])] if name in params else array_start(info, name)
+    for pname, value in params.items():
+        e = info.variables[pname]
+        if e.array == name:
+            full[e.element] = conv(value)
+    return full
+
+
 def start_value_groups(info, params) -> dict[str, tuple[list, list]]:
-    """Group start values by type -> {kind: ([vr], [value])}, kind real / int / bool / str."""
+    """Group start values by type -> {kind: ([vr], [value])}, kind real / int / bool / str.
+    An FMI 3.0 array given whole (a list) or element-wise (``"y[2]"``) is one value
+    reference with the list of all its values (the other elements keep their start)."""
     groups: dict[str, tuple[list, list]] = {}
+    arrays: list[str] = []
     for name, value in params.items():
         var = info.variables[name]
-        t = var.type
-        if t in ("Real", "Float64", "Float32"):
-            kind, value = "real", float(value)
-        elif t in ("Integer", "Enumeration", "Int32", "Int64", "Int16", "Int8", "UInt8", "UInt16", "UInt32", "UInt64"):
-            kind, value = "int", int(value)
-        elif t == "Boolean":
-            kind, value = "bool", bool(value)
-        else:
-            kind, value = "str", str(value)
+        if var.shape or var.array is not None:
+            a = name if var.shape else var.array
+            if a not in arrays:
+                arrays.append(a)
+            continue
+        kind, conv = value_kind(var.type)
         g = groups.setdefault(kind, ([], []))
         g[0].append(var.vr)
-        g[1].append(value)
+        g[1].append(conv(value))
+    for name in arrays:
+        var = info.variables[name]
+        g = groups.setdefault(value_kind(var.type)[0], ([], []))
+        g[0].append(var.vr)
+        g[1].append(array_values(info, name, params))
     return groups
 
 

@@ -8,7 +8,8 @@ import ctypes
 import shutil
 
 from ..model import REAL_TYPES
-from .base import FmuError, Instance, start_value_groups, status_name
+from ..vartypes import Text
+from .base import FmuError, Instance, array_values, start_value_groups, status_name
 from .fmilog import SINKS
 
 LEAKED: list = []      # fmpy objects of instances that returned fatal (never freed)
@@ -64,6 +65,7 @@ class FmiInstance(Instance):
     def setup(self, start: float, params: dict):
         from fmpy.fmi1 import FMICallException
 
+        self._params = params
         try:
             self._instantiate(start)
             setters = self._setters()
@@ -83,9 +85,11 @@ class FmiInstance(Instance):
     # FMU variable type -> the fmpy accessor suffix (get<X>/set<X>) of this FMI version
     ACCESSORS: dict[str, str] = {}
 
-    def configure(self, in_vrs: list[int], out_vrs: list[int], in_types=None, out_types=None):
-        if any(t not in REAL_TYPES for t in list(in_types or ()) + list(out_types or ())):
-            self._configure_typed(in_vrs, out_vrs, in_types, out_types)
+    def configure(self, in_vrs: list[int], out_vrs: list[int], in_types=None, out_types=None,
+                  in_vars=None, out_vars=None):
+        if (any(t not in REAL_TYPES for t in list(in_types or ()) + list(out_types or ()))
+                or any(v.array is not None for v in list(in_vars or ()) + list(out_vars or ()))):
+            self._configure_typed(in_vrs, out_vrs, in_types, out_types, in_vars, out_vars)
             return
         c_uint, c_double = ctypes.c_uint32, ctypes.c_double
         self._n_in, self._n_out = len(in_vrs), len(out_vrs)
@@ -95,45 +99,76 @@ class FmiInstance(Instance):
         self._out_buf = (c_double * len(out_vrs))()
         self._bind(self.fmu._functions, len(in_vrs), len(out_vrs))
 
-    def _configure_typed(self, in_vrs, out_vrs, in_types, out_types) -> None:
-        """Inputs and outputs of several types: one get/set call per type through fmpy's
-        methods (set up once here; the all-Real instances keep the raw ctypes path).
-        Integer and Enumeration values are ints, Booleans 0/1."""
-        f = self.fmu
+    def _configure_typed(self, in_vrs, out_vrs, in_types, out_types, in_vars=None, out_vars=None) -> None:
+        """Inputs and outputs of several types, or FMI 3.0 array elements: one get/set call
+        per type through fmpy's methods, set up once here (the all-Real scalar instances keep
+        the raw ctypes path).  Integer and Enumeration values are ints, Booleans 0/1, Strings
+        vartypes.Text.  An array is got and set whole (FMI 3.0: a value reference stands for
+        all its values): its elements are positions in the call's value list; an input
+        array's unconnected elements keep their start values (or the scenario's)."""
+        f, info = self.fmu, self.info
 
-        def groups(vrs, types, prefix):
-            g: dict[str, tuple[list, list]] = {}
+        def groups(vrs, types, vars_, prefix):
+            g: dict[str, tuple[list, dict, list]] = {}     # acc -> (unique vrs, vr -> offset, [(pos, j)])
             for j, (vr, t) in enumerate(zip(vrs, types)):
                 acc = self.ACCESSORS[t]
-                g.setdefault(acc, ([], []))
-                g[acc][0].append(vr)
-                g[acc][1].append(j)
-            conv = {"Real": float, "Float64": float, "Float32": float, "Boolean": bool}
-            return [(getattr(f, prefix + acc), prefix + acc, vrs_, idx,
-                     conv.get(acc, int) if prefix == "set" else (int if acc == "Boolean" else None))
-                    for acc, (vrs_, idx) in g.items()]
+                uniq, off, pos = g.setdefault(acc, ([], {}, []))
+                var = vars_[j] if vars_ else None
+                if vr not in off:
+                    off[vr] = sum(self._size(u) for u in uniq)
+                    uniq.append(vr)
+                pos.append((off[vr] + (var.element if var is not None and var.array is not None else 0), j))
+            out = []
+            for acc, (uniq, off, pos) in g.items():
+                n = sum(self._size(u) for u in uniq)
+                if prefix == "set":
+                    conv = {"Real": float, "Float64": float, "Float32": float, "Boolean": bool,
+                            "String": str}.get(acc, int)
+                    full = []
+                    for u in uniq:
+                        a = self._arrays.get(u)
+                        full.extend(array_values(info, a, self._params) if a else [conv(0) if acc != "String" else ""])
+                else:
+                    conv = {"Boolean": int, "String": self._text}.get(acc)
+                    full = None
+                out.append((getattr(f, prefix + acc), prefix + acc, uniq, pos, conv, n, full))
+            return out
 
+        self._arrays = {v.vr: n for n, v in info.variables.items() if v.shape}
         self._n_in, self._n_out = len(in_vrs), len(out_vrs)
         self.in_buf = [0.0] * len(in_vrs)
-        self._typed_in = groups(in_vrs, in_types, "set")
-        self._typed_out = groups(out_vrs, out_types, "get")
+        self._typed_in = groups(in_vrs, in_types, in_vars, "set")
+        self._typed_out = groups(out_vrs, out_types, out_vars, "get")
         self.step = self._step_typed
         self.read = self._read_typed
+
+    def _size(self, vr: int) -> int:
+        a = self._arrays.get(vr)
+        if a is None:
+            return 1
+        n = 1
+        for d in self.info.variables[a].shape:
+            n *= d
+        return n
+
+    @staticmethod
+    def _text(v) -> Text:
+        return Text(v.decode("utf-8", "replace") if isinstance(v, bytes) else (v or ""))
 
     def _get_typed(self) -> int:
         from fmpy.fmi1 import FMICallException
 
         vals = [0.0] * self._n_out
         try:
-            for get, call, vrs, idx, conv in self._typed_out:
+            for get, call, vrs, pos, conv, n, _ in self._typed_out:
                 self.failed_call = call
-                got = get(vrs)
+                got = get(vrs) if n == len(vrs) else get(vrs, n)
                 if conv is None:
-                    for p, v in zip(idx, got):
-                        vals[p] = v
+                    for p, j in pos:
+                        vals[j] = got[p]
                 else:
-                    for p, v in zip(idx, got):
-                        vals[p] = conv(v)
+                    for p, j in pos:
+                        vals[j] = conv(got[p])
         except FMICallException as e:
             return self._bad(call, e.status)
         self.failed_call = ""
@@ -149,8 +184,10 @@ class FmiInstance(Instance):
         buf = self.in_buf
         call = ""
         try:
-            for set_, call, vrs, idx, conv in self._typed_in:
-                set_(vrs, [conv(buf[j]) for j in idx])
+            for set_, call, vrs, pos, conv, _, full in self._typed_in:
+                for p, j in pos:
+                    full[p] = conv(buf[j])
+                set_(vrs, full)
             call = self.DO_STEP
             term = self.fmu.doStep(t, h)
         except FMICallException as e:

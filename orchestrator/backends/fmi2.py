@@ -16,7 +16,8 @@ class Fmi2Instance(FmiInstance):
     EXIT_INIT, TERMINATE, FREE, GET_REAL = ("fmi2ExitInitializationMode", "fmi2Terminate",
                                             "fmi2FreeInstance", "fmi2GetReal")
     DO_STEP = "fmi2DoStep"
-    ACCESSORS = {"Real": "Real", "Integer": "Integer", "Enumeration": "Integer", "Boolean": "Boolean"}
+    ACCESSORS = {"Real": "Real", "Integer": "Integer", "Enumeration": "Integer", "Boolean": "Boolean",
+                 "String": "String"}
 
     def _instantiate(self, start: float) -> None:
         from fmpy import calloc, free

@@ -15,6 +15,7 @@ class Fmi3Instance(FmiInstance):
     ACCESSORS = {t: t for t in ("Float64", "Float32", "Int8", "UInt8", "Int16", "UInt16", "Int32",
                                 "UInt32", "Int64", "UInt64", "Boolean")}
     ACCESSORS["Enumeration"] = "Int64"
+    ACCESSORS["String"] = "String"
 
     def _logger3(self, env, status, category, message):
         self._logger2(env, None, status, category, message)
@@ -42,11 +43,14 @@ class Fmi3Instance(FmiInstance):
             for vr, x in zip(vrs, values):
                 g = groups.setdefault(self.ACCESSORS[types[vr]], ([], []))
                 g[0].append(vr)
-                g[1].append(x)
+                if isinstance(x, list):      # an array: all its values
+                    g[1].extend(x)
+                else:
+                    g[1].append(x)
             for acc, (vs, xs) in groups.items():
                 getattr(f, "set" + acc)(vs, xs)
 
-        return {"real": by_type, "int": by_type, "bool": f.setBoolean, "str": f.setString}
+        return {"real": by_type, "int": by_type, "bool": by_type, "str": f.setString}
 
     def _bind(self, fn: dict, n_in: int, n_out: int) -> None:
         self._set = fn["fmi3SetFloat64"]

@@ -11,6 +11,7 @@ import sys
 import traceback
 from pathlib import Path
 
+from ..vartypes import Text
 from .base import FmuError, Instance, start_value_groups, status_name
 
 _MODULE_COUNTER = [0]
@@ -110,7 +111,8 @@ class PythonInstance(Instance):
                 self._drain()
             raise FmuError(self.name, call, 4, self.log, repr(e)) from None
 
-    def configure(self, in_vrs: list[int], out_vrs: list[int], in_types=None, out_types=None):
+    def configure(self, in_vrs: list[int], out_vrs: list[int], in_types=None, out_types=None,
+                  in_vars=None, out_vars=None):
         self._in_vr = list(in_vrs)
         self._out_vr = list(out_vrs)
         self.in_buf = [0.0] * len(in_vrs)
@@ -124,9 +126,11 @@ class PythonInstance(Instance):
 
     def _typed(self, s, in_vrs, out_vrs, in_types, out_types) -> None:
         """Inputs/outputs of several types: one pythonfmu get/set call per type (the
-        fmi backend's grouping); Integer and Enumeration as ints, Booleans 0/1."""
+        fmi backend's grouping); Integer and Enumeration as ints, Booleans 0/1, Strings
+        vartypes.Text."""
         acc = {"Real": (s.get_real, s.set_real, float), "Integer": (s.get_integer, s.set_integer, int),
-               "Enumeration": (s.get_integer, s.set_integer, int), "Boolean": (s.get_boolean, s.set_boolean, bool)}
+               "Enumeration": (s.get_integer, s.set_integer, int), "Boolean": (s.get_boolean, s.set_boolean, bool),
+               "String": (s.get_string, s.set_string, str)}
 
         def groups(vrs, types):
             g: dict[str, tuple[list, list]] = {}
@@ -146,7 +150,7 @@ class PythonInstance(Instance):
             vals = [0.0] * n_out
             for (getter, _, conv), vs, idx in outs:
                 for p, v in zip(idx, getter(vs)):
-                    vals[p] = int(v) if conv is bool else v
+                    vals[p] = int(v) if conv is bool else (Text(v) if conv is str else v)
             return vals
 
         self._set, self._get = set_, get_

@@ -5,7 +5,7 @@
  * Integer: 0 n (output: steps), 1 m (input 3), 2 mi (output: m*n), 3 phase (output,
  * Enumeration 1..3: n % 3 + 1).  Boolean: 0 odd (output: n odd), 1 b (input false),
  * 2 nb (output: not b).  String: 0 label (parameter "abc"), 1 tag (output: label, then
- * label + "!" once n > 2).  Integer 4 stop_after (parameter 0): if > 0, the step that
+ * label + "!" once n > 2, then the input note), 2 note (input "").  Integer 4 stop_after (parameter 0): if > 0, the step that
  * makes n = stop_after returns Discard with fmi2Terminated true (the FMU asks to end the
  * simulation; fmi2LastSuccessfulTime t + h).  Other FMI 2.0 functions are stubs. */
 #include <stdlib.h>
@@ -14,7 +14,7 @@
 #include "fmi2Functions.h"
 
 typedef struct {
-    double r[4]; int i[5]; double t_last; int terminated; int b[3]; char label[64]; char tag[80];
+    double r[4]; int i[5]; double t_last; int terminated; int b[3]; char label[64]; char note[64]; char tag[160];
     fmi2CallbackFunctions cb;
 } Inst;
 
@@ -24,7 +24,7 @@ static void outputs(Inst *s) {
     s->i[3] = s->i[0] % 3 + 1;
     s->b[0] = s->i[0] % 2 == 1;
     s->b[2] = !s->b[1];
-    snprintf(s->tag, sizeof s->tag, "%s%s", s->label, s->i[0] > 2 ? "!" : "");
+    snprintf(s->tag, sizeof s->tag, "%s%s%s", s->label, s->i[0] > 2 ? "!" : "", s->note);
 }
 
 const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
@@ -72,7 +72,8 @@ fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t
 fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2String v[]) {
     Inst *s = (Inst *)c;
     for (size_t k = 0; k < n; k++) {
-        if (vr[k] == 0) v[k] = s->label; else if (vr[k] == 1) v[k] = s->tag; else return bad(s, "no such String");
+        if (vr[k] == 0) v[k] = s->label; else if (vr[k] == 1) v[k] = s->tag;
+        else if (vr[k] == 2) v[k] = s->note; else return bad(s, "no such String");
     }
     return fmi2OK;
 }
@@ -94,8 +95,9 @@ fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t
 fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2String v[]) {
     Inst *s = (Inst *)c;
     for (size_t k = 0; k < n; k++) {
-        if (vr[k] != 0) return bad(s, "String cannot be set");
-        snprintf(s->label, sizeof s->label, "%s", v[k]);
+        if (vr[k] == 0) snprintf(s->label, sizeof s->label, "%s", v[k]);
+        else if (vr[k] == 2) snprintf(s->note, sizeof s->note, "%s", v[k]);
+        else return bad(s, "String cannot be set");
     }
     return fmi2OK;
 }

@@ -26,6 +26,7 @@
     <ScalarVariable name="nb" valueReference="2" causality="output" variability="discrete" initial="calculated"><Boolean/></ScalarVariable>
     <ScalarVariable name="label" valueReference="0" causality="parameter" variability="fixed"><String start="abc"/></ScalarVariable>
     <ScalarVariable name="tag" valueReference="1" causality="output" variability="discrete" initial="calculated"><String/></ScalarVariable>
+    <ScalarVariable name="note" valueReference="2" causality="input" variability="discrete"><String start=""/></ScalarVariable>
     <ScalarVariable name="stop_after" valueReference="4" causality="parameter" variability="fixed"><Integer start="0"/></ScalarVariable>
   </ModelVariables>
   <ModelStructure>
