@@ -12,6 +12,7 @@ from . import algorithms
 from .model import Scenario
 from .scenario import load_scenario
 from .ssp_format import FMU_MIME, NS, OSP_ANNOTATION, OWN_ANNOTATION, SSC_TYPE, SSD_NAME, q
+from .stepsemantics import START
 
 
 def _num(x: Fraction | float) -> str:
@@ -61,6 +62,12 @@ def inexpressible(scen) -> list[str]:
                          f"connected to; the hint says the base step {_num(base)} s)")
         if i.phase:
             notes.append(f"phase of {n} ({i.phase} s)")
+    # an FMU's own declaration travels in the FMU; a scenario's override only in the annotation
+    sos = [f"{n} {i.step_semantics}" for n, i in scen.instances.items()
+           if not i.continuous and i.step_semantics != i.fmu.step_semantics]
+    if sos:
+        notes.append(f"step semantics set by the scenario ({', '.join(sos)}; the FMU declares otherwise, "
+                     "see orchestrator/README 'Step semantics'): another master follows the FMU")
     links: dict[str, list] = {}
     for c in scen.connections:
         if c.delay or c.jitter:

@@ -139,3 +139,38 @@ def test_bad_step_semantics(fmus, tmp_path, extra, needle):
     with pytest.raises(ScenarioError) as e:
         load_scenario(write_scenario(tmp_path, text))
     assert any(needle in p for p in e.value.problems), e.value.problems
+
+
+def test_standard_phase_and_a_period_that_does_not_divide_stop(fmus, tmp_path):
+    """Defined (orchestrator/README "Step semantics"): a standard instance with phase p has its
+    initial row at start + p (its own start time: setupExperiment's), then one row per step
+    at t + P; the step from its last point before stop ends after stop, and that row is kept
+    (stamped t + P > stop, less than one period after stop)."""
+    fmu = fmus["Typed2"]
+    text = ALONE.format(fmu=fmu, extra="phase = 0.005").replace("stop = 1.0", "stop = 0.05")
+    d = _run(tmp_path, text, "phase")["a"]
+    # points 0.005, 0.015, ..., 0.045 (< stop): rows at 0.005 (initial), then t + 0.01
+    np.testing.assert_allclose(d["time"], [0.005, 0.015, 0.025, 0.035, 0.045, 0.055], rtol=0, atol=1e-15)
+    assert d["time"][0] == 0.005 and d["x"][0] == 1.0 and d["x"][1] == 1.0 + 0.01 * (0.5 - 1.0)
+    assert d["time"][-1] > 0.05
+
+
+def test_ssp_export_notes_and_round_trips_step_semantics(fmus, tmp_path):
+    """write_ssp notes a scenario's step_semantics override (an FMU's own declaration travels in
+    the FMU); the archive read back gives every instance the same semantics."""
+    from orchestrator.ssp import write_ssp
+
+    text = ALONE.format(fmu=fmus["Typed2"], extra='step_semantics = "start-of-step"') + f"""
+[instances.b]
+fmu = "{fmus['Typed2']}"
+rate = 100
+"""
+    toml = write_scenario(tmp_path, text, "two.toml")
+    ssp = tmp_path / "two.ssp"
+    notes = write_ssp(toml, ssp)
+    assert [n for n in notes if n.startswith("step semantics set by the scenario (a start-of-step;")], notes
+    back = load_scenario(ssp)
+    assert back.instances["a"].step_semantics == "start-of-step"
+    assert back.instances["b"].step_semantics == "standard"
+    assert _run(tmp_path, text, "toml")["a"]["x"].tolist() == run_scenario(
+        ssp, out_dir=tmp_path / "ssp", progress=False).load()["a"]["x"].tolist()
