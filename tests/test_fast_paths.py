@@ -7,7 +7,9 @@
 * controllers/mrac.py: the unrolled RK4 of the adaptive laws (sigma_mod = 0) against the
   generic _rk4 through _rhs, on a noisy closed loop;
 * orchestrator/links.py: the block copies of zero-delay inputs (direct_blocks) cover
-  every input exactly once.
+  every input exactly once;
+* orchestrator/backends/fmi2.py: SetReal / DoStep / GetReal through the prototypes without
+  argtypes (RAW_CALLS) against fmpy's prototypes, native and pythonfmu FMUs: the same CSVs.
 (The plant's fast path: tests/test_plant_fast_path.py; the CSV text's: tests/test_results_format.py.)
 """
 from __future__ import annotations
@@ -100,3 +102,23 @@ def test_direct_blocks_cover_every_input_once():
         buf[j] = vals[P][i]
     assert buf == [vals[P][i] for _, P, i in sorted(direct, key=lambda x: x[0])]
     assert len(blocks) == 2 and len(single) == 3
+
+
+@pytest.mark.parametrize("flavour", ["native", "python"])
+def test_fmi2_raw_calls_equal_fmpy_prototypes(tmp_path, monkeypatch, flavour):
+    from pathlib import Path
+
+    from orchestrator import run_scenario
+    from orchestrator.backends import fmi2
+    from quadfmu.native import flavour_overrides
+
+    scen = Path(__file__).resolve().parents[1] / "scenarios" / "flight_test_asmc.toml"
+    ov = flavour_overrides(scen, {"stop": 2.0}, flavour)
+    out = {}
+    for raw in (True, False):
+        monkeypatch.setattr(fmi2, "RAW_CALLS", raw)
+        d = tmp_path / str(raw)
+        res = run_scenario(scen, overrides=ov, out_dir=d)
+        assert res.status == "completed", res.message
+        out[raw] = {f.name: f.read_bytes() for f in sorted(d.glob("*.csv"))}
+    assert out[True] and out[True] == out[False]

@@ -10,6 +10,20 @@ from .fmi import FmiInstance
 from .fmilog import SINKS, shared_fmi2_logger
 
 
+# SetReal / DoStep / GetReal through prototypes without argtypes, called with ctypes objects
+# built once (raw_prototype; for pythonfmu FMUs the GIL-keeping one): ctypes' per-argument
+# conversion is the larger part of a call's cost (benchmarks/run.py, "FMI calls": about 1.1
+# -> 0.4 us per SetReal / GetReal of a native FMU).  False: fmpy's prototypes (``_step``, the
+# reference path tests/test_fast_paths.py compares with).
+RAW_CALLS = True
+
+
+def raw_prototype(f):
+    """The same C function as a CFUNCTYPE without argtypes (ctypes still releases the GIL
+    around the call: a C FMU does not block the host's other threads)."""
+    return ctypes.CFUNCTYPE(f.restype)(ctypes.cast(f, ctypes.c_void_p).value)
+
+
 class Fmi2Instance(FmiInstance):
     SET_CALLS = {"real": "fmi2SetReal", "int": "fmi2SetInteger", "bool": "fmi2SetBoolean",
                  "str": "fmi2SetString"}
@@ -59,12 +73,15 @@ class Fmi2Instance(FmiInstance):
         # arguments as ctypes objects built once: valid for both kinds of prototype
         self._c_arg = ctypes.c_void_p(self.fmu.component)
         self._n_in_arg, self._n_out_arg = ctypes.c_size_t(n_in), ctypes.c_size_t(n_out)
-        if self.info.is_pythonfmu and pythonfmu_fixes.KEEP_GIL_FOR_PYTHONFMU:
-            keep = pythonfmu_fixes.keep_gil
-            self._set, self._get, self._do = (keep(f) for f in (self._set, self._get, self._do))
-            self.step = self._step_raw
-        else:
+        if not RAW_CALLS:
             self.step = self._step
+            return
+        if self.info.is_pythonfmu and pythonfmu_fixes.KEEP_GIL_FOR_PYTHONFMU:
+            proto = pythonfmu_fixes.keep_gil
+        else:
+            proto = raw_prototype
+        self._set, self._get, self._do = (proto(f) for f in (self._set, self._get, self._do))
+        self.step = self._raw_step()
 
     def _step_failed(self, call: str, st: int, t: float, h: float) -> int:
         """Discard from fmi2DoStep with fmi2Terminated true: the FMU asks to end the
@@ -102,25 +119,32 @@ class Fmi2Instance(FmiInstance):
         self.vals = self._out_buf[:]
         return st if st > worst else worst
 
-    def _step_raw(self, t: float, h: float) -> int:
-        """_step through the prototypes of keep_gil (every argument a ctypes object)."""
-        c = self._c_arg
-        worst = 0
-        if self._n_in:
-            st = self._set(c, self._in_vr, self._n_in_arg, self.in_buf)
+    def _raw_step(self):
+        """``_step`` through the prototypes without argtypes (every argument a ctypes object
+        built once, bound with the functions as closure names: no attribute lookup per call)."""
+        set_, do, get, bad, failed = self._set, self._do, self._get, self._bad, self._step_failed
+        c, in_vr, n_in, buf = self._c_arg, self._in_vr, self._n_in_arg, self.in_buf
+        out_vr, n_out, out = self._out_vr, self._n_out_arg, self._out_buf
+        has_inputs, dbl, inst = bool(self._n_in), ctypes.c_double, self
+
+        def step(t: float, h: float) -> int:
+            worst = 0
+            if has_inputs:
+                st = set_(c, in_vr, n_in, buf)
+                if st > 1:
+                    return bad("fmi2SetReal", st)
+                worst = st
+            st = do(c, dbl(t), dbl(h), 1)
             if st > 1:
-                return self._bad("fmi2SetReal", st)
-            worst = st
-        st = self._do(c, ctypes.c_double(t), ctypes.c_double(h), 1)
-        if st > 1:
-            return self._step_failed("fmi2DoStep", st, t, h)
-        if st > worst:
-            worst = st
-        st = self._get(c, self._out_vr, self._n_out_arg, self._out_buf)
-        if st > 1:
-            return self._bad("fmi2GetReal", st)
-        self.vals = self._out_buf[:]
-        return st if st > worst else worst
+                return failed("fmi2DoStep", st, t, h)
+            if st > worst:
+                worst = st
+            st = get(c, out_vr, n_out, out)
+            if st > 1:
+                return bad("fmi2GetReal", st)
+            inst.vals = out[:]
+            return st if st > worst else worst
+        return step
 
 
 FmiInstance.VERSIONS[2] = Fmi2Instance
