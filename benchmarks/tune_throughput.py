@@ -1,13 +1,14 @@
 """Tuning throughput: a short `quadfmu tune` study on the local cluster, in runs per second (issue 14).
 
     .venv/bin/python benchmarks/tune_throughput.py [--tuning scenarios/tuning/asmc.toml] [--trials 20]
-                                                    [--workers 2]
+                                                    [--workers 2] [--flavour native]
 
 Runs the tuning file's study (its training runs: 3 runs of 30 s for the shipped files) for --trials
 trials into a fresh folder, pruning off (every trial runs all its runs), no held-out runs, and prints
 the wall time (cluster start-up separately), runs/s and the projected time of the issue's target, a
-study of 200 trials x 3 runs (goal: under 15 minutes on the 2-core machine), with the machine's load.
-Not a test: numbers depend on the machine and its load.
+study of 200 trials x 3 runs (goal: under 15 minutes on the 2-core machine), with the machine's load,
+and the CPU time per run (the workers' and the client's, from getrusage: usable under load, where the
+wall time is not). Not a test: numbers depend on the machine and its load.
 """
 from __future__ import annotations
 
@@ -22,37 +23,57 @@ REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
 
 
+def _cpu() -> float:
+    """CPU seconds (user + system) of this process."""
+    import resource
+
+    r = resource.getrusage(resource.RUSAGE_SELF)
+    return r.ru_utime + r.ru_stime
+
+
 def main() -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("--tuning", default=str(REPO / "scenarios" / "tuning" / "asmc.toml"))
     ap.add_argument("--trials", type=int, default=20)
     ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--flavour", default=None, help="python | native | native-fmi3 (default: the tuner's)")
     a = ap.parse_args()
     from quadfmu.build import DEFAULT_OUT, build_all
     from quadfmu.sweep import open_client
     from quadfmu.tune import parse_tuning
-    from quadfmu.tune.study import open_study, resolve_runs, run_trials
+    from quadfmu.tune.study import DEFAULT_FLAVOUR, open_study, resolve_runs, run_trials
+    from quadfmu.sweep.cluster import prepare_workers
 
     build_all(DEFAULT_OUT, verbose=False)
     tu = parse_tuning(a.tuning)
     tu.pruning = False
     out = Path(tempfile.mkdtemp(prefix="quadfmu-tune-bench-"))
-    train, _ = resolve_runs(tu, out / "fmus")
+    flavour = a.flavour or DEFAULT_FLAVOUR
+    train, _ = resolve_runs(tu, out / "fmus", flavour)
     study = open_study(tu, out)
     load0 = os.getloadavg()[0]
     t0 = time.perf_counter()
     client, cluster = open_client(None, a.workers)
     t_start = time.perf_counter() - t0
     try:
+        fmus = prepare_workers(client, [r.spec["overrides"] for r in train], flavour)
+        for r in train:
+            r.spec["fmus"] = fmus
+        w0 = sum(client.run(_cpu).values())
+        c0 = _cpu()
         st = run_trials(tu, study, train, a.trials, client, progress=False)
+        c_client = _cpu() - c0
+        c_workers = sum(client.run(_cpu).values()) - w0
     finally:
         client.close()
         if cluster is not None:
             cluster.close()
     rate = st["runs"] / st["wall_s"]
-    print(f"{tu.name}: {a.trials} trials x {len(train)} runs on {a.workers} workers: {st['runs']} runs in "
+    print(f"{tu.name} ({flavour}): {a.trials} trials x {len(train)} runs on {a.workers} workers: {st['runs']} runs in "
           f"{st['wall_s']:.1f} s ({rate:.2f} runs/s), cluster start {t_start:.1f} s; load average "
           f"{load0:.1f} at the start, {os.getloadavg()[0]:.1f} at the end")
+    print(f"CPU per run: workers {c_workers / st['runs']:.3f} s, client {c_client / st['runs']:.3f} s; "
+          f"at 2 cores fully used: {2 * st['runs'] / (c_workers + c_client):.2f} runs/s")
     print(f"projected 200 trials x 3 runs: {600 / rate / 60:.1f} min (+ start-up)")
     return 0
 

@@ -90,7 +90,7 @@ def _cmd_tune(args) -> int:
     from quadfmu.tune import tune_command
 
     return tune_command(args.tuning, trials=args.trials, out=args.out, scheduler=args.scheduler,
-                        workers=args.workers)
+                        workers=args.workers, flavour=args.flavour, force=args.force)
 
 
 def _cmd_export_ssp(args) -> int:
@@ -123,10 +123,12 @@ def _with_flavour(run):
     return cmd
 
 
-def _add_flavour(p) -> None:
+def _add_flavour(p, default: str = "python") -> None:
     from quadfmu.native import FLAVOUR_CHOICES, FLAVOUR_HELP
 
-    p.add_argument("--flavour", choices=FLAVOUR_CHOICES, default="python", help=FLAVOUR_HELP)
+    text = FLAVOUR_HELP if default == "python" else (FLAVOUR_HELP.replace(" (default)", "")
+                                                     + f"; default here: {default}")
+    p.add_argument("--flavour", choices=FLAVOUR_CHOICES, default=default, help=text)
 
 
 def _tracking_summary(result) -> str | None:
@@ -193,6 +195,9 @@ def build_parser() -> argparse.ArgumentParser:
                                                     "(default: a local cluster)")
     p.add_argument("--workers", type=int, default=None, help="local worker processes (default: one per core)")
     p.add_argument("--out", default=None, help="output folder (default out/tune/NAME); rerun to resume")
+    p.add_argument("--force", action="store_true", help="replace an earlier study in DIR (another tuning "
+                   "file's, or this one's to start over) instead of resuming it")
+    _add_flavour(p, default="native")
     p.set_defaults(func=_cmd_tune)
 
     p = sub.add_parser("export-ssp", help="a scenario as an SSP 1.0 archive (FMUs inside; libcosim loads it, "

@@ -116,6 +116,81 @@ stop = 1.0
     assert study.trials[4].state.name == "FAIL" and study.trials[4].user_attrs["reason"] == "interrupted"
     # the resumed sampler draws anew (seeded with the trials already held), it does not repeat
     assert study.trials[5].params["K_psi"] not in {t.params.get("K_psi") for t in study.trials[:5]}
+    # another version of the tuning file: refused (the study is kept); --force starts it over
+    p.write_text(p.read_text().replace("K_psi = [2.0, 4.0]", "K_psi = [2.0, 5.0]"))
+    assert main(["tune", str(p), "--out", str(out), "--trials", "6", "--workers", "2"]) == 2
+    err = capsys.readouterr().err
+    assert "made with another version of tune.toml" in err and "--force" in err, err
+    assert len(optuna.load_study(study_name="tiny", storage=f"sqlite:///{out / 'study.db'}").trials) == 6
+    assert main(["tune", str(p), "--out", str(out), "--trials", "1", "--workers", "2", "--force"]) == 0
+    study = optuna.load_study(study_name="tiny", storage=f"sqlite:///{out / 'study.db'}")
+    assert len(study.trials) == 1 and study.trials[0].user_attrs.get("hand_chosen")
+    # a folder that holds something else is never deleted, --force or not
+    other = tmp_path / "other"
+    other.mkdir()
+    (other / "notes.txt").write_text("mine")
+    assert main(["tune", str(p), "--out", str(other), "--trials", "1", "--force"]) == 2
+    assert "holds no study" in capsys.readouterr().err and (other / "notes.txt").exists()
+
+
+def test_tune_folder_is_locked_and_sigterm_stops_a_study_that_resumes(tmp_path, fmu_dir):
+    """A second writer is refused while a process holds the folder; SIGTERM mid-study: exit 143,
+    the trials in flight recorded failed ('interrupted'), the lock released, the same command
+    resumes the study."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    import optuna
+
+    p = _write(tmp_path, f"""
+name = "term"
+controller = "asmc"
+[sampler]
+kind = "random"
+pruning = false
+[gains]
+K_psi = [2.0, 4.0]
+[training]
+scenarios = ["{SCEN / 'hover.toml'}"]
+seeds = [101, 102]
+[training.set]
+stop = 2.0
+""")
+    out = tmp_path / "out"
+    holder = subprocess.Popen([sys.executable, "-c", "import sys, time; from orchestrator.folderlock import "
+                               "lock_folder; lock_folder(sys.argv[1], 'sweep'); print('held', flush=True); "
+                               "time.sleep(60)", str(out)], stdout=subprocess.PIPE, text=True)
+    try:
+        assert holder.stdout.readline().strip() == "held"
+        r = subprocess.run([sys.executable, "-m", "quadfmu.cli", "tune", str(p), "--out", str(out)],
+                           capture_output=True, text=True, timeout=120)
+        assert r.returncode == 2 and "in use by sweep pid" in r.stderr, r.stderr
+    finally:
+        holder.kill()
+        holder.wait()
+    cmd = [sys.executable, "-m", "quadfmu.cli", "tune", str(p), "--out", str(out), "--trials", "400",
+           "--workers", "2"]
+    proc = subprocess.Popen(cmd, stderr=subprocess.PIPE, text=True)
+    seen = ""
+    while "[2/400]" not in seen:    # a few trials finished, more in flight
+        ch = proc.stderr.read(1)
+        assert ch, f"the study ended before SIGTERM: {seen}"
+        seen += ch
+    os.kill(proc.pid, signal.SIGTERM)
+    rest = proc.communicate(timeout=120)[1]
+    assert proc.returncode == 143, seen + rest
+    assert "terminated (SIGTERM)" in rest and "rerun the same command to resume" in rest
+    study = optuna.load_study(study_name="term", storage=f"sqlite:///{out / 'study.db'}")
+    done = len(study.trials)
+    assert 2 <= done < 400 and all(t.state.name in ("COMPLETE", "FAIL") for t in study.trials)
+    assert any(t.user_attrs.get("reason") == "interrupted" for t in study.trials)
+    r = subprocess.run(cmd[:-4] + ["--trials", str(done + 1), "--workers", "1"], capture_output=True,
+                       text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    assert f"{done}/{done + 1} trials done" in r.stderr
 
 
 def test_shipped_tuning_files_validate(fmu_dir):

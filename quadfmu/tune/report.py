@@ -150,7 +150,7 @@ def summary(tu: Tuning, study, out: Path, n_train: int, stats: dict, holdout: tu
            f"that did not complete: {tu.incomplete_penalty:g} + the fraction it did not fly; J of a trial: "
            "the mean over its runs.", ""]
     if stats.get("wall_s"):
-        md += [f"This invocation: {stats['runs']} runs in {stats['wall_s']:.0f} s "
+        md += [f"This invocation: {stats['runs']} runs ({stats.get('flavour', 'python')} FMUs) in {stats['wall_s']:.0f} s "
                f"({stats['runs'] / stats['wall_s']:.2f} runs/s), {stats['complete']} trials complete, "
                f"{stats['pruned']} pruned, {stats['failed']} failed.", ""]
     try:

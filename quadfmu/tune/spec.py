@@ -118,6 +118,22 @@ class Tuning:
     description: str = ""
     hand_chosen: dict = field(default_factory=dict)   # the controller's gains file
 
+    def fingerprint(self) -> str:
+        """sha256 of what the study's trials depend on (controller, instance, gains and ranges,
+        training runs, objective, sampler): a study folder resumes only the study of the same
+        fingerprint (``trials``, ``description`` and the held-out runs may change between runs)."""
+        import hashlib
+        import json
+        from dataclasses import asdict
+
+        what = {"controller": self.controller, "instance": self.instance,
+                "gains": [asdict(g) for g in self.gains],
+                "training": [[str(p), own, seeds] for p, own, seeds in self.training.scenarios]
+                + [self.training.seeds, self.training.fixed],
+                "objective": [self.chattering_weight, self.incomplete_penalty],
+                "sampler": [self.sampler, self.sampler_seed, self.startup_trials, self.pruning]}
+        return hashlib.sha256(json.dumps(what, sort_keys=True, default=str).encode()).hexdigest()
+
     def values(self, params: dict) -> dict:
         """Every tuned gain's value from a trial's params (tied gains filled in)."""
         out = dict(params)

@@ -13,7 +13,7 @@ ask-and-tell loop with each trial's runs as Dask tasks, the held-out comparison.
   Optuna's MedianPruner may stop it (its remaining runs are cancelled).
 * Concurrency: as many trials in flight as there are workers (TPE with the constant liar), so
   both cores stay busy while a trial waits for its last run.
-* Storage: ``DIR/study.db`` (SQLite).  A rerun resumes the study until it holds ``--trials``
+* Storage: ``DIR/study.db`` (SQLite, WAL journal: :func:`sqlite_storage`).  A rerun resumes the study until it holds ``--trials``
   finished trials; trials left running by an interruption are marked FAIL ("interrupted").
   The hand-chosen gains (the controller's gains file) are enqueued as the first trial when they
   lie in the ranges, so the study measures them on the same runs.
@@ -33,6 +33,10 @@ from quadfmu.sweep import Sweep, SweepError, resolve
 
 from .spec import RunSet, Tuning, TuningError
 
+# the flavour a study runs by default: the C twins (FMI 2.0) give the python flavour's results
+# byte for byte (tests/test_native_scenarios.py) at a fraction of the CPU time (README 'Tuning')
+DEFAULT_FLAVOUR = "native"
+
 
 @dataclass
 class TrainRun:
@@ -48,10 +52,12 @@ def _sweep_for(tu: Tuning, scenario: Path, own: dict, rs: RunSet, seeds: list) -
                  axes=[("seed", seed_keys, pts)], random_keys=[])
 
 
-def resolve_runs(tu: Tuning, fmu_store: Path | None) -> tuple[list[TrainRun], list[TrainRun]]:
+def resolve_runs(tu: Tuning, fmu_store: Path | None, flavour: str = DEFAULT_FLAVOUR
+                 ) -> tuple[list[TrainRun], list[TrainRun]]:
     """(training runs, held-out runs), every one checked with load_scenario with the tuned gains at
     their lower bounds (so an unknown gain of the FMU or a bad override is reported); TuningError with
-    every problem."""
+    every problem. ``flavour``: the FMUs of build/fmus swapped for their twins
+    (``quadfmu.native.flavour_overrides``, through :func:`quadfmu.sweep.resolve`)."""
     from quadfmu.components import controller_fmus
 
     problems: list[str] = []
@@ -71,7 +77,7 @@ def resolve_runs(tu: Tuning, fmu_store: Path | None) -> tuple[list[TrainRun], li
                 continue
             sw = _sweep_for(tu, scen, {**own, **low}, rs, seeds or rs.seeds)
             try:
-                resolve(sw, fmu_store=fmu_store)
+                resolve(sw, fmu_store=fmu_store, flavour=flavour)
             except SweepError as e:
                 problems += [p for p in e.problems if p not in problems]
                 continue
@@ -117,6 +123,27 @@ def _sampler(tu: Tuning, n_before: int = 0):
                                       constant_liar=True, multivariate=True)
 
 
+def _connect(db: Path):
+    """A connection to the study's database in WAL mode with ``synchronous=NORMAL``: a commit is
+    a write to the log, not an fsync (about 20 ms each on this machine, and a trial commits a
+    dozen times: the client spent a third of a study's wall time there, workers idle); a commit
+    survives a crash or a kill of the process (only a power loss can drop the last ones)."""
+    import sqlite3
+
+    con = sqlite3.connect(str(db), timeout=60.0, check_same_thread=False)
+    con.execute("PRAGMA journal_mode=WAL")
+    con.execute("PRAGMA synchronous=NORMAL")
+    return con
+
+
+def sqlite_storage(db: Path):
+    """Optuna's RDB storage on ``db`` (SQLite) with :func:`_connect`'s connections."""
+    import optuna
+
+    db = Path(db).resolve()
+    return optuna.storages.RDBStorage(f"sqlite:///{db}", engine_kwargs={"creator": lambda: _connect(db)})
+
+
 def open_study(tu: Tuning, out: Path):
     import optuna
 
@@ -124,7 +151,7 @@ def open_study(tu: Tuning, out: Path):
     pruner = (optuna.pruners.MedianPruner(n_startup_trials=max(tu.startup_trials, 5), n_warmup_steps=0)
               if tu.pruning else optuna.pruners.NopPruner())
     out.mkdir(parents=True, exist_ok=True)
-    storage = f"sqlite:///{out / 'study.db'}"
+    storage = sqlite_storage(out / "study.db")
     n_before = 0
     if (out / "study.db").exists():
         try:
