@@ -1,27 +1,40 @@
 """The ASMC spiral (scenarios/table1_asmc.toml) against its peers, in one process tree with
-alternating repetitions (issue 17); imported by benchmarks/run.py (section "peers").
+alternating repetitions, and issue 17's goals; imported by benchmarks/run.py (section "peers").
 
-Variants, each timed as wall time and CPU time of the process (of the child for libcosim):
+Variants, each timed as wall time and CPU time:
 
-* ``fmi python``: the orchestrator, fmi backend, the pythonfmu FMUs, recording as shipped;
-* ``fmi python, nothing recorded``: the same with ``record = []`` on every instance (the
-  recording's share is 1 - this / the shipped run);
-* ``fmi native``: the orchestrator, fmi backend, each instance's native C twin
-  (build/fmus/native/) where one exists; the instances without a twin keep their pythonfmu FMU
-  (on main today: the Sensor, so this is a mixed flavour, named ``native*``);
+* ``fmi python``: the orchestrator (``run_scenario``: load, setup, loop, run folder), fmi
+  backend, the pythonfmu FMUs, recording as shipped; ``fmi python, nothing recorded``: the same
+  with ``record = []`` on every instance (the recording's share is 1 - this / the shipped run);
+* ``fmi native``, ``fmi native, nothing recorded``: the same with the native C twins
+  (``--flavour native``: build/fmus/native/); an instance without a twin would keep its
+  pythonfmu FMU (named ``native*`` then);
 * ``libcosim native``: libcosimpy on the SSP archive of the same closed loop exported with the
-  same FMUs (``quadfmu export-ssp``: the plant discrete at 200 Hz, libcosim's fixed-step Jacobi
-  master), 12 000 steps, no observer reading values, in a subprocess (its CPU time from
-  ``os.wait4``);
+  same native FMUs (``quadfmu export-ssp``: the plant discrete at 200 Hz, libcosim's fixed-step
+  Jacobi master), 12 000 steps, no observer; in a subprocess, timed inside it from loading the
+  archive to the last step (the interpreter's start and imports left out, as for the
+  orchestrator, which is timed from ``run_scenario``'s call);
 * ``plain-Python loop``: ``quadfmu.closed_loop.run_closed_loop`` with the same models (ASMC with
   the shipped beliefs, the spiral, the Sensor with seed 1, rotor 1 at 75 % from 20 s) at
   5 ms: no FMI, no orchestrator, no CSV (the arrays stay in memory), no links; the plant's
-  ground contact off; the same sampling order (plant outputs, reference, sensor,
-  controller, faults, plant step).
+  ground contact off; the same sampling order;
+* ``C single loop``: ``benchmarks/c_loop.py``: the C twins of the same five components linked
+  into one program, the scenario's instances, start values, connections and step order; no FMI,
+  no recording, no stop conditions (what it leaves out: c_loop.py's docstring); its loop's CPU
+  time as the program measures it (wall = CPU: it runs alone on one core); its final plant
+  state is checked against the native flavour's last CSV row (equal to the last bit).
 
-Not measured here: a C single loop (the C twins each define ``qf_setup``/``qf_step`` with
-their own generated variable tables; linking them into one program needs per-model symbol
-prefixes) -- see benchmarks/README.md, next steps.
+The goals of issue 17 are printed from the medians' CPU-time ratios (and wall-time ratios,
+which under load are noise) with met / NOT MET / NOT MEASURED.  The sweep and reproduce goals
+come from ``benchmarks/sweep_throughput.py``'s JSON (``SWEEP_JSON``; the sweepperf engineer's
+benchmark), format ``quadfmu-sweep-benchmark/1``::
+
+    {"format": "quadfmu-sweep-benchmark/1",
+     "machine": {"commit": ..., "date_utc": ..., "loadavg_at_start": [..], "loadavg_at_end": [..]},
+     "goals": {"<goal text>": {"measured": 17.2 | null, "limit": 20.0, "op": "<=" | ">=",
+                               "unit": "s" | "x", "met": true | false | null, "note": "..."}}}
+
+printed with the commit, date and load they were measured at.
 """
 from __future__ import annotations
 
@@ -36,17 +49,17 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 SCENARIO = ROOT / "scenarios" / "table1_asmc.toml"
+SWEEP_JSON = ROOT / "benchmarks" / "results" / "sweep_throughput.json"
+SWEEP_FORMAT = "quadfmu-sweep-benchmark/1"
 LIBCOSIM_RUN = r"""
-import sys
+import sys, time
 from libcosimpy.CosimExecution import CosimExecution
 from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
 log_output_level(CosimLogLevel.ERROR)
+c0, w0 = time.process_time(), time.perf_counter()
 ex = CosimExecution.from_ssp_file(sys.argv[1])
-n = int(sys.argv[2])
-import time
-t0 = time.perf_counter()
-ok = ex.step(step_count=n)
-print(time.perf_counter() - t0, ok)
+ok = ex.step(step_count=int(sys.argv[2]))
+print(time.process_time() - c0, time.perf_counter() - w0, ok)
 """
 
 
@@ -70,6 +83,15 @@ def native_overrides(scenario: Path) -> tuple[dict, list[str]]:
     return ov, missing
 
 
+def _timed(fn):
+    """A variant timed in this process: (wall s, CPU s)."""
+    def run():
+        c0, w0 = time.process_time(), time.perf_counter()
+        fn()
+        return time.perf_counter() - w0, time.process_time() - c0
+    return run
+
+
 def _orchestrator(scenario, overrides):
     def run():
         from orchestrator import run_scenario
@@ -78,7 +100,7 @@ def _orchestrator(scenario, overrides):
             res = run_scenario(str(scenario), overrides=overrides, out_dir=d, backend="fmi", progress=False)
         if res.status != "completed":
             raise RuntimeError(f"{scenario.name}: {res.status}: {res.message}")
-    return run
+    return _timed(run)
 
 
 def _plain_python():
@@ -96,7 +118,24 @@ def _plain_python():
     def run():
         run_closed_loop(ASMCController(dict(beliefs)), lambda t: traj.at(t)[:12], 60.0, dt=0.005,
                         eta=flt.efficiencies, sensor=Sensor(dict(inst["sensor"]["parameters"])))
-    return run
+    return _timed(run)
+
+
+def _c_loop(tmp: Path, log):
+    """The C single loop built once; each call runs it once (its loop's CPU time)."""
+    import c_loop
+
+    p = c_loop.plan(SCENARIO)
+    exe = c_loop.build(p, tmp)
+    _, final = c_loop.run(exe, p, 1)
+    bad = c_loop.check(p, final)
+    log("  C single loop: final plant state " + ("equal to the native flavour's last CSV row (bit for bit)"
+                                                if not bad else "DIFFERS from the native flavour: " + "; ".join(bad)))
+
+    def run():
+        cpu, _ = c_loop.run(exe, p, 1)
+        return cpu[0], cpu[0]
+    return run, not bad
 
 
 def _export_ssp(overrides: dict, out: Path) -> Path:
@@ -109,28 +148,33 @@ def _export_ssp(overrides: dict, out: Path) -> Path:
 
 def _libcosim(ssp: Path, nsteps: int):
     def run():
-        p = subprocess.Popen([sys.executable, "-c", LIBCOSIM_RUN, str(ssp), str(nsteps)],
-                             stdout=subprocess.PIPE, stderr=subprocess.DEVNULL)
-        out = p.stdout.read()
-        _, status, ru = os.wait4(p.pid, 0)
-        p.returncode = 0
-        if status != 0 or b"True" not in out:
-            raise RuntimeError(f"libcosim on {ssp}: exit {status}, {out[-200:]!r}")
-        return ru.ru_utime + ru.ru_stime
+        p = subprocess.run([sys.executable, "-c", LIBCOSIM_RUN, str(ssp), str(nsteps)],
+                           capture_output=True, text=True, check=False)
+        out = p.stdout.split()
+        if p.returncode != 0 or len(out) != 3 or out[2] != "True":
+            raise RuntimeError(f"libcosim on {ssp}: exit {p.returncode}, {p.stdout[-200:]!r} {p.stderr[-300:]!r}")
+        return float(out[1]), float(out[0])
     return run
 
 
 def bench_peers(reps: int, log) -> dict:
     ov, missing = native_overrides(SCENARIO)
+    star = "*" if missing else ""
     lean = {f"{n}.record": [] for n in _instances(SCENARIO)}
-    tmp = tempfile.mkdtemp(prefix="bench-peers-")
+    tmp = Path(tempfile.mkdtemp(prefix="bench-peers-"))
     variants = {"fmi python": _orchestrator(SCENARIO, {}),
                 "fmi python, nothing recorded": _orchestrator(SCENARIO, lean),
-                "fmi native*": _orchestrator(SCENARIO, ov),
+                f"fmi native{star}": _orchestrator(SCENARIO, ov),
+                f"fmi native{star}, nothing recorded": _orchestrator(SCENARIO, {**ov, **lean}),
                 "plain-Python loop": _plain_python()}
+    c_same = None
     try:
-        ssp = _export_ssp(ov, Path(tmp) / "table1_asmc_native.ssp")
-        variants["libcosim native*"] = _libcosim(ssp, 12000)
+        variants["C single loop"], c_same = _c_loop(tmp / "c_loop", log)
+    except (SystemExit, RuntimeError, OSError) as e:
+        log(f"  C single loop skipped: {e}")
+    try:
+        ssp = _export_ssp(ov, tmp / "table1_asmc_native.ssp")
+        variants[f"libcosim native{star}"] = _libcosim(ssp, 12000)
     except (subprocess.CalledProcessError, OSError) as e:
         log(f"  libcosim skipped: {e}")
     for name, fn in variants.items():      # warm-up
@@ -139,41 +183,67 @@ def bench_peers(reps: int, log) -> dict:
     names = list(variants)
     for r in range(reps):
         for name in (names if r % 2 == 0 else names[::-1]):
-            c0, w0 = time.process_time(), time.perf_counter()
-            child_cpu = variants[name]()
-            w = time.perf_counter() - w0
-            c = child_cpu if isinstance(child_cpu, float) else time.process_time() - c0
+            w, c = variants[name]()
             runs[name]["wall_s"].append(w)
             runs[name]["cpu_s"].append(c)
-    out = {"scenario": SCENARIO.name, "native_missing": missing, "variants": {}}
+    out = {"scenario": SCENARIO.name, "native_missing": missing, "c_loop_same_state": c_same, "variants": {}}
     for name, v in runs.items():
         out["variants"][name] = {k: {"median": statistics.median(x), "min": min(x), "max": max(x)}
                                  for k, x in v.items()}
         m = out["variants"][name]
-        log(f"  {name:30s} wall {m['wall_s']['median']:7.3f} s  CPU {m['cpu_s']['median']:7.3f} s")
+        log(f"  {name:34s} wall {m['wall_s']['median']:7.3f} s  CPU {m['cpu_s']['median']:7.3f} s")
     return out
 
 
+def _goal(measured, limit, op="<=", note=""):
+    met = None if measured is None else (measured <= limit if op == "<=" else measured >= limit)
+    return {"measured": measured, "limit": limit, "op": op, "met": met, "note": note}
+
+
 def peer_goals(p: dict) -> dict:
-    """Issue 17's goals from the peers' medians: {goal: {measured, goal, met, note}}."""
+    """Issue 17's goals from the peers' medians: {goal: {measured, limit, op, met, note}}."""
     v = p["variants"]
+    star = "*" if p["native_missing"] else ""
+    note = f"mixed flavour: {', '.join(p['native_missing'])} without a native twin" if star else ""
+    nat, cosim = f"fmi native{star}", f"libcosim native{star}"
     g = {}
 
     def ratio(a, b, key):
+        if a not in v or b not in v:
+            return None
         return v[a][key]["median"] / v[b][key]["median"]
 
     for key in ("cpu_s", "wall_s"):
         k = key.split("_")[0]
-        g[f"python flavour fmi / plain-Python loop ({k})"] = (ratio("fmi python", "plain-Python loop", key), 3.0)
-        if "libcosim native*" in v:
-            g[f"native* fmi / libcosim native* ({k})"] = (ratio("fmi native*", "libcosim native*", key), 0.5)
-        rec = 1.0 - ratio("fmi python, nothing recorded", "fmi python", key)
-        g[f"recording share of the shipped run ({k})"] = (rec, 0.10)
-    out = {k: {"measured": m, "goal": lim, "met": m <= lim} for k, (m, lim) in g.items()}
-    note = (f"mixed flavour: {', '.join(p['native_missing'])} without a native twin" if p["native_missing"] else "")
-    for k in out:
-        if "native" in k and note:
-            out[k]["note"] = note
-    out["native fmi / C single loop"] = {"measured": None, "goal": 15.0, "met": None,
-                                         "note": "no C single loop yet (benchmarks/README.md, next steps)"}
-    return out
+        g[f"python flavour / plain-Python loop ({k})"] = _goal(ratio("fmi python", "plain-Python loop", key), 3.0)
+        g[f"native flavour / C single loop ({k})"] = _goal(
+            ratio(nat, "C single loop", key), 15.0,
+            note=note if "C single loop" in v else "the C single loop did not build or run (see the log)")
+        g[f"native flavour / libcosim, same archive and FMUs ({k})"] = _goal(
+            ratio(nat, cosim, key), 0.5, note=note if cosim in v else "libcosim did not run (see the log)")
+        for flav, name in (("python", "fmi python"), ("native", nat)):
+            r = ratio(f"{name}, nothing recorded", name, key)
+            g[f"recording share, {flav} flavour ({k})"] = _goal(None if r is None else 1.0 - r, 0.10)
+    return g
+
+
+def sweep_goals(path: Path = SWEEP_JSON) -> tuple[dict, str]:
+    """The sweep / reproduce goals from sweep_throughput.py's JSON, and where they come from."""
+    try:
+        d = json.loads(path.read_text())
+    except (OSError, ValueError) as e:
+        return ({"sweeps and reproduce --flavour native (sweep_throughput.py)":
+                 _goal(None, 0, note=f"no result: {path.relative_to(ROOT)} ({e.__class__.__name__}); "
+                                     "run benchmarks/sweep_throughput.py")}, "")
+    if d.get("format") != SWEEP_FORMAT:
+        return ({"sweeps and reproduce --flavour native (sweep_throughput.py)":
+                 _goal(None, 0, note=f"{path.name}: format {d.get('format')!r}, expected {SWEEP_FORMAT!r}")}, "")
+    m = d.get("machine", {})
+    la0, la1 = m.get("loadavg_at_start"), m.get("loadavg_at_end")
+    load = (f", load {la0[0]:.1f}" + (f" -> {la1[0]:.1f}" if la1 else "")) if la0 else ""
+    src = f"{path.relative_to(ROOT)}: commit {m.get('commit', '?')}, {m.get('date_utc', '?')} UTC{load}"
+    goals = {}
+    for k, x in d.get("goals", {}).items():
+        goals[k] = _goal(x.get("measured"), x.get("limit"), x.get("op", "<="), x.get("note", ""))
+        goals[k]["unit"] = x.get("unit", "")
+    return goals, src

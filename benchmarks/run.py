@@ -32,11 +32,16 @@ What it measures, in one process (so the figures are comparable):
    peak of the run's own Python allocations (less noisy than the RSS, which imports dominate).
 
 6. peers (issue 17, ``benchmarks/peers.py``): the ASMC spiral through ``fmi`` with the pythonfmu
-   FMUs, the same recording nothing, with the native C twins (mixed where a twin is missing),
-   libcosim on the exported SSP archive with the same native FMUs, and a plain-Python single
-   loop of the same models; wall and CPU time, alternating; issue 17's goals printed from their
-   ratios, with the load average at the start and the end (the machine is shared: the CPU-time
-   ratios are the less load-sensitive ones).
+   FMUs and with the native C twins, each also recording nothing, libcosim on the exported SSP
+   archive with the same native FMUs, a plain-Python single loop of the same models and the C
+   single loop of the same twins (``benchmarks/c_loop.py``); wall and CPU time, alternating;
+   issue 17's goals printed from their ratios with met / NOT MET, with the load average at the
+   start and the end (the machine is shared: the CPU-time ratios are the less load-sensitive
+   ones), and the sweep / reproduce goals from ``benchmarks/sweep_throughput.py``'s JSON
+   (``peers.SWEEP_JSON``, with the commit, date and load it was measured at).
+
+3b. FMI calls: the per-call cost of fmi2SetReal / fmi2DoStep / fmi2GetReal for a pythonfmu FMU
+   and native FMUs, through the fmi backend's own prototypes and through fmpy's.
 
 Not part of the test suite (timings are not asserted anywhere).  The FMUs must be built
 (``quadfmu build``); they are rebuilt here only if missing.
@@ -68,12 +73,6 @@ MISSIONS = (("spiral60", "table1_{c}.toml", "60 s spiral, 200 Hz, noise, rotor 7
             ("flight80", "flight_test_{c}.toml", "80 s flight test, mocap 250 Hz + 20..30 ms link, "
                                                   "attitude 150 Hz"))
 GOALS = {"spiral60_fmi_wall_s": 1.0, "fmi_over_python": 1.5, "asmc_adapt_us": 33.0}
-# issue 17's goals this benchmark does not measure yet, and where they are measured
-UNMEASURED_GOALS = {
-    "latency study (48 runs) on 2 workers, native flavour < 20 s; 1 -> 2 workers >= 1.8x":
-        "benchmarks/sweep_throughput.py (the native flavour needs a Sensor twin)",
-    "quadfmu reproduce --flavour native < 15 s": "needs a Sensor twin (scenarios use the Sensor)",
-}
 
 
 # ----------------------------------------------------------------------------- helpers
@@ -312,6 +311,69 @@ def bench_direct(n: int, log) -> dict:
     return out
 
 
+# ----------------------------------------------------------------------------- 3b. FMI calls
+
+CALL_FMUS = (("pythonfmu", "Sensor.fmu"), ("native", "native/Sensor.fmu"), ("native", "native/QuadrotorPlant.fmu"))
+
+
+def bench_calls(n: int, log) -> dict:
+    """Per-call cost of fmi2SetReal (every input), fmi2DoStep (5 ms) and fmi2GetReal (every
+    output) of one instance through the fmi backend's own bound functions and arguments (the
+    prototypes without argtypes, ``fmi2.RAW_CALLS``) and through fmpy's prototypes (the reference
+    path); us per call, CPU time, median of 3 loops of n calls.  DoStep includes the model's step."""
+    import ctypes
+
+    from orchestrator.backends import make_instance
+    from orchestrator.fmuinfo import read_fmu_info
+
+    out = {}
+    for flavour, rel in CALL_FMUS:
+        path = ROOT / "build" / "fmus" / rel
+        info = read_fmu_info(path)
+        b = make_instance("fmi", "calls", info)
+        b.setup(0.0, {})
+        ins = [v for v in info.variables.values() if v.causality == "input"]
+        outs = [v for v in info.variables.values() if v.causality == "output"]
+        b.configure([v.vr for v in ins], [v.vr for v in outs], [v.type for v in ins], [v.type for v in outs])
+        for j, v in enumerate(ins):
+            b.in_buf[j] = float(v.start or 0.0)
+        f, comp = b.fmu._functions, b.fmu.component
+        t = [0.0]
+        h, ch = 0.005, ctypes.c_double(0.005)
+
+        def do_raw():
+            t[0] += h
+            return b._do(b._c_arg, ctypes.c_double(t[0] - h), ch, 1)
+
+        def do_fmpy():
+            t[0] += h
+            return f["fmi2DoStep"](comp, t[0] - h, h, 1)
+
+        paths = {
+            "raw": (lambda: b._set(b._c_arg, b._in_vr, b._n_in_arg, b.in_buf), do_raw,
+                    lambda: b._get(b._c_arg, b._out_vr, b._n_out_arg, b._out_buf)),
+            "fmpy": (lambda: f["fmi2SetReal"](comp, b._in_vr, len(ins), b.in_buf), do_fmpy,
+                     lambda: f["fmi2GetReal"](comp, b._out_vr, len(outs), b._out_buf))}
+        row = {"fmu": rel, "flavour": flavour, "inputs": len(ins), "outputs": len(outs)}
+        for pname, fns in paths.items():
+            for call, fn in zip(("SetReal", "DoStep", "GetReal"), fns):
+                per = []
+                for _ in range(3):
+                    c0 = time.process_time()
+                    for _ in range(n):
+                        st = fn()
+                    per.append(1e6 * (time.process_time() - c0) / n)
+                    if st > 1:
+                        raise RuntimeError(f"{rel}: {call} returned {st}")
+                row[f"{call}_{pname}_us"] = statistics.median(per)
+        b.close()
+        out[rel] = row
+        log(f"  {rel:28s} ({len(ins):2d} in, {len(outs):2d} out)  "
+            + "  ".join(f"{c} {row[f'{c}_raw_us']:.2f} us (fmpy {row[f'{c}_fmpy_us']:.2f})"
+                        for c in ("SetReal", "DoStep", "GetReal")))
+    return out
+
+
 # ----------------------------------------------------------------------------- 4. scaling
 
 _CHILD = r"""
@@ -369,6 +431,23 @@ def table(res: dict) -> str:
     lines = [f"quadfmu benchmark  {m['date_utc']} UTC  commit {m['commit']}{' (dirty)' if m['dirty'] else ''}",
              f"machine: {m['cpu']}, {m['cores']} cores, Python {m['python']}; "
              f"{res['config']['reps']} repetitions per backend, median (min..max)", ""]
+    if res.get("missions"):
+        lines += _missions_table(res)
+    if res.get("calls"):
+        lines.append("| FMI call, us per call (CPU) | inputs / outputs | SetReal | DoStep (incl. the model) | GetReal "
+                     "| SetReal, fmpy's prototypes | DoStep, fmpy's | GetReal, fmpy's |")
+        lines.append("|---|---|---|---|---|---|---|---|")
+        for k, r in res["calls"].items():
+            lines.append(f"| {r['flavour']} {k} | {r['inputs']} / {r['outputs']} | {r['SetReal_raw_us']:.2f} "
+                         f"| {r['DoStep_raw_us']:.2f} | {r['GetReal_raw_us']:.2f} | {r['SetReal_fmpy_us']:.2f} "
+                         f"| {r['DoStep_fmpy_us']:.2f} | {r['GetReal_fmpy_us']:.2f} |")
+        lines.append("")
+    lines += _rest_table(res)
+    return "\n".join(lines)
+
+
+def _missions_table(res: dict) -> list[str]:
+    lines = []
     lines.append("| mission | ctrl | fmi wall s | python wall s | fmi / python | RTF fmi | RTF python | "
                  "fmi CPU s | python CPU s | fmi, plant recorded only: wall s | FMI calls / sim s |")
     lines.append("|---|---|---|---|---|---|---|---|---|---|---|")
@@ -381,6 +460,12 @@ def table(res: dict) -> str:
                      f"| {f['cpu_s']['median']:.3f} | {p['cpu_s']['median']:.3f} "
                      f"| {row['fmi_plant_only']['wall_s']['median']:.3f} | {row['fmi_calls_per_sim_s']:.0f} |")
     lines.append("")
+    return lines
+
+
+def _rest_table(res: dict) -> list[str]:
+    m = res["machine"]
+    lines = []
     d = res["direct"]
     lines.append("| direct call | us median (min..max) |")
     lines.append("|---|---|")
@@ -420,6 +505,10 @@ def table(res: dict) -> str:
         if res["peers"]["native_missing"]:
             lines.append(f"(native*: {', '.join(res['peers']['native_missing'])} without a native twin, "
                          "kept as pythonfmu FMU)")
+        same = res["peers"].get("c_loop_same_state")
+        if same is not None:
+            lines.append("(C single loop: final plant state " + ("equal to the native flavour's last CSV row, bit for bit)"
+                                                               if same else "DIFFERS from the native flavour's)"))
         lines.append("")
     la0, la1 = m.get("loadavg_at_start"), m.get("loadavg_at_end")
     if la0:
@@ -431,41 +520,44 @@ def table(res: dict) -> str:
     lines.append("| goal | measured | limit | |")
     lines.append("|---|---|---|---|")
     for k, v in g.items():
+        lim = f"{v['op']} {v['limit']:g}" if v.get("limit") else ""
         if v["measured"] is None:
-            lines.append(f"| {k} | - | <= {v['goal']:g} | NOT MEASURED: {v.get('note', '')} |")
+            lines.append(f"| {k} | - | {lim} | NOT MEASURED: {v.get('note', '')} |")
         else:
             verdict = "met" if v["met"] else "NOT MET"
             note = f" ({v['note']})" if v.get("note") else ""
-            lines.append(f"| {k} | {v['measured']:.3g} | <= {v['goal']:g} | {verdict}{note} |")
-    for k, note in UNMEASURED_GOALS.items():
-        lines.append(f"| {k} | - | | NOT MEASURED here: {note} |")
-    return "\n".join(lines)
+            lines.append(f"| {k} | {v['measured']:.3g}{v.get('unit', '')} | {lim} | {verdict}{note} |")
+    if res.get("sweep_source"):
+        lines.append(f"(sweep and reproduce goals: {res['sweep_source']})")
+    return lines
 
 
 def goals(res: dict) -> dict:
+    """{goal: {measured, limit, op, met, note}}: issue 17's (peers, then the sweep benchmark's),
+    then issue 8's where the missions were measured."""
+    from peers import _goal, peer_goals, sweep_goals
+
     out = {}
     if res.get("peers"):
-        from peers import peer_goals
-
         out.update(peer_goals(res["peers"]))
+    sg, res["sweep_source"] = sweep_goals()
+    out.update(sg)
     if not res.get("missions") or "direct" not in res:
         return out
     spiral = [r for k, r in res["missions"].items() if k.startswith("spiral60")]
     worst = max(r["fmi"]["wall_s"]["median"] for r in spiral) if spiral else float("nan")
     ratio = max(r["fmi_over_python"] for r in res["missions"].values()) if res["missions"] else float("nan")
     adapt = res["direct"]["asmc_adapt_us"]["median"]
-    g = {"spiral60_fmi_wall_s (worst controller)": (worst, GOALS["spiral60_fmi_wall_s"]),
-         "fmi_over_python (worst)": (ratio, GOALS["fmi_over_python"]),
-         "asmc_adapt_us": (adapt, GOALS["asmc_adapt_us"])}
-    out.update({k: {"measured": v, "goal": lim, "met": v <= lim} for k, (v, lim) in g.items()})
+    out["spiral60_fmi_wall_s (worst controller)"] = _goal(worst, GOALS["spiral60_fmi_wall_s"])
+    out["fmi_over_python (worst)"] = _goal(ratio, GOALS["fmi_over_python"])
+    out["asmc_adapt_us"] = _goal(adapt, GOALS["asmc_adapt_us"])
     sc = res.get("scaling") or {}
     if "10" in sc and "600" in sc:
-        lin = sc["600"]["loop_per_sim_s_ms"] / sc["60"]["loop_per_sim_s_ms"]
-        mem = sc["600"]["maxrss_kib"] / sc["10"]["maxrss_kib"]
-        traced = sc["600"]["traced_peak_kib"] / sc["10"]["traced_peak_kib"]
-        out["loop cost per sim s, 600 s / 60 s (linear = 1)"] = {"measured": lin, "goal": 1.1, "met": lin <= 1.1}
-        out["peak RSS 600 s / 10 s (flat = 1)"] = {"measured": mem, "goal": 1.1, "met": mem <= 1.1}
-        out["traced Python peak 600 s / 10 s (flat = 1)"] = {"measured": traced, "goal": 1.1, "met": traced <= 1.1}
+        out["loop cost per sim s, 600 s / 60 s (linear = 1)"] = _goal(
+            sc["600"]["loop_per_sim_s_ms"] / sc["60"]["loop_per_sim_s_ms"], 1.1)
+        out["peak RSS 600 s / 10 s (flat = 1)"] = _goal(sc["600"]["maxrss_kib"] / sc["10"]["maxrss_kib"], 1.1)
+        out["traced Python peak 600 s / 10 s (flat = 1)"] = _goal(
+            sc["600"]["traced_peak_kib"] / sc["10"]["traced_peak_kib"], 1.1)
     return out
 
 
@@ -475,7 +567,8 @@ def main(argv=None) -> int:
     ap.add_argument("--quick", action="store_true", help="1 repetition, no 600 s run, fewer direct calls")
     ap.add_argument("--json", default=str(ROOT / "benchmarks" / "results" / "latest.json"),
                     help="where to write the JSON (default benchmarks/results/latest.json)")
-    ap.add_argument("--skip", action="append", default=[], choices=["missions", "breakdown", "scaling", "peers"],
+    ap.add_argument("--skip", action="append", default=[],
+                    choices=["missions", "breakdown", "calls", "scaling", "peers"],
                     help="skip a part (repeatable)")
     args = ap.parse_args(argv)
     os.chdir(ROOT)
@@ -497,6 +590,9 @@ def main(argv=None) -> int:
         res["breakdown"] = bench_breakdown(ROOT / "scenarios" / "table1_asmc.toml", reps, log)
     log("direct calls:")
     res["direct"] = bench_direct(2000 if args.quick else 20000, log)
+    if "calls" not in args.skip:
+        log("FMI calls (SetReal / DoStep / GetReal, pythonfmu and native):")
+        res["calls"] = bench_calls(2000 if args.quick else 20000, log)
     if "scaling" not in args.skip:
         log("scaling (fresh subprocess per length):")
         res["scaling"] = bench_scaling((10, 60) if args.quick else (10, 60, 600), log)

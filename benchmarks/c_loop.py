@@ -1,0 +1,161 @@
+"""The C single loop of a shipped single-rate scenario (issue 17's peer of the native flavour).
+
+Builds ``c_loop/c_loop.c`` with the project's C twins taken from the native FMUs' ``sources/``
+(``build/fmus/native/<Model>.fmu``: the model, the code it shares, the generated
+``qf_variables.h``, the framework's ``qf_fail`` / ``qf_repr``): every twin defines the same
+``qf_setup`` / ``qf_step`` / ``qf_state_size`` and its own ``QfVars``, so each model is compiled
+into its own objects with those three names renamed (``-Dqf_setup=<Model>_qf_setup`` ...) and
+reached through ``c_loop_twin.c``'s table; the framework's core is linked once.  Same flags as
+the FMUs (``quadfmu.native.CFLAGS``).  The instances, start values and connections come from
+the loaded scenario; the step order is the orchestrator's (run.json ``order``: the discrete
+instances in dataflow order, then the continuous plant).
+
+What the loop leaves out (the orchestrator does all of it): FMI calls, recording, stop
+conditions, the non-finite check, delays and jitter, several rates (it refuses a scenario with
+them).  It prints the plant's outputs after the last step, and :func:`check` compares them with
+the last CSV row of the same scenario through ``--flavour native``: equal to the last bit, so
+it is the same closed loop.
+
+    .venv/bin/python benchmarks/c_loop.py [--scenario scenarios/table1_asmc.toml] [--reps 5]
+"""
+from __future__ import annotations
+
+import argparse
+import statistics
+import subprocess
+import sys
+import tempfile
+import zipfile
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+HERE = Path(__file__).resolve().parent / "c_loop"
+SCENARIO = ROOT / "scenarios" / "table1_asmc.toml"
+RENAMED = ("qf_setup", "qf_step", "qf_state_size")
+FRAMEWORK = {"quadfmu_core.c", "quadfmu_fmi2.c", "quadfmu_fmi3.c"}
+
+
+def _native_fmu(spec) -> Path:
+    p = ROOT / "build" / "fmus" / "native" / Path(spec.fmu.path).name
+    if not p.is_file():
+        raise SystemExit(f"c_loop: {p}: no native FMU; fix: quadfmu build")
+    return p
+
+
+def plan(scenario: Path = SCENARIO) -> dict:
+    """The loop's instances, start values, connections and report from the loaded scenario."""
+    from orchestrator import load_scenario
+
+    scen = load_scenario(scenario)
+    periods = {s.period_ticks for s in scen.instances.values() if not s.continuous}
+    if len(periods) != 1 or any(c.delay or c.jitter for c in scen.connections):
+        raise SystemExit(f"c_loop: {scenario.name}: one rate and zero-delay connections only")
+    period = periods.pop()
+    base = scen.timebase.ticks_per_second
+    if base % period:
+        raise SystemExit(f"c_loop: {scenario.name}: rate not an integer")
+    order = list(scen.order) + [n for n, s in scen.instances.items() if s.end_of_step and n not in scen.order]
+    models = {n: scen.instances[n].fmu.model_identifier for n in order}
+    end = [n for n in order if scen.instances[n].continuous]
+    return {"scenario": scenario, "rate": base // period,
+            "steps": scen.timebase.ticks(scen.stop - scen.start) // period, "order": order, "models": models,
+            "fmus": {n: _native_fmu(scen.instances[n]) for n in order},
+            "params": [(n, k, v) for n in order for k, v in scen.instances[n].parameters.items()],
+            "conns": [(c.src, c.src_var, c.dst, c.dst_var) for c in scen.connections],
+            "report": [(n, v) for n in end for v in scen.instances[n].record]}
+
+
+def build(p: dict, out: Path) -> Path:
+    """Compile the loop for the models of plan ``p`` into ``out``; the executable's path."""
+    from quadfmu.native import CFLAGS
+
+    cc = "cc"
+    flags = [f for f in CFLAGS if f not in ("-fPIC", "-fvisibility=hidden", "-shared")]
+    objs, core = [], None
+    for model, fmu in sorted({m: p["fmus"][n] for n, m in p["models"].items()}.items()):
+        src = out / model
+        with zipfile.ZipFile(fmu) as z:
+            for name in z.namelist():
+                if name.startswith("sources/") and not name.endswith("/"):
+                    (src / Path(name).relative_to("sources")).parent.mkdir(parents=True, exist_ok=True)
+                    (src / Path(name).relative_to("sources")).write_bytes(z.read(name))
+        ren = [f"-D{n}={model}_{n}" for n in RENAMED]
+        units = [f for f in sorted(src.glob("*.c")) if f.name not in FRAMEWORK] + [HERE / "c_loop_twin.c"]
+        if core is None:     # qf_fail, qf_repr: the framework's core, linked once
+            core = model
+            units.append(src / "quadfmu_core.c")
+        for u in units:
+            o = out / f"{model}-{u.stem}.o"
+            _cc([cc, "-c", *flags, *ren, f"-DTWIN={model}", f"-I{src}", f"-I{HERE}", str(u), "-o", str(o)])
+            objs.append(str(o))
+    twins = " ".join(f"X({m})" for m in sorted(set(p["models"].values())))
+    exe = out / "c_loop"
+    _cc([cc, *flags, f"-DTWINS={twins}", f"-I{HERE}", str(HERE / "c_loop.c"), *objs, "-lm", "-o", str(exe)])
+    return exe
+
+
+def _cc(cmd: list[str]) -> None:
+    r = subprocess.run(cmd, capture_output=True, text=True)
+    if r.returncode != 0:
+        raise SystemExit(f"c_loop: compiling failed: {' '.join(cmd)}\n{r.stderr}")
+
+
+def argv(p: dict, reps: int) -> list[str]:
+    a = [str(p["steps"]), str(p["rate"]), str(reps)]
+    for n in p["order"]:
+        a += ["I", n, p["models"][n]]
+    for n, k, v in p["params"]:
+        a += ["P", n, k, repr(float(v))]
+    for s, sv, d, dv in p["conns"]:
+        a += ["C", s, sv, d, dv]
+    for n, v in p["report"]:
+        a += ["R", n, v]
+    return a
+
+
+def run(exe: Path, p: dict, reps: int) -> tuple[list[float], list[float]]:
+    """CPU seconds of each repetition's loop, and the reported values after the last one."""
+    r = subprocess.run([str(exe), *argv(p, reps)], capture_output=True, text=True)
+    if r.returncode != 0:
+        raise RuntimeError(f"c_loop failed ({r.returncode}): {r.stderr[-2000:]}")
+    lines = [ln.split() for ln in r.stdout.strip().splitlines()]
+    return [float(ln[0]) for ln in lines], [float(x) for x in lines[-1][1:]]
+
+
+def check(p: dict, final: list[float]) -> list[str]:
+    """The reported values against the last CSV row of the scenario through --flavour native
+    (the same FMUs): the names of the values that differ (none: the same closed loop)."""
+    from orchestrator import load_run, run_scenario
+    from quadfmu.native import flavour_overrides
+
+    ov = flavour_overrides(p["scenario"], None, "native")
+    with tempfile.TemporaryDirectory(prefix="c-loop-check-") as d:
+        res = run_scenario(str(p["scenario"]), overrides=ov, out_dir=d)
+        data = load_run(d)
+    if res.status != "completed":
+        return [f"the native run ended {res.status}: {res.message}"]
+    return [f"{n}.{v}: C loop {x!r}, native flavour {float(data[n][v][-1])!r}"
+            for (n, v), x in zip(p["report"], final) if float(data[n][v][-1]) != x]
+
+
+def main(argv_=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--scenario", type=Path, default=SCENARIO)
+    ap.add_argument("--reps", type=int, default=5)
+    args = ap.parse_args(argv_)
+    sys.path.insert(0, str(ROOT))
+    p = plan(args.scenario.resolve())
+    with tempfile.TemporaryDirectory(prefix="c-loop-") as d:
+        exe = build(p, Path(d))
+        cpu, final = run(exe, p, args.reps)
+    bad = check(p, final)
+    print(f"C single loop, {args.scenario.name}: {p['steps']} points at {p['rate']} Hz, instances "
+          f"{' -> '.join(p['order'])}; loop CPU s median {statistics.median(cpu):.4f} "
+          f"(min {min(cpu):.4f}, {len(cpu)} repetitions)")
+    print("final plant state equal to the native flavour's last CSV row: "
+          + ("yes (every value, bit for bit)" if not bad else "NO:\n  " + "\n  ".join(bad)))
+    return 0 if not bad else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
