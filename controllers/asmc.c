@@ -17,7 +17,7 @@ static const char *const CHANNELS[4] = {"z", "phi", "theta", "psi"};
 typedef struct { int k, i, kind, j; double g; } Active;   /* kind 0: Pi_1 (w_j), 1: Pi_2 (Phi_j), 2: d_i */
 
 struct QfState {
-    int ref_rates, has_bounds, n_active;
+    int ref_rates, has_bounds, n_active, weight;
     double K[4], lam, mg;
     Active active[MAX_ACTIVE];
     QfInterval bounds[N_Y];
@@ -80,6 +80,9 @@ int qf_setup(QfVars *v, struct QfState *s, double t0, QfError *err) {
     if (v->sigma_mod < 0.0) return qf_fail(err, "sigma_mod = %s: leakage must be >= 0", QF_REPR(v->sigma_mod));
     if (!(v->init_beliefs == 0.0 || v->init_beliefs == 1.0))
         return qf_fail(err, "init_beliefs = %s: must be 0 or 1", QF_REPR(v->init_beliefs));
+    if (!(v->weight_regressor == 0.0 || v->weight_regressor == 1.0))
+        return qf_fail(err, "weight_regressor = %s: must be 0 (mass_hat g fed forward) or 1 (the weight in the "
+                       "regressor of Pi_1,11)", QF_REPR(v->weight_regressor));
     if (qf_validate_outer(v->kp_xy, v->kd_xy, v->max_tilt, v->ref_rates, err)) return 1;
     if (qf_check_allocation(v->allocation, err)) return 1;
     const QfNamedValue factors[] = {{"mass_factor", v->mass_factor}, {"inertia_factor", v->inertia_factor}};
@@ -125,7 +128,8 @@ int qf_setup(QfVars *v, struct QfState *s, double t0, QfError *err) {
     }
     s->n_active = na;
     s->lam = v->sigma_mod;
-    s->mg = v->mass_hat * v->g;
+    s->weight = v->weight_regressor == 1.0;
+    s->mg = s->weight ? 0.0 : v->mass_hat * v->g;
     s->ref_rates = v->ref_rates == 1.0;
     /* reset */
     for (int k = 0; k < N_Y; k++) s->y[k] = 0.0;
@@ -190,8 +194,9 @@ int qf_step(QfVars *v, struct QfState *st, double t, double dt, QfError *err) {
                  e4 = qf_wrap_angle(meas[M_PSI] - ref[R_PSI]);
     const double ed1 = zd - ref[R_VZ], ed2 = phd - dphr, ed3 = thd - dthr, ed4 = psd - ref[R_PSI_DOT];
     const double s[4] = {ed1 + K1 * e1, ed2 + K2 * e2, ed3 + K3 * e3, ed4 + K4 * e4};   /* (38)-(39) */
-    const double w[4] = {ref[R_AZ] - K1 * ed1 - K1 * s[0], -K2 * ed2 - K2 * s[1], -K3 * ed3 - K3 * s[2],
-                         ref[R_PSI_DDOT] - K4 * ed4 - K4 * s[3]};
+    double w1 = ref[R_AZ] - K1 * ed1 - K1 * s[0];   /* weight_regressor: minus g */
+    if (st->weight) w1 -= v->g;
+    const double w[4] = {w1, -K2 * ed2 - K2 * s[1], -K3 * ed3 - K3 * s[2], ref[R_PSI_DDOT] - K4 * ed4 - K4 * s[3]};
     const double Phi[9] = {zd, om_bar * phd, om_bar * thd, thd * psd, phd * psd, phd * thd,
                            phd * phd, thd * thd, psd * psd};   /* (37) */
     const double *y = st->y;

@@ -52,6 +52,15 @@ Deviations / safeguards (off = the paper's law, all parameters):
 6. reference rates (``ref_rates`` = 1): q_ref' = (vz_ref, phi_ref', theta_ref', psi_dot_ref)
    with phi_ref', theta_ref' the derivative of the outer loop (controllers/outer_example2.py);
    q_ref'' keeps 0 for roll and pitch.
+7. allocation (``allocation`` = 1): prioritised when the rotors saturate (controllers/common.py).
+8. weight in the regressor (``weight_regressor`` = 1): the first entry of the regressor of Pi_1 is
+   eta'_1 - K_z sigma_1 - g and u1 = a_1 / (cos phi cos theta), no mass_hat g fed forward; the
+   ideal Pi_1,11 is still -m, the law (41) unchanged.  With the weight fed forward (0) the mass
+   error is absorbed by d_1 and Pi_1,11 only sees eta'_1 - K_z sigma_1, which in hover is noise
+   times gain: its -K_z sigma_1 part makes Pi_1,11' = -Gamma K_z sigma_1^2 + ... on average, a drift
+   to the bound of the projection (controllers/README.md).  With g in the regressor the weight
+   identifies the mass: g sigma_1 has zero mean under zero-mean noise and outweighs that bias by
+   g / (K_z E[sigma^2] / |E sigma|), so Pi_1,11 settles at -m (before and after the payload drop).
 
 Integration: the command at t uses the states at t; then (41)-(42) (and d) are
 advanced across [t, t + dt] by one classical RK4 step with the measurement held
@@ -123,6 +132,9 @@ class ASMCController(Controller):
                      for c in CHANNELS)
              + (("sigma_mod", "1/s", "leakage -sigma_mod (Pi - Pi(t0)) in (41)-(42); 0 = the paper's law"),
                 ("init_beliefs", "1", "1: Pi_1(t0) = diag(-mass_hat, Ixx_hat, Iyy_hat, Izz_hat); 0: Pi_1(t0) = 0"),
+                ("weight_regressor", "1", "1: the weight in the regressor of Pi_1: its first entry eta'_1 - K_z sigma_1 - g, "
+                                          "no mass_hat g fed forward, so Pi_1,11 estimates the mass from the weight "
+                                          "(deviation 8, controllers/README.md); 0: mass_hat g fed forward (deviation 2)"),
                 ("projection", "1", "1: smooth projection keeps every adapted entry in its interval (deviation 5); "
                                     "0: unbounded, the paper's laws"),
                 ("proj_eps", "1", "projection boundary layer: the law is untouched inside each interval shrunk by "
@@ -174,6 +186,9 @@ class ASMCController(Controller):
             raise ValueError(f"sigma_mod = {p['sigma_mod']!r}: leakage must be >= 0")
         if p["init_beliefs"] not in (0.0, 1.0):
             raise ValueError(f"init_beliefs = {p['init_beliefs']!r}: must be 0 or 1")
+        if p["weight_regressor"] not in (0.0, 1.0):
+            raise ValueError(f"weight_regressor = {p['weight_regressor']!r}: must be 0 (mass_hat g fed forward) "
+                             f"or 1 (the weight in the regressor of Pi_1,11)")
         validate_outer(p)
         check_allocation(p)
         check_bound_parameters(p, ("mass_factor", "inertia_factor"),
@@ -199,7 +214,8 @@ class ASMCController(Controller):
             act = [a + (self._bounds[a[0]],) for a in act]
         self._active = tuple(act)
         self._lam = float(p["sigma_mod"])
-        self._mg = p["mass_hat"] * p["g"]
+        self._weight = p["weight_regressor"] == 1.0
+        self._mg = 0.0 if self._weight else p["mass_hat"] * p["g"]
         self._ref_rates = p["ref_rates"] == 1.0
 
     def projection_bounds(self):
@@ -260,9 +276,11 @@ class ASMCController(Controller):
         e1, e2, e3, e4 = meas[2] - ref[2], phi - phi_ref, theta - theta_ref, wrap_angle(meas[8] - ref[3])
         ed1, ed2, ed3, ed4 = zd - ref[6], phd - dphr, thd - dthr, psd - ref[7]
         s = (ed1 + K1 * e1, ed2 + K2 * e2, ed3 + K3 * e3, ed4 + K4 * e4)            # (38)-(39)
-        # w = eta' - K sigma, eta' = q_ref'' - K e'
-        w = (ref[10] - K1 * ed1 - K1 * s[0], -K2 * ed2 - K2 * s[1],
-             -K3 * ed3 - K3 * s[2], ref[11] - K4 * ed4 - K4 * s[3])
+        # w = eta' - K sigma, eta' = q_ref'' - K e' (weight_regressor: minus g in the first entry)
+        w1 = ref[10] - K1 * ed1 - K1 * s[0]
+        if self._weight:
+            w1 -= p["g"]
+        w = (w1, -K2 * ed2 - K2 * s[1], -K3 * ed3 - K3 * s[2], ref[11] - K4 * ed4 - K4 * s[3])
         Phi = regressor(zd, phd, thd, psd, om_bar)                                 # (37)
         y = self.y
         a = [0.0, 0.0, 0.0, 0.0]

@@ -85,7 +85,9 @@ CONTROLLER_TWIN_CASES.update({
     ],
     "ASMC": [
         case("ASMC", FLIGHT_BELIEFS, "flight", 25.0),                       # shipped gains: projection, ref rates
-        case("ASMC", {**SPIRAL_BELIEFS, "projection": 0.0, "sigma_mod": 0.5}, "spiral_faults", 15.0),   # leakage
+        # leakage; the weight fed forward with the constant regressor of z (weight_regressor = 0, before issue 14)
+        case("ASMC", {**SPIRAL_BELIEFS, "projection": 0.0, "sigma_mod": 0.5, "weight_regressor": 0.0,
+                      "Gamma_eta_11": 10.0, "gamma_0_z": 2.7}, "spiral_faults", 15.0),
         # unbounded with Pi_1(t0) = 0 and coupled Gamma_eta entries (the paper's initialisation)
         case("ASMC", {**SPIRAL_BELIEFS, "projection": 0.0, "init_beliefs": 0.0, "ref_rates": 0.0,
                       "Gamma_eta_12": 0.001, "Gamma_eta_21": 0.001}, "spiral", 8.0, 0.004),
@@ -97,5 +99,6 @@ CONTROLLER_BAD_PARAMETER = {
     "MRAC": ({"Aref_phi_i": 1.0e4}, "Aref_phi_p, Aref_phi_d, Aref_phi_i = (240.0, 24.5, 10000.0): A_ref of channel "
                                    "phi is not Hurwitz; need a_d > 0, a_i > 0, a_p a_d > a_i"),
     "ASMC": ({"Gamma_eta_12": 1.0, "Gamma_eta_21": 1.0},
-             "Gamma_eta_11..Gamma_eta_44: Gamma_eta is not positive definite (Cholesky pivot 2 = -0.095 <= 0)"),
+             "Gamma_eta_11..Gamma_eta_44: Gamma_eta is not positive definite (Cholesky pivot 2 = "
+             "-9.085909090909093 <= 0)"),
 }

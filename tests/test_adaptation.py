@@ -116,6 +116,12 @@ def test_asmc_flight_test_recovers_within_8_s_with_bounded_parameters(fmu_dir, t
     assert np.all((C["Pi1_22"] >= Ih / 3) & (C["Pi1_22"] <= 3 * Ih))
     assert np.all(np.abs(C["d_z"]) <= 10.0)
     assert np.all(np.isfinite(C["u1"]))
+    # the weight in the regressor (weight_regressor = 1): the mass estimate settles at the true mass,
+    # 1.380 kg before the drop at 17 s and 1.016 kg after it, until the motor fault at 58 s
+    t, m = C["time"], C["mass_est"]
+    before, after = m[(t >= 10.0) & (t < 17.0)], m[(t >= 25.0) & (t < 58.0)]
+    assert np.all(np.abs(before - 1.380) < 0.03 * 1.380), (before.min(), before.max())
+    assert np.all(np.abs(after - 1.016) < 0.03 * 1.016), (after.min(), after.max())
 
 
 def test_without_projection_the_same_law_drifts_out_of_the_intervals(fmu_dir, tmp_path):

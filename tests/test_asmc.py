@@ -78,10 +78,15 @@ def test_sliding_surface_38_39():
     assert a.y[5] - y0[5] == pytest.approx(-1.0 * sigma * w * DT, rel=1e-12)   # M_22 = +1
 
 
-def test_gains_are_in_the_papers_ranges():
+def test_gains_are_in_the_papers_ranges_but_the_weight_entry():
     a = asmc()
-    assert 10.0 <= np.linalg.norm(np.array(a.Gamma_eta), 2) <= 100.0
     assert 1.0 <= np.linalg.norm(np.array(a.Gamma_Theta), 2) <= 10.0
+    # the paper's ||Gamma_eta|| in [10, 100] is for its regressor without g; with the weight in the
+    # regressor (weight_regressor = 1) Gamma_eta_11 sets the weight integral: Gamma_eta_11 g^2 / m = K_z^2
+    # at the F450's 1.2 kg (controllers/gains/asmc.toml), three orders below the paper's range
+    assert a.p["weight_regressor"] == 1.0
+    assert a.Gamma_eta[0][0] * a.p["g"] ** 2 / 1.2 == pytest.approx(a.p["K_z"] ** 2, rel=0.05)
+    assert np.linalg.norm(np.array(a.Gamma_eta), 2) < 10.0
 
 
 # -- closed loop -------------------------------------------------------------------------------

@@ -8,6 +8,7 @@ import csv
 import tomllib
 from pathlib import Path
 
+from controllers.common import load_gains
 from quadfmu.cli import main
 
 SCEN = Path(__file__).resolve().parent.parent / "scenarios"
@@ -102,7 +103,7 @@ stop = 1.0
     gains = tomllib.loads((out / "asmc.toml").read_text())["gains"]
     best = study.best_trial
     assert gains["K_psi"] == best.params["K_psi"] and gains["K_z"] == 3.0
-    assert gains["Gamma_eta_11"] == 10.0          # untuned gains: the hand-chosen file's
+    assert gains["Gamma_eta_11"] == load_gains("asmc")["Gamma_eta_11"]   # untuned gains: the hand-chosen file's
     assert (out / "history.png").exists()
     summary = (out / "summary.md").read_text()
     assert "Held-out runs" in summary and "hover seed 201" in summary
