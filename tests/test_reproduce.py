@@ -73,3 +73,41 @@ def test_the_experiment_registry_declares_each_name_and_claim_once():
     sec = Section(REGISTRY[0])
     with pytest.raises(KeyError):
         sec.judge("not_a_declared_key", True, "")
+
+
+def test_what_tuning_changed_reruns_each_run_of_the_controller_with_the_hand_chosen_gains(tmp_path, monkeypatch):
+    """Section 9: every run of a controller whose tuned set was adopted is rerun with the hand-chosen
+    set (only the gains that differ, never one the scenario sets itself), the others are not."""
+    import re
+    import shutil
+
+    import controllers.common as cc
+    from quadfmu.reproduce import paper
+
+    for f in cc.GAINS_DIR.glob("*.toml"):   # the other controllers' files, as shipped
+        shutil.copy(f, tmp_path / f.name)
+    real = (cc.GAINS_DIR / "smc.toml").read_text()
+    (tmp_path / "smc.toml").write_text(re.sub(r"(?m)^K_x = .*$", "K_x = 1.5", real))
+    hand = re.sub(r"(?m)^K_x = .*$", "K_x = 0.8", real)
+    (tmp_path / "smc_hand.toml").write_text(re.sub(r"(?m)^switching = .*$", "switching = 0.0", hand))
+    monkeypatch.setattr(cc, "GAINS_DIR", tmp_path)
+    done = {"status": "completed", "t_end": 30.0, "metrics": {"rms_error_m": 0.1, "max_error_m": 0.2,
+                                                               "chattering_N_per_s": 50.0}}
+
+    class FakeRunner:
+        seeds, total = 1, 0
+        calls = {"flight_test_smc": ("flight_test_smc", {"stop": 40.0}), "flight_test_pid": ("flight_test_pid", {})}
+        results = {"flight_test_smc": [done], "flight_test_pid": [done]}
+        reruns = []
+
+        def run(self, scen, ov, tag):
+            self.reruns.append((scen, ov, tag))
+            return [done]
+
+    R = FakeRunner()
+    md = paper._tuned_against_hand(R, "smc", "SMC")
+    # switching is set by the scenario itself: not overridden; the equal gains: not overridden
+    assert R.reruns == [("flight_test_smc", {"stop": 40.0, "ctrl.K_x": 0.8}, "hand_flight_test_smc")]
+    assert R.total == 1
+    assert any(ln.startswith("| flight_test_smc | completed / completed | 0.100 / 0.100") for ln in md), md
+    assert paper._tuned_against_hand(R, "pid", "PID")[0].startswith("**PID**: the hand-chosen set is the default")

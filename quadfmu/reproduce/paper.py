@@ -221,26 +221,87 @@ def delay_tolerance(R, sec):
                "|---|---|" + "---|" * len(DELAYS), *rows, ""]
 
 
+CONTROLLERS = (("asmc", "ASMC"), ("smc", "SMC"), ("mrac", "MRAC"), ("pid", "PID"))
+
+
+def _controller_of(scenario: str) -> tuple[str | None, set]:
+    """The controller NAME a shipped scenario's ``ctrl`` instance runs, and the gains it sets itself."""
+    import tomllib
+    from pathlib import Path
+
+    from quadfmu.components import controller_fmus
+
+    from .runner import SCEN
+
+    raw = tomllib.loads((SCEN / f"{scenario}.toml").read_text(encoding="utf-8"))
+    ctrl = raw.get("instances", {}).get("ctrl", {})
+    stem = Path(str(ctrl.get("fmu", ""))).stem
+    name = next((n for n, m in controller_fmus().items() if m == stem), None)
+    return name, set(ctrl.get("parameters", {}))
+
+
+def _tuned_against_hand(R, key: str, label: str) -> list[str]:
+    """Every run of this report with controller ``key`` rerun with the hand-chosen gains
+    (controllers/gains/<key>_hand.toml) where they differ from the default set; a table of both."""
+    from controllers.common import GAINS_DIR, load_gains
+
+    if not (GAINS_DIR / f"{key}_hand.toml").is_file():
+        return [f"**{label}**: the hand-chosen set is the default (no study's set was adopted).", ""]
+    hand, tuned = load_gains(f"{key}_hand"), load_gains(key)
+    changed = {k: v for k, v in hand.items() if tuned.get(k) != v}
+    md = [f"**{label}**: the default set is the study's best (docs/tuning/{key}/), the hand-chosen one is "
+          f"controllers/gains/{key}_hand.toml; they differ in "
+          + ", ".join(f"{k} {fmt(hand[k], 4)} -> {fmt(tuned.get(k, float('nan')), 4)}" for k in changed) + ".", ""]
+    rows = []
+    mine = [(tag, scen, ov) for tag, (scen, ov) in list(R.calls.items())
+            if not tag.startswith("hand_") and _controller_of(scen)[0] == key]
+    R.total += len(mine) * R.seeds   # the progress line's total: these runs are not in the registry's
+    for tag, scen, ov in mine:
+        own = _controller_of(scen)[1]
+        hov = {**ov, **{f"ctrl.{k}": v for k, v in changed.items() if k not in own and f"ctrl.{k}" not in ov}}
+        h, t = R.run(scen, hov, tag=f"hand_{tag}"), R.results[tag]
+
+        def cell(r, k, nd):
+            return stat(r, k, nd) if all_completed(r) else (status(r) if k == "rms_error_m" else "-")
+        rows.append(f"| {tag} | {status(h)} / {status(t)} | {cell(h, 'rms_error_m', 3)} / {cell(t, 'rms_error_m', 3)} | "
+                    f"{cell(h, 'max_error_m', 3)} / {cell(t, 'max_error_m', 3)} | "
+                    f"{cell(h, 'chattering_N_per_s', 0)} / {cell(t, 'chattering_N_per_s', 0)} | "
+                    f"{cell(h, 'recovery_time_s', 1)} / {cell(t, 'recovery_time_s', 1)} |")
+    if not rows:
+        return md + ["(no run of this controller in this report: run it without --only)", ""]
+    return md + ["| run | status hand / tuned | RMS m | max m | chattering N/s | recovery s |",
+                 "|---|---|---|---|---|---|", *rows, ""]
+
+
 @experiment("tuning", runs=0)
 def tuning(R, sec):
-    """What `quadfmu tune` changed against the hand-chosen gains: the shipped studies' summaries
-    (docs/tuning/<controller>/summary.md, written by the study; not rerun here)."""
+    """What `quadfmu tune` changed against the hand-chosen gains: every run of this report with a
+    controller whose study's set was adopted, rerun with the hand-chosen set; and the studies'
+    held-out comparison (docs/tuning/<controller>/summary.md, written by the study; not rerun here)."""
     from .runner import REPO
 
-    sec.md += ["## 9. Tuned against hand-chosen gains (`quadfmu tune`)", "",
-               "Each controller's study (scenarios/tuning/<controller>.toml: training on noise seeds "
-               "101-102, held out 201-202, never the seeds above) as last run; its summary, with the "
-               "held-out comparison, is docs/tuning/<controller>/summary.md. The gains used in this "
-               "report are controllers/gains/ as committed.", ""]
+    sec.md += ["## 9. What tuning changed (`quadfmu tune`)", "",
+               "Each controller's study (scenarios/tuning/<controller>.toml: training runs of 30 s on noise "
+               "seeds 101-102, held out 201-202, never this report's seeds) is in docs/tuning/<controller>/ "
+               "(summary.md: the held-out comparison). A study's best set is adopted as the controller's one "
+               "default set (controllers/gains/<controller>.toml, every experiment of this report) only "
+               "where it beat the hand-chosen set on the held-out runs; the hand-chosen set is then kept "
+               "as controllers/gains/<controller>_hand.toml and every run above with that controller is "
+               "rerun with it here (hand-chosen / tuned, same seeds; a cell is '-' unless both runs "
+               "completed; '(n/a)' recovery: not within 5 cm after the drop).", ""]
+    for key, lab in CONTROLLERS:
+        sec.md += _tuned_against_hand(R, key, lab)
+    sec.md += ["### The studies", ""]
     found = False
-    for key in ("asmc", "mrac", "smc", "pid"):
+    for key, _ in CONTROLLERS:
         f = REPO / "docs" / "tuning" / key / "summary.md"
         if f.is_file():
             found = True
             lines = f.read_text().splitlines()
             head = [i for i, ln in enumerate(lines) if ln.startswith("| run |")]
             table = lines[head[0]:head[0] + 2] if head else []
-            sec.md += [f"**{key}** ([summary](../tuning/{key}/summary.md)):", "", *table,
+            sec.md += [f"**{key}** ([summary](../tuning/{key}/summary.md)): "
+                       + next((ln for ln in lines if " trials: " in ln), ""), "", *table,
                        *[ln for ln in lines if ln.startswith("| **")], "",
                        *[ln for ln in lines if ln.startswith("Training J")], ""]
     if not found:

@@ -36,6 +36,7 @@ class Runner:
         self.figures = out / "figures"
         self.total, self.done, self.t0 = total * seeds, 0, time.time()
         self.results: dict[str, list[dict]] = {}
+        self.calls: dict[str, tuple[str, dict]] = {}   # tag -> (scenario stem, overrides) as run
 
     def _progress(self, label: str) -> None:
         el = time.time() - self.t0
@@ -50,6 +51,7 @@ class Runner:
         from quadfmu.native import flavour_overrides
 
         tag = tag or scenario
+        self.calls[tag] = (scenario, dict(overrides or {}))
         runs = []
         for k in range(self.seeds):
             ov = dict(overrides or {})
