@@ -37,6 +37,7 @@ def main() -> int:
     ap.add_argument("--trials", type=int, default=20)
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--flavour", default=None, help="python | native | native-fmi3 (default: the tuner's)")
+    ap.add_argument("--json", default=None, help="also write the numbers to this JSON file")
     a = ap.parse_args()
     from quadfmu.build import DEFAULT_OUT, build_all
     from quadfmu.sweep import open_client
@@ -74,7 +75,22 @@ def main() -> int:
           f"{load0:.1f} at the start, {os.getloadavg()[0]:.1f} at the end")
     print(f"CPU per run: workers {c_workers / st['runs']:.3f} s, client {c_client / st['runs']:.3f} s; "
           f"at 2 cores fully used: {2 * st['runs'] / (c_workers + c_client):.2f} runs/s")
-    print(f"projected 200 trials x 3 runs: {600 / rate / 60:.1f} min (+ start-up)")
+    projected = (600 / rate + t_start) / 60
+    print(f"projected 200 trials x 3 runs: {projected:.1f} min with the cluster's start-up: goal 15 min "
+          f"{'met' if projected < 15 else 'not met'}")
+    if a.json:
+        import json
+        import platform
+
+        Path(a.json).write_text(json.dumps({
+            "benchmark": "tune_throughput", "tuning": Path(a.tuning).name, "flavour": flavour,
+            "trials": a.trials, "runs_per_trial": len(train), "workers": a.workers, "runs": st["runs"],
+            "wall_s": st["wall_s"], "runs_per_s": rate, "cluster_start_s": t_start,
+            "cpu_per_run_workers_s": c_workers / st["runs"], "cpu_per_run_client_s": c_client / st["runs"],
+            "projected_200x3_min": projected, "goal_min": 15.0, "met": projected < 15,
+            "load_start": load0, "load_end": os.getloadavg()[0], "cpus": os.cpu_count(),
+            "python": platform.python_version(), "when": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())},
+            indent=1) + "\n")
     return 0
 
 
