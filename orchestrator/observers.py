@@ -14,7 +14,9 @@ An observer has three hooks (``Observer``):
 
 :class:`CsvRecorder` streams one CSV per recorded instance (``results.CsvWriter``); another
 recorder (a binary buffer written at the end, say) only has to keep this contract and the
-file layout ``load_run`` reads.  :class:`ProgressObserver` draws the progress bar.
+file layout ``load_run`` reads.  :class:`MemoryRecorder` keeps the same values in memory
+instead (``run_scenario(..., keep_data=True)``: ``RunResult.data``, what ``load_run`` would read
+back from the CSVs: their text is exact).  :class:`ProgressObserver` draws the progress bar.
 """
 from __future__ import annotations
 
@@ -22,7 +24,9 @@ import time
 from pathlib import Path
 from typing import Callable, Protocol
 
-from .results import CsvWriter
+import numpy as np
+
+from .results import CsvWriter, _column
 
 
 class Observer(Protocol):
@@ -69,6 +73,66 @@ class CsvRecorder:
                 w.close()
             except Exception:  # noqa: BLE001 - close the others
                 pass
+
+
+class MemoryRecorder:
+    """The recorded rows of every instance kept in memory, no file: :meth:`data` gives
+    ``{instance: {"time": array, var: array, ...}}``, the arrays ``load_run`` returns for the
+    CSVs of :class:`CsvRecorder` (float64, or str objects for a String column; the CSV text is
+    exact, so the values are the same).
+    Rows are kept as the backend's lists and turned into a float64 block on every
+    ``periodic`` call (about 256 points), so memory is 8 bytes per recorded value."""
+
+    def __init__(self):
+        self._names: dict[str, list[str]] = {}
+        self._kept: dict[str, tuple[list, list]] = {}
+        self._blocks: dict[str, list] = {}
+        self._rows: dict[str, int] = {}
+
+    def register(self, name, names, units):
+        if not names:
+            return None
+        n = len(names)
+        ts: list = []
+        vs: list = []
+        self._names[name], self._kept[name], self._blocks[name], self._rows[name] = list(names), (ts, vs), [], 0
+
+        def row(t, values, ts_append=ts.append, vs_append=vs.append):
+            ts_append(t)
+            vs_append(values if len(values) == n else values[:n])
+        return row
+
+    def rows(self, name: str) -> int:
+        kept = self._kept.get(name)
+        return self._rows.get(name, 0) + (len(kept[0]) if kept else 0)
+
+    def periodic(self, t):
+        for name, (ts, vs) in self._kept.items():
+            if ts:
+                times = [float(x) for x in ts] if ts[0].__class__ is str else ts   # a time given as text
+                a = np.empty((len(ts), len(self._names[name]) + 1))
+                try:
+                    a[:, 1:] = vs
+                except (TypeError, ValueError):   # String values: an object block (str, and floats)
+                    a = np.empty(a.shape, dtype=object)
+                    a[:, 1:] = [[x if isinstance(x, str) else float(x) for x in v] for v in vs]
+                a[:, 0] = times
+                self._blocks[name].append(a)
+                self._rows[name] += len(ts)
+                ts.clear()
+                vs.clear()
+
+    def close(self, t):
+        self.periodic(t)
+
+    def data(self) -> dict[str, dict[str, np.ndarray]]:
+        self.periodic(None)
+        out = {}
+        for name, names in self._names.items():
+            blocks = self._blocks[name]
+            a = np.concatenate(blocks) if blocks else np.empty((0, len(names) + 1))
+            out[name] = {n: _column(a[:, i]) for i, n in enumerate(["time", *names])}
+        return out
 
 
 class ProgressObserver:

@@ -32,7 +32,7 @@ from .backends import BACKENDS, FmuError, make_instance, status_name
 from .links import NEG_INF, direct_blocks
 from .loop import Stop, master_loop
 from .model import Scenario
-from .observers import CsvRecorder, ProgressObserver
+from .observers import CsvRecorder, MemoryRecorder, ProgressObserver
 from .plan import make_plan
 from .problems import ScenarioError
 from .results import write_json_atomic
@@ -42,6 +42,7 @@ from .scenario import load_scenario
 from .signals import ENDINGS, RunInterrupted, deferred_signals
 from .summary import RunResult, summary_text
 
+RECORDINGS = ("csv", "memory", "both")   # run_scenario's recording=
 FAILURE_STATES = ("crashed", "failed", "error", "interrupted", "terminated")
 # the exit code of a run that ends in one of these states (else 1 for a failure, 0)
 EXIT_CODES = {state: code for state, code in ENDINGS.values()}
@@ -61,7 +62,8 @@ def default_out_dir(scen: Scenario) -> Path:
 
 
 def run_scenario(scenario_or_path, overrides: dict | None = None, out_dir=None, backend: str = "fmi",
-                 progress: bool = False, progress_stream=None, force: bool = False) -> RunResult:
+                 progress: bool = False, progress_stream=None, force: bool = False,
+                 recording: str = "csv") -> RunResult:
     """Validate and run a scenario; write the run directory; return a RunResult.
 
     ``scenario_or_path``: a path to a TOML file, a dict, or a loaded Scenario.
@@ -71,6 +73,9 @@ def run_scenario(scenario_or_path, overrides: dict | None = None, out_dir=None, 
     folder with an earlier run is refused unless ``force`` (then emptied first).
     ``backend``: a name of ``backends.BACKENDS``: "fmi" (fmpy) or "python" (pythonfmu
     classes in process).
+    ``recording``: "csv" (``<instance>.csv`` files, ``RunResult.load()`` reads them), "memory"
+    (no CSV: the recorded values stay in memory as ``RunResult.data``, the arrays ``load()``
+    would read back; the folder holds run.json only) or "both" (the files and ``data``).
     Raises ScenarioError (nothing is instantiated) for bad input, a busy or unusable
     ``out_dir`` included; FMU failures and stop conditions are reported in the result, not
     raised.  SIGINT / SIGTERM during the run (main thread) end it after the current
@@ -79,6 +84,8 @@ def run_scenario(scenario_or_path, overrides: dict | None = None, out_dir=None, 
     KeyboardInterrupt carrying the result) is raised once the signal handlers are restored."""
     if backend not in BACKENDS:
         raise ScenarioError([f"--backend {backend}: unknown backend; fix: use {' or '.join(BACKENDS)}"])
+    if recording not in RECORDINGS:
+        raise ValueError(f"recording={recording!r}: use one of {', '.join(RECORDINGS)}")
     if isinstance(scenario_or_path, Scenario):
         scen = scenario_or_path
         if overrides:
@@ -96,7 +103,7 @@ def run_scenario(scenario_or_path, overrides: dict | None = None, out_dir=None, 
             observers.append(ProgressObserver(float(scen.start), float(scen.stop), stream=progress_stream,
                                               label=scen.name))
         with deferred_signals() as flag:
-            result = _Runner(scen, out, backend, observers, folder, flag).run()
+            result = _Runner(scen, out, backend, observers, folder, flag, recording).run()
     finally:
         folder.close()
     if flag.signum:
@@ -107,12 +114,16 @@ def run_scenario(scenario_or_path, overrides: dict | None = None, out_dir=None, 
 class _Runner:
     """One run: plan, run.json, instances set up, the master loop, every exit path."""
 
-    def __init__(self, scen: Scenario, out: Path, backend: str, observers: list, folder: RunFolder, signals):
+    def __init__(self, scen: Scenario, out: Path, backend: str, observers: list, folder: RunFolder, signals,
+                 recording: str = "csv"):
         self.scen, self.out, self.backend = scen, out, backend
         self.folder, self.signals = folder, signals   # signals: the StopFlag master_loop reads
         self.algorithm = algorithms.get(scen.algorithm)
-        self.recorder = CsvRecorder(out)
-        self.observers = [self.recorder, *observers]
+        # the recorder (its row counts go into run.json); "both": the memory copy beside the CSVs
+        self.memory = MemoryRecorder() if recording in ("memory", "both") else None
+        self.recorder = CsvRecorder(out) if recording != "memory" else self.memory
+        self.observers = [self.recorder, *([self.memory] if recording == "both" else []), *observers]
+        self.recording = recording
         self.insts: dict = {}
         self.conn_modes: list[str] = []
         self.info: dict = {}
@@ -188,6 +199,10 @@ class _Runner:
             self._plan()
             self.info = base_info(scen, self.backend)
             self.info["process"] = self.folder.process   # who writes it: a dead writer is recognised
+            if self.recording == "memory":   # no CSV files: the values went to the caller
+                self.info["recording"] = "memory"
+                for inst in self.info["instances"].values():
+                    inst["csv"] = None
             try:
                 write_json_atomic(self.out / "run.json", self.info)
                 status = self._simulate()
@@ -273,7 +288,8 @@ class _Runner:
             except Exception:  # noqa: BLE001
                 pass
         return RunResult(status=state, exit_code=exit_code, t_end=t_end, message=status.get("message", ""),
-                         out_dir=self.out, wall_time=wall, info=self.info)
+                         out_dir=self.out, wall_time=wall, info=self.info,
+                         data=self.memory.data() if self.memory is not None else None)
 
 
 __all__ = ["RunResult", "run_scenario", "summary_text", "ScenarioError"]

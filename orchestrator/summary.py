@@ -16,14 +16,16 @@ class RunResult:
     out_dir: Path
     wall_time: float
     info: dict = field(repr=False, default_factory=dict)   # the content of run.json
+    data: dict | None = field(repr=False, default=None)    # recording "memory" / "both": what load() returns
 
     @property
     def ok(self) -> bool:
         return self.exit_code == 0
 
     def load(self):
-        """{instance: {"time": array, var: array}} (see results.load_run)."""
-        return load_run(self.out_dir)
+        """{instance: {"time": array, var: array}} (see results.load_run): the values kept in
+        memory (``run_scenario(..., recording="memory" or "both")``), else read from the CSVs."""
+        return self.data if self.data is not None else load_run(self.out_dir)
 
 
 def summary_text(result: RunResult, extra: str | None = None) -> str:

@@ -301,3 +301,43 @@ def test_backend_choices_come_from_the_registry():
         assert parser.parse_args(["run", "x.toml", "--backend", name]).backend == name
     with pytest.raises(SystemExit):
         parser.parse_args(["run", "x.toml", "--backend", "no-such-backend"])
+
+
+def _same_data(a: dict, b: dict) -> bool:
+    def same(x, y):
+        return x.dtype == y.dtype and (x.tolist() == y.tolist() if x.dtype == object else x.tobytes() == y.tobytes())
+    return list(a) == list(b) and all(list(a[k]) == list(b[k]) and all(same(a[k][v], b[k][v]) for v in a[k])
+                                      for k in a)
+
+
+TYPED = """
+stop = 0.5
+[instances.a]
+fmu = "{Typed2}"
+rate = 128
+parameters = {{ label = "say \\"hi\\", then" }}
+"""
+
+
+@pytest.mark.parametrize("text", ["MIX", "FAIL", "TYPED"])
+def test_recording_in_memory_gives_what_the_csvs_load_to(fmus, tmp_path, text):
+    """recording="memory" (a sweep's runs) and "both": RunResult.data holds exactly the arrays
+    load_run reads back from the CSVs, also of a run that fails midway and for Integer, Boolean
+    and String outputs."""
+    src = {"MIX": lambda: fmt(MIX, fmus), "FAIL": lambda: fmt(FAIL, fmus, mode=1),
+           "TYPED": lambda: fmt(TYPED, fmus)}[text]()
+    scen = write_scenario(tmp_path, src)
+    ref = run_scenario(scen, out_dir=tmp_path / "csv")
+    both = run_scenario(scen, out_dir=tmp_path / "both", recording="both")
+    mem = run_scenario(scen, out_dir=tmp_path / "mem", recording="memory")
+    assert ref.status == both.status == mem.status == ("failed" if text == "FAIL" else "completed")
+    assert ref.data is None and _same_data(ref.load(), load_run(tmp_path / "csv"))
+    assert _same_data(both.data, load_run(tmp_path / "csv")) and _same_data(mem.data, both.data)
+    assert all(len(v["time"]) > 10 for v in mem.data.values())
+    assert not list((tmp_path / "mem").glob("*.csv"))     # memory: run.json only
+    info = json.loads((tmp_path / "mem" / "run.json").read_text())
+    assert info["recording"] == "memory" and all(i["csv"] is None for i in info["instances"].values())
+    assert [i["rows"] for i in info["instances"].values()] == [
+        i["rows"] for i in json.loads((tmp_path / "csv" / "run.json").read_text())["instances"].values()]
+    with pytest.raises(ValueError, match="recording="):
+        run_scenario(scen, out_dir=tmp_path / "bad", recording="parquet")

@@ -63,7 +63,8 @@ class Runner:
             ov = flavour_overrides(SCEN / f"{scenario}.toml", ov, self.flavour)
             res = run_scenario(SCEN / f"{scenario}.toml", overrides=ov,
                                out_dir=self.out / "runs" / f"{tag}-seed{k + 1}", backend=self.backend,
-                               force=True)   # the report's own run folders: a rerun replaces them
+                               force=True,   # the report's own run folders: a rerun replaces them
+                               recording="both")   # the CSVs, and the values without reading them back
             data = res.load()
             meta = res.info.get("scenario", {}).get("meta", {}) if isinstance(res.info, dict) else {}
             m = flight_metrics(data, drop_time=meta.get("drop_time"), hold_end=meta.get("hold_end"))

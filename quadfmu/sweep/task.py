@@ -51,7 +51,9 @@ def run_task(spec: dict) -> dict:
         if expect and scen.fingerprint() != expect:
             raise RuntimeError("the resolved scenario differs on this worker (other scenario or FMU files "
                                "at the same paths: a worker needs the client's files, see README 'Sweeps')")
-        res = run_scenario(scen, out_dir=out, progress=False, force=True)   # a failed run's folder is rerun
+        # the metrics read the recorded values from memory; CSV files only for a kept run folder
+        res = run_scenario(scen, out_dir=out, progress=False, force=True,   # a failed run's folder is rerun
+                           recording="both" if keep else "memory")
         meta = res.info.get("scenario", {}).get("meta", {}) if isinstance(res.info, dict) else {}
         drop = meta.get("drop_time")
         if drop is not None and (res.t_end is None or res.t_end <= drop):
