@@ -1,6 +1,7 @@
 """A sweep's folder against concurrent writers and a killed writer (issue 15): one sweep per
-folder (the second fails at once, naming the first), and a sweep killed with SIGKILL resumes
-with every run stored exactly once."""
+folder (the second fails at once, naming the first), a sweep killed with SIGKILL resumes
+with every run stored exactly once, SIGTERM ends it as Ctrl-C does (exit 143, resumable), and
+the watchdog (a gone local worker replaced; no worker at all: the runs still out fail)."""
 from __future__ import annotations
 
 import os
@@ -110,3 +111,87 @@ def test_a_sweep_into_an_unusable_folder_is_one_line_and_exit_2(tmp_path, capsys
     assert main(["sweep", str(sweep), "--out", str(f)]) == 2
     err = capsys.readouterr().err.splitlines()
     assert err == [f"--out {f}: cannot write there (it exists and is not a folder); choose another folder"]
+
+
+def _group_gone(pgid: int, timeout: float = 20.0) -> bool:
+    """The process group is empty (an exited worker is reaped by init shortly after the client)."""
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < timeout:
+        try:
+            os.killpg(pgid, 0)
+        except ProcessLookupError:
+            return True
+        time.sleep(0.1)
+    return False
+
+
+def test_sigterm_ends_a_sweep_like_ctrl_c_exit_143_and_it_resumes(tmp_path, fmu_dir, capsys):
+    sweep, out = _slow_sweep(tmp_path, 5), tmp_path / "out"
+    first = _start(tmp_path, sweep, out)
+    try:
+        _wait_for(lambda: len(_stored(out)) >= 1, first)
+        first.send_signal(signal.SIGTERM)   # the client only, as `kill PID` does
+        stdout, stderr = first.communicate(timeout=120)
+    finally:
+        if first.poll() is None:
+            os.killpg(first.pid, signal.SIGKILL)
+    assert first.returncode == 143, stderr
+    assert "terminated; finished runs are in" in stderr and "Traceback" not in stderr, stderr
+    done = _stored(out)
+    assert 1 <= len(done) < 5
+    assert holder(out) is None
+    assert _group_gone(first.pid)   # the client closed its local cluster: no worker left behind
+    csv_keys = [ln.split(",", 1)[0] for ln in (out / "results.csv").read_text().splitlines()[1:]]
+    assert sorted(csv_keys) == sorted(done)   # the export was written on the way out
+    assert main(["sweep", str(sweep), "--workers", "1", "--out", str(out)]) == 0
+    assert f"{5 - len(done)} ran, 0 failed, {len(done)} already done" in capsys.readouterr().out
+    keys = _stored(out)
+    assert len(keys) == len(set(keys)) == 5 and set(done) <= set(keys)
+
+
+def test_the_watchdog_replaces_a_gone_local_worker_and_fails_runs_when_no_worker_can_come(tmp_path, monkeypatch):
+    """A local cluster's nanny that closes (it gave up restarting its worker: seen under load,
+    where the sweep then waited forever) is replaced and the sweep completes; a scheduler
+    without any worker for NO_WORKER_S fails the runs still out instead of waiting."""
+    import threading
+
+    from dask.distributed import Client, LocalCluster
+
+    from quadfmu import sweep as S
+    from quadfmu.sweep import execution
+
+    sw = S.load_sweep(_slow_sweep(tmp_path, 3))
+    clusters = []
+    real_open = execution.open_client
+
+    def open_client(scheduler=None, workers=None):
+        client, cluster = real_open(scheduler, workers)
+        clusters.append(cluster)
+        return client, cluster
+    monkeypatch.setattr(execution, "open_client", open_client)
+
+    def close_the_nanny():   # once the first result is stored: the only worker's nanny closes for good
+        _wait_for(lambda: len(_stored(tmp_path / "a")) >= 1, _Alive())
+        cluster = clusters[0]
+        (nanny,) = cluster.workers.values()
+        cluster.sync(nanny.close)
+    t = threading.Thread(target=close_the_nanny, daemon=True)
+    t.start()
+    stats = S.execute(sw, tmp_path / "a", workers=1, progress=False)
+    t.join(5)
+    assert (stats["completed"], stats["failed"]) == (3, 0), stats
+
+    monkeypatch.setattr(execution, "NO_WORKER_S", 1.0)
+    with LocalCluster(n_workers=0, processes=True, dashboard_address="127.0.0.1:0") as cluster, \
+            Client(cluster) as client:
+        stats = S.execute(sw, tmp_path / "b", progress=False, client=client)
+    assert (stats["completed"], stats["failed"]) == (0, 3), stats
+    rows = S.read_results(tmp_path / "b")
+    assert all("no worker connected to the scheduler for 1 s" in r["reason"] for r in rows), rows
+
+
+class _Alive:
+    """A stand-in for the process _wait_for watches: this process."""
+
+    def poll(self):
+        return None

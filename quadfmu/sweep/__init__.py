@@ -18,7 +18,7 @@ One module per concern, in the order a sweep goes through them:
 Everything a caller needs is importable from here (``from quadfmu import sweep as S``).
 """
 from .command import run_in_folder, sweep_command
-from .execution import dask_config, execute, open_client
+from .execution import SweepInterrupted, dask_config, execute, open_client
 from .progress import SweepProgress
 from .resolve import load_sweep, resolve
 from .results import DONE_STATUSES, METRICS, ResultsStore, csv_columns, read_results
@@ -28,6 +28,6 @@ from .summary import plot, report, summarize
 from .task import run_task
 
 __all__ = ["DONE_STATUSES", "METRICS", "REPORT_STUDIES", "SHIPPED", "ResultsStore", "Run", "Sweep",
-           "SweepError", "SweepProgress", "csv_columns", "dask_config", "execute", "load_sweep",
+           "SweepError", "SweepInterrupted", "SweepProgress", "csv_columns", "dask_config", "execute", "load_sweep",
            "open_client", "parse_sweep", "plot", "points", "read_results", "report", "report_section",
            "resolve", "run_in_folder", "run_task", "summarize", "sweep_command"]

@@ -1,7 +1,23 @@
 """Running a sweep's pending runs on Dask: the scheduler settings, the client (a local
-cluster of worker processes or an existing scheduler) and :func:`execute`."""
+cluster of worker processes or an existing scheduler) and :func:`execute`.
+
+:func:`execute` holds the folder's lock and the results database; :class:`_Batch` submits
+every pending run as a task, collects the results as they arrive (a run whose worker died
+is retried once) and watches the cluster between them:
+
+* SIGINT and SIGTERM only set a flag (``orchestrator.signals.deferred_signals``): the
+  collection stops after the result in hand is stored, the runs still out are cancelled
+  and :class:`SweepInterrupted` (a KeyboardInterrupt) is raised with the signal's number
+  (``quadfmu sweep`` exits 130 or 143; a rerun resumes);
+* the watchdog: a local cluster whose worker is gone for good (its nanny closed instead of
+  restarting it) gets a fresh worker; when no worker is left and none can come (a local
+  cluster that cannot start one, or an existing scheduler without a worker for
+  :data:`NO_WORKER_S`), the runs still out are recorded as failed with the reason, so the
+  sweep ends instead of waiting forever.
+"""
 from __future__ import annotations
 
+import contextlib
 import os
 import time
 from pathlib import Path
@@ -10,6 +26,24 @@ from .progress import SweepProgress
 from .results import ResultsStore
 from .spec import Run, Sweep
 from .task import run_task
+
+# an existing scheduler without any worker this long: the runs still out are failed
+NO_WORKER_S = 60.0
+# a local cluster: how many workers the watchdog starts in place of ones gone for good
+REPLACEMENTS_PER_WORKER = 3
+_TICK_S = 0.2        # the collection's poll of the signal flag
+_WATCH_EVERY_S = 1.0  # the watchdog's look at the cluster
+
+
+class SweepInterrupted(KeyboardInterrupt):
+    """SIGINT or SIGTERM stopped the sweep; every result received before is stored.
+    ``signum``; ``exit_code`` 128 + signum (130, 143)."""
+
+    def __init__(self, signum: int):
+        import signal
+
+        super().__init__(f"sweep stopped by {signal.Signals(signum).name}")
+        self.signum, self.exit_code = signum, 128 + signum
 
 
 def dask_config() -> dict:
@@ -49,15 +83,18 @@ def open_client(scheduler: str | None = None, workers: int | None = None):
     return Client(cluster), cluster
 
 
-def _failed_row(run: Run, exc: BaseException) -> dict:
+def _failed_row(run: Run, exc: BaseException | str) -> dict:
     from distributed import KilledWorker
 
     if isinstance(exc, KilledWorker):
         reason = ("the worker process died while running it, twice (KilledWorker: an FMU took its host "
                   "down)")
+    elif isinstance(exc, str):
+        reason = exc
     else:
         reason = f"{type(exc).__name__}: {exc}"
-    return {"key": run.key, "status": "failed", "t_end_s": float("nan"), "reason": reason}
+    return {"key": run.key, "status": "failed", "t_end_s": float("nan"), "reason": reason,
+            "wall_time_s": float("nan")}
 
 
 def execute(sw: Sweep, out: Path, scheduler: str | None = None, workers: int | None = None,
@@ -67,7 +104,8 @@ def execute(sw: Sweep, out: Path, scheduler: str | None = None, workers: int | N
     duration (raises ``orchestrator.folderlock.FolderBusy`` if another process writes there).
     Every worker's environment is checked first and the FMUs reach the workers by content
     (:mod:`.cluster`; ``flavour`` says which versions matter): a worker needs no file of
-    this machine, and the results (and ``keep_runs``' folders) come back as data."""
+    this machine, and the results (and ``keep_runs``' folders) come back as data.
+    SIGINT / SIGTERM (main thread): :class:`SweepInterrupted` once the results so far are stored."""
     from orchestrator.folderlock import lock_folder
 
     with lock_folder(out, "sweep"):
@@ -83,85 +121,183 @@ def _execute(sw: Sweep, out: Path, res: ResultsStore, scheduler, workers, keep_r
     pending = [r for r in sw.runs if r.key not in res.done]
     stats = {"total": len(sw.runs), "skipped": len(sw.runs) - len(pending), "completed": 0, "failed": 0}
     t0 = time.perf_counter()
-    if not pending:
-        stats["wall_s"] = 0.0
-        return stats
-    own = client is None
-    cluster = None
-    try:
-        if own:
-            client, cluster = open_client(scheduler, workers)
-        else:
-            import dask
+    if pending:
+        from .cluster import prepare_workers
 
-            dask.config.set(dask_config())
-        from dask.distributed import as_completed
-
-        from distributed import KilledWorker
-
-        from .cluster import prepare_workers, unpack_folder
-
-        from dask.distributed import LocalCluster
-
-        local = isinstance(cluster or getattr(client, "cluster", None), LocalCluster)
-        # SweepError before any run for a worker that differs; the FMUs by content
-        fmus = prepare_workers(client, [r.overrides for r in pending], flavour)
-        bar = SweepProgress(len(pending), stats["skipped"]) if progress else None
-        by_future, specs, attempts = {}, {}, {}
-
-        def submit(run, i, attempt):
-            fut = client.submit(run_task, specs[run.key],
-                                key=f"quadfmu-run-{run.key[:20]}-{os.getpid()}-{int(t0)}-{attempt}",
-                                pure=False, priority=-i)
-            by_future[fut] = run
-            attempts[run.key] = attempt
-            return fut
-
-        for i, run in enumerate(pending):
-            # no fingerprint check on the worker (its FMU paths are its own): the sha256 of
-            # every FMU is verified there instead, the scenario travels as data
-            # --keep-runs: a local cluster's workers write DIR/runs/KEY themselves (a run that
-            # kills its worker leaves its folder); other workers return the folder as data
-            run_dir = str(out / "runs" / run.key[:16]) if keep_runs and local else (True if keep_runs else None)
-            specs[run.key] = {"key": run.key, "check": None, "fmus": fmus, "scenario": run.scenario,
-                              "overrides": run.overrides, "run_dir": run_dir}
-            submit(run, i, 1)
-        try:
-            ac = as_completed(list(by_future))
-            for fut in ac:
-                run = by_future.pop(fut)
-                try:
-                    row = fut.result()
-                except KilledWorker as e:
-                    # a worker that dies fails every task it held, the run that killed it and
-                    # possibly one already handed to it: run each such task once more, alone
-                    # on a fresh worker; a run that kills its worker twice is the culprit
-                    if attempts[run.key] < 2:
-                        ac.add(submit(run, 0, 2))
-                        continue
-                    row = _failed_row(run, e)
-                    row["wall_time_s"] = float("nan")
-                except Exception as e:  # noqa: BLE001 - a lost task: recorded
-                    row = _failed_row(run, e)
-                    row["wall_time_s"] = float("nan")
-                if "run_files" in row:
-                    unpack_folder(row.pop("run_files"), out / "runs" / run.key[:16])
-                row = {**row, "controller": run.controller, **run.values}
-                res.add(row)
-                ok = row["status"] != "failed"
-                stats["completed" if ok else "failed"] += 1
+        with _connected(client, scheduler, workers) as (client, cluster):
+            # SweepError before any run for a worker that differs; the FMUs by content
+            fmus = prepare_workers(client, [r.overrides for r in pending], flavour)
+            bar = SweepProgress(len(pending), stats["skipped"]) if progress else None
+            try:
+                batch = _Batch(client, cluster, _specs(pending, fmus, out, keep_runs, client, cluster))
+                for run, row in batch.results(pending):
+                    _store(run, row, out, res)
+                    ok = row["status"] != "failed"
+                    stats["completed" if ok else "failed"] += 1
+                    if bar:
+                        bar.update(ok)
+            finally:
                 if bar:
-                    bar.update(ok)
-        except KeyboardInterrupt:
-            client.cancel(list(by_future))
-            raise
-        finally:
-            if bar:
-                bar.finish()
-    finally:
-        if own and client is not None:
-            client.close()
-        if cluster is not None:
-            cluster.close()
+                    bar.finish()
     stats["wall_s"] = time.perf_counter() - t0
     return stats
+
+
+@contextlib.contextmanager
+def _connected(client, scheduler, workers):
+    """(client, cluster or None): the caller's client (left open), or one of :func:`open_client` (closed)."""
+    if client is not None:
+        import dask
+
+        dask.config.set(dask_config())
+        yield client, None
+        return
+    client, cluster = open_client(scheduler, workers)
+    try:
+        yield client, cluster
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
+def _is_local(client, cluster) -> bool:
+    from dask.distributed import LocalCluster
+
+    return isinstance(cluster or getattr(client, "cluster", None), LocalCluster)
+
+
+def _specs(pending: list[Run], fmus: dict, out: Path, keep_runs: bool, client, cluster) -> dict[str, dict]:
+    """key -> the task's spec (:func:`run_task`). No fingerprint check on the worker (its FMU
+    paths are its own): the sha256 of every FMU is verified there instead, the scenario
+    travels as data. --keep-runs: a local cluster's workers write DIR/runs/KEY themselves (a
+    run that kills its worker leaves its folder); other workers return the folder as data."""
+    local = _is_local(client, cluster)
+    specs = {}
+    for run in pending:
+        run_dir = str(out / "runs" / run.key[:16]) if keep_runs and local else (True if keep_runs else None)
+        specs[run.key] = {"key": run.key, "check": None, "fmus": fmus, "scenario": run.scenario,
+                          "overrides": run.overrides, "run_dir": run_dir}
+    return specs
+
+
+def _store(run: Run, row: dict, out: Path, res: ResultsStore) -> None:
+    """One result into the database (a shipped run folder unpacked first)."""
+    from .cluster import unpack_folder
+
+    if "run_files" in row:
+        unpack_folder(row.pop("run_files"), out / "runs" / run.key[:16])
+    res.add({**row, "controller": run.controller, **run.values})
+
+
+class _Batch:
+    """The pending runs as Dask tasks: :meth:`results` submits them and yields (run, row) as
+    they complete, with the retry, the signal flag and the watchdog of the module docstring."""
+
+    def __init__(self, client, cluster, specs: dict[str, dict]):
+        self.client, self.cluster, self.specs = client, cluster, specs
+        self.by_future: dict = {}
+        self.attempts: dict[str, int] = {}
+        self.t0 = int(time.time())
+        self.ac = None
+        self.no_worker_since: float | None = None
+        self.replaced = 0
+        self._watched = 0.0
+
+    def submit(self, run: Run, priority: int, attempt: int):
+        fut = self.client.submit(run_task, self.specs[run.key],
+                                 key=f"quadfmu-run-{run.key[:20]}-{os.getpid()}-{self.t0}-{attempt}",
+                                 pure=False, priority=priority)
+        self.by_future[fut] = run
+        self.attempts[run.key] = attempt
+        return fut
+
+    def results(self, pending: list[Run]):
+        from dask.distributed import as_completed
+
+        from orchestrator.signals import deferred_signals
+
+        # with_results: as_completed fetches each result in the background, so a result that must
+        # be recomputed (its worker died before handing it over) never blocks this loop
+        self.ac = as_completed([self.submit(run, -i, 1) for i, run in enumerate(pending)],
+                               with_results=True, raise_errors=False)
+        with deferred_signals() as flag:
+            try:
+                while not self.ac.is_empty():
+                    ready = self.ac.next_batch(block=False)
+                    for fut, value in ready:   # every result in hand is stored, also after a signal
+                        item = self._row(fut, value)
+                        if item is not None:
+                            yield item
+                    if flag.signum:
+                        raise SweepInterrupted(flag.signum)
+                    if not ready:
+                        yield from self._watch()
+                        with self.ac.thread_condition:
+                            self.ac.thread_condition.wait(timeout=_TICK_S)
+            except BaseException:
+                self.client.cancel(list(self.by_future))
+                raise
+
+    def _row(self, fut, value) -> tuple[Run, dict] | None:
+        """(run, row) of a finished task, or None when it was submitted again."""
+        from distributed import KilledWorker
+
+        run = self.by_future.pop(fut)
+        if fut.status == "finished":
+            return run, value
+        exc = value[1] if isinstance(value, tuple) and len(value) == 3 else value
+        if isinstance(exc, KilledWorker) and self.attempts[run.key] < 2:
+            # a worker that dies fails every task it held, the run that killed it and
+            # possibly one already handed to it: run each such task once more, on a
+            # fresh worker; a run that kills its worker twice is the culprit
+            self.ac.add(self.submit(run, 0, 2))
+            return None
+        if not isinstance(exc, BaseException):
+            exc = f"the task ended {fut.status} ({exc!r})"
+        return run, _failed_row(run, exc)
+
+    def _watch(self):
+        """About once a second: replace a local worker gone for good; with no worker left and
+        none to come, yield a failed row for every run still out (the sweep then ends)."""
+        now = time.monotonic()
+        if now - self._watched < _WATCH_EVERY_S or not self.by_future:
+            return
+        self._watched = now
+        reason = None
+        if self.cluster is not None:
+            reason = self._replace_gone_workers()
+        elif not self.client.scheduler_info().get("workers"):
+            self.no_worker_since = self.no_worker_since or now
+            if now - self.no_worker_since >= NO_WORKER_S:
+                reason = (f"no worker connected to the scheduler for {NO_WORKER_S:.0f} s (start workers "
+                          f"and rerun the sweep: it resumes)")
+        else:
+            self.no_worker_since = None
+        if reason is None:
+            return
+        self.client.cancel(list(self.by_future))
+        self.ac.clear()   # the cancelled tasks are not waited for
+        for fut, run in list(self.by_future.items()):
+            del self.by_future[fut]
+            yield run, _failed_row(run, reason)
+
+    def _replace_gone_workers(self) -> str | None:
+        """A local cluster: a nanny that closed (it gave up restarting its worker process, seen
+        under heavy load) is replaced by a new one under the same name. The reason to fail
+        the runs still out when no worker is left and no more may be started, else None."""
+        from distributed.core import Status
+
+        gone = [name for name, w in list(self.cluster.workers.items())
+                if getattr(w, "status", None) in (Status.closed, Status.closing, Status.failed)]
+        limit = REPLACEMENTS_PER_WORKER * max(1, len(self.cluster.worker_spec))
+        if gone and self.replaced < limit:
+            for name in gone:
+                self.cluster.workers.pop(name, None)
+            self.replaced += len(gone)
+            self.cluster.scale(len(self.cluster.worker_spec))   # starts the missing ones
+            return None
+        if gone and len(gone) == len(self.cluster.workers):
+            return (f"no worker left: the local cluster's {len(gone)} worker(s) closed and "
+                    f"{self.replaced} replacement(s) were started (rerun the sweep: it resumes)")
+        return None
