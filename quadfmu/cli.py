@@ -75,8 +75,11 @@ def _cmd_plot(args) -> int:
 def _cmd_reproduce(args) -> int:
     from quadfmu.reproduce import reproduce
 
+    if args.workers is not None and args.workers < 1:
+        print("--workers: must be >= 1", file=sys.stderr)
+        return 2
     return reproduce(Path(args.out), seeds=args.seeds, only=args.only, backend=args.backend,
-                     sweeps=args.sweeps, flavour=args.flavour)
+                     sweeps=args.sweeps, flavour=args.flavour, workers=args.workers)
 
 
 def _cmd_sweep(args) -> int:
@@ -175,6 +178,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--backend", default=BACKEND_DEFAULT, choices=tuple(BACKENDS), help=f"default {BACKEND_DEFAULT}")
     p.add_argument("--sweeps", action="store_true",
                    help="also run scenarios/sweeps/ (latency, attitude rate; ~5 min on 2 cores) as section 10")
+    p.add_argument("--workers", type=int, default=None,
+                   help="processes the experiments run on (default: one per core)")
     _add_flavour(p)
     p.set_defaults(func=_cmd_reproduce)
 

@@ -13,6 +13,7 @@ registration order under the claims table assembled from their verdicts.
 | :mod:`.registry` | :class:`Experiment`, :class:`Section`, :class:`Claim`, the ``@experiment`` decorator |
 | :mod:`.runner` | :class:`Runner` (runs a scenario with seeds, keeps results, progress) and the formatting helpers |
 | :mod:`.paper` | the paper's experiments (sections 1-7), delay tolerance (8), tuning (9) and the sweep studies (section 10, ``--sweeps``) |
+| :mod:`.schedule` | the experiments on several forked processes (one per core), in the order their ``uses`` allow; the report as from one process |
 
 Adding an experiment: a function ``def my_experiment(R, sec)`` decorated with
 ``@experiment("my_experiment", runs=N, claims={"key": "the paper's claim"}, uses=(...))``
@@ -20,11 +21,14 @@ in :mod:`.paper` (or a module imported below it), in the place of the report it 
 It runs scenarios with ``R.run(SCENARIO_STEM, overrides, tag=...)`` (``runs`` = how many
 per seed), writes figures into ``R.figures``, appends its markdown to ``sec.md`` and
 judges each declared claim once with ``sec.judge("key", ok, "the measured figure")``.
-``uses`` names earlier experiments whose results (``R.results[tag]``) its claims read.
+``uses`` names earlier experiments whose results (``R.results[tag]``) its claims read: the
+experiments run on several processes, and an experiment sees only its own results and those
+of the experiments it ``uses`` (their status and metrics, not their recorded arrays).
 """
 from __future__ import annotations
 
 import json
+import os
 import sys
 import time
 from pathlib import Path
@@ -32,6 +36,7 @@ from pathlib import Path
 from . import paper  # noqa: F401 - registers the experiments
 from .registry import REGISTRY, Claim, Experiment, Section, claim_sources, experiment
 from .runner import Runner
+from .schedule import run_section, run_sections
 
 EXPERIMENTS = tuple(e.name for e in REGISTRY if e.opt_in is None)
 # which experiments each claim of the paper is judged on (the fast-run test uses this)
@@ -59,15 +64,11 @@ def _claims_table(claims: list[Claim]) -> list[str]:
             *[f"| {c} | **{s}** | {m} |" for c, s, m in claims], ""]
 
 
-def _section(e: Experiment, R: Runner) -> Section:
-    sec = Section(e)
-    e.fn(R, sec)
-    return sec
-
-
 def reproduce(out: Path, seeds: int = 1, only: str | None = None, backend: str = "fmi",
-              stop: float | None = None, sweeps: bool = False, flavour: str = "python") -> int:
-    """Run the experiments (names containing ``only``), write out/report.md; 0 on success."""
+              stop: float | None = None, sweeps: bool = False, flavour: str = "python",
+              workers: int | None = None) -> int:
+    """Run the experiments (names containing ``only``), write out/report.md; 0 on success.
+    ``workers``: processes the experiments run on (default: one per core; :mod:`.schedule`)."""
     from quadfmu.build import DEFAULT_OUT
 
     if not (DEFAULT_OUT / "QuadrotorPlant.fmu").exists():
@@ -83,9 +84,9 @@ def reproduce(out: Path, seeds: int = 1, only: str | None = None, backend: str =
     out.mkdir(parents=True, exist_ok=True)
     (out / "figures").mkdir(exist_ok=True)
     R = Runner(out, seeds, backend, sum(e.runs for e in chosen), stop, flavour)
-    sections = [_section(e, R) for e in chosen]
+    sections = run_sections(chosen, R, workers if workers is not None else (os.cpu_count() or 1))
     sys.stderr.write("\n")  # the progress line ends before the opt-in sections (they print their own)
-    sections += [_section(e, R) for e in extra]
+    sections += [run_section(e, R) for e in extra]
     claims = [c for s in sections for c in s.claims]
     md = _header(backend, seeds, stop, flavour) + _claims_table(claims) + [ln for s in sections for ln in s.md]
     (out / "report.md").write_text("\n".join(md) + "\n")

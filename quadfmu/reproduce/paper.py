@@ -7,7 +7,7 @@ import math
 
 from quadfmu.analysis import fmt, plot_adaptation, plot_run
 
-from .registry import experiment
+from .registry import EVERY_EARLIER, experiment
 from .runner import all_completed, ci95, mean, overlay_error, stat, status
 
 EFFICIENCIES = (0.7, 0.6, 0.5, 0.4, 0.3)
@@ -273,7 +273,7 @@ def _tuned_against_hand(R, key: str, label: str) -> list[str]:
                  "|---|---|---|---|---|---|", *rows, ""]
 
 
-@experiment("tuning", runs=0)
+@experiment("tuning", runs=0, uses=EVERY_EARLIER)   # reruns the runs of the others (R.calls)
 def tuning(R, sec):
     """What `quadfmu tune` changed against the hand-chosen gains: every run of this report with a
     controller whose study's set was adopted, rerun with the hand-chosen set; and the studies'

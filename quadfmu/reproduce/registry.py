@@ -43,12 +43,16 @@ class Experiment:
 
 
 REGISTRY: list[Experiment] = []
+EVERY_EARLIER = "*"   # uses=EVERY_EARLIER: every experiment registered before (it reads all their runs)
 
 
-def experiment(name: str, runs: int, claims: dict[str, str] | None = None, uses: tuple[str, ...] = (),
+def experiment(name: str, runs: int, claims: dict[str, str] | None = None, uses: tuple[str, ...] | str = (),
                opt_in: str | None = None):
     """Decorator: registers ``fn(runner, section) -> None`` as an experiment (in definition order)."""
     def register(fn):
+        nonlocal uses
+        if uses == EVERY_EARLIER:
+            uses = tuple(e.name for e in REGISTRY if e.opt_in is None)
         if any(e.name == name for e in REGISTRY):
             raise ValueError(f"experiment {name!r} registered twice")
         missing = [u for u in uses if not any(e.name == u for e in REGISTRY)]

@@ -37,8 +37,11 @@ class Runner:
         self.total, self.done, self.t0 = total * seeds, 0, time.time()
         self.results: dict[str, list[dict]] = {}
         self.calls: dict[str, tuple[str, dict]] = {}   # tag -> (scenario stem, overrides) as run
+        self.progress = True   # the progress line (off in the workers of .schedule)
 
     def _progress(self, label: str) -> None:
+        if not self.progress:
+            return
         el = time.time() - self.t0
         eta = el / self.done * (self.total - self.done) if self.done else float("nan")
         sys.stderr.write(f"\r[{self.done}/{self.total}] {label:<40.40} {el:6.0f} s elapsed, "
