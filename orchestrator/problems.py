@@ -143,12 +143,18 @@ class Problems:
     def override(self, *cands: str) -> str | None:
         """The ``--set`` key, as given, of the first candidate that was given (the source of a
         value); keys compare without blanks and quotes (``connections["a -> b"].delay``)."""
-        given = {_norm(k): k for k in self.override_keys}
+        keys = tuple(self.override_keys)
+        if getattr(self, "_given_for", None) != keys:   # normalised once per set of keys
+            self._given, self._given_for = {_norm(k): k for k in keys}, keys
+        given = self._given
         for c in cands:
             if _norm(c) in given:
                 return given[_norm(c)]
         return None
 
 
+_BLANKS_QUOTES = re.compile(r"""[\s"']""")   # \s: the characters str.isspace() accepts
+
+
 def _norm(key: str) -> str:
-    return "".join(ch for ch in str(key) if not ch.isspace() and ch not in "\"'")
+    return _BLANKS_QUOTES.sub("", str(key))

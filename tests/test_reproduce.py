@@ -111,3 +111,24 @@ def test_what_tuning_changed_reruns_each_run_of_the_controller_with_the_hand_cho
     assert R.total == 1
     assert any(ln.startswith("| flight_test_smc | completed / completed | 0.100 / 0.100") for ln in md), md
     assert paper._tuned_against_hand(R, "pid", "PID")[0].startswith("**PID**: the hand-chosen set is the default")
+
+
+def test_experiments_on_two_processes_write_the_report_of_one(fmu_dir, tmp_path):
+    """reproduce's experiments on forked workers (asmc_faults waits for mrac_faults, whose results
+    it reads): the same report, results and figures as one process."""
+    only = "mrac_faults,asmc_faults,smc_roll_fault"
+    assert reproduce(tmp_path / "one", only=only, stop=2.0, workers=1) == 0
+    assert reproduce(tmp_path / "two", only=only, stop=2.0, workers=2) == 0
+    assert (tmp_path / "one" / "report.md").read_text() == (tmp_path / "two" / "report.md").read_text()
+    res = [json.loads((tmp_path / d / "results.json").read_text()) for d in ("one", "two")]
+    for r in res:
+        for runs in r["runs"].values():
+            for run in runs:
+                run.pop("wall_time")
+                run["dir"] = run["dir"].split("/runs/")[1]
+    assert res[0] == res[1] and list(res[0]["runs"]) == ["spiral_smc_sign_rollfault", "spiral_smc_rollfault",
+                                                         "spiral_mrac_faults", "spiral_asmc_faults"]
+    figs = sorted(p.name for p in (tmp_path / "one" / "figures").iterdir())
+    assert figs and figs == sorted(p.name for p in (tmp_path / "two" / "figures").iterdir())
+    assert all((tmp_path / "one" / "figures" / f).read_bytes() == (tmp_path / "two" / "figures" / f).read_bytes()
+               for f in figs)
