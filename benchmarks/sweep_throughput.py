@@ -1,21 +1,38 @@
-"""Sweep throughput on Dask with 1 and 2 local worker processes, on the same runs (issue 9).
+"""Issue 17's sweep and reproduce goals, measured on this machine (not a test).
 
-    .venv/bin/python benchmarks/sweep_throughput.py [--runs 12] [--stop 30] [--reps 2]
+    .venv/bin/python benchmarks/sweep_throughput.py [--runs 24] [--reps 2] [--skip latency|throughput|reproduce]
+        [--flavour native] [--json benchmarks/results/sweep_throughput.json]
 
-The runs: the flight test (all four controllers, cycling) cut at --stop seconds, with
-distinct mocap delays so that every run is a distinct scenario. For each worker
-count a LocalCluster is started first (its start-up is printed separately), one
-warm-up run per worker extracts the FMUs, then the timed part is from submitting
-the runs to the last result (results.csv written, as in `quadfmu sweep`).
-Prints runs/s for each and the speed-up of the best times (the worker counts alternate over
---reps repetitions); the goal on a 2-core machine is >= 1.7x.
-Not a test: numbers depend on the machine and its load.
+Three measurements, each with its goal, printed as a table and written as JSON:
+
+* ``latency``: ``quadfmu sweep scenarios/sweeps/latency_study.toml --flavour native --workers 2``
+  (the 48 flight-test runs, 50 s each) as a user runs it, in a subprocess into a fresh folder:
+  its wall time from start to exit (FMU build check, resolving the 48 runs, starting the local
+  cluster, the runs, the summary and plots), and the runs' part alone (``execute``'s wall time,
+  the command's "(N s)"); goal: the whole command under 20 s.
+* ``throughput``: the first ``--runs`` runs of the same study on 1 and on 2 local workers (the
+  worker counts alternate over ``--reps`` repetitions; each cluster is started first and warmed
+  by one short run per worker, not timed); runs/s of the best repetition of each, and their
+  ratio; goal: 2 workers >= 1.8x 1 worker.
+* ``reproduce``: ``quadfmu reproduce --flavour native`` into a fresh folder, in a subprocess:
+  wall time and the CPU time of the process tree; goal: under 15 s.
+
+The load average before and after each is printed and kept: on a shared machine the wall
+times are only results in a quiet slot (the ratio of throughput is less sensitive).
+:func:`peer_goals` turns the JSON into the ``{goal: {"measured", "goal", "met", "note"}}``
+rows that ``benchmarks/peers.py`` prints (every limit an upper bound there: the speed-up
+enters as 1 / speed-up <= 1 / 1.8).
 """
 from __future__ import annotations
 
 import argparse
+import json
 import os
+import platform
+import re
+import resource
 import shutil
+import subprocess
 import sys
 import tempfile
 import time
@@ -24,73 +41,202 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
 
-from quadfmu import sweep as S  # noqa: E402
-
-from quadfmu.components import controller_classes  # noqa: E402
-
-CONTROLLERS = tuple(controller_classes())   # every controller of controllers/, cycling
-
-
-def make_sweep(tmp: Path, n: int, stop: float) -> S.Sweep:
-    bases = ", ".join(f'"{REPO / "scenarios" / f"flight_test_{c}.toml"}"' for c in CONTROLLERS)
-    per = -(-n // len(CONTROLLERS))
-    delays = ", ".join(repr(round(0.005 * k, 3)) for k in range(per))
-    p = tmp / "throughput.toml"
-    p.write_text(f'name = "throughput"\nbase = [{bases}]\n[set]\nstop = {stop}\n'
-                 f'[axes]\n"connections[mocap->ctrl].delay" = [{delays}]\n')
-    sw = S.load_sweep(p, fmu_store=tmp / "fmus")
-    sw.runs = sw.runs[:n]
-    return sw
+STUDY = REPO / "scenarios" / "sweeps" / "latency_study.toml"
+QUADFMU = Path(sys.executable).with_name("quadfmu")
+GOALS = {"latency_s": 20.0, "speedup": 1.8, "reproduce_s": 15.0}
+DEFAULT_JSON = REPO / "benchmarks" / "results" / "sweep_throughput.json"
 
 
-def measure(sw: S.Sweep, workers: int, tmp: Path) -> tuple[float, float]:
+def machine() -> dict:
+    cpu = platform.processor()
+    try:
+        cpu = next(ln.split(":", 1)[1].strip() for ln in Path("/proc/cpuinfo").read_text().splitlines()
+                   if ln.startswith("model name"))
+    except (OSError, StopIteration):
+        pass
+    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=REPO, capture_output=True,
+                            text=True, check=False).stdout.strip()
+    return {"cpu": cpu, "cores": os.cpu_count(), "python": platform.python_version(), "commit": commit,
+            "date_utc": time.strftime("%Y-%m-%d %H:%M", time.gmtime())}
+
+
+def _children_cpu() -> float:
+    ru = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return ru.ru_utime + ru.ru_stime
+
+
+def _timed(cmd: list, cwd: Path) -> dict:
+    """Wall and CPU time (the process tree, as far as it is waited for) of one command."""
+    load0 = os.getloadavg()
+    c0, w0 = _children_cpu(), time.perf_counter()
+    p = subprocess.run([str(c) for c in cmd], cwd=cwd, capture_output=True, text=True)
+    wall, cpu = time.perf_counter() - w0, _children_cpu() - c0
+    if p.returncode != 0:
+        raise RuntimeError(f"{' '.join(map(str, cmd))}: exit {p.returncode}\n{p.stderr[-2000:]}")
+    return {"wall_s": wall, "cpu_s": cpu, "load_before": load0, "load_after": os.getloadavg(),
+            "stdout": p.stdout[-500:]}
+
+
+def latency(flavour: str, tmp: Path) -> dict:
+    r = _timed([QUADFMU, "sweep", STUDY, "--flavour", flavour, "--workers", "2", "--out", tmp / "latency"], REPO)
+    m = re.search(r"(\d+) ran, (\d+) failed, (\d+) already done \((\d+) s\)", r["stdout"])
+    r["runs"] = int(m.group(1)) + int(m.group(2)) if m else None
+    r["runs_s_reported"] = int(m.group(4)) if m else None     # execute's wall time, whole seconds
+    from quadfmu import sweep as S
+
+    rows = S.read_results(tmp / "latency")
+    r["statuses"] = {s: sum(1 for x in rows if x["status"] == s) for s in sorted({x["status"] for x in rows})}
+    r.pop("stdout")
+    return r
+
+
+def _measure(sw, workers: int, out: Path) -> tuple[float, float]:
     from dask.distributed import wait
+
+    from quadfmu import sweep as S
 
     t0 = time.perf_counter()
     client, cluster = S.open_client(workers=workers)
     client.wait_for_workers(workers)
     startup = time.perf_counter() - t0
-    try:  # warm-up: one short run on every worker (FMU extraction, imports)
+    try:  # warm-up: one short run on every worker (imports, FMU extraction), not timed
+        fmus = S.cluster.prepare_workers(client, [r.overrides for r in sw.runs], "native")
         r = sw.runs[0]
-        spec = {"key": "warm", "check": None, "scenario": r.scenario, "overrides": {**r.overrides, "stop": 1.0}}
+        spec = {"key": "warm", "check": None, "fmus": fmus, "scenario": r.scenario,
+                "overrides": {**r.overrides, "stop": 1.0}}
         wait([client.submit(S.run_task, spec, pure=False, workers=[w]) for w in client.scheduler_info()["workers"]])
-        out = tmp / f"w{workers}"
         t1 = time.perf_counter()
-        stats = S.execute(sw, out, progress=False, client=client)
+        stats = S.execute(sw, out, progress=False, client=client, flavour="native")
         wall = time.perf_counter() - t1
-        assert stats["completed"] == len(sw.runs), stats
+        if stats["completed"] != len(sw.runs):
+            raise RuntimeError(f"{workers} worker(s): {stats}")
     finally:
         client.close()
         cluster.close()
     return startup, wall
 
 
+def throughput(flavour: str, n: int, reps: int, tmp: Path, log) -> dict:
+    from quadfmu import sweep as S
+
+    sw = S.resolve(S.parse_sweep(STUDY), fmu_store=tmp / "fmus", flavour=flavour)
+    sw.runs = sw.runs[:n]
+    walls: dict[int, list[float]] = {1: [], 2: []}
+    load0 = os.getloadavg()
+    for rep in range(reps):   # alternating, so that load from other work hits both alike
+        for w in ((1, 2) if rep % 2 == 0 else (2, 1)):
+            startup, wall = _measure(sw, w, tmp / f"tp-{rep}-{w}")
+            walls[w].append(wall)
+            log(f"  {w} worker(s): {n} runs in {wall:.2f} s ({n / wall:.2f} runs/s; cluster start-up "
+                f"{startup:.1f} s, not counted)")
+    best = {w: min(v) for w, v in walls.items()}
+    return {"runs": n, "reps": reps, "walls_s": walls, "runs_per_s": {w: n / best[w] for w in best},
+            "speedup": best[1] / best[2], "load_before": load0, "load_after": os.getloadavg()}
+
+
+def reproduce(flavour: str, tmp: Path) -> dict:
+    r = _timed([QUADFMU, "reproduce", "--flavour", flavour, "--out", tmp / "reproduce"], REPO)
+    r.pop("stdout")
+    return r
+
+
+def _goal(measured, goal: float, note: str = "", at_least: bool = False) -> dict:
+    if measured is None:
+        return {"measured": None, "goal": goal, "met": None, "note": "not measured in this run (--skip)"}
+    row = {"measured": measured, "goal": goal, "met": measured >= goal if at_least else measured <= goal,
+           "note": note}
+    if at_least:
+        row["at_least"] = True
+    return row
+
+
+def goals(res: dict) -> dict:
+    """{goal: {"measured", "goal", "met", "note"[, "at_least"]}} of what ``res`` holds."""
+    lat, tp, rep = res.get("latency"), res.get("throughput"), res.get("reproduce")
+    return {
+        "latency study (48 runs), 2 local workers, native: wall s of quadfmu sweep": _goal(
+            lat and lat["wall_s"], GOALS["latency_s"],
+            lat and f"the runs alone {lat['runs_s_reported']} s, {lat['cpu_s']:.1f} s CPU"),
+        "sweep 1 -> 2 local workers, native: speed-up": _goal(
+            tp and tp["speedup"], GOALS["speedup"],
+            tp and f"{tp['runs_per_s'][1]:.2f} -> {tp['runs_per_s'][2]:.2f} runs/s, {tp['runs']} runs, "
+                   f"best of {tp['reps']}", at_least=True),
+        "quadfmu reproduce --flavour native: wall s": _goal(
+            rep and rep["wall_s"], GOALS["reproduce_s"], rep and f"{rep['cpu_s']:.1f} s CPU"),
+    }
+
+
+def peer_goals(path: Path | str = DEFAULT_JSON) -> dict:
+    """The adapter for ``benchmarks/peers.py``: this benchmark's goals from its JSON as peers'
+    rows, where every limit is an upper bound (``met`` = measured <= goal): the speed-up
+    enters as its inverse (the 2-worker time per run over the 1-worker one, <= 1 / 1.8).
+    {} if the JSON does not exist (the benchmark was not run)."""
+    path = Path(path)
+    if not path.is_file():
+        return {}
+    res = json.loads(path.read_text())
+    stamp = f"{res['machine']['commit']}, {res['machine']['date_utc']} UTC, {path.name}"
+    out = {}
+    for k, v in res["goals"].items():
+        v = dict(v)
+        if v.pop("at_least", False):
+            k = k.replace("speed-up", "2-worker / 1-worker time per run (1 / speed-up)")
+            v["measured"] = None if v["measured"] is None else 1.0 / v["measured"]
+            v["goal"] = 1.0 / v["goal"]
+        v["note"] = "; ".join(x for x in (v.get("note"), stamp) if x)
+        out[k] = v
+    return out
+
+
+def table(res: dict) -> str:
+    lines = ["| goal | measured | limit | |", "|---|---|---|---|"]
+    for k, v in res["goals"].items():
+        lim = (">= " if v.get("at_least") else "<= ") + f"{v['goal']:g}"
+        if v["measured"] is None:
+            lines.append(f"| {k} | - | {lim} | NOT MEASURED: {v['note']} |")
+        else:
+            lines.append(f"| {k} | {v['measured']:.3g} | {lim} | {'met' if v['met'] else 'NOT MET'} ({v['note']}) |")
+    return "\n".join(lines)
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--runs", type=int, default=12)
-    ap.add_argument("--stop", type=float, default=30.0, help="simulated seconds per run")
-    ap.add_argument("--reps", type=int, default=2, help="alternating repetitions; the best of each is compared")
+    ap.add_argument("--runs", type=int, default=24, help="runs of the throughput measurement")
+    ap.add_argument("--reps", type=int, default=2, help="alternating repetitions of the throughput measurement")
+    ap.add_argument("--flavour", default="native")
+    ap.add_argument("--skip", action="append", default=[], choices=("latency", "throughput", "reproduce"))
+    ap.add_argument("--json", type=Path, default=DEFAULT_JSON)
     a = ap.parse_args()
     from quadfmu.build import DEFAULT_OUT, build_all
 
     build_all(DEFAULT_OUT, verbose=False)
-    load0 = os.getloadavg()[0]
+    res = {"machine": machine(), "flavour": a.flavour, "load_at_start": os.getloadavg()}
     tmp = Path(tempfile.mkdtemp(prefix="quadfmu-sweep-bench-"))
+
+    def log(msg):
+        print(msg, flush=True)
     try:
-        sw = make_sweep(tmp, a.runs, a.stop)
-        res: dict[int, list[float]] = {1: [], 2: []}
-        for rep in range(a.reps):  # alternating, so that load from other work hits both alike
-            for w in (1, 2):
-                startup, wall = measure(sw, w, tmp / f"rep{rep}")
-                res[w].append(wall)
-                print(f"{w} worker(s): {len(sw.runs)} runs of {a.stop:g} s in {wall:.1f} s "
-                      f"({len(sw.runs) / wall:.2f} runs/s; cluster start-up {startup:.1f} s, not counted)")
-        sp = min(res[1]) / min(res[2])
-        print(f"best of {a.reps}: 1 worker {min(res[1]):.1f} s, 2 workers {min(res[2]):.1f} s")
-        print(f"speed-up 2 vs 1 worker: {sp:.2f}x (goal >= 1.7x on 2 cores); {os.cpu_count()} cores, "
-              f"load average {load0:.1f} before, {os.getloadavg()[0]:.1f} after (other work shares the cores)")
+        if "latency" not in a.skip:
+            res["latency"] = latency(a.flavour, tmp)
+            log(f"latency study: {res['latency']['wall_s']:.1f} s wall ({res['latency']['cpu_s']:.1f} s CPU), "
+                f"runs {res['latency']['runs_s_reported']} s, {res['latency']['statuses']}")
+        if "throughput" not in a.skip:
+            res["throughput"] = throughput(a.flavour, a.runs, a.reps, tmp, log)
+        if "reproduce" not in a.skip:
+            res["reproduce"] = reproduce(a.flavour, tmp)
+            log(f"reproduce: {res['reproduce']['wall_s']:.1f} s wall ({res['reproduce']['cpu_s']:.1f} s CPU)")
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
+    res["load_at_end"] = os.getloadavg()
+    res["goals"] = goals(res)
+    m = res["machine"]
+    print(f"\n{m['cpu']}, {m['cores']} cores, Python {m['python']}, commit {m['commit']}, {m['date_utc']} UTC; "
+          f"load average {', '.join(f'{x:.1f}' for x in res['load_at_start'])} at start, "
+          f"{', '.join(f'{x:.1f}' for x in res['load_at_end'])} at end")
+    print(table(res))
+    a.json.parent.mkdir(parents=True, exist_ok=True)
+    a.json.write_text(json.dumps(res, indent=1) + "\n")
+    print(f"wrote {a.json}")
     return 0
 
 
