@@ -3,7 +3,7 @@ cluster of worker processes or an existing scheduler) and :func:`execute`.
 
 :func:`execute` holds the folder's lock and the results database; :class:`_Batch` submits
 every pending run as a task, collects the results as they arrive (a run whose worker died
-is retried once) and watches the cluster between them:
+is run once more, one such run at a time) and watches the cluster between them:
 
 * SIGINT and SIGTERM only set a flag (``orchestrator.signals.deferred_signals``): the
   collection stops after the result in hand is stored, the runs still out are cancelled
@@ -198,6 +198,8 @@ class _Batch:
         self.client, self.cluster, self.specs = client, cluster, specs
         self.by_future: dict = {}
         self.attempts: dict[str, int] = {}
+        self.retries: list[Run] = []     # runs whose worker died, waiting for their second attempt
+        self.retrying: str | None = None  # the key of the second attempt in flight (one at a time)
         self.t0 = int(time.time())
         self.ac = None
         self.no_worker_since: float | None = None
@@ -223,7 +225,7 @@ class _Batch:
                                with_results=True, raise_errors=False)
         with deferred_signals() as flag:
             try:
-                while not self.ac.is_empty():
+                while not self.ac.is_empty() or self.retries:
                     ready = self.ac.next_batch(block=False)
                     for fut, value in ready:   # every result in hand is stored, also after a signal
                         item = self._row(fut, value)
@@ -244,24 +246,32 @@ class _Batch:
         from distributed import KilledWorker
 
         run = self.by_future.pop(fut)
-        if fut.status == "finished":
-            return run, value
-        exc = value[1] if isinstance(value, tuple) and len(value) == 3 else value
+        if run.key == self.retrying:
+            self.retrying = None
+        exc = None if fut.status == "finished" else (value[1] if isinstance(value, tuple) and len(value) == 3
+                                                     else value)
         if isinstance(exc, KilledWorker) and self.attempts[run.key] < 2:
-            # a worker that dies fails every task it held, the run that killed it and
-            # possibly one already handed to it: run each such task once more, on a
-            # fresh worker; a run that kills its worker twice is the culprit
-            self.ac.add(self.submit(run, 0, 2))
-            return None
-        if not isinstance(exc, BaseException):
-            exc = f"the task ended {fut.status} ({exc!r})"
-        return run, _failed_row(run, exc)
+            # a worker that dies fails every task it held: the run that killed it and any
+            # other handed to it. Each such run gets a second attempt, one at a time, so
+            # that no other run shares its worker; a run that kills its worker twice is the
+            # culprit
+            self.retries.append(run)
+            item = None
+        elif exc is None:
+            item = run, value
+        else:
+            item = run, _failed_row(run, exc if isinstance(exc, BaseException)
+                                    else f"the task ended {fut.status} ({exc!r})")
+        if self.retrying is None and self.retries:
+            self.retrying = self.retries[0].key
+            self.ac.add(self.submit(self.retries.pop(0), 0, 2))
+        return item
 
     def _watch(self):
         """About once a second: replace a local worker gone for good; with no worker left and
         none to come, yield a failed row for every run still out (the sweep then ends)."""
         now = time.monotonic()
-        if now - self._watched < _WATCH_EVERY_S or not self.by_future:
+        if now - self._watched < _WATCH_EVERY_S or not (self.by_future or self.retries):
             return
         self._watched = now
         reason = None
@@ -280,6 +290,9 @@ class _Batch:
         self.ac.clear()   # the cancelled tasks are not waited for
         for fut, run in list(self.by_future.items()):
             del self.by_future[fut]
+            yield run, _failed_row(run, reason)
+        while self.retries:
+            run = self.retries.pop(0)
             yield run, _failed_row(run, reason)
 
     def _replace_gone_workers(self) -> str | None:
