@@ -24,10 +24,11 @@ Source: the adapter class in ``fmus/*_fmu.py`` (a ``quadfmu_slave.ModelSlave``):
   plant integrating over the step).  Integer and Boolean variables are always
   discrete (parameters: fixed).
 * Step semantics: every description carries the orchestrator's step-semantics annotation
-  (``orchestrator/stepsemantics.py``): ``start-of-step`` for every component (``doStep(t,
-  h)`` computes the outputs at t from the inputs at t and holds them; the plant, always run
-  ``continuous = true`` in the shipped scenarios, declares it too so a discrete plant keeps
-  today's stamping).
+  (``orchestrator/stepsemantics.py``): ``start-of-step`` for a SAMPLED component (``doStep(t,
+  h)`` computes the outputs at t from the inputs at t and holds them), ``standard`` for one
+  that integrates over the step (the plant: after ``doStep(t, h)`` its outputs are the state
+  at t + h, so a plant run discrete has its rows stamped t + h; run ``continuous = true``, as
+  in every shipped scenario, it is standard anyway).
 * ``FEEDTHROUGH`` (default False): the outputs depend on the inputs at the
   same instant (a controller, a sensor) and ``ModelStructure`` lists every
   input as a dependency of every output; False: no output depends on an input
@@ -51,7 +52,7 @@ import datetime as _dt
 from dataclasses import dataclass, field
 from xml.etree import ElementTree as ET
 
-from orchestrator.stepsemantics import START
+from orchestrator.stepsemantics import STANDARD, START
 from orchestrator.stepsemantics import annotation as _step_annotation
 from plant.parameters import fmi_type
 
@@ -115,11 +116,12 @@ class ModelInfo:
 
     @property
     def step_semantics(self) -> str:
-        """What the step-semantics annotation says (orchestrator/stepsemantics.py): every
-        component of this project declares start-of-step, the plant too, so that a plant run
-        discrete keeps its stamping (the libcosim comparison runs it so); run continuous, as
-        every shipped scenario does, it has standard semantics anyway."""
-        return START
+        """What the step-semantics annotation says (orchestrator/stepsemantics.py): a sampled
+        component (controllers, sensor, trajectory, faults) start-of-step; the plant, which
+        integrates over the step, standard (its outputs after doStep(t, h) are the state at
+        t + h: a discrete plant's rows are stamped so; continuous, as in every shipped
+        scenario, it is standard anyway)."""
+        return START if self.sampled else STANDARD
 
     def of(self, causality: str) -> list[Variable]:
         return [v for v in self.variables if v.causality == causality]

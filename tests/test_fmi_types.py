@@ -108,25 +108,6 @@ rate = 50
     assert fa.read_text() == fb.read_text()
 
 
-@pytest.mark.parametrize("extra, needle", [
-    ('[[connections]]\nfrom = "a.odd"\nto = "b.m"\n', "type mismatch"),
-    ('[[connections]]\nfrom = "a.tag"\nto = "b.u"\n', "type mismatch: a.tag is String but b.u is Real"),
-])
-def test_incompatible_connections_refused_at_load(fmus, tmp_path, extra, needle):
-    text = f"""
-stop = 1.0
-[instances.a]
-fmu = "{fmus['Typed2']}"
-rate = 100
-[instances.b]
-fmu = "{fmus['Typed2']}"
-rate = 100
-""" + extra
-    with pytest.raises(ScenarioError) as e:
-        load_scenario(write_scenario(tmp_path, text))
-    assert any(needle in p for p in e.value.problems), e.value.problems
-
-
 def test_strings_connected_and_quoted_in_the_csv(fmus, tmp_path):
     """a.tag -> b.note (String -> String); a label with a quote, a comma and a line break is
     written as one RFC 4180 field and read back unchanged; a String stop condition is refused."""
@@ -292,20 +273,23 @@ expr = "a.k[3] >= 30 and a.flags[1]"
     assert res.t_end == 5 / 128 and len(res.load()["b"]["time"]) == 6
 
 
-@pytest.mark.parametrize("extra, needle", [
-    ("[instances.a.parameters]\nn = 3\n", "a.n is a structural parameter (the size of array(s) A, u, x)"),
-    ('[instances.a.parameters]\nA = [1.0, 2.0]\n', "a.A: expected an array of 2x2 values"),
-    ('[[connections]]\nfrom = "a.x"\nto = "b.u"\n', "a.x is an array (2); connections link single values"),
-    ('[[stop_when]]\nexpr = "a.x > 1"\n', "a.x is Float64 (an array)"),
+@pytest.mark.parametrize("fmu, extra, needle", [
+    ("Typed2", '[[connections]]\nfrom = "a.odd"\nto = "b.m"\n', "type mismatch"),
+    ("Typed2", '[[connections]]\nfrom = "a.tag"\nto = "b.u"\n', "type mismatch: a.tag is String but b.u is Real"),
+    ("Array3", "[instances.a.parameters]\nn = 3\n", "a.n is a structural parameter (the size of array(s) A, u, x)"),
+    ("Array3", '[instances.a.parameters]\nA = [1.0, 2.0]\n', "a.A: expected an array of 2x2 values"),
+    ("Array3", '[[connections]]\nfrom = "a.x"\nto = "b.u"\n', "a.x is an array (2); connections link single values"),
+    ("Array3", '[[stop_when]]\nexpr = "a.x > 1"\n', "a.x is Float64 (an array)"),
 ])
-def test_fmi3_array_misuse_refused_at_load(fmus, tmp_path, extra, needle):
+def test_incompatible_use_refused_at_load(fmus, tmp_path, fmu, extra, needle):
+    """Type mismatches, a String into a Real, and the misuse of FMI 3.0 arrays: one line each."""
     text = f"""
 stop = 1.0
 [instances.a]
-fmu = "{fmus['Array3']}"
+fmu = "{fmus[fmu]}"
 rate = 100
 [instances.b]
-fmu = "{fmus['Array3']}"
+fmu = "{fmus[fmu]}"
 rate = 100
 """ + extra
     with pytest.raises(ScenarioError) as e:

@@ -58,10 +58,15 @@ def run_libcosim(ssp: Path, nsteps: int, outputs: dict[str, list[int]]) -> dict[
 
 
 def run_ours(ssp: Path, out: Path, outs: dict[str, list]) -> dict[str, np.ndarray]:
+    """Our rows after each step: a standard-semantics instance (the plant) also has the row of
+    its initial outputs, stamped start (libcosim records none), its step rows are stamped
+    t + h; a start-of-step instance's are stamped t: the same values, step by step."""
     res = run_scenario(ssp, out_dir=out)
     assert res.status == "completed", res.message
     data = res.load()
-    return {n: np.column_stack([data[n][v.name] for v in vs]) for n, vs in outs.items()}
+    scen = load_scenario(ssp)
+    first = {n: 1 if i.end_of_step else 0 for n, i in scen.instances.items()}
+    return {n: np.column_stack([data[n][v.name][first[n]:] for v in vs]) for n, vs in outs.items()}
 
 
 def libcosim_step_sizes(monkeypatch):

@@ -41,10 +41,12 @@ def test_declared_semantics(fmus, fmu_dir):
     assert read_fmu_info(fmus["ClockSource"]).step_semantics == "start-of-step"
     assert read_fmu_info(fmu_dir / "SMC.fmu").step_semantics == "start-of-step"
     assert read_fmu_info(fmu_dir / "Sensor.fmu").step_semantics == "start-of-step"
-    assert read_fmu_info(fmu_dir / "QuadrotorPlant.fmu").step_semantics == "start-of-step"
-    native = fmu_dir / "native" / "fmi3" / "SMC.fmu"
-    if native.exists():
-        assert read_fmu_info(native).step_semantics == "start-of-step"
+    # the plant integrates over the step: its outputs after doStep(t, h) are the state at t + h
+    assert read_fmu_info(fmu_dir / "QuadrotorPlant.fmu").step_semantics == "standard"
+    for native in (fmu_dir / "native", fmu_dir / "native" / "fmi3"):   # the C twins, FMI 2.0 and 3.0
+        if (native / "SMC.fmu").exists():
+            assert read_fmu_info(native / "SMC.fmu").step_semantics == "start-of-step"
+            assert read_fmu_info(native / "QuadrotorPlant.fmu").step_semantics == "standard"
 
 
 def test_standard_semantics_equal_fmpy(fmus, tmp_path):
@@ -174,3 +176,23 @@ rate = 100
     assert back.instances["b"].step_semantics == "standard"
     assert _run(tmp_path, text, "toml")["a"]["x"].tolist() == run_scenario(
         ssp, out_dir=tmp_path / "ssp", progress=False).load()["a"]["x"].tolist()
+
+
+def test_discrete_plant_is_the_continuous_plant_on_the_same_grid(tmp_path):
+    """The plant declares standard semantics (its outputs after doStep(t, h) are the state at
+    t + h): run discrete at the controllers' 200 Hz it is stepped after them at each point and
+    its rows are stamped t + h, exactly what the continuous plant of the shipped scenarios does
+    on that grid: every CSV byte-identical."""
+    from pathlib import Path
+
+    hover = Path(__file__).parents[1] / "scenarios" / "hover.toml"
+    runs = {}
+    for name, extra in (("cont", {}), ("disc", {"plant.continuous": False, "plant.rate": 200})):
+        res = run_scenario(hover, overrides={"stop": 1.0, **extra}, out_dir=tmp_path / name, progress=False)
+        assert res.status == "completed", res.message
+        runs[name] = res.out_dir
+    assert load_scenario(hover, {"plant.continuous": False, "plant.rate": 200}).instances["plant"].step_semantics == "standard"
+    csvs = sorted(p.name for p in runs["cont"].glob("*.csv"))
+    assert "plant.csv" in csvs
+    for c in csvs:
+        assert (runs["cont"] / c).read_bytes() == (runs["disc"] / c).read_bytes(), c
