@@ -93,7 +93,7 @@ def test_integer_and_boolean_connections_and_stop_condition(fmus, tmp_path, back
     assert all(not (d["a"]["n"][j] >= 10 and d["b"]["nb"][j] == 0) for j in range(i))
 
 
-def test_python_backend_records_integers_like_fmi(fmus, tmp_path):
+def test_python_backend_records_integers_and_strings_like_fmi(fmus, tmp_path):
     text = f"""
 stop = 0.1
 [instances.t]
@@ -106,6 +106,7 @@ rate = 50
     fa, fb = (r.out_dir / "t.csv" for r in (a, b))
     assert "count" in fa.read_text().splitlines()[0]
     assert fa.read_text() == fb.read_text()
+    assert list(a.load()["t"]["word"][-2:]) == ['a,"b" 4', 'a,"b" 5']    # a String output, quoted in the CSV
 
 
 def test_strings_connected_and_quoted_in_the_csv(fmus, tmp_path):
