@@ -296,3 +296,14 @@ rate = 100
     with pytest.raises(ScenarioError) as e:
         load_scenario(write_scenario(tmp_path, text))
     assert sum(needle in p for p in e.value.problems) == 1, e.value.problems
+
+
+def test_fmi3_requested_end_on_the_float64_path(fmus, tmp_path):
+    """Counter3 (Float64 only: the raw ctypes path; start-of-step semantics, declared) sets
+    terminateSimulation in its 3rd step: the run ends stopped with that step's row, stamped t
+    (start-of-step; a standard instance's would be stamped t + h)."""
+    text = f'stop = 1.0\n[instances.g]\nfmu = "{fmus["Counter3"]}"\nrate = 10\nparameters = {{ stop_after = 3.0 }}\n'
+    res = _run(tmp_path, text)
+    assert res.status == "stopped" and res.exit_code == 0 and "requested the end" in res.message, res.message
+    d = res.load()["g"]
+    assert res.t_end == 0.2 and list(d["n"]) == [1.0, 2.0, 3.0] and list(d["time"]) == [0.0, 0.1, 0.2]

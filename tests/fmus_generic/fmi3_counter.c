@@ -1,14 +1,15 @@
 /* Generic orchestrator test FMU, FMI 3.0 co-simulation, Float64 only.
  * vr 0 time (independent), 1 u (input), 2 k (parameter, 2.0),
  * 3 y = k*u sampled at doStep(t), 4 t_step = t of the last doStep,
- * 5 n = number of steps.  Other FMI 3 functions are stubs (built by the test). */
+ * 5 n = number of steps, 6 stop_after (parameter 0: if > 0, the step that makes n =
+ * stop_after sets terminateSimulation).  Other FMI 3 functions are stubs (built by the test). */
 #include <stdlib.h>
 #include <string.h>
 #include <stdio.h>
 #include "fmi3FunctionTypes.h"
 
 typedef void (*logcb)(fmi3InstanceEnvironment, fmi3Status, fmi3String, fmi3String);
-typedef struct { double v[6]; logcb log; fmi3InstanceEnvironment env; } Inst;
+typedef struct { double v[7]; logcb log; fmi3InstanceEnvironment env; } Inst;
 
 const char *fmi3GetVersion(void) { return "3.0"; }
 fmi3Status fmi3SetDebugLogging(fmi3Instance i, fmi3Boolean on, size_t n, const fmi3String c[]) { return fmi3OK; }
@@ -33,7 +34,7 @@ fmi3Status fmi3Reset(fmi3Instance i) { return fmi3OK; }
 fmi3Status fmi3GetFloat64(fmi3Instance i, const fmi3ValueReference vr[], size_t nvr, fmi3Float64 values[], size_t nv) {
     Inst *s = (Inst *)i;
     for (size_t k = 0; k < nvr; k++) {
-        if (vr[k] > 5) return fmi3Error;
+        if (vr[k] > 6) return fmi3Error;
         values[k] = s->v[vr[k]];
     }
     return fmi3OK;
@@ -41,7 +42,7 @@ fmi3Status fmi3GetFloat64(fmi3Instance i, const fmi3ValueReference vr[], size_t 
 fmi3Status fmi3SetFloat64(fmi3Instance i, const fmi3ValueReference vr[], size_t nvr, const fmi3Float64 values[], size_t nv) {
     Inst *s = (Inst *)i;
     for (size_t k = 0; k < nvr; k++) {
-        if (vr[k] != 1 && vr[k] != 2) {
+        if (vr[k] != 1 && vr[k] != 2 && vr[k] != 6) {
             if (s->log) s->log(s->env, fmi3Error, "logStatusError", "variable cannot be set");
             return fmi3Error;
         }
@@ -58,7 +59,7 @@ fmi3Status fmi3DoStep(fmi3Instance i, fmi3Float64 t, fmi3Float64 h, fmi3Boolean 
     s->v[5] += 1.0;
     s->v[0] = t + h;
     *eventHandlingNeeded = fmi3False;
-    *terminateSimulation = fmi3False;
+    *terminateSimulation = s->v[6] > 0 && s->v[5] >= s->v[6];
     *earlyReturn = fmi3False;
     *lastSuccessfulTime = t + h;
     return fmi3OK;

@@ -9,6 +9,7 @@
     <Float64 name="y" valueReference="3" causality="output" description="k*u sampled at t"/>
     <Float64 name="t_step" valueReference="4" causality="output" description="t of the last doStep"/>
     <Float64 name="n" valueReference="5" causality="output" description="steps"/>
+    <Float64 name="stop_after" valueReference="6" causality="parameter" variability="fixed" start="0" description="terminateSimulation at this step count (0: never)"/>
   </ModelVariables>
   <ModelStructure>
     <Output valueReference="3"/>
