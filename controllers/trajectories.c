@@ -161,13 +161,13 @@ static int bad(double v, int need) {
 int qf_setup(QfVars *v, struct QfState *s, double t0, QfError *err) {
     static const double Hc[10] = {0, 0, 0, 0, 0, 126, -420, 540, -315, 70};
     static const double Gc[9] = {0, 0, 0, 0, 0, 7, -14, 10, -2.5};
-    const double code = v->trajectory;
+    const int code = v->trajectory;   /* the Enumeration TrajectoryKind */
     derivatives(&s->H, Hc, 10);
     derivatives(&s->G, Gc, 9);
-    if (!(code == 0.0 || code == 1.0 || code == 2.0 || code == 3.0))
-        return qf_fail(err, "trajectory = %s: unknown trajectory code; use 0 = hover, 1 = spiral, 2 = circle, "
-                       "3 = mission", QF_REPR(code));
-    s->kind = (int)code;
+    if (!(code == 0 || code == 1 || code == 2 || code == 3))
+        return qf_fail(err, "trajectory = %d: unknown trajectory code; use 0 = hover, 1 = spiral, 2 = circle, "
+                       "3 = mission", code);
+    s->kind = code;
     CHECK(yaw, FINITE);
     CHECK(start_x, FINITE);
     CHECK(start_y, FINITE);

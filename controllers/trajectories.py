@@ -52,7 +52,7 @@ psi_ddot_ref = 0.
 Interface: ``make_trajectory(params)`` returns an object whose ``at(t)``
 returns the 18 floats named by :data:`REF_NAMES`.  To add a trajectory: write
 a class with ``at(t)`` returning that tuple, give it a new code in
-:data:`TRAJECTORY_CODES` and a branch in :func:`make_trajectory`, add its
+:class:`TrajectoryKind` (the FMU's Enumeration) and a branch in :func:`make_trajectory`, add its
 parameters to :data:`PARAMETERS`, and test its derivatives with finite
 differences (tests/test_trajectories.py).
 """
@@ -61,7 +61,7 @@ from __future__ import annotations
 import math
 
 from controllers.common import REFERENCES
-from plant.parameters import checked, merged, table
+from plant.parameters import Codes, checked, merged, table
 
 # the controllers' reference inputs (controllers.common.REFERENCES) plus jerk and snap
 OUTPUTS = REFERENCES + table(
@@ -73,11 +73,21 @@ OUTPUTS = REFERENCES + table(
     ("sz_ref", "m/s4", "reference snap Z"),
 )
 REF_NAMES = tuple(o.name for o in OUTPUTS)
-TRAJECTORY_CODES = {0: "hover", 1: "spiral", 2: "circle", 3: "mission"}
+
+
+class TrajectoryKind(Codes):
+    """Which reference the Trajectory component outputs."""
+    hover = 0
+    spiral = 1
+    circle = 2
+    mission = 3
+
+
+TRAJECTORY_CODES = {k.value: k.name for k in TrajectoryKind}
 
 PARAMETERS = table(   # (name, unit, description, default)
     ("trajectory", "1", "0 = hover, 1 = cylindrical spiral, 2 = circle, 3 = flight-test mission "
-     "(take-off, hold, descent, circle)", 1),   # an int start: an Integer variable
+     "(take-off, hold, descent, circle)", TrajectoryKind.spiral),   # an Enumeration
     ("yaw", "rad", "constant reference yaw psi_ref", 0.0),
     ("start_x", "m", "start point X (take-off point; entry point of spiral and circle)", 0.0),
     ("start_y", "m", "start point Y", 0.0),

@@ -54,7 +54,8 @@ _NOT_STATE = frozenset(("vars", "log_queue", "instance_name", "resources", "visi
 
 
 class ModelSlave(Fmi2Slave):
-    """Base class: variable tables -> registered Real / Integer / Boolean variables, safe hooks."""
+    """Base class: variable tables -> registered Real / Integer (and Enumeration) / Boolean
+    variables, safe hooks."""
 
     def __init_subclass__(cls, **kwargs):
         super().__init_subclass__(**kwargs)
@@ -92,7 +93,13 @@ class ModelSlave(Fmi2Slave):
             self._declare(v, Fmi2Causality.output, _variability(v.start, sampled), Fmi2Initial.exact)
 
     def _declare(self, v, causality, variability, initial):
-        kind = fmi_type(v.start)   # the start's Python type: float Real, int Integer, bool Boolean
+        # the start's Python type: float Real, int Integer, bool Boolean, a Codes member Enumeration
+        # (registered with pythonfmu as an Integer: FMI 2.0 reads and writes Enumerations with
+        # fmi2Get/SetInteger; the modelDescription, written by quadfmu.model_description, says
+        # Enumeration with its TypeDefinition)
+        kind = fmi_type(v.start)
+        if kind == "Enumeration":
+            kind = "Integer"
         setattr(self, v.name, {"Real": float, "Integer": int, "Boolean": bool}[kind](v.start))
         self.units[v.name] = v.unit
         if kind != "Real" and variability == Fmi2Variability.continuous:
@@ -225,8 +232,8 @@ class ControllerSlave(ModelSlave):
                                         load_gains)
 
         beliefs, gains = default_beliefs(), load_gains(ctrl.NAME)
-        cls.PARAMETERS = (tuple(b._replace(start=beliefs[b.name]) for b in BELIEFS)
-                          + tuple(g._replace(start=gains[g.name]) for g in ctrl.GAINS))
+        cls.PARAMETERS = (tuple(b.with_start(beliefs[b.name]) for b in BELIEFS)
+                          + tuple(g.with_start(gains[g.name]) for g in ctrl.GAINS))
         cls.INPUTS = MEASUREMENTS + REFERENCES
         cls.OUTPUTS = OUTPUTS + ctrl.ADAPTED
         cls.description = " ".join((ctrl.__doc__ or ctrl.NAME).split())

@@ -17,7 +17,7 @@ class QuadrotorPlant(ModelSlave):
 
     description = " ".join(__doc__.split())
     MODEL_MODULE = "plant.quadrotor"   # the C twin: plant/quadrotor.c
-    PARAMETERS = tuple(v._replace(start=_DEFAULTS[v.name]) for v in VEHICLE_PARAMETERS + INITIAL_CONDITIONS)
+    PARAMETERS = tuple(v.with_start(_DEFAULTS[v.name]) for v in VEHICLE_PARAMETERS + INITIAL_CONDITIONS)
     INPUTS = INPUTS
     OUTPUTS = OUTPUTS
 

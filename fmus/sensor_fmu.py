@@ -36,8 +36,8 @@ class Sensor(ModelSlave):
                    for c in CHANNELS)
     OUTPUTS = tuple(Var(f"{c}_m", _UNITS[c], f"measured {c} (held between samples; 0 if not measured)")
                     for c in CHANNELS) + (
-        Var("valid", "1", "1 = every measured channel fresh, 0 = a dropout fault window is active "
-            "(dropped channels hold their last value)", 1.0),)
+        Var("valid", "1", "true = every measured channel fresh, false = a dropout fault window is "
+            "active (dropped channels hold their last value)", True),)
 
     def setup(self):
         self.model = SensorModel(self.parameter_values())

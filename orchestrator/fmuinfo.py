@@ -32,8 +32,11 @@ def read_fmu_info(path: Path) -> FmuInfo:
         unit = v.unit
         if unit is None and v.declaredType is not None:
             unit = getattr(v.declaredType, "unit", None)
+        items = None
+        if v.type == "Enumeration" and v.declaredType is not None and getattr(v.declaredType, "items", None):
+            items = {it.name: int(it.value) for it in v.declaredType.items}
         var = Variable(v.name, int(v.valueReference), v.type, v.causality or "local",
-                       v.variability, unit, v.start, v.description)
+                       v.variability, unit, v.start, v.description, items=items)
         variables[v.name] = var
         if getattr(v, "dimensions", None) and v.type in ARRAY_TYPES:
             _add_elements(var, v, variables)

@@ -50,6 +50,7 @@ class Variable:
     dim_params: tuple[str, ...] = ()
     array: str | None = None
     element: int = 0
+    items: dict[str, int] | None = None   # Enumeration: its declared type's items (name -> value)
 
 
 @dataclass

@@ -11,6 +11,7 @@ from pathlib import Path
 from . import algorithms
 from .model import Scenario
 from .scenario import load_scenario
+from .vartypes import coerce_value
 from .ssp_format import FMU_MIME, NS, OSP_ANNOTATION, OWN_ANNOTATION, SSC_TYPE, SSD_NAME, q
 from .stepsemantics import START
 
@@ -132,6 +133,7 @@ def _unit_definitions(paths) -> dict[str, dict]:
 
 def _param_element(parent, var, value):
     t = SSC_TYPE.get(var.type, var.type)
+    value = coerce_value(var, value)[0] if t != "String" else value   # seed = 1.0, trajectory = "spiral"
     if t == "Real":
         ET.SubElement(parent, q("ssv:Real"), value=repr(float(value)))
     elif t in ("Integer", "Enumeration"):

@@ -25,25 +25,63 @@ def type_class(t: str) -> str:
     return t
 
 
-def check_value_type(var: Variable, v) -> str | None:
-    if var.shape:
-        return _check_array(var, v)
+INT_RANGES = {"Integer": (-2 ** 31, 2 ** 31 - 1), "Int32": (-2 ** 31, 2 ** 31 - 1),
+              "Int8": (-2 ** 7, 2 ** 7 - 1), "Int16": (-2 ** 15, 2 ** 15 - 1), "Int64": (-2 ** 63, 2 ** 63 - 1),
+              "UInt8": (0, 2 ** 8 - 1), "UInt16": (0, 2 ** 16 - 1), "UInt32": (0, 2 ** 32 - 1),
+              "UInt64": (0, 2 ** 64 - 1), "Enumeration": (-2 ** 63, 2 ** 63 - 1)}
+
+
+def coerce_value(var: Variable, v):
+    """A scenario value as the variable's type: ``(value, None)`` or ``(None, problem)``.
+
+    Real: any number (Booleans are not numbers here).  Integer types and Enumeration: an
+    int, or a float holding an integer (``seed = 1.0`` is 1: sweeps and tunings often give
+    floats), in the type's range; an Enumeration also takes an item's name (``"spiral"``)
+    and must be one of its declared items.  Boolean: true / false, or 0 / 1 (also 0.0 / 1.0).
+    String: a string."""
     tc = type_class(var.type)
     if tc == "Real":
         if isinstance(v, bool) or not isinstance(v, (int, float)):
-            return f"expected a number, got {v!r}"
-    elif tc == "Integer":
-        if isinstance(v, bool) or not isinstance(v, int):
-            return f"expected an integer, got {v!r}"
-    elif tc == "Boolean":
-        if not isinstance(v, bool):
-            return f"expected true or false, got {v!r}"
-    elif tc == "String":
+            return None, f"expected a number, got {v!r}"
+        return float(v), None
+    if tc == "Integer":
+        items = var.items or {}
+        if isinstance(v, str) and var.type == "Enumeration":
+            if v in items:
+                return items[v], None
+            return None, f"{v!r} is not an item of its enumeration" + _items_text(items)
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or (isinstance(v, float) and not v.is_integer()):
+            return None, f"expected an integer, got {v!r}" + (_items_text(items) if items else "")
+        n = int(v)
+        lo, hi = INT_RANGES.get(var.type, (-2 ** 63, 2 ** 64 - 1))
+        if not lo <= n <= hi:
+            return None, f"{v!r} is outside the {var.type} range [{lo}, {hi}]"
+        if items and n not in items.values():
+            return None, f"{v!r} is not an item of its enumeration" + _items_text(items)
+        return n, None
+    if tc == "Boolean":
+        if isinstance(v, bool):
+            return v, None
+        if isinstance(v, (int, float)) and v in (0, 1):
+            return bool(v), None
+        return None, f"expected true or false (or 1 / 0), got {v!r}"
+    if tc == "String":
         if not isinstance(v, str):
-            return f"expected a string, got {v!r}"
-    else:
-        return f"type {var.type} cannot be set from a scenario"
-    return None
+            return None, f"expected a string, got {v!r}"
+        return v, None
+    return None, f"type {var.type} cannot be set from a scenario"
+
+
+def _items_text(items: dict) -> str:
+    return " (items: " + ", ".join(f"{k} = {n}" for k, n in items.items()) + ")" if items else ""
+
+
+def check_value_type(var: Variable, v) -> str | None:
+    """The problem with setting ``var`` to the scenario value ``v``, or None (:func:`coerce_value`;
+    an FMI 3.0 array: every element)."""
+    if var.shape:
+        return _check_array(var, v)
+    return coerce_value(var, v)[1]
 
 
 def flat_array_value(var: Variable, v) -> list:

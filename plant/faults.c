@@ -39,11 +39,9 @@ static void publish(QfVars *v, const struct QfState *s, double t) {
     v->eta1 = eta[0], v->eta2 = eta[1], v->eta3 = eta[2], v->eta4 = eta[3];
 }
 
-/* plant.parameters.integer / checked */
-static int integer(double v, const char *name, int lo, int hi, int *out, QfError *err) {
-    if (!(isfinite(v) && lo <= v && v <= hi && v == floor(v)))
-        return qf_fail(err, "%s = %s: must be an integer in [%d, %d]", name, QF_REPR(v), lo, hi);
-    *out = (int)v;
+/* plant.parameters.integer (on an Enumeration variable) / checked */
+static int integer(int v, const char *name, int lo, int hi, QfError *err) {
+    if (!(lo <= v && v <= hi)) return qf_fail(err, "%s = %d: must be an integer in [%d, %d]", name, v, lo, hi);
     return 0;
 }
 
@@ -54,16 +52,16 @@ static int checked(double v, const char *name, int nonneg, QfError *err) {
 }
 
 int qf_setup(QfVars *v, struct QfState *s, double t0, QfError *err) {
-    const double rotor[N_FAULTS] = {v->fault1_rotor, v->fault2_rotor, v->fault3_rotor};
+    const int rotor[N_FAULTS] = {v->fault1_rotor, v->fault2_rotor, v->fault3_rotor};
     const double start[N_FAULTS] = {v->fault1_start, v->fault2_start, v->fault3_start};
     const double eff[N_FAULTS] = {v->fault1_efficiency, v->fault2_efficiency, v->fault3_efficiency};
     const double ramp[N_FAULTS] = {v->fault1_ramp, v->fault2_ramp, v->fault3_ramp};
     char name[32];
     s->n = 0;
     for (int i = 0; i < N_FAULTS; i++) {
-        int r = 0;
+        const int r = rotor[i];   /* Rotor: 0 = none */
         snprintf(name, sizeof name, "fault%d_rotor", i + 1);
-        if (integer(rotor[i], name, 0, 4, &r, err)) return 1;
+        if (integer(r, name, 0, 4, err)) return 1;
         snprintf(name, sizeof name, "fault%d_start", i + 1);
         if (checked(start[i], name, 0, err)) return 1;
         snprintf(name, sizeof name, "fault%d_ramp", i + 1);

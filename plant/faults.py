@@ -23,17 +23,26 @@ staircase at the FMU's rate.
 """
 from __future__ import annotations
 
-from plant.parameters import checked, integer, merged, table
+from plant.parameters import Codes, checked, integer, merged, table
 
 N_FAULTS = 3
 TIME_TOL = 1e-9
+
+
+class Rotor(Codes):
+    """The rotor a fault acts on, or none."""
+    none = 0
+    rotor1 = 1
+    rotor2 = 2
+    rotor3 = 3
+    rotor4 = 4
 
 
 def _parameter_table():
     rows = []
     for i in range(1, N_FAULTS + 1):
         rows += [
-            (f"fault{i}_rotor", "1", "rotor 1..4 that loses efficiency; 0 = no fault", 0),   # Integer
+            (f"fault{i}_rotor", "1", "rotor 1..4 that loses efficiency; 0 = no fault", Rotor.none),
             (f"fault{i}_start", "s", "time the loss begins", 20.0),
             (f"fault{i}_efficiency", "1", "final efficiency in [0, 1] (0.5 = 50 %)", 0.5),
             (f"fault{i}_ramp", "s", "duration of a linear ramp from 1 to the final efficiency; "

@@ -8,6 +8,7 @@ parameter and its value (the FMU base logs it as an FMU error).
 """
 from __future__ import annotations
 
+import enum
 import math
 from typing import NamedTuple
 
@@ -24,18 +25,56 @@ class Var(NamedTuple):
     description: str
     start: float = 0.0   # start value (parameters: the default; its Python type gives the FMI type)
 
+    def with_start(self, value) -> "Var":
+        """This row with another start value of the row's own type (a default read from a data
+        file, e.g. the vehicle's ``ground_contact = 1.0``, keeps the table's Boolean)."""
+        v = typed(self.start, value, self.name)
+        return self._replace(start=type(self.start)(v) if isinstance(self.start, Codes) else v)
+
+
+class Codes(enum.IntEnum):
+    """Base of a closed set of codes (an FMI Enumeration with a TypeDefinition): a table row
+    whose start is a member is an Enumeration variable of that type.  The class name is the
+    type's name, the members its items (name = value), the class docstring the type's
+    description."""
+
 
 def fmi_type(start) -> str:
     """The FMI type of a table row, from its start value's Python type (one rule for every
-    table and both FMU flavours): bool -> Boolean, int -> Integer (switches, seeds, codes),
+    table and both FMU flavours): bool -> Boolean (switches), a :class:`Codes` member ->
+    Enumeration (codes and modes of a closed set), int -> Integer (seeds, counts),
     float -> Real."""
     if isinstance(start, bool):
         return "Boolean"
+    if isinstance(start, Codes):
+        return "Enumeration"
     if isinstance(start, int):
         return "Integer"
     if isinstance(start, float):
         return "Real"
-    raise TypeError(f"start value {start!r}: use a float (Real), an int (Integer) or a bool (Boolean)")
+    raise TypeError(f"start value {start!r}: use a float (Real), an int (Integer), a bool (Boolean) "
+                    "or a plant.parameters.Codes member (Enumeration)")
+
+
+INT32 = (-2 ** 31, 2 ** 31 - 1)   # FMI 2.0 Integer (and FMI 3.0 Int32) range
+
+
+def typed(start, value, name: str):
+    """``value`` as the type of the row whose start is ``start`` (``merged``, ``Var.with_start``):
+    Real: any number; Integer and Enumeration: an int or an integral float (1.0 -> 1; an
+    Enumeration's range is the model's check, as for an FMU's setInteger); Boolean: true/false
+    or 0/1.  Anything else raises ValueError naming the parameter."""
+    kind = fmi_type(start)
+    if kind == "Real":
+        return float(value)
+    if kind == "Boolean":
+        if isinstance(value, (bool, int, float)) and value in (0, 1):
+            return bool(value)
+        raise ValueError(f"{name} = {value!r}: must be true or false (1 or 0)")
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) \
+            or value != int(value) or not INT32[0] <= value <= INT32[1]:
+        raise ValueError(f"{name} = {value!r}: must be an integer in [{INT32[0]}, {INT32[1]}]")
+    return int(value)
 
 
 def table(*rows) -> tuple[Var, ...]:
@@ -44,18 +83,21 @@ def table(*rows) -> tuple[Var, ...]:
 
 
 def merged(table, params: dict | None, what: str) -> dict[str, float]:
-    """Defaults of ``table`` overridden by ``params`` (floats); unknown names raise."""
+    """Defaults of ``table`` overridden by ``params``, each as its row's type (:func:`typed`:
+    floats for Real rows, ints for Integer and Enumeration rows, bools for Boolean rows);
+    unknown names raise."""
     p = {v.name: v.start for v in table}
     if params:
         unknown = set(params) - set(p)
         if unknown:
             raise ValueError(f"unknown {what} parameter(s): {sorted(unknown)}")
-        p.update({k: float(v) for k, v in params.items()})
+        p.update({k: typed(p[k], v, k) for k, v in params.items()})
     return p
 
 
 def integer(p: dict, name: str, lo: int, hi: int) -> int:
-    """An integer-valued Real parameter in [lo, hi]."""
+    """An integer-valued parameter (Integer, Enumeration, or a Real holding an integer) in
+    [lo, hi]."""
     v = p[name]
     if not (math.isfinite(v) and v == int(v) and lo <= v <= hi):
         raise ValueError(f"{name} = {v!r}: must be an integer in [{lo}, {hi}]")

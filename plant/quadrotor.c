@@ -152,7 +152,7 @@ static int integrate(const QfVars *p, struct QfState *st, double dt, QfError *er
     for (int i = 0; i < 4; i++) omega_cmd[i] = sqrt(st->thrust_cmd[i] / k);
     double *s = st->s;
     const int ideal = p->tau_motor == 0.0;
-    const int ground = p->ground_contact == 1.0;
+    const int ground = p->ground_contact != 0;   /* a Boolean: 0 / 1 */
     if (ideal) {
         for (int i = 0; i < 4; i++) s[12 + i] = omega_cmd[i];
         for (int i = 0; i < 4; i++) thr[i] = st->eta[i] * k * omega_cmd[i] * omega_cmd[i];
@@ -216,8 +216,8 @@ static void publish(QfVars *v, const struct QfState *st) {
 /* validate_parameters: every check in the Python twin's order */
 static int validate(const QfVars *p, QfError *err) {
 #define QF_FINITE(name, type, causality, start) \
-    if (causality == QF_PARAMETER && !isfinite(p->name)) \
-        return qf_fail(err, #name " = %s: must be a finite number", QF_REPR(p->name));
+    if (causality == QF_PARAMETER && type == QF_REAL && !isfinite((double)p->name)) /* Booleans: 0 / 1 */ \
+        return qf_fail(err, #name " = %s: must be a finite number", QF_REPR((double)p->name));
     QF_VARIABLES(QF_FINITE)
 #undef QF_FINITE
     const struct { const char *name; double v; } positive[] = {
@@ -244,8 +244,8 @@ static int validate(const QfVars *p, QfError *err) {
         if (inertia[i].pv >= inertia[i].v)
             return qf_fail(err, "payload_I%s = %s: must be < I%s = %s", inertia[i].axis,
                            QF_REPR(inertia[i].pv), inertia[i].axis, QF_REPR(inertia[i].v));
-    if (!(p->ground_contact == 0.0 || p->ground_contact == 1.0))
-        return qf_fail(err, "ground_contact = %s: must be 0 or 1", QF_REPR(p->ground_contact));
+    /* ground_contact is a Boolean (the framework stores 0 / 1): validate_parameters' 0-or-1 check
+       cannot fail here */
     if (fabs(p->theta0) >= THETA_LIMIT)
         return qf_fail(err, "theta0 = %s: pitch must lie in (-pi/2, pi/2): (3) is singular there",
                        QF_REPR(p->theta0));

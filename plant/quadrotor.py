@@ -95,8 +95,8 @@ VEHICLE_PARAMETERS = table(
     ("payload_Izz", "kg.m2", "part of Izz released with the payload"),
     ("payload_drop_time", "s", "time of the payload drop (S2); never when negative"),
     ("h_max", "s", "largest RK4 substep inside one communication step"),
-    ("ground_contact", "1", "1: inelastic, frictional ground plane at Z = 0 (the vehicle rests on it "
-     "until the thrust lifts it); 0: no ground"),
+    ("ground_contact", "1", "true (1): inelastic, frictional ground plane at Z = 0 (the vehicle rests on "
+     "it until the thrust lifts it); false (0): no ground", True),   # a bool start: Boolean
 )
 
 INITIAL_CONDITIONS = table(

@@ -27,10 +27,10 @@ from __future__ import annotations
 from plant.noise import NormalStream
 from plant.parameters import Var, checked, integer, merged
 
-MAX_SEED = 2 ** 53   # seeds are Reals holding integers: exact up to 2^53
+MAX_SEED = 2 ** 31 - 1   # seeds are FMI Integers (an int start: plant.parameters.fmi_type)
 
 PARAMETERS = (
-    Var("seed", "1", "noise seed: an integer 0..2^53; the same seed gives the same noise", 1.0),
+    Var("seed", "1", "noise seed: an integer 0..2^31-1; the same seed gives the same noise", 1),
     Var("noise_altitude", "m", "standard deviation of the white Gaussian noise, >= 0", 0.05),
     Var("bias_altitude", "m", "constant bias added to the altitude", 0.0),
 )

@@ -14,7 +14,7 @@
 #define N_GROUPS 5
 #define N_FAULT_WINDOWS 3
 #define MAX_DELAY 1000                 /* plant.sensors.MAX_DELAY */
-#define MAX_SEED 9007199254740992.0   /* 2^53 */
+#define MAX_SEED 2147483647   /* 2^31 - 1: seeds are FMI Integers */
 #define TIME_TOL 1e-9
 #define TWO_PI (2.0 * 3.141592653589793)
 #define GAMMA UINT64_C(0x9E3779B97F4A7C15)
@@ -33,7 +33,7 @@ struct QfState {
     double bias[N_CHANNELS], std[N_CHANNELS];
     int n_windows;
     struct { int ch, mode, active; double value, lo, hi, held; } w[N_FAULT_WINDOWS];
-    double valid;
+    int valid;            /* the Boolean output valid */
     double last[N_CHANNELS];
     double line[MAX_DELAY][N_CHANNELS]; /* the delay line */
 };
@@ -60,11 +60,9 @@ static void noise_row(struct QfState *s, double n[N_CHANNELS]) {
     }
 }
 
-/* plant.parameters.integer / checked */
-static int integer(double v, const char *name, long long lo, long long hi, long long *out, QfError *err) {
-    if (!(isfinite(v) && v == trunc(v) && (double)lo <= v && v <= (double)hi))
-        return qf_fail(err, "%s = %s: must be an integer in [%lld, %lld]", name, QF_REPR(v), lo, hi);
-    *out = (long long)v;
+/* plant.parameters.integer (on an Integer or Enumeration variable) / checked */
+static int integer(int v, const char *name, int lo, int hi, QfError *err) {
+    if (!(lo <= v && v <= hi)) return qf_fail(err, "%s = %d: must be an integer in [%d, %d]", name, v, lo, hi);
     return 0;
 }
 
@@ -91,33 +89,30 @@ static void publish(QfVars *v, const struct QfState *s, const double m[N_CHANNEL
 /* Sensor.__init__ (the checks, in order) and Sensor.reset with the inputs as set */
 int qf_setup(QfVars *v, struct QfState *s, double t0, QfError *err) {
     (void)t0;
-    const double measure[N_GROUPS] = {v->measure_position, v->measure_velocity, v->measure_attitude,
+    const int measure[N_GROUPS] = {v->measure_position, v->measure_velocity, v->measure_attitude,
                                       v->measure_rates, v->measure_rotors};
     const double noise[N_GROUPS] = {v->noise_position, v->noise_velocity, v->noise_attitude,
                                     v->noise_rates, v->noise_rotors};
     const double bias[N_GROUPS] = {v->bias_position, v->bias_velocity, v->bias_attitude,
                                    v->bias_rates, v->bias_rotors};
-    const double channel[N_FAULT_WINDOWS] = {v->fault1_channel, v->fault2_channel, v->fault3_channel};
-    const double mode[N_FAULT_WINDOWS] = {v->fault1_mode, v->fault2_mode, v->fault3_mode};
+    const int channel[N_FAULT_WINDOWS] = {v->fault1_channel, v->fault2_channel, v->fault3_channel};
+    const int mode[N_FAULT_WINDOWS] = {v->fault1_mode, v->fault2_mode, v->fault3_mode};
     const double value[N_FAULT_WINDOWS] = {v->fault1_value, v->fault2_value, v->fault3_value};
     const double start[N_FAULT_WINDOWS] = {v->fault1_start, v->fault2_start, v->fault3_start};
     const double end[N_FAULT_WINDOWS] = {v->fault1_end, v->fault2_end, v->fault3_end};
     char name[40];
-    long long seed, delay, k;
-    if (integer(v->seed, "seed", 0, (long long)MAX_SEED, &seed, err)) return 1;
-    if (integer(v->delay_samples, "delay_samples", 0, MAX_DELAY, &delay, err)) return 1;
-    s->delay = (int)delay;
+    if (integer(v->seed, "seed", 0, MAX_SEED, err)) return 1;
+    if (integer(v->delay_samples, "delay_samples", 0, MAX_DELAY, err)) return 1;
+    s->delay = v->delay_samples;
     int on[N_CHANNELS] = {0};
     for (int g = 0; g < N_GROUPS; g++) {
-        snprintf(name, sizeof name, "measure_%s", GROUPS[g]);
-        if (integer(measure[g], name, 0, 1, &k, err)) return 1;
         snprintf(name, sizeof name, "noise_%s", GROUPS[g]);
         if (checked(noise[g], name, 1, err)) return 1;
         snprintf(name, sizeof name, "bias_%s", GROUPS[g]);
         if (checked(bias[g], name, 0, err)) return 1;
         for (int c = GROUP_FIRST[g]; c < GROUP_FIRST[g + 1]; c++) {
             s->std[c] = noise[g], s->bias[c] = bias[g];
-            on[c] = (int)k;
+            on[c] = measure[g] != 0;   /* a Boolean (the framework stores 0 / 1) */
         }
     }
     s->n_measured = 0;
@@ -125,15 +120,15 @@ int qf_setup(QfVars *v, struct QfState *s, double t0, QfError *err) {
         if (on[c]) s->measured[s->n_measured++] = c;
     s->n_windows = 0;
     for (int i = 0; i < N_FAULT_WINDOWS; i++) {
-        long long ch, md;
+        const int ch = channel[i], md = mode[i];
         snprintf(name, sizeof name, "fault%d_channel", i + 1);
-        if (integer(channel[i], name, -1, N_CHANNELS - 1, &ch, err)) return 1;
+        if (integer(ch, name, -1, N_CHANNELS - 1, err)) return 1;
         if (ch < 0) continue;
         if (!on[ch])
-            return qf_fail(err, "fault%d_channel = %s: channel %s is not measured by this sensor",
-                           i + 1, QF_REPR(channel[i]), CHANNELS[ch]);
+            return qf_fail(err, "fault%d_channel = %d: channel %s is not measured by this sensor",
+                           i + 1, ch, CHANNELS[ch]);
         snprintf(name, sizeof name, "fault%d_mode", i + 1);
-        if (integer(mode[i], name, 0, 2, &md, err)) return 1;
+        if (integer(md, name, 0, 2, err)) return 1;
         snprintf(name, sizeof name, "fault%d_value", i + 1);
         if (checked(value[i], name, 0, err)) return 1;
         snprintf(name, sizeof name, "fault%d_start", i + 1);
@@ -144,11 +139,11 @@ int qf_setup(QfVars *v, struct QfState *s, double t0, QfError *err) {
             return qf_fail(err, "fault%d_end = %s: the window ends before its start fault%d_start = %s",
                            i + 1, QF_REPR(end[i]), i + 1, QF_REPR(start[i]));
         int n = s->n_windows++;
-        s->w[n].ch = (int)ch, s->w[n].mode = (int)md, s->w[n].active = 0;
+        s->w[n].ch = ch, s->w[n].mode = md, s->w[n].active = 0;
         s->w[n].value = value[i], s->w[n].lo = start[i] - TIME_TOL, s->w[n].hi = end[i] + TIME_TOL;
         s->w[n].held = 0.0;
     }
-    s->x = mix64((uint64_t)seed + GAMMA);   /* NormalStream: x_0 = splitmix64(seed)[1] */
+    s->x = mix64((uint64_t)v->seed + GAMMA);   /* NormalStream: x_0 = splitmix64(seed)[1] */
     /* reset(y): y + bias on the measured channels, no noise; fills the delay line */
     double y[N_CHANNELS], out[N_CHANNELS] = {0.0};
     inputs(v, y);
@@ -160,7 +155,7 @@ int qf_setup(QfVars *v, struct QfState *s, double t0, QfError *err) {
     for (int d = 0; d < s->delay; d++)
         for (int c = 0; c < N_CHANNELS; c++) s->line[d][c] = out[c];
     s->head = 0;
-    s->valid = 1.0;
+    s->valid = 1;
     publish(v, s, out);
     return 0;
 }
@@ -192,7 +187,7 @@ int qf_step(QfVars *v, struct QfState *s, double t, double h, QfError *err) {
         s->head = s->head + 1 < s->delay ? s->head + 1 : 0;
     }
     if (s->n_windows) {
-        double valid = 1.0;
+        int valid = 1;
         for (int i = 0; i < s->n_windows; i++) {
             if (s->w[i].lo <= t && t <= s->w[i].hi) {
                 int ch = s->w[i].ch;
@@ -204,7 +199,7 @@ int qf_step(QfVars *v, struct QfState *s, double t, double h, QfError *err) {
                     m[ch] = s->w[i].value;
                 } else {
                     m[ch] = s->w[i].held;
-                    if (s->w[i].mode == FAULT_DROPOUT) valid = 0.0;
+                    if (s->w[i].mode == FAULT_DROPOUT) valid = 0;
                 }
             } else {
                 s->w[i].active = 0;

@@ -48,7 +48,7 @@ it, so hosts that accumulate floating-point time still hit the endpoints):
 * mode 1, freeze:  the channel outputs the value it published at the last
   sample before the window (a stuck sensor; nothing tells the reader);
 * mode 2, dropout: no new data: the channel holds the value it published at
-  the last sample before the window, and the output ``valid`` is 0 while any
+  the last sample before the window, and the output ``valid`` is false while any
   dropout window is active (a reader can tell stale data from fresh data;
   NaN is never output).
 Windows are applied in order 1..N; a later window on the same channel
@@ -63,7 +63,7 @@ from __future__ import annotations
 import math
 
 from plant.noise import NormalStream
-from plant.parameters import checked, finite_inputs, integer, merged, table
+from plant.parameters import Codes, checked, finite_inputs, integer, merged, table
 
 CHANNELS = ("x", "y", "z", "vx", "vy", "vz", "phi", "theta", "psi", "p", "q", "r",
             "Omega1", "Omega2", "Omega3", "Omega4")
@@ -80,16 +80,47 @@ N_FAULT_WINDOWS = 3
 FAULT_FORCE, FAULT_FREEZE, FAULT_DROPOUT = 0, 1, 2
 BLOCK = 1024          # samples of noise generated at a time
 TIME_TOL = 1e-9       # s, fault-window endpoint tolerance
-MAX_SEED = 2 ** 53    # seeds are Reals holding integers: exact up to 2^53
+MAX_SEED = 2 ** 31 - 1   # seeds are FMI Integers (32 bit)
 MAX_DELAY = 1000      # samples of latency (the C twin's delay line is fixed memory: 1000 x 16 doubles)
 
 
+class SensorChannel(Codes):
+    """A channel of the sensor (the plant's output it measures), or none."""
+    none = -1
+    x = 0
+    y = 1
+    z = 2
+    vx = 3
+    vy = 4
+    vz = 5
+    phi = 6
+    theta = 7
+    psi = 8
+    p = 9
+    q = 10
+    r = 11
+    Omega1 = 12
+    Omega2 = 13
+    Omega3 = 14
+    Omega4 = 15
+
+
+class SensorFaultMode(Codes):
+    """What a sensor fault window does to its channel."""
+    force = FAULT_FORCE
+    freeze = FAULT_FREEZE
+    dropout = FAULT_DROPOUT
+
+
+assert tuple(c.name for c in SensorChannel)[1:] == CHANNELS
+
+
 def _parameter_table():
-    rows = [("seed", "1", "noise seed: an integer 0..2^53; the same seed gives bit-identical noise; "
-             "give each instance its own", 1.0)]
+    rows = [("seed", "1", "noise seed: an integer 0..2^31-1; the same seed gives bit-identical noise; "
+             "give each instance its own", 1)]
     for g, idx, unit, std, why in GROUPS:
         names = " ".join(CHANNELS[i] for i in idx)
-        rows.append((f"measure_{g}", "1", f"1 = measure {names}, 0 = not (outputs 0)", 1.0))
+        rows.append((f"measure_{g}", "1", f"true = measure {names}, false = not (outputs 0)", True))
     for g, idx, unit, std, why in GROUPS:
         extra = (" (the paper's 'variance 0.188' contradicts its '2 degrees': 2 degrees is used)"
                  if g == "attitude" else "")
@@ -97,14 +128,14 @@ def _parameter_table():
                      f">= 0; default {why}{extra}", std))
     for g, idx, unit, std, why in GROUPS:
         rows.append((f"bias_{g}", unit, f"constant bias added to every {g} channel", 0.0))
-    rows.append(("delay_samples", "1", "latency: whole number of samples d >= 0; the output at "
-                 "sample k is the measurement taken at sample k-d", 0.0))
+    rows.append(("delay_samples", "1", f"latency: whole number of samples 0..{MAX_DELAY}; the output at "
+                 "sample k is the measurement taken at sample k-d", 0))
     for i in range(1, N_FAULT_WINDOWS + 1):
         rows += [
             (f"fault{i}_channel", "1", "channel index 0..15 in the order " + " ".join(CHANNELS)
-             + " (6 = phi); -1 = no window", -1.0),
+             + " (6 = phi); -1 = no window", SensorChannel.none),
             (f"fault{i}_mode", "1", "0 = force to fault_value, 1 = freeze at last value, "
-             "2 = dropout (hold last value, valid = 0)", 0.0),
+             "2 = dropout (hold last value, valid = false)", SensorFaultMode.force),
             (f"fault{i}_value", "1", "value output in mode 0 (in the channel's unit)", 0.0),
             (f"fault{i}_start", "s", "window start: active for start <= t <= end", 0.0),
             (f"fault{i}_end", "s", "window end (>= start)", 0.0),
@@ -134,7 +165,7 @@ class Sensor:
         bias = [0.0] * N_CHANNELS
         measured = []
         for g, idx, _, _, _ in GROUPS:
-            on = integer(p, f"measure_{g}", 0, 1)
+            on = p[f"measure_{g}"]   # a bool (merged)
             s = checked(p, f"noise_{g}", nonneg=True)   # a standard deviation
             b = checked(p, f"bias_{g}")
             for c in idx:
@@ -162,7 +193,7 @@ class Sensor:
         self._windows = windows
         self._noise = NormalStream(self.seed, N_CHANNELS, BLOCK)
         self.samples = 0
-        self.valid = 1.0
+        self.valid = True
         self.reset([0.0] * N_CHANNELS)
 
     def reset(self, y) -> list[float]:
@@ -174,13 +205,13 @@ class Sensor:
         self._last = out
         self._line = [list(out) for _ in range(self.delay)]
         self._head = 0
-        self.valid = 1.0
+        self.valid = True
         return list(out)
 
     def sample(self, t: float, y) -> list[float]:
         """One sample at time ``t`` of the true values ``y`` (16 floats in
         :data:`CHANNELS` order): returns the 16 published values (held until
-        the next sample); ``self.valid`` is 0.0 while a dropout is active.
+        the next sample); ``self.valid`` is False while a dropout is active.
         A non-finite true value raises ValueError naming the input (as the
         controllers do); the sensor's state is then unchanged."""
         finite_inputs(CHANNELS, y, t)
@@ -195,7 +226,7 @@ class Sensor:
             self._head = h + 1 if h + 1 < self.delay else 0
         if self._windows:
             last = self._last
-            valid = 1.0
+            valid = True
             for w in self._windows:
                 if w[3] <= t <= w[4]:
                     ch = w[0]
@@ -207,7 +238,7 @@ class Sensor:
                     else:
                         m[ch] = w[6]
                         if w[1] == FAULT_DROPOUT:
-                            valid = 0.0
+                            valid = False
                 else:
                     w[5] = False
             self.valid = valid

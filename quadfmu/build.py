@@ -164,7 +164,7 @@ def _add_units(fmu: Path, units: dict[str, str]) -> None:
 
 def _describe(fmu: Path, cls, probe) -> None:
     """modelDescription.xml from quadfmu.model_description (the native flavour's generator:
-    DefaultExperiment, units, Integer/Boolean types, discrete variability of sampled
+    DefaultExperiment, units, Integer/Enumeration/Boolean types, discrete variability of sampled
     outputs, output dependencies), keeping pythonfmu's GUID; checks that the variables the
     adapter registers with pythonfmu are the described ones (name, value reference, type,
     causality, variability)."""
@@ -175,7 +175,9 @@ def _describe(fmu: Path, cls, probe) -> None:
     info = describe(cls)
     registered = [(v.name, v.value_reference, type(v).__name__, v.causality.name, v.variability.name)
                   for v in probe.vars.values()]
-    described = [(v.name, v.vr, v.type, v.causality, v.variability) for v in info.variables]
+    # an Enumeration is registered as a pythonfmu Integer (FMI 2.0 accesses it so)
+    described = [(v.name, v.vr, "Integer" if v.type == "Enumeration" else v.type, v.causality, v.variability)
+                 for v in info.variables]
     if registered != described:
         diff = [(a, b) for a, b in zip(registered, described) if a != b] or (len(registered), len(described))
         raise RuntimeError(f"{fmu.name}: the adapter registers other variables than quadfmu.model_description "

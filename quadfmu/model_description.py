@@ -12,10 +12,15 @@ Source: the adapter class in ``fmus/*_fmu.py`` (a ``quadfmu_slave.ModelSlave``):
   Value references are the row positions in the order parameters, inputs,
   outputs (0, 1, 2, ...), which is also the order pythonfmu registers them in.
 * The **type** follows the start value's Python type, one rule for every table:
-  ``bool`` -> Boolean, ``int`` -> Integer, ``float`` -> Real (so a switch,
-  seed or code is declared by an integer start, e.g. ``("fault1_rotor", "1",
-  "...", 0)``).  ``plant.parameters.fmi_type`` implements it (bundled in the
-  pythonfmu FMUs, whose base class ``fmus/quadfmu_slave.py`` registers the same types).
+  ``bool`` -> Boolean (a switch: ``("measure_position", "1", "...", True)``), a member of a
+  ``plant.parameters.Codes`` class -> Enumeration (a code or mode of a closed set:
+  ``("trajectory", "1", "...", TrajectoryKind.spiral)``; the class is the variable's
+  ``declaredType``, written once per FMU as a TypeDefinition with its members as items),
+  ``int`` -> Integer (a seed or a count: ``("seed", "1", "...", 1)``), ``float`` -> Real.
+  ``plant.parameters.fmi_type`` implements it (bundled in the pythonfmu FMUs, whose base
+  class ``fmus/quadfmu_slave.py`` registers the same types; an Enumeration as a pythonfmu
+  Integer, which is how FMI 2.0 accesses it).  FMI 3.0: Real Float64, Integer Int32,
+  Enumeration Enumeration (fmi3Get/SetInt64), Boolean Boolean.
 * Units: every physical variable names its unit; ``"1"`` (dimensionless) is
   written without a unit attribute.  Every unit used must be in
   :data:`BASE_UNITS` (SI base-unit exponents for UnitDefinitions).
@@ -90,7 +95,7 @@ LOG_CATEGORIES = (
 )
 
 
-variable_type = fmi_type   # bool -> Boolean, int -> Integer, float -> Real (plant.parameters)
+variable_type = fmi_type   # bool Boolean, Codes Enumeration, int Integer, float Real (plant.parameters)
 
 
 @dataclass(frozen=True)
@@ -98,11 +103,12 @@ class Variable:
     name: str
     vr: int
     causality: str        # parameter | input | output
-    type: str             # Real | Integer | Boolean
+    type: str             # Real | Integer | Enumeration | Boolean
     variability: str      # fixed | continuous | discrete
     unit: str | None      # None: dimensionless
     description: str
     start: float | int | bool
+    declared_type: type | None = None   # Enumeration: its plant.parameters.Codes class
 
 
 @dataclass
@@ -126,6 +132,16 @@ class ModelInfo:
     def of(self, causality: str) -> list[Variable]:
         return [v for v in self.variables if v.causality == causality]
 
+    def enumerations(self) -> list[type]:
+        """The Codes classes of the Enumeration variables (TypeDefinitions), in first-use order;
+        two classes of one name are an error (the name is the declaredType)."""
+        out: dict[str, type] = {}
+        for v in self.variables:
+            c = v.declared_type
+            if c is not None and out.setdefault(c.__name__, c) is not c:
+                raise ValueError(f"{self.model_identifier}: two enumeration types named {c.__name__}")
+        return list(out.values())
+
     def units(self) -> list[str]:
         used = sorted({v.unit for v in self.variables if v.unit})
         unknown = [u for u in used if u not in BASE_UNITS]
@@ -148,7 +164,8 @@ def variables(parameters, inputs, outputs, *, sampled: bool) -> list[Variable]:
             else:
                 variability = "continuous"
             out.append(Variable(name, len(out), causality, t, variability,
-                                None if unit in ("1", "", None) else unit, desc, start))
+                                None if unit in ("1", "", None) else unit, desc, start,
+                                type(start) if t == "Enumeration" else None))
     names = [v.name for v in out]
     dup = sorted({n for n in names if names.count(n) > 1})
     if dup:
@@ -172,6 +189,23 @@ def _num(x) -> str:
     return repr(x) if isinstance(x, float) else str(int(x))
 
 
+def _type_definitions(root, info: ModelInfo, fmi_major: int) -> None:
+    """TypeDefinitions: one enumeration type per Codes class (FMI 2.0 SimpleType/Enumeration,
+    FMI 3.0 EnumerationType), items = the class's members."""
+    enums = info.enumerations()
+    if not enums:
+        return
+    td = ET.SubElement(root, "TypeDefinitions")
+    for c in enums:
+        desc = " ".join((c.__doc__ or c.__name__).split())
+        if fmi_major == 2:
+            el = ET.SubElement(ET.SubElement(td, "SimpleType", name=c.__name__, description=desc), "Enumeration")
+        else:
+            el = ET.SubElement(td, "EnumerationType", name=c.__name__, description=desc)
+        for m in c:
+            ET.SubElement(el, "Item", name=m.name, value=str(int(m)))
+
+
 def _now() -> str:
     return _dt.datetime.now(_dt.timezone.utc).replace(microsecond=0).isoformat().replace("+00:00", "Z")
 
@@ -181,14 +215,15 @@ def _dependencies(info: ModelInfo, key) -> str:
 
 
 def _common(root, units, info, fmi_major: int):
-    """UnitDefinitions, LogCategories, DefaultExperiment (same in FMI 2.0 and 3.0), in FMI 2.0
-    the step-semantics VendorAnnotations, then ModelVariables: yields (variable, its common
-    attributes, the ModelVariables element)."""
+    """UnitDefinitions, TypeDefinitions, LogCategories, DefaultExperiment (same in FMI 2.0 and
+    3.0), in FMI 2.0 the step-semantics VendorAnnotations, then ModelVariables: yields
+    (variable, its common attributes, the ModelVariables element)."""
     if units:
         ud = ET.SubElement(root, "UnitDefinitions")
         for u in units:
             ET.SubElement(ET.SubElement(ud, "Unit", name=u), "BaseUnit",
                           {k: str(v) for k, v in BASE_UNITS[u].items()})
+    _type_definitions(root, info, fmi_major)
     lc = ET.SubElement(root, "LogCategories")
     for name, desc in LOG_CATEGORIES:
         ET.SubElement(lc, "Category", name=name, description=desc)
@@ -230,6 +265,8 @@ def fmi2_xml(info: ModelInfo, *, guid: str, generation_tool: str, version: str =
     for v, attrs, mv in _common(root, info.units(), info, 2):
         sv = ET.SubElement(mv, "ScalarVariable", attrs)
         typed = {"start": _num(v.start)}
+        if v.declared_type is not None:
+            typed = {"declaredType": v.declared_type.__name__, **typed}
         if v.unit and v.type == "Real":
             typed["unit"] = v.unit
         ET.SubElement(sv, v.type, typed)
@@ -241,7 +278,7 @@ def fmi2_xml(info: ModelInfo, *, guid: str, generation_tool: str, version: str =
     return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
 
 
-FMI3_TYPES = {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean"}
+FMI3_TYPES = {"Real": "Float64", "Integer": "Int32", "Enumeration": "Enumeration", "Boolean": "Boolean"}
 
 
 def fmi3_xml(info: ModelInfo, *, token: str, generation_tool: str, version: str = "0.1.0",
@@ -267,6 +304,8 @@ def fmi3_xml(info: ModelInfo, *, token: str, generation_tool: str, version: str 
         "providesIntermediateUpdate": "false", "canReturnEarlyAfterIntermediateUpdate": "false",
         "hasEventMode": "false", "providesEvaluateDiscreteStates": "false"})
     for v, attrs, mv in _common(root, sorted(set(info.units()) | {"s"}), info, 3):   # s: time's unit
+        if v.declared_type is not None:
+            attrs["declaredType"] = v.declared_type.__name__
         if v.unit and v.type == "Real":
             attrs["unit"] = v.unit
         attrs["start"] = _num(v.start)

@@ -27,7 +27,8 @@ FMI2_ERROR = 3
 
 
 def set_typed(fmu, md, values: dict) -> None:
-    """FMI 2.0 set of each value with its variable's declared type (Real, Integer, Boolean)."""
+    """FMI 2.0 set of each value with its variable's declared type (Real, Integer and
+    Enumeration (fmi2SetInteger), Boolean)."""
     var = {v.name: v for v in md.modelVariables}
     by_type: dict = {}
     for n, x in values.items():
@@ -36,11 +37,19 @@ def set_typed(fmu, md, values: dict) -> None:
         vrs, xs = [i[0] for i in items], [i[1] for i in items]
         if t == "Real":
             fmu.setReal(vrs, [float(x) for x in xs])
-        elif t == "Integer":
+        elif t in ("Integer", "Enumeration"):
             assert all(x == int(x) for x in xs), f"integer variables set to {xs}"
             fmu.setInteger(vrs, [int(x) for x in xs])
         else:
             fmu.setBoolean(vrs, [bool(x) for x in xs])
+
+
+def get_typed(fmu, md, names) -> list:
+    """FMI 2.0 get of each variable with its declared type: floats, ints, bools."""
+    var = {v.name: v for v in md.modelVariables}
+    get = {"Real": fmu.getReal, "Integer": fmu.getInteger, "Enumeration": fmu.getInteger,
+           "Boolean": fmu.getBoolean}
+    return [get[var[n].type]([var[n].valueReference])[0] for n in names]
 
 
 def init_error(path, params: dict) -> str:

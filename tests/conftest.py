@@ -47,8 +47,10 @@ class LowLevelFMU:
 
         set_typed(self.fmu, self.md, values)
 
-    def get(self, names) -> list[float]:
-        return self.fmu.getReal([self.vr[n] for n in names])
+    def get(self, names) -> list:
+        from component_fmu_helpers import get_typed
+
+        return get_typed(self.fmu, self.md, names)
 
     def step(self, t: float, dt: float) -> None:
         self.fmu.doStep(currentCommunicationPoint=t, communicationStepSize=dt)

@@ -93,7 +93,8 @@ class Instance:
 
     def set(self, name: str, value) -> int:
         t, vr = self.types[name], [self.vr[name]]
-        setter = {"Real": self.fmu.setReal, "Integer": self.fmu.setInteger, "Boolean": self.fmu.setBoolean}[t]
+        setter = {"Real": self.fmu.setReal, "Integer": self.fmu.setInteger, "Enumeration": self.fmu.setInteger,
+                  "Boolean": self.fmu.setBoolean}[t]
         return self.call(setter, vr, [value])
 
     def init(self, params: dict | None = None, start: float = 0.0) -> int:
@@ -112,7 +113,7 @@ class Instance:
     def read(self) -> list:
         out = []
         for name in self.outputs:
-            get = {"Real": self.fmu.getReal, "Integer": self.fmu.getInteger,
+            get = {"Real": self.fmu.getReal, "Integer": self.fmu.getInteger, "Enumeration": self.fmu.getInteger,
                    "Boolean": self.fmu.getBoolean}[self.types[name]]
             out.append(float(get([self.vr[name]])[0]))
         return out

@@ -63,8 +63,10 @@ class Driven:
             t = v.type
             if t in ("Real", "Float64"):
                 (self.fmu.setFloat64 if self.fmi3 else self.fmu.setReal)([v.valueReference], [float(x)])
-            elif t in ("Integer", "Int32", "Enumeration"):
+            elif t in ("Integer", "Int32"):
                 (self.fmu.setInt32 if self.fmi3 else self.fmu.setInteger)([v.valueReference], [int(x)])
+            elif t == "Enumeration":   # FMI 3.0: fmi3SetInt64
+                (self.fmu.setInt64 if self.fmi3 else self.fmu.setInteger)([v.valueReference], [int(x)])
             else:
                 self.fmu.setBoolean([v.valueReference], [bool(x)])
 
@@ -74,8 +76,10 @@ class Driven:
             v = self.vars[n]
             if v.type in ("Real", "Float64"):
                 out += (self.fmu.getFloat64 if self.fmi3 else self.fmu.getReal)([v.valueReference])
-            elif v.type in ("Integer", "Int32", "Enumeration"):
+            elif v.type in ("Integer", "Int32"):
                 out += (self.fmu.getInt32 if self.fmi3 else self.fmu.getInteger)([v.valueReference])
+            elif v.type == "Enumeration":
+                out += (self.fmu.getInt64 if self.fmi3 else self.fmu.getInteger)([v.valueReference])
             else:
                 out += self.fmu.getBoolean([v.valueReference])
         return out

@@ -52,7 +52,7 @@ def test_slave_get_set_real_equal_pythonfmu(script):
             fast.do_step(0.01 * k, 0.01)
             ref.do_step(0.01 * k, 0.01)
         assert fast.get_real(vrs) == Fmi2Slave.get_real(ref, vrs)
-    unknown = max(vrs) + 1
+    unknown = max(fast.vars) + 1
     with pytest.raises(KeyError):
         fast.get_real([vrs[0], unknown])
     with pytest.raises(KeyError):

@@ -70,7 +70,7 @@ def test_fmu_equals_direct_calls_and_outputs_eta_at_t(fmu_dir, low_level):
 
 
 def test_fmu_bad_parameter_is_an_error_naming_it(fmu_dir):
-    assert "fault1_rotor = 5.0" in init_error(fmu_dir / "Faults.fmu", {"fault1_rotor": 5})
+    assert "fault1_rotor = 5" in init_error(fmu_dir / "Faults.fmu", {"fault1_rotor": 5})
     assert "fault2_efficiency = 1.5" in init_error(fmu_dir / "Faults.fmu", {"fault2_efficiency": 1.5})
 
 

@@ -14,6 +14,7 @@ import pytest
 
 from orchestrator import load_scenario, run_scenario
 from orchestrator.ssp import LEGACY_ANNOTATIONS, NS, OSP_ANNOTATION, OWN_ANNOTATION, read_ssp, write_ssp
+from orchestrator.ssp_format import SSC_TYPE
 from quadfmu.cli import main
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -88,9 +89,11 @@ def test_the_system_structure(flight_ssp):
         assert set(conns) == set(ios)
         for vname, k in conns.items():
             assert k.get("kind") == ios[vname].causality
-            real = k.find(q("ssc:Real"))
-            assert real is not None and real.get("unit") == ios[vname].unit
-            assert real.get("unit") is None or real.get("unit") in units
+            typed = k.find(q(f"ssc:{SSC_TYPE[ios[vname].type]}"))   # the sensor's valid: ssc:Boolean
+            assert typed is not None and len(k) == 1, vname
+            if ios[vname].type == "Real":
+                assert typed.get("unit") == ios[vname].unit
+                assert typed.get("unit") is None or typed.get("unit") in units
         params = {}
         pb = c.find(q("ssd:ParameterBindings"))
         if pb is not None:

@@ -60,7 +60,7 @@ BAD_PARAMETER = {
                    "mission_descent_start = 4.0: must be >= mission_takeoff_time = 5.0"),
     "QuadrotorPlant": ({"payload_mass": 1.5}, "payload_mass = 1.5: must be < mass = 1.2"),
     **CONTROLLER_BAD_PARAMETER,
-    "Sensor": ({"delay_samples": 1001.0}, "delay_samples = 1001.0: must be an integer in [0, 1000]"),
+    "Sensor": ({"delay_samples": 1001}, "delay_samples = 1001: must be an integer in [0, 1000]"),
 }
 
 

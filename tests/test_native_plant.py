@@ -222,7 +222,7 @@ SENSOR_CASES = {
                                       "noise_rates": 0.05, "bias_attitude": 0.01}, 1.0 / 150.0),
     # latency, freeze and dropout windows overlapping on one channel, the largest seed, biases
     "delay-freeze-dropout": ("pid_ground", {
-        "seed": float(2 ** 53), "delay_samples": 7.0, "bias_position": -0.02, "bias_rotors": 3.0,
+        "seed": 2 ** 31 - 1, "delay_samples": 7, "bias_position": -0.02, "bias_rotors": 3.0,
         "noise_rotors": 0.0, "fault1_channel": 2.0, "fault1_mode": 1.0, "fault1_start": 1.0,
         "fault1_end": 2.5, "fault2_channel": 2.0, "fault2_mode": 2.0, "fault2_start": 2.0,
         "fault2_end": 3.0, "fault3_channel": 9.0, "fault3_mode": 0.0, "fault3_value": 0.5,
@@ -249,14 +249,16 @@ def test_sensor_native_equals_python_on_recorded_inputs(fmu_dir, case):
 BAD = {
     "QuadrotorPlant": [
         {"mass": math.nan}, {"theta0": math.inf}, {"k_thrust": 0.0}, {"h_max": -0.001},
-        {"drag_y": -0.1}, {"payload_Iyy": 0.0123}, {"ground_contact": 0.5}, {"theta0": 1.5707955},
+        {"drag_y": -0.1}, {"payload_Iyy": 0.0123}, {"theta0": 1.5707955},
         {"payload_mass": 1.2}],
+    # seed 1.5, measure_rates 2 or ground_contact 0.5 cannot reach a model any more: the FMI types
+    # (Integer, Boolean) carry no such values (tests/test_sensors.py: the Python model's check)
     "Sensor": [
-        {"seed": 1.5}, {"seed": -1.0}, {"delay_samples": 1001.0}, {"measure_rates": 2.0},
-        {"noise_attitude": -0.1}, {"bias_rotors": math.inf}, {"fault2_channel": 16.0},
-        {"measure_position": 0.0, "fault1_channel": 1.0}, {"fault1_channel": 3.0, "fault1_mode": 3.0},
-        {"fault3_channel": 3.0, "fault3_value": math.nan},
-        {"fault1_channel": 0.0, "fault1_start": 2.0, "fault1_end": 1.0}],
+        {"seed": -1}, {"delay_samples": 1001}, {"delay_samples": -3},
+        {"noise_attitude": -0.1}, {"bias_rotors": math.inf}, {"fault2_channel": 16},
+        {"measure_position": False, "fault1_channel": 1}, {"fault1_channel": 3, "fault1_mode": 3},
+        {"fault3_channel": 3, "fault3_value": math.nan},
+        {"fault1_channel": 0, "fault1_start": 2.0, "fault1_end": 1.0}],
 }
 
 

@@ -215,3 +215,28 @@ def test_grouped_connections(fmus, tmp_path):
     assert "no output of src has the name of an input of c" in p[0]
     p = problems(fmus, tmp_path, '\n[[connections]]\nfrom = "src.time"\nto = "c"\nvars = "*"\n')
     assert "a grouped connection (with vars) connects two instances" in p[0]
+
+
+def test_scenario_values_as_the_variable_types():
+    """vartypes.coerce_value, the one conversion of a scenario value (load checks, start values,
+    SSP export): integral floats for Integer and Enumeration (seed = 1.0 is 1, from sweeps and
+    tunings), an Enumeration item by name or value and nothing else, 0 / 1 for Booleans."""
+    from orchestrator.model import Variable
+    from orchestrator.vartypes import coerce_value
+
+    def var(t, items=None):
+        return Variable("v", 0, t, "parameter", "fixed", None, None, None, items=items)
+
+    integer, enum, boolean = var("Integer"), var("Enumeration", {"hover": 0, "spiral": 1}), var("Boolean")
+    assert coerce_value(integer, 3) == (3, None) and coerce_value(integer, 3.0) == (3, None)
+    assert type(coerce_value(integer, 3.0)[0]) is int
+    for bad, says in ((1.5, "expected an integer, got 1.5"), (True, "expected an integer"),
+                      ("3", "expected an integer"), (2 ** 31, "outside the Integer range")):
+        assert says in coerce_value(integer, bad)[1]
+    assert coerce_value(enum, "spiral") == (1, None) == coerce_value(enum, 1.0)
+    assert coerce_value(enum, 7)[1] == "7 is not an item of its enumeration (items: hover = 0, spiral = 1)"
+    assert "'circle' is not an item" in coerce_value(enum, "circle")[1]
+    assert coerce_value(var("Enumeration"), 7) == (7, None)   # no declared items known: any integer
+    assert [coerce_value(boolean, x)[0] for x in (True, 0, 1.0, False)] == [True, False, True, False]
+    assert "expected true or false" in coerce_value(boolean, 2)[1]
+    assert coerce_value(var("Real"), 2) == (2.0, None) and "expected a number" in coerce_value(var("Real"), True)[1]

@@ -46,3 +46,29 @@ def test_closed_loop_spiral_with_asmc_through_the_fmus(fmu_dir, tmp_path):
     assert res.status == "completed"
     m = flight_metrics(res.load())
     assert m["rms_error_m"] < 0.5  # through the roll fault on [5, 9.8] s, with noise and biased estimates
+
+
+def test_typed_parameters_of_the_shipped_components(fmu_dir, tmp_path):
+    """The sensor's seed (Integer), switches (Boolean) and modes (Enumeration), the trajectory
+    code (Enumeration): a scenario may give an integral float or an item's name; anything else
+    is one problem naming the key and the fix, before anything runs."""
+    from orchestrator import ScenarioError
+
+    path = SCEN / "spiral_asmc_faults.toml"
+    s = load_scenario(path, {"sensor.seed": 2.0, "traj.trajectory": "circle", "sensor.fault1_mode": "freeze",
+                             "sensor.measure_rotors": 0, "plant.ground_contact": False})
+    assert s.instances["traj"].fmu.variables["trajectory"].items == {"hover": 0, "spiral": 1, "circle": 2,
+                                                                      "mission": 3}
+    for key, value, says in (("sensor.seed", 1.5, "sensor.seed: expected an integer, got 1.5"),
+                             ("traj.trajectory", 7, "traj.trajectory: 7 is not an item of its enumeration "
+                              "(items: hover = 0, spiral = 1, circle = 2, mission = 3)"),
+                             ("sensor.measure_rates", 2, "sensor.measure_rates: expected true or false")):
+        with pytest.raises(ScenarioError) as ei:
+            load_scenario(path, {key: value})
+        assert says in str(ei.value), str(ei.value)
+    res = run_scenario(path, overrides={"stop": 0.05, "traj.trajectory": "spiral", "sensor.seed": 1.0},
+                       out_dir=tmp_path / "named")
+    ref = run_scenario(path, overrides={"stop": 0.05}, out_dir=tmp_path / "ref")
+    assert res.status == ref.status == "completed"
+    for csv in sorted((tmp_path / "ref").glob("*.csv")):
+        assert csv.read_bytes() == (tmp_path / "named" / csv.name).read_bytes(), csv.name

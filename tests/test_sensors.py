@@ -2,6 +2,7 @@
 reproducibility, sample-and-hold, latency, fault windows, bad input."""
 from __future__ import annotations
 
+import re
 import math
 
 import numpy as np
@@ -220,3 +221,23 @@ def test_names_and_units_match_the_plant_outputs_and_controller_inputs(fmu_dir):
     for c, (m, unit, _, _) in zip(CHANNELS, MEASUREMENTS):
         assert m == f"{c}_m" and var[m].causality == "output" and var[c].causality == "input"
         assert var[c].unit == var[m].unit == unit == plant[c]
+
+
+def test_typed_parameters_of_the_model():
+    """The table's types (seed Integer, measure_* Boolean, fault modes Enumeration) hold for the
+    Python model too: integral floats and 0 / 1 are taken as those, anything else is refused
+    naming the parameter (an FMU cannot even carry such values)."""
+    from plant.sensors import PARAMETERS, SensorChannel, SensorFaultMode
+    from plant.parameters import fmi_type
+
+    types = {v.name: fmi_type(v.start) for v in PARAMETERS}
+    assert types["seed"] == types["delay_samples"] == "Integer"
+    assert types["measure_attitude"] == "Boolean" and types["noise_attitude"] == "Real"
+    assert type(next(v.start for v in PARAMETERS if v.name == "fault1_channel")) is SensorChannel
+    assert type(next(v.start for v in PARAMETERS if v.name == "fault2_mode")) is SensorFaultMode
+    assert Sensor({"seed": 2.0, "measure_rates": 0.0}).seed == Sensor({"seed": 2}).seed == 2
+    for params, says in (({"seed": 1.5}, "seed = 1.5: must be an integer"),
+                         ({"measure_rates": 2}, "measure_rates = 2: must be true or false"),
+                         ({"seed": -1}, "seed = -1: must be an integer in [0, 2147483647]")):
+        with pytest.raises(ValueError, match=re.escape(says)):
+            Sensor(params)

@@ -135,7 +135,7 @@ def test_fmu_equals_direct_calls_reference_at_t(fmu_dir, low_level, code):
 
 
 def test_fmu_bad_parameter_is_an_error_naming_it(fmu_dir):
-    assert "trajectory = 7.0" in init_error(fmu_dir / "Trajectory.fmu", {"trajectory": 7})
+    assert "trajectory = 7" in init_error(fmu_dir / "Trajectory.fmu", {"trajectory": 7})
     assert "circle_radius = 0.0" in init_error(fmu_dir / "Trajectory.fmu",
                                                {"trajectory": 2, "circle_radius": 0.0})
 

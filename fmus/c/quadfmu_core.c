@@ -222,7 +222,7 @@ int qf_reset(QfInstance *inst) {
 }
 
 /* ---- variables ------------------------------------------------------------- */
-static const char *const TYPE_NAMES[] = {"Real", "Integer", "Boolean"};
+static const char *const TYPE_NAMES[] = {"Real", "Integer", "Boolean", "Enumeration", "Integer or Enumeration"};
 
 static int check_vr(QfInstance *inst, const char *fn, unsigned int vr, QfType type) {
     if (vr >= QF_N_VARIABLES) {
@@ -230,7 +230,8 @@ static int check_vr(QfInstance *inst, const char *fn, unsigned int vr, QfType ty
                QF_N_VARIABLES - 1);
         return 0;
     }
-    if (qf_info[vr].type != type) {
+    QfType have = qf_info[vr].type;
+    if (have != type && !(type == QF_INTEGER_OR_ENUMERATION && (have == QF_INTEGER || have == QF_ENUMERATION))) {
         qf_log(inst, QF_ERROR, "%s: %s: variable %s (value reference %u) is %s, not %s", inst->name, fn,
                qf_info[vr].name, vr, TYPE_NAMES[qf_info[vr].type], TYPE_NAMES[type]);
         return 0;

@@ -55,8 +55,8 @@ QF_INTERNAL int qf_do_step(QfInstance *inst, double t, double h);
 QF_INTERNAL int qf_terminate(QfInstance *inst);
 QF_INTERNAL int qf_reset(QfInstance *inst);
 
-/* typed access by value reference; element types: QF_REAL double, QF_INTEGER int32_t,
- * QF_BOOLEAN int (0 / 1) */
+/* typed access by value reference; element types: QF_REAL double, QF_INTEGER,
+ * QF_ENUMERATION and QF_INTEGER_OR_ENUMERATION int (32 bit), QF_BOOLEAN int (0 / 1) */
 QF_INTERNAL int qf_get(QfInstance *inst, const char *fn, const unsigned int vr[], size_t n, QfType type, void *values);
 QF_INTERNAL int qf_set(QfInstance *inst, const char *fn, const unsigned int vr[], size_t n, QfType type, const void *values);
 

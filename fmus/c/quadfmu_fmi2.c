@@ -67,7 +67,7 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n,
 }
 fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Integer value[]) {
     CHECK(c);
-    return (fmi2Status)qf_get(INST, "fmi2GetInteger", vr, n, QF_INTEGER, value);
+    return (fmi2Status)qf_get(INST, "fmi2GetInteger", vr, n, QF_INTEGER_OR_ENUMERATION, value);
 }
 fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Boolean value[]) {
     CHECK(c);
@@ -84,7 +84,7 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n,
 }
 fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Integer value[]) {
     CHECK(c);
-    return (fmi2Status)qf_set(INST, "fmi2SetInteger", vr, n, QF_INTEGER, value);
+    return (fmi2Status)qf_set(INST, "fmi2SetInteger", vr, n, QF_INTEGER_OR_ENUMERATION, value);
 }
 fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Boolean value[]) {
     CHECK(c);

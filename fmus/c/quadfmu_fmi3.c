@@ -3,6 +3,7 @@
  * variable `time` has the value reference QF_N_VARIABLES (after the table's variables).
  * Model Exchange, Scheduled Execution, event mode, clocks and derivatives are not
  * provided: those calls return NULL / fmi3Error with a message. */
+#include <limits.h>
 #include <string.h>
 
 #include "fmi3Functions.h"
@@ -117,29 +118,45 @@ fmi3Status fmi3SetInt32(fmi3Instance instance, const fmi3ValueReference vr[], si
     if (nValues < nvr) return fmi3Error;
     return (fmi3Status)qf_set(INST, "fmi3SetInt32", vr, nvr, QF_INTEGER, values);
 }
-fmi3Status fmi3GetBoolean(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr, fmi3Boolean values[],
-                          size_t nValues) {
-    CHECK();
-    if (nValues < nvr) return fmi3Error;
-    for (size_t k = 0; k < nvr; k++) {
-        int b;
-        int st = qf_get(INST, "fmi3GetBoolean", vr + k, 1, QF_BOOLEAN, &b);
-        if (st != QF_OK) return (fmi3Status)st;
-        values[k] = b != 0;
+/* Boolean (fmi3Boolean) and Enumeration (fmi3Int64) variables are stored as int: one value at a
+ * time, converted; IN_RANGE(x) is what an int can hold, TO_INT(x) the stored value */
+#define CONVERTED_GET(Fn, T, QFTYPE)                                                                      \
+    fmi3Status Fn(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr, T values[], size_t nValues) { \
+        CHECK();                                                                                          \
+        if (nValues < nvr) return fmi3Error;                                                              \
+        for (size_t k = 0; k < nvr; k++) {                                                                \
+            int x;                                                                                        \
+            int st = qf_get(INST, #Fn, vr + k, 1, QFTYPE, &x);                                            \
+            if (st != QF_OK) return (fmi3Status)st;                                                       \
+            values[k] = (T)x;                                                                             \
+        }                                                                                                 \
+        return fmi3OK;                                                                                    \
     }
-    return fmi3OK;
-}
-fmi3Status fmi3SetBoolean(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr, const fmi3Boolean values[],
-                          size_t nValues) {
-    CHECK();
-    if (nValues < nvr) return fmi3Error;
-    for (size_t k = 0; k < nvr; k++) {
-        int b = values[k] ? 1 : 0;
-        int st = qf_set(INST, "fmi3SetBoolean", vr + k, 1, QF_BOOLEAN, &b);
-        if (st != QF_OK) return (fmi3Status)st;
+#define CONVERTED_SET(Fn, T, QFTYPE, IN_RANGE, TO_INT)                                                    \
+    fmi3Status Fn(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr, const T values[],     \
+                  size_t nValues) {                                                                       \
+        CHECK();                                                                                          \
+        if (nValues < nvr) return fmi3Error;                                                              \
+        for (size_t k = 0; k < nvr; k++) {                                                                \
+            if (!(IN_RANGE(values[k]))) {                                                                 \
+                qf_log(INST, QF_ERROR, "%s: " #Fn ": value %lld of value reference %u is out of this "     \
+                       "FMU's range (32 bit)", INST->name, (long long)values[k], vr[k]);                  \
+                return fmi3Error;                                                                         \
+            }                                                                                             \
+            int x = TO_INT(values[k]);                                                                    \
+            int st = qf_set(INST, #Fn, vr + k, 1, QFTYPE, &x);                                            \
+            if (st != QF_OK) return (fmi3Status)st;                                                       \
+        }                                                                                                 \
+        return fmi3OK;                                                                                    \
     }
-    return fmi3OK;
-}
+#define ANY(x) 1
+#define BOOL_TO_INT(x) ((x) ? 1 : 0)
+#define INT_RANGE(x) ((x) >= INT_MIN && (x) <= INT_MAX)
+#define TO_INT(x) ((int)(x))
+CONVERTED_GET(fmi3GetBoolean, fmi3Boolean, QF_BOOLEAN)
+CONVERTED_SET(fmi3SetBoolean, fmi3Boolean, QF_BOOLEAN, ANY, BOOL_TO_INT)
+CONVERTED_GET(fmi3GetInt64, fmi3Int64, QF_ENUMERATION)
+CONVERTED_SET(fmi3SetInt64, fmi3Int64, QF_ENUMERATION, INT_RANGE, TO_INT)
 
 /* types this framework has no variables of: zero references are fine, any other is an error */
 #define NO_SUCH_TYPE(Fn, T, CONST)                                                                        \
@@ -155,7 +172,6 @@ NO_SUCH_TYPE(fmi3GetUInt8, fmi3UInt8, )
 NO_SUCH_TYPE(fmi3GetInt16, fmi3Int16, )
 NO_SUCH_TYPE(fmi3GetUInt16, fmi3UInt16, )
 NO_SUCH_TYPE(fmi3GetUInt32, fmi3UInt32, )
-NO_SUCH_TYPE(fmi3GetInt64, fmi3Int64, )
 NO_SUCH_TYPE(fmi3GetUInt64, fmi3UInt64, )
 NO_SUCH_TYPE(fmi3GetString, fmi3String, )
 NO_SUCH_TYPE(fmi3SetFloat32, fmi3Float32, const)
@@ -164,7 +180,6 @@ NO_SUCH_TYPE(fmi3SetUInt8, fmi3UInt8, const)
 NO_SUCH_TYPE(fmi3SetInt16, fmi3Int16, const)
 NO_SUCH_TYPE(fmi3SetUInt16, fmi3UInt16, const)
 NO_SUCH_TYPE(fmi3SetUInt32, fmi3UInt32, const)
-NO_SUCH_TYPE(fmi3SetInt64, fmi3Int64, const)
 NO_SUCH_TYPE(fmi3SetUInt64, fmi3UInt64, const)
 NO_SUCH_TYPE(fmi3SetString, fmi3String, const)
 

@@ -15,7 +15,7 @@
  * QfVars is generated at build time (qf_variables.h, from the Python adapter's
  * PARAMETERS / INPUTS / OUTPUTS tables): one field per FMU variable, named as
  * the variable, in table order (parameters, inputs, outputs); Real -> double,
- * Integer -> int, Boolean -> int (0 / 1).  The model reads parameters and
+ * Integer -> int, Enumeration -> int (the item's value), Boolean -> int (0 / 1).  The model reads parameters and
  * inputs from it and writes its outputs into it.
  *
  * qf_setup: called once at ExitInitializationMode (and again after a Reset and
@@ -60,7 +60,10 @@
 #define QF_INTERNAL
 #endif
 
-typedef enum { QF_REAL = 0, QF_INTEGER = 1, QF_BOOLEAN = 2 } QfType;
+/* a variable's type; QF_INTEGER_OR_ENUMERATION is only an accessor's (fmi2Get/SetInteger reads and
+ * writes Integer and Enumeration variables; FMI 3.0: fmi3Get/SetInt32 Integer, fmi3Get/SetInt64
+ * Enumeration) */
+typedef enum { QF_REAL = 0, QF_INTEGER = 1, QF_BOOLEAN = 2, QF_ENUMERATION = 3, QF_INTEGER_OR_ENUMERATION = 4 } QfType;
 typedef enum { QF_PARAMETER = 0, QF_INPUT = 1, QF_OUTPUT = 2 } QfCausality;
 
 /* one row of the generated variable table (index = value reference) */

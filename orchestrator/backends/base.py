@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections import deque
 
+from ..vartypes import coerce_value
 from .unzip import unzip
 
 STATUS_NAMES = ["OK", "Warning", "Discard", "Error", "Fatal", "Pending"]
@@ -70,8 +71,9 @@ def array_values(info, name: str, params: dict) -> list:
 
 
 def start_value_groups(info, params) -> dict[str, tuple[list, list]]:
-    """Group start values by type -> {kind: ([vr], [value])}, kind real / int / bool / str.
-    An FMI 3.0 array given whole (a list) or element-wise (``"y[2]"``) is one value
+    """Group start values by type -> {kind: ([vr], [value])}, kind real / int / bool / str; each
+    scalar value as its variable's type (vartypes.coerce_value: the scenario's checks made it
+    valid).  An FMI 3.0 array given whole (a list) or element-wise (``"y[2]"``) is one value
     reference with the list of all its values (the other elements keep their start)."""
     groups: dict[str, tuple[list, list]] = {}
     arrays: list[str] = []
@@ -82,10 +84,13 @@ def start_value_groups(info, params) -> dict[str, tuple[list, list]]:
             if a not in arrays:
                 arrays.append(a)
             continue
-        kind, conv = value_kind(var.type)
+        kind = value_kind(var.type)[0]
+        value, err = coerce_value(var, value)
+        if err:
+            raise ValueError(f"{name}: {err}")
         g = groups.setdefault(kind, ([], []))
         g[0].append(var.vr)
-        g[1].append(conv(value))
+        g[1].append(value)
     for name in arrays:
         var = info.variables[name]
         g = groups.setdefault(value_kind(var.type)[0], ([], []))
