@@ -32,9 +32,11 @@ import inspect
 import io
 import json
 import os
+import shutil
 import subprocess
 import sys
 import sysconfig
+import tempfile
 import zipfile
 from pathlib import Path
 from xml.etree import ElementTree as ET
@@ -129,11 +131,18 @@ def _model_class(script: Path):
 
 def _write_members(fmu: Path, members: dict[str, bytes]) -> None:
     """Rewrite the FMU archive with these members (name -> bytes), atomically."""
-    tmp = fmu.with_suffix(".tmp")
+    tmp = fmu.with_suffix(f".{os.getpid()}.tmp")
     with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
         for n, data in members.items():
             z.writestr(n, data)
     tmp.replace(fmu)
+
+
+def _write_atomically(path: Path, data: bytes) -> None:
+    """path's new content in one os.replace (a reader sees the old file or the new one)."""
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    tmp.write_bytes(data)
+    os.replace(tmp, path)
 
 
 def _add_units(fmu: Path, units: dict[str, str]) -> None:
@@ -286,24 +295,31 @@ def build_all(out_dir: Path = DEFAULT_OUT, force: bool = False, verbose: bool = 
         if wrapper is None:
             wrapper = compile_wrapper(out_dir)
         os.environ["QUADFMU_SOURCE_HASH"] = digest
+        # pythonfmu writes its archive in place and the steps below rewrite it: all of that
+        # happens in a staging folder beside the FMU (same filesystem), and one os.replace puts
+        # the finished file in place, so a process using build/fmus meanwhile (a run, a sweep)
+        # sees the old FMU or the new one, never a half-written file
+        stage = Path(tempfile.mkdtemp(prefix=f".building-{cls.__name__}-", dir=out_dir))
         try:
             with contextlib.redirect_stdout(io.StringIO()):
-                path = FmuBuilder.build_FMU(
-                    script, dest=out_dir,
+                staged = Path(FmuBuilder.build_FMU(
+                    script, dest=stage,
                     project_files=[FMU_SOURCES / "quadfmu_slave.py"] + [REPO / p for p in BUNDLED_PACKAGES],
                     canHandleVariableCommunicationStepSize=True,
                     canGetAndSetFMUstate=True,
-                )
+                ))
             probe = cls(instance_name="probe", resources=str(FMU_SOURCES))
-            _describe(Path(path), cls, probe)
-            _install_wrapper(Path(path), wrapper, script)
+            _describe(staged, cls, probe)
+            _install_wrapper(staged, wrapper, script)
+            os.replace(staged, fmu)
         finally:
             os.environ.pop("QUADFMU_SOURCE_HASH", None)
+            shutil.rmtree(stage, ignore_errors=True)
         hashes[script.name] = digest
-        hash_path.write_text(json.dumps(hashes, indent=1))
+        _write_atomically(hash_path, json.dumps(hashes, indent=1).encode())
         if verbose:
-            print(f"built       {Path(path).relative_to(REPO) if Path(path).is_relative_to(REPO) else path}")
-        built.append(Path(path))
+            print(f"built       {fmu.relative_to(REPO) if fmu.is_relative_to(REPO) else fmu}")
+        built.append(fmu)
     from quadfmu import native
 
     built += native.build_native(adapter_classes(), out_dir, force=force, verbose=verbose)

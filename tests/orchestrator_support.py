@@ -128,6 +128,17 @@ def generic_fmus() -> dict[str, Path]:
     return {p.stem: p for p in root.glob("*.fmu")}
 
 
+def c_fmus_or_skip() -> dict[str, Path]:
+    """generic_fmus(), with the C test models (Typed2, ...): the test is skipped without a C compiler
+    (tests/test_fmi_types.py, tests/test_step_semantics.py)."""
+    import pytest
+
+    f = generic_fmus()
+    if "Typed2" not in f:
+        pytest.skip("no C compiler")
+    return f
+
+
 def write_scenario(tmp: Path, text: str, name: str = "scenario.toml") -> Path:
     p = tmp / name
     p.write_text(text)

@@ -8,17 +8,14 @@ import numpy as np
 import pytest
 
 from orchestrator import ScenarioError, load_scenario, run_scenario
-from orchestrator_support import generic_fmus, write_scenario
+from orchestrator_support import c_fmus_or_skip, write_scenario
 
 OUTS = ["x", "y", "n", "mi", "phase", "odd", "nb"]
 
 
 @pytest.fixture(scope="module")
 def fmus():
-    f = generic_fmus()
-    if "Typed2" not in f:
-        pytest.skip("no C compiler")
-    return f
+    return c_fmus_or_skip()
 
 
 def _run(tmp_path, text, name="s", **kw):

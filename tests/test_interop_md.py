@@ -130,3 +130,47 @@ def test_integer_and_boolean_starts_register_integer_and_boolean_variables():
     s.exit_initialization_mode()
     assert s.do_step(0.0, 0.1)
     assert s.get_integer([5]) == [11] and s.get_boolean([1]) == [False] and s.get_real([2]) == [0.5]
+
+
+def test_a_rebuild_replaces_each_fmu_in_one_step(tmp_path, monkeypatch):
+    """`quadfmu build` never leaves a half-written FMU where a running process may open it: each
+    pythonfmu FMU is made and post-processed in a staging folder beside it and moved into place
+    with one os.replace (the native ones are written to a temporary file and replaced too).
+    A reader opening the FMUs all through a forced rebuild always finds a complete archive."""
+    import threading
+
+    monkeypatch.setattr(build, "fmu_scripts", lambda: [build.FMU_SOURCES / "faults_fmu.py"])
+    out = tmp_path / "fmus"
+    build.build_all(out, verbose=False)
+    targets = [out / "Faults.fmu", out / "native" / "Faults.fmu", out / "native" / "fmi3" / "Faults.fmu"]
+    old = targets[0].read_bytes()
+    untouched = []
+    install = build._install_wrapper
+
+    def last_step(fmu, *args):   # the final rewrite of the pythonfmu FMU: the old file still in place
+        install(fmu, *args)
+        untouched.append(fmu.parent != out and targets[0].read_bytes() == old)
+
+    monkeypatch.setattr(build, "_install_wrapper", last_step)
+    stop, bad, reads = threading.Event(), [], []
+
+    def reader():
+        while not stop.is_set():
+            for p in targets:
+                try:
+                    with zipfile.ZipFile(p) as z:
+                        assert z.testzip() is None and z.read("modelDescription.xml")
+                    reads.append(p)
+                except Exception as err:  # noqa: BLE001 - what a concurrent host would hit
+                    bad.append(f"{p.name}: {err!r}")
+
+    th = threading.Thread(target=reader)
+    th.start()
+    try:
+        build.build_all(out, force=True, verbose=False)
+    finally:
+        stop.set()
+        th.join()
+    assert untouched == [True] and not bad and reads, (untouched, bad[:3])
+    leftovers = [p.name for p in out.rglob("*") if p.name.startswith(".building-") or p.suffix == ".tmp"]
+    assert not leftovers, leftovers

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import ctypes
 import shutil
+import subprocess
 import zipfile
 
 import numpy as np
@@ -239,7 +240,9 @@ def test_simulate_fmu_three_times_in_one_process_then_another_fmu(fmu_dir):
 @pytest.mark.parametrize("name", NAMES)
 def test_rebuilt_from_sources_by_fmpy_gives_the_same_outputs(fmu_dir, name, fmi, tmp_path):
     """A host on another platform compiles sources/ (fmpy.build.build_platform_binary, CMake):
-    here, on a copy with binaries/ stripped, the rebuilt binary computes the same outputs."""
+    here, on a copy with binaries/ stripped, the rebuilt binary computes the same outputs.  fmpy's
+    CMakeLists links no libm: the one-line fix of fmus/c/README.md (CMAKE_C_STANDARD_LIBRARIES)
+    makes the binary name libm.so.6 as it needs, so it loads in a host without libm too."""
     if shutil.which("cmake") is None:
         pytest.skip("cmake not installed (fmpy.build needs it)")
     from fmpy.build import build_platform_binary
@@ -250,7 +253,12 @@ def test_rebuilt_from_sources_by_fmpy_gives_the_same_outputs(fmu_dir, name, fmi,
         z.extractall(unzipped)
     shutil.rmtree(unzipped / "binaries")
     (tmp_path / "cmake").mkdir()
-    build_platform_binary(unzipped, build_dir=tmp_path / "cmake")
+    build_platform_binary(unzipped, build_dir=tmp_path / "cmake",
+                          cmake_options={"CMAKE_C_STANDARD_LIBRARIES:STRING": "-lm"})
+    if shutil.which("readelf"):
+        so = next((unzipped / "binaries").rglob("*.so"))
+        dyn = subprocess.run(["readelf", "-d", str(so)], capture_output=True, text=True, check=True).stdout
+        assert "[libm.so.6]" in dyn, dyn
     rebuilt = tmp_path / f"{name}.fmu"
     with zipfile.ZipFile(rebuilt, "w") as z:
         for p in sorted(unzipped.rglob("*")):

@@ -9,15 +9,12 @@ import pytest
 
 from orchestrator import ScenarioError, load_scenario, run_scenario
 from orchestrator.fmuinfo import read_fmu_info
-from orchestrator_support import generic_fmus, write_scenario
+from orchestrator_support import c_fmus_or_skip, write_scenario
 
 
 @pytest.fixture(scope="module")
 def fmus():
-    f = generic_fmus()
-    if "Typed2" not in f:
-        pytest.skip("no C compiler")
-    return f
+    return c_fmus_or_skip()
 
 
 ALONE = """
