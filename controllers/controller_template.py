@@ -15,9 +15,12 @@ To add a controller ``my_law`` (controllers/README.md "How to add a controller")
    exactly the names of ``GAINS`` (the conformance test checks it), a comment per gain on how
    it was chosen; one set for every scenario.
 3. The FMU script: write :data:`FMU_SCRIPT` (with your names) to ``fmus/my_law_fmu.py``.
-4. Tests: ``quadfmu.closed_loop.run_closed_loop`` flies it in process; ``tests/test_components.py`` picks it up
-   by itself (gains file, FMU script, units, finite outputs at hover).
-5. ``python scenarios/generate.py`` writes its scenarios (``table1_my_law.toml``, ...).
+4. The C twin ``controllers/my_law.c`` (fmus/c/README.md "How to add a model"; start from
+   ``controllers/pid.c``: the shared ``common.c`` does the base's checks, the mixer and the
+   Example 2 outer loop) and its twin cases in ``tests/native_controller_cases.py``.
+5. Tests: ``quadfmu.closed_loop.run_closed_loop`` flies it in process; ``tests/test_components.py`` picks it up
+   by itself (gains file, FMU script, C twin, units, finite outputs at hover).
+6. ``python scenarios/generate.py`` writes its scenarios (``table1_my_law.toml``, ...): commit them.
 
 Interface (``controllers.common``): ``compute(t, dt, meas, ref)`` gets the measurement
 (``MEASUREMENT_NAMES``: x_m .. Omega4_m, inertial Z down) and the reference

@@ -9,12 +9,16 @@ runs :data:`FMU_SCRIPT` against the adapter contract.  Not one of the project's 
 
 Two ways to ship a trajectory ``my_path``:
 
-* in ``Trajectory.fmu`` (what scenarios select with ``trajectory = CODE``): put the class in
-  ``controllers/trajectories.py``, give it a code in ``TRAJECTORY_CODES`` and a branch in
-  ``make_trajectory``, add its parameters to ``PARAMETERS`` there, and a case to
-  ``tests/test_trajectories.py`` (finite differences, continuity);
+* in ``Trajectory.fmu`` (what scenarios select with ``trajectory = CODE`` or ``"my_path"``): put
+  the class in ``controllers/trajectories.py``, give it a member of ``TrajectoryKind`` (the FMU's
+  Enumeration items) and a branch in ``make_trajectory``, add its parameters to ``PARAMETERS``
+  there, the same branch to the C twin ``controllers/trajectories.c`` (same operations in the
+  same order), a case to ``tests/test_trajectories.py`` (finite differences, continuity) and a
+  twin case to ``tests/test_native.py``;
 * as an FMU of its own: ``cp controllers/trajectory_template.py controllers/my_path.py``,
-  write :data:`FMU_SCRIPT` (with your names) to ``fmus/my_path_fmu.py``.
+  write :data:`FMU_SCRIPT` (with your names and ``MODEL_MODULE = "controllers.my_path"``) to
+  ``fmus/my_path_fmu.py`` and its C twin ``controllers/my_path.c`` (fmus/c/README.md "How to
+  add a model"; ``tests/test_components.py`` fails for an FMU without one).
 
 Nothing may jump: a reference handed to a controller should be smooth (this template starts
 with a step in acceleration, A w^2 at t = 0, which its docstring says; the shipped trajectories

@@ -13,11 +13,16 @@ To add a sensor ``my_sensor``:
    plain Python, testable without FMI; bad parameters raise ValueError naming the parameter.
 2. The FMU script: write :data:`FMU_SCRIPT` (with your names) to ``fmus/my_sensor_fmu.py``.
    The adapter class gives the FMU its name (``build/fmus/Altimeter.fmu``) and must not reuse
-   the model's name (the script imports the model).
+   the model's name (the script imports the model).  Add ``MODEL_MODULE = "plant.my_sensor"``
+   and write the C twin ``plant/my_sensor.c`` (fmus/c/README.md "How to add a model"; the noise
+   stream in C is in ``plant/sensors.c``); ``tests/test_components.py`` fails for an FMU
+   without one.
 3. Tests of the model in ``tests/test_my_sensor.py``; ``tests/test_components.py`` picks the
-   FMU script up by itself (units, table shape, finite outputs at hover: an input it has no
-   hover value for is named in the failure; add it to ``hover_inputs()`` there).
-4. A scenario connects it: ``[[connections]] from = "plant.z" to = "alt.z"``.
+   FMU script up by itself (units, table shape, C twin, finite outputs at hover: an input it
+   has no hover value for is named in the failure; add it to ``hover_inputs()`` there); a twin
+   case in ``tests/test_native.py`` (``TWIN_CASES``).
+4. ``quadfmu build``; a scenario connects it: ``[[connections]] from = "plant.z" to = "alt.z"``
+   (scenarios/README.md "Your own scenario").
 
 Timing (fmus/README.md): one sample per ``doStep(t, h)``: the inputs as set at t, the
 output held over [t, t + h); the sampling rate is the rate the host steps the instance at.

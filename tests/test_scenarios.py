@@ -22,8 +22,12 @@ def _generator():
 
 def test_shipped_files_equal_the_generator_output():
     gen = _generator()
-    for name, s in gen.all_scenarios().items():
+    written = gen.all_scenarios()
+    for name, s in written.items():
         assert (SCEN / f"{name}.toml").read_text() == gen.to_toml(s), f"rerun python scenarios/generate.py ({name})"
+    stray = sorted(p.name for p in SCEN.glob("*.toml") if p.stem not in written)
+    assert not stray, (f"scenarios/{stray}: not written by scenarios/generate.py; add it there, or keep "
+                       "your own scenario in a folder of your own (scenarios/README.md 'Your own scenario')")
 
 
 @pytest.mark.parametrize("path", sorted(SCEN.glob("*.toml")), ids=lambda p: p.stem)
