@@ -121,15 +121,31 @@ def plot_run(run: dict, out_dir: Path, title: str = "", prefix: str = "") -> lis
 
 # one function per figure: (plt, run, {role: that instance's signals or None}, title) -> figure or None
 
-def _fig_trajectory3d(plt, run, sig, title):
+def _against_reference(plt, sig, figsize, plant_xy, ref_xy, plant_kw, ref_kw, three_d=False):
+    """The shape of the figures of the plant against its reference: no figure without the
+    plant, the reference where the run recorded it.  plant_xy(P) and ref_xy(R) give the curves'
+    coordinates; returns (figure, axes) or None."""
     P, R = sig["plant"], sig["traj"]
     if P is None:
         return None
-    fig = plt.figure(figsize=(6.5, 5.5))
-    ax = fig.add_subplot(projection="3d")
-    ax.plot(P["x"], P["y"], -P["z"], label="quadrotor", lw=1.2)
+    if three_d:
+        fig = plt.figure(figsize=figsize)
+        ax = fig.add_subplot(projection="3d")
+    else:
+        fig, ax = plt.subplots(figsize=figsize)
+    ax.plot(*plant_xy(P), **plant_kw)
     if R is not None:
-        ax.plot(R["x_ref"], R["y_ref"], -R["z_ref"], "--", label="reference", lw=1.0)
+        ax.plot(*ref_xy(R), "--", **ref_kw)
+    return fig, ax
+
+
+def _fig_trajectory3d(plt, run, sig, title):
+    made = _against_reference(plt, sig, (6.5, 5.5), lambda P: (P["x"], P["y"], -P["z"]),
+                              lambda R: (R["x_ref"], R["y_ref"], -R["z_ref"]),
+                              dict(label="quadrotor", lw=1.2), dict(label="reference", lw=1.0), three_d=True)
+    if made is None:
+        return None
+    fig, ax = made
     ax.set_xlabel("X (m)"), ax.set_ylabel("Y (m)"), ax.set_zlabel("altitude -Z (m)")
     ax.legend()
     ax.set_title(title or "trajectory")
@@ -137,26 +153,22 @@ def _fig_trajectory3d(plt, run, sig, title):
 
 
 def _fig_altitude(plt, run, sig, title):
-    P, R = sig["plant"], sig["traj"]
-    if P is None:
+    made = _against_reference(plt, sig, (6.5, 3.2), lambda P: (P["time"], -P["z"]),
+                              lambda R: (R["time"], -R["z_ref"]), dict(label="altitude"), dict(label="reference"))
+    if made is None:
         return None
-    fig, ax = plt.subplots(figsize=(6.5, 3.2))
-    ax.plot(P["time"], -P["z"], label="altitude")
-    if R is not None:
-        ax.plot(R["time"], -R["z_ref"], "--", label="reference")
+    fig, ax = made
     ax.set_xlabel("time (s)"), ax.set_ylabel("altitude -z (m)"), ax.legend(), ax.grid(alpha=0.3)
     ax.set_title(title)
     return fig
 
 
 def _fig_topview(plt, run, sig, title):
-    P, R = sig["plant"], sig["traj"]
-    if P is None:
+    made = _against_reference(plt, sig, (5, 5), lambda P: (P["x"], P["y"]), lambda R: (R["x_ref"], R["y_ref"]),
+                              dict(label="quadrotor", lw=1.0), dict(label="reference"))
+    if made is None:
         return None
-    fig, ax = plt.subplots(figsize=(5, 5))
-    ax.plot(P["x"], P["y"], label="quadrotor", lw=1.0)
-    if R is not None:
-        ax.plot(R["x_ref"], R["y_ref"], "--", label="reference")
+    fig, ax = made
     ax.set_aspect("equal"), ax.set_xlabel("X (m)"), ax.set_ylabel("Y (m)"), ax.legend(), ax.grid(alpha=0.3)
     ax.set_title(title or "top view")
     return fig
