@@ -18,10 +18,10 @@ Three measurements, each with its goal, printed as a table and written as JSON:
   wall time and the CPU time of the process tree; goal: under 15 s.
 
 The load average before and after each is printed and kept: on a shared machine the wall
-times are only results in a quiet slot (the ratio of throughput is less sensitive).
-:func:`peer_goals` turns the JSON into the ``{goal: {"measured", "goal", "met", "note"}}``
-rows that ``benchmarks/peers.py`` prints (every limit an upper bound there: the speed-up
-enters as 1 / speed-up <= 1 / 1.8).
+times are only results in a quiet slot (the ratio of throughput is less sensitive). The JSON's
+``format``, ``machine`` and ``goals`` are those ``benchmarks/peers.py`` reads (``sweep_goals``,
+format ``quadfmu-sweep-benchmark/1``: each goal's measured value, limit, ``op`` "<=" or ">=",
+unit, met, note); :func:`goals` is the adapter.
 """
 from __future__ import annotations
 
@@ -45,6 +45,7 @@ STUDY = REPO / "scenarios" / "sweeps" / "latency_study.toml"
 QUADFMU = Path(sys.executable).with_name("quadfmu")
 GOALS = {"latency_s": 20.0, "speedup": 1.8, "reproduce_s": 15.0}
 DEFAULT_JSON = REPO / "benchmarks" / "results" / "sweep_throughput.json"
+FORMAT = "quadfmu-sweep-benchmark/1"   # what benchmarks/peers.py (sweep_goals) reads
 
 
 def machine() -> dict:
@@ -100,7 +101,9 @@ def _measure(sw, workers: int, out: Path) -> tuple[float, float]:
     client.wait_for_workers(workers)
     startup = time.perf_counter() - t0
     try:  # warm-up: one short run on every worker (imports, FMU extraction), not timed
-        fmus = S.cluster.prepare_workers(client, [r.overrides for r in sw.runs], "native")
+        from quadfmu.sweep.cluster import prepare_workers
+
+        fmus = prepare_workers(client, [r.overrides for r in sw.runs], "native")
         r = sw.runs[0]
         spec = {"key": "warm", "check": None, "fmus": fmus, "scenario": r.scenario,
                 "overrides": {**r.overrides, "stop": 1.0}}
@@ -140,58 +143,36 @@ def reproduce(flavour: str, tmp: Path) -> dict:
     return r
 
 
-def _goal(measured, goal: float, note: str = "", at_least: bool = False) -> dict:
+def _goal(measured, limit: float, op: str, unit: str, note: str = "") -> dict:
+    """One goal in benchmarks/peers.py's format (``quadfmu-sweep-benchmark/1``)."""
     if measured is None:
-        return {"measured": None, "goal": goal, "met": None, "note": "not measured in this run (--skip)"}
-    row = {"measured": measured, "goal": goal, "met": measured >= goal if at_least else measured <= goal,
-           "note": note}
-    if at_least:
-        row["at_least"] = True
-    return row
+        return {"measured": None, "limit": limit, "op": op, "unit": unit, "met": None,
+                "note": "not measured in this run (--skip)"}
+    return {"measured": measured, "limit": limit, "op": op, "unit": unit,
+            "met": measured <= limit if op == "<=" else measured >= limit, "note": note}
 
 
 def goals(res: dict) -> dict:
-    """{goal: {"measured", "goal", "met", "note"[, "at_least"]}} of what ``res`` holds."""
+    """The adapter to benchmarks/peers.py: {goal: {"measured", "limit", "op", "unit", "met",
+    "note"}} of what ``res`` holds (the JSON's "goals", which peers.sweep_goals reads)."""
     lat, tp, rep = res.get("latency"), res.get("throughput"), res.get("reproduce")
     return {
         "latency study (48 runs), 2 local workers, native: wall s of quadfmu sweep": _goal(
-            lat and lat["wall_s"], GOALS["latency_s"],
+            lat and lat["wall_s"], GOALS["latency_s"], "<=", "s",
             lat and f"the runs alone {lat['runs_s_reported']} s, {lat['cpu_s']:.1f} s CPU"),
         "sweep 1 -> 2 local workers, native: speed-up": _goal(
-            tp and tp["speedup"], GOALS["speedup"],
+            tp and tp["speedup"], GOALS["speedup"], ">=", "x",
             tp and f"{tp['runs_per_s'][1]:.2f} -> {tp['runs_per_s'][2]:.2f} runs/s, {tp['runs']} runs, "
-                   f"best of {tp['reps']}", at_least=True),
+                   f"best of {tp['reps']}"),
         "quadfmu reproduce --flavour native: wall s": _goal(
-            rep and rep["wall_s"], GOALS["reproduce_s"], rep and f"{rep['cpu_s']:.1f} s CPU"),
+            rep and rep["wall_s"], GOALS["reproduce_s"], "<=", "s", rep and f"{rep['cpu_s']:.1f} s CPU"),
     }
-
-
-def peer_goals(path: Path | str = DEFAULT_JSON) -> dict:
-    """The adapter for ``benchmarks/peers.py``: this benchmark's goals from its JSON as peers'
-    rows, where every limit is an upper bound (``met`` = measured <= goal): the speed-up
-    enters as its inverse (the 2-worker time per run over the 1-worker one, <= 1 / 1.8).
-    {} if the JSON does not exist (the benchmark was not run)."""
-    path = Path(path)
-    if not path.is_file():
-        return {}
-    res = json.loads(path.read_text())
-    stamp = f"{res['machine']['commit']}, {res['machine']['date_utc']} UTC, {path.name}"
-    out = {}
-    for k, v in res["goals"].items():
-        v = dict(v)
-        if v.pop("at_least", False):
-            k = k.replace("speed-up", "2-worker / 1-worker time per run (1 / speed-up)")
-            v["measured"] = None if v["measured"] is None else 1.0 / v["measured"]
-            v["goal"] = 1.0 / v["goal"]
-        v["note"] = "; ".join(x for x in (v.get("note"), stamp) if x)
-        out[k] = v
-    return out
 
 
 def table(res: dict) -> str:
     lines = ["| goal | measured | limit | |", "|---|---|---|---|"]
     for k, v in res["goals"].items():
-        lim = (">= " if v.get("at_least") else "<= ") + f"{v['goal']:g}"
+        lim = f"{v['op']} {v['limit']:g}"
         if v["measured"] is None:
             lines.append(f"| {k} | - | {lim} | NOT MEASURED: {v['note']} |")
         else:
@@ -210,7 +191,8 @@ def main() -> int:
     from quadfmu.build import DEFAULT_OUT, build_all
 
     build_all(DEFAULT_OUT, verbose=False)
-    res = {"machine": machine(), "flavour": a.flavour, "load_at_start": os.getloadavg()}
+    res = {"format": FORMAT, "machine": machine(), "flavour": a.flavour}
+    res["machine"]["loadavg_at_start"] = os.getloadavg()
     tmp = Path(tempfile.mkdtemp(prefix="quadfmu-sweep-bench-"))
 
     def log(msg):
@@ -227,12 +209,12 @@ def main() -> int:
             log(f"reproduce: {res['reproduce']['wall_s']:.1f} s wall ({res['reproduce']['cpu_s']:.1f} s CPU)")
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
-    res["load_at_end"] = os.getloadavg()
+    res["machine"]["loadavg_at_end"] = os.getloadavg()
     res["goals"] = goals(res)
     m = res["machine"]
     print(f"\n{m['cpu']}, {m['cores']} cores, Python {m['python']}, commit {m['commit']}, {m['date_utc']} UTC; "
-          f"load average {', '.join(f'{x:.1f}' for x in res['load_at_start'])} at start, "
-          f"{', '.join(f'{x:.1f}' for x in res['load_at_end'])} at end")
+          f"load average {', '.join(f'{x:.1f}' for x in m['loadavg_at_start'])} at start, "
+          f"{', '.join(f'{x:.1f}' for x in m['loadavg_at_end'])} at end")
     print(table(res))
     a.json.parent.mkdir(parents=True, exist_ok=True)
     a.json.write_text(json.dumps(res, indent=1) + "\n")
