@@ -76,8 +76,9 @@ def test_the_experiment_registry_declares_each_name_and_claim_once():
 
 
 def test_what_tuning_changed_reruns_each_run_of_the_controller_with_the_hand_chosen_gains(tmp_path, monkeypatch):
-    """Section 9: every run of a controller whose tuned set was adopted is rerun with the hand-chosen
-    set (only the gains that differ, never one the scenario sets itself), the others are not."""
+    """Section 9: every run of a controller is rerun with its other set: the hand-chosen one where the
+    study's was adopted, else the study's best (only the gains that differ from the default, never one
+    the scenario sets itself); a controller without a study is not rerun."""
     import re
     import shutil
 
@@ -110,7 +111,18 @@ def test_what_tuning_changed_reruns_each_run_of_the_controller_with_the_hand_cho
     assert R.reruns == [("flight_test_smc", {"stop": 40.0, "ctrl.K_x": 0.8}, "hand_flight_test_smc")]
     assert R.total == 1
     assert any(ln.startswith("| flight_test_smc | completed / completed | 0.100 / 0.100") for ln in md), md
-    assert paper._tuned_against_hand(R, "pid", "PID")[0].startswith("**PID**: the hand-chosen set is the default")
+    # no adopted set but a study's best (docs/tuning/smc/smc.toml): the runs are rerun with the study's set
+    (tmp_path / "smc_hand.toml").unlink()
+    (tmp_path / "smc.toml").write_text(real)                       # the default: the hand-chosen set
+    study = re.sub(r"(?m)^K_x = .*$", "K_x = 1.5", real)
+    (tmp_path / "study.toml").write_text(re.sub(r"(?m)^switching = .*$", "switching = 0.0", study))
+    monkeypatch.setattr(paper, "_study_gains", lambda key: tmp_path / "study.toml")
+    R.reruns.clear()
+    md = paper._tuned_against_hand(R, "smc", "SMC")
+    assert "was not adopted" in md[0] and "K_x 0.8000 -> 1.5000" in md[0], md[0]
+    assert R.reruns == [("flight_test_smc", {"stop": 40.0, "ctrl.K_x": 1.5}, "tuned_flight_test_smc")]
+    monkeypatch.setattr(paper, "_study_gains", lambda key: tmp_path / "none.toml")
+    assert paper._tuned_against_hand(R, "pid", "PID")[0].startswith("**PID**: the hand-chosen set is the default; no study")
 
 
 def test_experiments_on_two_processes_write_the_report_of_one(fmu_dir, tmp_path):

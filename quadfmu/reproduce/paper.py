@@ -240,26 +240,49 @@ def _controller_of(scenario: str) -> tuple[str | None, set]:
     return name, set(ctrl.get("parameters", {}))
 
 
+def _study_gains(key: str):
+    """The best gains file of controller ``key``'s shipped study (docs/tuning/<key>/<key>.toml)."""
+    from .runner import REPO
+
+    return REPO / "docs" / "tuning" / key / f"{key}.toml"
+
+
 def _tuned_against_hand(R, key: str, label: str) -> list[str]:
-    """Every run of this report with controller ``key`` rerun with the hand-chosen gains
-    (controllers/gains/<key>_hand.toml) where they differ from the default set; a table of both."""
+    """Every run of this report with controller ``key`` rerun with the other gain set where it differs
+    from the default one: the hand-chosen set (controllers/gains/<key>_hand.toml) when the study's was
+    adopted, else the study's best (docs/tuning/<key>/<key>.toml, not adopted); a table of both."""
+    import tomllib
+
     from controllers.common import GAINS_DIR, load_gains
 
-    if not (GAINS_DIR / f"{key}_hand.toml").is_file():
-        return [f"**{label}**: the hand-chosen set is the default (no study's set was adopted).", ""]
-    hand, tuned = load_gains(f"{key}_hand"), load_gains(key)
-    changed = {k: v for k, v in hand.items() if tuned.get(k) != v}
-    md = [f"**{label}**: the default set is the study's best (docs/tuning/{key}/), the hand-chosen one is "
-          f"controllers/gains/{key}_hand.toml; they differ in "
-          + ", ".join(f"{k} {fmt(hand[k], 4)} -> {fmt(tuned.get(k, float('nan')), 4)}" for k in changed) + ".", ""]
+    study = _study_gains(key)
+    default = load_gains(key)
+    if (GAINS_DIR / f"{key}_hand.toml").is_file():
+        hand, tuned, other = load_gains(f"{key}_hand"), default, "hand"
+        md = [f"**{label}**: the default set is the study's best (docs/tuning/{key}/), adopted; the hand-chosen "
+              f"one is controllers/gains/{key}_hand.toml."]
+    elif study.is_file():
+        g = tomllib.loads(study.read_text(encoding="utf-8"))
+        tuned = {k: float(v) for k, v in g.get("gains", g).items() if not isinstance(v, (dict, str))}
+        hand, other = default, "tuned"
+        md = [f"**{label}**: the default set is the hand-chosen one; the study's best "
+              f"(docs/tuning/{key}/{key}.toml) was not adopted (README, Tuning)."]
+    else:
+        return [f"**{label}**: the hand-chosen set is the default; no study was run.", ""]
+    alt = hand if other == "hand" else tuned
+    changed = {k: v for k, v in alt.items() if default.get(k) != v}
+    md[-1] += (" They differ in " + ", ".join(f"{k} {fmt(hand.get(k, float('nan')), 4)} -> "
+                                              f"{fmt(tuned.get(k, float('nan')), 4)}" for k in changed) + ".")
+    md.append("")
     rows = []
     mine = [(tag, scen, ov) for tag, (scen, ov) in list(R.calls.items())
-            if not tag.startswith("hand_") and _controller_of(scen)[0] == key]
+            if not tag.startswith(("hand_", "tuned_")) and _controller_of(scen)[0] == key]
     R.total += len(mine) * R.seeds   # the progress line's total: these runs are not in the registry's
     for tag, scen, ov in mine:
         own = _controller_of(scen)[1]
-        hov = {**ov, **{f"ctrl.{k}": v for k, v in changed.items() if k not in own and f"ctrl.{k}" not in ov}}
-        h, t = R.run(scen, hov, tag=f"hand_{tag}"), R.results[tag]
+        aov = {**ov, **{f"ctrl.{k}": v for k, v in changed.items() if k not in own and f"ctrl.{k}" not in ov}}
+        a = R.run(scen, aov, tag=f"{other}_{tag}")
+        h, t = (a, R.results[tag]) if other == "hand" else (R.results[tag], a)
 
         def cell(r, k, nd):
             return stat(r, k, nd) if all_completed(r) else (status(r) if k == "rms_error_m" else "-")
@@ -285,10 +308,11 @@ def tuning(R, sec):
                "seeds 101-102, held out 201-202, never this report's seeds) is in docs/tuning/<controller>/ "
                "(summary.md: the held-out comparison). A study's best set is adopted as the controller's one "
                "default set (controllers/gains/<controller>.toml, every experiment of this report) only "
-               "where it beat the hand-chosen set on the held-out runs; the hand-chosen set is then kept "
-               "as controllers/gains/<controller>_hand.toml and every run above with that controller is "
-               "rerun with it here (hand-chosen / tuned, same seeds; a cell is '-' unless both runs "
-               "completed; '(n/a)' recovery: not within 5 cm after the drop).", ""]
+               "where it beat the hand-chosen set on the held-out runs (the hand-chosen set is then kept "
+               "as controllers/gains/<controller>_hand.toml). Every run above with a controller that has "
+               "a study is rerun here with its other set (the hand-chosen one if the study's was adopted, "
+               "else the study's best): hand-chosen / tuned, same seeds; a cell is '-' unless both runs "
+               "completed; recovery n/a: no drop, or not within 5 cm after it.", ""]
     for key, lab in CONTROLLERS:
         sec.md += _tuned_against_hand(R, key, lab)
     sec.md += ["### The studies", ""]
