@@ -178,9 +178,11 @@ def flight_test(R, sec):
                *rows, "",
                "![](figures/flight_test_asmc_altitude.png) ![](figures/flight_test_asmc_topview.png)", "",
                "The adaptive laws run through the projection operator (controllers/README.md, \"Bounded "
-               "adaptation\"): ASMC's mass estimate -Pi_1,11 runs to the edge of its interval (2 m_hat = "
-               "1.82 kg) and stays there; without the projection it grows without bound (-Pi_1,11 about 540 kg "
-               "at 80 s, RMS 0.80 m, no recovery).", "", *adapt]
+               "adaptation\"); ASMC's regressor holds the weight (\"ASMC: the mass estimate\"), so its mass "
+               "estimate -Pi_1,11 follows the mass (its range below) instead of running to the edge of its "
+               "interval (2 m_hat = 1.82 kg) as it did before that change; without the projection (and the "
+               "weight) it grew without bound (-Pi_1,11 about 540 kg at 80 s, RMS 0.80 m, no recovery).", "",
+               *adapt]
     runs = R.results["flight_test_asmc"]
     rec = mean(runs, "recovery_time_s")
     sec.judge("recovery", not math.isnan(rec) and rec <= 12.0,
