@@ -46,12 +46,10 @@ double qf_rk4_proj(double theta, const double rates[4], double lam, double theta
     return out < b->lo ? b->lo : (out > b->hi ? b->hi : out);
 }
 
-int qf_check_bound_parameters(double projection, const QfNamedValue *factors, int n_factors, double proj_eps,
+int qf_check_bound_parameters(int projection, const QfNamedValue *factors, int n_factors, double proj_eps,
                               const QfNamedValue *bounds, int n_bounds, const char *init_name,
-                              double init_value, QfError *err) {
-    if (!(projection == 0.0 || projection == 1.0))
-        return qf_fail(err, "projection = %s: must be 0 (off) or 1 (on)", QF_REPR(projection));
-    if (projection == 0.0) return 0;
+                              int init_value, QfError *err) {
+    if (!projection) return 0;
     for (int i = 0; i < n_factors; i++)
         if (!(factors[i].value > 1.0))
             return qf_fail(err, "%s = %s: must be > 1 (the estimate's interval is [belief/%s, belief*%s])",
@@ -62,8 +60,8 @@ int qf_check_bound_parameters(double projection, const QfNamedValue *factors, in
         if (!(bounds[i].value > 0.0))
             return qf_fail(err, "%s = %s: must be > 0 (bound of the projection)", bounds[i].name,
                            QF_REPR(bounds[i].value));
-    if (init_value != 1.0)
-        return qf_fail(err, "%s = 0 with projection = 1: the zero initial parameters lie outside the "
-                       "projection's intervals; set %s = 1 or projection = 0", init_name, init_name);
+    if (!init_value)
+        return qf_fail(err, "%s = false with projection = true: the zero initial parameters lie outside the "
+                       "projection's intervals; set %s = true or projection = false", init_name, init_name);
     return 0;
 }

@@ -17,10 +17,10 @@ QF_INTERNAL double qf_proj1(double theta, double y, const QfInterval *b);
 QF_INTERNAL double qf_rk4_proj(double theta, const double rates[4], double lam, double theta0,
                                const QfInterval *b, double dt);
 
-/* adaptation.check_bound_parameters: projection 0/1; with 1: every factor > 1, proj_eps and every
- * bound > 0 (in this order), the initialisation switch init_value == 1 */
+/* adaptation.check_bound_parameters (projection, init_value: Booleans): with projection on, every
+ * factor > 1, proj_eps and every bound > 0 (in this order), the initialisation switch on */
 typedef struct { const char *name; double value; } QfNamedValue;
-QF_INTERNAL int qf_check_bound_parameters(double projection, const QfNamedValue *factors, int n_factors,
+QF_INTERNAL int qf_check_bound_parameters(int projection, const QfNamedValue *factors, int n_factors,
                                           double proj_eps, const QfNamedValue *bounds, int n_bounds,
-                                          const char *init_name, double init_value, QfError *err);
+                                          const char *init_name, int init_value, QfError *err);
 #endif

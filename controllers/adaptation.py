@@ -38,13 +38,11 @@ DEFAULT_EPS = 0.1
 
 
 def check_bound_parameters(p: dict, factors: tuple, bounds: tuple, init_name: str) -> None:
-    """ValueError naming the first bad bound parameter of a law with projection: ``projection``
-    must be 0 or 1; with 1, each of ``factors`` (the belief's interval is [belief/f, belief f])
+    """ValueError naming the first bad bound parameter of a law with projection (the switch
+    ``projection``): with it on, each of ``factors`` (the belief's interval is [belief/f, belief f])
     must be > 1, each of ``bounds`` and ``proj_eps`` > 0, and ``init_name`` (the initialisation
-    from the beliefs) 1, since a zero start lies outside the intervals."""
-    if p["projection"] not in (0.0, 1.0):
-        raise ValueError(f"projection = {p['projection']!r}: must be 0 (off) or 1 (on)")
-    if p["projection"] == 0.0:
+    from the beliefs) on, since a zero start lies outside the intervals."""
+    if not p["projection"]:
         return
     for name in factors:
         if not p[name] > 1.0:
@@ -53,9 +51,9 @@ def check_bound_parameters(p: dict, factors: tuple, bounds: tuple, init_name: st
     for name in ("proj_eps",) + bounds:
         if not p[name] > 0.0:
             raise ValueError(f"{name} = {p[name]!r}: must be > 0 (bound of the projection)")
-    if p[init_name] != 1.0:
-        raise ValueError(f"{init_name} = 0 with projection = 1: the zero initial parameters lie outside the "
-                         f"projection's intervals; set {init_name} = 1 or projection = 0")
+    if not p[init_name]:
+        raise ValueError(f"{init_name} = false with projection = true: the zero initial parameters lie outside the "
+                         f"projection's intervals; set {init_name} = true or projection = false")
 
 
 def ball_f(theta, center, radius: float, eps: float) -> float:

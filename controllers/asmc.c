@@ -78,12 +78,7 @@ int qf_setup(QfVars *v, struct QfState *s, double t0, QfError *err) {
     for (int c = 0; c < 4; c++)
         if (g0[c] < 0.0) return qf_fail(err, "gamma_0_%s = %s: must be >= 0", CHANNELS[c], QF_REPR(g0[c]));
     if (v->sigma_mod < 0.0) return qf_fail(err, "sigma_mod = %s: leakage must be >= 0", QF_REPR(v->sigma_mod));
-    if (!(v->init_beliefs == 0.0 || v->init_beliefs == 1.0))
-        return qf_fail(err, "init_beliefs = %s: must be 0 or 1", QF_REPR(v->init_beliefs));
-    if (!(v->weight_regressor == 0.0 || v->weight_regressor == 1.0))
-        return qf_fail(err, "weight_regressor = %s: must be 0 (mass_hat g fed forward) or 1 (the weight in the "
-                       "regressor of Pi_1,11)", QF_REPR(v->weight_regressor));
-    if (qf_validate_outer(v->kp_xy, v->kd_xy, v->max_tilt, v->ref_rates, err)) return 1;
+    if (qf_validate_outer(v->kp_xy, v->kd_xy, v->max_tilt, err)) return 1;
     if (qf_check_allocation(v->allocation, err)) return 1;
     const QfNamedValue factors[] = {{"mass_factor", v->mass_factor}, {"inertia_factor", v->inertia_factor}};
     const QfNamedValue bounds[] = {{"Pi_1_cross_max", v->Pi_1_cross_max}, {"Pi_2_max_z", v->Pi_2_max_z},
@@ -92,7 +87,7 @@ int qf_setup(QfVars *v, struct QfState *s, double t0, QfError *err) {
     if (qf_check_bound_parameters(v->projection, factors, 2, v->proj_eps, bounds, 5, "init_beliefs",
                                   v->init_beliefs, err))
         return 1;
-    s->has_bounds = v->projection == 1.0;
+    s->has_bounds = v->projection != 0;
     if (s->has_bounds) {   /* projection_bounds */
         const double eps = v->proj_eps, mf = v->mass_factor, jf = v->inertia_factor, m = v->mass_hat;
         const double I[3] = {v->Ixx_hat, v->Iyy_hat, v->Izz_hat};
@@ -128,12 +123,12 @@ int qf_setup(QfVars *v, struct QfState *s, double t0, QfError *err) {
     }
     s->n_active = na;
     s->lam = v->sigma_mod;
-    s->weight = v->weight_regressor == 1.0;
+    s->weight = v->weight_regressor != 0;
     s->mg = s->weight ? 0.0 : v->mass_hat * v->g;
-    s->ref_rates = v->ref_rates == 1.0;
+    s->ref_rates = v->ref_rates != 0;
     /* reset */
     for (int k = 0; k < N_Y; k++) s->y[k] = 0.0;
-    if (v->init_beliefs == 1.0) s->y[0] = -v->mass_hat, s->y[5] = v->Ixx_hat, s->y[10] = v->Iyy_hat,
+    if (v->init_beliefs) s->y[0] = -v->mass_hat, s->y[5] = v->Ixx_hat, s->y[10] = v->Iyy_hat,
                                 s->y[15] = v->Izz_hat;
     for (int k = 0; k < N_Y; k++) s->y0[k] = s->y[k];
     s->jerk.has_t = 0;
@@ -212,7 +207,7 @@ int qf_step(QfVars *v, struct QfState *st, double t, double dt, QfError *err) {
     const double M[4] = {cc > 0.0 ? -1.0 : 1.0, 1.0, cph > 0.0 ? 1.0 : -1.0, cph / cth > 0.0 ? 1.0 : -1.0};
     adapt(st, dt, s, w, Phi, M);
     const double u1 = (st->mg + a[0]) / cc;
-    if (qf_controller_outputs(v, u1, a[1], a[2], a[3], phi_ref, theta_ref, v->allocation == 1.0, err)) return 1;
+    if (qf_controller_outputs(v, u1, a[1], a[2], a[3], phi_ref, theta_ref, v->allocation == 1, err)) return 1;
     write_adapted(v, st);
     return 0;
 }

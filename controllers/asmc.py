@@ -131,12 +131,14 @@ class ASMCController(Controller):
              + tuple((f"gamma_0_{c}", "1", f"constant-regressor gain of channel {c} (deviation 3); 0 = paper")
                      for c in CHANNELS)
              + (("sigma_mod", "1/s", "leakage -sigma_mod (Pi - Pi(t0)) in (41)-(42); 0 = the paper's law"),
-                ("init_beliefs", "1", "1: Pi_1(t0) = diag(-mass_hat, Ixx_hat, Iyy_hat, Izz_hat); 0: Pi_1(t0) = 0"),
-                ("weight_regressor", "1", "1: the weight in the regressor of Pi_1: its first entry eta'_1 - K_z sigma_1 - g, "
+                ("init_beliefs", "1", "true: Pi_1(t0) = diag(-mass_hat, Ixx_hat, Iyy_hat, Izz_hat); "
+                                      "false: Pi_1(t0) = 0", False),
+                ("weight_regressor", "1", "true: the weight in the regressor of Pi_1: its first entry eta'_1 - K_z sigma_1 - g, "
                                           "no mass_hat g fed forward, so Pi_1,11 estimates the mass from the weight "
-                                          "(deviation 8, controllers/README.md); 0: mass_hat g fed forward (deviation 2)"),
-                ("projection", "1", "1: smooth projection keeps every adapted entry in its interval (deviation 5); "
-                                    "0: unbounded, the paper's laws"),
+                                          "(deviation 8, controllers/README.md); false: mass_hat g fed forward (deviation 2)",
+                 False),
+                ("projection", "1", "true: smooth projection keeps every adapted entry in its interval (deviation 5); "
+                                    "false: unbounded, the paper's laws", False),
                 ("proj_eps", "1", "projection boundary layer: the law is untouched inside each interval shrunk by "
                                   "1/sqrt(1 + proj_eps); > 0"),
                 ("mass_factor", "1", "Pi_1,11 (= -mass) kept in [-mass_factor mass_hat, -mass_hat/mass_factor]; > 1"),
@@ -184,16 +186,11 @@ class ASMCController(Controller):
                 raise ValueError(f"gamma_0_{c} = {p[f'gamma_0_{c}']!r}: must be >= 0")
         if p["sigma_mod"] < 0.0:
             raise ValueError(f"sigma_mod = {p['sigma_mod']!r}: leakage must be >= 0")
-        if p["init_beliefs"] not in (0.0, 1.0):
-            raise ValueError(f"init_beliefs = {p['init_beliefs']!r}: must be 0 or 1")
-        if p["weight_regressor"] not in (0.0, 1.0):
-            raise ValueError(f"weight_regressor = {p['weight_regressor']!r}: must be 0 (mass_hat g fed forward) "
-                             f"or 1 (the weight in the regressor of Pi_1,11)")
         validate_outer(p)
         check_allocation(p)
         check_bound_parameters(p, ("mass_factor", "inertia_factor"),
                                ("Pi_1_cross_max", "Pi_2_max_z", "Pi_2_max_att", "d_max_z", "d_max_att"), "init_beliefs")
-        self._bounds = self.projection_bounds() if p["projection"] == 1.0 else None
+        self._bounds = self.projection_bounds() if p["projection"] else None
         # constants of the per-step path (plain floats)
         self._K = tuple(float(p[f"K_{c}"]) for c in CHANNELS)
         self.Gamma_eta = [[float(v) for v in row] for row in G]
@@ -214,9 +211,9 @@ class ASMCController(Controller):
             act = [a + (self._bounds[a[0]],) for a in act]
         self._active = tuple(act)
         self._lam = float(p["sigma_mod"])
-        self._weight = p["weight_regressor"] == 1.0
+        self._weight = p["weight_regressor"]
         self._mg = 0.0 if self._weight else p["mass_hat"] * p["g"]
-        self._ref_rates = p["ref_rates"] == 1.0
+        self._ref_rates = p["ref_rates"]
 
     def projection_bounds(self):
         """Interval of every state entry (Pi_1 16, Pi_2 36, d 4) from the physical bounds
@@ -252,7 +249,7 @@ class ASMCController(Controller):
         p = self.p
         # state: Pi_1 (16, row-major), Pi_2 (36, row-major), d (4)
         y = [0.0] * 56
-        if p["init_beliefs"] == 1.0:
+        if p["init_beliefs"]:
             y[0], y[5], y[10], y[15] = -p["mass_hat"], p["Ixx_hat"], p["Iyy_hat"], p["Izz_hat"]
         self.y = y
         self.y0 = list(y)

@@ -68,10 +68,10 @@ int qf_controller_inputs(const QfVars *v, double t, double meas[QF_N_MEAS], doub
     return 0;
 }
 
-int qf_check_allocation(double allocation, QfError *err) {
-    if (!(allocation == 0.0 || allocation == 1.0))
-        return qf_fail(err, "allocation = %s: must be 0 (inverse of (6) clipped per rotor) or 1 "
-                       "(prioritised: roll and pitch, then thrust, then yaw)", QF_REPR(allocation));
+int qf_check_allocation(int allocation, QfError *err) {
+    if (!(allocation == 0 || allocation == 1))
+        return qf_fail(err, "allocation = %d: must be 0 (inverse of (6) clipped per rotor) or 1 "
+                       "(prioritised: roll and pitch, then thrust, then yaw)", allocation);
     return 0;
 }
 
@@ -188,20 +188,13 @@ void qf_reference_jerk(QfReferenceJerk *rj, double t, const double ref[QF_N_REF]
     for (int i = 0; i < 3; i++) rj->a[i] = a[i];
 }
 
-int qf_validate_outer(double kp_xy, double kd_xy, double max_tilt, double ref_rates, QfError *err) {
+int qf_validate_outer(double kp_xy, double kd_xy, double max_tilt, QfError *err) {
     if (!(kp_xy > 0.0))
         return qf_fail(err, "kp_xy = %s: must be > 0 (PD outer loop of Example 2)", QF_REPR(kp_xy));
     if (!(kd_xy > 0.0))
         return qf_fail(err, "kd_xy = %s: must be > 0 (PD outer loop of Example 2)", QF_REPR(kd_xy));
     if (!(0.0 < max_tilt && max_tilt < 1.5707963267948966))
         return qf_fail(err, "max_tilt = %s: must lie in (0, pi/2)", QF_REPR(max_tilt));
-    return qf_check_ref_rates(ref_rates, err);
-}
-
-int qf_check_ref_rates(double ref_rates, QfError *err) {
-    if (!(ref_rates == 0.0 || ref_rates == 1.0))
-        return qf_fail(err, "ref_rates = %s: must be 0 (rates taken as 0) or 1 (from the outer loop)",
-                       QF_REPR(ref_rates));
     return 0;
 }
 

@@ -40,8 +40,8 @@ QF_INTERNAL int qf_controller_inputs(const QfVars *v, double t, double meas[QF_N
  * phi_ref, theta_ref */
 QF_INTERNAL int qf_controller_outputs(QfVars *v, double u1, double u2, double u3, double u4,
                                       double phi_ref, double theta_ref, int prioritised, QfError *err);
-/* common.check_allocation: the gain allocation is 0 or 1 */
-QF_INTERNAL int qf_check_allocation(double allocation, QfError *err);
+/* common.check_allocation: the Enumeration gain allocation (common.Allocation) is 0 or 1 */
+QF_INTERNAL int qf_check_allocation(int allocation, QfError *err);
 
 /* common.attitude_from_acceleration: Example 2 (S6)-(S10); returns u1, writes phi, theta */
 QF_INTERNAL double qf_attitude_from_acceleration(double ax, double ay, double az, double psi_ref,
@@ -60,12 +60,9 @@ QF_INTERNAL void qf_horizontal_acceleration_estimate(double phi, double theta, d
 typedef struct { int has_t; double t; double a[3]; } QfReferenceJerk;
 QF_INTERNAL void qf_reference_jerk(QfReferenceJerk *rj, double t, const double ref[QF_N_REF], double j[3]);
 
-/* outer_example2.validate_outer and outer_loop (kp_xy, kd_xy, max_tilt, ref_rates); jerk NULL:
- * the rates are 0 (ref_rates = 0) */
-/* the ref_rates check of SMC and of validate_outer (0 or 1) */
-QF_INTERNAL int qf_check_ref_rates(double ref_rates, QfError *err);
-QF_INTERNAL int qf_validate_outer(double kp_xy, double kd_xy, double max_tilt, double ref_rates,
-                                  QfError *err);
+/* outer_example2.validate_outer and outer_loop (kp_xy, kd_xy, max_tilt; the Boolean ref_rates
+ * needs no check); jerk NULL: the rates are 0 (ref_rates = false) */
+QF_INTERNAL int qf_validate_outer(double kp_xy, double kd_xy, double max_tilt, QfError *err);
 QF_INTERNAL void qf_outer_loop(const double meas[QF_N_MEAS], const double ref[QF_N_REF], double kp,
                                double kd, double m_hat, double g, double max_tilt, const double *jerk,
                                double *phi_ref, double *theta_ref, double *dphi_ref, double *dtheta_ref);

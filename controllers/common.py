@@ -24,7 +24,7 @@ import tomllib
 from pathlib import Path
 
 from plant.mixer import thrusts_from_wrench, wrench_from_thrusts
-from plant.parameters import finite_inputs, table
+from plant.parameters import Codes, finite_inputs, table, typed
 from plant.vehicles import load_vehicle
 
 GAINS_DIR = Path(__file__).parent / "gains"
@@ -103,12 +103,16 @@ def default_beliefs(vehicle: str = "f450") -> dict[str, float]:
     return {name: v[name.removesuffix("_hat")] for name in BELIEF_NAMES}
 
 
-def load_gains(controller: str) -> dict[str, float]:
-    """The gain set of a controller: ``controllers/gains/<controller>.toml``."""
+def load_gains(controller: str) -> dict:
+    """The gain set of a controller: ``controllers/gains/<controller>.toml``, each value as
+    written: numbers as floats, a switch's true / false as a bool, an Enumeration gain's item
+    name (``allocation = "prioritised"``) as a str; the controller's table types them
+    (:class:`Controller`, ``Var.with_start``)."""
     path = GAINS_DIR / f"{controller}.toml"
     with open(path, "rb") as f:
         data = tomllib.load(f)
-    return {k: float(v) for k, v in data.get("gains", data).items() if not isinstance(v, (dict, str))}
+    return {k: v if isinstance(v, (bool, str)) else float(v)
+            for k, v in data.get("gains", data).items() if not isinstance(v, dict)}
 
 
 def wrap_angle(a: float) -> float:
@@ -120,8 +124,10 @@ class Controller:
     """Base of every autopilot.
 
     Subclasses set ``NAME`` (the gains file stem) and ``GAINS`` (a table of
-    ``plant.parameters.Var(name, unit, description)`` rows; the values come from
-    ``controllers/gains/<NAME>.toml``), implement :meth:`validate` (raise
+    ``plant.parameters.Var(name, unit, description[, start])`` rows; the values come from
+    ``controllers/gains/<NAME>.toml``; a row's start gives only its type, as in every table:
+    a float (the default) a Real gain, a bool a switch (Boolean), a ``Codes`` member a choice
+    among named laws (Enumeration)), implement :meth:`validate` (raise
     ValueError naming a parameter) and :meth:`compute` returning the wrench
     and the outer-loop angles.  :meth:`step` is the per-step entry point.
     """
@@ -144,6 +150,8 @@ class Controller:
             if unknown:
                 raise ValueError(f"{unknown[0]} = {params[unknown[0]]!r}: unknown parameter of {self.NAME}")
             p.update(params)
+        rows = {v.name: v for v in BELIEFS + self.GAINS}
+        p = {k: typed(rows[k].start, v, k) if k in rows else v for k, v in p.items()}   # each as its row's type
         for k, v in p.items():
             if not math.isfinite(v):
                 raise ValueError(f"{k} = {v!r}: must be finite")
@@ -156,7 +164,7 @@ class Controller:
         self.p = p
         self.validate()
         # the gain ALLOCATION_GAIN of the laws that have it (checked by check_allocation in validate())
-        self._prioritised = p.get("allocation", 0.0) == 1.0
+        self._prioritised = p.get("allocation", Allocation.clip) == Allocation.prioritised
         self.reset()
 
     # -- to override ---------------------------------------------------------------
@@ -198,14 +206,23 @@ def allocate(u1, u2, u3, u4, arm_length, c_T, T_max):
             T_max if T_max < T3 else T3, T_max if T_max < T4 else T4)
 
 
+class Allocation(Codes):
+    """How the rotor thrusts are found from the wrench: the inverse of (6) clipped per rotor, or
+    prioritised (roll and pitch, then thrust, then yaw) when the rotors saturate."""
+    clip = 0
+    prioritised = 1
+
+
 # the gain of a law that chooses its allocation (MRAC, ASMC); a law without it clips per rotor
-ALLOCATION_GAIN = ("allocation", "1", "0: inverse of (6) clipped per rotor to [0, T_max_hat]; 1: prioritised "
-                                      "(roll and pitch, then thrust, then yaw; controllers/README.md)")
+ALLOCATION_GAIN = ("allocation", "1", "clip (0): inverse of (6) clipped per rotor to [0, T_max_hat]; prioritised "
+                                      "(1): roll and pitch, then thrust, then yaw (controllers/README.md)",
+                   Allocation.prioritised)
 
 
 def check_allocation(p: dict) -> None:
-    """ValueError unless the gain ``allocation`` is 0 or 1."""
-    if p["allocation"] not in (0.0, 1.0):
+    """ValueError unless the gain ``allocation`` is an item of :class:`Allocation` (an FMU's
+    setInteger may give any integer)."""
+    if p["allocation"] not in (0, 1):
         raise ValueError(f"allocation = {p['allocation']!r}: must be 0 (inverse of (6) clipped per rotor) or 1 "
                          f"(prioritised: roll and pitch, then thrust, then yaw)")
 

@@ -103,9 +103,7 @@ int qf_setup(QfVars *v, struct QfState *s, double t0, QfError *err) {
         return qf_fail(err, "Q_scale = %s: Q of (34) must be positive definite", QF_REPR(v->Q_scale));
     if (v->sigma_mod < 0.0)
         return qf_fail(err, "sigma_mod = %s: leakage must be >= 0", QF_REPR(v->sigma_mod));
-    if (!(v->init_nominal == 0.0 || v->init_nominal == 1.0))
-        return qf_fail(err, "init_nominal = %s: must be 0 or 1", QF_REPR(v->init_nominal));
-    if (qf_validate_outer(v->kp_xy, v->kd_xy, v->max_tilt, v->ref_rates, err)) return 1;
+    if (qf_validate_outer(v->kp_xy, v->kd_xy, v->max_tilt, err)) return 1;
     if (qf_check_allocation(v->allocation, err)) return 1;
     /* design: per channel A_ref (31), the Hurwitz check, P of (34) */
     const double aref[N_CH][3] = {{v->Aref_z_p, v->Aref_z_d, v->Aref_z_i},
@@ -135,7 +133,7 @@ int qf_setup(QfVars *v, struct QfState *s, double t0, QfError *err) {
     if (qf_check_bound_parameters(v->projection, factors, 2, v->proj_eps, bounds, 3, "init_nominal",
                                   v->init_nominal, err))
         return 1;
-    s->has_bounds = v->projection == 1.0;
+    s->has_bounds = v->projection != 0;
     if (s->has_bounds) {   /* projection_bounds */
         const double eps = v->proj_eps;
         for (int c = 0; c < N_CH; c++) {
@@ -149,13 +147,13 @@ int qf_setup(QfVars *v, struct QfState *s, double t0, QfError *err) {
                 return 1;
         }
     }
-    s->ref_rates = v->ref_rates == 1.0;
+    s->ref_rates = v->ref_rates != 0;
     /* reset */
     s->started = 0;
     s->jerk.has_t = 0;
     for (int c = 0; c < N_CH; c++)
         for (int k = 0; k < N_ST; k++) s->s[c][k] = s->s0[c][k] = 0.0;
-    if (v->init_nominal == 1.0)
+    if (v->init_nominal)
         for (int c = 0; c < N_CH; c++)
             for (int k = 0; k < 3; k++) s->s[c][4 + k] = s->Kx[c][k];
     write_adapted(v, s);
@@ -292,7 +290,7 @@ int qf_step(QfVars *v, struct QfState *s, double t, double dt, QfError *err) {
         for (int c = 0; c < N_CH; c++) {
             double *st = s->s[c];
             st[0] = ex[c], st[1] = exd[c], st[2] = 0.0, st[3] = 0.0;
-            if (v->init_nominal == 1.0) st[4] = s->Kx[c][0], st[5] = s->Kx[c][1], st[6] = s->Kx[c][2];
+            if (v->init_nominal) st[4] = s->Kx[c][0], st[5] = s->Kx[c][1], st[6] = s->Kx[c][2];
             for (int k = 0; k < N_ST; k++) s->s0[c][k] = st[k];
         }
     }
@@ -320,7 +318,7 @@ int qf_step(QfVars *v, struct QfState *s, double t, double dt, QfError *err) {
     const double u2 = Ix * w0 + (Iz - Iy) * qr * rr + qr * h;
     const double u3 = Iy * w1 + (Ix - Iz) * pr * rr - pr * h;
     const double u4 = Iz * w2 + (Iy - Ix) * pr * qr;
-    if (qf_controller_outputs(v, u1, u2, u3, u4, phi_ref, theta_ref, v->allocation == 1.0, err)) return 1;
+    if (qf_controller_outputs(v, u1, u2, u3, u4, phi_ref, theta_ref, v->allocation == 1, err)) return 1;
     write_adapted(v, s);
     return 0;
 }

@@ -177,9 +177,9 @@ class MRACController(Controller):
         ("Gamma_Phi_3", "1", "(33) Gamma_Phi diagonal entry on Phi_3; > 0"),
         ("Q_scale", "1", "(34) Q = Q_scale * identity (every channel); > 0 (P scales with it)"),
         ("sigma_mod", "1/s", "leakage -sigma_mod (Pi - Pi(t0)) added to (33); 0 = the paper's law"),
-        ("init_nominal", "1", "1: Pi_x(t0) = K_x (nominal design); 0: Pi(t0) = 0 as in (33)"),
-        ("projection", "1", "1: smooth projection keeps every entry of Pi in its interval (deviation 5); "
-                            "0: unbounded, the paper's law (33)"),
+        ("init_nominal", "1", "true: Pi_x(t0) = K_x (nominal design); false: Pi(t0) = 0 as in (33)", False),
+        ("projection", "1", "true: smooth projection keeps every entry of Pi in its interval (deviation 5); "
+                            "false: unbounded, the paper's law (33)", False),
         ("proj_eps", "1", "projection boundary layer: (33) untouched inside each interval shrunk by "
                           "1/sqrt(1 + proj_eps); > 0"),
         ("mass_factor", "1", "Pi_x of z kept in [mass_factor K_x, K_x/mass_factor] (m/m_hat within the factor); > 1"),
@@ -231,8 +231,6 @@ class MRACController(Controller):
             raise ValueError(f"Q_scale = {p['Q_scale']!r}: Q of (34) must be positive definite")
         if p["sigma_mod"] < 0.0:
             raise ValueError(f"sigma_mod = {p['sigma_mod']!r}: leakage must be >= 0")
-        if p["init_nominal"] not in (0.0, 1.0):
-            raise ValueError(f"init_nominal = {p['init_nominal']!r}: must be 0 or 1")
         validate_outer(p)
         check_allocation(p)
         des = self.design()
@@ -244,8 +242,8 @@ class MRACController(Controller):
         self._gphi = (p["Gamma_Phi_1"], p["Gamma_Phi_2"], p["Gamma_Phi_3"])
         check_bound_parameters(p, ("mass_factor", "inertia_factor"),
                                ("Pi_Phi_1_max_z", "Pi_Phi_1_max_att", "Pi_Phi_max"), "init_nominal")
-        self._bounds = self.projection_bounds() if p["projection"] == 1.0 else None
-        self._ref_rates = p["ref_rates"] == 1.0
+        self._bounds = self.projection_bounds() if p["projection"] else None
+        self._ref_rates = p["ref_rates"]
 
     def projection_bounds(self):
         """Per channel the intervals of the six entries of Pi (Pi_x, Pi_Phi), deviation 5
@@ -275,7 +273,7 @@ class MRACController(Controller):
         self.s = [[0.0] * 10 for _ in CHANNELS]
         self.s0 = [[0.0] * 10 for _ in CHANNELS]
         self._jerk = ReferenceJerk()
-        if self.p["init_nominal"] == 1.0:   # Pi_x(t0) = K_x also before the first step (adapted())
+        if self.p["init_nominal"]:   # Pi_x(t0) = K_x also before the first step (adapted())
             for c in range(4):
                 self.s[c][4:7] = self._Kx[c]
 
@@ -305,7 +303,7 @@ class MRACController(Controller):
             for c in range(4):
                 st = self.s[c]
                 st[0], st[1], st[2], st[3] = ex[c], exd[c], 0.0, 0.0        # x_ref(t0) = x(t0)
-                if p["init_nominal"] == 1.0:
+                if p["init_nominal"]:
                     st[4], st[5], st[6] = self._Kx[c]
                 self.s0[c] = list(st)
 

@@ -14,7 +14,7 @@ the inner loop's job).  (S9)-(S10) then give (phi_ref, theta_ref) exactly
 / u1 makes the angles independent of the mass estimate (m_hat cancels).
 
 Reference rates (phi_ref', theta_ref'), which (39) and the MRAC tracking errors need
-(``ref_rates`` = 1; 0 = the rates taken as 0, as before): the time derivative of the
+(``ref_rates`` = true; false = the rates taken as 0, as before): the time derivative of the
 law above, a' = jerk_ref + kp_xy (v_ref - v) + kd_xy (a_ref - a), with the reference jerk
 from a backward difference of a_ref (:class:`controllers.common.ReferenceJerk`) and the
 vehicle's horizontal acceleration a estimated from the measured attitude
@@ -30,7 +30,8 @@ OUTER_GAINS = (
     ("kp_xy", "1/s2", "outer loop (Example 2) proportional gain on the horizontal position error"),
     ("kd_xy", "1/s", "outer loop (Example 2) derivative gain on the horizontal velocity error"),
     ("max_tilt", "rad", "clip of phi_ref and theta_ref (0 < max_tilt < pi/2)"),
-    ("ref_rates", "1", "1: phi_ref', theta_ref' from the outer loop's derivative (controllers/README.md); 0: taken as 0"),
+    ("ref_rates", "1", "true: phi_ref', theta_ref' from the outer loop's derivative (controllers/README.md); "
+                       "false: taken as 0", False),
 )
 
 
@@ -41,14 +42,12 @@ def validate_outer(p: dict) -> None:
             raise ValueError(f"{name} = {p[name]!r}: must be > 0 (PD outer loop of Example 2)")
     if not 0.0 < p["max_tilt"] < 1.5707963267948966:
         raise ValueError(f"max_tilt = {p['max_tilt']!r}: must lie in (0, pi/2)")
-    if p["ref_rates"] not in (0.0, 1.0):
-        raise ValueError(f"ref_rates = {p['ref_rates']!r}: must be 0 (rates taken as 0) or 1 (from the outer loop)")
 
 
 def outer_loop(meas, ref, kp: float, kd: float, m_hat: float, g: float, max_tilt: float, jerk=None):
     """(phi_ref, theta_ref, phi_ref', theta_ref') from (S9)-(S10) for the PD virtual inputs of
     (S7)-(S8), and their time derivative (module docstring) given the reference ``jerk`` =
-    (jx, jy, jz); without ``jerk`` the rates are 0 (``ref_rates`` = 0)."""
+    (jx, jy, jz); without ``jerk`` the rates are 0 (``ref_rates`` = false)."""
     ax = ref[8] + kp * (ref[0] - meas[0]) + kd * (ref[4] - meas[3])
     ay = ref[9] + kp * (ref[1] - meas[1]) + kd * (ref[5] - meas[4])
     phi_ref, theta_ref, _ = attitude_from_acceleration(ax, ay, ref[10], ref[3], m_hat, g, max_tilt)

@@ -23,8 +23,8 @@ static double sat(double s) { return s > 1.0 ? 1.0 : (s < -1.0 ? -1.0 : s); }
 int qf_setup(QfVars *v, struct QfState *s, double t0, QfError *err) {
     if (qf_controller_check_base(v, err)) return 1;
     /* SlidingModeController.validate */
-    if (!(v->switching == 0.0 || v->switching == 1.0))
-        return qf_fail(err, "switching = %s: must be 0 (sign) or 1 (boundary layer)", QF_REPR(v->switching));
+    if (!(v->switching == 0 || v->switching == 1))   /* an Enumeration (smc.Switching) */
+        return qf_fail(err, "switching = %d: must be 0 (sign) or 1 (boundary layer)", v->switching);
     if (v->boundary_width <= 0.0)
         return qf_fail(err, "boundary_width = %s: the boundary layer width must be > 0", QF_REPR(v->boundary_width));
     if (v->boundary_width_att <= 0.0)
@@ -53,10 +53,9 @@ int qf_setup(QfVars *v, struct QfState *s, double t0, QfError *err) {
         return qf_fail(err, "max_tilt = %s: must lie in (0, pi/2)", QF_REPR(v->max_tilt));
     if (!(0.0 < v->min_tilt_cos && v->min_tilt_cos <= 1.0))
         return qf_fail(err, "min_tilt_cos = %s: must lie in (0, 1]", QF_REPR(v->min_tilt_cos));
-    if (qf_check_ref_rates(v->ref_rates, err)) return 1;
 
     /* SlidingModeController.reset: the constants of the per-step law */
-    s->sign = v->switching == 0.0;
+    s->sign = v->switching == 0;
     s->inv_bw = s->sign ? 1.0 : 1.0 / v->boundary_width;
     s->inv_bwa = s->sign ? 1.0 : 1.0 / v->boundary_width_att;
     for (int i = 0; i < 6; i++) s->ik[i] = 1.0 / (1.0 - k[i].value);
@@ -67,7 +66,7 @@ int qf_setup(QfVars *v, struct QfState *s, double t0, QfError *err) {
     s->d[0] = v->d_rotor;
     s->d[1] = v->arm_length_hat * v->d_rotor;
     s->d[2] = v->c_T_hat * v->d_rotor;
-    s->ref_rates = v->ref_rates == 1.0;
+    s->ref_rates = v->ref_rates != 0;   /* a Boolean */
     s->jerk.has_t = 0;
     return 0;
 }

@@ -12,9 +12,9 @@ a time-varying reference is tracked: sigma = e_dot + K e.  The control (23) is
     u_eq = -E^-1 G_hat^-1 [f2 - d alpha/d x1 f1 - x2_ref']            (18)
     gamma_i = -sw(sigma_i) beta_i,  beta_i = c_i + rho_i / (1 - k_i)    (20), (21)
 
-where ``sw`` is sign (``switching`` = 0, the classical law (20) that chatters,
+where ``sw`` is sign (``switching`` = sign (0), the classical law (20) that chatters,
 Figure 5) or the boundary layer sat(sigma_i / boundary_width) (``switching``
-= 1).  beta_i is taken equal to the lower bound of (21) (the weakest
+= boundary_layer (1)).  beta_i is taken equal to the lower bound of (21) (the weakest
 admissible switching action), with c_i = G_hat_i^-1 c (c_i = m_hat c for the
 force channels, I_hat_jj c for the moments): c is the reaching acceleration
 |sigma_i'| >= c (1 - k_i) G_i / G_hat_i off the manifold, and (21) holds with
@@ -49,10 +49,10 @@ angles).  f2 = (g, -I^-1 (omega x I omega + omega x h)) with the rotor angular
 momentum h = I_P sum s_i Omega_i e3 from the measured rotor speeds (the
 inertial counter-torque I_P sum s_i Omega_i' is not measured: it is in
 delta).  Reference rates: Z_dot_ref, psi_dot_ref from the reference; p_ref,
-q_ref = phi_ref', theta_ref' (``ref_rates`` = 1): the time derivative of the outer
+q_ref = phi_ref', theta_ref' (``ref_rates`` = true): the time derivative of the outer
 loop's F / m_hat (reference jerk by backward difference, the vehicle's horizontal
 acceleration from the measured attitude, beta_x, beta_y held, the boundary layer's
-slope inside the layer), through the chain rule of (S9)-(S10); ``ref_rates`` = 0
+slope inside the layer), through the chain rule of (S9)-(S10); ``ref_rates`` = false
 takes them as 0 (as in Example 4, where phi_ref = theta_ref = 0); omega_ref' is 0.
 Yaw errors are wrapped.
 """
@@ -63,8 +63,14 @@ import math
 from controllers.common import (Controller, ReferenceJerk, attitude_from_acceleration,
                                 attitude_rates_from_acceleration, horizontal_acceleration_estimate, wrap_angle)
 
-SWITCHING_SIGN = 0
-SWITCHING_BOUNDARY_LAYER = 1
+from plant.parameters import Codes
+
+
+class Switching(Codes):
+    """The switching function of (20): sign (the classical law, Figure 5) or the boundary layer
+    sat(sigma / width)."""
+    sign = 0
+    boundary_layer = 1
 
 
 def sign(s: float) -> float:
@@ -91,13 +97,14 @@ class SlidingModeController(Controller):
     pitch and yaw).  Linear manifolds sigma = e_dot + K e on the tracking
     errors, equivalent control (18) from the believed mass and inertia with
     the reference acceleration feedforward, switching term (20) with beta_i of
-    (21)-(22); switching = 0: sign (classical), 1: boundary layer
+    (21)-(22); switching = sign (classical) or boundary_layer
     sat(sigma / boundary_width).
     """
 
     NAME = "smc"
     GAINS = (
-        ("switching", "1", "switching function of (20): 0 = sign (classical SMC), 1 = boundary layer sat(sigma/width)"),
+        ("switching", "1", "switching function of (20): sign (0, classical SMC) or boundary_layer (1, sat(sigma/width))",
+         Switching.boundary_layer),
         ("boundary_width", "m/s", "boundary-layer width for the translational manifolds sigma_x, sigma_y, sigma_z (> 0)"),
         ("boundary_width_att", "rad/s", "boundary-layer width for the attitude manifolds sigma_phi, sigma_theta, sigma_psi (> 0)"),
         ("c", "1", "c > 0 of (21) as a reaching acceleration: beta_i >= G_hat_i^-1 c + rho_i/(1-k_i), "
@@ -120,13 +127,13 @@ class SlidingModeController(Controller):
                          "(d_rotor, l_hat d_rotor, l_hat d_rotor, c_T_hat d_rotor), >= 0"),
         ("max_tilt", "rad", "limit on |phi_ref| and |theta_ref| from the outer loop, in (0, pi/2)"),
         ("min_tilt_cos", "1", "lower clamp of cos(phi) cos(theta) in E_11 (keeps E invertible), in (0, 1]"),
-        ("ref_rates", "1", "1: p_ref, q_ref = phi_ref', theta_ref' from the outer loop's derivative "
-                           "(controllers/README.md); 0: taken as 0 (Example 4)"),
+        ("ref_rates", "1", "true: p_ref, q_ref = phi_ref', theta_ref' from the outer loop's derivative "
+                           "(controllers/README.md); false: taken as 0 (Example 4)", False),
     )
 
     def validate(self) -> None:
         p = self.p
-        if p["switching"] not in (0.0, 1.0):
+        if p["switching"] not in (0, 1):   # an Enumeration: an FMU's setInteger may give any integer
             raise ValueError(f"switching = {p['switching']!r}: must be 0 (sign) or 1 (boundary layer)")
         for name in ("boundary_width", "boundary_width_att"):
             if p[name] <= 0.0:
@@ -147,15 +154,13 @@ class SlidingModeController(Controller):
             raise ValueError(f"max_tilt = {p['max_tilt']!r}: must lie in (0, pi/2)")
         if not 0.0 < p["min_tilt_cos"] <= 1.0:
             raise ValueError(f"min_tilt_cos = {p['min_tilt_cos']!r}: must lie in (0, 1]")
-        if p["ref_rates"] not in (0.0, 1.0):
-            raise ValueError(f"ref_rates = {p['ref_rates']!r}: must be 0 (rates taken as 0) or 1 (from the outer loop)")
 
     def reset(self) -> None:
         # precomputed constants of the per-step law (no allocation per step)
         p = self.p
-        self._sw = sign if p["switching"] == SWITCHING_SIGN else sat
-        self._inv_bw = 1.0 if p["switching"] == SWITCHING_SIGN else 1.0 / p["boundary_width"]
-        self._inv_bwa = 1.0 if p["switching"] == SWITCHING_SIGN else 1.0 / p["boundary_width_att"]
+        self._sw = sign if p["switching"] == Switching.sign else sat
+        self._inv_bw = 1.0 if p["switching"] == Switching.sign else 1.0 / p["boundary_width"]
+        self._inv_bwa = 1.0 if p["switching"] == Switching.sign else 1.0 / p["boundary_width_att"]
         self._gains = (p["K_x"], p["K_y"], p["K_z"], p["K_phi"], p["K_theta"], p["K_psi"])
         # 1 / (1 - k_i) of (21)
         self._ik = tuple(1.0 / (1.0 - p[n]) for n in ("k_ux", "k_uy", "k_u1", "k_u2", "k_u3", "k_u4"))
@@ -169,7 +174,7 @@ class SlidingModeController(Controller):
         self._IP = p["I_P_hat"]  # h = I_P sum s_i Omega_i, s = SPIN_SIGNS = (+1, -1, +1, -1)
         self.last_sigma = (0.0,) * 6
         self.last_beta = (0.0,) * 6
-        self._ref_rates = p["ref_rates"] == 1.0
+        self._ref_rates = p["ref_rates"]
         self._jerk = ReferenceJerk()
 
     def compute(self, t, dt, meas, ref):

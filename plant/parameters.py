@@ -62,9 +62,16 @@ INT32 = (-2 ** 31, 2 ** 31 - 1)   # FMI 2.0 Integer (and FMI 3.0 Int32) range
 def typed(start, value, name: str):
     """``value`` as the type of the row whose start is ``start`` (``merged``, ``Var.with_start``):
     Real: any number; Integer and Enumeration: an int or an integral float (1.0 -> 1; an
-    Enumeration's range is the model's check, as for an FMU's setInteger); Boolean: true/false
-    or 0/1.  Anything else raises ValueError naming the parameter."""
+    Enumeration's range is the model's check, as for an FMU's setInteger), an Enumeration also
+    an item's name (a gains file's ``allocation = "prioritised"``); Boolean: true/false or 0/1.
+    Anything else raises ValueError naming the parameter."""
     kind = fmi_type(start)
+    if kind == "Enumeration" and isinstance(value, str):
+        items = type(start).__members__
+        if value not in items:
+            raise ValueError(f"{name} = {value!r}: not an item of {type(start).__name__} "
+                             f"({', '.join(f'{k} = {int(m)}' for k, m in items.items())})")
+        return int(items[value])
     if kind == "Real":
         return float(value)
     if kind == "Boolean":

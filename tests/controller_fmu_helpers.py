@@ -21,7 +21,7 @@ def in_fresh_process(func, *args):
 
 
 def fmu_run(path, params, inputs, dts, input_names, output_names):
-    """Instantiate once, then for each k: setReal(inputs[k]), doStep(t, dts[k]), getReal(outputs)."""
+    """Instantiate once, set ``params`` (each with its declared type), then for each k: setReal(inputs[k]), doStep(t, dts[k]), getReal(outputs)."""
     from fmpy import extract, read_model_description
     from fmpy.fmi2 import FMU2Slave
 
@@ -36,7 +36,9 @@ def fmu_run(path, params, inputs, dts, input_names, output_names):
         fmu.setupExperiment(startTime=0.0)
         fmu.enterInitializationMode()
         if params:
-            fmu.setReal([vr[n] for n in params], [float(v) for v in params.values()])
+            from component_fmu_helpers import set_typed
+
+            set_typed(fmu, md, params)   # switches Boolean, choices Enumeration, the rest Real
         fmu.exitInitializationMode()
         in_vr = [vr[n] for n in input_names]
         out_vr = [vr[n] for n in output_names]

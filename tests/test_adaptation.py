@@ -85,11 +85,11 @@ def test_empty_interval_and_bad_bounds_are_rejected():
         interval(1.0, 1.0)
     with pytest.raises(ValueError, match="mass_factor"):
         ASMCController({"mass_factor": 1.0})
-    with pytest.raises(ValueError, match="init_beliefs = 0 with projection = 1"):
+    with pytest.raises(ValueError, match="init_beliefs = false with projection = true"):
         ASMCController({"init_beliefs": 0.0})
     with pytest.raises(ValueError, match="Pi_Phi_max"):
         MRACController({"Pi_Phi_max": 0.0})
-    with pytest.raises(ValueError, match="init_nominal = 0 with projection = 1"):
+    with pytest.raises(ValueError, match="init_nominal = false with projection = true"):
         MRACController({"init_nominal": 0.0})
     ASMCController({"init_beliefs": 0.0, "projection": 0.0})   # the paper's law is still available
 
@@ -130,3 +130,24 @@ def test_without_projection_the_same_law_drifts_out_of_the_intervals(fmu_dir, tm
                        out_dir=tmp_path / "off", backend="python")
     C = res.load()["ctrl"]
     assert C["Pi1_11"].min() < -2 * 0.91 * 2      # issue 14: -143 at 30 s with the same gains
+
+
+def test_switches_and_choices_are_typed_gains():
+    # one table gives the type: on/off switches Boolean, a choice among named laws Enumeration
+    from controllers.smc import SlidingModeController
+    from plant.parameters import fmi_type
+
+    kinds = {cls.NAME: {g.name: fmi_type(g.start) for g in cls.GAINS}
+             for cls in (SlidingModeController, MRACController, ASMCController)}
+    assert kinds["smc"]["switching"] == "Enumeration" and kinds["smc"]["ref_rates"] == "Boolean"
+    for name in ("projection", "ref_rates", "init_beliefs", "weight_regressor"):
+        assert kinds["asmc"][name] == "Boolean", name
+    assert kinds["mrac"]["init_nominal"] == "Boolean" and kinds["mrac"]["allocation"] == "Enumeration"
+    a = ASMCController({"projection": 1.0, "allocation": "clip", "ref_rates": 0})   # 0 / 1 and names accepted
+    assert a.p["projection"] is True and a.p["allocation"] == 0 and a.p["ref_rates"] is False
+    with pytest.raises(ValueError, match="projection = 0.5: must be true or false"):
+        ASMCController({"projection": 0.5})
+    with pytest.raises(ValueError, match="allocation = 'fast': not an item of Allocation"):
+        MRACController({"allocation": "fast"})
+    with pytest.raises(ValueError, match="switching = 2: must be 0"):
+        SlidingModeController({"switching": 2})   # an Enumeration's range: the law's check

@@ -53,5 +53,5 @@ def test_bounds_and_continuity():
 
 
 def test_bad_allocation_gain_is_named():
-    with pytest.raises(ValueError, match=r"allocation = 0.5: must be 0"):
-        check_allocation({"allocation": 0.5})
+    with pytest.raises(ValueError, match=r"allocation = 2: must be 0"):
+        check_allocation({"allocation": 2})

@@ -200,6 +200,7 @@ def smc_fmu(fmu_dir):
 def test_smc_fmu_validates(smc_fmu):
     by_name = fmu_variables(smc_fmu)
     assert by_name["switching"].causality == "parameter" and by_name["K_phi"].unit == "1/s"
+    assert by_name["switching"].type == "Enumeration" and by_name["ref_rates"].type == "Boolean"
     assert by_name["u2"].unit == "N.m" and all(v.description for v in by_name.values())
 
 
