@@ -150,8 +150,7 @@ class Controller:
             if unknown:
                 raise ValueError(f"{unknown[0]} = {params[unknown[0]]!r}: unknown parameter of {self.NAME}")
             p.update(params)
-        rows = {v.name: v for v in BELIEFS + self.GAINS}
-        p = {k: typed(rows[k].start, v, k) if k in rows else v for k, v in p.items()}   # each as its row's type
+        p = self.typed_values(p)
         for k, v in p.items():
             if not math.isfinite(v):
                 raise ValueError(f"{k} = {v!r}: must be finite")
@@ -166,6 +165,13 @@ class Controller:
         # the gain ALLOCATION_GAIN of the laws that have it (checked by check_allocation in validate())
         self._prioritised = p.get("allocation", Allocation.clip) == Allocation.prioritised
         self.reset()
+
+    @classmethod
+    def typed_values(cls, values: dict) -> dict:
+        """``values`` (beliefs and gains, e.g. a gains file's :func:`load_gains`) each as its row's
+        type (``plant.parameters.typed``: floats, bools, ints); names not in the tables as given."""
+        rows = {v.name: v for v in BELIEFS + cls.GAINS}
+        return {k: typed(rows[k].start, v, k) if k in rows else v for k, v in values.items()}
 
     # -- to override ---------------------------------------------------------------
     def validate(self) -> None:

@@ -256,16 +256,18 @@ def _tuned_against_hand(R, key: str, label: str) -> list[str]:
     import tomllib
 
     from controllers.common import GAINS_DIR, load_gains
+    from quadfmu.components import controller_classes
 
+    typed = controller_classes()[key].typed_values   # compared as typed: 0.0 in one file is "sign" in another
     study = _study_gains(key)
-    default = load_gains(key)
+    default = typed(load_gains(key))
     if (GAINS_DIR / f"{key}_hand.toml").is_file():
-        hand, tuned, other = load_gains(f"{key}_hand"), default, "hand"
+        hand, tuned, other = typed(load_gains(f"{key}_hand")), default, "hand"
         md = [f"**{label}**: the default set is the study's best (docs/tuning/{key}/), adopted; the hand-chosen "
               f"one is controllers/gains/{key}_hand.toml."]
     elif study.is_file():
         g = tomllib.loads(study.read_text(encoding="utf-8"))
-        tuned = {k: float(v) for k, v in g.get("gains", g).items() if not isinstance(v, (dict, str))}
+        tuned = typed({k: float(v) for k, v in g.get("gains", g).items() if not isinstance(v, (dict, str))})
         hand, other = default, "tuned"
         md = [f"**{label}**: the default set is the hand-chosen one; the study's best "
               f"(docs/tuning/{key}/{key}.toml) was not adopted (README, Tuning)."]
