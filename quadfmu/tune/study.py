@@ -2,7 +2,8 @@
 ask-and-tell loop with each trial's runs as Dask tasks, the held-out comparison.
 
 * Runs: every (scenario, seed) of [training] and [holdout] is a one-base sweep with the seed as
-  its axis (:func:`quadfmu.sweep.resolve`: checked with ``load_scenario``, FMUs snapshotted into
+  its axis (:func:`quadfmu.sweep.resolve`: checked with ``load_scenario``, the FMUs of the
+  flavour asked for, :data:`DEFAULT_FLAVOUR` unless ``--flavour``, snapshotted into
   ``DIR/fmus/``); a trial's runs are those with the trial's gains as extra overrides, each one
   :func:`quadfmu.sweep.run_task` on a worker (local cluster by default, ``--scheduler``).
 * Objective of a run: its RMS tracking error (m) + chattering_weight x its chattering (N/s); a
