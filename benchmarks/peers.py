@@ -26,12 +26,19 @@ Variants, each timed as wall time and CPU time:
 
 The goals of issue 17 are printed from the medians' CPU-time ratios (and wall-time ratios,
 which under load are noise) with met / NOT MET / NOT MEASURED.  The sweep and reproduce goals
-come from ``benchmarks/sweep_throughput.py`` (the sweepperf engineer's benchmark): its
-``peer_goals(SWEEP_JSON)`` reads its JSON and gives the rows (the commit and date of that
-measurement in each note).
+come from ``benchmarks/sweep_throughput.py``'s JSON (``SWEEP_JSON``; the sweepperf engineer's
+benchmark), format ``quadfmu-sweep-benchmark/1``::
+
+    {"format": "quadfmu-sweep-benchmark/1",
+     "machine": {"commit": ..., "date_utc": ..., "loadavg_at_start": [..], "loadavg_at_end": [..]},
+     "goals": {"<goal text>": {"measured": 17.2 | null, "limit": 20.0, "op": "<=" | ">=",
+                               "unit": "s" | "x", "met": true | false | null, "note": "..."}}}
+
+printed with the commit, date and load they were measured at.
 """
 from __future__ import annotations
 
+import json
 import statistics
 import subprocess
 import sys
@@ -42,6 +49,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 SCENARIO = ROOT / "scenarios" / "table1_asmc.toml"
 SWEEP_JSON = ROOT / "benchmarks" / "results" / "sweep_throughput.json"
+SWEEP_FORMAT = "quadfmu-sweep-benchmark/1"
 LIBCOSIM_RUN = r"""
 import sys, time
 from libcosimpy.CosimExecution import CosimExecution
@@ -219,17 +227,23 @@ def peer_goals(p: dict) -> dict:
 
 
 def sweep_goals(path: Path = SWEEP_JSON) -> tuple[dict, str]:
-    """The sweep / reproduce goals: ``sweep_throughput.peer_goals(path)`` (the sweepperf
-    engineer's adapter of their JSON: {goal: {measured, goal, met, note}}, every limit an upper
-    bound, the note naming the commit and date of the measurement) as this table's rows."""
+    """The sweep / reproduce goals from sweep_throughput.py's JSON (format ``SWEEP_FORMAT``:
+    {"format", "machine": {"commit", "date_utc", "loadavg_at_start", "loadavg_at_end"},
+    "goals": {goal: {"measured", "limit", "op", "unit", "met", "note"}}}), and where they come from."""
     name = "sweeps and reproduce --flavour native (benchmarks/sweep_throughput.py)"
     try:
-        import sweep_throughput
-
-        got = sweep_throughput.peer_goals(path)
-    except Exception as e:  # noqa: BLE001 - an old or broken sweep benchmark must not stop this one
-        return {name: _goal(None, 0, note=f"sweep_throughput.peer_goals failed: {e!r}")}, ""
-    if not got:
-        return {name: _goal(None, 0, note=f"no result in {path.relative_to(ROOT)}; run benchmarks/sweep_throughput.py")}, ""
-    return ({k: _goal(v.get("measured"), v.get("goal"), "<=", v.get("note", "")) for k, v in got.items()},
-            f"{path.relative_to(ROOT)} (benchmarks/sweep_throughput.py)")
+        d = json.loads(path.read_text())
+    except (OSError, ValueError) as e:
+        return {name: _goal(None, 0, note=f"no result in {path.relative_to(ROOT)} ({e.__class__.__name__}); "
+                                          "run benchmarks/sweep_throughput.py")}, ""
+    if d.get("format") != SWEEP_FORMAT:
+        return {name: _goal(None, 0, note=f"{path.name}: format {d.get('format')!r}, expected {SWEEP_FORMAT!r}")}, ""
+    m = d.get("machine", {})
+    la0, la1 = m.get("loadavg_at_start"), m.get("loadavg_at_end")
+    load = (f", load {la0[0]:.1f}" + (f" -> {la1[0]:.1f}" if la1 else "")) if la0 else ""
+    src = f"{path.relative_to(ROOT)}: commit {m.get('commit', '?')}, {m.get('date_utc', '?')} UTC{load}"
+    goals = {}
+    for k, x in d.get("goals", {}).items():
+        goals[k] = _goal(x.get("measured"), x.get("limit"), x.get("op", "<="), x.get("note", ""))
+        goals[k]["unit"] = x.get("unit", "")
+    return goals, src
