@@ -332,8 +332,9 @@ def bench_calls(n: int, log) -> dict:
         info = read_fmu_info(path)
         b = make_instance("fmi", "calls", info)
         b.setup(0.0, {})
-        ins = [v for v in info.variables.values() if v.causality == "input"]
-        outs = [v for v in info.variables.values() if v.causality == "output"]
+        real = ("Real", "Float64")   # the all-Real path (an Integer output would take the typed one)
+        ins = [v for v in info.variables.values() if v.causality == "input" and v.type in real]
+        outs = [v for v in info.variables.values() if v.causality == "output" and v.type in real]
         b.configure([v.vr for v in ins], [v.vr for v in outs], [v.type for v in ins], [v.type for v in outs])
         for j, v in enumerate(ins):
             b.in_buf[j] = float(v.start or 0.0)
