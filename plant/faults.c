@@ -39,18 +39,6 @@ static void publish(QfVars *v, const struct QfState *s, double t) {
     v->eta1 = eta[0], v->eta2 = eta[1], v->eta3 = eta[2], v->eta4 = eta[3];
 }
 
-/* plant.parameters.integer (on an Enumeration variable) / checked */
-static int integer(int v, const char *name, int lo, int hi, QfError *err) {
-    if (!(lo <= v && v <= hi)) return qf_fail(err, "%s = %d: must be an integer in [%d, %d]", name, v, lo, hi);
-    return 0;
-}
-
-static int checked(double v, const char *name, int nonneg, QfError *err) {
-    if (!isfinite(v) || (nonneg && v < 0.0))
-        return qf_fail(err, "%s = %s: must be %s", name, QF_REPR(v), nonneg ? ">= 0" : "finite");
-    return 0;
-}
-
 int qf_setup(QfVars *v, struct QfState *s, double t0, QfError *err) {
     const int rotor[N_FAULTS] = {v->fault1_rotor, v->fault2_rotor, v->fault3_rotor};
     const double start[N_FAULTS] = {v->fault1_start, v->fault2_start, v->fault3_start};
@@ -61,11 +49,11 @@ int qf_setup(QfVars *v, struct QfState *s, double t0, QfError *err) {
     for (int i = 0; i < N_FAULTS; i++) {
         const int r = rotor[i];   /* Rotor: 0 = none */
         snprintf(name, sizeof name, "fault%d_rotor", i + 1);
-        if (integer(r, name, 0, 4, err)) return 1;
+        if (qf_check_integer(r, name, 0, 4, err)) return 1;
         snprintf(name, sizeof name, "fault%d_start", i + 1);
-        if (checked(start[i], name, 0, err)) return 1;
+        if (qf_check_finite(start[i], name, 0, err)) return 1;
         snprintf(name, sizeof name, "fault%d_ramp", i + 1);
-        if (checked(ramp[i], name, 1, err)) return 1;
+        if (qf_check_finite(ramp[i], name, 1, err)) return 1;
         if (!(0.0 <= eff[i] && eff[i] <= 1.0))
             return qf_fail(err, "fault%d_efficiency = %s: must be in [0, 1]", i + 1, QF_REPR(eff[i]));
         if (r) {

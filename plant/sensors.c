@@ -60,18 +60,6 @@ static void noise_row(struct QfState *s, double n[N_CHANNELS]) {
     }
 }
 
-/* plant.parameters.integer (on an Integer or Enumeration variable) / checked */
-static int integer(int v, const char *name, int lo, int hi, QfError *err) {
-    if (!(lo <= v && v <= hi)) return qf_fail(err, "%s = %d: must be an integer in [%d, %d]", name, v, lo, hi);
-    return 0;
-}
-
-static int checked(double v, const char *name, int nonneg, QfError *err) {
-    if (!isfinite(v) || (nonneg && v < 0.0))
-        return qf_fail(err, "%s = %s: must be %s", name, QF_REPR(v), nonneg ? ">= 0" : "finite");
-    return 0;
-}
-
 static void inputs(const QfVars *v, double y[N_CHANNELS]) {
     const double in[N_CHANNELS] = {v->x, v->y, v->z, v->vx, v->vy, v->vz, v->phi, v->theta, v->psi,
                                    v->p, v->q, v->r, v->Omega1, v->Omega2, v->Omega3, v->Omega4};
@@ -101,15 +89,15 @@ int qf_setup(QfVars *v, struct QfState *s, double t0, QfError *err) {
     const double start[N_FAULT_WINDOWS] = {v->fault1_start, v->fault2_start, v->fault3_start};
     const double end[N_FAULT_WINDOWS] = {v->fault1_end, v->fault2_end, v->fault3_end};
     char name[40];
-    if (integer(v->seed, "seed", 0, MAX_SEED, err)) return 1;
-    if (integer(v->delay_samples, "delay_samples", 0, MAX_DELAY, err)) return 1;
+    if (qf_check_integer(v->seed, "seed", 0, MAX_SEED, err)) return 1;
+    if (qf_check_integer(v->delay_samples, "delay_samples", 0, MAX_DELAY, err)) return 1;
     s->delay = v->delay_samples;
     int on[N_CHANNELS] = {0};
     for (int g = 0; g < N_GROUPS; g++) {
         snprintf(name, sizeof name, "noise_%s", GROUPS[g]);
-        if (checked(noise[g], name, 1, err)) return 1;
+        if (qf_check_finite(noise[g], name, 1, err)) return 1;
         snprintf(name, sizeof name, "bias_%s", GROUPS[g]);
-        if (checked(bias[g], name, 0, err)) return 1;
+        if (qf_check_finite(bias[g], name, 0, err)) return 1;
         for (int c = GROUP_FIRST[g]; c < GROUP_FIRST[g + 1]; c++) {
             s->std[c] = noise[g], s->bias[c] = bias[g];
             on[c] = measure[g] != 0;   /* a Boolean (the framework stores 0 / 1) */
@@ -122,19 +110,19 @@ int qf_setup(QfVars *v, struct QfState *s, double t0, QfError *err) {
     for (int i = 0; i < N_FAULT_WINDOWS; i++) {
         const int ch = channel[i], md = mode[i];
         snprintf(name, sizeof name, "fault%d_channel", i + 1);
-        if (integer(ch, name, -1, N_CHANNELS - 1, err)) return 1;
+        if (qf_check_integer(ch, name, -1, N_CHANNELS - 1, err)) return 1;
         if (ch < 0) continue;
         if (!on[ch])
             return qf_fail(err, "fault%d_channel = %d: channel %s is not measured by this sensor",
                            i + 1, ch, CHANNELS[ch]);
         snprintf(name, sizeof name, "fault%d_mode", i + 1);
-        if (integer(md, name, 0, 2, err)) return 1;
+        if (qf_check_integer(md, name, 0, 2, err)) return 1;
         snprintf(name, sizeof name, "fault%d_value", i + 1);
-        if (checked(value[i], name, 0, err)) return 1;
+        if (qf_check_finite(value[i], name, 0, err)) return 1;
         snprintf(name, sizeof name, "fault%d_start", i + 1);
-        if (checked(start[i], name, 0, err)) return 1;
+        if (qf_check_finite(start[i], name, 0, err)) return 1;
         snprintf(name, sizeof name, "fault%d_end", i + 1);
-        if (checked(end[i], name, 0, err)) return 1;
+        if (qf_check_finite(end[i], name, 0, err)) return 1;
         if (end[i] < start[i])
             return qf_fail(err, "fault%d_end = %s: the window ends before its start fault%d_start = %s",
                            i + 1, QF_REPR(end[i]), i + 1, QF_REPR(start[i]));

@@ -33,6 +33,17 @@ int qf_fail(QfError *err, const char *fmt, ...) {
     return 1;
 }
 
+int qf_check_integer(int v, const char *name, int lo, int hi, QfError *err) {
+    if (!(lo <= v && v <= hi)) return qf_fail(err, "%s = %d: must be an integer in [%d, %d]", name, v, lo, hi);
+    return 0;
+}
+
+int qf_check_finite(double v, const char *name, int nonneg, QfError *err) {
+    if (!isfinite(v) || (nonneg && v < 0.0))
+        return qf_fail(err, "%s = %s: must be %s", name, QF_REPR(v), nonneg ? ">= 0" : "finite");
+    return 0;
+}
+
 const char *qf_repr(double x, char buf[32]) {
     char tmp[40], digits[24];
     int nd = 0, exp;

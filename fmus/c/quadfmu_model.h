@@ -95,6 +95,12 @@ QF_INTERNAL int qf_fail(QfError *err, const char *fmt, ...)
 QF_INTERNAL const char *qf_repr(double x, char buf[32]);
 #define QF_REPR(x) qf_repr((x), (char[32]){0})
 
+/* The C side of plant.parameters.integer / checked (same messages): return 0, or
+ * qf_fail(err, ...) naming the parameter.  qf_check_integer: v in [lo, hi];
+ * qf_check_finite: v finite and, with nonneg, v >= 0. */
+QF_INTERNAL int qf_check_integer(int v, const char *name, int lo, int hi, QfError *err);
+QF_INTERNAL int qf_check_finite(double v, const char *name, int nonneg, QfError *err);
+
 /* A model whose outputs depend on time only (the C side of fmus/quadfmu_slave.py's
  * TimeSignalSlave: Faults, Trajectory): write its outputs at t in a function
  * `static void fn(QfVars *v, const struct QfState *s, double t)`, call it at the end of
