@@ -6,6 +6,7 @@ Use it before and after a change that must not change results (issue 16):
     .venv/bin/python benchmarks/compare_runs.py record /tmp/ref
     # 2. after each step of your change
     .venv/bin/python benchmarks/compare_runs.py check /tmp/ref
+    # both flavours: --flavours python native (record and check alike)
 
 ``record DIR`` runs ``scenarios/*.toml`` (or the ``--scenarios`` given) through each backend
 (every registered backend by default: fmi, python) into ``DIR/runs/<backend>/<scenario>/`` and writes
@@ -40,23 +41,29 @@ def _run_json_digest(run_dir: Path) -> str:
     return hashlib.sha256(json.dumps(stable_info(info), sort_keys=True).encode()).hexdigest()
 
 
-def run_all(out: Path, scenarios: list[Path], backends: list[str]) -> dict:
-    """Run every scenario through every backend into ``out``; return {key: {file: digest}}."""
+def run_all(out: Path, scenarios: list[Path], backends: list[str], flavours: list[str]) -> dict:
+    """Run every scenario through every backend and flavour into ``out``; return {key: {file: digest}}
+    (key ``<backend>/<scenario>``, ``<backend>-<flavour>/<scenario>`` for a flavour other than python;
+    the native flavours with the fmi backend only: the python backend runs the Python models)."""
     from orchestrator import run_scenario
+    from quadfmu.native import flavour_overrides
 
     table = {}
-    for backend in backends:
+    runs = [(f, b) for f in flavours for b in backends if f == "python" or b == "fmi"]
+    for flavour, backend in runs:
+        tag = backend if flavour == "python" else f"{backend}-{flavour}"
         for scn in scenarios:
-            d = out / "runs" / backend / scn.stem
-            res = run_scenario(scn, out_dir=d, backend=backend, progress=False, force=True)
+            d = out / "runs" / tag / scn.stem
+            ov = flavour_overrides(scn, {}, flavour)
+            res = run_scenario(scn, overrides=ov, out_dir=d, backend=backend, progress=False, force=True)
             entry = {"status": res.status}
             for f in sorted(d.glob("*.csv")):
                 entry[f.name] = hashlib.sha256(f.read_bytes()).hexdigest()
             info = json.loads((d / "run.json").read_text())
             entry["run.json"] = _run_json_digest(d)
             entry["fmus"] = {n: i["sha256"] for n, i in info["instances"].items()}
-            table[f"{backend}/{scn.stem}"] = entry
-            print(f"{backend:7s} {scn.stem:28s} {res.status:10s} {len(entry) - 3} CSV", flush=True)
+            table[f"{tag}/{scn.stem}"] = entry
+            print(f"{tag:10s} {scn.stem:28s} {res.status:10s} {len(entry) - 3} CSV", flush=True)
     return table
 
 
@@ -67,6 +74,9 @@ def main(argv=None) -> int:
     ap.add_argument("--scenarios", nargs="*", type=Path, default=None,
                     help="scenario files (default: scenarios/*.toml)")
     ap.add_argument("--backends", nargs="*", default=None, help="default: every registered backend")
+    ap.add_argument("--flavours", nargs="*", default=["python"],
+                    help="FMU flavours (python, native, native-fmi3; default python): a native flavour runs "
+                         "through the fmi backend only, every instance with a twin swapped as --flavour does")
     args = ap.parse_args(argv)
     scenarios = args.scenarios or sorted((ROOT / "scenarios").glob("*.toml"))
     if args.backends is None:
@@ -76,7 +86,7 @@ def main(argv=None) -> int:
     ref_file = args.ref / "reference.json"
     if args.mode == "record":
         args.ref.mkdir(parents=True, exist_ok=True)
-        table = run_all(args.ref, scenarios, args.backends)
+        table = run_all(args.ref, scenarios, args.backends, args.flavours)
         ref_file.write_text(json.dumps(table, indent=1, sort_keys=True) + "\n")
         print(f"reference of {len(table)} runs written to {ref_file}")
         return 0
@@ -89,7 +99,7 @@ def main(argv=None) -> int:
         if (args.ref / "runs" / key / "run.json").is_file():
             entry["run.json"] = _run_json_digest(args.ref / "runs" / key)
     with tempfile.TemporaryDirectory(prefix="compare_runs-") as tmp:
-        now = run_all(Path(tmp), scenarios, args.backends)
+        now = run_all(Path(tmp), scenarios, args.backends, args.flavours)
     bad = []
     fmus_now = {f for e in now.values() for f in e.get("fmus", {}).values()}
     fmus_ref = {f for e in ref.values() for f in e.get("fmus", {}).values()}
