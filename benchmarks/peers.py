@@ -13,7 +13,12 @@ Variants, each timed as wall time and CPU time:
   same native FMUs (``quadfmu export-ssp``: the plant discrete at 200 Hz, libcosim's fixed-step
   Jacobi master), 12 000 steps, no observer; in a subprocess, timed inside it from loading the
   archive to the last step (the interpreter's start and imports left out, as for the
-  orchestrator, which is timed from ``run_scenario``'s call);
+  orchestrator, which is timed from ``run_scenario``'s call), its voluntary context switches
+  counted.  libcosim as it configures itself steps the slaves on a pool of
+  hardware_concurrency() - 1 worker threads (1 here), whose hand-offs cost more CPU the quieter
+  the machine is (0.20 s at load 35, 0.75 s quiet); ``libcosim native, sequential`` is the same
+  run with no worker thread (``libcosim/one_cpu.c`` preloaded: the child sees one CPU), libcosim's
+  own work, and the peer of issue 17's goal;
 * ``plain-Python loop``: ``quadfmu.closed_loop.run_closed_loop`` with the same models (ASMC with
   the shipped beliefs, the spiral, the Sensor with seed 1, rotor 1 at 75 % from 20 s) at
   5 ms: no FMI, no orchestrator, no CSV (the arrays stay in memory), no links; the plant's
@@ -51,15 +56,17 @@ SCENARIO = ROOT / "scenarios" / "table1_asmc.toml"
 SWEEP_JSON = ROOT / "benchmarks" / "results" / "sweep_throughput.json"
 SWEEP_FORMAT = "quadfmu-sweep-benchmark/1"
 LIBCOSIM_RUN = r"""
-import sys, time
+import os, resource, sys, time
 from libcosimpy.CosimExecution import CosimExecution
 from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
 log_output_level(CosimLogLevel.ERROR)
-c0, w0 = time.process_time(), time.perf_counter()
+c0, w0, v0 = time.process_time(), time.perf_counter(), resource.getrusage(resource.RUSAGE_SELF).ru_nvcsw
 ex = CosimExecution.from_ssp_file(sys.argv[1])
 ok = ex.step(step_count=int(sys.argv[2]))
-print(time.process_time() - c0, time.perf_counter() - w0, ok)
+print(time.process_time() - c0, time.perf_counter() - w0, ok, os.cpu_count(),
+      resource.getrusage(resource.RUSAGE_SELF).ru_nvcsw - v0)
 """
+ONE_CPU = ROOT / "benchmarks" / "libcosim" / "one_cpu.c"
 
 
 def _instances(scenario: Path) -> dict:
@@ -145,13 +152,37 @@ def _export_ssp(overrides: dict, out: Path) -> Path:
     return out
 
 
-def _libcosim(ssp: Path, nsteps: int):
+def _one_cpu(tmp: Path) -> Path:
+    """libcosim/one_cpu.c compiled (the LD_PRELOAD shim of the sequential libcosim run)."""
+    so = tmp / "one_cpu.so"
+    r = subprocess.run(["cc", "-O2", "-shared", "-fPIC", str(ONE_CPU), "-o", str(so), "-ldl"],
+                       capture_output=True, text=True)
+    if r.returncode != 0:
+        raise OSError(f"compiling {ONE_CPU} failed: {r.stderr[-300:]}")
+    return so
+
+
+def _libcosim(ssp: Path, nsteps: int, log, preload: Path | None = None):
+    """libcosim on ``ssp`` in a child (with ``preload``: one_cpu.so, no worker thread)."""
+    import os
+
+    env = dict(os.environ)
+    if preload is not None:
+        env["LD_PRELOAD"] = f"{preload} {env['LD_PRELOAD']}" if env.get("LD_PRELOAD") else str(preload)
+    switches = []
+
     def run():
         p = subprocess.run([sys.executable, "-c", LIBCOSIM_RUN, str(ssp), str(nsteps)],
-                           capture_output=True, text=True, check=False)
+                           capture_output=True, text=True, check=False, env=env)
         out = p.stdout.split()
-        if p.returncode != 0 or len(out) != 3 or out[2] != "True":
+        if p.returncode != 0 or len(out) != 5 or out[2] != "True":
             raise RuntimeError(f"libcosim on {ssp}: exit {p.returncode}, {p.stdout[-200:]!r} {p.stderr[-300:]!r}")
+        if preload is not None and out[3] != "1":
+            raise RuntimeError(f"libcosim with {preload.name}: the child sees {out[3]} CPUs, not 1")
+        if not switches:
+            log(f"  libcosim{' sequential' if preload else ''}: {out[4]} voluntary context switches "
+                f"in {nsteps} steps ({out[3]} CPUs seen)")
+        switches.append(int(out[4]))
         return float(out[1]), float(out[0])
     return run
 
@@ -173,7 +204,8 @@ def bench_peers(reps: int, log) -> dict:
         log(f"  C single loop skipped: {e}")
     try:
         ssp = _export_ssp(ov, tmp / "table1_asmc_native.ssp")
-        variants[f"libcosim native{star}"] = _libcosim(ssp, 12000)
+        variants[f"libcosim native{star}"] = _libcosim(ssp, 12000, log)
+        variants[f"libcosim native{star}, sequential"] = _libcosim(ssp, 12000, log, _one_cpu(tmp))
     except (subprocess.CalledProcessError, OSError) as e:
         log(f"  libcosim skipped: {e}")
     for name, fn in variants.items():      # warm-up
@@ -204,7 +236,7 @@ def peer_goals(p: dict) -> dict:
     v = p["variants"]
     star = "*" if p["native_missing"] else ""
     note = f"mixed flavour: {', '.join(p['native_missing'])} without a native twin" if star else ""
-    nat, cosim = f"fmi native{star}", f"libcosim native{star}"
+    nat, cosim = f"fmi native{star}", f"libcosim native{star}, sequential"
     g = {}
 
     def ratio(a, b, key):
@@ -219,7 +251,9 @@ def peer_goals(p: dict) -> dict:
             ratio(nat, "C single loop", key), 15.0,
             note=note if "C single loop" in v else "the C single loop did not build or run (see the log)")
         g[f"native flavour / libcosim, same archive and FMUs ({k})"] = _goal(
-            ratio(nat, cosim, key), 0.5, note=note if cosim in v else "libcosim did not run (see the log)")
+            ratio(nat, cosim, key), 0.5,
+            note=(note or "against libcosim with no worker thread") if cosim in v
+            else "libcosim sequential did not run (see the log)")
         for flav, name in (("python", "fmi python"), ("native", nat)):
             r = ratio(f"{name}, nothing recorded", name, key)
             g[f"recording share, {flav} flavour ({k})"] = _goal(None if r is None else 1.0 - r, 0.10)
