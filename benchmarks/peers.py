@@ -8,7 +8,9 @@ Variants, each timed as wall time and CPU time:
   with ``record = []`` on every instance (the recording's share is 1 - this / the shipped run);
 * ``fmi native``, ``fmi native, nothing recorded``: the same with the native C twins
   (``--flavour native``: build/fmus/native/); an instance without a twin would keep its
-  pythonfmu FMU (named ``native*`` then);
+  pythonfmu FMU (named ``native*`` then); ``fmi native, no C step helper``: the native flavour
+  with ``orchestrator.backends.cstep.ENABLED = False`` (three ctypes calls per instance step and
+  the input copies in Python: the helper's effect, measured in the same run);
 * ``libcosim native``: libcosimpy on the SSP archive of the same closed loop exported with the
   same native FMUs (``quadfmu export-ssp``: the plant discrete at 200 Hz, libcosim's fixed-step
   Jacobi master), 12 000 steps, no observer; in a subprocess, timed inside it from loading the
@@ -40,6 +42,9 @@ benchmark), format ``quadfmu-sweep-benchmark/1``::
                                "unit": "s" | "x", "met": true | false | null, "note": "..."}}}
 
 printed with the commit, date and load they were measured at.
+
+Alone: ``.venv/bin/python benchmarks/peers.py --reps 7 --only "fmi native" "fmi native, no C step
+helper" "C single loop"`` (the variants named, and the goals they give).
 """
 from __future__ import annotations
 
@@ -98,12 +103,17 @@ def _timed(fn):
     return run
 
 
-def _orchestrator(scenario, overrides):
+def _orchestrator(scenario, overrides, c_helper=True):
     def run():
         from orchestrator import run_scenario
+        from orchestrator.backends import cstep
 
-        with tempfile.TemporaryDirectory(prefix="bench-") as d:
-            res = run_scenario(str(scenario), overrides=overrides, out_dir=d, backend="fmi", progress=False)
+        cstep.ENABLED = c_helper
+        try:
+            with tempfile.TemporaryDirectory(prefix="bench-") as d:
+                res = run_scenario(str(scenario), overrides=overrides, out_dir=d, backend="fmi", progress=False)
+        finally:
+            cstep.ENABLED = True
         if res.status != "completed":
             raise RuntimeError(f"{scenario.name}: {res.status}: {res.message}")
     return _timed(run)
@@ -187,7 +197,8 @@ def _libcosim(ssp: Path, nsteps: int, log, preload: Path | None = None):
     return run
 
 
-def bench_peers(reps: int, log) -> dict:
+def bench_peers(reps: int, log, only=None) -> dict:
+    """The peers' medians; ``only``: the names of the variants to run (default all)."""
     ov, missing = native_overrides(SCENARIO)
     star = "*" if missing else ""
     lean = {f"{n}.record": [] for n in _instances(SCENARIO)}
@@ -196,18 +207,26 @@ def bench_peers(reps: int, log) -> dict:
                 "fmi python, nothing recorded": _orchestrator(SCENARIO, lean),
                 f"fmi native{star}": _orchestrator(SCENARIO, ov),
                 f"fmi native{star}, nothing recorded": _orchestrator(SCENARIO, {**ov, **lean}),
+                # the native flavour without the C step helper (backends/cstep.py): its effect
+                f"fmi native{star}, no C step helper": _orchestrator(SCENARIO, ov, c_helper=False),
                 "plain-Python loop": _plain_python()}
+    want = (lambda name: True) if not only else (lambda name: name.rstrip("*") in only or name in only)
+    variants = {k: v for k, v in variants.items() if want(k)}
     c_same = None
-    try:
-        variants["C single loop"], c_same = _c_loop(tmp / "c_loop", log)
-    except (SystemExit, RuntimeError, OSError) as e:
-        log(f"  C single loop skipped: {e}")
-    try:
-        ssp = _export_ssp(ov, tmp / "table1_asmc_native.ssp")
-        variants[f"libcosim native{star}"] = _libcosim(ssp, 12000, log)
-        variants[f"libcosim native{star}, sequential"] = _libcosim(ssp, 12000, log, _one_cpu(tmp))
-    except (subprocess.CalledProcessError, OSError) as e:
-        log(f"  libcosim skipped: {e}")
+    if want("C single loop"):
+        try:
+            variants["C single loop"], c_same = _c_loop(tmp / "c_loop", log)
+        except (SystemExit, RuntimeError, OSError) as e:
+            log(f"  C single loop skipped: {e}")
+    if want(f"libcosim native{star}") or want(f"libcosim native{star}, sequential"):
+        try:
+            ssp = _export_ssp(ov, tmp / "table1_asmc_native.ssp")
+            if want(f"libcosim native{star}"):
+                variants[f"libcosim native{star}"] = _libcosim(ssp, 12000, log)
+            if want(f"libcosim native{star}, sequential"):
+                variants[f"libcosim native{star}, sequential"] = _libcosim(ssp, 12000, log, _one_cpu(tmp))
+        except (subprocess.CalledProcessError, OSError) as e:
+            log(f"  libcosim skipped: {e}")
     for name, fn in variants.items():      # warm-up
         fn()
     runs = {k: {"wall_s": [], "cpu_s": []} for k in variants}
@@ -281,3 +300,20 @@ def sweep_goals(path: Path = SWEEP_JSON) -> tuple[dict, str]:
         goals[k] = _goal(x.get("measured"), x.get("limit"), x.get("op", "<="), x.get("note", ""))
         goals[k]["unit"] = x.get("unit", "")
     return goals, src
+
+
+if __name__ == "__main__":
+    import argparse
+    import os
+
+    ap = argparse.ArgumentParser(description="the ASMC spiral against its peers (alternating repetitions)")
+    ap.add_argument("--reps", type=int, default=5)
+    ap.add_argument("--only", nargs="*", help='variant names, e.g. "fmi native" "C single loop"')
+    a = ap.parse_args()
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    print("load average at start", os.getloadavg())
+    p = bench_peers(a.reps, print, a.only)
+    print("load average at end", os.getloadavg())
+    for goal, x in peer_goals(p).items():
+        if x["measured"] is not None:
+            print(f"  {goal}: {x['measured']:.3g} (limit {x['op']} {x['limit']})")

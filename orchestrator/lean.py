@@ -24,18 +24,33 @@ than its periodic part, runs the reference loop alone.
 """
 from __future__ import annotations
 
+import ctypes
 import heapq
 import math
 
+from .backends import cstep
+
 MAX_CYCLE_POINTS = 4096
+
+# each point's runs of fmi2 ops (input copies, SetReal, DoStep, GetReal, the statuses and the
+# non-finite check) as one call of the C step helper (backends/cstep.py); False: every op in
+# Python (the reference the tests compare with; also when the helper is not available)
+C_POINTS = True
 
 
 class Lean:
     """The compiled periodic part: from tick ``T``, ``cycles`` repetitions of ``points``
     ((offset, function) per point of one cycle of length ``L``); ``heap_at(k)`` is the
-    reference loop's heap after k cycles."""
+    reference loop's heap after k cycles; ``lazy``: the fmi2 instances whose ``vals`` the
+    compiled points do not keep (nothing in Python reads them there): ``finish`` sets them."""
 
-    __slots__ = ("T", "L", "cycles", "points", "snapshot")
+    __slots__ = ("T", "L", "cycles", "points", "snapshot", "lazy")
+
+    def finish(self) -> None:
+        """After the last compiled point: every instance's ``vals`` its outputs (the reference
+        loop reads them on)."""
+        for b in self.lazy:
+            b.vals = b._out_buf[:]
 
     def heap_at(self, k: int) -> list:
         d = k * self.L
@@ -117,7 +132,7 @@ def _schedule(insts, S: int, E: int):
 
 def compile_lean(run, algorithm, names: dict) -> Lean | None:
     """The compiled periodic part of ``run``'s schedule, or None (reference loop only).
-    ``names``: the failure helpers of ``loop.py`` (fail_step, fail_nonfinite, condition)."""
+    ``names``: the helpers of ``loop.py`` (fail_step, fail_nonfinite, condition, after_step)."""
     insts = list(run.insts.values())
     S, E, base = run.S, run.E, run.base
     sched = _schedule(insts, S, E)
@@ -128,7 +143,7 @@ def compile_lean(run, algorithm, names: dict) -> Lean | None:
     if cycles <= 0:
         return None
     idx = {I.name: k for k, I in enumerate(insts)}
-    env = {"base": base, "run": run, **names}
+    env = {"base": base, "run": run, "c_slow": c_slow, "dbl": ctypes.c_double, **names}
     for k, I in enumerate(insts):
         env[f"I{k}"] = I
         env[f"b{k}"] = I.b
@@ -136,6 +151,7 @@ def compile_lean(run, algorithm, names: dict) -> Lean | None:
     lean = Lean()
     lean.T, lean.L, lean.cycles, lean.snapshot = T, L, cycles, snapshot
     lean.points = []
+    lean.lazy = _lazy(insts)
     for n, (off, due, nexts) in enumerate(cycle):
         t = T + off
         ops = []
@@ -143,16 +159,27 @@ def compile_lean(run, algorithm, names: dict) -> Lean | None:
         nt_of = {I.name: nt for I, nt in zip(due, nexts)}
         lines = ["def point(t, tf):"]
         dtv_max = None
+        hd = {}
         for op, I in ops:
-            k = idx[I.name]
-            if op == "read":
-                lines += _read_lines(I, k, env)
-            else:
+            if op == "step":
                 nt = nt_of[I.name]
                 h = (nt - t) / base if I.continuous else I.h
                 dtv = (nt - t) if I.continuous else (I.period if I.end else 0)
                 dtv_max = dtv if dtv_max is None else max(dtv_max, dtv)
-                lines += _step_lines(I, k, env, h, dtv, f"{n}_{k}")
+                hd[I.name] = (h, dtv)
+        segs = _segments(ops) if C_POINTS and cstep.library() is not None else [("py", ops)]
+        if any(kind == "c" for kind, _ in segs):
+            lines.append("    dtf = dbl(tf)")
+        for m, seg in enumerate(segs):
+            if seg[0] == "c":
+                lines += _c_lines(seg[1], idx, env, hd, f"{n}_{m}", base, names, lean.lazy)
+                continue
+            for op, I in seg[1]:
+                k = idx[I.name]
+                if op == "read":
+                    lines += _read_lines(I, k, env)
+                else:
+                    lines += _step_lines(I, k, env, *hd[I.name], f"{n}_{k}")
         if dtv_max is not None:
             lines += [f"    tr = t + {dtv_max}", "    if tr > run.t_reached:", "        run.t_reached = tr"]
         lines.append("    return None")
@@ -160,6 +187,156 @@ def compile_lean(run, algorithm, names: dict) -> Lean | None:
         exec(compile("\n".join(lines), f"<lean point {n}>", "exec"), ns)   # noqa: S102 - our own text
         lean.points.append((off, ns["point"]))
     return lean
+
+
+def _c_able(I, op: str) -> bool:
+    """Whether the C helper can do this op: an fmi2 instance on the raw all-Real path
+    (``b._cop``), and for a read every zero-delay source such an instance too (histories are
+    read in Python, before the op's segment)."""
+    if getattr(I.b, "_cop", None) is None:
+        return False
+    return op == "step" or all(getattr(B, "_cop", None) is not None for _, B, _ in I.links)
+
+
+def _segments(ops: list) -> list:
+    """The point's ops as ("c", ops) runs for one qs_run call each and ("py", ops) runs.  A C
+    run ends after a step whose instance publishes into histories or has stop conditions
+    (Python must run those before any later op), and where the GIL kind changes."""
+    segs, cur, gil = [], None, None
+    for op, I in ops:
+        if not _c_able(I, op):
+            cur = None
+            if segs and segs[-1][0] == "py":
+                segs[-1][1].append((op, I))
+            else:
+                segs.append(("py", [(op, I)]))
+            continue
+        if cur is None or I.b.keep_gil != gil:
+            cur, gil = [], I.b.keep_gil
+            segs.append(("c", cur))
+        cur.append((op, I))
+        if op == "step" and (I.pubs or I.conds):
+            cur = None
+    return segs
+
+
+class CSegment:
+    """One qs_run call of a point: the plan, and per op the instance, step size and output-time
+    offset of its step (None for a read alone)."""
+
+    __slots__ = ("plan", "items", "run", "base", "names")
+
+
+def _lazy(insts) -> list:
+    """The fmi2 instances (C helper) whose ``vals`` nothing in Python reads during the compiled
+    points, so the fast path leaves them out (the C helper copies from the outputs buffer):
+    no row, publications or stop conditions of their own, no stop condition reads them, and
+    every instance reading them reads in C."""
+    if not (C_POINTS and cstep.library() is not None):
+        return []
+    read = {id(b) for I in insts for cond in I.conds for b in cond.args}
+    for I in insts:
+        if not _c_able(I, "read"):
+            read.update(id(B) for _, B, _ in I.links)
+    return [I.b for I in insts if getattr(I.b, "_cop", None) is not None and I.row is None
+            and not I.pubs and not I.conds and id(I.b) not in read]
+
+
+def _c_lines(seg: list, idx: dict, env: dict, hd: dict, tag: str, base: int, names: dict,
+             lazy: list) -> list[str]:
+    """A run of C-able ops: histories read in Python, then one qs_run call; its fast path
+    (every op ran through) does each step's Python part (``_post_lines``), its slow path
+    ``c_slow`` (a failed call, a non-finite output)."""
+    ops, items, keep, out = [], [], [], []
+    pending = None            # (instance, copies) of a read not yet attached to an op
+    for op, I in seg:
+        b = I.b
+        if op == "read":
+            for m, (j, ring) in enumerate(I.rings):
+                k = idx[I.name]
+                env[f"rr{k}_{m}"], env[f"buf{k}"] = ring.read, b.in_buf
+                out.append(f"    buf{k}[{j}] = rr{k}_{m}(t)")
+            if pending is not None:
+                ops.append(_copy_op(*pending, keep))
+                items.append(None)
+            pending = (I, I.links) if I.links else None
+            continue
+        h, dtv = hd[I.name]
+        o = cstep.make_op(b, h)
+        if pending is not None and pending[0] is I:
+            cstep.copies(o, pending[1], keep)
+            pending = None
+        elif pending is not None:
+            ops.append(_copy_op(*pending, keep))
+            items.append(None)
+            pending = None
+        ops.append(o)
+        items.append((I, h, dtv))
+    if pending is not None:
+        ops.append(_copy_op(*pending, keep))
+        items.append(None)
+    S = CSegment()
+    S.plan, S.items, S.base, S.names = cstep.Plan(ops, keep), items, base, names
+    S.run = cstep.prototypes(cstep.library(), seg[0][1].b.keep_gil)[0]
+    env[f"S{tag}"], env[f"Q{tag}"], env[f"P{tag}"], env[f"R{tag}"] = S, S.run, S.plan.ops, S.plan.res
+    n = S.plan.n
+    out.append(f"    r = Q{tag}(P{tag}, 0, {n}, dtf, R{tag})")
+    out.append(f"    if r != {n}:")
+    out.append(f"        c_slow(S{tag}, r, t, tf, dtf)")
+    out.append("    else:")
+    for it in items:
+        if it is not None:
+            I, _, dtv = it
+            out += _post_lines(I, idx[I.name], env, dtv, "        ", any(I.b is b for b in lazy))
+    if out[-1] == "    else:":
+        out.append("        pass")
+    return out
+
+
+def _copy_op(I, links, keep) -> "cstep.Op":
+    o = cstep.make_op(I.b)
+    o.do_step = 0
+    cstep.copies(o, links, keep)
+    return o
+
+
+def _post_lines(I, k: int, env: dict, dtv: int, ind: str, lazy: bool) -> list[str]:
+    """What the reference ``step`` does after a step that the C helper made and checked (the
+    statuses, the outputs' finiteness): the count, the outputs as the instance's ``vals``
+    (unless ``lazy``: ``Lean.finish``), publications, the row, the stop conditions."""
+    env[f"I{k}"], env[f"b{k}"], env[f"out{k}"] = I, I.b, I.b._out_buf
+    out = [f"{ind}I{k}.steps += 1"]
+    if lazy:
+        return out
+    out += [f"{ind}vals = b{k}.vals = out{k}[:]", f"{ind}tv = t + {dtv}"]
+    return out + _tail_lines(I, k, env, ind)
+
+
+def c_slow(S, r: int, t: int, tf: float, dtf) -> None:
+    """A qs_run call stopped at op ``r``: the Python part of the steps before it, then the
+    reference path's answer: a failed call (the instance's own handler, then ``fail_step``),
+    or outputs the C check flagged (the reference check decides; if they pass, the rest of
+    the segment runs on)."""
+    plan, items, done = S.plan, S.items, 0
+    while True:
+        for it in items[done:r]:
+            if it is not None:
+                _post(S, *it, t)
+        if r == plan.n:
+            return
+        I, h, dtv = items[r]
+        code, st = plan.res[0], plan.res[1]
+        if code != cstep.NONFINITE:
+            S.names["fail_step"](I, t, I.b.c_failed(code, st, tf, h), S.base)
+        _post(S, I, h, dtv, t)     # the reference check decides
+        done = r + 1
+        r = S.run(plan.ops, done, plan.n, dtf, plan.res) if done < plan.n else plan.n
+
+
+def _post(S, I, h, dtv, t) -> None:
+    """The instance's outputs as its ``vals``, then the reference loop's ``after_step``."""
+    I.b.vals = I.b._out_buf[:]
+    S.names["after_step"](I, t, t + dtv, S.base)
 
 
 def _read_lines(I, k: int, env: dict) -> list[str]:
@@ -192,18 +369,24 @@ def _step_lines(I, k: int, env: dict, h: float, dtv: int, tag: str) -> list[str]
            f"    tv = t + {dtv}",
            f"    if s - s != 0.0:",
            f"        fail_nonfinite(I{k}, t, tv, base)"]
+    return out + _tail_lines(I, k, env, "    ")
+
+
+def _tail_lines(I, k: int, env: dict, ind: str) -> list[str]:
+    """Publications, the row, the stop conditions of one step (``vals``, ``tv`` bound)."""
+    out = []
     for m, (ring, i) in enumerate(I.pubs):
         env[f"pub{k}_{m}"] = ring.publish
-        out.append(f"    pub{k}_{m}(tv, vals[{i}])")
+        out.append(f"{ind}pub{k}_{m}(tv, vals[{i}])")
     if I.row is not None:
         env[f"row{k}"] = I.row
-        out.append(f"    row{k}(tv / base, vals)")
+        out.append(f"{ind}row{k}(tv / base, vals)")
     for m, cond in enumerate(I.conds):
         env[f"C{k}_{m}"], env[f"F{k}_{m}"] = cond, cond.fn
         args = []
         for a, B in enumerate(cond.args):
             env[f"X{k}_{m}_{a}"] = B
             args.append(f"X{k}_{m}_{a}")
-        out.append(f"    if tv >= {cond.after} and F{k}_{m}({', '.join(args)}):")
-        out.append(f"        condition(C{k}_{m}, tv, base)")
+        out.append(f"{ind}if tv >= {cond.after} and F{k}_{m}({', '.join(args)}):")
+        out.append(f"{ind}    condition(C{k}_{m}, tv, base)")
     return out

@@ -5,8 +5,8 @@ the due instances and calls ``algorithm.point(due, t, read, step)``; after each 
 reads ``run.signals`` (a ``signals.StopFlag``) and ends the run by ``run.signal_stop`` when a
 SIGINT or SIGTERM has arrived (never inside an FMU call: the handlers only set the flag).  ``read`` copies an
 instance's inputs (slice copies, direct copies, histories); ``step`` steps it, checks the
-status and finiteness, publishes into histories, hands the row to the recorder, checks the
-stop conditions and schedules the instance's next point.  Observers' ``periodic`` runs
+status, then ``after_step`` the finiteness, publishes into histories, hands the row to the
+recorder, checks the stop conditions; ``step`` schedules the instance's next point.  Observers' ``periodic`` runs
 about every 256 points.  A failure or a stop condition ends the loop with :class:`Stop`.
 
 Between the points before the schedule's periodic part and the rest, the periodic part runs
@@ -71,21 +71,9 @@ def master_loop(run, algorithm, periodic: list) -> None:
             tv = nt if I.end else t
         if st > 1:
             fail_step(I, t, st, base)
-        I.steps += 1
-        vals = b.vals
-        s = sum(vals)
-        if s - s != 0.0:
-            fail_nonfinite(I, t, tv, base)
-        for ring, i in I.pubs:
-            ring.publish(tv, vals[i])
-        row = I.row
-        if row is not None:
-            row(tv / base, vals)
+        after_step(I, t, tv, base)
         if tv > run.t_reached:
             run.t_reached = tv
-        for cond in I.conds:
-            if tv >= cond.after and cond.fn(*cond.args):
-                condition(cond, tv, base)
         if nt < E:
             heappush(heap, (nt, I.rank, I))
 
@@ -126,10 +114,11 @@ def master_loop(run, algorithm, periodic: list) -> None:
                 run.tick = t
                 fn(t, t / base)
                 after_point(t)
+        lean.finish()
 
     run.t_reached = S
     lean = compile_lean(run, algorithm, {"fail_step": fail_step, "fail_nonfinite": fail_nonfinite,
-                                         "condition": condition}) if LEAN else None
+                                         "condition": condition, "after_step": after_step}) if LEAN else None
     if lean is None:
         reference(E)
     else:
@@ -141,6 +130,25 @@ def master_loop(run, algorithm, periodic: list) -> None:
         heapq.heapify(heap)
         reference(E)
     run.t_reached = E   # all points before stop are done; continuous instances are at stop
+
+
+def after_step(I, t: int, tv: int, base: int) -> None:
+    """What follows a successful step of ``I`` at point t (outputs ``I.b.vals`` valid at tick
+    tv): the count, the non-finite check, publications into histories, the row, the stop
+    conditions (the reference loop's ``step``, and the lean loop's after a C call stopped)."""
+    I.steps += 1
+    vals = I.b.vals
+    s = sum(vals)
+    if s - s != 0.0:
+        fail_nonfinite(I, t, tv, base)
+    for ring, i in I.pubs:
+        ring.publish(tv, vals[i])
+    row = I.row
+    if row is not None:
+        row(tv / base, vals)
+    for cond in I.conds:
+        if tv >= cond.after and cond.fn(*cond.args):
+            condition(cond, tv, base)
 
 
 def fail_step(I, t: int, st: int, base: int):

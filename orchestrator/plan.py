@@ -20,7 +20,7 @@ class Inst:
 
     __slots__ = ("name", "spec", "b", "rank", "continuous", "period", "h", "out_names", "out_index",
                  "in_names", "direct", "blocks", "rings", "pubs", "row", "rec_n", "conds", "sources",
-                 "steps", "end")
+                 "steps", "end", "links")
 
     def __init__(self, name, spec):
         self.name = name
@@ -33,6 +33,7 @@ class Inst:
         self.in_names: list[str] = []
         self.direct: list = []      # (input index j, producer, output index i) of zero-delay connections
         self.blocks: list = []      # the same grouped: (j0, j1, producer backend, itemgetter) ...
+        self.links: list = []       # at setup: (j, producer backend, i) of the zero-delay inputs, ungrouped
         self.rings: list = []       # (input index j, Ring)
         self.pubs: list = []        # (Ring, output index i) this instance publishes into
         self.row = None             # the recorder's row(t, values), or None

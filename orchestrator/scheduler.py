@@ -159,7 +159,8 @@ class _Runner:
         for cond in self.conds:
             cond.args = tuple(self.insts[a].b for a in cond.args)
         for I in self.insts.values():
-            I.direct, I.blocks = direct_blocks([(j, P.b, i) for j, P, i in I.direct])
+            I.links = [(j, P.b, i) for j, P, i in I.direct]
+            I.direct, I.blocks = direct_blocks(I.links)
         self._register_observers()
         # initial outputs
         for name, I in self.insts.items():

@@ -8,12 +8,15 @@
   generic _rk4 through _rhs, on a noisy closed loop;
 * orchestrator/links.py: the block copies of zero-delay inputs (direct_blocks) cover
   every input exactly once;
-* orchestrator/backends/fmi2.py: SetReal / DoStep / GetReal through the prototypes without
-  argtypes (RAW_CALLS) against fmpy's prototypes, native and pythonfmu FMUs: the same CSVs.
+* orchestrator/backends/fmi2.py: SetReal / DoStep / GetReal in one call of the C step helper
+  (backends/cstep.py) and through the prototypes without argtypes (RAW_CALLS) against fmpy's
+  prototypes, native and pythonfmu FMUs: the same CSVs (the helper's failure paths, and the
+  lean loop's one C call per point: tests/test_lean_loop.py).
 (The plant's fast path: tests/test_plant_fast_path.py; the CSV text's: tests/test_results_format.py.)
 """
 from __future__ import annotations
 
+import ctypes
 import random
 
 import pytest
@@ -113,12 +116,76 @@ def test_fmi2_raw_calls_equal_fmpy_prototypes(tmp_path, monkeypatch, flavour):
     from quadfmu.native import flavour_overrides
 
     scen = Path(__file__).resolve().parents[1] / "scenarios" / "flight_test_asmc.toml"
+    from orchestrator.backends import cstep
+
     ov = flavour_overrides(scen, {"stop": 2.0}, flavour)
     out = {}
-    for raw in (True, False):
+    assert cstep.library() is not None, cstep.NOTE      # the machine has a C compiler (CI too)
+    for mode, raw, helper in (("c helper", True, True), ("raw", True, False), ("fmpy", False, False)):
         monkeypatch.setattr(fmi2, "RAW_CALLS", raw)
-        d = tmp_path / str(raw)
+        monkeypatch.setattr(cstep, "ENABLED", helper)
+        d = tmp_path / mode.replace(" ", "_")
         res = run_scenario(scen, overrides=ov, out_dir=d)
         assert res.status == "completed", res.message
-        out[raw] = {f.name: f.read_bytes() for f in sorted(d.glob("*.csv"))}
-    assert out[True] and out[True] == out[False]
+        out[mode] = {f.name: f.read_bytes() for f in sorted(d.glob("*.csv"))}
+    assert out["fmpy"] and out["c helper"] == out["fmpy"] and out["raw"] == out["fmpy"]
+
+
+def test_c_step_helper_without_compiler_falls_back(tmp_path, monkeypatch, capsys):
+    """No C compiler (or a failed build): the helper is not used, one line on stderr says why,
+    and the run takes the Python path with the same results."""
+    from pathlib import Path
+
+    from orchestrator import run_scenario
+    from orchestrator.backends import cstep
+    from quadfmu.native import flavour_overrides
+
+    scen = Path(__file__).resolve().parents[1] / "scenarios" / "table1_pid.toml"
+    ov = flavour_overrides(scen, {"stop": 1.0}, "native")
+    out = {}
+    for case in ("helper", "no compiler"):
+        if case == "no compiler":
+            monkeypatch.setattr(cstep, "_LIB", [])
+            monkeypatch.setattr(cstep, "NOTE", [])
+            monkeypatch.setenv("ORCHESTRATOR_CACHE", str(tmp_path / "cache"))
+            monkeypatch.setenv("CC", str(tmp_path / "no-such-cc"))
+        d = tmp_path / case.replace(" ", "_")
+        res = run_scenario(scen, overrides=ov, out_dir=d, progress=False)
+        assert res.status == "completed", res.message
+        out[case] = {f.name: f.read_bytes() for f in sorted(d.glob("*.csv"))}
+    assert cstep.library() is None and "no-such-cc" in cstep.NOTE[0]
+    err = capsys.readouterr().err
+    assert err.count("the C step helper is not used") == 1 and "the Python path runs" in err
+    assert out["helper"] and out["helper"] == out["no compiler"]
+
+
+@pytest.mark.parametrize("fmi", [2, 3])
+def test_fmpy_function_tables_built_once_equal_fmpys(tmp_path, monkeypatch, fmi):
+    """backends/fmi.py slave_class: the second instance's function table (names, argtypes,
+    restypes) is the one fmpy builds itself, on that instance's own library."""
+    from pathlib import Path
+
+    from fmpy import extract
+    from fmpy.fmi2 import FMU2Slave
+    from fmpy.fmi3 import FMU3Slave
+
+    from orchestrator.backends import fmi as fmib
+    from orchestrator.fmuinfo import read_fmu_info
+
+    root = Path(__file__).resolve().parents[1] / "build" / "fmus" / "native"
+    path = (root / "fmi3" if fmi == 3 else root) / "Sensor.fmu"
+    info = read_fmu_info(path)
+    base = FMU3Slave if fmi == 3 else FMU2Slave
+    tables = []
+    for cached in (True, True, False):
+        monkeypatch.setattr(fmib, "CACHE_FUNCTION_TABLES", cached)
+        s = fmib.slave_class(base)(guid=info.guid, unzipDirectory=extract(str(path), str(tmp_path / str(len(tables)))),
+                                   modelIdentifier=info.model_identifier, instanceName="s")
+        tables.append({n: (f.argnames, f.argtypes, f.restype, ctypes.cast(f, ctypes.c_void_p).value)
+                       for n, f in s._functions.items()})
+        assert all(ctypes.cast(f, ctypes.c_void_p).value == ctypes.cast(getattr(s.dll, n), ctypes.c_void_p).value
+                   for n, f in s._functions.items())
+        s.freeLibrary()
+    assert base in fmib._FUNCTION_TABLES and len(tables[0]) > 20
+    strip = [{n: v[:3] for n, v in t.items()} for t in tables]
+    assert list(strip[1]) == list(strip[2]) and strip[1] == strip[2] == strip[0]

@@ -3,7 +3,16 @@ the same CSV bytes and the same run.json (without its volatile fields) on every 
 schedule: multirate with a phase and a delay, jitter, Gauss-Seidel and Jacobi chains, a
 continuous instance on a merged grid, a stop condition and failures inside the periodic part,
 a shipped scenario through both backends; and the schedule's periodic part is found for every
-shipped scenario (else the shipped runs would silently take the reference loop)."""
+shipped scenario (else the shipped runs would silently take the reference loop).
+
+The lean loop's C points (one call of the C step helper per run of fmi2 ops of a point:
+lean.C_POINTS, backends/cstep.py) against the whole reference (the reference loop, the helper
+off): the same CSV bytes and run.json, pythonfmu FMUs (the helper holding the GIL) and C FMUs
+(tests/fmus_generic/creal2.c), direct copies and histories, a pythonfmu FMU between C ones,
+several rates, a delay, both algorithms, a stop condition, and every failure kind: fmi2SetReal,
+fmi2DoStep (Error, Fatal), fmi2GetReal failing, the FMU's request to end the simulation
+(Discard with fmi2Terminated), a NaN output, finite outputs whose sum overflows, huge finite outputs (the helper's check
+flags them, the reference check passes them: the point goes on), Warnings."""
 from __future__ import annotations
 
 import json
@@ -11,7 +20,8 @@ from pathlib import Path
 
 import pytest
 
-from orchestrator import algorithms, load_scenario, loop, run_scenario
+from orchestrator import algorithms, lean, load_scenario, loop, run_scenario
+from orchestrator.backends import cstep
 from orchestrator.lean import _schedule, compile_lean
 from orchestrator.plan import make_plan
 from orchestrator_support import generic_fmus, write_scenario
@@ -104,3 +114,157 @@ def test_too_short_run_takes_the_reference_loop(fmus):
     scen = load_scenario(d)
     plan = make_plan(scen, algorithms.get(scen.algorithm))
     assert _schedule(list(plan.insts.values()), plan.S, plan.E) is None
+
+
+CCHAIN = """
+stop = 1.0
+algorithm = "{algo}"
+[instances.src]
+fmu = "{ClockSource}"
+rate = 100
+[instances.a]
+fmu = "{CReal2}"
+rate = 100
+step_semantics = "{sem}"
+[instances.b]
+fmu = "{CReal2}"
+rate = {rate_b}
+step_semantics = "{sem}"
+parameters = {{ mode = {mode}, fail_at = 0.5 }}
+[instances.c]
+fmu = "{CReal2}"
+rate = 100
+step_semantics = "{sem}"
+[instances.d]
+fmu = "{ClockConsumer}"
+rate = 100
+[instances.e]
+fmu = "{CReal2}"
+rate = 100
+step_semantics = "{sem}"
+[[connections]]
+from = "src.time"
+to = "a.u"
+[[connections]]
+from = "a.y"
+to = "b.u"
+[[connections]]
+from = "b.y"
+to = "c.u"
+delay = {delay}
+[[connections]]
+from = "c.x"
+to = "d.u"
+[[connections]]
+from = "d.y"
+to = "e.u"
+{extra}
+"""
+
+C_STOP = """
+[[stop_when]]
+expr = "e.x > 0.55"
+after = 0.3
+status = "crashed"
+"""
+
+# name: (algorithm, step semantics, b's rate, b's failure mode, the b -> c delay, extra)
+C_CASES = {"gs-direct": ("gauss-seidel", "start-of-step", 100, 0, 0.0, ""),
+           "gs-histories": ("gauss-seidel", "standard", 100, 0, 0.0, ""),
+           "jacobi": ("jacobi", "standard", 100, 0, 0.0, ""),
+           "multirate-delay": ("gauss-seidel", "start-of-step", 50, 0, 0.03, ""),
+           "jacobi-multirate-delay": ("jacobi", "start-of-step", 50, 0, 0.02, ""),
+           "stop-condition": ("gauss-seidel", "start-of-step", 100, 0, 0.0, C_STOP),
+           "dostep-error": ("gauss-seidel", "start-of-step", 100, 1, 0.0, ""),
+           "dostep-error-jacobi": ("jacobi", "standard", 100, 1, 0.0, ""),
+           "terminate-request": ("gauss-seidel", "start-of-step", 100, 2, 0.0, ""),
+           "terminate-request-standard": ("gauss-seidel", "standard", 100, 2, 0.0, ""),
+           "nan": ("gauss-seidel", "start-of-step", 100, 3, 0.0, ""),
+           "nan-jacobi": ("jacobi", "start-of-step", 50, 3, 0.0, ""),
+           "setreal-error": ("gauss-seidel", "start-of-step", 100, 4, 0.0, ""),
+           "getreal-error": ("gauss-seidel", "start-of-step", 100, 5, 0.0, ""),
+           "warnings": ("gauss-seidel", "start-of-step", 100, 6, 0.0, ""),
+           "dostep-fatal": ("gauss-seidel", "start-of-step", 100, 7, 0.0, ""),
+           "huge-finite": ("gauss-seidel", "start-of-step", 100, 8, 0.0, ""),
+           "unrecorded": ("gauss-seidel", "start-of-step", 100, 0, 0.0, ""),
+           "unrecorded-jacobi-multirate": ("jacobi", "start-of-step", 50, 0, 0.02, ""),
+           "unrecorded-stop-condition": ("gauss-seidel", "start-of-step", 100, 0, 0.0, C_STOP),
+           "unrecorded-dostep-error": ("gauss-seidel", "start-of-step", 100, 1, 0.0, ""),
+           "unrecorded-nan": ("gauss-seidel", "start-of-step", 100, 3, 0.0, ""),
+           "unrecorded-terminate-request": ("gauss-seidel", "standard", 100, 2, 0.0, ""),
+           "sum-overflows": ("gauss-seidel", "start-of-step", 100, 9, 0.0, "")}
+
+
+# "unrecorded*": the C instances record nothing (their vals are not kept per point: Lean.lazy)
+UNRECORDED = {f"{n}.record": [] for n in "abce"}
+
+
+def _fast_or_reference(scen, out: Path, fast: bool, monkeypatch, overrides=None):
+    """A run with the C points (and the helper per step) or the whole reference; the number of
+    qs_run plans the lean loop built."""
+    monkeypatch.setattr(cstep, "ENABLED", fast)
+    monkeypatch.setattr(lean, "C_POINTS", fast)
+    monkeypatch.setattr(loop, "LEAN", fast)
+    plans = []
+    real = cstep.Plan
+
+    def spy(*a, **k):
+        plans.append(real(*a, **k))
+        return plans[-1]
+
+    monkeypatch.setattr(cstep, "Plan", spy)
+    lazy = []
+    real_compile = loop.compile_lean
+
+    def spy_compile(*a, **k):
+        lean_ = real_compile(*a, **k)
+        lazy.extend(lean_.lazy if lean_ is not None else [])
+        return lean_
+
+    monkeypatch.setattr(loop, "compile_lean", spy_compile)
+    res = run_scenario(scen, out_dir=out, overrides=overrides)
+    files = {f.name: f.read_bytes() for f in sorted(out.glob("*.csv"))}
+    return res, files, stable_info(json.loads((out / "run.json").read_text())), plans, lazy
+
+
+def _same_as_reference(scen, tmp_path, monkeypatch, overrides=None):
+    assert cstep.library() is not None, cstep.NOTE      # the machine has a C compiler (CI too)
+    a = _fast_or_reference(scen, tmp_path / "fast", True, monkeypatch, overrides)
+    b = _fast_or_reference(scen, tmp_path / "ref", False, monkeypatch, overrides)
+    if overrides:
+        assert a[4]                   # some instances' vals were left out per point
+    assert a[3] and not b[3]          # the C points did run (else the comparison proves nothing)
+    assert a[1] and a[1] == b[1]
+    assert a[2] == b[2]
+    assert (a[0].status, a[0].message, a[0].t_end) == (b[0].status, b[0].message, b[0].t_end)
+    return a[0]
+
+
+@pytest.mark.parametrize("case", sorted(C_CASES))
+def test_c_points_equal_reference_c_fmus(fmus, tmp_path, monkeypatch, case):
+    if "CReal2" not in fmus:
+        pytest.skip("no C compiler for the C test FMU")
+    algo, sem, rate_b, mode, delay, extra = C_CASES[case]
+    text = CCHAIN.format(algo=algo, sem=sem, rate_b=rate_b, mode=mode, delay=delay, extra=extra,
+                         **{k: str(v) for k, v in fmus.items()})
+    res = _same_as_reference(write_scenario(tmp_path, text), tmp_path, monkeypatch,
+                             UNRECORDED if case.startswith("unrecorded") else None)
+    expect = {0: "completed", 1: "failed", 2: "stopped", 3: "failed", 4: "failed", 5: "failed",
+              6: "completed", 7: "failed", 8: "completed", 9: "failed"}[mode]
+    if extra:
+        expect = "crashed"
+    assert res.status == expect, res.message
+    call = {1: "fmi2DoStep", 3: "non-finite output", 4: "fmi2SetReal", 5: "fmi2GetReal", 7: "fmi2DoStep",
+            9: "non-finite output"}
+    if mode in call:
+        assert res.message.startswith("b: ") and call[mode] in res.message, res.message
+        assert "t=0.5" in res.message or "t=0.51" in res.message or mode == 4, res.message
+
+
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_c_points_equal_reference_pythonfmu(fmus, tmp_path, monkeypatch, case):
+    text, ov = CASES[case]
+    if ov:
+        pytest.skip("needs an override; covered by test_lean_equals_reference")
+    scen = write_scenario(tmp_path, text.format(**{k: str(v) for k, v in fmus.items()}))
+    _same_as_reference(scen, tmp_path, monkeypatch)

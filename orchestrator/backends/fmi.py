@@ -5,6 +5,7 @@ the function names and the stepping of each version are in ``fmi2.py`` and ``fmi
 from __future__ import annotations
 
 import ctypes
+import functools
 import shutil
 
 from ..model import REAL_TYPES
@@ -13,6 +14,37 @@ from .base import FmuError, Instance, array_values, start_value_groups, status_n
 from .fmilog import SINKS
 
 LEAKED: list = []      # fmpy objects of instances that returned fatal (never freed)
+
+_FUNCTION_TABLES: dict[type, list] = {}
+CACHE_FUNCTION_TABLES = True    # False: fmpy's _loadFunctions for every instance (the reference)
+
+
+@functools.lru_cache(maxsize=None)
+def slave_class(base: type) -> type:
+    """fmpy's ``base`` (FMU2Slave, FMU3Slave) with its function table built once per process.
+
+    fmpy's ``_loadFunctions`` reads the signature of every FMI method with ``inspect`` for
+    each instance (about 4 ms per instance, measured: a fifth of a native run's setup) to set
+    each C function's argtypes and restype; those depend on the class alone.  The subclass lets
+    fmpy build them for the first instance of the class and gives later instances the same
+    names, argtypes and restypes on their own library's functions (the same calls, the same
+    errors: a function missing from a library raises AttributeError as fmpy's would)."""
+    class Slave(base):
+        def _loadFunctions(self) -> None:
+            table = _FUNCTION_TABLES.get(base) if CACHE_FUNCTION_TABLES else None
+            if table is None:
+                super()._loadFunctions()
+                _FUNCTION_TABLES[base] = [(n, f.argnames, f.argtypes, f.restype)
+                                          for n, f in self._functions.items()]
+                return
+            dll, functions = self.dll, self._functions
+            for name, argnames, argtypes, restype in table:
+                f = getattr(dll, name)
+                f.argnames, f.argtypes, f.restype = argnames, argtypes, restype
+                functions[name] = f
+
+    Slave.__name__ = Slave.__qualname__ = base.__name__     # fmpy reads the prefix from the name
+    return Slave
 
 
 class FmiInstance(Instance):

@@ -5,8 +5,8 @@ from __future__ import annotations
 import ctypes
 from pathlib import Path
 
-from . import pythonfmu_fixes
-from .fmi import FmiInstance
+from . import cstep, pythonfmu_fixes
+from .fmi import FmiInstance, slave_class
 from .fmilog import SINKS, shared_fmi2_logger
 
 
@@ -39,8 +39,8 @@ class Fmi2Instance(FmiInstance):
                                fmi2CallbackFunctions)
 
         info = self.info
-        self.fmu = FMU2Slave(guid=info.guid, unzipDirectory=self.unzip_dir,
-                             modelIdentifier=info.model_identifier, instanceName=self.name)
+        self.fmu = slave_class(FMU2Slave)(guid=info.guid, unzipDirectory=self.unzip_dir,
+                                          modelIdentifier=info.model_identifier, instanceName=self.name)
         cb = fmi2CallbackFunctions()
         SINKS[self.name.encode("utf-8")] = self
         cb.logger = shared_fmi2_logger()
@@ -76,12 +76,50 @@ class Fmi2Instance(FmiInstance):
         if not RAW_CALLS:
             self.step = self._step
             return
-        if self.info.is_pythonfmu and pythonfmu_fixes.KEEP_GIL_FOR_PYTHONFMU:
-            proto = pythonfmu_fixes.keep_gil
-        else:
-            proto = raw_prototype
+        self.keep_gil = self.info.is_pythonfmu and pythonfmu_fixes.KEEP_GIL_FOR_PYTHONFMU
+        proto = pythonfmu_fixes.keep_gil if self.keep_gil else raw_prototype
+        lib = cstep.library()
+        if lib is not None:
+            self._cop = self._c_op(n_in, n_out)
+            self.step = self._c_step(lib)
         self._set, self._get, self._do = (proto(f) for f in (self._set, self._get, self._do))
-        self.step = self._raw_step()
+        if lib is None:
+            self.step = self._raw_step()
+
+    def _c_op(self, n_in: int, n_out: int) -> "cstep.Op":
+        """The C helper's op of this instance (its functions, component, value references and
+        buffers); ``cstep.make_op`` copies it per use."""
+        a = cstep.address
+        op = cstep.Op()
+        op.c = self.fmu.component
+        op.set, op.dostep, op.get = a(self._set), a(self._do), a(self._get)
+        op.in_vr, op.n_in, op.in_buf = ctypes.addressof(self._in_vr), n_in, ctypes.addressof(self.in_buf)
+        op.out_vr, op.n_out, op.out_buf = ctypes.addressof(self._out_vr), n_out, ctypes.addressof(self._out_buf)
+        op.do_step = 1
+        return op
+
+    def c_failed(self, code: int, st: int, t: float, h: float) -> int:
+        """The Python path's answer to the C helper's failed call ``code`` (cstep.SET / DO /
+        GET) with status ``st``: the same handler as ``_raw_step``'s (messages, fmi2Terminated)."""
+        if code == cstep.DO:
+            return self._step_failed("fmi2DoStep", st, t, h)
+        return self._bad(cstep.CALLS[code], st)
+
+    def _c_step(self, lib):
+        """``_raw_step`` as one call of the C helper (qs_step: the same three calls, statuses)."""
+        _, qstep = cstep.prototypes(lib, self.keep_gil)
+        op = cstep.make_op(self)
+        ref, res = ctypes.pointer(op), (ctypes.c_int * 2)()
+        out, dbl, inst, failed = self._out_buf, ctypes.c_double, self, self.c_failed
+        self._c_keep = (op, ref, res)
+
+        def step(t: float, h: float) -> int:
+            st = qstep(ref, dbl(t), dbl(h), res)
+            if st > 1:
+                return failed(res[0], st, t, h)
+            inst.vals = out[:]
+            return st
+        return step
 
     def _step_failed(self, call: str, st: int, t: float, h: float) -> int:
         """Discard from fmi2DoStep with fmi2Terminated true: the FMU asks to end the

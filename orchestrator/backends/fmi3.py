@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import ctypes
 
-from .fmi import FmiInstance
+from .fmi import FmiInstance, slave_class
 
 
 class Fmi3Instance(FmiInstance):
@@ -24,8 +24,8 @@ class Fmi3Instance(FmiInstance):
         from fmpy.fmi3 import FMU3Slave
 
         info = self.info
-        self.fmu = FMU3Slave(guid=info.guid, unzipDirectory=self.unzip_dir,
-                             modelIdentifier=info.model_identifier, instanceName=self.name)
+        self.fmu = slave_class(FMU3Slave)(guid=info.guid, unzipDirectory=self.unzip_dir,
+                                          modelIdentifier=info.model_identifier, instanceName=self.name)
         self.failed_call = "fmi3InstantiateCoSimulation"
         self.fmu.instantiate(loggingOn=True, logMessage=self._logger3)
         self.instantiated = True
