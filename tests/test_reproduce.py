@@ -83,7 +83,7 @@ def test_what_tuning_changed_reruns_each_run_of_the_controller_with_the_hand_cho
     import shutil
 
     import controllers.common as cc
-    from quadfmu.reproduce import paper
+    from quadfmu.reproduce import Runner, paper
 
     for f in cc.GAINS_DIR.glob("*.toml"):   # the other controllers' files, as shipped
         shutil.copy(f, tmp_path / f.name)
@@ -91,6 +91,12 @@ def test_what_tuning_changed_reruns_each_run_of_the_controller_with_the_hand_cho
     (tmp_path / "smc.toml").write_text(re.sub(r"(?m)^K_x = .*$", "K_x = 1.5", real))
     hand = re.sub(r"(?m)^K_x = .*$", "K_x = 0.8", real)
     (tmp_path / "smc_hand.toml").write_text(re.sub(r"(?m)^switching = .*$", "switching = 0.0", hand))
+    from quadfmu.components import controller_fmus
+
+    # the FMU adapters read the default gains when first imported (_controller_of imports them): here,
+    # with the shipped files, else a later build in this process (the fmu_dir fixture) bakes this
+    # test's gains into the FMUs (seen: `pytest -k "tuning or two_processes"` built SMC with K_x 1.5)
+    controller_fmus()
     monkeypatch.setattr(cc, "GAINS_DIR", tmp_path)
     done = {"status": "completed", "t_end": 30.0, "metrics": {"rms_error_m": 0.1, "max_error_m": 0.2,
                                                                "chattering_N_per_s": 50.0}}
@@ -100,6 +106,8 @@ def test_what_tuning_changed_reruns_each_run_of_the_controller_with_the_hand_cho
         calls = {"flight_test_smc": ("flight_test_smc", {"stop": 40.0}), "flight_test_pid": ("flight_test_pid", {})}
         results = {"flight_test_smc": [done], "flight_test_pid": [done]}
         reruns = []
+        spread = None
+        run_many = Runner.run_many   # the reruns one after the other, through run()
 
         def run(self, scen, ov, tag):
             self.reruns.append((scen, ov, tag))
@@ -127,8 +135,9 @@ def test_what_tuning_changed_reruns_each_run_of_the_controller_with_the_hand_cho
 
 def test_experiments_on_two_processes_write_the_report_of_one(fmu_dir, tmp_path):
     """reproduce's experiments on forked workers (asmc_faults waits for mrac_faults, whose results
-    it reads): the same report, results and figures as one process."""
-    only = "mrac_faults,asmc_faults,smc_roll_fault"
+    it reads; tuning, the last, runs in the parent and spreads its reruns over the workers): the
+    same report, results and figures as one process."""
+    only = "mrac_faults,asmc_faults,smc_roll_fault,tuning"
     assert reproduce(tmp_path / "one", only=only, stop=2.0, workers=1) == 0
     assert reproduce(tmp_path / "two", only=only, stop=2.0, workers=2) == 0
     assert (tmp_path / "one" / "report.md").read_text() == (tmp_path / "two" / "report.md").read_text()
@@ -138,8 +147,9 @@ def test_experiments_on_two_processes_write_the_report_of_one(fmu_dir, tmp_path)
             for run in runs:
                 run.pop("wall_time")
                 run["dir"] = run["dir"].split("/runs/")[1]
-    assert res[0] == res[1] and list(res[0]["runs"]) == ["spiral_smc_sign_rollfault", "spiral_smc_rollfault",
-                                                         "spiral_mrac_faults", "spiral_asmc_faults"]
+    runs = ["spiral_smc_sign_rollfault", "spiral_smc_rollfault", "spiral_mrac_faults", "spiral_asmc_faults"]
+    assert res[0] == res[1] and list(res[0]["runs"]) == list(res[1]["runs"]) and list(res[0]["runs"])[:4] == runs
+    assert sorted(t.split("_", 1)[1] for t in list(res[0]["runs"])[4:]) == sorted(runs)   # tuning's reruns
     figs = sorted(p.name for p in (tmp_path / "one" / "figures").iterdir())
     assert figs and figs == sorted(p.name for p in (tmp_path / "two" / "figures").iterdir())
     assert all((tmp_path / "one" / "figures" / f).read_bytes() == (tmp_path / "two" / "figures" / f).read_bytes()

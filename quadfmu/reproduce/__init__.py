@@ -13,7 +13,7 @@ registration order under the claims table assembled from their verdicts.
 | :mod:`.registry` | :class:`Experiment`, :class:`Section`, :class:`Claim`, the ``@experiment`` decorator |
 | :mod:`.runner` | :class:`Runner` (runs a scenario with seeds, keeps results, progress) and the formatting helpers |
 | :mod:`.paper` | the paper's experiments (sections 1-7), delay tolerance (8), tuning (9) and the sweep studies (section 10, ``--sweeps``) |
-| :mod:`.schedule` | the experiments on several forked processes (one per core), in the order their ``uses`` allow; the report as from one process |
+| :mod:`.schedule` | the experiments on several forked processes (one per core), longest first (``cost``) in the order their ``uses`` allow, the last one's ``run_many`` spread over them; the report as from one process |
 
 Adding an experiment: a function ``def my_experiment(R, sec)`` decorated with
 ``@experiment("my_experiment", runs=N, claims={"key": "the paper's claim"}, uses=(...))``
@@ -24,6 +24,9 @@ judges each declared claim once with ``sec.judge("key", ok, "the measured figure
 ``uses`` names earlier experiments whose results (``R.results[tag]``) its claims read: the
 experiments run on several processes, and an experiment sees only its own results and those
 of the experiments it ``uses`` (their status and metrics, not their recorded arrays).
+Runs that need no recorded arrays afterwards (a table's reruns) go through ``R.run_many(jobs)``
+at once: when the experiment is the last one left, the scheduler spreads them over the processes.
+``cost`` (the CPU seconds it takes, figures included, roughly) orders the experiments longest first.
 """
 from __future__ import annotations
 

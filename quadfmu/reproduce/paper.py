@@ -12,9 +12,11 @@ from .runner import all_completed, ci95, mean, overlay_error, stat, status
 
 EFFICIENCIES = (0.7, 0.6, 0.5, 0.4, 0.3)
 PAPER_TABLE1 = {"smc_sign": (18.15, 62.72), "mrac": (12.47, 13.11), "asmc": (3.18, 42.80)}
+# cost=: each experiment's share of the work for the scheduler's longest-first order: its seconds in a
+# cProfile of `quadfmu reproduce --flavour native --workers 1` (runs and figures; 2026-12-16, load 4.5)
 
 
-@experiment("smc_spiral", runs=4, claims={
+@experiment("smc_spiral", runs=4, cost=34, claims={
     "chatter": "SMC chatters; a boundary layer removes it",
     "survives_75": "SMC survives one propeller at 75 %"})
 def smc_spiral(R, sec):
@@ -50,7 +52,7 @@ def smc_spiral(R, sec):
     sec.judge("survives_75", all_completed(a), f"sign SMC: {status(a)}")
 
 
-@experiment("smc_efficiency", runs=len(EFFICIENCIES), uses=("smc_spiral",), claims={
+@experiment("smc_efficiency", runs=len(EFFICIENCIES), cost=5, uses=("smc_spiral",), claims={
     "fails_lower": "SMC fails for lower efficiencies"})
 def smc_efficiency(R, sec):
     rows = []
@@ -73,7 +75,7 @@ def smc_efficiency(R, sec):
               f"lowest completing efficiency {fmt(lowest)} (tried 0.75 and {', '.join(map(str, EFFICIENCIES))})")
 
 
-@experiment("smc_roll_fault", runs=2, claims={"crashes": "SMC crashes under the roll fault"})
+@experiment("smc_roll_fault", runs=2, cost=16, claims={"crashes": "SMC crashes under the roll fault"})
 def smc_roll_fault(R, sec):
     r = R.run("spiral_smc_sign_rollfault")
     rb = R.run("spiral_smc_rollfault")
@@ -101,12 +103,12 @@ def _faults_section(R, sec, key: str, label: str, figs: str, number: int) -> Non
                f"![](figures/{key}_faults_inputs.png)", ""]
 
 
-@experiment("mrac_faults", runs=1)
+@experiment("mrac_faults", runs=1, cost=10)
 def mrac_faults(R, sec):
     _faults_section(R, sec, "mrac", "MRAC", "Figures 6-8", 4)
 
 
-@experiment("asmc_faults", runs=1, uses=("mrac_faults",), claims={
+@experiment("asmc_faults", runs=1, cost=10, uses=("mrac_faults",), claims={
     "survive": "MRAC and ASMC survive the roll fault and 50 %",
     "variation": "MRAC's inputs vary more than ASMC's"})
 def asmc_faults(R, sec):
@@ -119,7 +121,7 @@ def asmc_faults(R, sec):
     sec.judge("variation", vm > va, f"chattering MRAC {fmt(vm, 1)} vs ASMC {fmt(va, 1)} N/s")
 
 
-@experiment("table1", runs=5, claims={
+@experiment("table1", runs=5, cost=15, claims={
     "smallest": "ASMC has the smallest path-following error of SMC, MRAC, ASMC"})
 def table1(R, sec):
     keys = ("smc_sign", "smc", "mrac", "asmc", "pid")
@@ -159,7 +161,7 @@ def _adaptation_lines(R, runs, key: str, label: str) -> list[str]:
             f"![](figures/{fig.name})", ""]
 
 
-@experiment("flight_test", runs=4, claims={
+@experiment("flight_test", runs=4, cost=82, claims={
     "recovery": "ASMC returns to the reference altitude within about 8 s of the drop",
     "bounded": "ASMC's adapted parameters stay bounded over the 80 s"})
 def flight_test(R, sec):
@@ -197,7 +199,7 @@ def flight_test(R, sec):
 DELAYS = (0.02, 0.06, 0.1, 0.15)
 
 
-@experiment("delay_tolerance", runs=4 * len(DELAYS), claims={})
+@experiment("delay_tolerance", runs=4 * len(DELAYS), cost=72, claims={})
 def delay_tolerance(R, sec):
     """Each controller's tolerance to the motion-capture delay: the flight test (cut at 40 s, before
     the motor fault) with the mocap link's delay raised, its 0-10 ms jitter kept."""
@@ -249,10 +251,11 @@ def _study_gains(key: str):
     return REPO / "docs" / "tuning" / key / f"{key}.toml"
 
 
-def _tuned_against_hand(R, key: str, label: str) -> list[str]:
-    """Every run of this report with controller ``key`` rerun with the other gain set where it differs
-    from the default one: the hand-chosen set (controllers/gains/<key>_hand.toml) when the study's was
-    adopted, else the study's best (docs/tuning/<key>/<key>.toml, not adopted); a table of both."""
+def _rerun_plan(R, key: str, label: str) -> tuple[list[str], str | None, list[tuple[str, dict, str]]]:
+    """Every run of this report with controller ``key``, to rerun with the other gain set where it
+    differs from the default one: the hand-chosen set (controllers/gains/<key>_hand.toml) when the
+    study's was adopted, else the study's best (docs/tuning/<key>/<key>.toml, not adopted).
+    (the section's first lines, "hand" | "tuned" | None (no study), the reruns as ``run_many`` jobs)."""
     import tomllib
 
     from controllers.common import GAINS_DIR, load_gains
@@ -272,20 +275,30 @@ def _tuned_against_hand(R, key: str, label: str) -> list[str]:
         md = [f"**{label}**: the default set is the hand-chosen one; the study's best "
               f"(docs/tuning/{key}/{key}.toml) was not adopted (README, Tuning)."]
     else:
-        return [f"**{label}**: the hand-chosen set is the default; no study was run.", ""]
+        return [f"**{label}**: the hand-chosen set is the default; no study was run.", ""], None, []
     alt = hand if other == "hand" else tuned
     changed = {k: v for k, v in alt.items() if default.get(k) != v}
     md[-1] += (" They differ in " + ", ".join(f"{k} {fmt(hand.get(k, float('nan')), 4)} -> "
                                               f"{fmt(tuned.get(k, float('nan')), 4)}" for k in changed) + ".")
     md.append("")
-    rows = []
     mine = [(tag, scen, ov) for tag, (scen, ov) in list(R.calls.items())
             if not tag.startswith(("hand_", "tuned_")) and _controller_of(scen)[0] == key]
     R.total += len(mine) * R.seeds   # the progress line's total: these runs are not in the registry's
+    jobs = []
     for tag, scen, ov in mine:
         own = _controller_of(scen)[1]
         aov = {**ov, **{f"ctrl.{k}": v for k, v in changed.items() if k not in own and f"ctrl.{k}" not in ov}}
-        a = R.run(scen, aov, tag=f"{other}_{tag}")
+        jobs.append((scen, aov, f"{other}_{tag}"))
+    return md, other, jobs
+
+
+def _rerun_table(R, md: list[str], other: str | None, jobs: list, reruns: list[list[dict]]) -> list[str]:
+    """The section of one controller: ``md`` and the table of each run against its rerun."""
+    if other is None:
+        return md
+    rows = []
+    for (_, _, atag), a in zip(jobs, reruns):
+        tag = atag[len(other) + 1:]
         h, t = (a, R.results[tag]) if other == "hand" else (R.results[tag], a)
 
         def cell(r, k, nd):
@@ -298,6 +311,22 @@ def _tuned_against_hand(R, key: str, label: str) -> list[str]:
         return md + ["(no run of this controller in this report: run it without --only)", ""]
     return md + ["| run | status hand / tuned | RMS m | max m | chattering N/s | recovery s |",
                  "|---|---|---|---|---|---|", *rows, ""]
+
+
+def _reruns(R, plans: list) -> list[list[str]]:
+    """The plans' reruns in one ``run_many`` (spread over the processes when scheduled; the
+    longest first by the original run's wall time), then each plan's section."""
+    jobs = [j for _, _, js in plans for j in js]
+    costs = [sum(r.get("wall_time") or 0.0 for r in R.results.get(tag[tag.index("_") + 1:], []))
+             for _, _, tag in jobs]
+    done = iter(R.run_many(jobs, costs))
+    return [_rerun_table(R, md, other, js, [next(done) for _ in js]) for md, other, js in plans]
+
+
+def _tuned_against_hand(R, key: str, label: str) -> list[str]:
+    """Every run of this report with controller ``key`` rerun with the other gain set (see
+    ``_rerun_plan``); a table of both."""
+    return _reruns(R, [_rerun_plan(R, key, label)])[0]
 
 
 @experiment("tuning", runs=0, uses=EVERY_EARLIER)   # reruns the runs of the others (R.calls)
@@ -317,8 +346,8 @@ def tuning(R, sec):
                "a study is rerun here with its other set (the hand-chosen one if the study's was adopted, "
                "else the study's best): hand-chosen / tuned, same seeds; a cell is '-' unless both runs "
                "completed; recovery n/a: no drop, or not within 5 cm after it.", ""]
-    for key, lab in CONTROLLERS:
-        sec.md += _tuned_against_hand(R, key, lab)
+    for md in _reruns(R, [_rerun_plan(R, key, lab) for key, lab in CONTROLLERS]):   # the reruns at once
+        sec.md += md
     sec.md += ["### The studies", ""]
     found = False
     for key, _ in CONTROLLERS:

@@ -40,6 +40,7 @@ class Experiment:
     claims: dict[str, str]          # key -> the paper's claim, as in the claims table
     uses: tuple[str, ...] = ()      # earlier experiments whose results it reads for its claims
     opt_in: str | None = None       # a reproduce() flag that selects it (not --only): e.g. "sweeps"
+    cost: float = 0.0               # what it costs, any unit (the scheduler starts the longest first)
 
 
 REGISTRY: list[Experiment] = []
@@ -47,8 +48,10 @@ EVERY_EARLIER = "*"   # uses=EVERY_EARLIER: every experiment registered before (
 
 
 def experiment(name: str, runs: int, claims: dict[str, str] | None = None, uses: tuple[str, ...] | str = (),
-               opt_in: str | None = None):
-    """Decorator: registers ``fn(runner, section) -> None`` as an experiment (in definition order)."""
+               opt_in: str | None = None, cost: float | None = None):
+    """Decorator: registers ``fn(runner, section) -> None`` as an experiment (in definition order).
+    ``cost``: its share of the work for the scheduler's longest-first order (default: ``runs``; the
+    shipped ones: CPU seconds measured, figures included)."""
     def register(fn):
         nonlocal uses
         if uses == EVERY_EARLIER:
@@ -58,7 +61,8 @@ def experiment(name: str, runs: int, claims: dict[str, str] | None = None, uses:
         missing = [u for u in uses if not any(e.name == u for e in REGISTRY)]
         if missing:
             raise ValueError(f"experiment {name!r} uses {missing}, which are not registered before it")
-        REGISTRY.append(Experiment(name, fn, runs, dict(claims or {}), tuple(uses), opt_in))
+        REGISTRY.append(Experiment(name, fn, runs, dict(claims or {}), tuple(uses), opt_in,
+                                   float(runs if cost is None else cost)))
         return fn
     return register
 

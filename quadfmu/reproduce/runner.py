@@ -38,6 +38,9 @@ class Runner:
         self.results: dict[str, list[dict]] = {}
         self.calls: dict[str, tuple[str, dict]] = {}   # tag -> (scenario stem, overrides) as run
         self.progress = True   # the progress line (off in the workers of .schedule)
+        # how run_many runs its jobs: None here, one after the other; .schedule sets a function
+        # spreading them over its worker processes (jobs, costs) -> [(runs, calls entry)]
+        self.spread = None
 
     def _progress(self, label: str) -> None:
         if not self.progress:
@@ -76,6 +79,22 @@ class Runner:
             self.done += 1
         self.results[tag] = runs
         return runs
+
+    def run_many(self, jobs: list[tuple[str, dict, str]], costs: list[float] | None = None) -> list[list[dict]]:
+        """``run(scenario, overrides, tag)`` for each job, results kept in job order as ``run`` keeps
+        them; the runs without their recorded arrays (no "data": they may have run in another
+        process). ``costs`` (one per job, any unit): the longest are started first when spread."""
+        if self.spread is None:
+            out = [[{k: v for k, v in r.items() if k != "data"} for r in self.run(*job)] for job in jobs]
+            for (_, _, tag), runs in zip(jobs, out):
+                self.results[tag] = runs
+            return out
+        out = []
+        for (scenario, overrides, tag), (runs, call) in zip(jobs, self.spread(jobs, costs)):
+            self.calls[tag], self.results[tag] = call, runs
+            self.done += len(runs)
+            out.append(runs)
+        return out
 
 
 def stat(runs: list[dict], key: str, nd: int = 2) -> str:

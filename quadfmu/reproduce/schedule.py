@@ -1,8 +1,12 @@
 """The experiments on several processes: each experiment (its runs, figures and section) is one
-task of a pool of forked worker processes; an experiment starts once the experiments it
-``uses`` have ended and receives their results (without the recorded arrays: what the claims
-read is the status and the metrics) and ``Runner.calls`` (``uses=EVERY_EARLIER``: all of them). Sections, claims and results are put back in
-registration order, so the report is the one a single process writes (tested)."""
+task of a pool of forked worker processes, started longest first (by ``Experiment.cost``) among
+those whose ``uses`` have ended; an experiment receives the results of those it uses (without the
+recorded arrays: what the claims read is the status and the metrics) and ``Runner.calls``
+(``uses=EVERY_EARLIER``: all of them). An experiment that is the only one left to start while
+nothing runs (``tuning``: it reruns every earlier run) runs in this process instead, and its
+``Runner.run_many`` spreads its runs over the pool one by one, longest first. Sections, claims and
+results are put back in registration order, so the report is the one a single process writes
+(tested)."""
 from __future__ import annotations
 
 import multiprocessing
@@ -22,26 +26,60 @@ def run_section(e: Experiment, R: Runner) -> Section:
 _TEMPLATE: Runner | None = None   # the parent's Runner, inherited by the forked workers
 
 
-def _work(name: str, given: dict, calls: dict) -> tuple[Section, dict, dict, int]:
-    """In a worker: one experiment with the results (and ``Runner.calls``) of those it uses; its
-    section, its own results (without "data") and calls, and its number of runs."""
-    from .registry import REGISTRY
-
-    e = next(x for x in REGISTRY if x.name == name)
+def _runner(runs: int, given: dict, calls: dict) -> Runner:
+    """A Runner like the parent's for one experiment (``runs`` per seed), with the results and
+    calls it is given, without the progress line (the scheduler prints it)."""
     T = _TEMPLATE
-    R = Runner(T.out, T.seeds, T.backend, e.runs, T.stop, T.flavour)
+    R = Runner(T.out, T.seeds, T.backend, runs, T.stop, T.flavour)
     R.progress = False
     R.results, R.calls = dict(given), dict(calls)
+    return R
+
+
+def _experiment(e: Experiment, R: Runner, given: dict, calls: dict) -> tuple[Section, dict, dict, int, int]:
+    """One experiment in ``R``: its section, its own results (without "data") and calls, its number
+    of runs and the runs it added to the progress total."""
     sec = run_section(e, R)
     own = {tag: [{k: v for k, v in r.items() if k != "data"} for r in runs]
            for tag, runs in R.results.items() if tag not in given}
-    return sec, own, {t: c for t, c in R.calls.items() if t not in calls}, R.done
+    return sec, own, {t: c for t, c in R.calls.items() if t not in calls}, R.done, R.total - e.runs * R.seeds
+
+
+def _work(name: str, given: dict, calls: dict):
+    """In a worker: one experiment with the results (and ``Runner.calls``) of those it uses."""
+    from .registry import REGISTRY
+
+    e = next(x for x in REGISTRY if x.name == name)
+    return _experiment(e, _runner(e.runs, given, calls), given, calls)
+
+
+def _run_job(scenario: str, overrides: dict, tag: str) -> tuple[list[dict], tuple[str, dict]]:
+    """In a worker: one job of ``Runner.run_many``: its runs (without "data") and its calls entry."""
+    R = _runner(1, {}, {})
+    runs = R.run(scenario, overrides, tag)
+    return [{k: v for k, v in r.items() if k != "data"} for r in runs], R.calls[tag]
+
+
+def _spreader(pool, R: Runner, Rx: Runner, extra: int, t0: float):
+    """``Rx.spread`` over ``pool``: the jobs started longest first, their results in job order
+    (the progress line counts ``R``'s runs and ``Rx``'s, whose total has ``extra`` runs of R's)."""
+    def spread(jobs, costs):
+        order = sorted(range(len(jobs)), key=lambda i: -(costs[i] if costs else 0.0))
+        pending = {i: pool.apply_async(_run_job, jobs[i]) for i in order}
+        out = []
+        for i, job in enumerate(jobs):
+            out.append(pending[i].get())   # a run's exception is raised here
+            sys.stderr.write(f"\r[{R.done + Rx.done + i + 1}/{R.total + Rx.total - extra}] {job[2]:<40.40} "
+                             f"{time.time() - t0:6.0f} s elapsed ")
+            sys.stderr.flush()
+        return out
+    return spread
 
 
 def run_sections(chosen: list[Experiment], R: Runner, workers: int) -> list[Section]:
     """Every experiment of ``chosen`` (registration order) into ``R``; its sections in that order.
-    ``workers`` > 1 (and several experiments): on that many forked processes, longest first
-    (by runs) among those whose ``uses`` have ended; else here, one after the other."""
+    ``workers`` > 1 (and several experiments): on that many forked processes (see the module's
+    docstring); else here, one after the other."""
     global _TEMPLATE
 
     if workers <= 1 or len(chosen) < 2 or "fork" not in multiprocessing.get_all_start_methods():
@@ -52,24 +90,34 @@ def run_sections(chosen: list[Experiment], R: Runner, workers: int) -> list[Sect
     running: dict = {}
     _TEMPLATE = R
     t0 = time.time()
+
+    def finished(name, sec, own, calls, n, added):
+        done[name] = (sec, own, calls)
+        R.done += n
+        R.total += added
+        sys.stderr.write(f"\r[{R.done}/{R.total}] {name:<40.40} {time.time() - t0:6.0f} s elapsed ")
+        sys.stderr.flush()
+
     ctx = multiprocessing.get_context("fork")
     with ctx.Pool(min(workers, len(chosen))) as pool:
         while waiting or running:
-            ready = [e for e in waiting if all(u in done or u not in names for u in e.uses)]
-            for e in sorted(ready, key=lambda x: -x.runs):
+            ready = sorted((e for e in waiting if all(u in done or u not in names for u in e.uses)),
+                           key=lambda x: -x.cost)
+            for e in ready:
                 given = {tag: runs for u in e.uses if u in done for tag, runs in done[u][1].items()}
                 calls = {tag: c for u in e.uses if u in done for tag, c in done[u][2].items()}
-                running[e.name] = pool.apply_async(_work, (e.name, given, calls))
                 waiting.remove(e)
+                if not running and len(ready) == 1 and not waiting:   # the last one, alone: here
+                    Rx = _runner(e.runs, given, calls)
+                    Rx.spread = _spreader(pool, R, Rx, e.runs * R.seeds, t0)
+                    finished(e.name, *_experiment(e, Rx, given, calls))
+                else:
+                    running[e.name] = pool.apply_async(_work, (e.name, given, calls))
             time.sleep(0.05)
             for name, res in list(running.items()):
                 if res.ready():
-                    sec, own, calls, n = res.get()   # an experiment's exception is raised here
-                    done[name] = (sec, own, calls)
                     del running[name]
-                    R.done += n
-                    sys.stderr.write(f"\r[{R.done}/{R.total}] {name:<40.40} {time.time() - t0:6.0f} s elapsed ")
-                    sys.stderr.flush()
+                    finished(name, *res.get())   # an experiment's exception is raised here
     _TEMPLATE = None
     for e in chosen:
         R.results.update(done[e.name][1])
