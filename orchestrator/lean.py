@@ -143,7 +143,8 @@ def compile_lean(run, algorithm, names: dict) -> Lean | None:
     if cycles <= 0:
         return None
     idx = {I.name: k for k, I in enumerate(insts)}
-    env = {"base": base, "run": run, "c_slow": c_slow, "dbl": ctypes.c_double, **names}
+    # DT: the points' time as the C helper's argument (one c_double, its value set per point)
+    env = {"base": base, "run": run, "c_slow": c_slow, "DT": ctypes.c_double(), **names}
     for k, I in enumerate(insts):
         env[f"I{k}"] = I
         env[f"b{k}"] = I.b
@@ -169,7 +170,8 @@ def compile_lean(run, algorithm, names: dict) -> Lean | None:
                 hd[I.name] = (h, dtv)
         segs = _segments(ops) if C_POINTS and cstep.library() is not None else [("py", ops)]
         if any(kind == "c" for kind, _ in segs):
-            lines.append("    dtf = dbl(tf)")
+            lines.append("    dtf = DT")
+            lines.append("    dtf.value = tf")
         for m, seg in enumerate(segs):
             if seg[0] == "c":
                 lines += _c_lines(seg[1], idx, env, hd, f"{n}_{m}", base, names, lean.lazy)
@@ -229,17 +231,31 @@ class CSegment:
 
 def _lazy(insts) -> list:
     """The fmi2 instances (C helper) whose ``vals`` nothing in Python reads during the compiled
-    points, so the fast path leaves them out (the C helper copies from the outputs buffer):
-    no row, publications or stop conditions of their own, no stop condition reads them, and
-    every instance reading them reads in C."""
+    points, so the fast path leaves them out (the C helper copies from the outputs buffer,
+    stop conditions read it through ``Outputs``): no row or publications of their own, every
+    instance reading them reads in C, and every stop condition reading them belongs to C
+    instances only (a Python step evaluates its conditions on the backends' ``vals``)."""
     if not (C_POINTS and cstep.library() is not None):
         return []
-    read = {id(b) for I in insts for cond in I.conds for b in cond.args}
+    read = set()
     for I in insts:
         if not _c_able(I, "read"):
             read.update(id(B) for _, B, _ in I.links)
-    return [I.b for I in insts if getattr(I.b, "_cop", None) is not None and I.row is None
-            and not I.pubs and not I.conds and id(I.b) not in read]
+        for cond in I.conds:
+            if not all(_c_able(J, "step") for J in insts if any(J.b is b for b in cond.args)):
+                read.update(id(b) for b in cond.args)
+    return [I.b for I in insts if _c_able(I, "step") and I.row is None and not I.pubs
+            and id(I.b) not in read]
+
+
+class Outputs:
+    """What a stop condition reads of a C-helper instance in the compiled points: ``vals``
+    its outputs buffer (the values its ``vals`` list would hold)."""
+
+    __slots__ = ("vals",)
+
+    def __init__(self, b):
+        self.vals = b._out_buf
 
 
 def _c_lines(seg: list, idx: dict, env: dict, hd: dict, tag: str, base: int, names: dict,
@@ -306,10 +322,11 @@ def _post_lines(I, k: int, env: dict, dtv: int, ind: str, lazy: bool) -> list[st
     (unless ``lazy``: ``Lean.finish``), publications, the row, the stop conditions."""
     env[f"I{k}"], env[f"b{k}"], env[f"out{k}"] = I, I.b, I.b._out_buf
     out = [f"{ind}I{k}.steps += 1"]
-    if lazy:
-        return out
-    out += [f"{ind}vals = b{k}.vals = out{k}[:]", f"{ind}tv = t + {dtv}"]
-    return out + _tail_lines(I, k, env, ind)
+    if not lazy:
+        out.append(f"{ind}vals = b{k}.vals = out{k}[:]")
+    if I.pubs or I.row is not None or I.conds:
+        out.append(f"{ind}tv = t + {dtv}")
+    return out + _tail_lines(I, k, env, ind, outputs=True)
 
 
 def c_slow(S, r: int, t: int, tf: float, dtf) -> None:
@@ -334,8 +351,13 @@ def c_slow(S, r: int, t: int, tf: float, dtf) -> None:
 
 
 def _post(S, I, h, dtv, t) -> None:
-    """The instance's outputs as its ``vals``, then the reference loop's ``after_step``."""
+    """The instance's outputs as its ``vals`` (and those of the C-helper instances its stop
+    conditions read: a lazy one's may be old), then the reference loop's ``after_step``."""
     I.b.vals = I.b._out_buf[:]
+    for cond in I.conds:
+        for b in cond.args:
+            if getattr(b, "_cop", None) is not None:
+                b.vals = b._out_buf[:]
     S.names["after_step"](I, t, t + dtv, S.base)
 
 
@@ -372,8 +394,9 @@ def _step_lines(I, k: int, env: dict, h: float, dtv: int, tag: str) -> list[str]
     return out + _tail_lines(I, k, env, "    ")
 
 
-def _tail_lines(I, k: int, env: dict, ind: str) -> list[str]:
-    """Publications, the row, the stop conditions of one step (``vals``, ``tv`` bound)."""
+def _tail_lines(I, k: int, env: dict, ind: str, outputs: bool = False) -> list[str]:
+    """Publications, the row, the stop conditions of one step (``vals``, ``tv`` bound);
+    ``outputs``: the conditions read C-helper instances through ``Outputs``."""
     out = []
     for m, (ring, i) in enumerate(I.pubs):
         env[f"pub{k}_{m}"] = ring.publish
@@ -385,7 +408,7 @@ def _tail_lines(I, k: int, env: dict, ind: str) -> list[str]:
         env[f"C{k}_{m}"], env[f"F{k}_{m}"] = cond, cond.fn
         args = []
         for a, B in enumerate(cond.args):
-            env[f"X{k}_{m}_{a}"] = B
+            env[f"X{k}_{m}_{a}"] = Outputs(B) if outputs and getattr(B, "_cop", None) is not None else B
             args.append(f"X{k}_{m}_{a}")
         out.append(f"{ind}if tv >= {cond.after} and F{k}_{m}({', '.join(args)}):")
         out.append(f"{ind}    condition(C{k}_{m}, tv, base)")

@@ -163,7 +163,23 @@ to = "e.u"
 
 C_STOP = """
 [[stop_when]]
-expr = "e.x > 0.55"
+expr = "e.x > 1.15"
+after = 0.3
+status = "crashed"
+"""
+
+# an instance the C helper cannot step (typed: an Integer recorded) reading a C one, and a stop
+# condition reading both
+C_TYPED = """
+[instances.ty]
+fmu = "{Typed2}"
+rate = 100
+record = ["y", "n"]
+[[connections]]
+from = "c.x"
+to = "ty.u"
+[[stop_when]]
+expr = "ty.y > 100 or e.x > 1.25"
 after = 0.3
 status = "crashed"
 """
@@ -187,6 +203,9 @@ C_CASES = {"gs-direct": ("gauss-seidel", "start-of-step", 100, 0, 0.0, ""),
            "dostep-fatal": ("gauss-seidel", "start-of-step", 100, 7, 0.0, ""),
            "huge-finite": ("gauss-seidel", "start-of-step", 100, 8, 0.0, ""),
            "unrecorded": ("gauss-seidel", "start-of-step", 100, 0, 0.0, ""),
+           "typed-between": ("gauss-seidel", "start-of-step", 100, 0, 0.0, C_TYPED),
+           "unrecorded-typed-between": ("gauss-seidel", "start-of-step", 100, 0, 0.0, C_TYPED),
+           "unrecorded-typed-between-jacobi": ("jacobi", "standard", 100, 0, 0.0, C_TYPED),
            "unrecorded-jacobi-multirate": ("jacobi", "start-of-step", 50, 0, 0.02, ""),
            "unrecorded-stop-condition": ("gauss-seidel", "start-of-step", 100, 0, 0.0, C_STOP),
            "unrecorded-dostep-error": ("gauss-seidel", "start-of-step", 100, 1, 0.0, ""),
@@ -245,8 +264,9 @@ def test_c_points_equal_reference_c_fmus(fmus, tmp_path, monkeypatch, case):
     if "CReal2" not in fmus:
         pytest.skip("no C compiler for the C test FMU")
     algo, sem, rate_b, mode, delay, extra = C_CASES[case]
-    text = CCHAIN.format(algo=algo, sem=sem, rate_b=rate_b, mode=mode, delay=delay, extra=extra,
-                         **{k: str(v) for k, v in fmus.items()})
+    names = {k: str(v) for k, v in fmus.items()}
+    text = CCHAIN.format(algo=algo, sem=sem, rate_b=rate_b, mode=mode, delay=delay,
+                         extra=extra.format(**names), **names)
     res = _same_as_reference(write_scenario(tmp_path, text), tmp_path, monkeypatch,
                              UNRECORDED if case.startswith("unrecorded") else None)
     expect = {0: "completed", 1: "failed", 2: "stopped", 3: "failed", 4: "failed", 5: "failed",
