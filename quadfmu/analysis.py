@@ -88,6 +88,37 @@ def summary_line(run: dict) -> str:
 
 # ------------------------------------------------------------------------ plots
 
+# The figures drawn cheaply (pictures, not results: their bytes may change): each curve thinned to
+# what the pixel columns can show (``thin``) and fixed subplot parameters instead of tight_layout per
+# figure. False: the reference path (every sample, tight_layout), e.g. to check a picture against it.
+FAST_FIGURES = True
+THIN_BINS = 1000   # chunks per curve: more than the axes' pixel columns of these figures at 90 dpi (~500)
+
+
+def thin(*series, bins: int = THIN_BINS) -> list[np.ndarray]:
+    """The samples to draw of curves sharing one index (``t, y`` or ``x, y, z``): in each of ``bins``
+    contiguous chunks the first and last sample and every one where a series has its minimum or
+    maximum (or a NaN: the gap stays), so no spike disappears; every sample when there are fewer than
+    4 ``bins``, or with ``FAST_FIGURES`` off."""
+    arrays = [np.asarray(a) for a in series]
+    n = len(arrays[0])
+    if not FAST_FIGURES or n <= 4 * bins:
+        return arrays
+    size = -(-n // bins)
+    m = n - n % size
+    starts = np.arange(0, m, size)
+    keep = [starts, starts + size - 1, np.arange(m, n)]   # the chunks' ends, and the short tail whole
+    for a in arrays:
+        full = a[:m].astype(float).reshape(-1, size)
+        nan = np.isnan(full)
+        if nan.any():
+            keep += [starts + nan.argmax(1)]
+            full = np.where(nan, np.nan_to_num(full[~nan].mean() if (~nan).any() else 0.0), full)
+        keep += [starts + full.argmin(1), starts + full.argmax(1)]
+    idx = np.unique(np.concatenate(keep))
+    return [a[idx] for a in arrays]
+
+
 def _plt():
     import matplotlib
 
@@ -95,6 +126,18 @@ def _plt():
     import matplotlib.pyplot as plt
 
     return plt
+
+
+def save_figure(plt, fig, path: Path, margins: dict, dpi: int = 90) -> Path:
+    """``fig`` as a PNG at ``path``: with ``margins`` (``Figure.subplots_adjust``'s arguments: fixed
+    for each kind of figure, no layout computed) or, with ``FAST_FIGURES`` off, tight_layout; closed."""
+    if FAST_FIGURES:
+        fig.subplots_adjust(**margins)
+    else:
+        fig.tight_layout()
+    fig.savefig(path, dpi=dpi)
+    plt.close(fig)
+    return path
 
 
 def plot_run(run: dict, out_dir: Path, title: str = "", prefix: str = "") -> list[Path]:
@@ -106,16 +149,12 @@ def plot_run(run: dict, out_dir: Path, title: str = "", prefix: str = "") -> lis
     ro = roles(run)
     sig = {role: (run.get(name) if name else None) for role, name in ro.items()}
     files = []
-    for name, figure in _FIGURES:
+    for name, figure, margins in _FIGURES:
         fig = figure(plt, run, sig, title)
         if fig is None:
             continue
         out_dir.mkdir(parents=True, exist_ok=True)
-        fig.tight_layout()
-        path = out_dir / f"{prefix}{name}.png"
-        fig.savefig(path, dpi=90)
-        plt.close(fig)
-        files.append(path)
+        files.append(save_figure(plt, fig, out_dir / f"{prefix}{name}.png", margins))
     return files
 
 
@@ -133,9 +172,9 @@ def _against_reference(plt, sig, figsize, plant_xy, ref_xy, plant_kw, ref_kw, th
         ax = fig.add_subplot(projection="3d")
     else:
         fig, ax = plt.subplots(figsize=figsize)
-    ax.plot(*plant_xy(P), **plant_kw)
+    ax.plot(*thin(*plant_xy(P)), **plant_kw)
     if R is not None:
-        ax.plot(*ref_xy(R), "--", **ref_kw)
+        ax.plot(*thin(*ref_xy(R)), "--", **ref_kw)
     return fig, ax
 
 
@@ -180,7 +219,7 @@ def _fig_error(plt, run, sig, title):
         return None
     t, r, ref = tr
     fig, ax = plt.subplots(figsize=(6.5, 3.2))
-    ax.plot(t, metrics.position_error_norm(r, ref))
+    ax.plot(*thin(t, metrics.position_error_norm(r, ref)))
     ax.set_xlabel("time (s)"), ax.set_ylabel("||r - r_ref|| (m)"), ax.grid(alpha=0.3)
     ax.set_title(title or "position error")
     return fig
@@ -194,7 +233,7 @@ def _fig_inputs(plt, run, sig, title):
     labels = [("u1", "u1 (N)"), ("u2", "u2 (N m)"), ("u3", "u3 (N m)"), ("u4", "u4 (N m)")]
     for ax, (k, lab) in zip(axs, labels):
         if k in C:
-            ax.plot(C["time"], C[k], lw=0.6)
+            ax.plot(*thin(C["time"], C[k]), lw=0.6)
         ax.set_ylabel(lab), ax.grid(alpha=0.3)
     axs[-1].set_xlabel("time (s)")
     axs[0].set_title(title or "control inputs")
@@ -206,15 +245,21 @@ def _fig_roll(plt, run, sig, title):
     if S is None or P is None:
         return None
     fig, ax = plt.subplots(figsize=(6.5, 3.2))
-    ax.plot(S["time"], np.degrees(S["phi_m"]), lw=0.5, label="measured roll")
-    ax.plot(P["time"], np.degrees(P["phi"]), lw=1.0, label="true roll")
+    ax.plot(*thin(S["time"], np.degrees(S["phi_m"])), lw=0.5, label="measured roll")
+    ax.plot(*thin(P["time"], np.degrees(P["phi"])), lw=1.0, label="true roll")
     ax.set_xlabel("time (s)"), ax.set_ylabel("roll (deg)"), ax.legend(), ax.grid(alpha=0.3)
     ax.set_title(title or "roll")
     return fig
 
 
-_FIGURES = (("trajectory3d", _fig_trajectory3d), ("altitude", _fig_altitude), ("topview", _fig_topview),
-            ("error", _fig_error), ("inputs", _fig_inputs), ("roll", _fig_roll))
+# (name, figure function, its fixed margins: Figure.subplots_adjust's arguments, chosen for its labels)
+_STRIP = dict(left=0.11, right=0.97, bottom=0.15, top=0.90)   # one axes 6.5 x 3.2 in: label, ticks, title
+_FIGURES = (("trajectory3d", _fig_trajectory3d, dict(left=0.02, right=0.95, bottom=0.04, top=0.95)),
+            ("altitude", _fig_altitude, _STRIP),
+            ("topview", _fig_topview, dict(left=0.14, right=0.96, bottom=0.10, top=0.94)),
+            ("error", _fig_error, _STRIP),
+            ("inputs", _fig_inputs, dict(left=0.13, right=0.97, bottom=0.07, top=0.95, hspace=0.12)),
+            ("roll", _fig_roll, _STRIP))
 
 
 def plot_adaptation(run: dict, path: Path, title: str = "") -> Path | None:
@@ -237,18 +282,16 @@ def plot_adaptation(run: dict, path: Path, title: str = "") -> Path | None:
     for ax, (ks, lab) in zip(axs[:, 0], panels):
         for k in ks:
             if k in C:
-                ax.plot(C["time"], C[k], lw=0.9, label=k)
+                ax.plot(*thin(C["time"], C[k]), lw=0.9, label=k)
         if ks[0] == "mass_est" and P is not None and "m_total" in P:
-            ax.plot(P["time"], P["m_total"], "--", lw=0.9, label="true mass")
+            ax.plot(*thin(P["time"], P["m_total"]), "--", lw=0.9, label="true mass")
         ax.set_ylabel(lab, fontsize=8), ax.grid(alpha=0.3), ax.legend(fontsize=7, loc="best")
     axs[-1, 0].set_xlabel("time (s)")
     axs[0, 0].set_title(title or "adapted parameters")
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.tight_layout()
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
-    return path
+    h = 2.0 * len(panels) + 0.8
+    return save_figure(plt, fig, path, dict(left=0.13, right=0.97, bottom=0.45 / h, top=1 - 0.35 / h, hspace=0.15))
 
 
 def fmt(v: float, nd: int = 2) -> str:

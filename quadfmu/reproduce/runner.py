@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from quadfmu.analysis import flight_metrics, fmt, tracking
+from quadfmu.analysis import _plt, flight_metrics, fmt, save_figure, thin, tracking
 from quadfmu.seeds import seed_overrides
 
 REPO = Path(__file__).resolve().parents[2]
@@ -118,20 +118,14 @@ def mean(runs, key) -> float:
 
 
 def overlay_error(runner: Runner, tags: list[str], labels: list[str], path: Path, title: str) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     from controllers.metrics import position_error_norm
 
+    plt = _plt()
     fig, ax = plt.subplots(figsize=(7, 3.5))
     for tag, lab in zip(tags, labels):
         tr = tracking(runner.results[tag][0]["data"])
         if tr is not None:
-            ax.plot(tr[0], position_error_norm(tr[1], tr[2]), lw=1.0, label=lab)
+            ax.plot(*thin(tr[0], position_error_norm(tr[1], tr[2])), lw=1.0, label=lab)
     ax.set_xlabel("time (s)"), ax.set_ylabel("||r - r_ref|| (m)"), ax.set_title(title)
     ax.grid(alpha=0.3), ax.legend()
-    fig.tight_layout()
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
+    save_figure(plt, fig, path, dict(left=0.10, right=0.97, bottom=0.14, top=0.91))
