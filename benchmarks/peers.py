@@ -11,6 +11,9 @@ Variants, each timed as wall time and CPU time:
   pythonfmu FMU (named ``native*`` then); ``fmi native, no C step helper``: the native flavour
   with ``orchestrator.backends.cstep.ENABLED = False`` (three ctypes calls per instance step and
   the input copies in Python: the helper's effect, measured in the same run);
+  ``fmi native, rows kept, no CSV text``: recording as shipped but no text made
+  (``results.block_parts`` returning nothing): the recording's share split into keeping the
+  rows (this against nothing recorded) and their CSV text (the shipped run against this);
 * ``libcosim native``: libcosimpy on the SSP archive of the same closed loop exported with the
   same native FMUs (``quadfmu export-ssp``: the plant discrete at 200 Hz, libcosim's fixed-step
   Jacobi master), 12 000 steps, no observer; in a subprocess, timed inside it from loading the
@@ -103,17 +106,23 @@ def _timed(fn):
     return run
 
 
-def _orchestrator(scenario, overrides, c_helper=True):
+def _orchestrator(scenario, overrides, c_helper=True, text=True):
+    """``text=False``: the rows kept as shipped but no CSV text made (``results.block_parts``
+    replaced for the run): the recording's cost split into keeping the rows and their text."""
     def run():
-        from orchestrator import run_scenario
+        from orchestrator import results, run_scenario
         from orchestrator.backends import cstep
 
         cstep.ENABLED = c_helper
+        fmt = results.block_parts
+        if not text:
+            results.block_parts = lambda a: []
         try:
             with tempfile.TemporaryDirectory(prefix="bench-") as d:
                 res = run_scenario(str(scenario), overrides=overrides, out_dir=d, backend="fmi", progress=False)
         finally:
             cstep.ENABLED = True
+            results.block_parts = fmt
         if res.status != "completed":
             raise RuntimeError(f"{scenario.name}: {res.status}: {res.message}")
     return _timed(run)
@@ -209,6 +218,7 @@ def bench_peers(reps: int, log, only=None) -> dict:
                 f"fmi native{star}, nothing recorded": _orchestrator(SCENARIO, {**ov, **lean}),
                 # the native flavour without the C step helper (backends/cstep.py): its effect
                 f"fmi native{star}, no C step helper": _orchestrator(SCENARIO, ov, c_helper=False),
+                f"fmi native{star}, rows kept, no CSV text": _orchestrator(SCENARIO, ov, text=False),
                 "plain-Python loop": _plain_python()}
     want = (lambda name: True) if not only else (lambda name: name.rstrip("*") in only or name in only)
     variants = {k: v for k, v in variants.items() if want(k)}

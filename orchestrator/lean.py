@@ -15,7 +15,9 @@ per-instance continuous/discrete test, no loop over empty publication or conditi
 constants (step size, output-time offset, input slices) bound as names.  What it does per
 instance is the reference ``step`` of ``loop.py``, in the same order: the backend's step, the
 status check, the step count, the non-finite check, publications into histories, the row to
-the recorder, the stop conditions.  The one difference: ``run.t_reached`` is updated once per
+the recorder (for a ``results.RowStore`` of an instance with a C double output buffer: its
+time and the buffer's bytes appended inline, the reference loop's ``row(t, vals)`` without the
+call), the stop conditions.  The one difference: ``run.t_reached`` is updated once per
 point (after its last step) rather than per step; nothing reads it inside a point.
 
 ``LEAN = False`` in ``loop.py`` runs the reference loop alone (the tests compare the two on
@@ -29,6 +31,7 @@ import heapq
 import math
 
 from .backends import cstep
+from .results import RowStore
 
 MAX_CYCLE_POINTS = 4096
 
@@ -402,8 +405,15 @@ def _tail_lines(I, k: int, env: dict, ind: str, outputs: bool = False) -> list[s
         env[f"pub{k}_{m}"] = ring.publish
         out.append(f"{ind}pub{k}_{m}(tv, vals[{i}])")
     if I.row is not None:
-        env[f"row{k}"] = I.row
-        out.append(f"{ind}row{k}(tv / base, vals)")
+        store = getattr(I.row, "__self__", None)
+        if isinstance(store, RowStore) and store.floats and I.b.out_buf is not None:
+            # the recorder's row inline: the time and the bytes of the output buffer appended
+            env[f"rt{k}"], env[f"rb{k}"], env[f"rv{k}"] = store.append_time, store.append_bytes, store.view(I.b.out_buf)
+            out.append(f"{ind}rt{k}(tv / base)")
+            out.append(f"{ind}rb{k}(rv{k})")
+        else:
+            env[f"row{k}"] = I.row
+            out.append(f"{ind}row{k}(tv / base, vals)")
     for m, cond in enumerate(I.conds):
         env[f"C{k}_{m}"], env[f"F{k}_{m}"] = cond, cond.fn
         args = []

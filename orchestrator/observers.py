@@ -2,21 +2,24 @@
 
 An observer has three hooks (``Observer``):
 
-* ``register(name, names, units) -> row | None``: once per instance before the first
-  point; ``names`` are the variables recorded for it (the first ``len(names)`` of the
+* ``register(name, names, units, floats=False) -> row | None``: once per instance before the
+  first point; ``names`` are the variables recorded for it (the first ``len(names)`` of the
   instance's outputs).  A callable ``row(t, values)`` returned here is called after every
-  step of that instance with the time of its outputs (float, s) and the list of its
-  output values (the backend's fresh list; the first ``len(names)`` are the recorded ones);
-  it is the only per-step call, so it must be cheap;
+  step of that instance with the time of its outputs (float, s) and its output values: the
+  backend's fresh list, or its C double buffer of the outputs (a ctypes array or numpy view,
+  reused: copy what you keep); the first ``len(names)`` are the recorded ones.  It is the only
+  per-step call, so it must be cheap.  ``floats``: every recorded value is a C double (Real
+  outputs read through a double buffer; otherwise ints, strings or any Python number may come);
 * ``periodic(t)``: about every 256 communication points, with the simulated time reached;
 * ``close(t)``: once at the end of the run (every exit path); ``t`` is the time reached
   when the loop finished normally, else None.
 
-:class:`CsvRecorder` streams one CSV per recorded instance (``results.CsvWriter``); another
-recorder (a binary buffer written at the end, say) only has to keep this contract and the
-file layout ``load_run`` reads.  :class:`MemoryRecorder` keeps the same values in memory
-instead (``run_scenario(..., keep_data=True)``: ``RunResult.data``, what ``load_run`` would read
-back from the CSVs: their text is exact).  :class:`ProgressObserver` draws the progress bar.
+:class:`CsvRecorder` streams one CSV per recorded instance (``results.CsvWriter``: rows kept
+binary in a ``results.RowStore``, text in blocks); another recorder only has to keep this
+contract and the file layout ``load_run`` reads.  :class:`MemoryRecorder` keeps the same values
+in memory instead (``run_scenario(..., recording="memory")``: ``RunResult.data``, what
+``load_run`` would read back from the CSVs: their text is exact), or beside them ("both": the
+CSV recorder's blocks, one store).  :class:`ProgressObserver` draws the progress bar.
 """
 from __future__ import annotations
 
@@ -26,11 +29,12 @@ from typing import Callable, Protocol
 
 import numpy as np
 
-from .results import CsvWriter, _column
+from .results import CHUNK_ROWS, CsvWriter, RowStore, _column, lists_block
 
 
 class Observer(Protocol):
-    def register(self, name: str, names: list[str], units: list[str | None]) -> Callable | None: ...
+    def register(self, name: str, names: list[str], units: list[str | None],
+                 floats: bool = False) -> Callable | None: ...
 
     def periodic(self, t: float) -> None: ...
 
@@ -38,22 +42,28 @@ class Observer(Protocol):
 
 
 class CsvRecorder:
-    """``<instance>.csv`` per recorded instance: rows kept in memory and written as text
-    in batches (every ``periodic`` call, about 256 points), flushed to disk about once per
-    wall second, everything written on ``close``."""
+    """``<instance>.csv`` per recorded instance: rows kept binary (``results.RowStore``) and
+    written as text in blocks (every ``CHUNK_ROWS`` rows of an instance, and on every flush),
+    flushed to disk about once per wall second, everything written on ``close``.
+    ``memory``: a :class:`MemoryRecorder` that keeps the same blocks (``recording="both"``:
+    one store per instance serves both)."""
 
-    def __init__(self, out_dir: Path, flush_interval: float = 1.0):
+    def __init__(self, out_dir: Path, flush_interval: float = 1.0, memory: "MemoryRecorder | None" = None):
         self.out_dir = Path(out_dir)
         self.writers: dict[str, CsvWriter] = {}
         self.flush_interval = flush_interval
         self._last_flush = time.perf_counter()
+        self.memory = memory
 
-    def register(self, name, names, units):
+    def register(self, name, names, units, floats=False):
         if not names:
             return None
-        w = CsvWriter(self.out_dir / f"{name}.csv", list(names), units)
+        w = CsvWriter(self.out_dir / f"{name}.csv", list(names), units, floats=floats,
+                      keep=self.memory is not None)
         self.writers[name] = w
-        return w.write
+        if self.memory is not None:
+            self.memory.adopt(name, list(names), w)
+        return w.store.row
 
     def rows(self, name: str) -> int:
         w = self.writers.get(name)
@@ -63,7 +73,10 @@ class CsvRecorder:
         now = time.perf_counter()
         flush = now - self._last_flush > self.flush_interval
         for w in self.writers.values():
-            w.flush() if flush else w.drain()
+            if flush:
+                w.flush()
+            elif w.store.pending() >= CHUNK_ROWS:
+                w.drain()
         if flush:
             self._last_flush = now
 
@@ -80,53 +93,51 @@ class MemoryRecorder:
     ``{instance: {"time": array, var: array, ...}}``, the arrays ``load_run`` returns for the
     CSVs of :class:`CsvRecorder` (float64, or str objects for a String column; the CSV text is
     exact, so the values are the same).
-    Rows are kept as the backend's lists and turned into a float64 block on every
-    ``periodic`` call (about 256 points), so memory is 8 bytes per recorded value."""
+    The rows are kept binary (``results.RowStore``) and taken as float64 blocks every
+    ``CHUNK_ROWS`` rows, so memory is 8 bytes per recorded value.  With a CSV recorder
+    (``CsvRecorder(memory=...)``) it keeps that recorder's blocks instead of its own rows."""
 
     def __init__(self):
         self._names: dict[str, list[str]] = {}
-        self._kept: dict[str, tuple[list, list]] = {}
+        self._stores: dict[str, RowStore] = {}         # its own rows ("memory")
         self._blocks: dict[str, list] = {}
-        self._rows: dict[str, int] = {}
+        self._writers: dict[str, CsvWriter] = {}       # the CSV recorder's ("both")
 
-    def register(self, name, names, units):
-        if not names:
+    def adopt(self, name: str, names: list[str], writer: CsvWriter) -> None:
+        """Keep the blocks of a CSV writer (its rows are the same)."""
+        self._names[name], self._writers[name], self._blocks[name] = names, writer, writer.blocks
+
+    def register(self, name, names, units, floats=False):
+        if not names or name in self._writers:
             return None
-        n = len(names)
-        ts: list = []
-        vs: list = []
-        self._names[name], self._kept[name], self._blocks[name], self._rows[name] = list(names), (ts, vs), [], 0
-
-        def row(t, values, ts_append=ts.append, vs_append=vs.append):
-            ts_append(t)
-            vs_append(values if len(values) == n else values[:n])
-        return row
+        store = RowStore(len(names), floats)
+        self._names[name], self._stores[name], self._blocks[name] = list(names), store, []
+        return store.row
 
     def rows(self, name: str) -> int:
-        kept = self._kept.get(name)
-        return self._rows.get(name, 0) + (len(kept[0]) if kept else 0)
+        if name in self._writers:
+            return self._writers[name].rows
+        s = self._stores.get(name)
+        return s.rows + s.pending() if s is not None else 0
+
+    def _take(self, name: str, store: RowStore) -> None:
+        b = store.take()
+        if b is not None:
+            self._blocks[name].append(lists_block(*b, store.n) if isinstance(b, tuple) else b)
 
     def periodic(self, t):
-        for name, (ts, vs) in self._kept.items():
-            if ts:
-                times = [float(x) for x in ts] if ts[0].__class__ is str else ts   # a time given as text
-                a = np.empty((len(ts), len(self._names[name]) + 1))
-                try:
-                    a[:, 1:] = vs
-                except (TypeError, ValueError):   # String values: an object block (str, and floats)
-                    a = np.empty(a.shape, dtype=object)
-                    a[:, 1:] = [[x if isinstance(x, str) else float(x) for x in v] for v in vs]
-                a[:, 0] = times
-                self._blocks[name].append(a)
-                self._rows[name] += len(ts)
-                ts.clear()
-                vs.clear()
+        for name, store in self._stores.items():
+            if store.pending() >= CHUNK_ROWS:
+                self._take(name, store)
 
     def close(self, t):
-        self.periodic(t)
+        for name, store in self._stores.items():
+            self._take(name, store)
 
     def data(self) -> dict[str, dict[str, np.ndarray]]:
-        self.periodic(None)
+        self.close(None)
+        for w in self._writers.values():
+            w.drain()          # rows not yet written (the CSV recorder closes its writers first)
         out = {}
         for name, names in self._names.items():
             blocks = self._blocks[name]
@@ -143,7 +154,7 @@ class ProgressObserver:
 
         self.bar = ProgressBar(start, stop, stream=stream, label=label)
 
-    def register(self, name, names, units):
+    def register(self, name, names, units, floats=False):
         return None
 
     def periodic(self, t):

@@ -8,7 +8,9 @@ Layout of a run directory::
     <instance>.csv      one row per communication point of that instance:
                         ``time [s],var1 [unit],var2,...`` then values written
                         with repr() (shortest round-trip text: the floats are
-                        exact; ``format_rows`` writes that text in batches)
+                        exact); the rows are kept binary during the run
+                        (``RowStore``) and ``format_block`` writes that text
+                        block by block
 
 :func:`load_run` returns ``{instance: {"time": array, var: array, ...}}``.
 """
@@ -20,6 +22,7 @@ import itertools
 import json
 import os
 import re
+from array import array
 from pathlib import Path
 
 import numpy as np
@@ -28,46 +31,148 @@ _frepr = float.__repr__
 _HDR_RX = re.compile(r"^(?P<name>.*?)(?: \[(?P<unit>[^\]]*)\])?$")
 
 
+CHUNK_ROWS = 4096   # rows of an instance turned into one block (and its text) at a time
+# The rows of all-double instances kept as bytes (RowStore); False: every row kept as the list
+# handed (the reference path: lists, their types checked per block; tests compare the two)
+BINARY_ROWS = True
+
+
+class RowStore:
+    """The recorded rows of one instance, kept binary during the run (issue 17).
+
+    :meth:`row` (the hot path: once per step) appends the time and the first ``n`` values to
+    two ``array('d')`` buffers: from a C double buffer (a ctypes array or a numpy view: its
+    bytes, one ``frombytes`` per row, no Python float made) or from a list.  ``floats=True``
+    is the caller's promise that every recorded value is a C double (an FMU's Real outputs
+    read through a double buffer); otherwise (Integer / Boolean / String columns, or a python
+    backend whose model may hand ints) the rows are kept as the lists they came in, exactly.
+    :meth:`take` turns the rows kept so far into one block: ``float64`` of shape
+    (rows, 1 + n), time first, or (lists holding ints, strings) the lists themselves.
+    The loop's compiled points call ``append_time`` / ``append_bytes`` with :meth:`view` of
+    the backend's output buffer directly (``lean.py``), without the call of :meth:`row`."""
+
+    __slots__ = ("n", "floats", "rows", "_t", "_v", "_ts", "_vs", "append_time", "append_bytes")
+
+    def __init__(self, n: int, floats: bool):
+        self.n, self.floats = n, floats and BINARY_ROWS
+        self.rows = 0                  # rows taken by take()
+        self._t, self._v = array("d"), array("d")
+        self._ts: list = []            # lists mode: times and value lists, kept as handed
+        self._vs: list = []
+        self.append_time, self.append_bytes = self._t.append, self._v.frombytes
+
+    def view(self, buf) -> memoryview:
+        """The bytes of the first ``n`` doubles of ``buf`` (for :attr:`append_bytes`)."""
+        mv = memoryview(buf)
+        if mv.format not in ("d", "<d") or mv.itemsize != 8 or len(mv) < self.n:
+            raise TypeError(f"a row buffer must hold at least {self.n} C doubles, not {mv.format!r} x {len(mv)}")
+        return mv.cast("B")[:8 * self.n]
+
+    def row(self, t, values) -> None:
+        """One row: ``t`` the time (float), ``values`` a list (kept, not copied: the caller
+        hands a fresh list per row) or a C double buffer (copied); longer than ``n``: cut."""
+        if not self.floats:
+            self._ts.append(t)
+            self._vs.append(values if values.__class__ is list else list(values))
+            return
+        self._t.append(t)
+        if values.__class__ is list:
+            self._v.fromlist(values if len(values) == self.n else values[:self.n])
+        else:
+            self._v.frombytes(self.view(values))
+
+    def pending(self) -> int:
+        return len(self._t) + len(self._ts)
+
+    def take(self):
+        """The rows kept since the last call, as one block (None if none): a ``float64``
+        array (rows, 1 + n); in lists mode, ``(ts, vs)``, the lists as handed (the caller
+        decides what they become: :func:`lists_block`)."""
+        if self._ts:
+            ts, vs = self._ts, self._vs
+            self._ts, self._vs = [], []
+            self.rows += len(ts)
+            return ts, vs
+        k = len(self._t)
+        if not k:
+            return None
+        a = np.empty((k, self.n + 1))
+        t, v = np.frombuffer(self._t), np.frombuffer(self._v)
+        a[:, 0] = t
+        a[:, 1:] = v.reshape(k, self.n)
+        del t, v                       # the buffers' exports, before they shrink
+        del self._t[:]
+        del self._v[:]
+        self.rows += k
+        return a
+
+
+def lists_block(ts: list, vs: list, n: int) -> np.ndarray:
+    """The rows of a lists-mode take as one array (rows, 1 + n): float64 when every value is
+    a float, else of dtype object (floats, and the str of String values)."""
+    times = [float(x) for x in ts] if ts[0].__class__ is str else ts   # a time given as text
+    a = np.empty((len(ts), n + 1))
+    try:
+        a[:, 1:] = [v if len(v) == n else v[:n] for v in vs]
+    except (TypeError, ValueError):   # String values: an object block (str, and floats)
+        a = np.empty(a.shape, dtype=object)
+        a[:, 1:] = [[x if isinstance(x, str) else float(x) for x in v[:n]] for v in vs]
+    a[:, 0] = times
+    return a
+
+
+def block_text(block, n: int) -> list:
+    """The CSV text of a :meth:`RowStore.take` block (the bytes of :func:`format_rows_reference`),
+    as pieces to write in turn."""
+    if isinstance(block, tuple):
+        ts, vs = block
+        return [format_rows(ts, [v if len(v) == n else v[:n] for v in vs])]
+    return block_parts(block)
+
+
 class CsvWriter:
     """Streams rows ``time, values...`` to ``path``.
 
-    :meth:`write` (once per step: the hot path) only keeps the row; :meth:`drain` (the
-    recorder calls it about every 256 points, and :meth:`close`) turns the kept rows into
-    text and hands it to the file; :meth:`flush` (about once per wall second) pushes the
-    file's buffer to disk.  A run that stops for any reason closes its writers, so the CSV
-    holds every row recorded.  The text is :func:`format_rows`' (the same bytes as
-    :func:`format_rows_reference`, ``repr()`` of every value)."""
+    The rows are kept binary (:class:`RowStore`, ``store``; :meth:`write` = ``store.row``);
+    :meth:`drain` (the recorder calls it every ``CHUNK_ROWS`` rows, on every flush and on
+    :meth:`close`) turns them into text and hands it to the file; :meth:`flush` (about once
+    per wall second) pushes the file's buffer to disk.  A run that stops for any reason
+    closes its writers, so the CSV holds every row recorded.  The text is the same bytes as
+    :func:`format_rows_reference` (``repr()`` of every value).  ``keep``: the blocks are also
+    kept (``blocks``) for the memory recorder (``recording="both"``)."""
 
-    __slots__ = ("path", "_f", "rows", "_n", "_ts", "_vs")
+    __slots__ = ("path", "_f", "store", "blocks", "_n")
 
-    def __init__(self, path: Path, names: list[str], units: list[str | None]):
+    def __init__(self, path: Path, names: list[str], units: list[str | None], floats: bool = False,
+                 keep: bool = False):
         self.path = Path(path)
         self._f = open(self.path, "wb", buffering=1 << 16)
         cols = [csv_cell(c) for c in ["time [s]"] + [f"{n} [{u}]" if u else n for n, u in zip(names, units)]]
         self._f.write((",".join(cols) + "\n").encode("utf-8"))
         self._f.flush()   # the header is on disk from the start: a killed run's CSV still names its columns
-        self.rows = 0
         self._n = len(names)
-        self._ts: list = []      # kept rows: times ...
-        self._vs: list = []      # ... and value lists (the recorded columns)
+        self.store = RowStore(len(names), floats)
+        self.blocks: list | None = [] if keep else None
 
     def write(self, t, values) -> None:
-        """One row; ``t`` is the time (float, or its text); ``values`` the recorded values
-        first (longer lists are cut to the recorded columns).  The lists are kept, not
-        copied: the caller hands a fresh list per row."""
-        if len(values) != self._n:
-            values = values[:self._n]
-        self._ts.append(t)
-        self._vs.append(values)
-        self.rows += 1
+        """One row (``store.row``; the recorder hands ``store.row`` itself to the loop)."""
+        self.store.row(t, values)
+
+    @property
+    def rows(self) -> int:
+        return self.store.rows + self.store.pending()
 
     def drain(self) -> None:
         """The kept rows as text into the file."""
-        ts, vs = self._ts, self._vs
-        if not ts or self._f is None:
+        if self._f is None:
             return
-        self._ts, self._vs = [], []
-        self._f.write(format_rows(ts, vs))
+        b = self.store.take()
+        if b is None:
+            return
+        if self.blocks is not None:
+            self.blocks.append(lists_block(*b, self._n) if isinstance(b, tuple) else b)
+        for piece in block_text(b, self._n):
+            self._f.write(piece)
 
     def flush(self) -> None:
         if self._f is not None:
@@ -120,13 +225,48 @@ def format_rows_reference(ts: list, vs: list) -> bytes:
     return "".join(out).encode("utf-8")
 
 
-# Fast path: orjson writes floats as shortest round-trip digits (Ryu) like repr(), about ten
+# Fast path: orjson writes floats as shortest round-trip digits (Ryu) like repr(), several
 # times faster, with the same text wherever 1e-4 <= |x| < 1e16 (and for 0.0, -0.0); outside
 # that range repr() switches to exponent notation and orjson's layout differs (1e-05 vs
-# 0.00001, 1e+16 vs 1e16), so those values (and non-finite ones) are masked with a sentinel
-# and written by repr().  The sentinel's text "1e-300" cannot come from an unmasked value
-# (no exponent inside the range).  tests/test_results_format.py compares both paths.
-_SENTINEL, _SENTINEL_TEXT = 1e-300, b"1e-300"
+# 0.00001, 1e-6 vs 1e-06), so those values (and non-finite ones) are found vectorised and
+# written by repr().  tests/test_results_format.py and tests/test_recording.py compare both paths.
+
+
+def format_block(a: np.ndarray) -> bytes:
+    """The CSV text of a float64 block (rows, 1 + n; time first): the bytes of
+    :func:`format_rows_reference` of its rows."""
+    return b"".join(block_parts(a))
+
+
+def block_parts(a: np.ndarray) -> list:
+    """:func:`format_block`'s text as pieces to write in turn (memoryviews of one buffer and
+    repr()'s text of the odd values: the text is not copied once more to join them).
+    orjson writes the block's values as one flat list ``[v,v,...]``; every ``1 + n``-th comma
+    becomes a line break (numpy on the bytes: no per-row Python and no replace pass)."""
+    if _orjson is None or a.size == 0:
+        return [format_rows_reference(a[:, 0].tolist(), a[:, 1:].tolist())]
+    flat = a.ravel()
+    ok = np.abs(flat)
+    fine = ok >= 1e-4            # False for nan too
+    fine &= ok < 1e16
+    fine |= flat == 0.0
+    out = bytearray(_orjson.dumps(flat, option=_orjson.OPT_SERIALIZE_NUMPY))
+    view = np.frombuffer(out, np.uint8)
+    sep = np.flatnonzero(view == 44)           # the commas between values (a float's text has none)
+    view[sep[a.shape[1] - 1::a.shape[1]]] = 10     # the last of every row: a line break
+    view[-1] = 10                              # the closing bracket: the last line's end
+    mv = memoryview(out)
+    if fine.all():
+        return [mv[1:]]
+    odd = np.flatnonzero(~fine)                # each odd value's text replaced by repr's
+    bounds = np.concatenate(([0], sep, [len(out) - 1]))
+    pieces, prev = [], 1
+    for s, e, x in zip((bounds[odd] + 1).tolist(), bounds[odd + 1].tolist(), flat[odd].tolist()):
+        pieces.append(mv[prev:s])
+        pieces.append(_frepr(x).encode())
+        prev = e
+    pieces.append(mv[prev:])
+    return pieces
 
 
 def format_rows(ts: list, vs: list) -> bytes:
@@ -143,22 +283,7 @@ def format_rows(ts: list, vs: list) -> bytes:
         a[:, 1:] = vs
     except (TypeError, ValueError):
         return format_rows_reference(ts, vs)
-    ab = np.abs(a)
-    odd = ~((ab >= 1e-4) & (ab < 1e16)) & (a != 0.0)
-    if odd.any():
-        reprs = [_frepr(x).encode() for x in a[odd].tolist()]
-        a[odd] = _SENTINEL
-    else:
-        reprs = None
-    text = _orjson.dumps(a, option=_orjson.OPT_SERIALIZE_NUMPY)[2:-2].replace(b"],[", b"\n") + b"\n"
-    if reprs:
-        parts = text.split(_SENTINEL_TEXT)
-        out = [parts[0]]
-        for r, p in zip(reprs, parts[1:]):
-            out.append(r)
-            out.append(p)
-        text = b"".join(out)
-    return text
+    return format_block(a)
 
 
 try:

@@ -121,7 +121,7 @@ class _Runner:
         self.algorithm = algorithms.get(scen.algorithm)
         # the recorder (its row counts go into run.json); "both": the memory copy beside the CSVs
         self.memory = MemoryRecorder() if recording in ("memory", "both") else None
-        self.recorder = CsvRecorder(out) if recording != "memory" else self.memory
+        self.recorder = CsvRecorder(out, memory=self.memory) if recording != "memory" else self.memory
         self.observers = [self.recorder, *([self.memory] if recording == "both" else []), *observers]
         self.recording = recording
         self.insts: dict = {}
@@ -181,7 +181,8 @@ class _Runner:
         for name, I in self.insts.items():
             rec = list(I.spec.record)
             units = [I.spec.fmu.variables[v].unit for v in rec]
-            rows = [r for r in (o.register(name, rec, units) for o in self.observers) if r is not None]
+            floats = getattr(I.b, "out_buf", None) is not None    # the outputs come as C doubles
+            rows = [r for r in (o.register(name, rec, units, floats) for o in self.observers) if r is not None]
             if len(rows) == 1:
                 I.row = rows[0]
             elif rows:

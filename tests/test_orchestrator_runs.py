@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from orchestrator import load_run, run_scenario
-from orchestrator import results as results_mod
+from orchestrator import observers as observers_mod
 from orchestrator.cli import add_run_subcommands
 from orchestrator_support import generic_fmus, write_scenario
 
@@ -92,15 +92,19 @@ def test_failure_at_initialization(fmus, tmp_path):
 def test_interrupt_finishes_run_dir_and_reraises(fmus, tmp_path, monkeypatch):
     scen = write_scenario(tmp_path, fmt(FAIL, fmus, mode=0))
     calls = {"n": 0}
-    orig = results_mod.CsvWriter.write
+    orig = observers_mod.CsvRecorder.register
 
-    def write(self, t, values):
-        calls["n"] += 1
-        if calls["n"] == 40:
-            raise KeyboardInterrupt
-        return orig(self, t, values)
+    def register(self, name, names, units, floats=False):
+        row = orig(self, name, names, units, floats)
 
-    monkeypatch.setattr(results_mod.CsvWriter, "write", write)
+        def counted(t, values):          # a Ctrl-C at the 40th row recorded (inside the loop)
+            calls["n"] += 1
+            if calls["n"] == 40:
+                raise KeyboardInterrupt
+            return row(t, values)
+        return counted if row is not None else None
+
+    monkeypatch.setattr(observers_mod.CsvRecorder, "register", register)
     with pytest.raises(KeyboardInterrupt):
         run_scenario(scen, out_dir=tmp_path / "run", overrides={"bad.fail_at": 10.0})
     info = json.loads((tmp_path / "run" / "run.json").read_text())

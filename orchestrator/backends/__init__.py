@@ -42,6 +42,9 @@ class Backend(Protocol):
       2 discard, 3 error, 4 fatal);
     * ``read() -> status``: get the outputs into ``vals`` without stepping (after
       initialization);
+    * ``out_buf``: None, or a C double buffer (ctypes array) that holds the values of
+      ``vals`` after every ``step`` and ``read`` (every output a C double): the recorder
+      copies its rows from it;
     * ``close()``: terminate and free (after a fatal status: free only), remove the
       unzipped folder; never raises;
     * ``HELP``: one line for the ``--backend`` help;

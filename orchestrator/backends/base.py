@@ -120,6 +120,9 @@ class Instance:
         self.unzip_dir = unzip_dir
         self.initialized = False
         self.vals: list[float] = []
+        # the outputs as a C double buffer holding the values of ``vals`` after every step
+        # and read (all-Real instances of the fmi backend), else None
+        self.out_buf = None
 
     @classmethod
     def create(cls, name: str, info) -> "Instance":

@@ -129,6 +129,7 @@ class FmiInstance(Instance):
         self._out_vr = (c_uint * len(out_vrs))(*out_vrs)
         self.in_buf = (c_double * len(in_vrs))()
         self._out_buf = (c_double * len(out_vrs))()
+        self.out_buf = self._out_buf   # the outputs as C doubles (the recorder copies its rows from it)
         self._bind(self.fmu._functions, len(in_vrs), len(out_vrs))
 
     def _configure_typed(self, in_vrs, out_vrs, in_types, out_types, in_vars=None, out_vars=None) -> None:
