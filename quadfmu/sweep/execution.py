@@ -47,11 +47,19 @@ class SweepInterrupted(KeyboardInterrupt):
 
 
 def dask_config() -> dict:
-    """The scheduler settings of a sweep: a task whose worker dies is failed at once
-    (not retried on another worker), and a worker holds one task at a time, so a
-    dying worker takes down only the run that killed it."""
+    """The settings of a sweep. Scheduler: a task whose worker dies is failed at once (not
+    retried on another worker), and a worker holds one task at a time, so a dying worker takes
+    down only the run that killed it. Workers (those of a local cluster, which inherit this
+    process's config; workers started elsewhere keep theirs): no statistical profiler (it samples
+    the running task's stack every 10 ms for the dashboard, which a sweep does not show) and the
+    event-loop tick and system monitor at 1 s and 5 s instead of 20 ms and 0.5 s: a worker's own
+    threads took 0.14 s of CPU beside a 0.65 s run with the defaults, 0.02 s with these (a 40 s
+    flight test on one local worker, median of 6, load 9-11)."""
     return {"distributed.scheduler.allowed-failures": 0,
-            "distributed.scheduler.worker-saturation": 1.0}
+            "distributed.scheduler.worker-saturation": 1.0,
+            "distributed.worker.profile.enabled": False,
+            "distributed.admin.tick.interval": "1s",
+            "distributed.admin.system-monitor.interval": "5s"}
 
 
 def open_client(scheduler: str | None = None, workers: int | None = None):
