@@ -20,8 +20,19 @@ time and the buffer's bytes appended inline, the reference loop's ``row(t, vals)
 call), the stop conditions.  The one difference: ``run.t_reached`` is updated once per
 point (after its last step) rather than per step; nothing reads it inside a point.
 
+With the C step helper (``backends/cstep.py``; ``C_POINTS``), each run of a point's ops that
+the helper can do (fmi2 instances on the all-Real path: input copies from such instances,
+SetReal, DoStep, GetReal, statuses, the non-finite check) is one ``qs_run`` call, and the
+Python lines after it are each step's count, ``vals``, row and stop conditions (``_segments``
+says where a run must end: after a step with publications or stop conditions, at a change of
+GIL kind, at an op the helper cannot do).  A call that stops early goes to ``c_slow``: the
+Python part of the steps before, then the reference handler of the failed call or the
+reference non-finite check, and the rest of the run of ops if that check passes.
+Instances nothing in Python reads during the points keep no ``vals`` list (``_lazy``,
+``Lean.finish``).
+
 ``LEAN = False`` in ``loop.py`` runs the reference loop alone (the tests compare the two on
-every kind of schedule).  A cycle of more than ``MAX_CYCLE_POINTS`` points, or a run shorter
+every kind of schedule; ``C_POINTS = False`` or the helper off keeps the points in Python).  A cycle of more than ``MAX_CYCLE_POINTS`` points, or a run shorter
 than its periodic part, runs the reference loop alone.
 """
 from __future__ import annotations
