@@ -6,6 +6,9 @@ Variants, each timed as wall time and CPU time:
 * ``fmi python``: the orchestrator (``run_scenario``: load, setup, loop, run folder), fmi
   backend, the pythonfmu FMUs, recording as shipped; ``fmi python, nothing recorded``: the same
   with ``record = []`` on every instance (the recording's share is 1 - this / the shipped run);
+  ``fmi python, reference wrapper``: the shipped run with ``QUADFMU_PYBOOT_REFERENCE=1`` (every
+  FMI call of the pythonfmu FMUs through pythonfmu, fmus/native/quadfmu_pyboot.c's fast
+  SetReal / GetReal / DoStep off: their effect, measured in the same run);
 * ``fmi native``, ``fmi native, nothing recorded``: the same with the native C twins
   (``--flavour native``: build/fmus/native/); an instance without a twin would keep its
   pythonfmu FMU (named ``native*`` then); ``fmi native, no C step helper``: the native flavour
@@ -106,10 +109,14 @@ def _timed(fn):
     return run
 
 
-def _orchestrator(scenario, overrides, c_helper=True, text=True):
+def _orchestrator(scenario, overrides, c_helper=True, text=True, reference_wrapper=False):
     """``text=False``: the rows kept as shipped but no CSV text made (``results.block_parts``
-    replaced for the run): the recording's cost split into keeping the rows and their text."""
+    replaced for the run): the recording's cost split into keeping the rows and their text.
+    ``reference_wrapper``: the pythonfmu FMUs' binary without its fast paths (every FMI call
+    through pythonfmu: ``QUADFMU_PYBOOT_REFERENCE``, fmus/native/quadfmu_pyboot.c)."""
     def run():
+        import os
+
         from orchestrator import results, run_scenario
         from orchestrator.backends import cstep
 
@@ -117,12 +124,15 @@ def _orchestrator(scenario, overrides, c_helper=True, text=True):
         fmt = results.block_parts
         if not text:
             results.block_parts = lambda a: []
+        if reference_wrapper:
+            os.environ["QUADFMU_PYBOOT_REFERENCE"] = "1"
         try:
             with tempfile.TemporaryDirectory(prefix="bench-") as d:
                 res = run_scenario(str(scenario), overrides=overrides, out_dir=d, backend="fmi", progress=False)
         finally:
             cstep.ENABLED = True
             results.block_parts = fmt
+            os.environ.pop("QUADFMU_PYBOOT_REFERENCE", None)
         if res.status != "completed":
             raise RuntimeError(f"{scenario.name}: {res.status}: {res.message}")
     return _timed(run)
@@ -213,6 +223,8 @@ def bench_peers(reps: int, log, only=None) -> dict:
     lean = {f"{n}.record": [] for n in _instances(SCENARIO)}
     tmp = Path(tempfile.mkdtemp(prefix="bench-peers-"))
     variants = {"fmi python": _orchestrator(SCENARIO, {}),
+                # the pythonfmu FMUs with every call through pythonfmu (the wrapper's fast paths off)
+                "fmi python, reference wrapper": _orchestrator(SCENARIO, {}, reference_wrapper=True),
                 "fmi python, nothing recorded": _orchestrator(SCENARIO, lean),
                 f"fmi native{star}": _orchestrator(SCENARIO, ov),
                 f"fmi native{star}, nothing recorded": _orchestrator(SCENARIO, {**ov, **lean}),

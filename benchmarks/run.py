@@ -313,7 +313,8 @@ def bench_direct(n: int, log) -> dict:
 
 # ----------------------------------------------------------------------------- 3b. FMI calls
 
-CALL_FMUS = (("pythonfmu", "Sensor.fmu"), ("native", "native/Sensor.fmu"), ("native", "native/QuadrotorPlant.fmu"))
+CALL_FMUS = (("pythonfmu", "Sensor.fmu"), ("pythonfmu, reference wrapper", "Sensor.fmu"),
+             ("native", "native/Sensor.fmu"), ("native", "native/QuadrotorPlant.fmu"))
 
 
 def bench_calls(n: int, log) -> dict:
@@ -321,7 +322,9 @@ def bench_calls(n: int, log) -> dict:
     output) of one instance through the fmi backend's own bound functions and arguments (the
     prototypes without argtypes, ``fmi2.RAW_CALLS``) and through fmpy's prototypes (the reference
     path), and the three as one call of the C step helper (``backends/cstep.py``, ``qs_step``); us
-    per call, CPU time, median of 3 loops of n calls.  DoStep includes the model's step."""
+    per call, CPU time, median of 3 loops of n calls.  DoStep includes the model's step.
+    ``pythonfmu, reference wrapper``: the same pythonfmu FMU with every call through pythonfmu
+    (QUADFMU_PYBOOT_REFERENCE at instantiation: fmus/native/quadfmu_pyboot.c's fast paths off)."""
     import ctypes
 
     from orchestrator.backends import make_instance
@@ -331,8 +334,13 @@ def bench_calls(n: int, log) -> dict:
     for flavour, rel in CALL_FMUS:
         path = ROOT / "build" / "fmus" / rel
         info = read_fmu_info(path)
-        b = make_instance("fmi", "calls", info)
-        b.setup(0.0, {})
+        if "reference wrapper" in flavour:
+            os.environ["QUADFMU_PYBOOT_REFERENCE"] = "1"
+        try:
+            b = make_instance("fmi", "calls", info)
+            b.setup(0.0, {})
+        finally:
+            os.environ.pop("QUADFMU_PYBOOT_REFERENCE", None)
         real = ("Real", "Float64")   # the all-Real path (an Integer output would take the typed one)
         ins = [v for v in info.variables.values() if v.causality == "input" and v.type in real]
         outs = [v for v in info.variables.values() if v.causality == "output" and v.type in real]
@@ -389,8 +397,9 @@ def bench_calls(n: int, log) -> dict:
                         raise RuntimeError(f"{rel}: {call} returned {st}")
                 row[f"{call}_{pname}_us"] = statistics.median(per)
         b.close()
-        out[rel] = row
-        log(f"  {rel:28s} ({len(ins):2d} in, {len(outs):2d} out)  "
+        key = f"{rel}, reference wrapper" if "reference wrapper" in flavour else rel
+        out[key] = row
+        log(f"  {key:28s} ({len(ins):2d} in, {len(outs):2d} out)  "
             + "  ".join(f"{c} {row[f'{c}_raw_us']:.2f} us (fmpy {row[f'{c}_fmpy_us']:.2f})"
                         for c in ("SetReal", "DoStep", "GetReal"))
             + (f"  all three in one C step helper call {row['helper_us']:.2f} us" if "helper_us" in row else ""))
@@ -462,7 +471,7 @@ def table(res: dict) -> str:
         lines.append("|---|---|---|---|---|---|---|---|---|")
         for k, r in res["calls"].items():
             hlp = f"{r['helper_us']:.2f}" if r.get("helper_us") is not None else "-"
-            lines.append(f"| {r['flavour']} {k} | {r['inputs']} / {r['outputs']} | {r['SetReal_raw_us']:.2f} "
+            lines.append(f"| {r['flavour'].split(',')[0]} {k} | {r['inputs']} / {r['outputs']} | {r['SetReal_raw_us']:.2f} "
                          f"| {r['DoStep_raw_us']:.2f} | {r['GetReal_raw_us']:.2f} | {hlp} | {r['SetReal_fmpy_us']:.2f} "
                          f"| {r['DoStep_fmpy_us']:.2f} | {r['GetReal_fmpy_us']:.2f} |")
         lines.append("")

@@ -162,6 +162,20 @@ class ModelSlave(Fmi2Slave):
                 return False
         return names
 
+    def _quadfmu_plan(self, setting, vrs):
+        """For the FMU binary's fast fmi2SetReal (setting) / fmi2GetReal (native/quadfmu_pyboot.c):
+        the names of the attributes those value references are, which the wrapper then writes into
+        / reads from this instance's ``__dict__`` itself (what set_real / get_real do on their fast
+        path); None: the wrapper calls pythonfmu (set_real / get_real) for this array.  Asked once
+        per distinct array."""
+        cls, base = type(self), ModelSlave
+        if (cls.set_real is not base.set_real) if setting else (cls.get_real is not base.get_real):
+            return None
+        key = tuple(vrs)
+        if setting:
+            return self._fast_setter(key) or None
+        return self._plain_names(key) or None
+
     # -- hooks for subclasses ---------------------------------------------------
     def setup(self) -> None:  # pragma: no cover - overridden
         pass

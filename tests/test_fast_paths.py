@@ -11,7 +11,10 @@
 * orchestrator/backends/fmi2.py: SetReal / DoStep / GetReal in one call of the C step helper
   (backends/cstep.py) and through the prototypes without argtypes (RAW_CALLS) against fmpy's
   prototypes, native and pythonfmu FMUs: the same CSVs (the helper's failure paths, and the
-  lean loop's one C call per point: tests/test_lean_loop.py).
+  lean loop's one C call per point: tests/test_lean_loop.py);
+* fmus/native/quadfmu_pyboot.c: the FMU binary's own fmi2SetReal / fmi2GetReal / fmi2DoStep on
+  the instance pythonfmu created, against everything through pythonfmu
+  (QUADFMU_PYBOOT_REFERENCE), every adapter's FMU through fmpy: values, statuses, messages.
 (The plant's fast path: tests/test_plant_fast_path.py; the CSV text's: tests/test_results_format.py.)
 """
 from __future__ import annotations
@@ -189,3 +192,135 @@ def test_fmpy_function_tables_built_once_equal_fmpys(tmp_path, monkeypatch, fmi)
     assert base in fmib._FUNCTION_TABLES and len(tables[0]) > 20
     strip = [{n: v[:3] for n, v in t.items()} for t in tables]
     assert list(strip[1]) == list(strip[2]) and strip[1] == strip[2] == strip[0]
+
+
+# ---- the FMU binary's fast SetReal / GetReal / DoStep (fmus/native/quadfmu_pyboot.c) -------------
+def _wrapper_fmu(path, name, reference, monkeypatch, log):
+    """A pythonfmu FMU of the project through fmpy, with the wrapper's fast paths or (reference)
+    everything through pythonfmu (QUADFMU_PYBOOT_REFERENCE at fmi2Instantiate); its messages
+    (status, text) appended to ``log``, every one (logging on)."""
+    from component_fmu_helpers import _capturing_callbacks
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+
+    md = read_model_description(str(path))
+    d = extract(str(path))
+    fmu = FMU2Slave(guid=md.guid, unzipDirectory=d, modelIdentifier=md.coSimulation.modelIdentifier,
+                    instanceName=name)
+    if reference:
+        monkeypatch.setenv("QUADFMU_PYBOOT_REFERENCE", "1")
+    else:
+        monkeypatch.delenv("QUADFMU_PYBOOT_REFERENCE", raising=False)
+    cb = _capturing_callbacks(log)
+    fmu.instantiate(loggingOn=True, callbacks=cb)
+    fmu._test_callbacks = cb   # kept alive with the instance
+    monkeypatch.delenv("QUADFMU_PYBOOT_REFERENCE", raising=False)
+    return md, d, fmu
+
+
+def _fmu_module(folder, name):
+    """The FMU's own module ``name`` (imported under its extraction folder's prefix)."""
+    import os
+    import sys
+
+    for key, m in list(sys.modules.items()):
+        if key.endswith("." + name) and os.path.realpath(getattr(m, "__file__", "")).startswith(
+                os.path.realpath(folder)):
+            return m
+    raise AssertionError(f"no module {name} from {folder}")
+
+
+def _start(fmu):
+    fmu.setupExperiment(startTime=0.0)
+    fmu.enterInitializationMode()
+    fmu.exitInitializationMode()
+
+
+@pytest.mark.parametrize("script", ADAPTERS)
+def test_wrapper_set_get_real_equal_pythonfmu(script, fmu_dir, monkeypatch):
+    """Every adapter's FMU: the same values through the wrapper's fast SetReal / GetReal / DoStep as
+    through pythonfmu (the reference), over steps, repeated, reordered and more distinct arrays than
+    the wrapper keeps plans for, an FMU state restored, fmi2Reset, then a step whose model raises:
+    the same statuses, messages, last successful time and terminated flag; and the fast
+    instance's get_real / set_real are really not called (so the fast path is what was compared)."""
+    import shutil
+
+    from fmpy.fmi2 import fmi2LastSuccessfulTime, fmi2Terminated
+
+    cls = adapters()[script]
+    path = fmu_dir / f"{cls.__name__}.fmu"
+    fmus, calls, logs = {}, {}, {"fast": [], "reference": []}
+    try:
+        for mode in ("fast", "reference"):
+            md, d, fmu = _wrapper_fmu(path, "inst", mode == "reference", monkeypatch, logs[mode])
+            fmus[mode] = (d, fmu)
+            mod = _fmu_module(d, "quadfmu_slave")
+            counted = calls[mode] = {"get": 0, "set": 0}
+            for kind in ("get", "set"):
+                inner = getattr(mod.ModelSlave, f"{kind}_real")
+
+                def wrapped(self, *a, _inner=inner, _kind=kind, _c=counted):
+                    _c[_kind] += 1
+                    return _inner(self, *a)
+                monkeypatch.setattr(mod.ModelSlave, f"{kind}_real", wrapped)
+            _start(fmu)
+        real = [v for v in md.modelVariables if v.type == "Real"]
+        ins = [v.valueReference for v in real if v.causality == "input"]
+        outs = [v.valueReference for v in real if v.causality == "output"]
+        every = [v.valueReference for v in real]
+        requests = [outs, every, every[::-1], every[:1], [every[-1], every[0], every[-1]]]
+        requests += [every[k:] + every[:k] for k in range(1, 10)]   # more than the wrapper's NPLANS
+
+        def run(steps, t0, seed):
+            rnd = random.Random(seed)
+            got = {m: [] for m in fmus}
+            for k in range(steps):
+                vals = [rnd.uniform(-1.0, 1.0) for _ in ins]
+                for m, (_, fmu) in fmus.items():
+                    if ins:
+                        fmu.setReal(ins, vals)
+                    fmu.doStep(t0 + 0.005 * k, 0.005)
+                    got[m].append([fmu.getReal(r) for r in requests if r])
+            assert got["fast"] == got["reference"]
+            return t0 + 0.005 * steps
+
+        t = run(12, 0.0, 1)
+        states = {m: fmu.getFMUstate() for m, (_, fmu) in fmus.items()}
+        run(3, t, 2)
+        for m, (_, fmu) in fmus.items():
+            fmu.setFMUstate(states[m])
+            fmu.freeFMUstate(states[m])
+        run(3, t, 2)
+        for _, fmu in fmus.values():
+            fmu.reset()
+            _start(fmu)
+        t = run(5, 0.0, 3)
+        statuses = {}
+        for m, (d, fmu) in fmus.items():   # the model raises from now on: fmi2Error, every time
+            script_cls = getattr(_fmu_module(d, script), cls.__name__)
+
+            def broken(self, t, dt):
+                raise ValueError(f"broken at t = {t!r}")
+            monkeypatch.setattr(script_cls, "step", broken)
+            statuses[m] = []
+            for k in range(2):
+                try:
+                    fmu.doStep(t + 0.005 * k, 0.005)
+                except Exception as err:  # noqa: BLE001 - fmpy raises on a status > fmi2Warning
+                    statuses[m].append(str(err))
+                else:
+                    statuses[m].append("OK")
+            statuses[m] += [fmu.getRealStatus(fmi2LastSuccessfulTime), fmu.getBooleanStatus(fmi2Terminated)]
+        assert statuses["fast"] == statuses["reference"]
+        assert "status 3" in statuses["fast"][0] and "status 3" in statuses["fast"][1]
+        assert logs["fast"] == logs["reference"]
+        assert any("broken at t" in text for _, text in logs["fast"])
+        assert calls["reference"]["get"] > 0 and (calls["reference"]["set"] > 0 or not ins)
+        # the fast instance called get_real only for the arrays beyond the wrapper's plans
+        assert calls["fast"]["set"] == 0
+        assert 0 < calls["fast"]["get"] < calls["reference"]["get"]
+    finally:
+        for d, fmu in fmus.values():
+            fmu.terminate()
+            fmu.freeInstance()
+            shutil.rmtree(d, ignore_errors=True)

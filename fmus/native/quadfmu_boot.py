@@ -22,10 +22,13 @@ namespace:
   ``resources/quadfmu_entry.py`` in its namespace and returns its attribute
   named after the deepest Fmi2Slave subclass that execution defined.
   ``enter`` puts a fresh module under that name into ``sys.modules`` for the
-  duration of one fmi2Instantiate, holding the adapter class as the attribute
-  ``""``: the entry file defines no class, so findClass returns the adapter
-  class and neither re-executes the adapter script nor leaks the class-name
-  strings it builds per class.  findClass also releases one reference to that
+  duration of one fmi2Instantiate, holding the adapter class, wrapped in a
+  ``_Recorder``, as the attribute ``""``: the entry file defines no class, so
+  findClass returns the recorder and neither re-executes the adapter script nor
+  leaks the class-name strings it builds per class.  pythonfmu calls the
+  recorder as it would the class (at fmi2Instantiate and at every fmi2Reset);
+  the recorder keeps the instance it made (``last``) for the C wrapper's fast
+  fmi2SetReal / fmi2GetReal, and gives every other attribute as the class's.  findClass also releases one reference to that
   module's ``__dict__`` that it never owned; the C wrapper gives the dict that
   reference beforehand (``Py_IncRef`` before the call).
 * ``leave`` restores ``sys.modules`` and removes the resources folder that
@@ -189,6 +192,23 @@ def _finder() -> _Finder:
     return f
 
 
+class _Recorder:
+    """What pythonfmu's findClass returns as the adapter class: calling it makes an instance of
+    the class and keeps it as ``last`` (read by quadfmu_pyboot.c after fmi2Instantiate and
+    fmi2Reset); any other attribute is the class's (``_fmu_state_to_bytes``, ...)."""
+
+    def __init__(self, cls):
+        self.cls = cls
+        self.last = None
+
+    def __call__(self, *args, **kwargs):
+        self.last = self.cls(*args, **kwargs)
+        return self.last
+
+    def __getattr__(self, name):
+        return getattr(self.cls, name)
+
+
 def _script(resources: str) -> str:
     """The adapter script's module name (resources/quadfmu_script.txt, written by the build)."""
     with open(os.path.join(resources, "quadfmu_script.txt"), encoding="utf-8") as fh:
@@ -220,7 +240,7 @@ def enter(resources: str):
         name = _script(resources)
         module = importlib.import_module(f"{folder.prefix}.{name}")
         entry = types.ModuleType(ENTRY)
-        entry.__dict__[""] = _adapter_class(module)
+        entry.__dict__[""] = _Recorder(_adapter_class(module))
         entry.__dict__["__builtins__"] = folder.builtins
         entry._quadfmu_saved = sys.modules.get(ENTRY, _MISSING)
         entry._quadfmu_folder = folder

@@ -55,6 +55,35 @@
  * others when the host enabled logging (fmi2SetDebugLogging categories
  * respected).
  *
+ * Fast paths (fmi2SetReal, fmi2GetReal, fmi2DoStep).  pythonfmu 0.7.0 answers
+ * each call by building a list of value references (and one of values) with
+ * Py_BuildValue, calling the instance's set_real / get_real / do_step by name
+ * and building three strings to check its log queue: about 3 us per call for 16
+ * values, several times the Python work itself.  quadfmu_boot.py hands
+ * pythonfmu's findClass a recorder of the instance it creates (at
+ * fmi2Instantiate and at every fmi2Reset); the wrapper keeps that instance, its
+ * __dict__, its bound do_step, its log queue and its _quadfmu_plan method
+ * (quadfmu_slave.ModelSlave).  fmi2DoStep calls the bound do_step with the two
+ * floats, forwards the messages it queued as pythonfmu does (same statuses,
+ * categories, order) and keeps what pythonfmu's fmi2DoStep keeps (the last
+ * successful time and the wish to terminate, answered by fmi2GetRealStatus /
+ * fmi2GetBooleanStatus once a step went this way); an exception escaping
+ * do_step is pythonfmu's fatal message and fmi2Fatal.  For each distinct array of value references (up
+ * to NPLANS per direction and instance) it asks _quadfmu_plan once which plain
+ * attributes those references are (None for a class that is not a ModelSlave
+ * or overrides get_real / set_real); then fmi2SetReal stores PyFloat_FromDouble
+ * of each value in the instance's __dict__ and fmi2GetReal reads them with
+ * PyFloat_AsDouble: what ModelSlave.set_real / get_real do (the same objects,
+ * the same float() conversion), without pythonfmu.  Anything else goes to
+ * pythonfmu as before: a reference _quadfmu_plan does not name (an Integer, an
+ * unknown one, an adapter overriding get_real / set_real, a class that is not a
+ * ModelSlave), a value that is not a float (PyFloat_AsDouble fails: pythonfmu
+ * then raises as it always did), an instance after an error was logged (until
+ * fmi2Reset or a state without errors) or after a fatal one (for good), and
+ * every instance when the environment variable QUADFMU_PYBOOT_REFERENCE is set
+ * to a non-empty value other than 0 at fmi2Instantiate (the reference path,
+ * tests/test_fast_paths.py compares the two).
+ *
  * Exit: pythonfmu 0.7.0 releases its static interpreter-state pointer twice at
  * process exit (a function-local static shared_ptr destroyed by the exit
  * handlers, then reset again by its __attribute__((destructor))), a
@@ -136,7 +165,23 @@ static struct {
     X(PyObject *, PyBool_FromLong, (long)) \
     X(void, PyErr_Fetch, (PyObject **, PyObject **, PyObject **)) \
     X(void, Py_IncRef, (PyObject *)) \
-    X(void, Py_DecRef, (PyObject *))
+    X(void, Py_DecRef, (PyObject *)) \
+    X(void, PyErr_Clear, (void)) \
+    X(PyObject *, PyErr_Occurred, (void)) \
+    X(PyObject *, PyDict_GetItem, (PyObject *, PyObject *)) \
+    X(int, PyDict_SetItem, (PyObject *, PyObject *, PyObject *)) \
+    X(PyObject *, PyFloat_FromDouble, (double)) \
+    X(double, PyFloat_AsDouble, (PyObject *)) \
+    X(PyObject *, PyLong_FromLong, (long)) \
+    X(PyObject *, PyTuple_New, (Py_ssize_t)) \
+    X(int, PyTuple_SetItem, (PyObject *, Py_ssize_t, PyObject *)) \
+    X(PyObject *, PyTuple_GetItem, (PyObject *, Py_ssize_t)) \
+    X(Py_ssize_t, PyTuple_Size, (PyObject *)) \
+    X(Py_ssize_t, PyList_Size, (PyObject *)) \
+    X(PyObject *, PyList_GetItem, (PyObject *, Py_ssize_t)) \
+    X(int, PyList_SetSlice, (PyObject *, Py_ssize_t, Py_ssize_t, PyObject *)) \
+    X(long, PyLong_AsLong, (PyObject *)) \
+    X(PyObject *, PyObject_Repr, (PyObject *))
 
 static struct {
 #define X(ret, name, args) ret (*name) args;
@@ -269,6 +314,14 @@ static void boot(void)
 }
 
 /* ---- instances ----------------------------------------------------------- */
+#define NPLANS 8                  /* distinct value-reference arrays kept per direction and instance */
+
+typedef struct {                  /* one array of value references of fmi2SetReal or fmi2GetReal */
+    size_t n;
+    fmi2ValueReference *vr;       /* a copy of the host's array */
+    PyObject **names;             /* the attribute of each (new references); NULL: pythonfmu's path */
+} plan_t;
+
 typedef struct {
     fmi2CallbackFunctions host;   /* the host's callbacks, copied */
     fmi2CallbackFunctions mine;   /* what pythonfmu gets: our logger, environment = this record */
@@ -281,6 +334,16 @@ typedef struct {
     char **categories;
     int have_time;
     double next_time;             /* the communication point the next fmi2DoStep must have */
+    int reference;                /* QUADFMU_PYBOOT_REFERENCE: everything through pythonfmu */
+    int fatal;                    /* a fatal message was logged: pythonfmu may have released its instance */
+    PyObject *recorder;           /* quadfmu_boot's recorder of the instance pythonfmu created */
+    PyObject *self, *dict, *plan; /* that instance, its __dict__, its _quadfmu_plan; NULL: no fast path */
+    PyObject *do_step, *queue;    /* its bound do_step and its log queue (list); NULL: pythonfmu's DoStep */
+    int stepped;                  /* a DoStep went the fast way: the two below answer the status calls */
+    int wants_terminate;          /* pythonfmu's Fmi2Component: do_step returned False */
+    double last_successful_time;  /* pythonfmu's Fmi2Component.lastSuccessfulTime */
+    plan_t plans[2][NPLANS];      /* [0] fmi2GetReal, [1] fmi2SetReal */
+    int nplans[2];
 } instance_t;
 
 typedef struct {                  /* what fmi2GetFMUstate hands the host */
@@ -328,6 +391,7 @@ static void interposed_logger(fmi2ComponentEnvironment env, fmi2String name, fmi
     /* pythonfmu passes each message as the format string itself, with no arguments */
     instance_t *r = (instance_t *)env;
     if (status == fmi2Error || status == fmi2Fatal) r->errors++;
+    if (status == fmi2Fatal) r->fatal = 1;
     if (message && wanted(r, status, category)) emit(&r->host, name, status, category, message);
 }
 
@@ -337,6 +401,151 @@ static void clear_categories(instance_t *r)
     free(r->categories);
     r->categories = NULL;
     r->ncategories = 0;
+}
+
+/* drop the fast path's objects and plans (GIL held) */
+static void fast_detach(instance_t *r)
+{
+    for (int d = 0; d < 2; d++) {
+        for (int i = 0; i < r->nplans[d]; i++) {
+            plan_t *p = &r->plans[d][i];
+            if (p->names)
+                for (size_t j = 0; j < p->n; j++) py.Py_DecRef(p->names[j]);
+            free(p->names);
+            free(p->vr);
+        }
+        r->nplans[d] = 0;
+    }
+    PyObject **objs[] = {&r->queue, &r->do_step, &r->plan, &r->dict, &r->self};
+    for (size_t i = 0; i < sizeof objs / sizeof *objs; i++) {
+        if (*objs[i]) py.Py_DecRef(*objs[i]);
+        *objs[i] = NULL;
+    }
+}
+
+/* the instance pythonfmu created last (at fmi2Instantiate or fmi2Reset), for the fast paths
+ * (GIL held); without a recorder, in the reference mode or for a class without _quadfmu_plan:
+ * none */
+static void fast_attach(instance_t *r)
+{
+    fast_detach(r);
+    if (r->recorder == NULL || r->reference || r->fatal) return;
+    r->self = py.PyObject_GetAttrString(r->recorder, "last");
+    if (r->self) r->dict = py.PyObject_GetAttrString(r->self, "__dict__");
+    if (r->dict) r->plan = py.PyObject_GetAttrString(r->self, "_quadfmu_plan");
+    if (r->plan) r->do_step = py.PyObject_GetAttrString(r->self, "do_step");
+    PyObject *get_queue = r->do_step ? py.PyObject_GetAttrString(r->self, "_get_log_queue") : NULL;
+    if (get_queue) {
+        r->queue = py.PyObject_CallFunctionObjArgs(get_queue, NULL);   /* pythonfmu's pMessages_ */
+        py.Py_DecRef(get_queue);
+    }
+    if (r->queue == NULL || py.PyList_Size(r->queue) < 0) fast_detach(r);
+    py.PyErr_Clear();
+}
+
+/* the messages the instance queued, to the logger as pythonfmu's clearLogBuffer sends them
+ * (GIL held) */
+static void flush_queue(instance_t *r)
+{
+    Py_ssize_t n = py.PyList_Size(r->queue);
+    for (Py_ssize_t i = 0; i < n; i++) {
+        PyObject *m = py.PyList_GetItem(r->queue, i);   /* borrowed */
+        PyObject *text = m ? py.PyObject_GetAttrString(m, "msg") : NULL;
+        PyObject *cat = m ? py.PyObject_GetAttrString(m, "category") : NULL;
+        PyObject *status = m ? py.PyObject_GetAttrString(m, "status") : NULL;
+        long st = status ? py.PyLong_AsLong(status) : (long)fmi2Error;
+        const char *t = text ? py.PyUnicode_AsUTF8AndSize(text, NULL) : NULL;
+        const char *c = cat ? py.PyUnicode_AsUTF8AndSize(cat, NULL) : NULL;   /* None: no category */
+        py.PyErr_Clear();
+        interposed_logger(r, r->name, (fmi2Status)st, c && c[0] ? c : NULL, t ? t : "(message not text)");
+        if (text) py.Py_DecRef(text);
+        if (cat) py.Py_DecRef(cat);
+        if (status) py.Py_DecRef(status);
+    }
+    if (n > 0) py.PyList_SetSlice(r->queue, 0, n, NULL);
+    py.PyErr_Clear();
+}
+
+/* pythonfmu's fmi2DoStep on the kept instance (GIL taken here): fmi2OK, fmi2Discard (do_step
+ * returned False) or fmi2Fatal (an exception escaped it, logged as pythonfmu logs it) */
+static fmi2Status fast_do_step(instance_t *r, double t, double h)
+{
+    PyGILState_STATE gs = py.PyGILState_Ensure();
+    PyObject *a = py.PyFloat_FromDouble(t), *b = py.PyFloat_FromDouble(h);
+    PyObject *res = a && b ? py.PyObject_CallFunctionObjArgs(r->do_step, a, b, NULL) : NULL;
+    if (a) py.Py_DecRef(a);
+    if (b) py.Py_DecRef(b);
+    fmi2Status st;
+    if (res == NULL) {
+        PyObject *et = NULL, *ev = NULL, *tb = NULL;
+        py.PyErr_Fetch(&et, &ev, &tb);
+        flush_queue(r);
+        PyObject *repr = ev ? py.PyObject_Repr(ev) : NULL;
+        const char *text = repr ? py.PyUnicode_AsUTF8AndSize(repr, NULL) : NULL;
+        char msg[2048];
+        snprintf(msg, sizeof msg, "Fatal py exception encountered: [doStep] PyObject_CallMethod\n%s",
+                 text ? text : "unknown error");
+        py.PyErr_Clear();
+        if (repr) py.Py_DecRef(repr);
+        if (et) py.Py_DecRef(et);
+        if (ev) py.Py_DecRef(ev);
+        if (tb) py.Py_DecRef(tb);
+        r->fatal = 1;
+        interposed_logger(r, r->name, fmi2Fatal, NULL, msg);
+        st = fmi2Fatal;
+    } else {
+        int ok = py.PyObject_IsTrue(res) != 0;   /* pythonfmu: static_cast<bool>, -1 is true */
+        py.Py_DecRef(res);
+        py.PyErr_Clear();
+        flush_queue(r);
+        r->stepped = 1;
+        r->last_successful_time = ok ? t + h : t;
+        if (!ok) r->wants_terminate = 1;
+        st = ok ? fmi2OK : fmi2Discard;
+    }
+    py.PyGILState_Release(gs);
+    return st;
+}
+
+/* the plan of this array of value references (GIL held); NULL when NPLANS are kept already */
+static plan_t *plan_for(instance_t *r, int setting, const fmi2ValueReference vr[], size_t nvr)
+{
+    plan_t *ps = r->plans[setting];
+    for (int i = 0; i < r->nplans[setting]; i++)
+        if (ps[i].n == nvr && memcmp(ps[i].vr, vr, nvr * sizeof *vr) == 0) return &ps[i];
+    if (r->nplans[setting] == NPLANS) return NULL;
+    plan_t *p = &ps[r->nplans[setting]];
+    p->vr = (fmi2ValueReference *)malloc(nvr * sizeof *vr);
+    if (p->vr == NULL) return NULL;
+    memcpy(p->vr, vr, nvr * sizeof *vr);
+    p->n = nvr;
+    p->names = NULL;
+    r->nplans[setting]++;
+    /* self._quadfmu_plan(setting, vrs): the vrs as pythonfmu passes them (Py_BuildValue "i") */
+    PyObject *key = py.PyTuple_New((Py_ssize_t)nvr), *flag = py.PyBool_FromLong(setting), *res = NULL;
+    int ok = key != NULL && flag != NULL;
+    for (size_t i = 0; ok && i < nvr; i++) {
+        PyObject *v = py.PyLong_FromLong((long)(int)vr[i]);
+        ok = v != NULL && py.PyTuple_SetItem(key, (Py_ssize_t)i, v) == 0;
+    }
+    if (ok) res = py.PyObject_CallFunctionObjArgs(r->plan, flag, key, NULL);
+    if (res && py.PyTuple_Size(res) == (Py_ssize_t)nvr
+        && (p->names = (PyObject **)calloc(nvr, sizeof *p->names)) != NULL) {
+        for (size_t i = 0; i < nvr; i++) {
+            p->names[i] = py.PyTuple_GetItem(res, (Py_ssize_t)i);
+            py.Py_IncRef(p->names[i]);
+        }
+    }
+    py.PyErr_Clear();   /* None (not a tuple) or an error: pythonfmu's path for this array */
+    if (res) py.Py_DecRef(res);
+    if (flag) py.Py_DecRef(flag);
+    if (key) py.Py_DecRef(key);
+    return p;
+}
+
+static int fast_ok(const instance_t *r, size_t nvr)
+{
+    return r->self != NULL && r->errors == 0 && !r->fatal && nvr > 0;
 }
 
 static void free_record(instance_t *r)
@@ -484,6 +693,8 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     r->mine.componentEnvironment = r;
     r->name = strdup(instanceName);
     r->logging = loggingOn != fmi2False;
+    const char *ref = getenv("QUADFMU_PYBOOT_REFERENCE");
+    r->reference = ref != NULL && ref[0] && strcmp(ref, "0") != 0;
     char msg[4096];
 
     pthread_once(&boot_once, boot);
@@ -540,6 +751,11 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     PyObject *ok = py.PyBool_FromLong(r->component != NULL);
     PyObject *left = boot_call(r->resources, "leave", msg, sizeof msg, entry, ok);
     if (left) py.Py_DecRef(left);
+    if (r->component != NULL) {
+        r->recorder = py.PyObject_GetAttrString(entry, "");   /* see quadfmu_boot.enter */
+        fast_attach(r);
+    }
+    py.PyErr_Clear();
     py.Py_DecRef(ok);
     py.Py_DecRef(entry);
     py.Py_DecRef(res_path);
@@ -563,6 +779,9 @@ void fmi2FreeInstance(fmi2Component c)
     PyObject *res_path = py.PyUnicode_DecodeFSDefault(r->resources);
     PyObject *res = res_path ? boot_call(r->resources, "release", msg, sizeof msg, res_path, NULL) : NULL;
     if (res) py.Py_DecRef(res);
+    fast_detach(r);
+    if (r->recorder) py.Py_DecRef(r->recorder);
+    r->recorder = NULL;
     if (res_path) py.Py_DecRef(res_path);
     py.PyGILState_Release(gs);
     free_record(r);
@@ -608,11 +827,33 @@ fmi2Status fmi2Reset(fmi2Component c)
     UNWRAP
     fmi2Status st = checked(r, before, core.Reset(r->component));
     if (st <= fmi2Warning) { r->errors = 0; r->have_time = 0; }
+    PyGILState_STATE gs = py.PyGILState_Ensure();
+    fast_attach(r);   /* pythonfmu made a new instance */
+    py.PyGILState_Release(gs);
     return st;
 }
 
 fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[])
-{ FORWARD(GetReal, vr, nvr, value) }
+{
+    UNWRAP
+    if (fast_ok(r, nvr) && vr != NULL && value != NULL) {
+        PyGILState_STATE gs = py.PyGILState_Ensure();
+        plan_t *p = plan_for(r, 0, vr, nvr);
+        size_t i = 0;
+        if (p && p->names) {
+            for (; i < nvr; i++) {
+                PyObject *o = py.PyDict_GetItem(r->dict, p->names[i]);   /* borrowed */
+                if (o == NULL) break;
+                double x = py.PyFloat_AsDouble(o);
+                if (x == -1.0 && py.PyErr_Occurred()) { py.PyErr_Clear(); break; }
+                value[i] = x;
+            }
+        }
+        py.PyGILState_Release(gs);
+        if (p && p->names && i == nvr) return fmi2OK;
+    }
+    return checked(r, before, core.GetReal(r->component, vr, nvr, value));
+}
 fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Integer value[])
 { FORWARD(GetInteger, vr, nvr, value) }
 fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Boolean value[])
@@ -620,7 +861,25 @@ fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t
 fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2String value[])
 { FORWARD(GetString, vr, nvr, value) }
 fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Real value[])
-{ FORWARD(SetReal, vr, nvr, value) }
+{
+    UNWRAP
+    if (fast_ok(r, nvr) && vr != NULL && value != NULL) {
+        PyGILState_STATE gs = py.PyGILState_Ensure();
+        plan_t *p = plan_for(r, 1, vr, nvr);
+        size_t i = 0;
+        if (p && p->names) {
+            for (; i < nvr; i++) {
+                PyObject *x = py.PyFloat_FromDouble(value[i]);
+                int bad = x == NULL || py.PyDict_SetItem(r->dict, p->names[i], x) != 0;
+                if (x) py.Py_DecRef(x);
+                if (bad) { py.PyErr_Clear(); break; }
+            }
+        }
+        py.PyGILState_Release(gs);
+        if (p && p->names && i == nvr) return fmi2OK;
+    }
+    return checked(r, before, core.SetReal(r->component, vr, nvr, value));
+}
 fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Integer value[])
 { FORWARD(SetInteger, vr, nvr, value) }
 fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Boolean value[])
@@ -740,7 +999,9 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSet
             return fmi2Error;
         }
     }
-    fmi2Status st = checked(r, before, core.DoStep(r->component, t, h, noSetFMUStatePriorToCurrentPoint));
+    fmi2Status st = checked(r, before, fast_ok(r, 1) && r->do_step
+                                        ? fast_do_step(r, t, h)
+                                        : core.DoStep(r->component, t, h, noSetFMUStatePriorToCurrentPoint));
     if (st <= fmi2Warning) { r->have_time = 1; r->next_time = t + h; }
     return st;
 }
@@ -750,10 +1011,24 @@ fmi2Status fmi2CancelStep(fmi2Component c) { FORWARD0(CancelStep) }
 fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status *value)
 { FORWARD(GetStatus, s, value) }
 fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *value)
-{ FORWARD(GetRealStatus, s, value) }
+{
+    UNWRAP
+    if (r->stepped && s == fmi2LastSuccessfulTime && value != NULL) {   /* what pythonfmu answers */
+        *value = r->last_successful_time;
+        return fmi2OK;
+    }
+    return checked(r, before, core.GetRealStatus(r->component, s, value));
+}
 fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, fmi2Integer *value)
 { FORWARD(GetIntegerStatus, s, value) }
 fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boolean *value)
-{ FORWARD(GetBooleanStatus, s, value) }
+{
+    UNWRAP
+    if (r->stepped && s == fmi2Terminated && value != NULL) {   /* what pythonfmu answers */
+        *value = r->wants_terminate ? fmi2True : fmi2False;
+        return fmi2OK;
+    }
+    return checked(r, before, core.GetBooleanStatus(r->component, s, value));
+}
 fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2String *value)
 { FORWARD(GetStringStatus, s, value) }
