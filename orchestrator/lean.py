@@ -246,7 +246,8 @@ class CSegment:
 def _lazy(insts) -> list:
     """The fmi2 instances (C helper) whose ``vals`` nothing in Python reads during the compiled
     points, so the fast path leaves them out (the C helper copies from the outputs buffer,
-    stop conditions read it through ``Outputs``): no row or publications of their own, every
+    stop conditions read it through ``Outputs``, the recorder's RowStore appends its bytes):
+    no row but an inline one (``_row_store``), no publications of their own, every
     instance reading them reads in C, and every stop condition reading them belongs to C
     instances only (a Python step evaluates its conditions on the backends' ``vals``)."""
     if not (C_POINTS and cstep.library() is not None):
@@ -258,8 +259,8 @@ def _lazy(insts) -> list:
         for cond in I.conds:
             if not all(_c_able(J, "step") for J in insts if any(J.b is b for b in cond.args)):
                 read.update(id(b) for b in cond.args)
-    return [I.b for I in insts if _c_able(I, "step") and I.row is None and not I.pubs
-            and id(I.b) not in read]
+    return [I.b for I in insts if _c_able(I, "step") and (I.row is None or _row_store(I) is not None)
+            and not I.pubs and id(I.b) not in read]
 
 
 class Outputs:
@@ -408,6 +409,15 @@ def _step_lines(I, k: int, env: dict, h: float, dtv: int, tag: str) -> list[str]
     return out + _tail_lines(I, k, env, "    ")
 
 
+def _row_store(I):
+    """The recorder's RowStore of ``I`` when its row is written inline from the backend's output
+    buffer (no ``vals`` list needed), else None."""
+    store = getattr(I.row, "__self__", None)
+    if isinstance(store, RowStore) and store.floats and I.b.out_buf is not None:
+        return store
+    return None
+
+
 def _tail_lines(I, k: int, env: dict, ind: str, outputs: bool = False) -> list[str]:
     """Publications, the row, the stop conditions of one step (``vals``, ``tv`` bound);
     ``outputs``: the conditions read C-helper instances through ``Outputs``."""
@@ -416,8 +426,8 @@ def _tail_lines(I, k: int, env: dict, ind: str, outputs: bool = False) -> list[s
         env[f"pub{k}_{m}"] = ring.publish
         out.append(f"{ind}pub{k}_{m}(tv, vals[{i}])")
     if I.row is not None:
-        store = getattr(I.row, "__self__", None)
-        if isinstance(store, RowStore) and store.floats and I.b.out_buf is not None:
+        store = _row_store(I)
+        if store is not None:
             # the recorder's row inline: the time and the bytes of the output buffer appended
             env[f"rt{k}"], env[f"rb{k}"], env[f"rv{k}"] = store.append_time, store.append_bytes, store.view(I.b.out_buf)
             out.append(f"{ind}rt{k}(tv / base)")
