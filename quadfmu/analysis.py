@@ -119,24 +119,69 @@ def thin(*series, bins: int = THIN_BINS) -> list[np.ndarray]:
     return [a[idx] for a in arrays]
 
 
+class _Reusing:
+    """pyplot, whose ``subplots`` hands out again the figure of an earlier call with the same
+    arguments, emptied (lines, collections, patches, texts, images and legend removed, the colour
+    cycle restarted): a new figure costs matplotlib's axes, ticks and text layout again, about 40 %
+    of drawing one (measured). ``save_figure`` recomputes its data limits and keeps it open.
+    Everything else (``figure``: the 3-D one, ``close``, ...) is pyplot's."""
+
+    def __init__(self, plt):
+        self._plt, self._kept = plt, {}
+
+    def __getattr__(self, name):
+        return getattr(self._plt, name)
+
+    def subplots(self, *args, **kwargs):
+        key = repr((args, sorted(kwargs.items())))
+        made = self._kept.get(key)
+        if made is None or not self._plt.fignum_exists(made[0].number):
+            made = self._kept[key] = self._plt.subplots(*args, **kwargs)
+            made[0]._quadfmu_reused = True
+            return made
+        for ax in made[0].axes:
+            for artist in (*ax.lines, *ax.collections, *ax.patches, *ax.texts, *ax.images):
+                artist.remove()
+            if ax.get_legend() is not None:
+                ax.get_legend().remove()
+            ax.set_prop_cycle(None)
+        return made
+
+
+_REUSING: _Reusing | None = None
+
+
 def _plt():
+    """pyplot on Agg (with ``FAST_FIGURES``: through :class:`_Reusing`)."""
+    global _REUSING
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    return plt
+    if not FAST_FIGURES:
+        return plt
+    if _REUSING is None:
+        _REUSING = _Reusing(plt)
+    return _REUSING
 
 
 def save_figure(plt, fig, path: Path, margins: dict, dpi: int = 90) -> Path:
     """``fig`` as a PNG at ``path``: with ``margins`` (``Figure.subplots_adjust``'s arguments: fixed
-    for each kind of figure, no layout computed) or, with ``FAST_FIGURES`` off, tight_layout; closed."""
+    for each kind of figure, no layout computed) or, with ``FAST_FIGURES`` off, tight_layout; closed
+    (a figure :class:`_Reusing` hands out again is kept, its data limits recomputed first)."""
+    reused = getattr(fig, "_quadfmu_reused", False)
+    if reused:
+        for ax in fig.axes:
+            ax.relim()
+            ax.autoscale_view()
     if FAST_FIGURES:
         fig.subplots_adjust(**margins)
     else:
         fig.tight_layout()
     fig.savefig(path, dpi=dpi)
-    plt.close(fig)
+    if not reused:
+        plt.close(fig)
     return path
 
 

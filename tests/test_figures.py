@@ -70,3 +70,29 @@ def test_a_thinned_curve_covers_the_same_pixels_in_every_column(seed):
     assert full[:, 0].min() == fast[:, 0].min() and full[:, 1].max() == fast[:, 1].max()   # the spikes
     d = np.abs(full - fast).max(1)
     assert (d <= 1).mean() >= 0.95 and d.max() <= 5
+
+
+def test_a_reused_figure_draws_the_bytes_of_a_new_one(fmu_dir, tmp_path, monkeypatch):
+    """_Reusing hands out a kept figure again, emptied: the PNGs of a run drawn on the figures of
+    another run's are byte for byte those drawn on new figures (every kind plot_run and
+    plot_adaptation draw, and a kind drawn again after another kind of the same size)."""
+    from orchestrator import run_scenario
+
+    from quadfmu.reproduce.runner import SCEN
+
+    runs = [run_scenario(SCEN / f"{s}.toml", overrides={"stop": 4.0}, out_dir=tmp_path / s,
+                         recording="memory").load() for s in ("flight_test_mrac", "spiral_smc_sign")]
+
+    def draw(folder, order):   # order: indices into runs; the files are named by position, titled by run
+        for k, i in enumerate(order):
+            analysis.plot_run(runs[i], tmp_path / folder, f"run {i}", prefix=f"{k}_")
+            analysis.plot_adaptation(runs[i], tmp_path / folder / f"{k}_adaptation.png", f"run {i}")
+
+    for folder, order in (("new_a", [0]), ("new_b", [1]), ("reused", [0, 1, 0])):   # b on a's figures, a on b's
+        monkeypatch.setattr(analysis, "_REUSING", None)
+        draw(folder, order)
+    for new, k in (("new_b", 1), ("new_a", 2)):
+        names = sorted(p.name for p in (tmp_path / new).iterdir())
+        assert len(names) >= 6
+        for n in names:
+            assert (tmp_path / "reused" / f"{k}_{n[2:]}").read_bytes() == (tmp_path / new / n).read_bytes(), (new, n)

@@ -12,11 +12,11 @@ from .runner import all_completed, ci95, mean, overlay_error, stat, status
 
 EFFICIENCIES = (0.7, 0.6, 0.5, 0.4, 0.3)
 PAPER_TABLE1 = {"smc_sign": (18.15, 62.72), "mrac": (12.47, 13.11), "asmc": (3.18, 42.80)}
-# cost=: each experiment's share of the work for the scheduler's longest-first order: its seconds in a
-# cProfile of `quadfmu reproduce --flavour native --workers 1` (runs and figures; 2026-12-16, load 4.5)
+# cost=: each experiment's share of the work for the scheduler's longest-first order: its CPU seconds in
+# `quadfmu reproduce --flavour native` on 2 processes (runs and figures; 2026-12-16 10:05 UTC, load 10)
 
 
-@experiment("smc_spiral", runs=4, cost=34, claims={
+@experiment("smc_spiral", runs=4, cost=8.2, claims={
     "chatter": "SMC chatters; a boundary layer removes it",
     "survives_75": "SMC survives one propeller at 75 %"})
 def smc_spiral(R, sec):
@@ -52,7 +52,7 @@ def smc_spiral(R, sec):
     sec.judge("survives_75", all_completed(a), f"sign SMC: {status(a)}")
 
 
-@experiment("smc_efficiency", runs=len(EFFICIENCIES), cost=5, uses=("smc_spiral",), claims={
+@experiment("smc_efficiency", runs=len(EFFICIENCIES), cost=1.0, uses=("smc_spiral",), claims={
     "fails_lower": "SMC fails for lower efficiencies"})
 def smc_efficiency(R, sec):
     rows = []
@@ -75,7 +75,7 @@ def smc_efficiency(R, sec):
               f"lowest completing efficiency {fmt(lowest)} (tried 0.75 and {', '.join(map(str, EFFICIENCIES))})")
 
 
-@experiment("smc_roll_fault", runs=2, cost=16, claims={"crashes": "SMC crashes under the roll fault"})
+@experiment("smc_roll_fault", runs=2, cost=3.4, claims={"crashes": "SMC crashes under the roll fault"})
 def smc_roll_fault(R, sec):
     r = R.run("spiral_smc_sign_rollfault")
     rb = R.run("spiral_smc_rollfault")
@@ -103,12 +103,12 @@ def _faults_section(R, sec, key: str, label: str, figs: str, number: int) -> Non
                f"![](figures/{key}_faults_inputs.png)", ""]
 
 
-@experiment("mrac_faults", runs=1, cost=10)
+@experiment("mrac_faults", runs=1, cost=2.6)
 def mrac_faults(R, sec):
     _faults_section(R, sec, "mrac", "MRAC", "Figures 6-8", 4)
 
 
-@experiment("asmc_faults", runs=1, cost=10, uses=("mrac_faults",), claims={
+@experiment("asmc_faults", runs=1, cost=2.5, uses=("mrac_faults",), claims={
     "survive": "MRAC and ASMC survive the roll fault and 50 %",
     "variation": "MRAC's inputs vary more than ASMC's"})
 def asmc_faults(R, sec):
@@ -121,7 +121,7 @@ def asmc_faults(R, sec):
     sec.judge("variation", vm > va, f"chattering MRAC {fmt(vm, 1)} vs ASMC {fmt(va, 1)} N/s")
 
 
-@experiment("table1", runs=5, cost=15, claims={
+@experiment("table1", runs=5, cost=2.8, claims={
     "smallest": "ASMC has the smallest path-following error of SMC, MRAC, ASMC"})
 def table1(R, sec):
     keys = ("smc_sign", "smc", "mrac", "asmc", "pid")
@@ -161,7 +161,7 @@ def _adaptation_lines(R, runs, key: str, label: str) -> list[str]:
             f"![](figures/{fig.name})", ""]
 
 
-@experiment("flight_test", runs=4, cost=82, claims={
+@experiment("flight_test", runs=4, cost=18.6, claims={
     "recovery": "ASMC returns to the reference altitude within about 8 s of the drop",
     "bounded": "ASMC's adapted parameters stay bounded over the 80 s"})
 def flight_test(R, sec):
@@ -199,7 +199,7 @@ def flight_test(R, sec):
 DELAYS = (0.02, 0.06, 0.1, 0.15)
 
 
-@experiment("delay_tolerance", runs=4 * len(DELAYS), cost=72, claims={})
+@experiment("delay_tolerance", runs=4 * len(DELAYS), cost=11.9, claims={})
 def delay_tolerance(R, sec):
     """Each controller's tolerance to the motion-capture delay: the flight test (cut at 40 s, before
     the motor fault) with the mocap link's delay raised, its 0-10 ms jitter kept."""

@@ -1,6 +1,6 @@
 """The experiments on several processes: each experiment (its runs, figures and section) is one
-task of a pool of forked worker processes, started longest first (by ``Experiment.cost``) among
-those whose ``uses`` have ended; an experiment receives the results of those it uses (without the
+task of a pool of forked worker processes, started longest first (by ``Experiment.cost`` and the
+costs of the experiments that wait for it) among those whose ``uses`` have ended; an experiment receives the results of those it uses (without the
 recorded arrays: what the claims read is the status and the metrics) and ``Runner.calls``
 (``uses=EVERY_EARLIER``: all of them). An experiment that is the only one left to start while
 nothing runs (``tuning``: it reruns every earlier run) runs in this process instead, and its
@@ -85,6 +85,9 @@ def run_sections(chosen: list[Experiment], R: Runner, workers: int) -> list[Sect
     if workers <= 1 or len(chosen) < 2 or "fork" not in multiprocessing.get_all_start_methods():
         return [run_section(e, R) for e in chosen]
     names = {e.name for e in chosen}
+    rank: dict[str, float] = {}   # its cost and the longest chain of those waiting for it
+    for e in reversed(chosen):    # (registration order: an experiment uses only earlier ones)
+        rank[e.name] = e.cost + max((rank[d.name] for d in chosen if e.name in d.uses), default=0.0)
     waiting = list(chosen)
     done: dict[str, tuple[Section, dict, dict]] = {}
     running: dict = {}
@@ -102,7 +105,7 @@ def run_sections(chosen: list[Experiment], R: Runner, workers: int) -> list[Sect
     with ctx.Pool(min(workers, len(chosen))) as pool:
         while waiting or running:
             ready = sorted((e for e in waiting if all(u in done or u not in names for u in e.uses)),
-                           key=lambda x: -x.cost)
+                           key=lambda x: -rank[x.name])
             for e in ready:
                 given = {tag: runs for u in e.uses if u in done for tag, runs in done[u][1].items()}
                 calls = {tag: c for u in e.uses if u in done for tag, c in done[u][2].items()}
