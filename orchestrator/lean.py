@@ -58,13 +58,22 @@ class Lean:
     reference loop's heap after k cycles; ``lazy``: the fmi2 instances whose ``vals`` the
     compiled points do not keep (nothing in Python reads them there): ``finish`` sets them."""
 
-    __slots__ = ("T", "L", "cycles", "points", "snapshot", "lazy")
+    __slots__ = ("T", "L", "cycles", "points", "snapshot", "lazy", "base", "row_ticks")
+
+    def begin(self) -> None:
+        """Before the first compiled point: the recorder's stores whose rows the points append
+        without their time (``_row_store``) are told those times (``RowStore.implicit``:
+        ``row_ticks``, each store's row ticks within a cycle, in order)."""
+        for store, offsets in self.row_ticks:
+            store.implicit(self.T, self.L, offsets, self.base)
 
     def finish(self) -> None:
         """After the last compiled point: every instance's ``vals`` its outputs (the reference
-        loop reads them on)."""
+        loop reads them on); the stores' rows have their times again."""
         for b in self.lazy:
             b.vals = b._out_buf[:]
+        for store, _ in self.row_ticks:
+            store.end_implicit()
 
     def heap_at(self, k: int) -> list:
         d = k * self.L
@@ -167,6 +176,8 @@ def compile_lean(run, algorithm, names: dict) -> Lean | None:
     lean.T, lean.L, lean.cycles, lean.snapshot = T, L, cycles, snapshot
     lean.points = []
     lean.lazy = _lazy(insts)
+    lean.base = base
+    row_ticks: dict = {}        # instance name -> (store, its rows' tick offsets in a cycle)
     for n, (off, due, nexts) in enumerate(cycle):
         t = T + off
         ops = []
@@ -182,6 +193,9 @@ def compile_lean(run, algorithm, names: dict) -> Lean | None:
                 dtv = (nt - t) if I.continuous else (I.period if I.end else 0)
                 dtv_max = dtv if dtv_max is None else max(dtv_max, dtv)
                 hd[I.name] = (h, dtv)
+        for op, I in ops:
+            if op == "step" and _row_store(I) is not None:
+                row_ticks.setdefault(I.name, (_row_store(I), []))[1].append(off + hd[I.name][1])
         segs = _segments(ops) if C_POINTS and cstep.library() is not None else [("py", ops)]
         if any(kind == "c" for kind, _ in segs):
             lines.append("    dtf = DT")
@@ -202,6 +216,7 @@ def compile_lean(run, algorithm, names: dict) -> Lean | None:
         ns = dict(env)
         exec(compile("\n".join(lines), f"<lean point {n}>", "exec"), ns)   # noqa: S102 - our own text
         lean.points.append((off, ns["point"]))
+    lean.row_ticks = list(row_ticks.values())
     return lean
 
 
@@ -339,7 +354,7 @@ def _post_lines(I, k: int, env: dict, dtv: int, ind: str, lazy: bool) -> list[st
     out = [f"{ind}I{k}.steps += 1"]
     if not lazy:
         out.append(f"{ind}vals = b{k}.vals = out{k}[:]")
-    if I.pubs or I.row is not None or I.conds:
+    if I.pubs or I.conds or (I.row is not None and _row_store(I) is None):
         out.append(f"{ind}tv = t + {dtv}")
     return out + _tail_lines(I, k, env, ind, outputs=True)
 
@@ -428,9 +443,9 @@ def _tail_lines(I, k: int, env: dict, ind: str, outputs: bool = False) -> list[s
     if I.row is not None:
         store = _row_store(I)
         if store is not None:
-            # the recorder's row inline: the time and the bytes of the output buffer appended
-            env[f"rt{k}"], env[f"rb{k}"], env[f"rv{k}"] = store.append_time, store.append_bytes, store.view(I.b.out_buf)
-            out.append(f"{ind}rt{k}(tv / base)")
+            # the recorder's row inline: the bytes of the output buffer appended (its time is
+            # the store's: Lean.begin)
+            env[f"rb{k}"], env[f"rv{k}"] = store.append_bytes, store.view(I.b.out_buf)
             out.append(f"{ind}rb{k}(rv{k})")
         else:
             env[f"row{k}"] = I.row

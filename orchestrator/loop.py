@@ -107,6 +107,7 @@ def master_loop(run, algorithm, periodic: list) -> None:
     def compiled(lean):
         """The periodic part: ``lean.cycles`` times the cycle's point functions."""
         T, L, points = lean.T, lean.L, lean.points
+        lean.begin()
         for c in range(lean.cycles):
             t0 = T + c * L
             for off, fn in points:

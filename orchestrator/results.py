@@ -40,26 +40,31 @@ BINARY_ROWS = True
 class RowStore:
     """The recorded rows of one instance, kept binary during the run (issue 17).
 
-    :meth:`row` (the hot path: once per step) appends the time and the first ``n`` values to
-    two ``array('d')`` buffers: from a C double buffer (a ctypes array or a numpy view: its
-    bytes, one ``frombytes`` per row, no Python float made) or from a list.  ``floats=True``
-    is the caller's promise that every recorded value is a C double (an FMU's Real outputs
-    read through a double buffer); otherwise (Integer / Boolean / String columns, or a python
-    backend whose model may hand ints) the rows are kept as the lists they came in, exactly.
-    :meth:`take` turns the rows kept so far into one block: ``float64`` of shape
-    (rows, 1 + n), time first, or (lists holding ints, strings) the lists themselves.
-    The loop's compiled points call ``append_time`` / ``append_bytes`` with :meth:`view` of
-    the backend's output buffer directly (``lean.py``), without the call of :meth:`row`."""
+    :meth:`row` (the hot path of the reference loop: once per step) appends the time and the
+    first ``n`` values to two ``array('d')`` buffers: from a C double buffer (a ctypes array or
+    a numpy view: its bytes, one ``frombytes`` per row, no Python float made) or from a list.
+    ``floats=True`` is the caller's promise that every recorded value is a C double (an FMU's
+    Real outputs read through a double buffer); otherwise (Integer / Boolean / String
+    columns, or a python backend whose model may hand ints) the rows are kept as the lists
+    they came in, exactly.  :meth:`take` turns the rows kept so far into one block:
+    ``float64`` of shape (rows, 1 + n), time first, or (lists mode) the lists themselves.
 
-    __slots__ = ("n", "floats", "rows", "_t", "_v", "_ts", "_vs", "append_time", "append_bytes")
+    The lean loop's compiled points append only the values (``append_bytes`` of :meth:`view`
+    of the backend's output buffer: one C call per row); their times are known in advance
+    (:meth:`implicit`: the cycles' ticks) and made by :meth:`take`, vectorised."""
+
+    __slots__ = ("n", "floats", "rows", "_t", "_v", "_ts", "_vs", "append_bytes", "_segs")
 
     def __init__(self, n: int, floats: bool):
         self.n, self.floats = n, floats and BINARY_ROWS
         self.rows = 0                  # rows taken by take()
-        self._t, self._v = array("d"), array("d")
+        self._t, self._v = array("d"), array("d")   # explicit times; every row's values
         self._ts: list = []            # lists mode: times and value lists, kept as handed
         self._vs: list = []
-        self.append_time, self.append_bytes = self._t.append, self._v.frombytes
+        self.append_bytes = self._v.frombytes
+        # stretches of rows whose times are implicit: [first row, end row or None while open,
+        # T, L, tick offsets within a cycle (int64), base]
+        self._segs: list = []
 
     def view(self, buf) -> memoryview:
         """The bytes of the first ``n`` doubles of ``buf`` (for :attr:`append_bytes`)."""
@@ -68,6 +73,21 @@ class RowStore:
             raise TypeError(f"a row buffer must hold at least {self.n} C doubles, not {mv.format!r} x {len(mv)}")
         return mv.cast("B")[:8 * self.n]
 
+    def _kept(self) -> int:
+        return self.rows + len(self._v) // self.n
+
+    def implicit(self, T: int, L: int, offsets: list, base: int) -> None:
+        """From the next row on, rows come without their time: row q of the stretch is at
+        tick ``T + (q // m) * L + offsets[q % m]`` (m = len(offsets)), time ``tick / base``
+        (the lean loop's cycles, ``T`` the first cycle's tick, ``L`` its length); until
+        :meth:`end_implicit`, or a row handed to :meth:`row` at another time."""
+        self.end_implicit()
+        self._segs.append([self._kept(), None, T, L, np.array(offsets, dtype=np.int64), base])
+
+    def end_implicit(self) -> None:
+        if self._segs and self._segs[-1][1] is None:
+            self._segs[-1][1] = self._kept()
+
     def row(self, t, values) -> None:
         """One row: ``t`` the time (float), ``values`` a list (kept, not copied: the caller
         hands a fresh list per row) or a C double buffer (copied); longer than ``n``: cut."""
@@ -75,14 +95,46 @@ class RowStore:
             self._ts.append(t)
             self._vs.append(values if values.__class__ is list else list(values))
             return
-        self._t.append(t)
+        if self._segs and self._segs[-1][1] is None:
+            r0, _, T, L, offs, base = self._segs[-1]
+            q = self._kept() - r0
+            if (T + (q // len(offs)) * L + int(offs[q % len(offs)])) / base != t:
+                self.end_implicit()        # not the stretch's next row: an explicit time
+            else:
+                t = None                   # the stretch's next row (a compiled point's slow path)
+        if t is not None:
+            self._t.append(t)
         if values.__class__ is list:
             self._v.fromlist(values if len(values) == self.n else values[:self.n])
         else:
             self._v.frombytes(self.view(values))
 
     def pending(self) -> int:
-        return len(self._t) + len(self._ts)
+        return len(self._v) // self.n + len(self._ts)
+
+    def _times(self, r0: int, k: int) -> np.ndarray:
+        """The times of rows r0 .. r0 + k - 1: implicit stretches made, the rest explicit."""
+        t = np.empty(k)
+        explicit = np.ones(k, dtype=bool)
+        keep = []
+        for seg in self._segs:
+            s0, s1, T, L, offs, base = seg
+            end = r0 + k if s1 is None else s1
+            lo, hi = max(s0, r0), min(end, r0 + k)
+            if lo < hi:
+                q = np.arange(lo - s0, hi - s0)
+                m = len(offs)
+                t[lo - r0:hi - r0] = (T + (q // m) * L + offs[q % m]) / base
+                explicit[lo - r0:hi - r0] = False
+            if s1 is None or s1 > r0 + k:
+                keep.append(seg)
+        self._segs = keep
+        ex = np.frombuffer(self._t)
+        if int(explicit.sum()) != len(ex):
+            raise RuntimeError(f"recorder: {len(ex)} explicit row times for {int(explicit.sum())} rows")
+        t[explicit] = ex
+        del ex
+        return t
 
     def take(self):
         """The rows kept since the last call, as one block (None if none): a ``float64``
@@ -93,14 +145,14 @@ class RowStore:
             self._ts, self._vs = [], []
             self.rows += len(ts)
             return ts, vs
-        k = len(self._t)
+        k = len(self._v) // self.n
         if not k:
             return None
         a = np.empty((k, self.n + 1))
-        t, v = np.frombuffer(self._t), np.frombuffer(self._v)
-        a[:, 0] = t
+        a[:, 0] = self._times(self.rows, k) if self._segs else np.frombuffer(self._t)
+        v = np.frombuffer(self._v)
         a[:, 1:] = v.reshape(k, self.n)
-        del t, v                       # the buffers' exports, before they shrink
+        del v                          # the buffer's export, before it shrinks
         del self._t[:]
         del self._v[:]
         self.rows += k

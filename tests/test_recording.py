@@ -190,7 +190,7 @@ def test_runs_through_the_inline_rows_match_the_reference_path(tmp_path, monkeyp
     res = run_scenario(scen, out_dir=tmp_path / "fast", recording="both", backend="fmi")
     assert res.status == "completed", res.message
     names = {n for _, fn in compiled[0].points for n in fn.__code__.co_names}
-    assert {"rb0", "rt0"} <= names or {"rb1", "rt1"} <= names      # the inline rows did run
+    assert any(f"rb{k}" in names for k in range(5))      # the inline rows did run
     monkeypatch.setattr(results, "BINARY_ROWS", False)
     monkeypatch.setattr(loop, "LEAN", False)
     ref = run_scenario(scen, out_dir=tmp_path / "ref", recording="both", backend="fmi")
@@ -215,3 +215,48 @@ def test_blocks_with_and_without_odd_values():
         want = results.format_rows_reference(a[:, 0].tolist(), a[:, 1:].tolist())
         assert results.format_block(a) == want
         assert b"".join(results.block_parts(a)) == want
+
+
+def test_implicit_times_of_the_compiled_cycles(monkeypatch):
+    """Rows appended without their time (the lean loop's cycles: ``RowStore.implicit``)
+    between rows with explicit times, taken in the middle of a stretch, a row handed through
+    ``row`` at the stretch's next time (a compiled point's slow path) and one at another time
+    (it ends the stretch): every time is ``tick / base`` as the reference loop computes it."""
+    base, T, L, offs = 3000, 7, 20, [0, 6, 13]
+    s = results.RowStore(2, True)
+    buf = (ctypes.c_double * 2)()
+    want = []
+
+    def explicit(tick):
+        buf[:] = [tick * 1.5, -tick]
+        s.row(tick / base, buf)
+        want.append([tick / base, tick * 1.5, -tick])
+
+    def implicit(q, T=T):
+        tick = T + (q // 3) * L + offs[q % 3]
+        buf[:] = [tick * 1.5, -tick]
+        s.append_bytes(s.view(buf))
+        want.append([tick / base, tick * 1.5, -tick])
+
+    explicit(1)
+    explicit(4)
+    s.implicit(T, L, offs, base)
+    blocks = []
+    for q in range(50):
+        if q == 17:
+            tick = T + (q // 3) * L + offs[q % 3]
+            s.row(tick / base, [tick * 1.5, -tick])       # the next row, handed with its time
+            want.append([tick / base, tick * 1.5, -tick])
+        else:
+            implicit(q)
+        if q in (4, 30):
+            blocks.append(s.take())
+    s.end_implicit()
+    explicit(10**6 + 1)
+    s.implicit(10**6 + 3, L, offs, base)
+    implicit(0, 10**6 + 3)
+    explicit(10**6 + 5)                                  # another time: the stretch ends there
+    explicit(10**6 + 9)
+    blocks.append(s.take())
+    got = np.concatenate(blocks)
+    assert got.tolist() == want and s.rows == len(want) == 56 and s.take() is None
