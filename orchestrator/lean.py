@@ -224,9 +224,15 @@ def _c_able(I, op: str) -> bool:
     """Whether the C helper can do this op: an fmi2 instance on the raw all-Real path
     (``b._cop``), and for a read every zero-delay source such an instance too (histories are
     read in Python, before the op's segment)."""
-    if getattr(I.b, "_cop", None) is None:
+    if not _c_own(I.b):
         return False
-    return op == "step" or all(getattr(B, "_cop", None) is not None for _, B, _ in I.links)
+    return op == "step" or all(_c_own(B) for _, B, _ in I.links)
+
+
+def _c_own(b) -> bool:
+    """``b`` has a C helper op and its ``step`` is still the backend's own: a step replaced
+    after configure (a wrapper, a test hook) must run, so its instance keeps its Python lines."""
+    return getattr(b, "_cop", None) is not None and b.step is getattr(b, "_c_own_step", None)
 
 
 def _segments(ops: list) -> list:

@@ -85,6 +85,8 @@ class Fmi2Instance(FmiInstance):
         self._set, self._get, self._do = (proto(f) for f in (self._set, self._get, self._do))
         if lib is None:
             self.step = self._raw_step()
+        else:
+            self._c_own_step = self.step   # lean.py: a step replaced later keeps its Python lines
 
     def _c_op(self, n_in: int, n_out: int) -> "cstep.Op":
         """The C helper's op of this instance (its functions, component, value references and
