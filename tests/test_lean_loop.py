@@ -281,10 +281,8 @@ def test_c_points_equal_reference_c_fmus(fmus, tmp_path, monkeypatch, case):
         assert "t=0.5" in res.message or "t=0.51" in res.message or mode == 4, res.message
 
 
-@pytest.mark.parametrize("case", sorted(CASES))
+@pytest.mark.parametrize("case", sorted(c for c, (_, ov) in CASES.items() if not ov))  # with an override: test_lean_equals_reference
 def test_c_points_equal_reference_pythonfmu(fmus, tmp_path, monkeypatch, case):
-    text, ov = CASES[case]
-    if ov:
-        pytest.skip("needs an override; covered by test_lean_equals_reference")
+    text, _ = CASES[case]
     scen = write_scenario(tmp_path, text.format(**{k: str(v) for k, v in fmus.items()}))
     _same_as_reference(scen, tmp_path, monkeypatch)
