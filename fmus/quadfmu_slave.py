@@ -38,7 +38,6 @@ from pythonfmu.enums import Fmi2Status
 
 from plant.parameters import fmi_type, table
 
-QUADFMU_VERSION = "0.1.0"
 _GUID_NAMESPACE = uuid.UUID("6f1d5c1e-8a36-4a5e-9a55-2f4b1f0f4a11")
 
 
@@ -62,8 +61,7 @@ class ModelSlave(Fmi2Slave):
         for attr in ("PARAMETERS", "INPUTS", "OUTPUTS"):   # one table shape: plant.parameters.Var rows
             setattr(cls, attr, table(*getattr(cls, attr)))
 
-    author = "quadfmu developers"
-    version = QUADFMU_VERSION
+    author = "quadfmu developers"   # version: quadfmu/build.py writes the modelDescription (the package's)
     license = "MIT"
 
     # how quadfmu.model_description describes the FMU (its module docstring):

@@ -1,12 +1,21 @@
 """quadfmu: FMI co-simulation components for robust quadrotor flight control.
 
 The Python API (quadfmu/api.py, imported on first use): ``simulate``, ``load``, ``run_sweep``,
-``Run``, ``SweepResult``; the command line: ``quadfmu --help``.
+``Run``, ``SweepResult``; the command line: ``quadfmu --help``.  ``__version__`` is the installed
+distribution's version (pyproject.toml's ``version``, the one place it is written).
 """
 from __future__ import annotations
 
+from importlib.metadata import PackageNotFoundError
+from importlib.metadata import version as _dist_version
+
+try:
+    __version__ = _dist_version("quadfmu")
+except PackageNotFoundError:   # the sources on sys.path without an install (pip install -e . fixes it)
+    __version__ = "0+unknown"
+
 _API = ("Run", "SweepResult", "load", "run_sweep", "simulate")
-__all__ = list(_API)
+__all__ = [*_API, "__version__"]
 
 
 def __getattr__(name: str):
@@ -15,3 +24,7 @@ def __getattr__(name: str):
 
         return getattr(api, name)
     raise AttributeError(f"module 'quadfmu' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *_API})

@@ -154,8 +154,9 @@ _REUSING: _Reusing | None = None
 def _plt():
     """pyplot on Agg (with ``FAST_FIGURES``: through :class:`_Reusing`)."""
     global _REUSING
-    import matplotlib
+    from quadfmu.extras import require
 
+    matplotlib = require("matplotlib", "plot", "figures")
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 

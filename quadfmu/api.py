@@ -40,11 +40,9 @@ __all__ = ["Run", "SweepResult", "load", "run_sweep", "simulate"]
 
 
 def _frame(columns: dict, index: str | None = None):
-    try:
-        import pandas as pd
-    except ImportError:
-        raise ImportError("quadfmu: a DataFrame needs pandas, which quadfmu does not depend on: "
-                          "pip install pandas (or use .array() / the dict of numpy arrays)") from None
+    from quadfmu.extras import require
+
+    pd = require("pandas", "notebook", "a DataFrame (or use .array() / the dict of numpy arrays)")
     df = pd.DataFrame(columns)
     return df.set_index(index) if index else df
 
@@ -179,6 +177,9 @@ def run_sweep(path, *, out=None, workers: int | None = None, scheduler: str | No
     """Run a sweep file as ``quadfmu sweep`` does (resumable into the same ``out``; default
     ``out/sweeps/NAME``) and return its results. Raises ``quadfmu.sweep.SweepError`` (a
     ScenarioError) with every problem of the file before anything runs."""
+    from quadfmu.extras import require
+
+    require("dask.distributed", "sweep", "run_sweep")
     from quadfmu.sweep import parse_sweep, read_results, run_in_folder
 
     sw = parse_sweep(path)

@@ -147,7 +147,10 @@ def _tracking_summary(result) -> str | None:
 def build_parser() -> argparse.ArgumentParser:
     from quadfmu.build import DEFAULT_OUT
 
+    from quadfmu import __version__
+
     parser = argparse.ArgumentParser(prog="quadfmu", description=__doc__)
+    parser.add_argument("--version", action="version", version=f"quadfmu {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
 
     p = sub.add_parser("build", help="build every FMU into build/fmus/ (only what changed)")
@@ -226,12 +229,39 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+# the optional packages each command needs (pyproject.toml's extras): checked before it starts
+_NEEDS = {
+    "plot": [("matplotlib", "plot")],
+    "demo": [("matplotlib", "plot")],
+    "reproduce": [("matplotlib", "plot")],
+    "sweep": [("dask.distributed", "sweep"), ("matplotlib", "plot")],
+    "tune": [("optuna", "tune"), ("cmaes", "tune"), ("dask.distributed", "sweep"), ("matplotlib", "plot")],
+}
+
+
+def _check_extras(args) -> None:
+    from quadfmu.extras import require
+
+    needs = list(_NEEDS.get(args.command, ()))
+    if args.command == "reproduce" and getattr(args, "sweeps", False):
+        needs.append(("dask.distributed", "sweep"))
+    for module, extra in needs:
+        require(module, extra, f"quadfmu {args.command}")
+
+
 def main(argv: list[str] | None = None) -> int:
     from orchestrator.toplevel import guarded_main
 
+    from quadfmu.extras import MissingExtra
+
     def run() -> int:
         args = build_parser().parse_args(argv)
-        return args.func(args)
+        try:
+            _check_extras(args)
+            return args.func(args)
+        except MissingExtra as e:
+            print(f"error: {e}", file=sys.stderr)
+            return 2
 
     return guarded_main(run, prog="quadfmu")
 

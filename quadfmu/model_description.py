@@ -53,6 +53,13 @@ Use from the pythonfmu side::
 """
 from __future__ import annotations
 
+
+def _package_version() -> str:
+    """The FMU's ``version`` attribute: the quadfmu distribution's (pyproject.toml)."""
+    from quadfmu import __version__
+
+    return __version__
+
 import datetime as _dt
 from dataclasses import dataclass, field
 from xml.etree import ElementTree as ET
@@ -239,14 +246,14 @@ def _common(root, units, info, fmi_major: int):
         yield v, attrs, mv
 
 
-def fmi2_xml(info: ModelInfo, *, guid: str, generation_tool: str, version: str = "0.1.0",
+def fmi2_xml(info: ModelInfo, *, guid: str, generation_tool: str, version: str | None = None,
              author: str = "quadfmu developers", license: str = "MIT",
              source_files: list[str] | None = None, can_serialize_state: bool = True,
              needs_execution_tool: bool = False, date: str | None = None) -> bytes:
     """FMI 2.0 co-simulation modelDescription.xml."""
     root = ET.Element("fmiModelDescription", {
         "fmiVersion": "2.0", "modelName": info.model_identifier, "guid": guid,
-        "description": info.description, "author": author, "version": version, "license": license,
+        "description": info.description, "author": author, "version": version or _package_version(), "license": license,
         "generationTool": generation_tool, "generationDateAndTime": date or _now(),
         "variableNamingConvention": "flat", "numberOfEventIndicators": "0"})
     cs = ET.SubElement(root, "CoSimulation", {
@@ -281,7 +288,7 @@ def fmi2_xml(info: ModelInfo, *, guid: str, generation_tool: str, version: str =
 FMI3_TYPES = {"Real": "Float64", "Integer": "Int32", "Enumeration": "Enumeration", "Boolean": "Boolean"}
 
 
-def fmi3_xml(info: ModelInfo, *, token: str, generation_tool: str, version: str = "0.1.0",
+def fmi3_xml(info: ModelInfo, *, token: str, generation_tool: str, version: str | None = None,
              author: str = "quadfmu developers", license: str = "MIT",
              can_serialize_state: bool = True, needs_execution_tool: bool = False,
              date: str | None = None) -> bytes:
@@ -290,7 +297,7 @@ def fmi3_xml(info: ModelInfo, *, token: str, generation_tool: str, version: str 
     variable ``time`` gets the value reference after the last table variable."""
     root = ET.Element("fmiModelDescription", {
         "fmiVersion": "3.0", "modelName": info.model_identifier, "instantiationToken": token,
-        "description": info.description, "author": author, "version": version, "license": license,
+        "description": info.description, "author": author, "version": version or _package_version(), "license": license,
         "generationTool": generation_tool, "generationDateAndTime": date or _now(),
         "variableNamingConvention": "flat"})
     ET.SubElement(root, "CoSimulation", {

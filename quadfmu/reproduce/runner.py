@@ -22,9 +22,9 @@ def ci95(values: list[float]) -> tuple[float, float]:
         return float("nan"), float("nan")
     if len(v) == 1:
         return float(v[0]), float("nan")
-    from scipy.stats import t as student
+    from quadfmu.stats import t_quantile
 
-    return float(v.mean()), float(student.ppf(0.975, len(v) - 1) * v.std(ddof=1) / math.sqrt(len(v)))
+    return float(v.mean()), float(t_quantile(0.975, len(v) - 1) * v.std(ddof=1) / math.sqrt(len(v)))
 
 
 class Runner:
