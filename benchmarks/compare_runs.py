@@ -12,7 +12,9 @@ Use it before and after a change that must not change results (issue 16):
 (every registered backend by default: fmi, python) into ``DIR/runs/<backend>/<scenario>/`` and writes
 ``DIR/reference.json``: the sha256 of every CSV and each run's run.json without its
 volatile fields.  ``check DIR`` runs the same scenarios into a fresh temporary folder and
-compares: every CSV must be byte-identical, and run.json may differ only in wall times,
+compares: every CSV must be byte-identical (its header line compared by the variables' names:
+a reference recorded before the header became plain names, ``time [s],x [m]`` against
+``time,x``, still compares), and run.json may differ only in wall times,
 timestamps, versions, the format name and the FMU files' sha256 and GUID (``VOLATILE``
 of orchestrator/runinfo.py; a check with FMU files other than the reference's says so: the FMUs are rebuilt
 when their sources change, record the reference again then).  To record the reference of
@@ -36,6 +38,15 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from orchestrator.runinfo import stable_info  # noqa: E402
+def csv_digest(path: Path) -> str:
+    """sha256 of the CSV's variable names (units cut from an earlier header format) and its rows."""
+    from orchestrator.results import parse_header
+
+    head, _, body = path.read_bytes().partition(b"\n")
+    names = parse_header(head.decode("utf-8"))[0]
+    return hashlib.sha256(json.dumps(names).encode() + b"\n" + body).hexdigest()
+
+
 def _run_json_digest(run_dir: Path) -> str:
     info = json.loads((run_dir / "run.json").read_text())
     return hashlib.sha256(json.dumps(stable_info(info), sort_keys=True).encode()).hexdigest()
@@ -58,7 +69,7 @@ def run_all(out: Path, scenarios: list[Path], backends: list[str], flavours: lis
             res = run_scenario(scn, overrides=ov, out_dir=d, backend=backend, progress=False, force=True)
             entry = {"status": res.status}
             for f in sorted(d.glob("*.csv")):
-                entry[f.name] = hashlib.sha256(f.read_bytes()).hexdigest()
+                entry[f.name] = csv_digest(f)
             info = json.loads((d / "run.json").read_text())
             entry["run.json"] = _run_json_digest(d)
             entry["fmus"] = {n: i["sha256"] for n, i in info["instances"].items()}

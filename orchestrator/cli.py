@@ -1,4 +1,4 @@
-"""Command line: ``run SCENARIO`` and ``info FMU|RUNDIR``.
+"""Command line: ``run SCENARIO``, ``info FMU|RUNDIR`` and ``export RUNDIR``.
 
 The project's console command registers these with
 ``orchestrator.cli.add_run_subcommands(subparsers, summary_hook=...)`` and then
@@ -44,6 +44,17 @@ def add_run_subcommands(subparsers, summary_hook: Callable | None = None) -> Non
                               "folder's run ended (or that it runs, or died)")
     q.add_argument("fmu", help="path to an .fmu file or a run directory")
     q.set_defaults(func=cmd_info)
+
+    from .export import FORMATS
+
+    e = subparsers.add_parser("export", help="a run folder's signals on one time axis as CSV, MAT "
+                              "(Dymola / OpenModelica layout) or Parquet",
+                              description="Every recorded variable of a run on the union of the "
+                              "instances' sample times (sample and hold), columns INSTANCE.VARIABLE.")
+    e.add_argument("rundir", help="a folder written by `run`")
+    e.add_argument("--format", choices=FORMATS, default="csv", help="default csv")
+    e.add_argument("-o", "--out", default=None, help="file to write (default RUNDIR/export/NAME.FORMAT)")
+    e.set_defaults(func=cmd_export)
 
 
 def cmd_run(args, summary_hook: Callable | None = None) -> int:
@@ -115,6 +126,26 @@ def cmd_info(args) -> int:
         print("  " + "  ".join(r[i].ljust(widths[i]) for i in range(6)) + "  " + r[6])
         if k == 0:
             print("  " + "  ".join("-" * w for w in widths) + "  " + "-" * 11)
+    return 0
+
+
+def cmd_export(args) -> int:
+    from .export import export_run
+
+    run_dir = Path(args.rundir)
+    if not (run_dir / "run.json").is_file():
+        print(f"error: {run_dir}: not a run folder (no run.json); fix: give the folder `run` wrote",
+              file=sys.stderr)
+        return 2
+    try:
+        path, notes = export_run(run_dir, args.format, Path(args.out) if args.out else None)
+    except ImportError as exc:
+        print(f"error: --format {args.format} needs {exc.name or exc}, which is not installed; "
+              f"fix: pip install {exc.name or 'it'}", file=sys.stderr)
+        return 2
+    for note in notes:
+        print(f"note: {note}", file=sys.stderr)
+    print(f"wrote {path}")
     return 0
 
 

@@ -6,7 +6,9 @@ Layout of a run directory::
                         wall time, end status (written at the start with status
                         "running" and rewritten on every exit path)
     <instance>.csv      one row per communication point of that instance:
-                        ``time [s],var1 [unit],var2,...`` then values written
+                        ``time,var1,var2,...`` (the variables' names: the
+                        units are run.json's ``instances.<name>.units``, time
+                        in seconds; fmpy.util.read_csv reads the file) then values written
                         with repr() (shortest round-trip text: the floats are
                         exact); the rows are kept binary during the run
                         (``RowStore``) and ``format_block`` writes that text
@@ -199,7 +201,7 @@ class CsvWriter:
                  keep: bool = False):
         self.path = Path(path)
         self._f = open(self.path, "wb", buffering=1 << 16)
-        cols = [csv_cell(c) for c in ["time [s]"] + [f"{n} [{u}]" if u else n for n, u in zip(names, units)]]
+        cols = [csv_cell(c) for c in ["time", *names]]    # units: run.json (runinfo.py)
         self._f.write((",".join(cols) + "\n").encode("utf-8"))
         self._f.flush()   # the header is on disk from the start: a killed run's CSV still names its columns
         self._n = len(names)
@@ -355,18 +357,27 @@ def write_json_atomic(path: Path, data: dict) -> None:
     os.replace(tmp, path)
 
 
-def read_csv(path: Path) -> tuple[list[str], list[str | None], np.ndarray]:
-    """(names, units, 2-D array); a truncated last line (a run killed while
-    writing) is ignored.  A file with String columns (quoted fields) is read with the csv
-    module: the array is then of dtype object (floats, and str for the String values)."""
-    with open(path, encoding="utf-8", newline="") as f:
-        header = f.readline().rstrip("\r\n")
-        body = f.read()
+def parse_header(header: str) -> tuple[list[str], list[str | None]]:
+    """(names, units) of a CSV header line: plain names (units None) or the earlier
+    ``name [unit]`` cells."""
     names, units = [], []
     for col in (next(csv.reader([header])) if '"' in header else header.split(",")):
         m = _HDR_RX.match(col)
         names.append(m.group("name"))
         units.append(m.group("unit"))
+    return names, units
+
+
+def read_csv(path: Path) -> tuple[list[str], list[str | None], np.ndarray]:
+    """(names, units, 2-D array); a truncated last line (a run killed while
+    writing) is ignored.  The units are the header's: None for a header of plain names (the
+    format since 0.2: the units are in run.json, :func:`run_units`); a file of the earlier
+    format (``time [s],x [m],...``) gives its names without and its units from the brackets.  A file with String columns (quoted fields) is read with the csv
+    module: the array is then of dtype object (floats, and str for the String values)."""
+    with open(path, encoding="utf-8", newline="") as f:
+        header = f.readline().rstrip("\r\n")
+        body = f.read()
+    names, units = parse_header(header)
     ncol = len(names)
     rows = []
     if '"' in body:
@@ -422,6 +433,16 @@ def load_run(run_dir) -> dict[str, dict[str, np.ndarray]]:
             continue
         names, _units, arr = read_csv(p)
         out[name] = {n: _column(arr[:, i]) for i, n in enumerate(names)}
+    return out
+
+
+def run_units(info: dict) -> dict[str, dict[str, str | None]]:
+    """{instance: {"time": "s", variable: unit or None}} from a run.json dict (``load_run_info``)."""
+    out = {}
+    for name, inst in (info.get("instances") or {}).items():
+        rec = inst.get("recorded") or []
+        units = inst.get("units") or [None] * len(rec)
+        out[name] = {"time": "s", **{v: u or None for v, u in zip(rec, units)}}
     return out
 
 

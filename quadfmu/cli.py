@@ -217,7 +217,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_flavour(p)
     p.set_defaults(func=_cmd_export_ssp)
 
-    try:  # the orchestrator's generic commands (run, info)
+    try:  # the orchestrator's generic commands (run, info, export)
         from orchestrator.cli import add_run_subcommands
     except ImportError:
         pass
@@ -245,6 +245,8 @@ def _check_extras(args) -> None:
     needs = list(_NEEDS.get(args.command, ()))
     if args.command == "reproduce" and getattr(args, "sweeps", False):
         needs.append(("dask.distributed", "sweep"))
+    if args.command == "export":
+        needs += {"mat": [("scipy.io", "export")], "parquet": [("pyarrow.parquet", "export")]}.get(args.format, [])
     for module, extra in needs:
         require(module, extra, f"quadfmu {args.command}")
 

@@ -45,7 +45,7 @@ parameters = {{ k = 2.0, m = 4, b = true, label = "xyz" }}
         assert np.array_equal(d[v], ref[v].astype(float)), v
     assert list(d["tag"]) == ["xyz"] * 3 + ["xyz!"] * 126      # the String output (n > 2 from t = 3/128)
     lines = (res.out_dir / "a.csv").read_text().splitlines()
-    assert lines[0] == "time [s],x,y,n,mi,phase,odd,nb,tag"
+    assert lines[0] == "time,x,y,n,mi,phase,odd,nb,tag"
     row = lines[4].split(",")                         # t = 3/128: n = 3, mi = 12, phase 1, odd, not b
     assert row[3:] == ["3", "12", "1", "1", "0", '"xyz!"'], row
 
@@ -166,7 +166,7 @@ parameters = {{ k = 2.0, i16 = -5, u8 = 200, u = 0.25 }}
             continue
         assert np.array_equal(d[v], ref[v].astype(float)), v
     lines = (res.out_dir / "a.csv").read_text().splitlines()
-    assert lines[0] == "time [s]," + ",".join(FMI3_OUTS)
+    assert lines[0] == "time," + ",".join(FMI3_OUTS)
     big = [int(r.split(",")[3]) for r in lines[1:]]
     assert big == [int(b) for b in ref["big"]]        # UInt64 to the last digit
 
@@ -237,7 +237,7 @@ parameters = {{ A = [[2.0, 0.5], [0.0, 1.0]], "u[2]" = 0.25 }}
         assert np.array_equal(d[v], r.astype(float)), v
     h = 1 / 128
     assert d["x[1]"][1] == 1.0 + h * (2.0 * 0.5 + 0.5 * 0.25 - 1.0)
-    assert (res.out_dir / "a.csv").read_text().splitlines()[0] == "time [s]," + ",".join(ARRAY_OUTS)
+    assert (res.out_dir / "a.csv").read_text().splitlines()[0] == "time," + ",".join(ARRAY_OUTS)
 
 
 def test_fmi3_array_elements_connected_stop_condition_and_fmu_end(fmus, tmp_path):

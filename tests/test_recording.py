@@ -45,7 +45,7 @@ def _rows(seed, nrows, nout):
 
 
 def _expected(names, ts, vs):
-    return (",".join(["time [s]", *names]) + "\n").encode() + results.format_rows_reference(ts, vs)
+    return (",".join(["time", *names]) + "\n").encode() + results.format_rows_reference(ts, vs)
 
 
 @pytest.mark.parametrize("chunk", [1, 5, 64, 4096])
@@ -92,7 +92,7 @@ def test_the_reference_path_gives_the_same_bytes(tmp_path, monkeypatch):
         w.close()
         out[binary] = (tmp_path / f"{binary}.csv").read_bytes()
     assert out[True] == out[False]
-    assert out[True].startswith(b"time [s],p [m],q,r [s],s\n") and out[True].count(b"\n") == 301
+    assert out[True].startswith(b"time,p,q,r,s\n") and out[True].count(b"\n") == 301
 
 
 def test_typed_columns_stay_exact(tmp_path):
@@ -109,7 +109,7 @@ def test_typed_columns_stay_exact(tmp_path):
         row(t, v)
     rec.close(None)
     text = (tmp_path / "t.csv").read_bytes()
-    assert text == b'time [s],f,i,b,s\n0.0,1.5,18446744073709551615,1,"say ""hi"", x"\n' \
+    assert text == b'time,f,i,b,s\n0.0,1.5,18446744073709551615,1,"say ""hi"", x"\n' \
                    b'0.5,-0.0,3,0,""\n1.0,1e-05,-7,1,"1.5"\n'
     d = mem.data()["t"]
     assert d["s"].tolist() == ['say "hi", x', "", "1.5"] and d["f"].tolist() == [1.5, -0.0, 1e-5]
@@ -122,7 +122,7 @@ def test_ints_handed_for_a_real_column_are_not_made_floats(tmp_path):
     w.write(0.0, [0, 1.5])
     w.write(0.5, [np.float64(2.0), 1.5])
     w.close()
-    assert (tmp_path / "x.csv").read_bytes() == b"time [s],a,b\n0.0,0,1.5\n0.5,2.0,1.5\n"
+    assert (tmp_path / "x.csv").read_bytes() == b"time,a,b\n0.0,0,1.5\n0.5,2.0,1.5\n"
 
 
 @pytest.mark.parametrize("floats", [True, False])

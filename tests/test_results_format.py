@@ -76,6 +76,6 @@ def test_writer_same_bytes_with_and_without_fast_path(tmp_path, monkeypatch):
     monkeypatch.setattr(results, "_orjson", None)
     ref = write(tmp_path / "ref.csv")
     assert fast == ref
-    assert ref.startswith(b"time [s],a [m],b,c [s],d,e\n") and ref.count(b"\n") == 701
+    assert ref.startswith(b"time,a,b,c,d,e\n") and ref.count(b"\n") == 701
     names, units, arr = results.read_csv(tmp_path / "fast.csv")
     assert arr.shape == (700, 6) and arr[1, 0] == 0.005

@@ -135,7 +135,7 @@ def test_a_killed_run_is_recognised_as_dead(slow, tmp_path):
     assert "status: DEAD: run.json says running, but pid" in text, text
     assert json.loads((out / "run.json").read_text())["process"]["pid"] == proc.pid
     for name in ("src", "c", "x"):   # every CSV has its header, and rows up to the kill
-        assert (out / f"{name}.csv").read_text().startswith("time [s],")
+        assert (out / f"{name}.csv").read_text().startswith("time,")
     assert "src: src.csv, last row at t=" in text
     from quadfmu.api import load
 
