@@ -36,6 +36,7 @@ demo: build
 
 test: build
 	$(BIN)/quadfmu validate
+	$(BIN)/mkdocs build --strict --quiet
 	$(BIN)/python -m pytest -n 2 -q
 
 # the whole co-simulation's benchmark (issue 8; not part of the tests): a table and benchmarks/results/latest.json

@@ -51,7 +51,7 @@ class FolderUnusable(Exception):
 
 
 def describe(record: dict) -> str:
-    """``run pid 1234 on host (since 2026-12-16T02:40:01+0000): quadfmu run x.toml``."""
+    """``run pid 1234 on host (since 2026-12-16T02:40:01+0000): mytool run x.toml``."""
     if not record.get("pid"):
         return "another process (its record in the lock file is unreadable)"
     text = f"{record.get('what') or 'a writer'} pid {record['pid']}"

@@ -9,7 +9,7 @@ component; element names as libcosim's ``src/cosim/ssp/ssp_parser.cpp`` reads th
 literal prefixes ``ssd:``, ``ssc:``, ``ssv:``, ``osp:``), and everything else a scenario says
 (exact rates, continuous instances, phases, delays, jitter, stop conditions, record lists,
 seed, algorithm) into an annotation of the orchestrator's own, ``type="org.fmi-orchestrator.scenario"``
-(archives with the earlier name ``org.quadfmu.scenario`` are still read),
+(archives with an earlier name, ``ssp_format.LEGACY_ANNOTATIONS``, are still read),
 which carries the resolved scenario as JSON.
 
 Reading (``read_ssp``) checks the archive completely before anything is instantiated (every
