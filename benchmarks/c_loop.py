@@ -2,10 +2,10 @@
 
 Builds ``c_loop/c_loop.c`` with the project's C twins taken from the native FMUs' ``sources/``
 (``build/fmus/native/<Model>.fmu``: the model, the code it shares, the generated
-``qf_variables.h``, the framework's ``qf_fail`` / ``qf_repr``): every twin defines the same
-``qf_setup`` / ``qf_step`` / ``qf_state_size`` and its own ``QfVars``, so each model is compiled
+``mk_variables.h``, the model kit's ``mk_fail`` / ``mk_repr``): every twin defines the same
+``mk_setup`` / ``mk_step`` / ``mk_state_size`` and its own ``MkVars``, so each model is compiled
 into its own objects with those three names renamed (``-Dqf_setup=<Model>_qf_setup`` ...) and
-reached through ``c_loop_twin.c``'s table; the framework's core is linked once.  Same flags as
+reached through ``c_loop_twin.c``'s table; the model kit's helpers (``mk_model.c``) are linked once, and nothing of the FMU framework.  Same flags as
 the FMUs (``quadfmu.native.CFLAGS``).  The instances, start values and connections come from
 the loaded scenario; the step order is the orchestrator's (run.json ``order``: the discrete
 instances in dataflow order, then the continuous plant).
@@ -31,8 +31,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 HERE = Path(__file__).resolve().parent / "c_loop"
 SCENARIO = ROOT / "scenarios" / "table1_asmc.toml"
-RENAMED = ("qf_setup", "qf_step", "qf_state_size")
-FRAMEWORK = {"quadfmu_core.c", "quadfmu_fmi2.c", "quadfmu_fmi3.c"}
+RENAMED = ("mk_setup", "mk_step", "mk_state_size")
+FRAMEWORK = {"mk_model.c", "quadfmu_core.c", "quadfmu_fmi2.c", "quadfmu_fmi3.c"}
 
 
 def _native_fmu(spec) -> Path:
@@ -81,9 +81,9 @@ def build(p: dict, out: Path) -> Path:
                     (src / Path(name).relative_to("sources")).write_bytes(z.read(name))
         ren = [f"-D{n}={model}_{n}" for n in RENAMED]
         units = [f for f in sorted(src.glob("*.c")) if f.name not in FRAMEWORK] + [HERE / "c_loop_twin.c"]
-        if core is None:     # qf_fail, qf_repr: the framework's core, linked once
+        if core is None:     # mk_fail, mk_repr: the model kit's helpers, linked once (no FMU framework)
             core = model
-            units.append(src / "quadfmu_core.c")
+            units.append(src / "mk_model.c")
         for u in units:
             o = out / f"{model}-{u.stem}.o"
             _cc([cc, "-c", *flags, *ren, f"-DTWIN={model}", f"-I{src}", f"-I{HERE}", str(u), "-o", str(o)])

@@ -3,11 +3,11 @@
 
 #include "adaptation.h"
 
-int qf_interval(double lo, double hi, double eps, QfInterval *b, QfError *err) {
+int qf_interval(double lo, double hi, double eps, QfInterval *b, MkError *err) {
     if (!(isfinite(lo) && isfinite(hi)) || !(hi > lo))
-        return qf_fail(err, "empty or non-finite interval [%s, %s]", QF_REPR(lo), QF_REPR(hi));
+        return mk_fail(err, "empty or non-finite interval [%s, %s]", MK_REPR(lo), MK_REPR(hi));
     if (!(eps > 0.0))
-        return qf_fail(err, "eps = %s: the boundary layer of the projection must be > 0", QF_REPR(eps));
+        return mk_fail(err, "eps = %s: the boundary layer of the projection must be > 0", MK_REPR(eps));
     const double c = 0.5 * (lo + hi), r = 0.5 * (hi - lo);
     const double r0 = r / sqrt(1.0 + eps);
     b->c = c;
@@ -48,20 +48,20 @@ double qf_rk4_proj(double theta, const double rates[4], double lam, double theta
 
 int qf_check_bound_parameters(int projection, const QfNamedValue *factors, int n_factors, double proj_eps,
                               const QfNamedValue *bounds, int n_bounds, const char *init_name,
-                              int init_value, QfError *err) {
+                              int init_value, MkError *err) {
     if (!projection) return 0;
     for (int i = 0; i < n_factors; i++)
         if (!(factors[i].value > 1.0))
-            return qf_fail(err, "%s = %s: must be > 1 (the estimate's interval is [belief/%s, belief*%s])",
-                           factors[i].name, QF_REPR(factors[i].value), factors[i].name, factors[i].name);
+            return mk_fail(err, "%s = %s: must be > 1 (the estimate's interval is [belief/%s, belief*%s])",
+                           factors[i].name, MK_REPR(factors[i].value), factors[i].name, factors[i].name);
     if (!(proj_eps > 0.0))
-        return qf_fail(err, "proj_eps = %s: must be > 0 (bound of the projection)", QF_REPR(proj_eps));
+        return mk_fail(err, "proj_eps = %s: must be > 0 (bound of the projection)", MK_REPR(proj_eps));
     for (int i = 0; i < n_bounds; i++)
         if (!(bounds[i].value > 0.0))
-            return qf_fail(err, "%s = %s: must be > 0 (bound of the projection)", bounds[i].name,
-                           QF_REPR(bounds[i].value));
+            return mk_fail(err, "%s = %s: must be > 0 (bound of the projection)", bounds[i].name,
+                           MK_REPR(bounds[i].value));
     if (!init_value)
-        return qf_fail(err, "%s = false with projection = true: the zero initial parameters lie outside the "
+        return mk_fail(err, "%s = false with projection = true: the zero initial parameters lie outside the "
                        "projection's intervals; set %s = true or projection = false", init_name, init_name);
     return 0;
 }

@@ -16,7 +16,7 @@ static const char *const CHANNELS[4] = {"z", "phi", "theta", "psi"};
 
 typedef struct { int k, i, kind, j; double g; } Active;   /* kind 0: Pi_1 (w_j), 1: Pi_2 (Phi_j), 2: d_i */
 
-struct QfState {
+struct MkState {
     int ref_rates, has_bounds, n_active, weight;
     double K[4], lam, mg;
     Active active[MAX_ACTIVE];
@@ -24,22 +24,22 @@ struct QfState {
     double y[N_Y], y0[N_Y];
     QfReferenceJerk jerk;
 };
-const size_t qf_state_size = sizeof(struct QfState);
+const size_t mk_state_size = sizeof(struct MkState);
 
-static void write_adapted(QfVars *v, const struct QfState *s) {
+static void write_adapted(MkVars *v, const struct MkState *s) {
     const double *y = s->y;
     v->Pi1_11 = y[0], v->Pi1_22 = y[5], v->Pi1_33 = y[10], v->Pi1_44 = y[15];
     v->mass_est = -y[0];
     v->d_z = y[52], v->d_phi = y[53], v->d_theta = y[54], v->d_psi = y[55];
 }
 
-int qf_setup(QfVars *v, struct QfState *s, double t0, QfError *err) {
+int mk_setup(MkVars *v, struct MkState *s, double t0, MkError *err) {
     if (qf_controller_check_base(v, err)) return 1;
     /* ASMCController.validate */
     const double K[4] = {v->K_z, v->K_phi, v->K_theta, v->K_psi};
     for (int c = 0; c < 4; c++)
         if (!(K[c] > 0.0))
-            return qf_fail(err, "K_%s = %s: K of (39) must be positive definite", CHANNELS[c], QF_REPR(K[c]));
+            return mk_fail(err, "K_%s = %s: K of (39) must be positive definite", CHANNELS[c], MK_REPR(K[c]));
     const double G[4][4] = {{v->Gamma_eta_11, v->Gamma_eta_12, v->Gamma_eta_13, v->Gamma_eta_14},
                             {v->Gamma_eta_21, v->Gamma_eta_22, v->Gamma_eta_23, v->Gamma_eta_24},
                             {v->Gamma_eta_31, v->Gamma_eta_32, v->Gamma_eta_33, v->Gamma_eta_34},
@@ -47,20 +47,20 @@ int qf_setup(QfVars *v, struct QfState *s, double t0, QfError *err) {
     for (int i = 0; i < 4; i++)
         for (int j = i + 1; j < 4; j++)
             if (fabs(G[i][j] - G[j][i]) > 1e-12 * qf_pymax(1.0, fabs(G[i][j])))
-                return qf_fail(err, "Gamma_eta_%d%d = %s: Gamma_eta must be symmetric (Gamma_eta_%d%d = %s)", i + 1,
-                               j + 1, QF_REPR(G[i][j]), j + 1, i + 1, QF_REPR(G[j][i]));
+                return mk_fail(err, "Gamma_eta_%d%d = %s: Gamma_eta must be symmetric (Gamma_eta_%d%d = %s)", i + 1,
+                               j + 1, MK_REPR(G[i][j]), j + 1, i + 1, MK_REPR(G[j][i]));
     for (int i = 0; i < 4; i++)
         if (!(G[i][i] > 0.0))
-            return qf_fail(err, "Gamma_eta_%d%d = %s: Gamma_eta of (41) must be positive definite (diagonal "
-                           "entries > 0)", i + 1, i + 1, QF_REPR(G[i][i]));
+            return mk_fail(err, "Gamma_eta_%d%d = %s: Gamma_eta of (41) must be positive definite (diagonal "
+                           "entries > 0)", i + 1, i + 1, MK_REPR(G[i][i]));
     {   /* asmc.cholesky_pivot: positive definite iff every Cholesky pivot > 0 */
         double L[4][4] = {{0.0}};
         for (int j = 0; j < 4; j++) {
             double d = G[j][j];
             for (int k = 0; k < j; k++) d -= L[j][k] * L[j][k];
             if (!(d > 0.0))
-                return qf_fail(err, "Gamma_eta_11..Gamma_eta_44: Gamma_eta is not positive definite (Cholesky "
-                               "pivot %d = %s <= 0)", j + 1, QF_REPR(d));
+                return mk_fail(err, "Gamma_eta_11..Gamma_eta_44: Gamma_eta is not positive definite (Cholesky "
+                               "pivot %d = %s <= 0)", j + 1, MK_REPR(d));
             L[j][j] = sqrt(d);
             for (int i = j + 1; i < 4; i++) {
                 double acc = G[i][j];
@@ -73,11 +73,11 @@ int qf_setup(QfVars *v, struct QfState *s, double t0, QfError *err) {
                            v->gamma_6, v->gamma_7, v->gamma_8, v->gamma_9};
     for (int k = 0; k < 9; k++)
         if (!(gam[k] > 0.0))
-            return qf_fail(err, "gamma_%d = %s: (43) needs gamma_j > 0", k + 1, QF_REPR(gam[k]));
+            return mk_fail(err, "gamma_%d = %s: (43) needs gamma_j > 0", k + 1, MK_REPR(gam[k]));
     const double g0[4] = {v->gamma_0_z, v->gamma_0_phi, v->gamma_0_theta, v->gamma_0_psi};
     for (int c = 0; c < 4; c++)
-        if (g0[c] < 0.0) return qf_fail(err, "gamma_0_%s = %s: must be >= 0", CHANNELS[c], QF_REPR(g0[c]));
-    if (v->sigma_mod < 0.0) return qf_fail(err, "sigma_mod = %s: leakage must be >= 0", QF_REPR(v->sigma_mod));
+        if (g0[c] < 0.0) return mk_fail(err, "gamma_0_%s = %s: must be >= 0", CHANNELS[c], MK_REPR(g0[c]));
+    if (v->sigma_mod < 0.0) return mk_fail(err, "sigma_mod = %s: leakage must be >= 0", MK_REPR(v->sigma_mod));
     if (qf_validate_outer(v->kp_xy, v->kd_xy, v->max_tilt, err)) return 1;
     if (qf_check_allocation(v->allocation, err)) return 1;
     const QfNamedValue factors[] = {{"mass_factor", v->mass_factor}, {"inertia_factor", v->inertia_factor}};
@@ -137,7 +137,7 @@ int qf_setup(QfVars *v, struct QfState *s, double t0, QfError *err) {
 }
 
 /* ASMCController.adapt: one RK4 step of (41)-(42) (and d) across dt with sigma, w, Phi, M held */
-static void adapt(struct QfState *st, double dt, const double s[4], const double w[4], const double Phi[9],
+static void adapt(struct MkState *st, double dt, const double s[4], const double w[4], const double Phi[9],
                   const double M[4]) {
     double *y = st->y;
     const double *y0 = st->y0, lam = st->lam;
@@ -168,7 +168,7 @@ static void adapt(struct QfState *st, double dt, const double s[4], const double
     }
 }
 
-int qf_step(QfVars *v, struct QfState *st, double t, double dt, QfError *err) {
+int mk_step(MkVars *v, struct MkState *st, double t, double dt, MkError *err) {
     double meas[QF_N_MEAS], ref[QF_N_REF];
     if (qf_controller_inputs(v, t, meas, ref, err)) return 1;
     const double phi = meas[M_PHI], theta = meas[M_THETA];

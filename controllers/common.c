@@ -19,12 +19,12 @@ double qf_pymod(double a, double b) {
 
 double qf_wrap_angle(double a) { return qf_pymod(a + QF_PI, QF_TWO_PI) - QF_PI; }
 
-int qf_controller_check_base(const QfVars *v, QfError *err) {
+int qf_controller_check_base(const MkVars *v, MkError *err) {
     /* every parameter finite, in table order (the beliefs, then the gains) */
 #define QF_CHECK_FINITE(name, type, causality, start)                                              \
-    if ((causality) == QF_PARAMETER && (type) == QF_REAL && !isfinite((double)v->name))            \
-        return qf_fail(err, "%s = %s: must be finite", #name, QF_REPR((double)v->name));
-    QF_VARIABLES(QF_CHECK_FINITE)
+    if ((causality) == MK_PARAMETER && (type) == MK_REAL && !isfinite((double)v->name))            \
+        return mk_fail(err, "%s = %s: must be finite", #name, MK_REPR((double)v->name));
+    MK_VARIABLES(QF_CHECK_FINITE)
 #undef QF_CHECK_FINITE
     const struct { const char *name; double value; } positive[] = {
         {"mass_hat", v->mass_hat}, {"Ixx_hat", v->Ixx_hat}, {"Iyy_hat", v->Iyy_hat},
@@ -32,15 +32,15 @@ int qf_controller_check_base(const QfVars *v, QfError *err) {
         {"k_thrust_hat", v->k_thrust_hat}, {"T_max_hat", v->T_max_hat}, {"g", v->g}};
     for (size_t i = 0; i < sizeof positive / sizeof positive[0]; i++)
         if (positive[i].value <= 0.0)
-            return qf_fail(err, "%s = %s: must be > 0", positive[i].name, QF_REPR(positive[i].value));
+            return mk_fail(err, "%s = %s: must be > 0", positive[i].name, MK_REPR(positive[i].value));
     if (v->c_T_hat <= 0.0)
-        return qf_fail(err, "c_T_hat = %s: must be > 0 (mixer (6) invertible iff l c_T != 0)",
-                       QF_REPR(v->c_T_hat));
+        return mk_fail(err, "c_T_hat = %s: must be > 0 (mixer (6) invertible iff l c_T != 0)",
+                       MK_REPR(v->c_T_hat));
     return 0;
 }
 
-int qf_controller_inputs(const QfVars *v, double t, double meas[QF_N_MEAS], double ref[QF_N_REF],
-                         QfError *err) {
+int qf_controller_inputs(const MkVars *v, double t, double meas[QF_N_MEAS], double ref[QF_N_REF],
+                         MkError *err) {
     static const char *const meas_names[QF_N_MEAS] = {
         "x_m", "y_m", "z_m", "vx_m", "vy_m", "vz_m", "phi_m", "theta_m", "psi_m", "p_m", "q_m", "r_m",
         "Omega1_m", "Omega2_m", "Omega3_m", "Omega4_m"};
@@ -55,28 +55,28 @@ int qf_controller_inputs(const QfVars *v, double t, double meas[QF_N_MEAS], doub
                                 v->psi_ddot_ref};
     for (int i = 0; i < QF_N_MEAS; i++) {
         if (!isfinite(m[i]))
-            return qf_fail(err, "input %s = %s at t = %s s is not finite", meas_names[i], QF_REPR(m[i]),
-                           QF_REPR(t));
+            return mk_fail(err, "input %s = %s at t = %s s is not finite", meas_names[i], MK_REPR(m[i]),
+                           MK_REPR(t));
         meas[i] = m[i];
     }
     for (int i = 0; i < QF_N_REF; i++) {
         if (!isfinite(r[i]))
-            return qf_fail(err, "input %s = %s at t = %s s is not finite", ref_names[i], QF_REPR(r[i]),
-                           QF_REPR(t));
+            return mk_fail(err, "input %s = %s at t = %s s is not finite", ref_names[i], MK_REPR(r[i]),
+                           MK_REPR(t));
         ref[i] = r[i];
     }
     return 0;
 }
 
-int qf_check_allocation(int allocation, QfError *err) {
+int qf_check_allocation(int allocation, MkError *err) {
     if (!(allocation == 0 || allocation == 1))
-        return qf_fail(err, "allocation = %d: must be 0 (inverse of (6) clipped per rotor) or 1 "
+        return mk_fail(err, "allocation = %d: must be 0 (inverse of (6) clipped per rotor) or 1 "
                        "(prioritised: roll and pitch, then thrust, then yaw)", allocation);
     return 0;
 }
 
-int qf_controller_outputs(QfVars *v, double u1, double u2, double u3, double u4, double phi_ref,
-                          double theta_ref, int prioritised, QfError *err) {
+int qf_controller_outputs(MkVars *v, double u1, double u2, double u3, double u4, double phi_ref,
+                          double theta_ref, int prioritised, MkError *err) {
     const double l = v->arm_length_hat, cT = v->c_T_hat, T_max = v->T_max_hat;
     double T[4];
     if (prioritised) {
@@ -97,7 +97,7 @@ int qf_controller_outputs(QfVars *v, double u1, double u2, double u3, double u4,
         T[0] = T[0] - d, T[1] = T[1] + d, T[2] = T[2] - d, T[3] = T[3] + d;
     } else {
         /* plant.mixer.thrusts_from_wrench */
-        if (l * cT == 0.0) return qf_fail(err, "mixer (6) is singular: arm_length * c_T must be nonzero");
+        if (l * cT == 0.0) return mk_fail(err, "mixer (6) is singular: arm_length * c_T must be nonzero");
         const double a = 0.25 * u1, b = u2 / (2.0 * l), c = u3 / (2.0 * l), d = u4 / (4.0 * cT);
         T[0] = a + c - d, T[1] = a - b + d, T[2] = a - c - d, T[3] = a + b + d;
     }
@@ -188,13 +188,13 @@ void qf_reference_jerk(QfReferenceJerk *rj, double t, const double ref[QF_N_REF]
     for (int i = 0; i < 3; i++) rj->a[i] = a[i];
 }
 
-int qf_validate_outer(double kp_xy, double kd_xy, double max_tilt, QfError *err) {
+int qf_validate_outer(double kp_xy, double kd_xy, double max_tilt, MkError *err) {
     if (!(kp_xy > 0.0))
-        return qf_fail(err, "kp_xy = %s: must be > 0 (PD outer loop of Example 2)", QF_REPR(kp_xy));
+        return mk_fail(err, "kp_xy = %s: must be > 0 (PD outer loop of Example 2)", MK_REPR(kp_xy));
     if (!(kd_xy > 0.0))
-        return qf_fail(err, "kd_xy = %s: must be > 0 (PD outer loop of Example 2)", QF_REPR(kd_xy));
+        return mk_fail(err, "kd_xy = %s: must be > 0 (PD outer loop of Example 2)", MK_REPR(kd_xy));
     if (!(0.0 < max_tilt && max_tilt < 1.5707963267948966))
-        return qf_fail(err, "max_tilt = %s: must lie in (0, pi/2)", QF_REPR(max_tilt));
+        return mk_fail(err, "max_tilt = %s: must lie in (0, pi/2)", MK_REPR(max_tilt));
     return 0;
 }
 

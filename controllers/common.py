@@ -24,7 +24,7 @@ import tomllib
 from pathlib import Path
 
 from plant.mixer import thrusts_from_wrench, wrench_from_thrusts
-from plant.parameters import Codes, finite_inputs, table, typed
+from modelkit.schema import Codes, finite_inputs, table, typed
 from plant.vehicles import load_vehicle
 
 GAINS_DIR = Path(__file__).parent / "gains"
@@ -124,7 +124,7 @@ class Controller:
     """Base of every autopilot.
 
     Subclasses set ``NAME`` (the gains file stem) and ``GAINS`` (a table of
-    ``plant.parameters.Var(name, unit, description[, start])`` rows; the values come from
+    ``modelkit.schema.Var(name, unit, description[, start])`` rows; the values come from
     ``controllers/gains/<NAME>.toml``; a row's start gives only its type, as in every table:
     a float (the default) a Real gain, a bool a switch (Boolean), a ``Codes`` member a choice
     among named laws (Enumeration)), implement :meth:`validate` (raise
@@ -139,7 +139,7 @@ class Controller:
 
     def __init_subclass__(cls, **kwargs):
         super().__init_subclass__(**kwargs)
-        cls.GAINS = table(*cls.GAINS)   # the one table shape (plant.parameters.Var), whatever was written
+        cls.GAINS = table(*cls.GAINS)   # the one table shape (modelkit.schema.Var), whatever was written
         cls.ADAPTED = table(*cls.ADAPTED)
 
     def __init__(self, params: dict[str, float] | None = None):
@@ -169,7 +169,7 @@ class Controller:
     @classmethod
     def typed_values(cls, values: dict) -> dict:
         """``values`` (beliefs and gains, e.g. a gains file's :func:`load_gains`) each as its row's
-        type (``plant.parameters.typed``: floats, bools, ints); names not in the tables as given."""
+        type (``modelkit.schema.typed``: floats, bools, ints); names not in the tables as given."""
         rows = {v.name: v for v in BELIEFS + cls.GAINS}
         return {k: typed(rows[k].start, v, k) if k in rows else v for k, v in values.items()}
 

@@ -33,7 +33,7 @@ are finite.  Internal states (integrators, adaptive laws) advance across [t, t +
 from __future__ import annotations
 
 from controllers.common import Controller, attitude_from_acceleration, wrap_angle
-from plant.parameters import Var
+from modelkit.schema import Var
 
 # What to write to fmus/<NAME>_fmu.py (tests/test_components.py runs this very text).
 FMU_SCRIPT = '''\

@@ -11,7 +11,7 @@
 #define N_CH 4
 #define N_ST 10   /* per channel: x_ref (3), xi, Pi_x (3), Pi_Phi (3) */
 
-struct QfState {
+struct MkState {
     int started, ref_rates, has_bounds;
     double Aref[N_CH][3];   /* row 2 of A_ref: -a_p, -a_d, -a_i */
     double PB[N_CH][3];     /* P B of (34) */
@@ -20,13 +20,13 @@ struct QfState {
     double s[N_CH][N_ST], s0[N_CH][N_ST];
     QfReferenceJerk jerk;
 };
-const size_t qf_state_size = sizeof(struct QfState);
+const size_t mk_state_size = sizeof(struct MkState);
 
 static const char *const CHANNELS[N_CH] = {"z", "phi", "theta", "psi"};
 
 /* mrac.lyapunov for n = 3: P of A^T P + P A + Q = 0 by Gaussian elimination on the six unknowns
  * p11, p12, p13, p22, p23, p33 (partial pivoting: the first largest |pivot|) */
-static int lyapunov3(const double A[3][3], const double Q[3][3], double P[3][3], QfError *err) {
+static int lyapunov3(const double A[3][3], const double Q[3][3], double P[3][3], MkError *err) {
     enum { n = 3, m = 6 };
     int idx[m][2], pos[n][n], k = 0;
     for (int i = 0; i < n; i++)
@@ -45,7 +45,7 @@ static int lyapunov3(const double A[3][3], const double Q[3][3], double P[3][3],
         for (int r = c + 1; r < m; r++)
             if (fabs(M[r][c]) > fabs(M[piv][c])) piv = r;
         if (M[piv][c] == 0.0)
-            return qf_fail(err, "the Lyapunov equation (34) has no unique solution (A_ref not Hurwitz)");
+            return mk_fail(err, "the Lyapunov equation (34) has no unique solution (A_ref not Hurwitz)");
         if (piv != c) {
             for (k = 0; k < m; k++) {
                 const double tmp = M[c][k];
@@ -72,7 +72,7 @@ static int lyapunov3(const double A[3][3], const double Q[3][3], double P[3][3],
     return 0;
 }
 
-static void write_adapted(QfVars *v, const struct QfState *s) {
+static void write_adapted(MkVars *v, const struct MkState *s) {
     double *pix[N_CH][3] = {{&v->Pix_z_p, &v->Pix_z_d, &v->Pix_z_i},
                             {&v->Pix_phi_p, &v->Pix_phi_d, &v->Pix_phi_i},
                             {&v->Pix_theta_p, &v->Pix_theta_d, &v->Pix_theta_i},
@@ -89,7 +89,7 @@ static void write_adapted(QfVars *v, const struct QfState *s) {
     v->Izz_est = v->Izz_hat * s->s[3][4] / s->Kx[3][0];
 }
 
-int qf_setup(QfVars *v, struct QfState *s, double t0, QfError *err) {
+int mk_setup(MkVars *v, struct MkState *s, double t0, MkError *err) {
     if (qf_controller_check_base(v, err)) return 1;
     /* MRACController.validate */
     const QfNamedValue gammas[] = {{"Gamma_x_q", v->Gamma_x_q}, {"Gamma_x_qd", v->Gamma_x_qd},
@@ -97,12 +97,12 @@ int qf_setup(QfVars *v, struct QfState *s, double t0, QfError *err) {
                                    {"Gamma_Phi_2", v->Gamma_Phi_2}, {"Gamma_Phi_3", v->Gamma_Phi_3}};
     for (int i = 0; i < 6; i++)
         if (!(gammas[i].value > 0.0))
-            return qf_fail(err, "%s = %s: Gamma_x and Gamma_Phi of (33) must be positive definite (diagonal "
-                           "entries > 0)", gammas[i].name, QF_REPR(gammas[i].value));
+            return mk_fail(err, "%s = %s: Gamma_x and Gamma_Phi of (33) must be positive definite (diagonal "
+                           "entries > 0)", gammas[i].name, MK_REPR(gammas[i].value));
     if (!(v->Q_scale > 0.0))
-        return qf_fail(err, "Q_scale = %s: Q of (34) must be positive definite", QF_REPR(v->Q_scale));
+        return mk_fail(err, "Q_scale = %s: Q of (34) must be positive definite", MK_REPR(v->Q_scale));
     if (v->sigma_mod < 0.0)
-        return qf_fail(err, "sigma_mod = %s: leakage must be >= 0", QF_REPR(v->sigma_mod));
+        return mk_fail(err, "sigma_mod = %s: leakage must be >= 0", MK_REPR(v->sigma_mod));
     if (qf_validate_outer(v->kp_xy, v->kd_xy, v->max_tilt, err)) return 1;
     if (qf_check_allocation(v->allocation, err)) return 1;
     /* design: per channel A_ref (31), the Hurwitz check, P of (34) */
@@ -113,9 +113,9 @@ int qf_setup(QfVars *v, struct QfState *s, double t0, QfError *err) {
     for (int c = 0; c < N_CH; c++) {
         const double ap = aref[c][0], ad = aref[c][1], ai = aref[c][2];
         if (!(ad > 0.0 && ai > 0.0 && ap * ad > ai))
-            return qf_fail(err, "Aref_%s_p, Aref_%s_d, Aref_%s_i = (%s, %s, %s): A_ref of channel %s is not "
+            return mk_fail(err, "Aref_%s_p, Aref_%s_d, Aref_%s_i = (%s, %s, %s): A_ref of channel %s is not "
                            "Hurwitz; need a_d > 0, a_i > 0, a_p a_d > a_i", CHANNELS[c], CHANNELS[c],
-                           CHANNELS[c], QF_REPR(ap), QF_REPR(ad), QF_REPR(ai), CHANNELS[c]);
+                           CHANNELS[c], MK_REPR(ap), MK_REPR(ad), MK_REPR(ai), CHANNELS[c]);
         const double A[3][3] = {{0.0, 1.0, 0.0}, {-ap, -ad, -ai}, {1.0, 0.0, 0.0}};
         double Q[3][3], P[3][3];
         for (int i = 0; i < 3; i++)
@@ -171,8 +171,8 @@ static void regressor(int c, double zd, double phd, double thd, double psd, doub
 static double clip(double x, const QfInterval *b) { return x < b->lo ? b->lo : (x > b->hi ? b->hi : x); }
 
 /* MRACController._rk4_fast (sigma_mod = 0), with and without projection */
-static void rk4_fast(const struct QfState *st, int c, double y[N_ST], double x0, double x1, const double ph[3],
-                     double dt, const QfVars *v) {
+static void rk4_fast(const struct MkState *st, int c, double y[N_ST], double x0, double x1, const double ph[3],
+                     double dt, const MkVars *v) {
     const double a0 = st->Aref[c][0], a1 = st->Aref[c][1], a2 = st->Aref[c][2];
     const double p0 = st->PB[c][0], p1 = st->PB[c][1], p2 = st->PB[c][2];
     const double gx0 = v->Gamma_x_q, gx1 = v->Gamma_x_qd, gx2 = v->Gamma_x_xi;
@@ -224,8 +224,8 @@ static void rk4_fast(const struct QfState *st, int c, double y[N_ST], double x0,
 }
 
 /* MRACController._rhs */
-static void rhs(const struct QfState *st, int c, const double y[N_ST], double x0, double x1, const double ph[3],
-                const QfVars *v, double d[N_ST]) {
+static void rhs(const struct MkState *st, int c, const double y[N_ST], double x0, double x1, const double ph[3],
+                const MkVars *v, double d[N_ST]) {
     const double *r1 = st->Aref[c], *pb = st->PB[c];
     const double x2 = y[3];
     const double s = pb[0] * (x0 - y[0]) + pb[1] * (x1 - y[1]) + pb[2] * (x2 - y[2]);
@@ -247,8 +247,8 @@ static void rhs(const struct QfState *st, int c, const double y[N_ST], double x0
 }
 
 /* MRACController._rk4 (the general path: sigma_mod != 0) */
-static void rk4(const struct QfState *st, int c, double y[N_ST], double x0, double x1, const double ph[3],
-                double dt, const QfVars *v) {
+static void rk4(const struct MkState *st, int c, double y[N_ST], double x0, double x1, const double ph[3],
+                double dt, const MkVars *v) {
     double k1[N_ST], k2[N_ST], k3[N_ST], k4[N_ST], tmp[N_ST];
     const double h2 = 0.5 * dt;
     rhs(st, c, y, x0, x1, ph, v, k1);
@@ -264,7 +264,7 @@ static void rk4(const struct QfState *st, int c, double y[N_ST], double x0, doub
         for (int k = 4; k < N_ST; k++) y[k] = clip(y[k], &st->bounds[c][k - 4]);
 }
 
-int qf_step(QfVars *v, struct QfState *s, double t, double dt, QfError *err) {
+int mk_step(MkVars *v, struct MkState *s, double t, double dt, MkError *err) {
     double meas[QF_N_MEAS], ref[QF_N_REF];
     if (qf_controller_inputs(v, t, meas, ref, err)) return 1;
     const double phi = meas[M_PHI], theta = meas[M_THETA];

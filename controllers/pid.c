@@ -5,18 +5,18 @@
 
 #include "common.h"
 
-struct QfState {
+struct MkState {
     double iv[3], iw[3];   /* clamped integrators (acceleration units) */
     double dv[3], dw[3];   /* filtered derivatives of the measured velocity and body rates */
     double prev[6];        /* previous sample of (vx, vy, vz, p, q, r) */
     int has_prev;          /* Python: _prev is not None */
     double prev_dt;
 };
-const size_t qf_state_size = sizeof(struct QfState);
+const size_t mk_state_size = sizeof(struct MkState);
 
 static double clamp(double x, double lim) { return x > lim ? lim : (x < -lim ? -lim : x); }
 
-int qf_setup(QfVars *v, struct QfState *s, double t0, QfError *err) {
+int mk_setup(MkVars *v, struct MkState *s, double t0, MkError *err) {
     if (qf_controller_check_base(v, err)) return 1;
     const struct { const char *name; double value; } kp[] = {
         {"Kp_xy", v->Kp_xy}, {"Kp_z", v->Kp_z}, {"Kp_vxy", v->Kp_vxy}, {"Kp_vz", v->Kp_vz},
@@ -24,25 +24,25 @@ int qf_setup(QfVars *v, struct QfState *s, double t0, QfError *err) {
         {"Kp_rate_yaw", v->Kp_rate_yaw}};
     for (size_t i = 0; i < sizeof kp / sizeof kp[0]; i++)
         if (kp[i].value <= 0.0)
-            return qf_fail(err, "%s = %s: a proportional gain must be > 0", kp[i].name, QF_REPR(kp[i].value));
+            return mk_fail(err, "%s = %s: a proportional gain must be > 0", kp[i].name, MK_REPR(kp[i].value));
     const struct { const char *name; double value; } nn[] = {
         {"Ki_vxy", v->Ki_vxy}, {"Kd_vxy", v->Kd_vxy}, {"Ki_vz", v->Ki_vz}, {"Kd_vz", v->Kd_vz},
         {"Ki_rate_rp", v->Ki_rate_rp}, {"Kd_rate_rp", v->Kd_rate_rp}, {"Ki_rate_yaw", v->Ki_rate_yaw},
         {"Kd_rate_yaw", v->Kd_rate_yaw}, {"I_lim_vxy", v->I_lim_vxy}, {"I_lim_vz", v->I_lim_vz},
         {"I_lim_rate", v->I_lim_rate}};
     for (size_t i = 0; i < sizeof nn / sizeof nn[0]; i++)
-        if (nn[i].value < 0.0) return qf_fail(err, "%s = %s: must be >= 0", nn[i].name, QF_REPR(nn[i].value));
+        if (nn[i].value < 0.0) return mk_fail(err, "%s = %s: must be >= 0", nn[i].name, MK_REPR(nn[i].value));
     if (v->tau_d <= 0.0)
-        return qf_fail(err, "tau_d = %s: the derivative filter time constant must be > 0", QF_REPR(v->tau_d));
+        return mk_fail(err, "tau_d = %s: the derivative filter time constant must be > 0", MK_REPR(v->tau_d));
     if (!(0.0 < v->max_tilt && v->max_tilt < 0.5 * QF_PI))
-        return qf_fail(err, "max_tilt = %s: must lie in (0, pi/2)", QF_REPR(v->max_tilt));
+        return mk_fail(err, "max_tilt = %s: must lie in (0, pi/2)", MK_REPR(v->max_tilt));
     /* reset: every state zero (the framework zeroed *s), no previous sample */
     s->has_prev = 0;
     s->prev_dt = 0.0;
     return 0;
 }
 
-int qf_step(QfVars *v, struct QfState *s, double t, double dt, QfError *err) {
+int mk_step(MkVars *v, struct MkState *s, double t, double dt, MkError *err) {
     double meas[QF_N_MEAS], ref[QF_N_REF];
     if (qf_controller_inputs(v, t, meas, ref, err)) return 1;
     const double m = v->mass_hat, g = v->g;

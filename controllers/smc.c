@@ -6,7 +6,7 @@
 
 #include "common.h"
 
-struct QfState {
+struct MkState {
     int sign;                   /* switching = 0: sw = sign, else sat */
     double inv_bw, inv_bwa;     /* 1 / boundary widths (1 for sign) */
     double ik[6];               /* 1 / (1 - k_i) of (21): x, y, u1..u4 */
@@ -15,44 +15,44 @@ struct QfState {
     int ref_rates;              /* p_ref, q_ref = phi_ref', theta_ref' (else 0) */
     QfReferenceJerk jerk;
 };
-const size_t qf_state_size = sizeof(struct QfState);
+const size_t mk_state_size = sizeof(struct MkState);
 
 static double sign(double s) { return s > 0.0 ? 1.0 : (s < 0.0 ? -1.0 : 0.0); }
 static double sat(double s) { return s > 1.0 ? 1.0 : (s < -1.0 ? -1.0 : s); }
 
-int qf_setup(QfVars *v, struct QfState *s, double t0, QfError *err) {
+int mk_setup(MkVars *v, struct MkState *s, double t0, MkError *err) {
     if (qf_controller_check_base(v, err)) return 1;
     /* SlidingModeController.validate */
     if (!(v->switching == 0 || v->switching == 1))   /* an Enumeration (smc.Switching) */
-        return qf_fail(err, "switching = %d: must be 0 (sign) or 1 (boundary layer)", v->switching);
+        return mk_fail(err, "switching = %d: must be 0 (sign) or 1 (boundary layer)", v->switching);
     if (v->boundary_width <= 0.0)
-        return qf_fail(err, "boundary_width = %s: the boundary layer width must be > 0", QF_REPR(v->boundary_width));
+        return mk_fail(err, "boundary_width = %s: the boundary layer width must be > 0", MK_REPR(v->boundary_width));
     if (v->boundary_width_att <= 0.0)
-        return qf_fail(err, "boundary_width_att = %s: the boundary layer width must be > 0",
-                       QF_REPR(v->boundary_width_att));
-    if (v->c <= 0.0) return qf_fail(err, "c = %s: (21) needs c > 0", QF_REPR(v->c));
+        return mk_fail(err, "boundary_width_att = %s: the boundary layer width must be > 0",
+                       MK_REPR(v->boundary_width_att));
+    if (v->c <= 0.0) return mk_fail(err, "c = %s: (21) needs c > 0", MK_REPR(v->c));
     const struct { const char *name; double value; } K[] = {
         {"K_x", v->K_x}, {"K_y", v->K_y}, {"K_z", v->K_z},
         {"K_phi", v->K_phi}, {"K_theta", v->K_theta}, {"K_psi", v->K_psi}};
     for (int i = 0; i < 6; i++)
         if (K[i].value <= 0.0)
-            return qf_fail(err, "%s = %s: the manifold slope must be > 0 (alpha(x1) = -K x1 must stabilise "
-                           "(13), (15)-(16))", K[i].name, QF_REPR(K[i].value));
+            return mk_fail(err, "%s = %s: the manifold slope must be > 0 (alpha(x1) = -K x1 must stabilise "
+                           "(13), (15)-(16))", K[i].name, MK_REPR(K[i].value));
     const struct { const char *name; double value; } k[] = {
         {"k_ux", v->k_ux}, {"k_uy", v->k_uy}, {"k_u1", v->k_u1},
         {"k_u2", v->k_u2}, {"k_u3", v->k_u3}, {"k_u4", v->k_u4}};
     for (int i = 0; i < 6; i++)
         if (!(0.0 <= k[i].value && k[i].value < 1.0))
-            return qf_fail(err, "%s = %s: (21)-(22) need k_i in [0, 1)", k[i].name, QF_REPR(k[i].value));
+            return mk_fail(err, "%s = %s: (21)-(22) need k_i in [0, 1)", k[i].name, MK_REPR(k[i].value));
     const struct { const char *name; double value; } b[] = {
         {"rho_mass", v->rho_mass}, {"rho_inertia", v->rho_inertia}, {"d_rotor", v->d_rotor}};
     for (int i = 0; i < 3; i++)
         if (b[i].value < 0.0)
-            return qf_fail(err, "%s = %s: an uncertainty bound must be >= 0", b[i].name, QF_REPR(b[i].value));
+            return mk_fail(err, "%s = %s: an uncertainty bound must be >= 0", b[i].name, MK_REPR(b[i].value));
     if (!(0.0 < v->max_tilt && v->max_tilt < 0.5 * QF_PI))
-        return qf_fail(err, "max_tilt = %s: must lie in (0, pi/2)", QF_REPR(v->max_tilt));
+        return mk_fail(err, "max_tilt = %s: must lie in (0, pi/2)", MK_REPR(v->max_tilt));
     if (!(0.0 < v->min_tilt_cos && v->min_tilt_cos <= 1.0))
-        return qf_fail(err, "min_tilt_cos = %s: must lie in (0, 1]", QF_REPR(v->min_tilt_cos));
+        return mk_fail(err, "min_tilt_cos = %s: must lie in (0, 1]", MK_REPR(v->min_tilt_cos));
 
     /* SlidingModeController.reset: the constants of the per-step law */
     s->sign = v->switching == 0;
@@ -71,7 +71,7 @@ int qf_setup(QfVars *v, struct QfState *s, double t0, QfError *err) {
     return 0;
 }
 
-int qf_step(QfVars *v, struct QfState *s, double t, double h, QfError *err) {
+int mk_step(MkVars *v, struct MkState *s, double t, double h, MkError *err) {
     double meas[QF_N_MEAS], ref[QF_N_REF];
     if (qf_controller_inputs(v, t, meas, ref, err)) return 1;
     double (*sw)(double) = s->sign ? sign : sat;

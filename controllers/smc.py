@@ -63,7 +63,7 @@ import math
 from controllers.common import (Controller, ReferenceJerk, attitude_from_acceleration,
                                 attitude_rates_from_acceleration, horizontal_acceleration_estimate, wrap_angle)
 
-from plant.parameters import Codes
+from modelkit.schema import Codes
 
 
 class Switching(Codes):

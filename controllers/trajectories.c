@@ -2,10 +2,10 @@
  * (hover, the paper's cylindrical spiral, circle, the flight-test mission) with analytic
  * derivatives up to snap.  Same checks in the same order, same operations in the same
  * order (Python's `x ** n` is pow(x, n)); see the Python module for the model and
- * fmus/c/README.md for the contract.  Variables (QfVars): the table of fmus/trajectory_fmu.py. */
+ * fmus/c/README.md for the contract.  Variables (MkVars): the table of fmus/trajectory_fmu.py. */
 #include <math.h>
 
-#include "quadfmu_model.h"
+#include "mk_model.h"
 
 #define N_REF 18
 enum { HOVER = 0, SPIRAL = 1, CIRCLE = 2, MISSION = 3 };
@@ -20,14 +20,14 @@ typedef struct {   /* RestToRest */
 
 typedef struct { double cx, cy, a0, R, V, W, T, t0, yaw; } Helix;
 
-struct QfState {
+struct MkState {
     int kind;
     Poly H, G;
     R2R first, descent;   /* hover or take-off; the mission's descent */
     Helix helix;          /* spiral or circle */
     double t_descent, t_circle;
 };
-const size_t qf_state_size = sizeof(struct QfState);
+const size_t mk_state_size = sizeof(struct MkState);
 
 static void derivatives(Poly *p, const double *coeffs, int n) {
     p->n[0] = n;
@@ -124,7 +124,7 @@ static void helix_at(const Helix *x, const Poly *G, double t, double out[N_REF])
     for (int i = 0; i < N_REF; i++) out[i] = o[i];
 }
 
-static void reference(const struct QfState *s, double t, double out[N_REF]) {
+static void reference(const struct MkState *s, double t, double out[N_REF]) {
     switch (s->kind) {
     case HOVER: r2r_at(&s->first, &s->H, t, out); break;
     case MISSION:
@@ -136,7 +136,7 @@ static void reference(const struct QfState *s, double t, double out[N_REF]) {
     }
 }
 
-static void publish(QfVars *v, const struct QfState *s, double t) {
+static void publish(MkVars *v, const struct MkState *s, double t) {
     double r[N_REF];
     reference(s, t, r);
     v->x_ref = r[0], v->y_ref = r[1], v->z_ref = r[2], v->psi_ref = r[3];
@@ -146,7 +146,7 @@ static void publish(QfVars *v, const struct QfState *s, double t) {
     v->sx_ref = r[15], v->sy_ref = r[16], v->sz_ref = r[17];
 }
 
-/* plant.parameters.checked: the parameter must be finite (and > 0 or >= 0) */
+/* modelkit.schema.checked: the parameter must be finite (and > 0 or >= 0) */
 enum { FINITE = 0, POSITIVE = 1, NONNEG = 2 };
 static int bad(double v, int need) {
     return !isfinite(v) || (need == POSITIVE && v <= 0.0) || (need == NONNEG && v < 0.0);
@@ -154,18 +154,18 @@ static int bad(double v, int need) {
 #define CHECK(field, need)                                                                              \
     do {                                                                                                \
         if (bad(v->field, need))                                                                        \
-            return qf_fail(err, "%s = %s: must be %s", #field, QF_REPR(v->field),                       \
+            return mk_fail(err, "%s = %s: must be %s", #field, MK_REPR(v->field),                       \
                            need == POSITIVE ? "> 0" : (need == NONNEG ? ">= 0" : "finite"));            \
     } while (0)
 
-int qf_setup(QfVars *v, struct QfState *s, double t0, QfError *err) {
+int mk_setup(MkVars *v, struct MkState *s, double t0, MkError *err) {
     static const double Hc[10] = {0, 0, 0, 0, 0, 126, -420, 540, -315, 70};
     static const double Gc[9] = {0, 0, 0, 0, 0, 7, -14, 10, -2.5};
     const int code = v->trajectory;   /* the Enumeration TrajectoryKind */
     derivatives(&s->H, Hc, 10);
     derivatives(&s->G, Gc, 9);
     if (!(code == 0 || code == 1 || code == 2 || code == 3))
-        return qf_fail(err, "trajectory = %d: unknown trajectory code; use 0 = hover, 1 = spiral, 2 = circle, "
+        return mk_fail(err, "trajectory = %d: unknown trajectory code; use 0 = hover, 1 = spiral, 2 = circle, "
                        "3 = mission", code);
     s->kind = code;
     CHECK(yaw, FINITE);
@@ -204,8 +204,8 @@ int qf_setup(QfVars *v, struct QfState *s, double t0, QfError *err) {
             const double a_t = v->mission_takeoff_altitude, t_t = v->mission_takeoff_time;
             const double t_d = v->mission_descent_start, d_d = v->mission_descent_time;
             if (t_d < t_t)
-                return qf_fail(err, "mission_descent_start = %s: must be >= mission_takeoff_time = %s",
-                               QF_REPR(t_d), QF_REPR(t_t));
+                return mk_fail(err, "mission_descent_start = %s: must be >= mission_takeoff_time = %s",
+                               MK_REPR(t_d), MK_REPR(t_t));
             const double ground[3] = {x0, y0, -a0}, hold[3] = {x0, y0, -a_t}, low[3] = {x0, y0, -a_c};
             r2r_init(&s->first, ground, hold, 0.0, t_t, yaw);
             r2r_init(&s->descent, hold, low, t_d, d_d, yaw);
@@ -218,4 +218,4 @@ int qf_setup(QfVars *v, struct QfState *s, double t0, QfError *err) {
     return 0;
 }
 
-QF_TIME_SIGNAL_STEP(publish)   /* outputs at t, held over [t, t + h) */
+MK_TIME_SIGNAL_STEP(publish)   /* outputs at t, held over [t, t + h) */

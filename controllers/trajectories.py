@@ -61,7 +61,7 @@ from __future__ import annotations
 import math
 
 from controllers.common import REFERENCES
-from plant.parameters import Codes, checked, merged, table
+from modelkit.schema import Codes, checked, merged, table
 
 # the controllers' reference inputs (controllers.common.REFERENCES) plus jerk and snap
 OUTPUTS = REFERENCES + table(

@@ -28,7 +28,7 @@ from __future__ import annotations
 
 import math
 
-from plant.parameters import Var, checked, merged
+from modelkit.schema import Var, checked, merged
 
 PARAMETERS = (
     Var("amplitude", "m", "half the excursion A along X: x_ref = A (1 - cos(2 pi t / T))", 1.0),

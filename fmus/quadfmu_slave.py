@@ -1,6 +1,6 @@
 """Shared base of the project's pythonfmu adapters (bundled into every FMU).
 
-An adapter declares its variables as tables of ``plant.parameters.Var`` rows
+An adapter declares its variables as tables of ``modelkit.schema.Var`` rows
 ``(name, unit, description, start)`` and implements two hooks:
 
 * ``setup(self)``: called once at exitInitializationMode; builds the model
@@ -36,7 +36,7 @@ from operator import attrgetter
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Integer, Real
 from pythonfmu.enums import Fmi2Status
 
-from plant.parameters import fmi_type, table
+from modelkit.schema import fmi_type, table
 
 QUADFMU_VERSION = "0.1.0"
 _GUID_NAMESPACE = uuid.UUID("6f1d5c1e-8a36-4a5e-9a55-2f4b1f0f4a11")
@@ -59,7 +59,7 @@ class ModelSlave(Fmi2Slave):
 
     def __init_subclass__(cls, **kwargs):
         super().__init_subclass__(**kwargs)
-        for attr in ("PARAMETERS", "INPUTS", "OUTPUTS"):   # one table shape: plant.parameters.Var rows
+        for attr in ("PARAMETERS", "INPUTS", "OUTPUTS"):   # one table shape: modelkit.schema.Var rows
             setattr(cls, attr, table(*getattr(cls, attr)))
 
     author = "quadfmu developers"
@@ -69,7 +69,7 @@ class ModelSlave(Fmi2Slave):
     # how quadfmu.model_description describes the FMU (its module docstring):
     SAMPLED = False       # outputs sampled at communication points (variability discrete)
     FEEDTHROUGH = False   # outputs depend on the inputs at the same instant
-    PARAMETERS: tuple = ()   # plant.parameters.Var rows (name, unit, description, start)
+    PARAMETERS: tuple = ()   # modelkit.schema.Var rows (name, unit, description, start)
     INPUTS: tuple = ()       # (plain tuples are turned into Var rows when the class is made)
     OUTPUTS: tuple = ()
 

@@ -3,7 +3,7 @@ from operator import attrgetter
 
 from quadfmu_slave import ModelSlave
 
-from plant.parameters import Var
+from modelkit.schema import Var
 from plant.quadrotor import OUTPUTS as PLANT_OUTPUTS
 from plant.sensors import CHANNELS, PARAMETERS
 from plant.sensors import Sensor as SensorModel

@@ -23,7 +23,7 @@ staircase at the FMU's rate.
 """
 from __future__ import annotations
 
-from plant.parameters import Codes, checked, integer, merged, table
+from modelkit.schema import Codes, checked, integer, merged, table
 
 N_FAULTS = 3
 TIME_TOL = 1e-9

@@ -5,11 +5,11 @@
  * the Python model's reference path (Quadrotor.derivatives, _integrate_reference; its fast path
  * _integrate_fast is bit-identical to it, tests/test_plant_fast_path.py), so the outputs are
  * bit-identical to both.  See plant/quadrotor.py for the model, plant/README.md for the
- * conventions and fmus/c/README.md for the contract.  Variables (QfVars): the table of
+ * conventions and fmus/c/README.md for the contract.  Variables (MkVars): the table of
  * fmus/quadrotor_plant_fmu.py. */
 #include <math.h>
 
-#include "quadfmu_model.h"
+#include "mk_model.h"
 
 #define PI 3.141592653589793   /* math.pi */
 #define THETA_LIMIT (0.5 * PI - 1e-6)
@@ -19,14 +19,14 @@ static const char *const STATE_NAMES[16] = {
     "p", "q", "r", "Omega1", "Omega2", "Omega3", "Omega4"};
 static const char *const INPUT_NAMES[8] = {"T1", "T2", "T3", "T4", "eta1", "eta2", "eta3", "eta4"};
 
-struct QfState {
+struct MkState {
     double s[16];                 /* x y z u v w phi theta psi p q r Omega1..4 (body velocity) */
     double m, Ixx, Iyy, Izz;      /* current mass properties (change at the payload drop) */
     int dropped, has_rc;
     double minv[6][6];            /* inverse mass matrix of (4)-(5) when r_C != 0 */
     double thrust_cmd[4], eta[4]; /* held inputs, clipped */
 };
-const size_t qf_state_size = sizeof(struct QfState);
+const size_t mk_state_size = sizeof(struct MkState);
 
 /* Gauss-Jordan with partial pivoting: plant.quadrotor._inverse; returns 1 if a pivot is 0 */
 static int inverse6(const double M[6][6], double out[6][6]) {
@@ -58,8 +58,8 @@ static int inverse6(const double M[6][6], double out[6][6]) {
 }
 
 /* Quadrotor._set_mass */
-static int set_mass(const QfVars *v, struct QfState *s, double m, double Ixx, double Iyy, double Izz,
-                    QfError *err) {
+static int set_mass(const MkVars *v, struct MkState *s, double m, double Ixx, double Iyy, double Izz,
+                    MkError *err) {
     const double rc[3] = {v->r_Cx, v->r_Cy, v->r_Cz};
     s->m = m, s->Ixx = Ixx, s->Iyy = Iyy, s->Izz = Izz;
     s->has_rc = rc[0] != 0.0 || rc[1] != 0.0 || rc[2] != 0.0;
@@ -75,14 +75,14 @@ static int set_mass(const QfVars *v, struct QfState *s, double m, double Ixx, do
                 M[i + 3][j + 3] = i == j ? I[i] : 0.0;
             }
         if (inverse6((const double (*)[6])M, s->minv))
-            return qf_fail(err, "r_Cx = %s: makes the mass matrix of (4)-(5) singular (inertia "
-                           "about A too small for the centre-of-mass offset)", QF_REPR(rc[0]));
+            return mk_fail(err, "r_Cx = %s: makes the mass matrix of (4)-(5) singular (inertia "
+                           "about A too small for the centre-of-mass offset)", MK_REPR(rc[0]));
     }
     return 0;
 }
 
 /* Quadrotor.derivatives: (1), (3), (4), (5) and the mixer (6) */
-static void derivatives(const QfVars *p, const struct QfState *st, const double s[16],
+static void derivatives(const MkVars *p, const struct MkState *st, const double s[16],
                         const double thrusts[4], const double omega_cmd[4], double ds[16]) {
     const double m = st->m, Ixx = st->Ixx, Iyy = st->Iyy, Izz = st->Izz, g = p->g;
     const double u = s[3], v = s[4], w = s[5], ph = s[6], th = s[7], ps = s[8];
@@ -138,12 +138,12 @@ static void derivatives(const QfVars *p, const struct QfState *st, const double 
 }
 
 /* the stage thrusts of a lagged motor: eta_i k Omega_i^2 of the stage's rotor speeds */
-static void lag_thrusts(const struct QfState *st, double k, const double x[16], double thr[4]) {
+static void lag_thrusts(const struct MkState *st, double k, const double x[16], double thr[4]) {
     for (int i = 0; i < 4; i++) thr[i] = st->eta[i] * k * x[12 + i] * x[12 + i];
 }
 
 /* Quadrotor._integrate_reference */
-static int integrate(const QfVars *p, struct QfState *st, double dt, QfError *err) {
+static int integrate(const MkVars *p, struct MkState *st, double dt, MkError *err) {
     double nd = ceil(dt / p->h_max - 1e-9);
     const long long n = nd < 1.0 ? 1 : (long long)nd;
     const double h = dt / (double)n;
@@ -175,8 +175,8 @@ static int integrate(const QfVars *p, struct QfState *st, double dt, QfError *er
         const double h6 = h / 6.0;
         for (int i = 0; i < 16; i++) s[i] = s[i] + h6 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
         if (fabs(s[7]) >= THETA_LIMIT)
-            return qf_fail(err, "theta = %s: pitch reached +-pi/2, where the Euler kinematics (3) "
-                           "is singular", QF_REPR(s[7]));
+            return mk_fail(err, "theta = %s: pitch reached +-pi/2, where the Euler kinematics (3) "
+                           "is singular", MK_REPR(s[7]));
         if (s[2] > 0.0 && ground) {   /* Quadrotor._ground_contact */
             if (s0[2] >= 0.0) s[0] = s0[0], s[1] = s0[1];
             s[2] = 0.0;
@@ -185,19 +185,19 @@ static int integrate(const QfVars *p, struct QfState *st, double dt, QfError *er
     }
     for (int i = 0; i < 16; i++)
         if (!isfinite(s[i]))
-            return qf_fail(err, "%s = %s: state became non-finite", STATE_NAMES[i], QF_REPR(s[i]));
+            return mk_fail(err, "%s = %s: state became non-finite", STATE_NAMES[i], MK_REPR(s[i]));
     return 0;
 }
 
 /* Quadrotor._drop_payload */
-static int drop_payload(const QfVars *p, struct QfState *st, QfError *err) {
+static int drop_payload(const MkVars *p, struct MkState *st, MkError *err) {
     st->dropped = 1;
     return set_mass(p, st, p->mass - p->payload_mass, p->Ixx - p->payload_Ixx,
                     p->Iyy - p->payload_Iyy, p->Izz - p->payload_Izz, err);
 }
 
 /* Quadrotor.outputs */
-static void publish(QfVars *v, const struct QfState *st) {
+static void publish(MkVars *v, const struct MkState *st) {
     const double *s = st->s;
     const double ph = s[6], th = s[7], ps = s[8], u = s[3], w_ = s[5], vv = s[4];
     const double cph = cos(ph), sph = sin(ph);
@@ -214,11 +214,11 @@ static void publish(QfVars *v, const struct QfState *st) {
 }
 
 /* validate_parameters: every check in the Python twin's order */
-static int validate(const QfVars *p, QfError *err) {
+static int validate(const MkVars *p, MkError *err) {
 #define QF_FINITE(name, type, causality, start) \
-    if (causality == QF_PARAMETER && type == QF_REAL && !isfinite((double)p->name)) /* Booleans: 0 / 1 */ \
-        return qf_fail(err, #name " = %s: must be a finite number", QF_REPR((double)p->name));
-    QF_VARIABLES(QF_FINITE)
+    if (causality == MK_PARAMETER && type == MK_REAL && !isfinite((double)p->name)) /* Booleans: 0 / 1 */ \
+        return mk_fail(err, #name " = %s: must be a finite number", MK_REPR((double)p->name));
+    MK_VARIABLES(QF_FINITE)
 #undef QF_FINITE
     const struct { const char *name; double v; } positive[] = {
         {"mass", p->mass}, {"Ixx", p->Ixx}, {"Iyy", p->Iyy}, {"Izz", p->Izz},
@@ -226,7 +226,7 @@ static int validate(const QfVars *p, QfError *err) {
         {"h_max", p->h_max}};
     for (size_t i = 0; i < sizeof positive / sizeof positive[0]; i++)
         if (positive[i].v <= 0.0)
-            return qf_fail(err, "%s = %s: must be > 0", positive[i].name, QF_REPR(positive[i].v));
+            return mk_fail(err, "%s = %s: must be > 0", positive[i].name, MK_REPR(positive[i].v));
     const struct { const char *name; double v; } nonneg[] = {
         {"c_T", p->c_T}, {"I_P", p->I_P}, {"tau_motor", p->tau_motor}, {"drag_x", p->drag_x},
         {"drag_y", p->drag_y}, {"drag_z", p->drag_z}, {"payload_mass", p->payload_mass},
@@ -234,26 +234,26 @@ static int validate(const QfVars *p, QfError *err) {
         {"payload_Izz", p->payload_Izz}};
     for (size_t i = 0; i < sizeof nonneg / sizeof nonneg[0]; i++)
         if (nonneg[i].v < 0.0)
-            return qf_fail(err, "%s = %s: must be >= 0", nonneg[i].name, QF_REPR(nonneg[i].v));
+            return mk_fail(err, "%s = %s: must be >= 0", nonneg[i].name, MK_REPR(nonneg[i].v));
     if (p->payload_mass >= p->mass)
-        return qf_fail(err, "payload_mass = %s: must be < mass = %s", QF_REPR(p->payload_mass),
-                       QF_REPR(p->mass));
+        return mk_fail(err, "payload_mass = %s: must be < mass = %s", MK_REPR(p->payload_mass),
+                       MK_REPR(p->mass));
     const struct { const char *axis; double pv, v; } inertia[] = {
         {"xx", p->payload_Ixx, p->Ixx}, {"yy", p->payload_Iyy, p->Iyy}, {"zz", p->payload_Izz, p->Izz}};
     for (int i = 0; i < 3; i++)
         if (inertia[i].pv >= inertia[i].v)
-            return qf_fail(err, "payload_I%s = %s: must be < I%s = %s", inertia[i].axis,
-                           QF_REPR(inertia[i].pv), inertia[i].axis, QF_REPR(inertia[i].v));
+            return mk_fail(err, "payload_I%s = %s: must be < I%s = %s", inertia[i].axis,
+                           MK_REPR(inertia[i].pv), inertia[i].axis, MK_REPR(inertia[i].v));
     /* ground_contact is a Boolean (the framework stores 0 / 1): validate_parameters' 0-or-1 check
        cannot fail here */
     if (fabs(p->theta0) >= THETA_LIMIT)
-        return qf_fail(err, "theta0 = %s: pitch must lie in (-pi/2, pi/2): (3) is singular there",
-                       QF_REPR(p->theta0));
+        return mk_fail(err, "theta0 = %s: pitch must lie in (-pi/2, pi/2): (3) is singular there",
+                       MK_REPR(p->theta0));
     return 0;
 }
 
 /* Quadrotor.__init__ + reset, then the adapter publishes the outputs */
-int qf_setup(QfVars *v, struct QfState *s, double t0, QfError *err) {
+int mk_setup(MkVars *v, struct MkState *s, double t0, MkError *err) {
     (void)t0;
     if (validate(v, err)) return 1;
     s->dropped = 0;
@@ -276,13 +276,13 @@ int qf_setup(QfVars *v, struct QfState *s, double t0, QfError *err) {
 }
 
 /* Quadrotor.set_inputs */
-static int set_inputs(const QfVars *v, struct QfState *s, QfError *err) {
+static int set_inputs(const MkVars *v, struct MkState *s, MkError *err) {
     const double in[8] = {v->T1, v->T2, v->T3, v->T4, v->eta1, v->eta2, v->eta3, v->eta4};
     const double tot = in[0] + in[1] + in[2] + in[3] + in[4] + in[5] + in[6] + in[7];
     if (tot - tot != 0.0)
         for (int i = 0; i < 8; i++)
             if (!isfinite(in[i]))
-                return qf_fail(err, "%s = %s: input must be finite", INPUT_NAMES[i], QF_REPR(in[i]));
+                return mk_fail(err, "%s = %s: input must be finite", INPUT_NAMES[i], MK_REPR(in[i]));
     const double Tmax = v->T_max;
     for (int i = 0; i < 4; i++) {   /* min(max(T, 0), T_max), min(max(eta, 0), 1) written out */
         double T = 0.0 > in[i] ? 0.0 : in[i];
@@ -294,10 +294,10 @@ static int set_inputs(const QfVars *v, struct QfState *s, QfError *err) {
 }
 
 /* the adapter's step: set_inputs, Quadrotor.step, publish */
-int qf_step(QfVars *v, struct QfState *s, double t, double dt, QfError *err) {
+int mk_step(MkVars *v, struct MkState *s, double t, double dt, MkError *err) {
     if (set_inputs(v, s, err)) return 1;
     if (!(dt > 0.0 && isfinite(dt)))
-        return qf_fail(err, "step_size = %s: communication step must be finite and > 0", QF_REPR(dt));
+        return mk_fail(err, "step_size = %s: communication step must be finite and > 0", MK_REPR(dt));
     const double t_end = t + dt;
     const double td = v->payload_drop_time;
     if (td >= 0.0 && !s->dropped && t < td && td <= t_end) {

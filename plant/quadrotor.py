@@ -58,7 +58,7 @@ import math
 import numpy as np
 
 from plant.mixer import wrench_from_thrusts
-from plant.parameters import table
+from modelkit.schema import table
 from plant.vehicles import load_vehicle
 
 

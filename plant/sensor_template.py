@@ -8,7 +8,7 @@ runs :data:`FMU_SCRIPT` against the adapter contract.  It is not one of the proj
 To add a sensor ``my_sensor``:
 
 1. ``cp plant/sensor_template.py plant/my_sensor.py``; rename the model class, declare its
-   ``PARAMETERS``, ``INPUTS`` and ``OUTPUTS`` as :class:`plant.parameters.Var` rows (SI units
+   ``PARAMETERS``, ``INPUTS`` and ``OUTPUTS`` as :class:`modelkit.schema.Var` rows (SI units
    known to ``quadfmu.model_description.BASE_UNITS``; "1" for dimensionless), write the model:
    plain Python, testable without FMI; bad parameters raise ValueError naming the parameter.
 2. The FMU script: write :data:`FMU_SCRIPT` (with your names) to ``fmus/my_sensor_fmu.py``.
@@ -30,9 +30,9 @@ output held over [t, t + h); the sampling rate is the rate the host steps the in
 from __future__ import annotations
 
 from plant.noise import NormalStream
-from plant.parameters import Var, checked, integer, merged
+from modelkit.schema import Var, checked, integer, merged
 
-MAX_SEED = 2 ** 31 - 1   # seeds are FMI Integers (an int start: plant.parameters.fmi_type)
+MAX_SEED = 2 ** 31 - 1   # seeds are FMI Integers (an int start: modelkit.schema.fmi_type)
 
 PARAMETERS = (
     Var("seed", "1", "noise seed: an integer 0..2^31-1; the same seed gives the same noise", 1),

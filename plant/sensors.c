@@ -3,12 +3,12 @@
  * white Gaussian noise, bias, a latency of whole samples and fault windows (force, freeze,
  * dropout).  Same checks in the same order, the same noise stream bit for bit, the same
  * arithmetic; see the Python modules for the model and fmus/c/README.md for the contract.
- * Variables (QfVars): the table of fmus/sensor_fmu.py. */
+ * Variables (MkVars): the table of fmus/sensor_fmu.py. */
 #include <math.h>
 #include <stdint.h>
 #include <stdio.h>
 
-#include "quadfmu_model.h"
+#include "mk_model.h"
 
 #define N_CHANNELS 16
 #define N_GROUPS 5
@@ -26,7 +26,7 @@ static const char *const CHANNELS[N_CHANNELS] = {
 static const char *const GROUPS[N_GROUPS] = {"position", "velocity", "attitude", "rates", "rotors"};
 static const int GROUP_FIRST[N_GROUPS + 1] = {0, 3, 6, 9, 12, 16};
 
-struct QfState {
+struct MkState {
     uint64_t x;                         /* the splitmix64 Weyl state: x_0 + k GAMMA after k outputs */
     int delay, head, n_measured;
     int measured[N_CHANNELS];           /* measured channels, ascending */
@@ -37,7 +37,7 @@ struct QfState {
     double last[N_CHANNELS];
     double line[MAX_DELAY][N_CHANNELS]; /* the delay line */
 };
-const size_t qf_state_size = sizeof(struct QfState);
+const size_t mk_state_size = sizeof(struct MkState);
 
 /* plant.noise.mix64 */
 static uint64_t mix64(uint64_t z) {
@@ -47,7 +47,7 @@ static uint64_t mix64(uint64_t z) {
 }
 
 /* NormalStream.row: 16 normals, Box-Muller pairs (plant.noise.box_muller) */
-static void noise_row(struct QfState *s, double n[N_CHANNELS]) {
+static void noise_row(struct MkState *s, double n[N_CHANNELS]) {
     for (int j = 0; j < N_CHANNELS; j += 2) {
         s->x += GAMMA;
         const uint64_t a = mix64(s->x);
@@ -60,13 +60,13 @@ static void noise_row(struct QfState *s, double n[N_CHANNELS]) {
     }
 }
 
-static void inputs(const QfVars *v, double y[N_CHANNELS]) {
+static void inputs(const MkVars *v, double y[N_CHANNELS]) {
     const double in[N_CHANNELS] = {v->x, v->y, v->z, v->vx, v->vy, v->vz, v->phi, v->theta, v->psi,
                                    v->p, v->q, v->r, v->Omega1, v->Omega2, v->Omega3, v->Omega4};
     for (int c = 0; c < N_CHANNELS; c++) y[c] = in[c];
 }
 
-static void publish(QfVars *v, const struct QfState *s, const double m[N_CHANNELS]) {
+static void publish(MkVars *v, const struct MkState *s, const double m[N_CHANNELS]) {
     double *out[N_CHANNELS] = {&v->x_m, &v->y_m, &v->z_m, &v->vx_m, &v->vy_m, &v->vz_m, &v->phi_m,
                                &v->theta_m, &v->psi_m, &v->p_m, &v->q_m, &v->r_m, &v->Omega1_m,
                                &v->Omega2_m, &v->Omega3_m, &v->Omega4_m};
@@ -75,7 +75,7 @@ static void publish(QfVars *v, const struct QfState *s, const double m[N_CHANNEL
 }
 
 /* Sensor.__init__ (the checks, in order) and Sensor.reset with the inputs as set */
-int qf_setup(QfVars *v, struct QfState *s, double t0, QfError *err) {
+int mk_setup(MkVars *v, struct MkState *s, double t0, MkError *err) {
     (void)t0;
     const int measure[N_GROUPS] = {v->measure_position, v->measure_velocity, v->measure_attitude,
                                       v->measure_rates, v->measure_rotors};
@@ -89,15 +89,15 @@ int qf_setup(QfVars *v, struct QfState *s, double t0, QfError *err) {
     const double start[N_FAULT_WINDOWS] = {v->fault1_start, v->fault2_start, v->fault3_start};
     const double end[N_FAULT_WINDOWS] = {v->fault1_end, v->fault2_end, v->fault3_end};
     char name[40];
-    if (qf_check_integer(v->seed, "seed", 0, MAX_SEED, err)) return 1;
-    if (qf_check_integer(v->delay_samples, "delay_samples", 0, MAX_DELAY, err)) return 1;
+    if (mk_check_integer(v->seed, "seed", 0, MAX_SEED, err)) return 1;
+    if (mk_check_integer(v->delay_samples, "delay_samples", 0, MAX_DELAY, err)) return 1;
     s->delay = v->delay_samples;
     int on[N_CHANNELS] = {0};
     for (int g = 0; g < N_GROUPS; g++) {
         snprintf(name, sizeof name, "noise_%s", GROUPS[g]);
-        if (qf_check_finite(noise[g], name, 1, err)) return 1;
+        if (mk_check_finite(noise[g], name, 1, err)) return 1;
         snprintf(name, sizeof name, "bias_%s", GROUPS[g]);
-        if (qf_check_finite(bias[g], name, 0, err)) return 1;
+        if (mk_check_finite(bias[g], name, 0, err)) return 1;
         for (int c = GROUP_FIRST[g]; c < GROUP_FIRST[g + 1]; c++) {
             s->std[c] = noise[g], s->bias[c] = bias[g];
             on[c] = measure[g] != 0;   /* a Boolean (the framework stores 0 / 1) */
@@ -110,22 +110,22 @@ int qf_setup(QfVars *v, struct QfState *s, double t0, QfError *err) {
     for (int i = 0; i < N_FAULT_WINDOWS; i++) {
         const int ch = channel[i], md = mode[i];
         snprintf(name, sizeof name, "fault%d_channel", i + 1);
-        if (qf_check_integer(ch, name, -1, N_CHANNELS - 1, err)) return 1;
+        if (mk_check_integer(ch, name, -1, N_CHANNELS - 1, err)) return 1;
         if (ch < 0) continue;
         if (!on[ch])
-            return qf_fail(err, "fault%d_channel = %d: channel %s is not measured by this sensor",
+            return mk_fail(err, "fault%d_channel = %d: channel %s is not measured by this sensor",
                            i + 1, ch, CHANNELS[ch]);
         snprintf(name, sizeof name, "fault%d_mode", i + 1);
-        if (qf_check_integer(md, name, 0, 2, err)) return 1;
+        if (mk_check_integer(md, name, 0, 2, err)) return 1;
         snprintf(name, sizeof name, "fault%d_value", i + 1);
-        if (qf_check_finite(value[i], name, 0, err)) return 1;
+        if (mk_check_finite(value[i], name, 0, err)) return 1;
         snprintf(name, sizeof name, "fault%d_start", i + 1);
-        if (qf_check_finite(start[i], name, 0, err)) return 1;
+        if (mk_check_finite(start[i], name, 0, err)) return 1;
         snprintf(name, sizeof name, "fault%d_end", i + 1);
-        if (qf_check_finite(end[i], name, 0, err)) return 1;
+        if (mk_check_finite(end[i], name, 0, err)) return 1;
         if (end[i] < start[i])
-            return qf_fail(err, "fault%d_end = %s: the window ends before its start fault%d_start = %s",
-                           i + 1, QF_REPR(end[i]), i + 1, QF_REPR(start[i]));
+            return mk_fail(err, "fault%d_end = %s: the window ends before its start fault%d_start = %s",
+                           i + 1, MK_REPR(end[i]), i + 1, MK_REPR(start[i]));
         int n = s->n_windows++;
         s->w[n].ch = ch, s->w[n].mode = md, s->w[n].active = 0;
         s->w[n].value = value[i], s->w[n].lo = start[i] - TIME_TOL, s->w[n].hi = end[i] + TIME_TOL;
@@ -149,17 +149,17 @@ int qf_setup(QfVars *v, struct QfState *s, double t0, QfError *err) {
 }
 
 /* Sensor.sample(t, inputs as set at t) */
-int qf_step(QfVars *v, struct QfState *s, double t, double h, QfError *err) {
+int mk_step(MkVars *v, struct MkState *s, double t, double h, MkError *err) {
     (void)h;
     double y[N_CHANNELS], n[N_CHANNELS], m[N_CHANNELS] = {0.0};
     inputs(v, y);
-    double tot = 0.0;   /* plant.parameters.finite_inputs: the state is unchanged on error */
+    double tot = 0.0;   /* modelkit.schema.finite_inputs: the state is unchanged on error */
     for (int c = 0; c < N_CHANNELS; c++) tot += y[c];
     if (tot - tot != 0.0)
         for (int c = 0; c < N_CHANNELS; c++)
             if (!isfinite(y[c]))
-                return qf_fail(err, "input %s = %s at t = %s s is not finite", CHANNELS[c],
-                               QF_REPR(y[c]), QF_REPR(t));
+                return mk_fail(err, "input %s = %s at t = %s s is not finite", CHANNELS[c],
+                               MK_REPR(y[c]), MK_REPR(t));
     noise_row(s, n);
     for (int j = 0; j < s->n_measured; j++) {
         int c = s->measured[j];

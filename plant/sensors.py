@@ -63,7 +63,7 @@ from __future__ import annotations
 import math
 
 from plant.noise import NormalStream
-from plant.parameters import Codes, checked, finite_inputs, integer, merged, table
+from modelkit.schema import Codes, checked, finite_inputs, integer, merged, table
 
 CHANNELS = ("x", "y", "z", "vx", "vy", "vz", "phi", "theta", "psi", "p", "q", "r",
             "Omega1", "Omega2", "Omega3", "Omega4")

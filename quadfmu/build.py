@@ -41,11 +41,12 @@ import zipfile
 from pathlib import Path
 from xml.etree import ElementTree as ET
 
+from quadfmu import model_description
 from quadfmu.model_description import BASE_UNITS  # one unit table for every flavour
 
 REPO = Path(__file__).resolve().parent.parent
 FMU_SOURCES = REPO / "fmus"
-BUNDLED_PACKAGES = ("plant", "controllers")
+BUNDLED_PACKAGES = ("modelkit", "plant", "controllers")
 # A source checkout (pyproject.toml beside the packages; the editable install of `make build`) builds
 # into its own build/fmus, which the shipped scenarios name; an installed wheel has no such folder
 # (REPO is site-packages), so it builds into build/fmus of the current directory.
@@ -93,22 +94,13 @@ def python_runtime() -> dict[str, str]:
     }
 
 
-def description_sources() -> list[Path]:
-    """The modules that write every FMU's modelDescription.xml (part of every build hash)."""
-    import orchestrator.stepsemantics
-
-    from quadfmu import model_description
-
-    return [Path(model_description.__file__), Path(orchestrator.stepsemantics.__file__)]
-
-
 def source_hash(script: Path) -> str:
     import pythonfmu
 
     h = hashlib.sha256(f"pythonfmu {pythonfmu.__version__}\n".encode())
     h.update(json.dumps(python_runtime(), sort_keys=True).encode())
     h.update(Path(__file__).read_bytes())  # this file post-processes every FMU
-    for f in description_sources():
+    for f in model_description.description_sources():
         h.update(f.name.encode())
         h.update(f.read_bytes())
     for f in [script, NATIVE_SOURCE, *_boot_files()] + _bundled_files():

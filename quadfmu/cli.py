@@ -104,14 +104,14 @@ def _cmd_export_ssp(args) -> int:
 
 def _with_flavour(run):
     """`quadfmu run`: the orchestrator's generic command, with --flavour applied as INST.fmu
-    overrides (quadfmu.native.flavour_overrides) before it parses them."""
+    overrides (quadfmu.flavours.flavour_overrides) before it parses them."""
     def cmd(args) -> int:
         import json
 
         from orchestrator.overrides import parse_set_args
         from orchestrator.problems import ScenarioError
 
-        from quadfmu.native import flavour_overrides
+        from quadfmu.flavours import flavour_overrides
 
         if args.flavour != "python":
             try:
@@ -127,7 +127,7 @@ def _with_flavour(run):
 
 
 def _add_flavour(p, default: str = "python") -> None:
-    from quadfmu.native import FLAVOUR_CHOICES, FLAVOUR_HELP
+    from quadfmu.flavours import FLAVOUR_CHOICES, FLAVOUR_HELP
 
     text = FLAVOUR_HELP if default == "python" else (FLAVOUR_HELP.replace(" (default)", "")
                                                      + f"; default here: {default}")

@@ -13,11 +13,11 @@ Source: the adapter class in ``fmus/*_fmu.py`` (a ``quadfmu_slave.ModelSlave``):
   outputs (0, 1, 2, ...), which is also the order pythonfmu registers them in.
 * The **type** follows the start value's Python type, one rule for every table:
   ``bool`` -> Boolean (a switch: ``("measure_position", "1", "...", True)``), a member of a
-  ``plant.parameters.Codes`` class -> Enumeration (a code or mode of a closed set:
+  ``modelkit.schema.Codes`` class -> Enumeration (a code or mode of a closed set:
   ``("trajectory", "1", "...", TrajectoryKind.spiral)``; the class is the variable's
   ``declaredType``, written once per FMU as a TypeDefinition with its members as items),
   ``int`` -> Integer (a seed or a count: ``("seed", "1", "...", 1)``), ``float`` -> Real.
-  ``plant.parameters.fmi_type`` implements it (bundled in the pythonfmu FMUs, whose base
+  ``modelkit.schema.fmi_type`` implements it (bundled in the pythonfmu FMUs, whose base
   class ``fmus/quadfmu_slave.py`` registers the same types; an Enumeration as a pythonfmu
   Integer, which is how FMI 2.0 accesses it).  FMI 3.0: Real Float64, Integer Int32,
   Enumeration Enumeration (fmi3Get/SetInt64), Boolean Boolean.
@@ -55,11 +55,12 @@ from __future__ import annotations
 
 import datetime as _dt
 from dataclasses import dataclass, field
+from pathlib import Path
 from xml.etree import ElementTree as ET
 
 from orchestrator.stepsemantics import STANDARD, START
 from orchestrator.stepsemantics import annotation as _step_annotation
-from plant.parameters import fmi_type
+from modelkit.schema import fmi_type
 
 # unit name -> SI base-unit exponents (FMI BaseUnit attributes)
 BASE_UNITS = {
@@ -95,7 +96,7 @@ LOG_CATEGORIES = (
 )
 
 
-variable_type = fmi_type   # bool Boolean, Codes Enumeration, int Integer, float Real (plant.parameters)
+variable_type = fmi_type   # bool Boolean, Codes Enumeration, int Integer, float Real (modelkit.schema)
 
 
 @dataclass(frozen=True)
@@ -108,7 +109,7 @@ class Variable:
     unit: str | None      # None: dimensionless
     description: str
     start: float | int | bool
-    declared_type: type | None = None   # Enumeration: its plant.parameters.Codes class
+    declared_type: type | None = None   # Enumeration: its modelkit.schema.Codes class
 
 
 @dataclass
@@ -333,3 +334,10 @@ def build_description_xml(model_identifier: str, sources: list[str], libraries=(
         ET.SubElement(bc, "Library", name=lib)
     ET.indent(root)
     return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
+
+
+def description_sources() -> list[Path]:
+    """The modules that write every FMU's modelDescription.xml (part of every build hash)."""
+    import orchestrator.stepsemantics
+
+    return [Path(__file__), Path(orchestrator.stepsemantics.__file__)]

@@ -135,7 +135,7 @@ def test_without_projection_the_same_law_drifts_out_of_the_intervals(fmu_dir, tm
 def test_switches_and_choices_are_typed_gains():
     # one table gives the type: on/off switches Boolean, a choice among named laws Enumeration
     from controllers.smc import SlidingModeController
-    from plant.parameters import fmi_type
+    from modelkit.schema import fmi_type
 
     kinds = {cls.NAME: {g.name: fmi_type(g.start) for g in cls.GAINS}
              for cls in (SlidingModeController, MRACController, ASMCController)}

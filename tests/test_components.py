@@ -15,7 +15,7 @@ import tomllib
 import pytest
 
 from quadfmu.components import adapters, controller_classes, controller_fmus
-from plant.parameters import Var
+from modelkit.schema import Var
 from quadfmu.model_description import BASE_UNITS
 
 CONTROLLERS = controller_classes()
@@ -48,7 +48,7 @@ def check_adapter(cls) -> None:
     names = [r.name for r in rows]
     assert len(names) == len(set(names)), f"{cls.__name__}: a variable name is declared twice"
     for r in rows:
-        assert isinstance(r, Var), f"{cls.__name__}.{r[0]}: a table row is a plant.parameters.Var"
+        assert isinstance(r, Var), f"{cls.__name__}.{r[0]}: a table row is a modelkit.schema.Var"
         name, unit, desc, start = r.name, r.unit, r.description, r.start
         assert name.isidentifier() and isinstance(desc, str) and desc, f"{cls.__name__}.{name}"
         assert unit == "1" or unit in BASE_UNITS, (

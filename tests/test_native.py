@@ -10,7 +10,7 @@ import zipfile
 
 import pytest
 
-from quadfmu import native
+from quadfmu import flavours, native
 
 from native_controller_cases import CONTROLLER_BAD_PARAMETER, CONTROLLER_TWIN_CASES
 from native_support import NAMES, Driven, assert_bit_identical, native_fmu, run
@@ -154,7 +154,7 @@ def test_bad_parameter_message_equals_python(fmu_dir, name):
 
 
 def test_flavour_swaps_every_fmu_for_its_twin_with_the_same_csvs(tmp_path):
-    """--flavour (quadfmu.native.flavour_overrides, used by run, reproduce, sweep, export-ssp):
+    """--flavour (quadfmu.flavours.flavour_overrides, used by run, reproduce, sweep, export-ssp):
     the time-only components of a shipped scenario (its trajectory and faults) through each
     flavour give byte-identical CSVs; a component without a twin is an error naming it."""
     import tomllib
@@ -163,7 +163,7 @@ def test_flavour_swaps_every_fmu_for_its_twin_with_the_same_csvs(tmp_path):
     from orchestrator.problems import ScenarioError
 
     from quadfmu.build import REPO
-    from quadfmu.native import flavour_overrides
+    from quadfmu.flavours import flavour_overrides
 
     src = REPO / "scenarios" / "flight_test_pid.toml"
     raw = tomllib.loads(src.read_text())
@@ -184,7 +184,7 @@ def test_flavour_swaps_every_fmu_for_its_twin_with_the_same_csvs(tmp_path):
             assert not swapped
         else:
             assert set(swapped) == {"traj.fmu", "faults.fmu"}
-            assert all(p.parent == native.out_dir_of(REPO / "build" / "fmus", native.FLAVOURS[flavour])
+            assert all(p.parent == native.out_dir_of(REPO / "build" / "fmus", flavours.FLAVOURS[flavour])
                        for p in swapped.values()), swapped
     assert csvs["native"] == csvs["python"]
     assert csvs["native-fmi3"] == csvs["python"]

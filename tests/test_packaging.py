@@ -22,7 +22,7 @@ from pathlib import Path
 import pytest
 
 REPO = Path(__file__).resolve().parent.parent
-PACKAGES = ("quadfmu", "plant", "controllers", "fmus", "orchestrator")
+PACKAGES = ("quadfmu", "modelkit", "plant", "controllers", "fmus", "orchestrator")
 IGNORE = shutil.ignore_patterns("__pycache__", "*.pyc", "*.egg-info")
 
 

@@ -228,7 +228,7 @@ def test_typed_parameters_of_the_model():
     Python model too: integral floats and 0 / 1 are taken as those, anything else is refused
     naming the parameter (an FMU cannot even carry such values)."""
     from plant.sensors import PARAMETERS, SensorChannel, SensorFaultMode
-    from plant.parameters import fmi_type
+    from modelkit.schema import fmi_type
 
     types = {v.name: fmi_type(v.start) for v in PARAMETERS}
     assert types["seed"] == types["delay_samples"] == "Integer"

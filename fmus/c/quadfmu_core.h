@@ -7,7 +7,7 @@
 
 #include <stddef.h>
 #include <stdint.h>
-#include "quadfmu_model.h"
+#include "mk_model.h"
 
 enum { QF_OK = 0, QF_WARNING = 1, QF_DISCARD = 2, QF_ERROR = 3, QF_FATAL = 4 };
 enum { QF_MODE_INSTANTIATED = 0, QF_MODE_INITIALIZATION = 1, QF_MODE_STEP = 2, QF_MODE_TERMINATED = 3 };
@@ -17,9 +17,9 @@ struct QfInstance;
 typedef void (*QfLogFn)(const struct QfInstance *inst, int status, const char *category, const char *message);
 
 /* everything an FMU state holds: plain memory, copied as one block;
- * the model's struct QfState follows at QF_DATA_HEADER (aligned) */
+ * the model's struct MkState follows at QF_DATA_HEADER (aligned) */
 typedef struct {
-    QfVars v;
+    MkVars v;
     double time;          /* the end of the last step (start time before the first) */
     double start_time;
     int mode;
@@ -35,39 +35,39 @@ typedef struct QfInstance {
     QfData *d;            /* size qf_data_size() */
 } QfInstance;
 
-QF_INTERNAL size_t qf_data_size(void);
-QF_INTERNAL struct QfState *qf_model_state(QfData *d);
+MK_INTERNAL size_t qf_data_size(void);
+MK_INTERNAL struct MkState *qf_model_state(QfData *d);
 
 /* NULL on failure (message through log if log is not NULL) */
-QF_INTERNAL QfInstance *qf_instantiate(const char *name, const char *token, QfLogFn log,
+MK_INTERNAL QfInstance *qf_instantiate(const char *name, const char *token, QfLogFn log,
                                        void *host_logger, void *host_env, int logging_on);
-QF_INTERNAL void qf_free(QfInstance *inst);
-QF_INTERNAL void qf_log(const QfInstance *inst, int status, const char *fmt, ...)
+MK_INTERNAL void qf_free(QfInstance *inst);
+MK_INTERNAL void qf_log(const QfInstance *inst, int status, const char *fmt, ...)
 #if defined(__GNUC__)
     __attribute__((format(printf, 3, 4)))
 #endif
     ;
 
-QF_INTERNAL int qf_setup_experiment(QfInstance *inst, double start_time);
-QF_INTERNAL int qf_enter_initialization(QfInstance *inst);
-QF_INTERNAL int qf_exit_initialization(QfInstance *inst);
-QF_INTERNAL int qf_do_step(QfInstance *inst, double t, double h);
-QF_INTERNAL int qf_terminate(QfInstance *inst);
-QF_INTERNAL int qf_reset(QfInstance *inst);
+MK_INTERNAL int qf_setup_experiment(QfInstance *inst, double start_time);
+MK_INTERNAL int qf_enter_initialization(QfInstance *inst);
+MK_INTERNAL int qf_exit_initialization(QfInstance *inst);
+MK_INTERNAL int qf_do_step(QfInstance *inst, double t, double h);
+MK_INTERNAL int qf_terminate(QfInstance *inst);
+MK_INTERNAL int qf_reset(QfInstance *inst);
 
-/* typed access by value reference; element types: QF_REAL double, QF_INTEGER,
- * QF_ENUMERATION and QF_INTEGER_OR_ENUMERATION int (32 bit), QF_BOOLEAN int (0 / 1) */
-QF_INTERNAL int qf_get(QfInstance *inst, const char *fn, const unsigned int vr[], size_t n, QfType type, void *values);
-QF_INTERNAL int qf_set(QfInstance *inst, const char *fn, const unsigned int vr[], size_t n, QfType type, const void *values);
+/* typed access by value reference; element types: MK_REAL double, MK_INTEGER,
+ * MK_ENUMERATION and MK_INTEGER_OR_ENUMERATION int (32 bit), MK_BOOLEAN int (0 / 1) */
+MK_INTERNAL int qf_get(QfInstance *inst, const char *fn, const unsigned int vr[], size_t n, MkType type, void *values);
+MK_INTERNAL int qf_set(QfInstance *inst, const char *fn, const unsigned int vr[], size_t n, MkType type, const void *values);
 
 /* FMU states: a malloc'ed copy of the data block */
-QF_INTERNAL int qf_get_state(QfInstance *inst, void **state);
-QF_INTERNAL int qf_set_state(QfInstance *inst, const void *state);
-QF_INTERNAL int qf_free_state(QfInstance *inst, void **state);
-QF_INTERNAL size_t qf_serialized_size(void);
-QF_INTERNAL int qf_serialize(QfInstance *inst, const void *state, char *out, size_t size);
-QF_INTERNAL int qf_deserialize(QfInstance *inst, const char *in, size_t size, void **state);
+MK_INTERNAL int qf_get_state(QfInstance *inst, void **state);
+MK_INTERNAL int qf_set_state(QfInstance *inst, const void *state);
+MK_INTERNAL int qf_free_state(QfInstance *inst, void **state);
+MK_INTERNAL size_t qf_serialized_size(void);
+MK_INTERNAL int qf_serialize(QfInstance *inst, const void *state, char *out, size_t size);
+MK_INTERNAL int qf_deserialize(QfInstance *inst, const char *in, size_t size, void **state);
 
-QF_INTERNAL int qf_unsupported(QfInstance *inst, const char *fn);
+MK_INTERNAL int qf_unsupported(QfInstance *inst, const char *fn);
 
 #endif

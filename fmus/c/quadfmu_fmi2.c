@@ -11,7 +11,7 @@
 /* The message is passed as the format (as the Reference FMUs do: hosts that do not format
  * varargs, e.g. Python callbacks, see the text); a '%' is doubled so formatting hosts print it. */
 static void log_fmi2(const QfInstance *inst, int status, const char *category, const char *message) {
-    char escaped[4 * QF_ERROR_SIZE];
+    char escaped[4 * MK_ERROR_SIZE];
     size_t k = 0;
     fmi2CallbackLogger logger = (fmi2CallbackLogger)inst->host_logger;
     if (logger == NULL) return;
@@ -41,7 +41,7 @@ fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, f
     if (type != fmi2CoSimulation) {
         QfInstance probe = {(char *)(name ? name : "?"), log_fmi2, logger, env, 1, NULL};
         qf_log(&probe, QF_ERROR, "%s: fmi2Instantiate: Model Exchange requested; %s is a co-simulation FMU only",
-               probe.name, QF_MODEL_IDENTIFIER);
+               probe.name, MK_MODEL_IDENTIFIER);
         return NULL;
     }
     return qf_instantiate(name, guid, log_fmi2, logger, env, loggingOn != fmi2False);
@@ -63,15 +63,15 @@ fmi2Status fmi2Reset(fmi2Component c) { CHECK(c); return (fmi2Status)qf_reset(IN
 
 fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Real value[]) {
     CHECK(c);
-    return (fmi2Status)qf_get(INST, "fmi2GetReal", vr, n, QF_REAL, value);
+    return (fmi2Status)qf_get(INST, "fmi2GetReal", vr, n, MK_REAL, value);
 }
 fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Integer value[]) {
     CHECK(c);
-    return (fmi2Status)qf_get(INST, "fmi2GetInteger", vr, n, QF_INTEGER_OR_ENUMERATION, value);
+    return (fmi2Status)qf_get(INST, "fmi2GetInteger", vr, n, MK_INTEGER_OR_ENUMERATION, value);
 }
 fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Boolean value[]) {
     CHECK(c);
-    return (fmi2Status)qf_get(INST, "fmi2GetBoolean", vr, n, QF_BOOLEAN, value);
+    return (fmi2Status)qf_get(INST, "fmi2GetBoolean", vr, n, MK_BOOLEAN, value);
 }
 fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2String value[]) {
     CHECK(c);
@@ -80,15 +80,15 @@ fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
 }
 fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Real value[]) {
     CHECK(c);
-    return (fmi2Status)qf_set(INST, "fmi2SetReal", vr, n, QF_REAL, value);
+    return (fmi2Status)qf_set(INST, "fmi2SetReal", vr, n, MK_REAL, value);
 }
 fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Integer value[]) {
     CHECK(c);
-    return (fmi2Status)qf_set(INST, "fmi2SetInteger", vr, n, QF_INTEGER_OR_ENUMERATION, value);
+    return (fmi2Status)qf_set(INST, "fmi2SetInteger", vr, n, MK_INTEGER_OR_ENUMERATION, value);
 }
 fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Boolean value[]) {
     CHECK(c);
-    return (fmi2Status)qf_set(INST, "fmi2SetBoolean", vr, n, QF_BOOLEAN, value);
+    return (fmi2Status)qf_set(INST, "fmi2SetBoolean", vr, n, MK_BOOLEAN, value);
 }
 fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2String value[]) {
     CHECK(c);

@@ -1,6 +1,6 @@
 /* quadfmu_fmi3.c -- FMI 3.0 co-simulation entry points of a native quadfmu FMU.
  * Thin: every call goes to the FMI-independent core (quadfmu_core.c).  The independent
- * variable `time` has the value reference QF_N_VARIABLES (after the table's variables).
+ * variable `time` has the value reference MK_N_VARIABLES (after the table's variables).
  * Model Exchange, Scheduled Execution, event mode, clocks and derivatives are not
  * provided: those calls return NULL / fmi3Error with a message. */
 #include <limits.h>
@@ -11,7 +11,7 @@
 
 #define INST ((QfInstance *)instance)
 #define CHECK() do { if (instance == NULL) return fmi3Error; } while (0)
-#define VR_TIME ((fmi3ValueReference)QF_N_VARIABLES)
+#define VR_TIME ((fmi3ValueReference)MK_N_VARIABLES)
 
 static void log_fmi3(const QfInstance *inst, int status, const char *category, const char *message) {
     fmi3LogMessageCallback logger = (fmi3LogMessageCallback)inst->host_logger;
@@ -22,7 +22,7 @@ static fmi3Instance refuse(fmi3String name, fmi3InstanceEnvironment env, fmi3Log
                            const char *what) {
     QfInstance probe = {(char *)(name ? name : "?"), log_fmi3, (void *)logger, env, 1, NULL};
     qf_log(&probe, QF_ERROR, "%s: %s requested; %s is a co-simulation FMU only", probe.name, what,
-           QF_MODEL_IDENTIFIER);
+           MK_MODEL_IDENTIFIER);
     return NULL;
 }
 
@@ -90,7 +90,7 @@ fmi3Status fmi3GetFloat64(fmi3Instance instance, const fmi3ValueReference vr[], 
         }
         size_t j = k;
         while (j < nvr && vr[j] != VR_TIME) j++;
-        int st = qf_get(INST, "fmi3GetFloat64", vr + k, j - k, QF_REAL, values + k);
+        int st = qf_get(INST, "fmi3GetFloat64", vr + k, j - k, MK_REAL, values + k);
         if (st != QF_OK) return (fmi3Status)st;
         k = j - 1;
     }
@@ -105,18 +105,18 @@ fmi3Status fmi3SetFloat64(fmi3Instance instance, const fmi3ValueReference vr[], 
             qf_log(INST, QF_ERROR, "%s: fmi3SetFloat64: time (the independent variable) cannot be set", INST->name);
             return fmi3Error;
         }
-    return (fmi3Status)qf_set(INST, "fmi3SetFloat64", vr, nvr, QF_REAL, values);
+    return (fmi3Status)qf_set(INST, "fmi3SetFloat64", vr, nvr, MK_REAL, values);
 }
 fmi3Status fmi3GetInt32(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr, fmi3Int32 values[], size_t nValues) {
     CHECK();
     if (nValues < nvr) return fmi3Error;
-    return (fmi3Status)qf_get(INST, "fmi3GetInt32", vr, nvr, QF_INTEGER, values);
+    return (fmi3Status)qf_get(INST, "fmi3GetInt32", vr, nvr, MK_INTEGER, values);
 }
 fmi3Status fmi3SetInt32(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr, const fmi3Int32 values[],
                         size_t nValues) {
     CHECK();
     if (nValues < nvr) return fmi3Error;
-    return (fmi3Status)qf_set(INST, "fmi3SetInt32", vr, nvr, QF_INTEGER, values);
+    return (fmi3Status)qf_set(INST, "fmi3SetInt32", vr, nvr, MK_INTEGER, values);
 }
 /* Boolean (fmi3Boolean) and Enumeration (fmi3Int64) variables are stored as int: one value at a
  * time, converted; IN_RANGE(x) is what an int can hold, TO_INT(x) the stored value */
@@ -153,10 +153,10 @@ fmi3Status fmi3SetInt32(fmi3Instance instance, const fmi3ValueReference vr[], si
 #define BOOL_TO_INT(x) ((x) ? 1 : 0)
 #define INT_RANGE(x) ((x) >= INT_MIN && (x) <= INT_MAX)
 #define TO_INT(x) ((int)(x))
-CONVERTED_GET(fmi3GetBoolean, fmi3Boolean, QF_BOOLEAN)
-CONVERTED_SET(fmi3SetBoolean, fmi3Boolean, QF_BOOLEAN, ANY, BOOL_TO_INT)
-CONVERTED_GET(fmi3GetInt64, fmi3Int64, QF_ENUMERATION)
-CONVERTED_SET(fmi3SetInt64, fmi3Int64, QF_ENUMERATION, INT_RANGE, TO_INT)
+CONVERTED_GET(fmi3GetBoolean, fmi3Boolean, MK_BOOLEAN)
+CONVERTED_SET(fmi3SetBoolean, fmi3Boolean, MK_BOOLEAN, ANY, BOOL_TO_INT)
+CONVERTED_GET(fmi3GetInt64, fmi3Int64, MK_ENUMERATION)
+CONVERTED_SET(fmi3SetInt64, fmi3Int64, MK_ENUMERATION, INT_RANGE, TO_INT)
 
 /* types this framework has no variables of: zero references are fine, any other is an error */
 #define NO_SUCH_TYPE(Fn, T, CONST)                                                                        \

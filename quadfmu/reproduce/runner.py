@@ -54,7 +54,7 @@ class Runner:
     def run(self, scenario: str, overrides: dict | None = None, tag: str | None = None) -> list[dict]:
         from orchestrator import run_scenario
 
-        from quadfmu.native import flavour_overrides
+        from quadfmu.flavours import flavour_overrides
 
         tag = tag or scenario
         self.calls[tag] = (scenario, dict(overrides or {}))

@@ -39,10 +39,10 @@ def resolve(sw: Sweep, fmu_store: Path | None = None, flavour: str = "python") -
     raises :class:`SweepError` with every distinct problem. With ``fmu_store``, once
     everything is valid, each run's FMUs are snapshotted there (see :func:`_snapshot`)
     and the runs point at the copies. ``flavour``: every FMU of build/fmus swapped for its
-    twin (``quadfmu.native.flavour_overrides``)."""
+    twin (``quadfmu.flavours.flavour_overrides``)."""
     from orchestrator import load_scenario
 
-    from quadfmu.native import flavour_overrides
+    from quadfmu.flavours import flavour_overrides
 
     problems: list[str] = []
     runs, keys = [], {}

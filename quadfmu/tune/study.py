@@ -58,7 +58,7 @@ def resolve_runs(tu: Tuning, fmu_store: Path | None, flavour: str = DEFAULT_FLAV
     """(training runs, held-out runs), every one checked with load_scenario with the tuned gains at
     their lower bounds (so an unknown gain of the FMU or a bad override is reported); TuningError with
     every problem. ``flavour``: the FMUs of build/fmus swapped for their twins
-    (``quadfmu.native.flavour_overrides``, through :func:`quadfmu.sweep.resolve`)."""
+    (``quadfmu.flavours.flavour_overrides``, through :func:`quadfmu.sweep.resolve`)."""
     from quadfmu.components import controller_fmus
 
     problems: list[str] = []

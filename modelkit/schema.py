@@ -53,7 +53,7 @@ def fmi_type(start) -> str:
     if isinstance(start, float):
         return "Real"
     raise TypeError(f"start value {start!r}: use a float (Real), an int (Integer), a bool (Boolean) "
-                    "or a plant.parameters.Codes member (Enumeration)")
+                    "or a modelkit.schema.Codes member (Enumeration)")
 
 
 INT32 = (-2 ** 31, 2 ** 31 - 1)   # FMI 2.0 Integer (and FMI 3.0 Int32) range
