@@ -27,7 +27,6 @@ from quadfmu.extras import MissingExtra, require
 from quadfmu.stats import t_quantile
 
 REPO = Path(__file__).resolve().parent.parent
-PACKAGES = ("quadfmu", "plant", "controllers", "fmus", "orchestrator")
 OPTIONAL = ("matplotlib", "dask", "optuna", "cmaes", "scipy", "orjson", "pandas", "xarray", "pyarrow")
 
 
@@ -128,7 +127,8 @@ def test_bare_install_runs_a_shipped_scenario(tmp_path, fmu_dir):
     src.mkdir()
     for f in ("pyproject.toml", "README.md", "LICENSE"):
         shutil.copy2(REPO / f, src / f)
-    for pkg in PACKAGES:
+    packages = [p for p in _pyproject()["tool"]["setuptools"]["packages"]["find"]["include"] if "." not in p]
+    for pkg in packages:
         shutil.copytree(REPO / pkg, src / pkg, ignore=shutil.ignore_patterns("__pycache__", "*.pyc", "*.egg-info"))
     venv = tmp_path / "venv"
     subprocess.run([sys.executable, "-m", "venv", "--without-pip", str(venv)], check=True)
