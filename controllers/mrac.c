@@ -170,59 +170,6 @@ static void regressor(int c, double zd, double phd, double thd, double psd, doub
 
 static double clip(double x, const QfInterval *b) { return x < b->lo ? b->lo : (x > b->hi ? b->hi : x); }
 
-/* MRACController._rk4_fast (sigma_mod = 0), with and without projection */
-static void rk4_fast(const struct MkState *st, int c, double y[N_ST], double x0, double x1, const double ph[3],
-                     double dt, const MkVars *v) {
-    const double a0 = st->Aref[c][0], a1 = st->Aref[c][1], a2 = st->Aref[c][2];
-    const double p0 = st->PB[c][0], p1 = st->PB[c][1], p2 = st->PB[c][2];
-    const double gx0 = v->Gamma_x_q, gx1 = v->Gamma_x_qd, gx2 = v->Gamma_x_xi;
-    const double gp0 = v->Gamma_Phi_1, gp1 = v->Gamma_Phi_2, gp2 = v->Gamma_Phi_3;
-    const double G0 = -gx0 * x0, G1 = -gx1 * x1, n2 = -gx2;
-    const double F0 = gp0 * ph[0], F1 = gp1 * ph[1], F2 = gp2 * ph[2];
-    const double y0 = y[0], y1 = y[1], y2 = y[2], y3 = y[3];
-    const double h2 = 0.5 * dt;
-    const double s1 = p0 * (x0 - y0) + p1 * (x1 - y1) + p2 * (y3 - y2);
-    const double d1 = a0 * y0 + a1 * y1 + a2 * y2;
-    const double z0 = y0 + h2 * y1, z1 = y1 + h2 * d1, z2 = y2 + h2 * y0, z3 = y3 + h2 * x0;
-    const double s2 = p0 * (x0 - z0) + p1 * (x1 - z1) + p2 * (z3 - z2);
-    const double d2 = a0 * z0 + a1 * z1 + a2 * z2;
-    const double w0 = y0 + h2 * z1, w1 = y1 + h2 * d2, w2 = y2 + h2 * z0, w3 = y3 + h2 * x0;
-    const double s3 = p0 * (x0 - w0) + p1 * (x1 - w1) + p2 * (w3 - w2);
-    const double d3 = a0 * w0 + a1 * w1 + a2 * w2;
-    const double v0 = y0 + dt * w1, v1 = y1 + dt * d3, v2 = y2 + dt * w0, v3 = y3 + dt * x0;
-    const double s4 = p0 * (x0 - v0) + p1 * (x1 - v1) + p2 * (v3 - v2);
-    const double d4 = a0 * v0 + a1 * v1 + a2 * v2;
-    const double h6 = dt / 6.0;
-    double out[N_ST];
-    out[0] = y0 + h6 * (y1 + 2.0 * z1 + 2.0 * w1 + v1);
-    out[1] = y1 + h6 * (d1 + 2.0 * d2 + 2.0 * d3 + d4);
-    out[2] = y2 + h6 * (y0 + 2.0 * z0 + 2.0 * w0 + v0);
-    out[3] = y3 + h6 * (x0 + 2.0 * x0 + 2.0 * x0 + x0);
-    if (st->has_bounds) {
-        const QfInterval *b = st->bounds[c];
-        const double r4[4] = {G0 * s1, G0 * s2, G0 * s3, G0 * s4};
-        const double r5[4] = {G1 * s1, G1 * s2, G1 * s3, G1 * s4};
-        const double r6[4] = {n2 * y3 * s1, n2 * z3 * s2, n2 * w3 * s3, n2 * v3 * s4};
-        const double r7[4] = {F0 * s1, F0 * s2, F0 * s3, F0 * s4};
-        const double r8[4] = {F1 * s1, F1 * s2, F1 * s3, F1 * s4};
-        const double r9[4] = {F2 * s1, F2 * s2, F2 * s3, F2 * s4};
-        out[4] = qf_rk4_proj(y[4], r4, 0.0, 0.0, &b[0], dt);
-        out[5] = qf_rk4_proj(y[5], r5, 0.0, 0.0, &b[1], dt);
-        out[6] = qf_rk4_proj(y[6], r6, 0.0, 0.0, &b[2], dt);
-        out[7] = qf_rk4_proj(y[7], r7, 0.0, 0.0, &b[3], dt);
-        out[8] = qf_rk4_proj(y[8], r8, 0.0, 0.0, &b[4], dt);
-        out[9] = qf_rk4_proj(y[9], r9, 0.0, 0.0, &b[5], dt);
-    } else {
-        out[4] = y[4] + h6 * (G0 * s1 + 2.0 * (G0 * s2) + 2.0 * (G0 * s3) + G0 * s4);
-        out[5] = y[5] + h6 * (G1 * s1 + 2.0 * (G1 * s2) + 2.0 * (G1 * s3) + G1 * s4);
-        out[6] = y[6] + h6 * (n2 * y3 * s1 + 2.0 * (n2 * z3 * s2) + 2.0 * (n2 * w3 * s3) + n2 * v3 * s4);
-        out[7] = y[7] + h6 * (F0 * s1 + 2.0 * (F0 * s2) + 2.0 * (F0 * s3) + F0 * s4);
-        out[8] = y[8] + h6 * (F1 * s1 + 2.0 * (F1 * s2) + 2.0 * (F1 * s3) + F1 * s4);
-        out[9] = y[9] + h6 * (F2 * s1 + 2.0 * (F2 * s2) + 2.0 * (F2 * s3) + F2 * s4);
-    }
-    for (int k = 0; k < N_ST; k++) y[k] = out[k];
-}
-
 /* MRACController._rhs */
 static void rhs(const struct MkState *st, int c, const double y[N_ST], double x0, double x1, const double ph[3],
                 const MkVars *v, double d[N_ST]) {
@@ -300,8 +247,7 @@ int mk_step(MkVars *v, struct MkState *s, double t, double dt, MkError *err) {
         regressor(c, meas[M_VZ], phd, thd, psd, om_bar, ph);
         const double x0 = ex[c], x1 = exd[c], x2 = st[3];
         vc[c] = ff[c] + (st[4] * x0 + st[5] * x1 + st[6] * x2 - st[7] * ph[0] - st[8] * ph[1] - st[9] * ph[2]);
-        if (v->sigma_mod == 0.0) rk4_fast(s, c, st, x0, x1, ph, dt, v);
-        else rk4(s, c, st, x0, x1, ph, dt, v);
+        rk4(s, c, st, x0, x1, ph, dt, v);
     }
     /* Example 6 feedback linearisation with the beliefs */
     const double u1 = v->mass_hat * (v->g - vc[0]) / (cph * cth);

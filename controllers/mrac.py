@@ -167,7 +167,6 @@ class MRACController(Controller):
     Gamma_x_xi), Gamma_Phi = diag(Gamma_Phi_1..3), Q = Q_scale * identity."""
 
     NAME = "mrac"
-    fast_path = True   # False: every RK4 step through _rhs (the reference)
     GAINS = _channel_gains() + (
         ("Gamma_x_q", "1", "(33) Gamma_x diagonal entry on q (every channel); > 0"),
         ("Gamma_x_qd", "1", "(33) Gamma_x diagonal entry on q' (every channel); > 0"),
@@ -315,8 +314,7 @@ class MRACController(Controller):
             # (32) with the sign of note 1, plus the commanded acceleration (note 4)
             v[c] = ff[c] + (st[4] * x0 + st[5] * x1 + st[6] * x2
                             - st[7] * ph[0] - st[8] * ph[1] - st[9] * ph[2])
-            self.s[c] = (self._rk4_fast(c, st, x0, x1, ph, dt) if self.fast_path and not p["sigma_mod"]
-                         else self._rk4(c, st, x0, x1, ph, dt))
+            self.s[c] = self._rk4(c, st, x0, x1, ph, dt)
 
         # Example 6 feedback linearisation with the beliefs
         u1 = p["mass_hat"] * (p["g"] - v[0]) / (cph * cth)
@@ -360,55 +358,6 @@ class MRACController(Controller):
             for k in range(4, 10):
                 d[k] = proj1(y[k], d[k], b[k - 4])
         return d
-
-    def _rk4_fast(self, c, y, x0, x1, ph, dt):
-        """:meth:`_rk4` without leakage (sigma_mod = 0), unrolled: the same operations in the
-        same order (bit-identical, tests/test_fast_paths.py), without building the stage
-        lists: with sigma_mod = 0 the right-hand side depends on x_ref and xi only, so the
-        stage values of Pi are not needed."""
-        a0, a1, a2 = self._Aref[c]
-        p0, p1, p2 = self._PB[c]
-        gx0, gx1, gx2 = self._gx
-        gp0, gp1, gp2 = self._gphi
-        G0, G1, n2 = -gx0 * x0, -gx1 * x1, -gx2
-        F0, F1, F2 = gp0 * ph[0], gp1 * ph[1], gp2 * ph[2]
-        y0, y1, y2, y3 = y[0], y[1], y[2], y[3]
-        h2 = 0.5 * dt
-        # k1 .. k4: (x_ref', xi', e^T P B) per stage; Pi' = (G0 s, G1 s, n2 xi s, F0 s, F1 s, F2 s)
-        s1 = p0 * (x0 - y0) + p1 * (x1 - y1) + p2 * (y3 - y2)
-        d1 = a0 * y0 + a1 * y1 + a2 * y2
-        z0, z1, z2, z3 = y0 + h2 * y1, y1 + h2 * d1, y2 + h2 * y0, y3 + h2 * x0
-        s2 = p0 * (x0 - z0) + p1 * (x1 - z1) + p2 * (z3 - z2)
-        d2 = a0 * z0 + a1 * z1 + a2 * z2
-        w0, w1, w2, w3 = y0 + h2 * z1, y1 + h2 * d2, y2 + h2 * z0, y3 + h2 * x0
-        s3 = p0 * (x0 - w0) + p1 * (x1 - w1) + p2 * (w3 - w2)
-        d3 = a0 * w0 + a1 * w1 + a2 * w2
-        v0, v1, v2, v3 = y0 + dt * w1, y1 + dt * d3, y2 + dt * w0, y3 + dt * x0
-        s4 = p0 * (x0 - v0) + p1 * (x1 - v1) + p2 * (v3 - v2)
-        d4 = a0 * v0 + a1 * v1 + a2 * v2
-        h6 = dt / 6.0
-        if self._bounds is not None:   # (33) with Proj: the stage values of Pi are needed
-            b = self._bounds[c]
-            return [y0 + h6 * (y1 + 2.0 * z1 + 2.0 * w1 + v1),
-                    y1 + h6 * (d1 + 2.0 * d2 + 2.0 * d3 + d4),
-                    y2 + h6 * (y0 + 2.0 * z0 + 2.0 * w0 + v0),
-                    y3 + h6 * (x0 + 2.0 * x0 + 2.0 * x0 + x0),
-                    rk4_proj(y[4], (G0 * s1, G0 * s2, G0 * s3, G0 * s4), 0.0, 0.0, b[0], dt),
-                    rk4_proj(y[5], (G1 * s1, G1 * s2, G1 * s3, G1 * s4), 0.0, 0.0, b[1], dt),
-                    rk4_proj(y[6], (n2 * y3 * s1, n2 * z3 * s2, n2 * w3 * s3, n2 * v3 * s4), 0.0, 0.0, b[2], dt),
-                    rk4_proj(y[7], (F0 * s1, F0 * s2, F0 * s3, F0 * s4), 0.0, 0.0, b[3], dt),
-                    rk4_proj(y[8], (F1 * s1, F1 * s2, F1 * s3, F1 * s4), 0.0, 0.0, b[4], dt),
-                    rk4_proj(y[9], (F2 * s1, F2 * s2, F2 * s3, F2 * s4), 0.0, 0.0, b[5], dt)]
-        return [y0 + h6 * (y1 + 2.0 * z1 + 2.0 * w1 + v1),
-                y1 + h6 * (d1 + 2.0 * d2 + 2.0 * d3 + d4),
-                y2 + h6 * (y0 + 2.0 * z0 + 2.0 * w0 + v0),
-                y3 + h6 * (x0 + 2.0 * x0 + 2.0 * x0 + x0),
-                y[4] + h6 * (G0 * s1 + 2.0 * (G0 * s2) + 2.0 * (G0 * s3) + G0 * s4),
-                y[5] + h6 * (G1 * s1 + 2.0 * (G1 * s2) + 2.0 * (G1 * s3) + G1 * s4),
-                y[6] + h6 * (n2 * y3 * s1 + 2.0 * (n2 * z3 * s2) + 2.0 * (n2 * w3 * s3) + n2 * v3 * s4),
-                y[7] + h6 * (F0 * s1 + 2.0 * (F0 * s2) + 2.0 * (F0 * s3) + F0 * s4),
-                y[8] + h6 * (F1 * s1 + 2.0 * (F1 * s2) + 2.0 * (F1 * s3) + F1 * s4),
-                y[9] + h6 * (F2 * s1 + 2.0 * (F2 * s2) + 2.0 * (F2 * s3) + F2 * s4)]
 
     def _rk4(self, c, y, x0, x1, ph, dt):
         f = self._rhs

@@ -2,9 +2,7 @@
  * propellers, equations (1)-(7) of the paper, motor lag, linear drag, the payload drop (S2)
  * splitting the step, the ground plane, RK4 with n = ceil(dt / h_max) equal substeps.
  * Same checks in the same order and the same floating-point operations in the same order as
- * the Python model's reference path (Quadrotor.derivatives, _integrate_reference; its fast path
- * _integrate_fast is bit-identical to it, tests/test_plant_fast_path.py), so the outputs are
- * bit-identical to both.  See plant/quadrotor.py for the model, plant/README.md for the
+ * the Python model (Quadrotor.derivatives, _integrate), so the outputs are bit-identical.  See plant/quadrotor.py for the model, plant/README.md for the
  * conventions and fmus/c/README.md for the contract.  Variables (MkVars): the table of
  * fmus/quadrotor_plant_fmu.py. */
 #include <math.h>
@@ -142,7 +140,7 @@ static void lag_thrusts(const struct MkState *st, double k, const double x[16], 
     for (int i = 0; i < 4; i++) thr[i] = st->eta[i] * k * x[12 + i] * x[12 + i];
 }
 
-/* Quadrotor._integrate_reference */
+/* Quadrotor._integrate */
 static int integrate(const MkVars *p, struct MkState *st, double dt, MkError *err) {
     double nd = ceil(dt / p->h_max - 1e-9);
     const long long n = nd < 1.0 ? 1 : (long long)nd;

@@ -44,11 +44,8 @@ omega = (p, q, r) (body), Omega_1..4):
 Integration: fixed-step classical RK4 inside :meth:`Quadrotor.step`, with
 n = ceil(dt / h_max) equal substeps so that any communication step size is
 accepted and the end time is exact; the payload drop splits the step exactly.
-The per-step path uses plain floats (no numpy on 3-vectors).  For ideal motors
-without a centre-of-mass offset (the shipped vehicles) an unrolled RK4 gives
-bit-identical states at about a third of the cost (``_integrate_fast``; the
-general path ``_integrate_reference`` through :meth:`derivatives` is the
-reference, and ``Quadrotor.fast_path = False`` selects it).  h_max: see
+The per-step path uses plain floats (no numpy on 3-vectors).  This model is the
+readable reference; the fast flavour is its C twin (plant/quadrotor.c).  h_max: see
 plant/README.md, "Integration step" (convergence study).
 """
 from __future__ import annotations
@@ -189,11 +186,8 @@ class Quadrotor:
 
     ``params`` overrides :func:`default_parameters` (the F450 vehicle file).
     Use :meth:`step` to advance and :meth:`outputs` to read the 17 outputs in
-    the order of :data:`OUTPUT_NAMES`.  ``fast_path = False`` (on the instance or
-    the class) integrates every case through :meth:`derivatives` (the reference).
+    the order of :data:`OUTPUT_NAMES`.
     """
-
-    fast_path = True
 
     def __init__(self, params: dict[str, float] | None = None, vehicle: str = "f450"):
         p = default_parameters(vehicle)
@@ -353,12 +347,6 @@ class Quadrotor:
                        p["Iyy"] - p["payload_Iyy"], p["Izz"] - p["payload_Izz"])
 
     def _integrate(self, dt: float) -> None:
-        if self.fast_path and self.params["tau_motor"] == 0.0 and not self._has_rc:
-            self._integrate_fast(dt)
-        else:
-            self._integrate_reference(dt)
-
-    def _integrate_reference(self, dt: float) -> None:
         """RK4 over dt through :meth:`derivatives`: every case (motor lag, r_C offset)."""
         p = self.params
         n = max(1, math.ceil(dt / p["h_max"] - 1e-9))
@@ -400,101 +388,6 @@ class Quadrotor:
         for i, v in enumerate(s):
             if not math.isfinite(v):
                 raise PlantError(STATE_NAMES[i], v, "state became non-finite")
-        self.state = s
-
-    def _integrate_fast(self, dt: float) -> None:
-        """:meth:`_integrate_reference` for ideal motors (tau_motor = 0) and r_C = 0, unrolled.
-
-        The same floating-point operations in the same order on the same values (bit-identical
-        states, tested in tests/test_plant_fast_path.py); what it leaves out is work whose
-        result is known: the rotor speeds are constant over the step (their derivative is 0,
-        so a stage value is O + 0.0), the wrench (6) of the held thrusts is computed once per
-        call instead of once per stage, the stage values of x, y, z (no right-hand side uses
-        them) are not formed, and hdot = 0 is not subtracted.
-        """
-        p = self.params
-        n = max(1, math.ceil(dt / p["h_max"] - 1e-9))
-        h = dt / n
-        k = p["k_thrust"]
-        sqrt = math.sqrt
-        o1, o2, o3, o4 = (sqrt(T / k) for T in self._thrust_cmd)
-        e1, e2, e3, e4 = self._eta
-        u1, u2, u3, u4 = wrench_from_thrusts(e1 * k * o1 * o1, e2 * k * o2 * o2, e3 * k * o3 * o3,
-                                             e4 * k * o4 * o4, p["arm_length"], p["c_T"])
-        m, Ixx, Iyy, Izz = self.m, self.Ixx, self.Iyy, self.Izz
-        mg = m * p["g"]
-        dgx, dgy, dgz = p["drag_x"], p["drag_y"], p["drag_z"]
-        I_P = p["I_P"]
-        kzy, kxz, kyx = Izz - Iyy, Ixx - Izz, Iyy - Ixx
-        cos, sin = math.cos, math.sin
-
-        def f(u, v, w, ph, th, ps, wp, wq, wr, hr):
-            # derivatives() for this case, components 0..11 (12..15 are 0)
-            cph, sph = cos(ph), sin(ph)
-            cth, sth = cos(th), sin(th)
-            cps, sps = cos(ps), sin(ps)
-            a, b = cps * sth, sps * sth
-            dx = cps * cth * u + (a * sph - sps * cph) * v + (a * cph + sps * sph) * w
-            dy = sps * cth * u + (b * sph + cps * cph) * v + (b * cph - cps * sph) * w
-            dz = -sth * u + cth * sph * v + cth * cph * w
-            c = sph * wq + cph * wr
-            dph = wp + c * sth / cth
-            dth = cph * wq - sph * wr
-            dps = c / cth
-            Fx = -mg * sth - dgx * u
-            Fy = mg * cth * sph - dgy * v
-            Fz = mg * cth * cph - u1 - dgz * w
-            return (dx, dy, dz,
-                    Fx / m - (wq * w - wr * v), Fy / m - (wr * u - wp * w), Fz / m - (wp * v - wq * u),
-                    dph, dth, dps,
-                    (u2 - kzy * wq * wr - wq * hr) / Ixx, (u3 - kxz * wp * wr + wp * hr) / Iyy,
-                    (u4 - kyx * wp * wq) / Izz)
-
-        s = self.state
-        s[12:16] = o1, o2, o3, o4   # as the reference path (visible if a check below raises)
-        x, y, z, u, v, w, ph, th, ps, wp, wq, wr = s[:12]
-        ground = p["ground_contact"] == 1.0
-        hh, h6 = 0.5 * h, h / 6.0
-        for _ in range(n):
-            x0, y0, z0 = x, y, z
-            hr1 = I_P * (o1 - o2 + o3 - o4)
-            o1, o2, o3, o4 = o1 + 0.0, o2 + 0.0, o3 + 0.0, o4 + 0.0   # stage and end values
-            hr = I_P * (o1 - o2 + o3 - o4)
-            X1, Y1, Z1, U1, V1, W1, P1, T1, S1, A1, B1, C1 = f(u, v, w, ph, th, ps, wp, wq, wr, hr1)
-            X2, Y2, Z2, U2, V2, W2, P2, T2, S2, A2, B2, C2 = f(
-                u + hh * U1, v + hh * V1, w + hh * W1, ph + hh * P1, th + hh * T1, ps + hh * S1,
-                wp + hh * A1, wq + hh * B1, wr + hh * C1, hr)
-            X3, Y3, Z3, U3, V3, W3, P3, T3, S3, A3, B3, C3 = f(
-                u + hh * U2, v + hh * V2, w + hh * W2, ph + hh * P2, th + hh * T2, ps + hh * S2,
-                wp + hh * A2, wq + hh * B2, wr + hh * C2, hr)
-            X4, Y4, Z4, U4, V4, W4, P4, T4, S4, A4, B4, C4 = f(
-                u + h * U3, v + h * V3, w + h * W3, ph + h * P3, th + h * T3, ps + h * S3,
-                wp + h * A3, wq + h * B3, wr + h * C3, hr)
-            x = x + h6 * (X1 + 2.0 * X2 + 2.0 * X3 + X4)
-            y = y + h6 * (Y1 + 2.0 * Y2 + 2.0 * Y3 + Y4)
-            z = z + h6 * (Z1 + 2.0 * Z2 + 2.0 * Z3 + Z4)
-            u = u + h6 * (U1 + 2.0 * U2 + 2.0 * U3 + U4)
-            v = v + h6 * (V1 + 2.0 * V2 + 2.0 * V3 + V4)
-            w = w + h6 * (W1 + 2.0 * W2 + 2.0 * W3 + W4)
-            ph = ph + h6 * (P1 + 2.0 * P2 + 2.0 * P3 + P4)
-            th = th + h6 * (T1 + 2.0 * T2 + 2.0 * T3 + T4)
-            ps = ps + h6 * (S1 + 2.0 * S2 + 2.0 * S3 + S4)
-            wp = wp + h6 * (A1 + 2.0 * A2 + 2.0 * A3 + A4)
-            wq = wq + h6 * (B1 + 2.0 * B2 + 2.0 * B3 + B4)
-            wr = wr + h6 * (C1 + 2.0 * C2 + 2.0 * C3 + C4)
-            if abs(th) >= THETA_LIMIT:
-                self.state = [x, y, z, u, v, w, ph, th, ps, wp, wq, wr, o1, o2, o3, o4]
-                raise PlantError("theta", th, "pitch reached +-pi/2, where the Euler kinematics (3) is singular")
-            if z > 0.0 and ground:   # _ground_contact
-                if z0 >= 0.0:
-                    x, y = x0, y0
-                z = u = v = w = 0.0
-        s = [x, y, z, u, v, w, ph, th, ps, wp, wq, wr, o1, o2, o3, o4]
-        tot = x + y + z + u + v + w + ph + th + ps + wp + wq + wr + o1 + o2 + o3 + o4
-        if tot - tot != 0.0:   # some state is not finite (or the sum overflowed: then none is)
-            for i, val in enumerate(s):
-                if not math.isfinite(val):
-                    raise PlantError(STATE_NAMES[i], val, "state became non-finite")
         self.state = s
 
     @staticmethod

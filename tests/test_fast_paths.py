@@ -4,8 +4,6 @@
   against pythonfmu's Fmi2Slave.get_real / set_real on the same instance, for every FMU
   adapter, including single references, repeated and unordered ones, and the fallback
   for references the fast path does not cover (errors as pythonfmu raises them);
-* controllers/mrac.py: the unrolled RK4 of the adaptive laws (sigma_mod = 0) against the
-  generic _rk4 through _rhs, on a noisy closed loop;
 * orchestrator/links.py: the block copies of zero-delay inputs (direct_blocks) cover
   every input exactly once;
 * orchestrator/backends/fmi2.py: SetReal / DoStep / GetReal in one call of the C step helper
@@ -15,7 +13,7 @@
 * fmus/native/quadfmu_pyboot.c: the FMU binary's own fmi2SetReal / fmi2GetReal / fmi2DoStep on
   the instance pythonfmu created, against everything through pythonfmu
   (QUADFMU_PYBOOT_REFERENCE), every adapter's FMU through fmpy: values, statuses, messages.
-(The plant's fast path: tests/test_plant_fast_path.py; the CSV text's: tests/test_results_format.py.)
+(The CSV text's fast path: tests/test_results_format.py.)
 """
 from __future__ import annotations
 
@@ -66,34 +64,6 @@ def test_slave_get_set_real_equal_pythonfmu(script):
     assert fast.get_real([]) == []
 
 
-def test_mrac_fast_rk4_is_bit_identical_to_reference():
-    from controllers.mrac import MRACController
-    from controllers.trajectories import make_trajectory
-    from plant.quadrotor import Quadrotor
-
-    def fly(fast: bool, params: dict):
-        rnd = random.Random(3)
-        q = Quadrotor({"ground_contact": 0.0})
-        c = MRACController(params)
-        c.fast_path = fast
-        traj = make_trajectory({"trajectory": 1})
-        out, t = [], 0.0
-        for k in range(2000):
-            dt = 0.005 if k % 4 else 0.0037
-            meas = [v + rnd.gauss(0.0, 0.01) for v in q.outputs()[:16]]
-            o = c.step(t, dt, meas, traj.at(t)[:12])
-            out.append(o + tuple(x for st in c.s for x in st))
-            q.set_inputs(*o[:4])
-            q.step(t, dt)
-            t += dt
-        return out
-
-    tight = {"mass_hat": 0.9, "Pi_Phi_1_max_z": 0.5, "Pi_Phi_1_max_att": 0.2, "Pi_Phi_max": 1e-4,
-             "mass_factor": 1.001, "ref_rates": 1.0}   # projection active on every kind of entry
-    for params in ({}, {"mass_hat": 0.9, "Ixx_hat": 0.016}, {"init_nominal": 0.0, "projection": 0.0}, tight):
-        assert fly(True, params) == fly(False, params)
-
-
 def test_direct_blocks_cover_every_input_once():
     from orchestrator.links import direct_blocks as _direct_blocks
 
@@ -116,7 +86,7 @@ def test_fmi2_raw_calls_equal_fmpy_prototypes(tmp_path, monkeypatch, flavour):
 
     from orchestrator import run_scenario
     from orchestrator.backends import fmi2
-    from quadfmu.native import flavour_overrides
+    from quadfmu.flavours import flavour_overrides
 
     scen = Path(__file__).resolve().parents[1] / "scenarios" / "flight_test_asmc.toml"
     from orchestrator.backends import cstep
@@ -141,7 +111,7 @@ def test_c_step_helper_without_compiler_falls_back(tmp_path, monkeypatch, capsys
 
     from orchestrator import run_scenario
     from orchestrator.backends import cstep
-    from quadfmu.native import flavour_overrides
+    from quadfmu.flavours import flavour_overrides
 
     scen = Path(__file__).resolve().parents[1] / "scenarios" / "table1_pid.toml"
     ov = flavour_overrides(scen, {"stop": 1.0}, "native")

@@ -96,7 +96,7 @@ def test_libcosim_runs_the_exported_closed_loop_like_our_jacobi_mode(fmu_dir, tm
     """flavour native: the SSP of `quadfmu export-ssp --flavour native` (the C twins inside)."""
     from orchestrator.problems import ScenarioError
 
-    from quadfmu.native import flavour_overrides
+    from quadfmu.flavours import flavour_overrides
 
     ssp = tmp_path / f"{ctrl}.ssp"
     toml = ROOT / "scenarios" / f"table1_{ctrl}.toml"

@@ -17,7 +17,7 @@ def test_shipped_scenario_native_equals_python(fmu_dir, scenario, tmp_path):
     from orchestrator import run_scenario
     from orchestrator.problems import ScenarioError
 
-    from quadfmu.native import flavour_overrides
+    from quadfmu.flavours import flavour_overrides
 
     try:
         native = flavour_overrides(scenario, {}, "native")

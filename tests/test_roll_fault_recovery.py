@@ -16,7 +16,7 @@ SEEDS = (1, 2, 4)   # crashed at 10.24-10.33 s with allocation = 0
 def _run(tmp_path, seed, **ctrl):
     from orchestrator import run_scenario
 
-    from quadfmu.native import flavour_overrides
+    from quadfmu.flavours import flavour_overrides
 
     ov = {"stop": 22.0, "sensor.seed": seed, **{f"ctrl.{k}": v for k, v in ctrl.items()}}
     ov = flavour_overrides(SCENARIO, ov, "native")
