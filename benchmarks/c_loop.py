@@ -126,7 +126,7 @@ def check(p: dict, final: list[float]) -> list[str]:
     """The reported values against the last CSV row of the scenario through --flavour native
     (the same FMUs): the names of the values that differ (none: the same closed loop)."""
     from orchestrator import load_run, run_scenario
-    from quadfmu.native import flavour_overrides
+    from quadfmu.flavours import flavour_overrides
 
     ov = flavour_overrides(p["scenario"], None, "native")
     with tempfile.TemporaryDirectory(prefix="c-loop-check-") as d:

@@ -46,7 +46,7 @@ def run_all(out: Path, scenarios: list[Path], backends: list[str], flavours: lis
     (key ``<backend>/<scenario>``, ``<backend>-<flavour>/<scenario>`` for a flavour other than python;
     the native flavours with the fmi backend only: the python backend runs the Python models)."""
     from orchestrator import run_scenario
-    from quadfmu.native import flavour_overrides
+    from quadfmu.flavours import flavour_overrides
 
     table = {}
     runs = [(f, b) for f in flavours for b in backends if f == "python" or b == "fmi"]

@@ -103,7 +103,7 @@ def scenarios(only: str | None = None) -> list[dict]:
     from orchestrator import run_scenario
     from orchestrator.problems import ScenarioError
 
-    from quadfmu.native import flavour_overrides
+    from quadfmu.flavours import flavour_overrides
 
     rows = []
     for scen in sorted((ROOT / "scenarios").glob("*.toml")):

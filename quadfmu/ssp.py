@@ -18,7 +18,7 @@ def export_command(scenario: str, out: str | None = None, overrides: list[str] |
 
     target = Path(out) if out else Path(Path(scenario).stem + ".ssp")
     try:
-        from quadfmu.native import flavour_overrides
+        from quadfmu.flavours import flavour_overrides
 
         notes = write_ssp(scenario, target,
                           overrides=flavour_overrides(scenario, parse_set_args(overrides or []), flavour))
