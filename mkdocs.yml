@@ -6,6 +6,7 @@ nav:
   - Home: index.md
   - Guide:
       - Commands and the Python API: guide/commands.md
+      - Results, CSV, MAT and Parquet: guide/results.md
       - Sweeps: guide/sweeps.md
       - Tuning: guide/tuning.md
       - Using the FMUs in other tools: guide/other-tools.md

@@ -5,7 +5,7 @@
 
 Three measurements, each with its goal, printed as a table and written as JSON:
 
-* ``latency``: ``quadfmu sweep scenarios/sweeps/latency_study.toml --flavour native --workers 2``
+* ``latency``: ``quadfmu sweep scenarios/sweeps/latency_study.toml --fmus native --workers 2``
   (the 48 flight-test runs, 50 s each) as a user runs it, in a subprocess into a fresh folder:
   its wall time from start to exit (FMU build check, resolving the 48 runs, starting the local
   cluster, the runs, the summary and plots), and the runs' part alone (``execute``'s wall time,
@@ -14,7 +14,7 @@ Three measurements, each with its goal, printed as a table and written as JSON:
   worker counts alternate over ``--reps`` repetitions; each cluster is started first and warmed
   by one short run per worker, not timed); runs/s of the best repetition of each, and their
   ratio; goal: 2 workers >= 1.8x 1 worker.
-* ``reproduce``: ``quadfmu reproduce --flavour native`` into a fresh folder, in a subprocess:
+* ``reproduce``: ``quadfmu reproduce --fmus native`` into a fresh folder, in a subprocess:
   wall time and the CPU time of the process tree; goal: under 15 s.
 
 The load average before and after each is printed and kept: on a shared machine the wall
@@ -79,7 +79,7 @@ def _timed(cmd: list, cwd: Path) -> dict:
 
 
 def latency(flavour: str, tmp: Path) -> dict:
-    r = _timed([QUADFMU, "sweep", STUDY, "--flavour", flavour, "--workers", "2", "--out", tmp / "latency"], REPO)
+    r = _timed([QUADFMU, "sweep", STUDY, "--fmus", flavour, "--workers", "2", "--out", tmp / "latency"], REPO)
     m = re.search(r"(\d+) ran, (\d+) failed, (\d+) already done \((\d+) s\)", r["stdout"])
     r["runs"] = int(m.group(1)) + int(m.group(2)) if m else None
     r["runs_s_reported"] = int(m.group(4)) if m else None     # execute's wall time, whole seconds
@@ -138,7 +138,7 @@ def throughput(flavour: str, n: int, reps: int, tmp: Path, log) -> dict:
 
 
 def reproduce(flavour: str, tmp: Path) -> dict:
-    r = _timed([QUADFMU, "reproduce", "--flavour", flavour, "--out", tmp / "reproduce"], REPO)
+    r = _timed([QUADFMU, "reproduce", "--fmus", flavour, "--out", tmp / "reproduce"], REPO)
     r.pop("stdout")
     return r
 

@@ -19,6 +19,38 @@ from .backends import BACKENDS
 from .backends import DEFAULT as DEFAULT_BACKEND
 
 
+# The command line's name of each backend (orchestrator.backends.BACKENDS): "inprocess" says what
+# the python backend does (the models' Python classes in this process, no FMI), so that
+# "python" names nothing on the command line but the language.
+ENGINES = {("inprocess" if name == "python" else name): name for name in BACKENDS}
+
+
+class DeprecatedAlias(argparse.Action):
+    """An option kept for one release under its old name: the value as the new option's (the
+    old values mapped by ``aliases``), and a one-line note naming the new spelling."""
+
+    def __init__(self, option_strings, dest, new: str, aliases: dict, **kw):
+        self.new, self.aliases = new, aliases
+        super().__init__(option_strings, dest, **kw)
+
+    def __call__(self, parser, namespace, value, option_string=None):
+        print(f"note: {option_string} is deprecated and goes in the next release; use {self.new} "
+              f"{self.aliases.get(value, value)} (CHANGELOG.md)", file=sys.stderr)
+        setattr(namespace, self.dest, value)
+
+
+def add_engine_option(p, default: str = DEFAULT_BACKEND) -> None:
+    """``--engine fmi|inprocess`` (and the deprecated ``--backend fmi|python``): sets
+    ``args.backend`` to the backend's registered name."""
+    engine_of = {v: k for k, v in ENGINES.items()}
+    p.add_argument("--engine", dest="backend", type=lambda v: ENGINES.get(v, v), choices=tuple(BACKENDS),
+                   metavar="{" + ",".join(ENGINES) + "}", default=default,
+                   help="; ".join(f"{n}: {BACKENDS[b].HELP}" + (" (default)" if b == default else "")
+                                  for n, b in ENGINES.items()))
+    p.add_argument("--backend", dest="backend", choices=tuple(BACKENDS), action=DeprecatedAlias,
+                   new="--engine", aliases=engine_of, help="deprecated: --engine (python: inprocess)")
+
+
 def add_run_subcommands(subparsers, summary_hook: Callable | None = None) -> None:
     """Register ``run`` and ``info`` on an argparse subparsers object.
 
@@ -32,9 +64,7 @@ def add_run_subcommands(subparsers, summary_hook: Callable | None = None) -> Non
                    help="override a scenario value: INST.PARAM=V, INST.rate=HZ, seed=N, stop=S, "
                         "connections[INST.INPUT].delay=S (repeatable; V is a TOML value)")
     p.add_argument("--out", default=None, help="run directory (default runs/<name>-<timestamp>)")
-    p.add_argument("--backend", choices=tuple(BACKENDS), default=DEFAULT_BACKEND,
-                   help="; ".join(f"{n}: {c.HELP}" + (" (default)" if n == DEFAULT_BACKEND else "")
-                                  for n, c in BACKENDS.items()))
+    add_engine_option(p)
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--force", action="store_true",
                    help="--out holds an earlier run: delete it first (default: refuse)")

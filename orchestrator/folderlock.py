@@ -10,8 +10,12 @@ question for a status check (``running`` in a status file with no live holder: t
 The lock file holds one JSON record of the last holder: ``pid``, ``proc_start`` (the process's
 start time in clock ticks since boot, from ``/proc/PID/stat``; a pid is reused, the pair is
 not), ``host``, ``since`` (when the lock was taken, ISO 8601), ``what`` (e.g. ``run``) and
-``command``. The file stays when the lock is released (removing it would let two writers lock
-two different files of the same name); only its lock says whether someone holds it.
+``command``. Releasing the lock removes the file (while it is still locked), so a finished
+folder holds only what its writer wrote; a writer that dies keeps its file (the kernel drops the
+lock, the file stays: ``holder`` then says nobody holds it). A writer that locked a file which
+a releasing writer removed meanwhile finds that the path no longer names the file it locked
+(compared by inode) and locks the new file instead, so two writers never hold two different
+files of the same name.
 
 Within one process the lock is re-entrant: a caller that holds a folder may call code that
 locks it again (a command locks its folder before it prepares anything, the function it then
@@ -119,6 +123,10 @@ class FolderLock:
         if entry[1] == 0:
             del _held[self._key]
             try:
+                try:                 # removed while locked: the next writer locks a new file
+                    os.unlink(Path(self._key) / LOCK_NAME)
+                except OSError:
+                    pass
                 fcntl.flock(entry[0], fcntl.LOCK_UN)
             finally:
                 entry[0].close()
@@ -147,21 +155,25 @@ def lock_folder(folder, what: str = "writer", wait: float = 0.5) -> FolderLock:
     if key in _held:
         _held[key][1] += 1
         return FolderLock(key, folder)
-    try:
-        f = open(Path(key) / LOCK_NAME, "a+", encoding="utf-8")
-    except OSError as e:
-        raise FolderUnusable(folder, e) from None
     deadline = time.monotonic() + wait
     while True:
         try:
+            f = open(Path(key) / LOCK_NAME, "a+", encoding="utf-8")
+        except OSError as e:
+            raise FolderUnusable(folder, e) from None
+        try:
             fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
-            break
         except BlockingIOError:
             if time.monotonic() >= deadline:
                 record = _read(f)
                 f.close()
                 raise FolderBusy(folder, record) from None
+            f.close()
             time.sleep(0.02)
+            continue
+        if _same_file(f, Path(key) / LOCK_NAME):
+            break
+        f.close()          # its holder removed it on release while we waited: lock the new one
     record = _record(what)
     try:
         f.seek(0)
@@ -174,6 +186,14 @@ def lock_folder(folder, what: str = "writer", wait: float = 0.5) -> FolderLock:
         raise FolderUnusable(folder, e) from None
     _held[key] = [f, 1, record]
     return FolderLock(key, folder)
+
+
+def _same_file(f, path: Path) -> bool:
+    try:
+        a, b = os.fstat(f.fileno()), os.stat(path)
+    except OSError:
+        return False
+    return (a.st_dev, a.st_ino) == (b.st_dev, b.st_ino)
 
 
 def holder(folder) -> dict | None:

@@ -32,8 +32,10 @@ def parse_set_args(items: list[str]) -> dict:
 _CONN_RX = re.compile(r"^connections\[(?P<sel>[^\]]+)\]\.(?P<key>\w+)$")
 
 
-def apply_overrides(raw: dict, overrides: dict) -> list[tuple[str, str]]:
-    """Apply overrides in place; return [(key, problem)] for keys that cannot be applied.
+def apply_overrides(raw: dict, overrides: dict) -> list[tuple[str, str, str]]:
+    """Apply overrides in place; return [(key, problem, fix)] for keys that cannot be applied
+    (the fix lists the valid keys of the kind meant: the connections' selectors, the
+    instances, the top-level keys).
 
     Keys: ``seed``, ``start``, ``stop``, ``algorithm``, ``name`` (top level);
     ``INST.fmu|rate|period|phase|continuous|record`` (instance settings);
@@ -47,12 +49,24 @@ def apply_overrides(raw: dict, overrides: dict) -> list[tuple[str, str]]:
         m = _CONN_RX.match(key)
         problem = _connection_override(raw, m, value) if m else _key_override(raw, key, value)
         if problem:
-            bad.append((key, problem))
+            bad.append((key, *problem))
     return bad
 
 
-def _connection_override(raw: dict, m: re.Match, value) -> str | None:
-    """``connections[TARGET].KEY = value``; the problem, or None when applied."""
+def connection_selectors(conns: list) -> list[str]:
+    """The selectors ``connections[SEL]`` accepts for each connection, in the file's order:
+    ``SRC->DST`` for a grouped connection (``from``/``to`` instances), the target ``inst.var``
+    for a single one."""
+    out = []
+    for c in conns:
+        parts = conn_parts(c)
+        if parts and all(isinstance(x, str) for x in parts):
+            out.append(f"{parts[0]}->{parts[1]}" if "." not in parts[1] else parts[1])
+    return out
+
+
+def _connection_override(raw: dict, m: re.Match, value) -> tuple[str, str] | None:
+    """``connections[TARGET].KEY = value``; (problem, fix), or None when applied."""
     sel, sub = m.group("sel").strip().strip("\"'"), m.group("key")
     conns = raw.get("connections", [])
     idx = None
@@ -67,7 +81,10 @@ def _connection_override(raw: dict, m: re.Match, value) -> str | None:
                 idx = i
                 break
     if idx is None:
-        return f"no connection with target or index {sel!r}"
+        valid = connection_selectors(conns)
+        return (f"no connection with target or index {sel!r}",
+                (f"use one of connections[{']/['.join(valid)}] or an index 0..{len(conns) - 1}"
+                 if valid else "the scenario has no connections"))
     c = conns[idx]
     if isinstance(c, str):
         parts = conn_parts(c)
@@ -76,8 +93,8 @@ def _connection_override(raw: dict, m: re.Match, value) -> str | None:
     return None
 
 
-def _key_override(raw: dict, key: str, value) -> str | None:
-    """A top-level, ``meta.`` or instance key; the problem, or None when applied."""
+def _key_override(raw: dict, key: str, value) -> tuple[str, str] | None:
+    """A top-level, ``meta.`` or instance key; (problem, fix), or None when applied."""
     parts = key.split(".")
     if len(parts) == 1 and parts[0] in TOP_KEYS - {"instances", "connections", "stop_when", "meta"}:
         raw[parts[0]] = value
@@ -102,5 +119,8 @@ def _key_override(raw: dict, key: str, value) -> str | None:
             inst.setdefault("parameters", {})[".".join(rest)] = value
         return None
     if len(parts) >= 2:
-        return f"unknown instance {parts[0]!r} (instances: {', '.join(insts) or 'none'})"
-    return "unknown key (use INST.PARAM, INST.rate, connections[TARGET].delay, seed, stop, ...)"
+        return (f"unknown instance {parts[0]!r}",
+                f"use one of the instances: {', '.join(insts) or 'none'} (INST.PARAM, INST.rate, ...), or meta.KEY")
+    top = sorted(TOP_KEYS - {"instances", "connections", "stop_when", "meta"})
+    return ("unknown key", f"use a top-level key ({', '.join(top)}), INST.PARAM or INST.{{{','.join(sorted(INSTANCE_KEYS - {'parameters', 'description'}))}}} "
+            f"with INST one of {', '.join(insts) or 'none'}, connections[SEL].delay, or meta.KEY")

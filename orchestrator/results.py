@@ -371,7 +371,7 @@ def parse_header(header: str) -> tuple[list[str], list[str | None]]:
 def read_csv(path: Path) -> tuple[list[str], list[str | None], np.ndarray]:
     """(names, units, 2-D array); a truncated last line (a run killed while
     writing) is ignored.  The units are the header's: None for a header of plain names (the
-    format since 0.2: the units are in run.json, :func:`run_units`); a file of the earlier
+    current format: the units are in run.json, :func:`run_units`); a file of the earlier
     format (``time [s],x [m],...``) gives its names without and its units from the brackets.  A file with String columns (quoted fields) is read with the csv
     module: the array is then of dtype object (floats, and str for the String values)."""
     with open(path, encoding="utf-8", newline="") as f:

@@ -40,8 +40,8 @@ def load_scenario(source, overrides: dict | None = None, check_backend: str | No
     overrides = dict(overrides or {})
     raw, path, text, base_dir = _read_source(source)
     P = Problems(path, text, overrides)
-    for key, msg in apply_overrides(raw, overrides):
-        P.add((key,), msg, "check the key", override=key)
+    for key, msg, fix in apply_overrides(raw, overrides):
+        P.add((key,), msg, fix, override=key)
     start, stop, algorithm, seed, meta = _top_level(raw, P)
     instances, raw_insts = validate_instances(raw, base_dir, P)
     connections = validate_connections(raw, instances, raw_insts, P)

@@ -5,8 +5,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from orchestrator.backends import BACKENDS
-from orchestrator.backends import DEFAULT as BACKEND_DEFAULT
+from orchestrator.cli import add_engine_option
 
 
 def _cmd_build(args) -> int:
@@ -127,11 +126,18 @@ def _with_flavour(run):
 
 
 def _add_flavour(p, default: str = "python") -> None:
-    from quadfmu.flavours import FLAVOUR_CHOICES, FLAVOUR_HELP
+    """``--fmus pythonfmu|native|native-fmi3`` (and the deprecated ``--flavour``): sets
+    ``args.flavour`` to the flavour's name (quadfmu.flavours)."""
+    from orchestrator.cli import DeprecatedAlias
 
-    text = FLAVOUR_HELP if default == "python" else (FLAVOUR_HELP.replace(" (default)", "")
-                                                     + f"; default here: {default}")
-    p.add_argument("--flavour", choices=FLAVOUR_CHOICES, default=default, help=text)
+    from quadfmu.flavours import FLAVOUR_CHOICES, FMUS, FMUS_HELP
+
+    cli_name = {v: k for k, v in FMUS.items()}
+    p.add_argument("--fmus", dest="flavour", type=lambda v: FMUS.get(v, v), choices=FLAVOUR_CHOICES,
+                   metavar="{" + ",".join(FMUS) + "}", default=default,
+                   help=f"{FMUS_HELP}; default {cli_name[default]}")
+    p.add_argument("--flavour", dest="flavour", choices=FLAVOUR_CHOICES, action=DeprecatedAlias,
+                   new="--fmus", aliases=cli_name, help="deprecated: --fmus (python: pythonfmu)")
 
 
 def _tracking_summary(result) -> str | None:
@@ -178,7 +184,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p.add_argument("--only", default=None, help="run only the experiments whose names contain one of these comma-separated texts "
                         f"({', '.join(EXPERIMENTS)})")
-    p.add_argument("--backend", default=BACKEND_DEFAULT, choices=tuple(BACKENDS), help=f"default {BACKEND_DEFAULT}")
+    add_engine_option(p)
     p.add_argument("--sweeps", action="store_true",
                    help="also run scenarios/sweeps/ (latency, attitude rate; ~5 min on 2 cores) as section 10")
     p.add_argument("--workers", type=int, default=None,
@@ -214,7 +220,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("-o", "--out", default=None, help="archive to write (default NAME.ssp)")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                    help="override a scenario value before exporting (as for run)")
-    _add_flavour(p)
+    _add_flavour(p, default="native")   # portable: other tools cannot run the pythonfmu FMUs
     p.set_defaults(func=_cmd_export_ssp)
 
     try:  # the orchestrator's generic commands (run, info, export)

@@ -14,6 +14,11 @@ FLAVOURS = {"native": 2, "native-fmi3": 3}   # flavour -> FMI major version of i
 FLAVOUR_CHOICES = ("python",) + tuple(FLAVOURS)
 FLAVOUR_HELP = ("python: the pythonfmu FMUs (default); native: their C twins, FMI 2.0 "
                 "(build/fmus/native/); native-fmi3: the same as FMI 3.0 (build/fmus/native/fmi3/)")
+# the command line's names (--fmus): "pythonfmu" for the flavour "python", so that "python" names
+# neither a flavour nor an engine there (--engine inprocess: orchestrator.cli.ENGINES)
+FMUS = {"pythonfmu": "python", **{f: f for f in FLAVOURS}}
+FMUS_HELP = ("pythonfmu: the pythonfmu FMUs of build/fmus; native: their C twins, FMI 2.0 "
+             "(build/fmus/native/); native-fmi3: the same as FMI 3.0 (build/fmus/native/fmi3/)")
 
 
 def flavour_overrides(source, overrides: dict | None, flavour: str, fmus_dir: Path | None = None) -> dict:

@@ -218,7 +218,7 @@ def test_cli_run_and_info(fmus, tmp_path, capsys):
     add_run_subcommands(parser.add_subparsers(dest="cmd"),
                         summary_hook=lambda r: f"hook saw {r.status}")
     args = parser.parse_args(["run", str(scen), "--out", str(tmp_path / "ok"), "--set", "bad.fail_at=5",
-                              "--backend", "python"])
+                              "--engine", "inprocess"])
     assert args.func(args) == 0
     cap = capsys.readouterr()
     assert "COMPLETED" in cap.out and "hook saw completed" in cap.out
@@ -297,14 +297,17 @@ def test_backend_choices_come_from_the_registry():
     import argparse
 
     from orchestrator.backends import BACKENDS
-    from orchestrator.cli import add_run_subcommands
+    from orchestrator.cli import ENGINES, add_run_subcommands
 
     parser = argparse.ArgumentParser()
     add_run_subcommands(parser.add_subparsers())
-    for name in BACKENDS:
-        assert parser.parse_args(["run", "x.toml", "--backend", name]).backend == name
-    with pytest.raises(SystemExit):
-        parser.parse_args(["run", "x.toml", "--backend", "no-such-backend"])
+    assert sorted(ENGINES.values()) == sorted(BACKENDS)     # every backend has its --engine name
+    for engine, name in ENGINES.items():
+        assert parser.parse_args(["run", "x.toml", "--engine", engine]).backend == name
+        assert parser.parse_args(["run", "x.toml", "--backend", name]).backend == name   # the old option
+    for bad in ("--engine", "--backend"):
+        with pytest.raises(SystemExit):
+            parser.parse_args(["run", "x.toml", bad, "no-such-backend"])
 
 
 def _same_data(a: dict, b: dict) -> bool:

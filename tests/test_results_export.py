@@ -59,7 +59,7 @@ def test_joined_is_an_as_of_join_on_the_union_of_times(tmp_path):
 def run_dir(tmp_path_factory, fmu_dir):
     out = tmp_path_factory.mktemp("export") / "hover"
     code = main(["run", str(REPO / "scenarios" / "hover.toml"), "--set", "stop=0.25", "--out", str(out),
-                 "--quiet", "--flavour", "native"])
+                 "--quiet", "--fmus", "native"])
     assert code == 0
     return out
 

@@ -163,7 +163,7 @@ def test_one_run_per_folder_and_no_mixing_with_an_earlier_run(slow, tmp_path, ca
     assert orchestrator_main(["run", str(slow), "--out", str(out), "--quiet", "--set", "stop=0.1", "--force"]) == 0
     assert not (out / "stale.txt").exists()
     assert json.loads((out / "run.json").read_text())["process"]["pid"] == os.getpid()
-    assert sorted(p.name for p in out.iterdir()) == [".lock", "c.csv", "run.json", "src.csv", "x.csv"]
+    assert sorted(p.name for p in out.iterdir()) == ["c.csv", "run.json", "src.csv", "x.csv"]   # no .lock left
     # --force never deletes a folder that is not a run's
     other = tmp_path / "notes"
     other.mkdir()
