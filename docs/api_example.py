@@ -44,10 +44,19 @@ def main(out: Path) -> None:
     again = quadfmu.load(out / "hover")
     assert np.array_equal(again["plant"]["z"], run["plant"]["z"])
     print("loaded", again.dir, again.status)
-    try:
-        print(again.frame("plant").tail(3))                   # only where pandas is installed
-    except ImportError as e:
+    try:                                                      # pip install 'quadfmu[notebook]'
+        print(again.frame("plant").tail(3))                   # one instance, indexed by its times
+        every = again.frame()                                 # every instance on one time axis
+        print(every[["plant.z", "ctrl.T1", "sensor.z_m"]].tail(3))
+        ds = again.to_xarray()                                # the same, units in attrs
+        print(ds["plant.z"].attrs, float(ds["plant.z"].isel(time=-1)))
+    except ImportError as e:                                  # pandas / xarray not installed
         print(e)
+
+    # the same scenario with the C twins of the FMUs (as `--fmus native`)
+    native = quadfmu.simulate(HOVER, {"ctrl.mass_hat": 1.2}, stop_time=4.0, out_dir=out / "hover_native",
+                              flavour="native")
+    print("native: final altitude", -native["plant"]["z"][-1])
 
     # 4. a sweep over the mass belief
     sweep_file = out / "mass_belief.toml"
@@ -55,8 +64,8 @@ def main(out: Path) -> None:
                           '[axes]\n"ctrl.mass_hat" = [0.9, 1.2]\n')
     sw = quadfmu.run_sweep(sweep_file, out=out / "sweep", workers=1)
     print(f"sweep: {sw.completed} completed, {sw.failed} failed")
-    for row in sw.rows:
-        print(f"  mass_hat {row['ctrl.mass_hat']}: {row['status']}, RMS {float(row['rms_error_m']):.3f} m")
+    for row in sw.rows:                                       # numbers are numbers
+        print(f"  mass_hat {row['ctrl.mass_hat']:.1f}: {row['status']}, RMS {row['rms_error_m']:.3f} m")
 
 
 if __name__ == "__main__":   # needed for the sweep: Dask's worker processes import this module

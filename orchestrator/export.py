@@ -35,10 +35,14 @@ FORMATS = ("csv", "mat", "parquet")
 
 
 def joined(run_dir) -> tuple[np.ndarray, dict[str, np.ndarray], dict[str, str | None]]:
-    """(times, {"INST.VAR": values}, {"INST.VAR": unit}) of a run folder, instances in run.json's
-    order; ``times`` is the sorted union of every instance's sample times."""
-    data = load_run(run_dir)
-    units = run_units(load_run_info(run_dir))
+    """(times, {"INST.VAR": values}, {"INST.VAR": unit}) of a run folder (:func:`join`)."""
+    return join(load_run(run_dir), run_units(load_run_info(run_dir)))
+
+
+def join(data: dict, units: dict) -> tuple[np.ndarray, dict[str, np.ndarray], dict[str, str | None]]:
+    """``load_run``'s ``{instance: {"time": t, var: values}}`` on one time axis: (times,
+    {"INST.VAR": values}, {"INST.VAR": unit}), instances in ``data``'s order; ``times`` is the
+    sorted union of every instance's sample times; ``units``: ``run_units``' dict."""
     times = np.unique(np.concatenate([np.asarray(d["time"], float) for d in data.values()]
                                      or [np.empty(0)]))
     cols: dict[str, np.ndarray] = {}

@@ -10,12 +10,15 @@ load an earlier run, run a sweep::
     z = run["plant"]["z"]                 # numpy array; run["plant"]["time"] its sample times
     run.array("plant")                    # the instance as one numpy structured array (fmpy's shape)
     run.frame("plant")                    # a pandas DataFrame indexed by time (needs pandas)
+    run.frame()                           # every instance on one time axis: columns "plant.z", "ctrl.T1", ...
+    run.to_xarray()                       # the same as an xarray Dataset, units in each variable's attrs
     run.metrics()                         # path-following error, RMS, chattering, recovery, ...
 
     again = quadfmu.load(run.dir)         # the same run from its folder
 
     sw = quadfmu.run_sweep("scenarios/sweeps/latency_study.toml", workers=2)
-    sw.rows                               # one dict per run (results.csv); sw.frame() as a DataFrame
+    sw.rows                               # one dict per run (typed: floats, the varied values as given)
+    sw.frame()                            # the rows as a pandas DataFrame
 
 (In a script, call ``run_sweep`` under ``if __name__ == "__main__":``: the local cluster's worker
 processes import the main module; a notebook needs nothing.)
@@ -25,7 +28,10 @@ resolved against ``base_dir`` (default: the current folder). Overrides are the k
 ``quadfmu run --set`` (``INST.PARAM``, ``INST.rate``, ``seed``, ``stop``,
 ``"connections[SRC->DST].delay"``, ...). Bad input raises ``orchestrator.ScenarioError``
 (``.problems``: one line per problem, naming the key and the fix); a run that fails or
-crashes is returned with its status, not raised. pandas is optional: only ``frame`` needs it.
+crashes is returned with its status, not raised. pandas and xarray are optional (the
+``notebook`` extra): only ``frame`` and ``to_xarray`` need them. ``flavour`` picks the FMUs
+(``"python"`` or ``"pythonfmu"``: the pythonfmu ones; ``"native"``, ``"native-fmi3"``: their C
+twins), as ``--fmus`` does.
 The FMUs are built first when their sources changed (``quadfmu build``; ``build=False`` skips).
 An example that the tests execute: docs/api_example.py.
 """
@@ -92,9 +98,41 @@ class Run:
             out[n] = v
         return out
 
-    def frame(self, instance: str):
-        """The instance's signals as a pandas DataFrame indexed by time (pandas must be installed)."""
-        return _frame(self[instance], index="time")
+    def units(self) -> dict[str, dict[str, str | None]]:
+        """{instance: {variable: unit}} (run.json's; time in s)."""
+        from orchestrator.results import run_units
+
+        return run_units(self.info)
+
+    def joined(self):
+        """(times, {"INST.VAR": values}, {"INST.VAR": unit}): every recorded variable on the union
+        of the instances' sample times, each value its instance's latest sample at or before the
+        time, NaN before its first (orchestrator.export.join; what ``quadfmu export`` writes)."""
+        from orchestrator.export import join
+
+        return join(self.data, self.units())
+
+    def frame(self, instance: str | None = None):
+        """A pandas DataFrame indexed by time: the instance's signals, or (no instance) every
+        recorded variable on one time axis (:meth:`joined`, columns ``INST.VAR``; pandas must be
+        installed)."""
+        if instance is not None:
+            return _frame(self[instance], index="time")
+        times, cols, _ = self.joined()
+        return _frame({"time": times, **cols}, index="time")
+
+    def to_xarray(self):
+        """An xarray Dataset of :meth:`joined`: one variable per ``INST.VAR`` on the ``time``
+        coordinate, its unit in ``attrs["units"]``; the scenario's name and the run's status in
+        the Dataset's attrs (xarray must be installed)."""
+        from quadfmu.extras import require
+
+        xr = require("xarray", "notebook", "Run.to_xarray()")
+        times, cols, units = self.joined()
+        data_vars = {n: ("time", v, {"units": units[n]} if units[n] else {}) for n, v in cols.items()}
+        return xr.Dataset(data_vars, coords={"time": ("time", times, {"units": "s"})},
+                          attrs={"name": str(self.info.get("name", "")), "status": self.status,
+                                 "run_dir": str(self.dir)})
 
     def metrics(self) -> dict[str, float]:
         """The flight metrics of the run (quadfmu.analysis.flight_metrics, as `quadfmu reproduce`
@@ -112,9 +150,15 @@ def _run_from_info(run_dir: Path, info: dict) -> Run:
                wall_time=info.get("wall_time_s"), info=info)
 
 
+def _flavour(flavour: str) -> str:
+    from quadfmu.flavours import FMUS
+
+    return FMUS.get(flavour, flavour)
+
+
 def simulate(scenario, overrides: dict | None = None, *, stop_time: float | None = None,
              out_dir=None, backend: str = "fmi", base_dir=None, build: bool = True,
-             progress: bool = False, force: bool = False) -> Run:
+             progress: bool = False, force: bool = False, flavour: str = "python") -> Run:
     """Run a scenario; returns a :class:`Run` (the run folder is written as by ``quadfmu run``).
 
     ``scenario``: a ``.toml`` or ``.ssp`` path, or a scenario dict; ``overrides``: as
@@ -133,6 +177,10 @@ def simulate(scenario, overrides: dict | None = None, *, stop_time: float | None
         ov["stop"] = stop_time
     if isinstance(scenario, dict) and base_dir is not None:
         scenario = {**scenario, "_base_dir": str(Path(base_dir))}
+    if _flavour(flavour) != "python":
+        from quadfmu.flavours import flavour_overrides
+
+        ov = flavour_overrides(scenario, ov, _flavour(flavour))
     res = run_scenario(scenario, overrides=ov, out_dir=out_dir, backend=backend, progress=progress,
                        force=force)
     return Run(dir=Path(res.out_dir), status=res.status, t_end=res.t_end, message=res.message,
@@ -172,11 +220,26 @@ class SweepResult:
         return _frame({c: [r.get(c) for r in self.rows] for c in cols})
 
 
+def typed_row(row: dict, run) -> dict:
+    """A results row with numbers as numbers: the varied values as the sweep file gives them,
+    the metrics, ``t_end_s`` and ``wall_time_s`` as floats (None where empty)."""
+    from quadfmu.sweep.results import METRICS
+
+    out = {**row, **run.values}
+    for k in (*METRICS, "t_end_s", "wall_time_s"):
+        if k in out:
+            out[k] = float(out[k]) if out[k] not in ("", None) else None
+    return out
+
+
 def run_sweep(path, *, out=None, workers: int | None = None, scheduler: str | None = None,
-          keep_runs: bool = False, progress: bool = False, build: bool = True) -> SweepResult:
+          keep_runs: bool = False, progress: bool = False, build: bool = True,
+          flavour: str = "python") -> SweepResult:
     """Run a sweep file as ``quadfmu sweep`` does (resumable into the same ``out``; default
-    ``out/sweeps/NAME``) and return its results. Raises ``quadfmu.sweep.SweepError`` (a
-    ScenarioError) with every problem of the file before anything runs."""
+    ``out/sweeps/NAME``) and return its results, one typed row per run (:func:`typed_row`) in the
+    sweep's order. ``flavour``: the FMUs, as for :func:`simulate`. Raises
+    ``quadfmu.sweep.SweepError`` (a ScenarioError) with every problem of the file before
+    anything runs."""
     from quadfmu.extras import require
 
     require("dask.distributed", "sweep", "run_sweep")
@@ -185,8 +248,10 @@ def run_sweep(path, *, out=None, workers: int | None = None, scheduler: str | No
     sw = parse_sweep(path)
     out = Path(out) if out else Path("out") / "sweeps" / sw.name
     stats, files = run_in_folder(sw, out, scheduler=scheduler, workers=workers, keep_runs=keep_runs,
-                                 progress=progress, build=build)
+                                 progress=progress, build=build, flavour=_flavour(flavour))
+    by_key = {r.key: r for r in sw.runs}
     order = {r.key: i for i, r in enumerate(sw.runs)}
-    rows = sorted((r for r in read_results(out) if r.get("key") in order), key=lambda r: order[r["key"]])
+    rows = sorted((typed_row(r, by_key[r["key"]]) for r in read_results(out) if r.get("key") in order),
+                  key=lambda r: order[r["key"]])
     return SweepResult(dir=out, total=stats["total"], completed=stats["completed"], failed=stats["failed"],
                        skipped=stats["skipped"], rows=rows, files=files)
