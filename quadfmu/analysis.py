@@ -88,21 +88,22 @@ def summary_line(run: dict) -> str:
 
 # ------------------------------------------------------------------------ plots
 
-# The figures drawn cheaply (pictures, not results: their bytes may change): each curve thinned to
-# what the pixel columns can show (``thin``) and fixed subplot parameters instead of tight_layout per
-# figure. False: the reference path (every sample, tight_layout), e.g. to check a picture against it.
-FAST_FIGURES = True
+# ``fast`` (every plotting function's option, default True): the figures drawn cheaply (pictures,
+# not results: their bytes may change): each curve thinned to what the pixel columns can show
+# (``thin``), fixed subplot parameters instead of tight_layout per figure, pyplot's figures reused
+# (``pyplot``). ``fast=False``: the reference path (every sample, tight_layout, new figures), e.g. to
+# check a picture against it.
 THIN_BINS = 1000   # chunks per curve: more than the axes' pixel columns of these figures at 90 dpi (~500)
 
 
-def thin(*series, bins: int = THIN_BINS) -> list[np.ndarray]:
+def thin(*series, bins: int = THIN_BINS, fast: bool = True) -> list[np.ndarray]:
     """The samples to draw of curves sharing one index (``t, y`` or ``x, y, z``): in each of ``bins``
     contiguous chunks the first and last sample and every one where a series has its minimum or
     maximum (or a NaN: the gap stays), so no spike disappears; every sample when there are fewer than
-    4 ``bins``, or with ``FAST_FIGURES`` off."""
+    4 ``bins``, or with ``fast`` off."""
     arrays = [np.asarray(a) for a in series]
     n = len(arrays[0])
-    if not FAST_FIGURES or n <= 4 * bins:
+    if not fast or n <= 4 * bins:
         return arrays
     size = -(-n // bins)
     m = n - n % size
@@ -151,8 +152,9 @@ class _Reusing:
 _REUSING: _Reusing | None = None
 
 
-def _plt():
-    """pyplot on Agg (with ``FAST_FIGURES``: through :class:`_Reusing`)."""
+def pyplot(fast: bool = True):
+    """pyplot on Agg (``fast``: through :class:`_Reusing`); MissingExtra naming ``[plot]``
+    without matplotlib."""
     global _REUSING
     from quadfmu.extras import require
 
@@ -160,23 +162,24 @@ def _plt():
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    if not FAST_FIGURES:
+    if not fast:
         return plt
     if _REUSING is None:
         _REUSING = _Reusing(plt)
     return _REUSING
 
 
-def save_figure(plt, fig, path: Path, margins: dict, dpi: int = 90) -> Path:
-    """``fig`` as a PNG at ``path``: with ``margins`` (``Figure.subplots_adjust``'s arguments: fixed
-    for each kind of figure, no layout computed) or, with ``FAST_FIGURES`` off, tight_layout; closed
-    (a figure :class:`_Reusing` hands out again is kept, its data limits recomputed first)."""
+def save_figure(plt, fig, path: Path, margins: dict, dpi: int = 90, fast: bool = True) -> Path:
+    """``fig`` at ``path`` (the format from its suffix: png, svg, pdf) with ``margins``
+    (``Figure.subplots_adjust``'s arguments: fixed for each kind of figure, no layout computed) or,
+    with ``fast`` off, tight_layout; closed (a figure :class:`_Reusing` hands out again is kept,
+    its data limits recomputed first)."""
     reused = getattr(fig, "_quadfmu_reused", False)
     if reused:
         for ax in fig.axes:
             ax.relim()
             ax.autoscale_view()
-    if FAST_FIGURES:
+    if fast:
         fig.subplots_adjust(**margins)
     else:
         fig.tight_layout()
@@ -186,27 +189,130 @@ def save_figure(plt, fig, path: Path, margins: dict, dpi: int = 90) -> Path:
     return path
 
 
-def plot_run(run: dict, out_dir: Path, title: str = "", prefix: str = "") -> list[Path]:
-    """Standard figures of a run as PNG: 3-D trajectory against the reference,
-    position error, control inputs, measured against true roll, altitude, top view
-    (each figure whose data the run recorded; nothing to plot: no folder)."""
-    plt = _plt()
+FORMATS = ("png", "svg", "pdf")
+
+
+def fault_events(run: dict) -> list[tuple[float, str]]:
+    """(time, label) of every change of a rotor's efficiency the run recorded (the faults
+    instance's ``eta1..eta4``): ``rotor 1 at 75 %``, ``rotor 1 restored``."""
+    F = next((d for d in run.values() if all(f"eta{i}" in d for i in range(1, 5))), None)
+    if F is None or len(F["time"]) < 2:
+        return []
+    out = []
+    for i in range(1, 5):
+        eta = np.asarray(F[f"eta{i}"], float)
+        for k in np.flatnonzero(np.diff(eta) != 0) + 1:
+            v = eta[k]
+            out.append((float(F["time"][k]), f"rotor {i} " + ("restored" if v >= 1 else f"at {v * 100:.0f} %")))
+    return sorted(out)
+
+
+def run_events(info: dict, run: dict) -> list[tuple[float, str]]:
+    """The markers of a run's figures: its rotor faults (:func:`fault_events`) and the payload
+    drop of its scenario (``meta.drop_time``)."""
+    meta = (info.get("scenario") or {}).get("meta") or {}
+    ev = fault_events(run)
+    if isinstance(meta.get("drop_time"), (int, float)) and meta["drop_time"] >= 0:
+        ev.append((float(meta["drop_time"]), "payload drop"))
+    return sorted(ev)
+
+
+def run_title(info: dict, fallback: str = "") -> str:
+    """A run's figure title: the scenario's name and its controller (``meta.controller``)."""
+    scen = info.get("scenario") or {}
+    name = info.get("name") or scen.get("name") or fallback
+    ctrl = (scen.get("meta") or {}).get("controller")
+    return f"{name}: {ctrl}" if ctrl and name else (name or ctrl or fallback)
+
+
+def plant_constants(info: dict) -> dict[str, float]:
+    """The plant's ``T_max`` and ``k_thrust`` (N, N s^2/rad^2) as the run used them: its
+    parameters in run.json, else the start values of its FMU's modelDescription (if the FMU file
+    is still there); {} for what neither gives."""
+    insts = info.get("instances") or {}
+    name = next((n for n, i in insts.items() if {"x", "y", "z"} <= set(i.get("recorded") or [])), None)
+    if name is None:
+        return {}
+    inst = insts[name]
+    out = {k: float(v) for k, v in (inst.get("parameters") or {}).items()
+           if k in ("T_max", "k_thrust") and isinstance(v, (int, float))}
+    if len(out) < 2 and inst.get("fmu") and Path(inst["fmu"]).is_file():
+        try:
+            from fmpy import read_model_description
+
+            for v in read_model_description(inst["fmu"], validate=False).modelVariables:
+                if v.name in ("T_max", "k_thrust") and v.name not in out and v.start is not None:
+                    out[v.name] = float(v.start)
+        except Exception:  # noqa: BLE001 - a marker line is never worth failing the figures
+            pass
+    return out
+
+
+def plot_run(run: dict, out_dir: Path, title: str = "", prefix: str = "", *, fast: bool = True,
+             fmt: str = "png", dpi: int = 90, events: list | None = None, constants: dict | None = None) -> list[Path]:
+    """Standard figures of a run: 3-D trajectory against the reference, altitude, top view,
+    position error, control inputs u1..u4, rotor thrusts T_i against T_max, commanded rotor
+    speeds, attitude (true, commanded, measured), measured against true roll (each figure whose
+    data the run recorded; nothing to plot: no folder).  ``events``: (time, label) markers on
+    the time axes (default: the rotor faults the run recorded, :func:`fault_events`; a command
+    adds the payload drop, :func:`run_events`); ``constants``: the plant's ``T_max`` and
+    ``k_thrust`` (:func:`plant_constants`: the T_max line and the rotor speeds); ``fmt``: one
+    of :data:`FORMATS`; ``fast``: see above."""
+    if fmt not in FORMATS:
+        raise ValueError(f"format {fmt!r}: one of {', '.join(FORMATS)}")
+    plt = pyplot(fast)
     out_dir = Path(out_dir)
     ro = roles(run)
     sig = {role: (run.get(name) if name else None) for role, name in ro.items()}
+    ctx = {"fast": fast, "events": fault_events(run) if events is None else list(events),
+           "constants": dict(constants or {})}
     files = []
     for name, figure, margins in _FIGURES:
-        fig = figure(plt, run, sig, title)
+        fig = figure(plt, run, sig, title, ctx)
         if fig is None:
             continue
         out_dir.mkdir(parents=True, exist_ok=True)
-        files.append(save_figure(plt, fig, out_dir / f"{prefix}{name}.png", margins))
+        files.append(save_figure(plt, fig, out_dir / f"{prefix}{name}.{fmt}", margins, dpi=dpi, fast=fast))
     return files
 
 
-# one function per figure: (plt, run, {role: that instance's signals or None}, title) -> figure or None
+def plot_variables(run: dict, names: list[str], path: Path, title: str = "", *, fast: bool = True,
+                   dpi: int = 90, events: list | None = None, units: dict | None = None) -> Path:
+    """One panel per ``INSTANCE.VARIABLE`` of ``names`` against time (``quadfmu plot --vars``);
+    KeyError naming the unknown ones and the recorded names."""
+    missing = [n for n in names if "." not in n or n.split(".", 1)[1] not in run.get(n.split(".", 1)[0], {})]
+    if missing:
+        have = [f"{i}.{v}" for i, d in run.items() for v in d if v != "time"]
+        raise KeyError(f"{', '.join(missing)}: not recorded; recorded: {', '.join(have)}")
+    plt = pyplot(fast)
+    h = 1.6 * len(names) + 0.9
+    fig, axs = plt.subplots(len(names), 1, figsize=(6.5, h), sharex=True, squeeze=False)
+    for ax, n in zip(axs[:, 0], names):
+        inst, var = n.split(".", 1)
+        ax.plot(*thin(run[inst]["time"], run[inst][var], fast=fast), lw=0.8)
+        unit = ((units or {}).get(inst) or {}).get(var)
+        ax.set_ylabel(f"{n} ({unit})" if unit else n, fontsize=8), ax.grid(alpha=0.3)
+        _mark(ax, events or [])
+    axs[-1, 0].set_xlabel("time (s)")
+    axs[0, 0].set_title(title)
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    return save_figure(plt, fig, path, dict(left=0.14, right=0.97, bottom=0.5 / h, top=1 - 0.35 / h, hspace=0.15),
+                       dpi=dpi, fast=fast)
 
-def _against_reference(plt, sig, figsize, plant_xy, ref_xy, plant_kw, ref_kw, three_d=False):
+
+def _mark(ax, events, labels: bool = True) -> None:
+    """A dotted vertical line per event, labelled at the top of the axes."""
+    for t, label in events:
+        ax.axvline(t, color="0.35", ls=":", lw=0.9)
+        if labels:
+            ax.annotate(label, (t, 1.0), xycoords=("data", "axes fraction"), xytext=(2, -2),
+                        textcoords="offset points", fontsize=6, color="0.3", va="top", rotation=90)
+
+
+# one function per figure: (plt, run, {role: that instance's signals or None}, title, ctx) -> figure or None
+
+def _against_reference(plt, sig, figsize, plant_xy, ref_xy, plant_kw, ref_kw, fast, three_d=False):
     """The shape of the figures of the plant against its reference: no figure without the
     plant, the reference where the run recorded it.  plant_xy(P) and ref_xy(R) give the curves'
     coordinates; returns (figure, axes) or None."""
@@ -218,16 +324,17 @@ def _against_reference(plt, sig, figsize, plant_xy, ref_xy, plant_kw, ref_kw, th
         ax = fig.add_subplot(projection="3d")
     else:
         fig, ax = plt.subplots(figsize=figsize)
-    ax.plot(*thin(*plant_xy(P)), **plant_kw)
+    ax.plot(*thin(*plant_xy(P), fast=fast), **plant_kw)
     if R is not None:
-        ax.plot(*thin(*ref_xy(R)), "--", **ref_kw)
+        ax.plot(*thin(*ref_xy(R), fast=fast), "--", **ref_kw)
     return fig, ax
 
 
-def _fig_trajectory3d(plt, run, sig, title):
+def _fig_trajectory3d(plt, run, sig, title, ctx):
     made = _against_reference(plt, sig, (6.5, 5.5), lambda P: (P["x"], P["y"], -P["z"]),
                               lambda R: (R["x_ref"], R["y_ref"], -R["z_ref"]),
-                              dict(label="quadrotor", lw=1.2), dict(label="reference", lw=1.0), three_d=True)
+                              dict(label="quadrotor", lw=1.2), dict(label="reference", lw=1.0), ctx["fast"],
+                              three_d=True)
     if made is None:
         return None
     fig, ax = made
@@ -237,20 +344,22 @@ def _fig_trajectory3d(plt, run, sig, title):
     return fig
 
 
-def _fig_altitude(plt, run, sig, title):
+def _fig_altitude(plt, run, sig, title, ctx):
     made = _against_reference(plt, sig, (6.5, 3.2), lambda P: (P["time"], -P["z"]),
-                              lambda R: (R["time"], -R["z_ref"]), dict(label="altitude"), dict(label="reference"))
+                              lambda R: (R["time"], -R["z_ref"]), dict(label="altitude"), dict(label="reference"),
+                              ctx["fast"])
     if made is None:
         return None
     fig, ax = made
     ax.set_xlabel("time (s)"), ax.set_ylabel("altitude -z (m)"), ax.legend(), ax.grid(alpha=0.3)
+    _mark(ax, ctx["events"])
     ax.set_title(title)
     return fig
 
 
-def _fig_topview(plt, run, sig, title):
+def _fig_topview(plt, run, sig, title, ctx):
     made = _against_reference(plt, sig, (5, 5), lambda P: (P["x"], P["y"]), lambda R: (R["x_ref"], R["y_ref"]),
-                              dict(label="quadrotor", lw=1.0), dict(label="reference"))
+                              dict(label="quadrotor", lw=1.0), dict(label="reference"), ctx["fast"])
     if made is None:
         return None
     fig, ax = made
@@ -259,56 +368,123 @@ def _fig_topview(plt, run, sig, title):
     return fig
 
 
-def _fig_error(plt, run, sig, title):
+def _fig_error(plt, run, sig, title, ctx):
     tr = tracking(run)
     if tr is None:
         return None
     t, r, ref = tr
     fig, ax = plt.subplots(figsize=(6.5, 3.2))
-    ax.plot(*thin(t, metrics.position_error_norm(r, ref)))
+    ax.plot(*thin(t, metrics.position_error_norm(r, ref), fast=ctx["fast"]))
     ax.set_xlabel("time (s)"), ax.set_ylabel("||r - r_ref|| (m)"), ax.grid(alpha=0.3)
+    _mark(ax, ctx["events"])
     ax.set_title(title or "position error")
     return fig
 
 
-def _fig_inputs(plt, run, sig, title):
-    C = sig["ctrl"]
-    if C is None:
-        return None
-    fig, axs = plt.subplots(4, 1, figsize=(6.5, 7), sharex=True)
-    labels = [("u1", "u1 (N)"), ("u2", "u2 (N m)"), ("u3", "u3 (N m)"), ("u4", "u4 (N m)")]
-    for ax, (k, lab) in zip(axs, labels):
-        if k in C:
-            ax.plot(*thin(C["time"], C[k]), lw=0.6)
+def _stack(plt, C, keys_labels, title, ctx, lines=None):
+    """Four panels against time: ``keys_labels`` [(key or function of C, label)], ``lines``
+    {panel: (value, label)} a dashed horizontal line."""
+    fig, axs = plt.subplots(len(keys_labels), 1, figsize=(6.5, 7), sharex=True)
+    for k, (ax, (key, lab)) in enumerate(zip(axs, keys_labels)):
+        y = key(C) if callable(key) else C.get(key)
+        if y is not None:
+            ax.plot(*thin(C["time"], y, fast=ctx["fast"]), lw=0.6)
+        if lines and k in lines:
+            ax.axhline(lines[k][0], color="C3", ls="--", lw=0.9, label=lines[k][1])
+            ax.legend(fontsize=7, loc="lower right")
         ax.set_ylabel(lab), ax.grid(alpha=0.3)
+        _mark(ax, ctx["events"], labels=k == 0)
     axs[-1].set_xlabel("time (s)")
-    axs[0].set_title(title or "control inputs")
+    axs[0].set_title(title)
     return fig
 
 
-def _fig_roll(plt, run, sig, title):
+def _fig_inputs(plt, run, sig, title, ctx):
+    C = sig["ctrl"]
+    if C is None:
+        return None
+    return _stack(plt, C, [("u1", "u1 (N)"), ("u2", "u2 (N m)"), ("u3", "u3 (N m)"), ("u4", "u4 (N m)")],
+                  title or "control inputs", ctx)
+
+
+def _fig_thrusts(plt, run, sig, title, ctx):
+    """T_i against T_max: the commanded thrust of each rotor and its limit (7)."""
+    C = sig["ctrl"]
+    if C is None:
+        return None
+    tmax = ctx["constants"].get("T_max")
+    lines = {k: (tmax, "T_max") for k in range(4)} if tmax is not None else None
+    return _stack(plt, C, [(f"T{i}", f"T{i} (N)") for i in range(1, 5)],
+                  title or "rotor thrusts", ctx, lines)
+
+
+def _fig_rotors(plt, run, sig, title, ctx):
+    """The commanded rotor speeds Omega_i = sqrt(clip(T_i, 0, T_max) / k) of (7): the speed of
+    each rotor with ideal motors (the plant's default), in rad/s."""
+    C, k = sig["ctrl"], ctx["constants"].get("k_thrust")
+    if C is None or not k:
+        return None
+    tmax = ctx["constants"].get("T_max", np.inf)
+
+    def omega(i):
+        return lambda C: np.sqrt(np.clip(np.asarray(C[f"T{i}"], float), 0.0, tmax) / k)
+    return _stack(plt, C, [(omega(i), f"Omega{i} (rad/s)") for i in range(1, 5)],
+                  title or "commanded rotor speeds sqrt(T_i / k)", ctx)
+
+
+def _fig_attitude(plt, run, sig, title, ctx):
+    """Roll, pitch and yaw in degrees: true, commanded (the controller's phi_ref / theta_ref, the
+    reference's psi_ref) and measured, where recorded."""
+    P = sig["plant"]
+    if P is None or not all(k in P for k in ("phi", "theta", "psi")):
+        return None
+    C, R, S = sig["ctrl"], sig["traj"], sig["sensor"]
+    fig, axs = plt.subplots(3, 1, figsize=(6.5, 6), sharex=True)
+    for k, (ax, ang, cmd_src, cmd) in enumerate(zip(axs, ("phi", "theta", "psi"), (C, C, R),
+                                                   ("phi_ref", "theta_ref", "psi_ref"))):
+        if S is not None and f"{ang}_m" in S:
+            ax.plot(*thin(S["time"], np.degrees(S[f"{ang}_m"]), fast=ctx["fast"]), lw=0.4, color="0.6",
+                    label="measured")
+        ax.plot(*thin(P["time"], np.degrees(P[ang]), fast=ctx["fast"]), lw=1.0, label="true")
+        if cmd_src is not None and cmd in cmd_src:
+            ax.plot(*thin(cmd_src["time"], np.degrees(cmd_src[cmd]), fast=ctx["fast"]), "--", lw=0.8,
+                    label="commanded")
+        ax.set_ylabel(f"{ang} (deg)"), ax.grid(alpha=0.3)
+        _mark(ax, ctx["events"], labels=k == 0)
+    axs[0].legend(fontsize=7, loc="upper right")
+    axs[-1].set_xlabel("time (s)")
+    axs[0].set_title(title or "attitude")
+    return fig
+
+
+def _fig_roll(plt, run, sig, title, ctx):
     S, P = sig["sensor"], sig["plant"]
     if S is None or P is None:
         return None
     fig, ax = plt.subplots(figsize=(6.5, 3.2))
-    ax.plot(*thin(S["time"], np.degrees(S["phi_m"])), lw=0.5, label="measured roll")
-    ax.plot(*thin(P["time"], np.degrees(P["phi"])), lw=1.0, label="true roll")
+    ax.plot(*thin(S["time"], np.degrees(S["phi_m"]), fast=ctx["fast"]), lw=0.5, label="measured roll")
+    ax.plot(*thin(P["time"], np.degrees(P["phi"]), fast=ctx["fast"]), lw=1.0, label="true roll")
     ax.set_xlabel("time (s)"), ax.set_ylabel("roll (deg)"), ax.legend(), ax.grid(alpha=0.3)
+    _mark(ax, ctx["events"])
     ax.set_title(title or "roll")
     return fig
 
 
 # (name, figure function, its fixed margins: Figure.subplots_adjust's arguments, chosen for its labels)
 _STRIP = dict(left=0.11, right=0.97, bottom=0.15, top=0.90)   # one axes 6.5 x 3.2 in: label, ticks, title
+_STACK = dict(left=0.13, right=0.97, bottom=0.07, top=0.95, hspace=0.12)
 _FIGURES = (("trajectory3d", _fig_trajectory3d, dict(left=0.02, right=0.95, bottom=0.04, top=0.95)),
             ("altitude", _fig_altitude, _STRIP),
             ("topview", _fig_topview, dict(left=0.14, right=0.96, bottom=0.10, top=0.94)),
             ("error", _fig_error, _STRIP),
-            ("inputs", _fig_inputs, dict(left=0.13, right=0.97, bottom=0.07, top=0.95, hspace=0.12)),
+            ("inputs", _fig_inputs, _STACK),
+            ("thrusts", _fig_thrusts, _STACK),
+            ("rotors", _fig_rotors, _STACK),
+            ("attitude", _fig_attitude, dict(left=0.13, right=0.97, bottom=0.08, top=0.94, hspace=0.12)),
             ("roll", _fig_roll, _STRIP))
 
 
-def plot_adaptation(run: dict, path: Path, title: str = "") -> Path | None:
+def plot_adaptation(run: dict, path: Path, title: str = "", *, fast: bool = True) -> Path | None:
     """The adapted parameters an adaptive controller recorded (its ``ADAPTED`` outputs: the mass
     and inertia estimates, the constant terms), against the plant's true mass; None if none."""
     ro = roles(run)
@@ -322,22 +498,23 @@ def plot_adaptation(run: dict, path: Path, title: str = "") -> Path | None:
     panels = [(ks, lab) for ks, lab in panels if any(k in C for k in ks)]
     if not panels:
         return None
-    plt = _plt()
+    plt = pyplot(fast)
     fig, axs = plt.subplots(len(panels), 1, figsize=(6.5, 2.0 * len(panels) + 0.8), sharex=True, squeeze=False)
     P = run.get(ro["plant"]) if ro["plant"] else None
     for ax, (ks, lab) in zip(axs[:, 0], panels):
         for k in ks:
             if k in C:
-                ax.plot(*thin(C["time"], C[k]), lw=0.9, label=k)
+                ax.plot(*thin(C["time"], C[k], fast=fast), lw=0.9, label=k)
         if ks[0] == "mass_est" and P is not None and "m_total" in P:
-            ax.plot(*thin(P["time"], P["m_total"]), "--", lw=0.9, label="true mass")
+            ax.plot(*thin(P["time"], P["m_total"], fast=fast), "--", lw=0.9, label="true mass")
         ax.set_ylabel(lab, fontsize=8), ax.grid(alpha=0.3), ax.legend(fontsize=7, loc="best")
     axs[-1, 0].set_xlabel("time (s)")
     axs[0, 0].set_title(title or "adapted parameters")
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     h = 2.0 * len(panels) + 0.8
-    return save_figure(plt, fig, path, dict(left=0.13, right=0.97, bottom=0.45 / h, top=1 - 0.35 / h, hspace=0.15))
+    return save_figure(plt, fig, path, dict(left=0.13, right=0.97, bottom=0.45 / h, top=1 - 0.35 / h, hspace=0.15),
+                       fast=fast)
 
 
 def fmt(v: float, nd: int = 2) -> str:

@@ -40,14 +40,18 @@ def _cmd_demo(args) -> int:
 
 
 def _cmd_plot(args) -> int:
-    from orchestrator import load_run
+    from orchestrator import load_run, load_run_info
+    from orchestrator.results import run_units
 
-    from quadfmu.analysis import plot_run
+    from quadfmu.analysis import plant_constants, plot_run, plot_variables, run_events, run_title
 
     run_dir = Path(args.rundir)
     if not (run_dir / "run.json").exists():
         print(f"{run_dir}: not a run directory (no run.json); give the folder `quadfmu run` wrote",
               file=sys.stderr)
+        return 2
+    if args.dpi < 10 or args.dpi > 1200:
+        print(f"--dpi {args.dpi}: give 10 to 1200 dots per inch", file=sys.stderr)
         return 2
     from orchestrator.runfolder import run_state
 
@@ -60,11 +64,24 @@ def _cmd_plot(args) -> int:
         print(f"{run_dir}: no recorded data (no instance CSV with a row); nothing to plot",
               file=sys.stderr)
         return 2
+    info = load_run_info(run_dir)
     out = Path(args.out) if args.out else run_dir / "plots"
-    files = plot_run(run, out, title=run_dir.name)
+    title, events = run_title(info, run_dir.name), run_events(info, run)
+    if args.vars:
+        names = [n.strip() for n in args.vars.split(",") if n.strip()]
+        try:
+            files = [plot_variables(run, names, out / f"variables.{args.format}", title, dpi=args.dpi,
+                                    events=events, units=run_units(info))]
+        except KeyError as e:
+            print(f"--vars: {e.args[0]}", file=sys.stderr)
+            return 2
+    else:
+        files = plot_run(run, out, title=title, fmt=args.format, dpi=args.dpi, events=events,
+                         constants=plant_constants(info))
     if not files:
         print(f"{run_dir}: no instance recorded what the plots need (the plant's x y z, the reference's "
-              f"x_ref y_ref z_ref, the controller's T1..T4); nothing to plot", file=sys.stderr)
+              f"x_ref y_ref z_ref, the controller's T1..T4); nothing to plot (--vars INST.VAR,...: "
+              f"any recorded variable)", file=sys.stderr)
         return 2
     for f in files:
         print(f"wrote {f}")
@@ -172,9 +189,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="out/demo", help="output folder")
     p.set_defaults(func=_cmd_demo)
 
-    p = sub.add_parser("plot", help="standard figures of a run directory as PNG")
+    p = sub.add_parser("plot", help="standard figures of a run directory (PNG, SVG or PDF)")
     p.add_argument("rundir", help="a folder written by `quadfmu run`")
     p.add_argument("--out", default=None, help="output folder (default RUNDIR/plots)")
+    p.add_argument("--vars", default=None, metavar="INST.VAR,...",
+                   help="instead of the standard figures: these recorded variables, one panel each")
+    p.add_argument("--format", choices=("png", "svg", "pdf"), default="png", help="default png")
+    p.add_argument("--dpi", type=int, default=90, help="resolution of a PNG (default 90)")
     p.set_defaults(func=_cmd_plot)
 
     p = sub.add_parser("reproduce", help="rerun the paper's experiments and write report.md")

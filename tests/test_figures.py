@@ -1,4 +1,4 @@
-"""The figures' fast path (quadfmu.analysis.FAST_FIGURES): curves thinned to what the pixels show."""
+"""The figures' fast path (quadfmu.analysis, ``fast=True``): curves thinned to what the pixels show."""
 from __future__ import annotations
 
 import numpy as np
@@ -36,17 +36,17 @@ def test_thin_keeps_every_chunks_extremes_ends_and_gaps():
             assert np.nanmax(part[mine]) == np.nanmax(chunk) and np.nanmin(part[mine]) == np.nanmin(chunk)
 
 
-def test_thin_draws_short_curves_whole_and_nothing_when_off(monkeypatch):
+def test_thin_draws_short_curves_whole_and_nothing_when_off():
     t, y = _noisy(3000)
     assert all(np.array_equal(a, b) for a, b in zip(analysis.thin(t, y), (t, y)))
     t, y = _noisy()
-    monkeypatch.setattr(analysis, "FAST_FIGURES", False)    # the reference path: every sample
-    assert all(np.array_equal(a, b) for a, b in zip(analysis.thin(t, y), (t, y)))
+    assert len(analysis.thin(t, y)[0]) < len(t)
+    assert all(np.array_equal(a, b) for a, b in zip(analysis.thin(t, y, fast=False), (t, y)))   # the reference path
 
 
 def _column_extents(t, y) -> np.ndarray:
     """(top, bottom) row of the drawn line in each pixel column of a figure as the reports draw it."""
-    plt = analysis._plt()
+    plt = analysis.pyplot()
     fig, ax = plt.subplots(figsize=(6.5, 3.2))
     ax.plot(t, y, lw=0.6, color="k")
     ax.set_xlim(t[0], t[-1]), ax.set_ylim(-10, 10), ax.axis("off")

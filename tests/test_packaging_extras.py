@@ -55,7 +55,7 @@ def test_package_files_license_changelog_typed():
 def test_core_dependencies_hold_no_optional_package():
     proj = _pyproject()["project"]
     core = {re.match(r"[A-Za-z0-9_.-]+", d).group(0).lower() for d in proj["dependencies"]}
-    assert core == {"fmpy", "pythonfmu", "numpy"}
+    assert core == {"fmpy", "pythonfmu", "numpy", "tqdm"}
     extras = proj["optional-dependencies"]
     for extra in ("plot", "sweep", "tune", "export", "notebook", "test"):
         assert extra in extras
@@ -82,7 +82,8 @@ def test_t_quantile_against_scipy():
 
 
 def test_missing_extra_is_one_line_naming_the_extra(monkeypatch, capsys, tmp_path):
-    monkeypatch.setitem(sys.modules, "dask", None)       # import dask -> ImportError
+    for name in ("dask", "dask.distributed", "distributed"):   # import -> ImportError, even if imported before
+        monkeypatch.setitem(sys.modules, name, None)
     with pytest.raises(MissingExtra, match=r"pip install 'quadfmu\[sweep\]'"):
         require("dask.distributed", "sweep", "quadfmu sweep")
     code = cli.main(["sweep", str(REPO / "scenarios" / "sweeps" / "latency_study.toml"),

@@ -176,10 +176,12 @@ stop = 2.0
            "--workers", "2"]
     proc = subprocess.Popen(cmd, stderr=subprocess.PIPE, text=True)
     seen = ""
-    while "[2/400]" not in seen:    # a few trials finished, more in flight
-        ch = proc.stderr.read(1)
-        assert ch, f"the study ended before SIGTERM: {seen}"
-        seen += ch
+    import re
+
+    while not any(int(n) >= 2 for n in re.findall(r" (\d+)/400 ", seen)):   # a few trials finished
+        line = proc.stderr.readline()     # the progress lines (stderr is a pipe: whole lines)
+        assert line, f"the study ended before SIGTERM: {seen}"
+        seen += line
     os.kill(proc.pid, signal.SIGTERM)
     rest = proc.communicate(timeout=120)[1]
     assert proc.returncode == 143, seen + rest

@@ -88,7 +88,7 @@ def reproduce(out: Path, seeds: int = 1, only: str | None = None, backend: str =
     (out / "figures").mkdir(exist_ok=True)
     R = Runner(out, seeds, backend, sum(e.runs for e in chosen), stop, flavour)
     sections = run_sections(chosen, R, workers if workers is not None else (os.cpu_count() or 1))
-    sys.stderr.write("\n")  # the progress line ends before the opt-in sections (they print their own)
+    R.end_progress()  # the progress line ends before the opt-in sections (they print their own)
     sections += [run_section(e, R) for e in extra]
     claims = [c for s in sections for c in s.claims]
     md = _header(backend, seeds, stop, flavour) + _claims_table(claims) + [ln for s in sections for ln in s.md]

@@ -3,13 +3,12 @@ their results with: mean ± 95 % interval, status, the error overlay figure."""
 from __future__ import annotations
 
 import math
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
-from quadfmu.analysis import _plt, flight_metrics, fmt, save_figure, thin, tracking
+from quadfmu.analysis import flight_metrics, fmt, pyplot, save_figure, thin, tracking
 from quadfmu.seeds import seed_overrides
 
 REPO = Path(__file__).resolve().parents[2]
@@ -38,18 +37,28 @@ class Runner:
         self.results: dict[str, list[dict]] = {}
         self.calls: dict[str, tuple[str, dict]] = {}   # tag -> (scenario stem, overrides) as run
         self.progress = True   # the progress line (off in the workers of .schedule)
+        self.bar = None        # its orchestrator.progress.Progress, made at the first report
         # how run_many runs its jobs: None here, one after the other; .schedule sets a function
         # spreading them over its worker processes (jobs, costs) -> [(runs, calls entry)]
         self.spread = None
 
     def _progress(self, label: str) -> None:
+        self.report(self.done, self.total, label)
+
+    def report(self, done: int, total: int, label: str) -> None:
+        """The reproduction's progress line (orchestrator.progress: whole lines off a terminal)."""
         if not self.progress:
             return
-        el = time.time() - self.t0
-        eta = el / self.done * (self.total - self.done) if self.done else float("nan")
-        sys.stderr.write(f"\r[{self.done}/{self.total}] {label:<40.40} {el:6.0f} s elapsed, "
-                         f"~{eta:4.0f} s left ")
-        sys.stderr.flush()
+        if self.bar is None:
+            from orchestrator.progress import Progress
+
+            self.bar = Progress(total, desc="reproduce", unit="run")
+        self.bar.set(done, postfix=label, total=total)
+
+    def end_progress(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+            self.bar = None
 
     def run(self, scenario: str, overrides: dict | None = None, tag: str | None = None) -> list[dict]:
         from orchestrator import run_scenario
@@ -120,7 +129,7 @@ def mean(runs, key) -> float:
 def overlay_error(runner: Runner, tags: list[str], labels: list[str], path: Path, title: str) -> None:
     from controllers.metrics import position_error_norm
 
-    plt = _plt()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(7, 3.5))
     for tag, lab in zip(tags, labels):
         tr = tracking(runner.results[tag][0]["data"])

@@ -10,7 +10,6 @@ results are put back in registration order, so the report is the one a single pr
 from __future__ import annotations
 
 import multiprocessing
-import sys
 import time
 
 from .registry import Experiment, Section
@@ -60,7 +59,7 @@ def _run_job(scenario: str, overrides: dict, tag: str) -> tuple[list[dict], tupl
     return [{k: v for k, v in r.items() if k != "data"} for r in runs], R.calls[tag]
 
 
-def _spreader(pool, R: Runner, Rx: Runner, extra: int, t0: float):
+def _spreader(pool, R: Runner, Rx: Runner, extra: int):
     """``Rx.spread`` over ``pool``: the jobs started longest first, their results in job order
     (the progress line counts ``R``'s runs and ``Rx``'s, whose total has ``extra`` runs of R's)."""
     def spread(jobs, costs):
@@ -69,9 +68,7 @@ def _spreader(pool, R: Runner, Rx: Runner, extra: int, t0: float):
         out = []
         for i, job in enumerate(jobs):
             out.append(pending[i].get())   # a run's exception is raised here
-            sys.stderr.write(f"\r[{R.done + Rx.done + i + 1}/{R.total + Rx.total - extra}] {job[2]:<40.40} "
-                             f"{time.time() - t0:6.0f} s elapsed ")
-            sys.stderr.flush()
+            R.report(R.done + Rx.done + i + 1, R.total + Rx.total - extra, job[2])
         return out
     return spread
 
@@ -92,14 +89,12 @@ def run_sections(chosen: list[Experiment], R: Runner, workers: int) -> list[Sect
     done: dict[str, tuple[Section, dict, dict]] = {}
     running: dict = {}
     _TEMPLATE = R
-    t0 = time.time()
 
     def finished(name, sec, own, calls, n, added):
         done[name] = (sec, own, calls)
         R.done += n
         R.total += added
-        sys.stderr.write(f"\r[{R.done}/{R.total}] {name:<40.40} {time.time() - t0:6.0f} s elapsed ")
-        sys.stderr.flush()
+        R.report(R.done, R.total, name)
 
     ctx = multiprocessing.get_context("fork")
     with ctx.Pool(min(workers, len(chosen))) as pool:
@@ -112,7 +107,7 @@ def run_sections(chosen: list[Experiment], R: Runner, workers: int) -> list[Sect
                 waiting.remove(e)
                 if not running and len(ready) == 1 and not waiting:   # the last one, alone: here
                     Rx = _runner(e.runs, given, calls)
-                    Rx.spread = _spreader(pool, R, Rx, e.runs * R.seeds, t0)
+                    Rx.spread = _spreader(pool, R, Rx, e.runs * R.seeds)
                     finished(e.name, *_experiment(e, Rx, given, calls))
                 else:
                     running[e.name] = pool.apply_async(_work, (e.name, given, calls))

@@ -8,7 +8,6 @@ One module per concern, in the order a sweep goes through them:
 | :mod:`.resolve` | every run resolved and checked with ``orchestrator.load_scenario``, its key, the FMU snapshot in ``DIR/fmus/`` |
 | :mod:`.task` | :func:`run_task`: one run in a worker process, returns a small dict (never raises) |
 | :mod:`.results` | the row schema (:data:`METRICS`), the database ``DIR/results.sqlite`` (:class:`ResultsStore`: one transaction per result, resuming) and its export ``DIR/results.csv`` |
-| :mod:`.progress` | the progress line on stderr |
 | :mod:`.cluster` | workers that share no filesystem with the client: the FMUs by content (a worker plugin per sha256), the workers' environment check, run folders as data |
 | :mod:`.execution` | the Dask settings, the client (local cluster or ``--scheduler``), :func:`execute` |
 | :mod:`.summary` | ``summary.md`` and the plots (:func:`report`) |
@@ -19,7 +18,6 @@ Everything a caller needs is importable from here (``from quadfmu import sweep a
 """
 from .command import run_in_folder, sweep_command
 from .execution import SweepInterrupted, dask_config, execute, open_client
-from .progress import SweepProgress
 from .resolve import load_sweep, resolve
 from .results import DONE_STATUSES, METRICS, ResultsStore, csv_columns, read_results
 from .spec import Run, Sweep, SweepError, parse_sweep, points
@@ -28,6 +26,6 @@ from .summary import plot, report, summarize
 from .task import run_task
 
 __all__ = ["DONE_STATUSES", "METRICS", "REPORT_STUDIES", "SHIPPED", "ResultsStore", "Run", "Sweep",
-           "SweepError", "SweepInterrupted", "SweepProgress", "csv_columns", "dask_config", "execute", "load_sweep",
+           "SweepError", "SweepInterrupted", "csv_columns", "dask_config", "execute", "load_sweep",
            "open_client", "parse_sweep", "plot", "points", "read_results", "report", "report_section",
            "resolve", "run_in_folder", "run_task", "summarize", "sweep_command"]

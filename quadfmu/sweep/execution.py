@@ -22,7 +22,6 @@ import os
 import time
 from pathlib import Path
 
-from .progress import SweepProgress
 from .results import ResultsStore
 from .spec import Run, Sweep
 from .task import run_task
@@ -135,7 +134,7 @@ def _execute(sw: Sweep, out: Path, res: ResultsStore, scheduler, workers, keep_r
         with _connected(client, scheduler, workers) as (client, cluster):
             # SweepError before any run for a worker that differs; the FMUs by content
             fmus = prepare_workers(client, [r.overrides for r in pending], flavour)
-            bar = SweepProgress(len(pending), stats["skipped"]) if progress else None
+            bar = _progress(len(pending), stats["skipped"]) if progress else None
             try:
                 batch = _Batch(client, cluster, _specs(pending, fmus, out, keep_runs, client, cluster))
                 for run, row in batch.results(pending):
@@ -143,12 +142,19 @@ def _execute(sw: Sweep, out: Path, res: ResultsStore, scheduler, workers, keep_r
                     ok = row["status"] != "failed"
                     stats["completed" if ok else "failed"] += 1
                     if bar:
-                        bar.update(ok)
+                        bar.advance(postfix=f"{stats['completed']} done, {stats['failed']} failed")
             finally:
                 if bar:
-                    bar.finish()
+                    bar.close()
     stats["wall_s"] = time.perf_counter() - t0
     return stats
+
+
+def _progress(total: int, skipped: int):
+    """The sweep's bar (orchestrator.progress: whole lines when stderr is not a terminal)."""
+    from orchestrator.progress import Progress
+
+    return Progress(total, desc="sweep" + (f" ({skipped} already done)" if skipped else ""), unit="run")
 
 
 @contextlib.contextmanager

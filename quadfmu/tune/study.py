@@ -24,7 +24,6 @@ from __future__ import annotations
 import math
 import os
 import tomllib
-import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -201,6 +200,12 @@ def run_trials(tu: Tuning, study, runs: list[TrainRun], n_trials: int, client, p
     by_future: dict = {}
     ac = as_completed()
     asked = 0
+    bar = None
+    if progress:
+        from orchestrator.progress import Progress
+
+        bar = Progress(n_trials, desc=f"tune {tu.name}", unit="trial", log_every=2.0)
+        bar.set(finished(study), postfix="no complete trial yet" if not stats["complete"] else None)
 
     def ask():
         nonlocal asked
@@ -243,8 +248,8 @@ def run_trials(tu: Tuning, study, runs: list[TrainRun], n_trials: int, client, p
         else:
             study.tell(trial, state=state)
             stats["pruned" if state == TrialState.PRUNED else "failed"] += 1
-        if progress:
-            _progress(study, tu, num, state, value, reason, finished(study), n_trials, t0, stats)
+        if bar is not None:
+            _progress(bar, study, num, state, value, reason, finished(study), t0, stats)
 
     try:
         while asked < todo and len(inflight) < n_workers:
@@ -286,13 +291,13 @@ def run_trials(tu: Tuning, study, runs: list[TrainRun], n_trials: int, client, p
             close(num, TrialState.FAIL, reason="interrupted")
         raise
     finally:
-        if progress:
-            sys.stderr.write("\n")
+        if bar is not None:
+            bar.close()
     stats["wall_s"] = time.perf_counter() - t0
     return stats
 
 
-def _progress(study, tu, num, state, value, reason, done, total, t0, stats):
+def _progress(bar, study, num, state, value, reason, done, t0, stats):
     from optuna.trial import TrialState
 
     try:
@@ -304,11 +309,9 @@ def _progress(study, tu, num, state, value, reason, done, total, t0, stats):
     what = f"J = {value:.4g}" if state == TrialState.COMPLETE else (
         "pruned" if state == TrialState.PRUNED else "FAILED")
     rate = stats["runs"] / el if el > 0 else 0.0
-    sys.stderr.write(f"\r[{done}/{total}] trial {num}: {what:<14} {b}; {stats['runs']} runs, "
-                     f"{rate:.2f} runs/s, {el:.0f} s" + (" " * 10))
     if state == TrialState.FAIL:
-        sys.stderr.write(f"\n  trial {num} failed: {reason}\n")
-    sys.stderr.flush()
+        bar.note(f"  trial {num} failed: {reason}")
+    bar.set(done, postfix=f"trial {num}: {what}, {b}; {stats['runs']} runs, {rate:.2f} runs/s")
 
 
 def evaluate(tu: Tuning, runs: list[TrainRun], gains: dict, client) -> list[dict]:
