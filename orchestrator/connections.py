@@ -7,8 +7,10 @@ driven twice, an input both connected and given a value).
 from __future__ import annotations
 
 from fractions import Fraction
+from pathlib import Path
 
-from .model import CONNECTION_KEYS, RECORDABLE_TYPES, ConnectionSpec, InstanceSpec
+from .linkmodel import read_preset, validate_link
+from .model import CONNECTION_KEYS, REAL_TYPES, RECORDABLE_TYPES, ConnectionSpec, InstanceSpec
 from .problems import Problems, keystr
 from .vartypes import type_class
 
@@ -70,7 +72,7 @@ def conn_parts(c) -> tuple[str, str] | None:
 
 
 def validate_connections(raw: dict, instances: dict[str, InstanceSpec], raw_insts: dict,
-                         P: Problems) -> list[ConnectionSpec]:
+                         P: Problems, base_dir=None) -> list[ConnectionSpec]:
     """The valid connections of ``raw`` (one per variable); every problem is added to ``P``."""
     connections: list[ConnectionSpec] = []
     raw_conns = raw.get("connections", [])
@@ -78,8 +80,9 @@ def validate_connections(raw: dict, instances: dict[str, InstanceSpec], raw_inst
         P.add(("connections",), "connections must be a list", "use [[connections]] tables or a list of \"a.x -> b.u\"")
         raw_conns = []
     driven: dict[tuple[str, str], int] = {}
+    ages: list[tuple[int, ConnectionSpec]] = []
     for i, c in expand_connections(raw_conns, instances, raw_insts, P):
-        spec = _connection(i, c, instances, raw_insts, P)
+        spec = _connection(i, c, instances, raw_insts, P, base_dir)
         if spec is None:
             continue
         keys, parts = ("connections", i), conn_parts(c)
@@ -97,11 +100,45 @@ def validate_connections(raw: dict, instances: dict[str, InstanceSpec], raw_inst
         if dv in instances[di].parameters:
             P.add(("instances", di, "parameters", dv), f"{di}.{dv} is both connected and given a value",
                   "remove the value or the connection")
+        if spec.link is not None and spec.link.age_to and not any(k == i for k, _ in ages):
+            ages.append((i, spec))   # a grouped connection: one age (its first variable's)
+    for i, spec in ages:
+        _age_to(i, spec, instances, raw_insts, driven, P)
     return connections
 
 
+def _age_to(i: int, spec: ConnectionSpec, instances, raw_insts, driven: dict, P: Problems) -> None:
+    """``age_to = "INST.INPUT"``: a Real input no connection drives and no value is given to."""
+    keys = ("connections", i, "age_to")
+    iname, vname = spec.link.age_to
+    ov = P.override(f"connections[{i}].age_to", f"connections[{spec.dst}.{spec.dst_var}].age_to",
+                    f"connections[{spec.src}->{spec.dst}].age_to")
+    where = f"age_to = \"{iname}.{vname}\""
+    if iname not in raw_insts:
+        P.add(keys, f"{where}: unknown instance {iname!r}", f"use one of {', '.join(raw_insts) or '(none)'}",
+              override=ov)
+    elif iname in instances:
+        var = instances[iname].fmu.variables.get(vname)
+        reals = [v.name for v in instances[iname].fmu.variables.values()
+                 if v.causality == "input" and v.type in REAL_TYPES and not v.shape]
+        if var is None:
+            P.add(keys, f"{where}: {iname} has no variable {vname!r}",
+                  f"name a Real input of {iname}: {', '.join(reals[:12]) or '(none)'}", override=ov)
+        elif var.causality != "input" or var.type not in REAL_TYPES or var.shape:
+            P.add(keys, f"{where}: {iname}.{vname} is not a Real input (causality {var.causality}, type "
+                  f"{var.type})", f"name a Real input of {iname}: {', '.join(reals[:12]) or '(none)'}", override=ov)
+        elif (iname, vname) in driven:
+            P.add(keys, f"{where}: {iname}.{vname} is already driven by connections[{driven[(iname, vname)]}]",
+                  "name an input no connection drives", override=ov)
+        elif vname in instances[iname].parameters:
+            P.add(keys, f"{where}: {iname}.{vname} is also given a value", "remove the value or the age_to",
+                  override=ov)
+        else:
+            driven[(iname, vname)] = i
+
+
 def _connection(i: int, c, instances: dict[str, InstanceSpec], raw_insts: dict,
-                P: Problems) -> ConnectionSpec | None:
+                P: Problems, base_dir=None) -> ConnectionSpec | None:
     """One expanded connection checked on its own; None (problems added) if it is invalid."""
     keys = ("connections", i)
     parts = conn_parts(c)
@@ -118,14 +155,19 @@ def _connection(i: int, c, instances: dict[str, InstanceSpec], raw_insts: dict,
     # selectors: the target, the index, "src -> dst", and a grouped connection's "SRC->DST")
     sels = [parts[1], str(i), f"{parts[0]}->{parts[1]}",
             f"{parts[0].split('.', 1)[0]}->{parts[1].split('.', 1)[0]}"]
-    ovd = P.override(*(f"connections[{s}].delay" for s in sels))
-    ovj = P.override(*(f"connections[{s}].jitter" for s in sels))
+    def ovf(key):
+        return P.override(*(f"connections[{s}].{key}" for s in sels))
+
+    if isinstance(c, dict) and "preset" in c:
+        c = read_preset(keys, c, base_dir or Path.cwd(), P, ovf("preset"))
+    ovd, ovj = ovf("delay"), ovf("jitter")
     delay = P.frac(keys + ("delay",), c.get("delay", 0) if isinstance(c, dict) else 0, "delay", ovd)
     jitter = P.frac(keys + ("jitter",), c.get("jitter", 0) if isinstance(c, dict) else 0, "jitter", ovj)
     if delay is not None and delay < 0:
         P.add(keys + ("delay",), f"negative delay {c['delay']!r}", "use a delay >= 0 s", override=ovd)
     if jitter is not None and jitter < 0:
         P.add(keys + ("jitter",), f"negative jitter {c['jitter']!r}", "use a jitter bound >= 0 s", override=ovj)
+    link = validate_link(keys, c, base_dir or Path.cwd(), P, ovf) if isinstance(c, dict) else None
     ends = [_end(keys, role, ref, instances, raw_insts, P) for role, ref in (("from", parts[0]), ("to", parts[1]))]
     if None in ends:
         return None
@@ -159,7 +201,7 @@ def _connection(i: int, c, instances: dict[str, InstanceSpec], raw_insts: dict,
         P.add(keys, f"unit mismatch: {si}.{sv} is in {svar.unit!r} but {di}.{dv} expects {dvar.unit!r}",
               "connect variables with the same unit (or convert in an FMU)", needle=parts[0])
         return None
-    return ConnectionSpec(i, si, sv, di, dv, delay or Fraction(0), jitter or Fraction(0), keystr(keys))
+    return ConnectionSpec(i, si, sv, di, dv, delay or Fraction(0), jitter or Fraction(0), keystr(keys), link)
 
 
 def _end(keys: tuple, role: str, ref: str, instances: dict[str, InstanceSpec], raw_insts: dict,

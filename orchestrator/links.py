@@ -3,7 +3,8 @@
 A zero-delay connection between instances whose order at a point the algorithm fixes is a
 direct copy of the producer's current output (``direct_blocks`` groups them into slice
 copies); any other (a delay, jitter, or two continuous instances under Gauss-Seidel) goes
-through a :class:`Ring`: the values published with their arrival ticks.
+through a :class:`Ring`: the values published with their arrival ticks (a link model,
+``linkmodel.py``, draws them), read by the consumer and by an ``age_to`` input (:class:`AgeTap`).
 """
 from __future__ import annotations
 
@@ -14,38 +15,68 @@ NEG_INF = float("-inf")
 
 
 class Ring:
-    """Per-connection history of (arrival tick, value), arrivals non-decreasing."""
+    """Per-connection history of (arrival tick, value, send tick), arrivals increasing.
 
-    __slots__ = ("q", "d", "jit", "rng", "buf", "k", "last")
+    ``model`` (``linkmodel.Arrivals``, or None for a fixed delay) gives each sample's arrival
+    (None: lost, the consumer keeps what it holds).  ``fifo``: an arrival earlier than the
+    previous one waits for it (head-of-line blocking); otherwise (``order = "latest"``) a
+    sample arriving at or after a newer one is dropped when the newer one is queued.  The
+    first entry is the value the consumer holds (``init``: the producer's value after
+    initialization, arrived at -inf)."""
 
-    def __init__(self, delay_ticks: int, jitter_ticks: float, rng):
+    __slots__ = ("q", "d", "model", "fifo", "last")
+
+    def __init__(self, delay_ticks: int, model=None, fifo: bool = True):
         self.q = deque()
         self.d = delay_ticks
-        self.jit = jitter_ticks
-        self.rng = rng
-        self.buf = None
-        self.k = 0
+        self.model = model
+        self.fifo = fifo
         self.last = NEG_INF
 
+    def init(self, value, tick: int) -> None:
+        self.q.append((NEG_INF, value, tick))
+
     def publish(self, tick: int, value: float) -> None:
-        a = tick + self.d
-        if self.jit:
-            k = self.k
-            if self.buf is None or k >= 1024:
-                self.buf = (self.rng.random(1024) * self.jit).tolist()
-                k = 0
-            a = a + self.buf[k]
-            self.k = k + 1
+        if self.model is None:
+            self.q.append((tick + self.d, value, tick))
+            return
+        a = self.model.arrival(tick)
+        if a is None:
+            return
+        q = self.q
+        if self.fifo:
             if a < self.last:
                 a = self.last
-        self.last = a
-        self.q.append((a, value))
+            self.last = a
+        else:
+            while len(q) > 1 and q[-1][0] >= a:
+                q.pop()
+        q.append((a, value, tick))
 
     def read(self, tick: int) -> float:
         q = self.q
         while len(q) > 1 and q[1][0] <= tick:
             q.popleft()
         return q[0][1]
+
+    def sent(self, tick: int) -> int:
+        """The send tick of the value held at ``tick``."""
+        q = self.q
+        while len(q) > 1 and q[1][0] <= tick:
+            q.popleft()
+        return q[0][2]
+
+
+class AgeTap:
+    """``age_to``: the age (s) at a read of the value a connection's consumer holds."""
+
+    __slots__ = ("ring", "base")
+
+    def __init__(self, ring: Ring, base: int):
+        self.ring, self.base = ring, base
+
+    def read(self, tick: int) -> float:
+        return (tick - self.ring.sent(tick)) / self.base
 
 
 def direct_blocks(direct):

@@ -22,7 +22,10 @@ TOP_KEYS = {"name", "description", "start", "stop", "algorithm", "seed", "instan
             "connections", "stop_when", "meta"}
 INSTANCE_KEYS = {"fmu", "rate", "period", "phase", "continuous", "step_semantics", "parameters",
                  "record", "description"}
-CONNECTION_KEYS = {"from", "to", "delay", "jitter", "vars"}
+CONNECTION_KEYS = {"from", "to", "delay", "jitter", "vars", "loss", "loss_model", "p_gb", "p_bg",
+                   "loss_good", "loss_bad", "delay_dist", "delay_mean", "delay_std", "delay_median",
+                   "delay_sigma", "delay_trace", "spike_p", "spike_delay", "spike_len", "order",
+                   "age_to", "preset"}   # the link model's keys: linkmodel.LINK_KEYS
 STOP_KEYS = {"expr", "after", "status", "message"}
 REAL_TYPES = ("Real", "Float64", "Float32")
 # recorded, connected and usable in stop conditions (values: floats, ints, Booleans as 0/1)
@@ -104,6 +107,7 @@ class ConnectionSpec:
     delay: Fraction
     jitter: Fraction
     key: str
+    link: Any = None     # linkmodel.LinkParams: loss, random delays, spikes, order, age_to (None: none)
 
 
 @dataclass
@@ -140,6 +144,9 @@ class Scenario:
         equal runs (for caching and resumable sweeps)."""
         d = self.to_dict()
         d["_fmus"] = {n: sha256_file(i.fmu.path) for n, i in self.instances.items()}
+        traces = {c.link.trace_file for c in self.connections if c.link is not None and c.link.trace_file}
+        if traces:   # a link's recorded delays (linkmodel.py)
+            d["_traces"] = {t: sha256_file(Path(t)) for t in sorted(traces)}
         for k in ("name", "description"):
             d.pop(k, None)
         return hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()

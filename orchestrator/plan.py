@@ -11,7 +11,8 @@ from __future__ import annotations
 import math
 
 from .conditions import make_condition_function
-from .links import Ring
+from .linkmodel import Arrivals, Stream
+from .links import AgeTap, Ring
 from .model import Scenario
 
 
@@ -79,6 +80,7 @@ class Plan:
         self.insts: dict[str, Inst] = {}
         self.conds: list[Cond] = []
         self.conn_modes: list[str] = []
+        self.ages: set = set()       # the age_to inputs fed (a grouped connection feeds one)
 
 
 def make_plan(scen: Scenario, algorithm) -> Plan:
@@ -109,8 +111,6 @@ def _instances(scen: Scenario, plan: Plan) -> None:
 
 
 def _connections(scen: Scenario, plan: Plan, algorithm) -> None:
-    import numpy as np
-
     tb = scen.timebase
     for c in scen.connections:
         P, C = plan.insts[c.src], plan.insts[c.dst]
@@ -118,13 +118,23 @@ def _connections(scen: Scenario, plan: Plan, algorithm) -> None:
         j = len(C.in_names)
         C.in_names.append(c.dst_var)
         d_ticks = tb.ticks(c.delay)
-        use_ring = d_ticks > 0 or c.jitter > 0 or algorithm.history_link(P.end, C.end)
+        link = c.link
+        use_ring = d_ticks > 0 or c.jitter > 0 or link is not None or algorithm.history_link(P.end, C.end)
         if use_ring:
-            rng = np.random.default_rng([scen.seed, c.index]) if c.jitter > 0 else None
-            ring = Ring(d_ticks, float(c.jitter * plan.base), rng)
+            model = None
+            if c.jitter > 0 or (link is not None and link.random):
+                # one generator per connection: numpy's PCG64 seeded [seed, index] (linkmodel.py)
+                model = Arrivals(d_ticks, float(c.jitter * plan.base), link, plan.base,
+                                 Stream(scen.seed, c.index))
+            ring = Ring(d_ticks, model, fifo=link is not None and link.order == "fifo")
             C.rings.append((j, ring))
             P.pubs.append((ring, i))
             plan.conn_modes.append("history")
+            if link is not None and link.age_to and link.age_to not in plan.ages:
+                plan.ages.add(link.age_to)
+                A = plan.insts[link.age_to[0]]
+                A.rings.append((len(A.in_names), AgeTap(ring, plan.base)))
+                A.in_names.append(link.age_to[1])
         else:
             C.direct.append((j, P, i))   # P replaced by its backend object at setup
             plan.conn_modes.append("direct")

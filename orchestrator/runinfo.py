@@ -87,7 +87,8 @@ def base_info(scen: Scenario, backend: str) -> dict:
         "order": list(scen.order) + [n for n, i in scen.instances.items() if i.end_of_step],
         "instances": inst_info,
         "connections": [{"from": f"{c.src}.{c.src_var}", "to": f"{c.dst}.{c.dst_var}",
-                         "delay_s": str(c.delay), "jitter_s": str(c.jitter)} for c in scen.connections],
+                         "delay_s": str(c.delay), "jitter_s": str(c.jitter),
+                         **({"link": c.link.source} if c.link is not None else {})} for c in scen.connections],
         "stop_when": [{"expr": c.expr, "after": str(c.after), "status": c.status, "message": c.message}
                       for c in scen.stop_when],
         "meta": scen.meta,

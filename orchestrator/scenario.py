@@ -44,7 +44,7 @@ def load_scenario(source, overrides: dict | None = None, check_backend: str | No
         P.add((key,), msg, "check the key", override=key)
     start, stop, algorithm, seed, meta = _top_level(raw, P)
     instances, raw_insts = validate_instances(raw, base_dir, P)
-    connections = validate_connections(raw, instances, raw_insts, P)
+    connections = validate_connections(raw, instances, raw_insts, P, base_dir)
     stop_when = validate_stop_conditions(raw, instances, raw_insts, P)
     timebase = None
     if start is not None and stop is not None and not P.items:

@@ -29,7 +29,7 @@ from pathlib import Path
 
 from . import algorithms
 from .backends import BACKENDS, FmuError, make_instance, status_name
-from .links import NEG_INF, direct_blocks
+from .links import direct_blocks
 from .loop import Stop, master_loop
 from .model import Scenario
 from .observers import CsvRecorder, MemoryRecorder, ProgressObserver
@@ -171,7 +171,7 @@ class _Runner:
                            call=I.b.failed_call)
         for I in self.insts.values():
             for ring, i in I.pubs:
-                ring.q.append((NEG_INF, I.b.vals[i]))
+                ring.init(I.b.vals[i], self.S)
             if I.end and I.row is not None:
                 I.row(t0, I.b.vals)
 

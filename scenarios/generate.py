@@ -15,7 +15,9 @@ Choices (documented in scenarios/README.md):
 * MRAC and ASMC: roll fed back forced to 0 on [5, 9.8] s (the text; Figure 9's caption
   says [5, 12] s for ASMC), 50 % from 20 s.
 * Flight test: motion capture at 250 Hz (position and velocity) over a Wi-Fi-like link of
-  20 ms delay with 10 ms bounded jitter; attitude and rates at 150 Hz; controller at 200 Hz.
+  20 ms delay with 10 ms bounded jitter, in order (order = "fifo": a late sample holds back the
+  ones behind it, the behaviour of these runs before the link models); attitude and rates at
+  150 Hz; controller at 200 Hz.
 """
 from __future__ import annotations
 
@@ -142,7 +144,7 @@ def flight_test(key: str, seed: int = 1) -> dict:
         },
         "connections": [
             ("plant", "mocap", "*"), ("plant", "attitude", "*"),
-            ("mocap", "ctrl", pos, 0.02, 0.01), ("attitude", "ctrl", att),
+            ("mocap", "ctrl", pos, 0.02, 0.01, "fifo"), ("attitude", "ctrl", att),
             ("traj", "ctrl", "*"), ("ctrl", "plant", "*"), ("faults", "plant", "*")],
         "stop_when": STOP_WHEN,
     }
@@ -181,6 +183,9 @@ def to_toml(s: dict) -> str:
             lines.append(f"delay = {c[3]}")
         if len(c) > 4:
             lines.append(f"jitter = {c[4]}")
+        if len(c) > 5:
+            # a late sample holds back the ones behind it (the ordering these runs always had)
+            lines.append(f"order = {_val(c[5])}")
     for st in s["stop_when"]:
         lines += ["", "[[stop_when]]"] + [f"{k} = {_val(v)}" for k, v in st.items()]
     return "\n".join(lines) + "\n"

@@ -1,0 +1,75 @@
+"""The C link model (orchestrator/cexec/linkmodel.c) against the Python reference (linkmodel.py,
+links.Ring), bit for bit: the generator's doubles, every model's arrivals and the deliveries of a
+probe (a sample every 4 ticks read every tick) under both orders."""
+from __future__ import annotations
+
+import ctypes as C
+import dataclasses
+import math
+import struct
+
+import numpy as np
+import pytest
+
+from orchestrator.linkmodel import LinkParams, Stream, c_fields
+from linkmodel_support import Pcg, arrivals_c, arrivals_python, build_lib, probe_c, probe_python
+
+TRACE = (0.004, 0.0, 0.0125, 0.05, 0.002, 0.0031)
+MODELS = {
+    "jitter": None,
+    "bernoulli": LinkParams(loss=0.2),
+    "gilbert-elliott": LinkParams(loss_model="gilbert-elliott", p_gb=0.05, p_bg=0.3, loss_good=0.01, loss_bad=0.9),
+    "normal": LinkParams(delay_dist="normal", delay_mean=0.004, delay_std=0.003),
+    "lognormal": LinkParams(delay_dist="lognormal", delay_median=0.004, delay_sigma=0.8),
+    "trace": LinkParams(delay_dist="trace", trace=TRACE),
+    "spikes": LinkParams(spike_p=0.02, spike_delay=0.1, spike_len=5.0),
+    "spike1": LinkParams(spike_p=0.1, spike_delay=0.01, spike_len=1.0),
+    "all": LinkParams(loss_model="gilbert-elliott", p_gb=0.02, p_bg=0.25, loss_good=0.0, loss_bad=1.0,
+                      delay_dist="lognormal", delay_median=0.003, delay_sigma=0.6, spike_p=0.01,
+                      spike_delay=0.2, spike_len=8.0),
+}
+
+
+@pytest.fixture(scope="module")
+def lib(tmp_path_factory):
+    lib = build_lib(tmp_path_factory.mktemp("linkmodel"))
+    if lib is None:
+        pytest.skip("no C compiler")
+    return lib
+
+
+def bits(xs):
+    return [None if x is None else struct.pack("<d", x) for x in xs]
+
+
+def test_generator_is_numpys_pcg64(lib):
+    f = c_fields(None, 0, 0.0, 1000, seed=7, index=3)
+    g = Pcg(f["s_hi"], f["s_lo"], f["i_hi"], f["i_lo"])
+    raw = [lib.lm_pcg64_next(C.byref(g)) for _ in range(1000)]
+    assert raw == [int(x) for x in np.random.default_rng([7, 3]).bit_generator.random_raw(1000)]
+    g = Pcg(f["s_hi"], f["s_lo"], f["i_hi"], f["i_lo"])
+    s = Stream(7, 3)
+    assert bits([lib.lm_pcg64_double(C.byref(g)) for _ in range(3000)]) == bits([s.u() for _ in range(3000)])
+
+
+@pytest.mark.parametrize("name", MODELS)
+def test_arrivals_bit_for_bit(lib, name):
+    link = MODELS[name] and dataclasses.replace(MODELS[name], order="latest")
+    kw = dict(delay_ticks=20, jitter_ticks=10.0 if name in ("jitter", "all") else 0.0, base=1000, seed=5, index=2)
+    py, c = arrivals_python(link, 4000, **kw), arrivals_c(lib, link, 4000, **kw)
+    assert bits(py) == bits(c)
+    lost = sum(a is None for a in py)
+    assert (lost > 0) == (name in ("bernoulli", "gilbert-elliott", "all"))
+    assert all(a is None or (math.isfinite(a) and a >= k * 4 + 20) for k, a in enumerate(py))
+
+
+@pytest.mark.parametrize("order", ["latest", "fifo"])
+@pytest.mark.parametrize("name", MODELS)
+def test_deliveries_bit_for_bit(lib, name, order):
+    link = dataclasses.replace(MODELS[name] or LinkParams(), order=order)
+    kw = dict(delay_ticks=3, jitter_ticks=10.0 if name in ("jitter", "all") else 0.0, base=1000, seed=11, index=0)
+    py, c = probe_python(link, 1500, **kw), probe_c(lib, link, 1500, **kw)
+    assert py == c
+    # the consumer never goes back in time
+    sent = [s for _, _, s in py]
+    assert all(b >= a for a, b in zip(sent, sent[1:]))
