@@ -159,7 +159,7 @@ def _connection(i: int, c, instances: dict[str, InstanceSpec], raw_insts: dict,
         return P.override(*(f"connections[{s}].{key}" for s in sels))
 
     if isinstance(c, dict) and "preset" in c:
-        c = read_preset(keys, c, base_dir or Path.cwd(), P, ovf("preset"))
+        c = read_preset(keys, c, base_dir or Path.cwd(), P, ovf)
     ovd, ovj = ovf("delay"), ovf("jitter")
     delay = P.frac(keys + ("delay",), c.get("delay", 0) if isinstance(c, dict) else 0, "delay", ovd)
     jitter = P.frac(keys + ("jitter",), c.get("jitter", 0) if isinstance(c, dict) else 0, "jitter", ovj)

@@ -195,8 +195,12 @@ def _num(P, keys, c, key, ov, lo=None, hi=None, lo_open=False, what="a number"):
     return v
 
 
-def read_preset(keys, c: dict, base_dir: Path, P, ov) -> dict:
-    """The connection ``c`` with its ``preset`` file's keys filled in (the connection's own win)."""
+def read_preset(keys, c: dict, base_dir: Path, P, ovf) -> dict:
+    """The connection ``c`` with its ``preset`` file's keys filled in.  A preset written in the
+    scenario file is completed and overridden by the keys beside it; a preset given by ``--set``
+    replaces the file's link keys (``delay`` and ``jitter`` included); a key given by ``--set``
+    always wins.  ``ovf(key)``: the ``--set`` key that gave ``key``, or None."""
+    ov = ovf("preset")
     name = c["preset"]
     if not isinstance(name, str):
         P.add(keys + ("preset",), f"preset = {name!r} is not a file name", "write e.g. preset = \"links/wifi.toml\"",
@@ -217,7 +221,8 @@ def read_preset(keys, c: dict, base_dir: Path, P, ov) -> dict:
         P.add(keys + ("preset",), f"the preset {str(path)!r} has unknown keys {', '.join(bad)}",
               f"use only {', '.join(sorted(PRESET_KEYS))}", override=ov)
         return c
-    return {**data, **{k: v for k, v in c.items() if k != "preset"}}
+    own = {k: v for k, v in c.items() if k != "preset" and (ov is None or k not in PRESET_KEYS or ovf(k))}
+    return {**data, **own}
 
 
 def _resolve(name: str, base_dir: Path) -> Path:

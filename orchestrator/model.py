@@ -144,6 +144,10 @@ class Scenario:
         equal runs (for caching and resumable sweeps)."""
         d = self.to_dict()
         d["_fmus"] = {n: sha256_file(i.fmu.path) for n, i in self.instances.items()}
+        links = {c.key: {**c.link.source, "delay": str(c.delay), "jitter": str(c.jitter)}
+                 for c in self.connections if c.link is not None}
+        if links:   # the link models as used (a preset's keys filled in)
+            d["_links"] = _jsonable(links)
         traces = {c.link.trace_file for c in self.connections if c.link is not None and c.link.trace_file}
         if traces:   # a link's recorded delays (linkmodel.py)
             d["_traces"] = {t: sha256_file(Path(t)) for t in sorted(traces)}

@@ -37,7 +37,8 @@ class Link(C.Structure):
 
 class Queue(C.Structure):
     _fields_ = [("nv", C.c_int), ("cap", C.c_int64), ("head", C.c_int64), ("len", C.c_int64),
-                ("arr", C.POINTER(C.c_double)), ("sent", C.POINTER(C.c_int64)), ("vals", C.POINTER(C.c_double))]
+                ("arr", C.POINTER(C.c_double)), ("sent", C.POINTER(C.c_int64)), ("vals", C.POINTER(C.c_double)),
+                ("fixed", C.c_int)]
 
 
 def build_lib(dest: Path):

@@ -52,6 +52,15 @@ def test_generator_is_numpys_pcg64(lib):
     assert bits([lib.lm_pcg64_double(C.byref(g)) for _ in range(3000)]) == bits([s.u() for _ in range(3000)])
 
 
+def test_seed_is_numpys_seed_sequence(lib):
+    """lm_pcg64_seed(seed, index) (SeedSequence in C, the link FMU's) = default_rng([seed, index])."""
+    for seed, index in ((0, 0), (1, 0), (1, 2), (7, 3), (123456789, 17), (2**32 - 1, 2**32 - 1)):
+        g = Pcg()
+        lib.lm_pcg64_seed(C.byref(g), C.c_uint32(seed), C.c_uint32(index))
+        f = c_fields(None, 0, 0.0, 1000, seed, index)
+        assert (g.s_hi, g.s_lo, g.i_hi, g.i_lo) == (f["s_hi"], f["s_lo"], f["i_hi"], f["i_lo"])
+
+
 @pytest.mark.parametrize("name", MODELS)
 def test_arrivals_bit_for_bit(lib, name):
     link = MODELS[name] and dataclasses.replace(MODELS[name], order="latest")

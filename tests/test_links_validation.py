@@ -3,6 +3,8 @@ no run folder; the same through ``--set``."""
 from __future__ import annotations
 
 import argparse
+import math
+from pathlib import Path
 
 import pytest
 
@@ -138,8 +140,14 @@ def test_preset_filled_in_and_own_keys_win(fmus, tmp_path):
     s = load_scenario(write_scenario(tmp_path, text(fmus, 'preset = "l.toml"\nloss = 0.2\n')))
     c = s.connections[0]
     assert (c.link.loss, c.link.order, float(c.delay)) == (0.2, "fifo", 0.002)
-    s = load_scenario(write_scenario(tmp_path, text(fmus, "")), {"connections[sink.u].preset": "l.toml"})
-    assert (s.connections[0].link.loss, float(s.connections[0].delay)) == (0.1, 0.002)
+    # given by --set, the preset replaces the file's link keys; a --set key still wins
+    s = load_scenario(write_scenario(tmp_path, text(fmus, "loss = 0.3\njitter = 0.001\n")),
+                      {"connections[sink.u].preset": "l.toml"})
+    c = s.connections[0]
+    assert (c.link.loss, float(c.delay), float(c.jitter)) == (0.1, 0.005, 0.0)
+    s = load_scenario(write_scenario(tmp_path, text(fmus, "loss = 0.3\n")),
+                      {"connections[sink.u].preset": "l.toml", "connections[sink.u].loss": 0.25})
+    assert s.connections[0].link.loss == 0.25
 
 
 def test_cli_exit_2_and_no_run_folder(fmus, tmp_path, capsys):
@@ -152,3 +160,21 @@ def test_cli_exit_2_and_no_run_folder(fmus, tmp_path, capsys):
     err = capsys.readouterr().err
     assert "connections[0].loss" in err and "nothing was run" in err
     assert not out.exists()
+
+
+PRESETS = sorted((Path(__file__).resolve().parents[1] / "scenarios" / "links").glob("*.toml"))
+
+
+def test_presets_load_from_set_and_cite_their_source(fmus, tmp_path):
+    assert sorted(p.stem for p in PRESETS) == ["wifi", "wifi-powersave", "wired"]
+    for p in PRESETS:
+        assert "Source" in p.read_text() and "issue 25" in p.read_text()
+        s = load_scenario(write_scenario(tmp_path, text(fmus, "")), {"connections[sink.u].preset": str(p)})
+        assert s.connections[0].link is not None and s.connections[0].link.order == "latest"
+    # the wifi figures: one-way 95th percentile 4 ms (half the 8 ms round trip), 0.12 % loss
+    link = load_scenario(write_scenario(tmp_path, text(fmus, "")),
+                         {"connections[sink.u].preset": str(PRESETS[[q.stem for q in PRESETS].index("wifi")])}
+                         ).connections[0].link
+    from statistics import NormalDist
+    p95 = link.delay_median * math.exp(link.delay_sigma * NormalDist().inv_cdf(0.95))
+    assert 0.0039 < p95 < 0.0041 and link.loss == 0.0012

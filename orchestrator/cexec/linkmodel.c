@@ -28,20 +28,78 @@ static uint64_t mulhi64(uint64_t a, uint64_t b)
     return p11 + (p01 >> 32) + (p10 >> 32) + (mid >> 32);
 }
 
+/* (hi, lo) = (hi, lo) * MUL + (ihi, ilo) mod 2**128 */
+static void lcg128(uint64_t *hi, uint64_t *lo, uint64_t ihi, uint64_t ilo)
+{
+    uint64_t l = *lo * LM_MUL_LO;
+    uint64_t h = mulhi64(*lo, LM_MUL_LO) + *hi * LM_MUL_LO + *lo * LM_MUL_HI;
+    uint64_t nl = l + ilo;
+    h += ihi + (nl < l);
+    *lo = nl;
+    *hi = h;
+}
+
 uint64_t lm_pcg64_next(lm_pcg64 *g)
 {
     /* state = state * MUL + inc (mod 2**128), then the XSL-RR output of the new state */
-    uint64_t lo = g->s_lo * LM_MUL_LO;
-    uint64_t hi = mulhi64(g->s_lo, LM_MUL_LO) + g->s_hi * LM_MUL_LO + g->s_lo * LM_MUL_HI;
-    uint64_t nlo = lo + g->i_lo;
-    hi += g->i_hi + (nlo < lo);
-    g->s_lo = nlo;
-    g->s_hi = hi;
+    lcg128(&g->s_hi, &g->s_lo, g->i_hi, g->i_lo);
     {
-        uint64_t x = hi ^ nlo;
-        unsigned r = (unsigned)(hi >> 58);
+        uint64_t x = g->s_hi ^ g->s_lo;
+        unsigned r = (unsigned)(g->s_hi >> 58);
         return (x >> r) | (x << ((64u - r) & 63u));
     }
+}
+
+/* numpy's SeedSequence(entropy = [seed, index]).generate_state(4, uint64): the pool of 4 words
+ * mixed from the entropy, then 8 32-bit words drawn from it (hashmix constants of numpy's
+ * bit_generator.pyx) */
+static uint32_t hashmix(uint32_t v, uint32_t *hc)
+{
+    v ^= *hc;
+    *hc *= 0x931e8875u;
+    v *= *hc;
+    v ^= v >> 16;
+    return v;
+}
+
+static uint32_t mix(uint32_t x, uint32_t y)
+{
+    uint32_t r = 0xca01f9ddu * x - 0x4973f715u * y;
+    r ^= r >> 16;
+    return r;
+}
+
+void lm_pcg64_seed(lm_pcg64 *g, uint32_t seed, uint32_t index)
+{
+    uint32_t pool[4], words[8], hc = 0x43b0d7e5u, hb = 0x8b51f9ddu;
+    uint64_t v[4], st_hi = 0, st_lo = 0, inc_hi, inc_lo;
+    int i, j;
+    pool[0] = hashmix(seed, &hc);
+    pool[1] = hashmix(index, &hc);
+    pool[2] = hashmix(0, &hc);
+    pool[3] = hashmix(0, &hc);
+    for (i = 0; i < 4; i++)
+        for (j = 0; j < 4; j++)
+            if (i != j)
+                pool[j] = mix(pool[j], hashmix(pool[i], &hc));
+    for (i = 0; i < 8; i++) {
+        uint32_t d = pool[i % 4];
+        d ^= hb;
+        hb *= 0x58f38dedu;
+        d *= hb;
+        d ^= d >> 16;
+        words[i] = d;
+    }
+    for (i = 0; i < 4; i++)
+        v[i] = (uint64_t)words[2 * i] | ((uint64_t)words[2 * i + 1] << 32);
+    /* pcg64_set_seed(state = v[0]:v[1], seq = v[2]:v[3]): inc = seq << 1 | 1; step; += state; step */
+    inc_hi = (v[2] << 1) | (v[3] >> 63);
+    inc_lo = (v[3] << 1) | 1u;
+    lcg128(&st_hi, &st_lo, inc_hi, inc_lo);
+    st_lo += v[1];
+    st_hi += v[0] + (st_lo < v[1]);
+    lcg128(&st_hi, &st_lo, inc_hi, inc_lo);
+    lm_pcg64_set(g, st_hi, st_lo, inc_hi, inc_lo);
 }
 
 double lm_pcg64_double(lm_pcg64 *g)
@@ -146,6 +204,10 @@ int lm_queue_init(lm_queue *q, int nv, int64_t cap)
 
 void lm_queue_free(lm_queue *q)
 {
+    if (q->fixed) {
+        q->cap = q->len = q->head = 0;
+        return;
+    }
     free(q->arr);
     free(q->sent);
     free(q->vals);
@@ -155,10 +217,28 @@ void lm_queue_free(lm_queue *q)
     q->cap = q->len = q->head = 0;
 }
 
+int lm_queue_attach(lm_queue *q, int nv, int64_t cap, double *arr, int64_t *sent, double *vals)
+{
+    int64_t head = q->head, len = q->len;
+    if (cap < 1 || !arr || !sent || !vals)
+        return -1;
+    q->nv = nv;
+    q->cap = cap;
+    q->arr = arr;
+    q->sent = sent;
+    q->vals = vals;
+    q->head = head;
+    q->len = len;
+    q->fixed = 1;
+    return 0;
+}
+
 static int grow(lm_queue *q)
 {
     int64_t cap = q->cap * 2, i;
     size_t nv = (size_t)(q->nv > 0 ? q->nv : 1);
+    if (q->fixed)
+        return -1;
     double *arr = (double *)malloc((size_t)cap * sizeof(double));
     int64_t *sent = (int64_t *)malloc((size_t)cap * sizeof(int64_t));
     double *vals = (double *)malloc((size_t)cap * nv * sizeof(double));

@@ -47,6 +47,9 @@ typedef struct {
 void lm_pcg64_set(lm_pcg64 *g, uint64_t s_hi, uint64_t s_lo, uint64_t i_hi, uint64_t i_lo);
 uint64_t lm_pcg64_next(lm_pcg64 *g);            /* next_uint64 */
 double lm_pcg64_double(lm_pcg64 *g);            /* (next_uint64 >> 11) * 2**-53, in [0, 1) */
+/* the state of numpy.random.default_rng([seed, index]) (SeedSequence in C, for a host without
+ * Python: the link FMU); the executor may take linkmodel.initial_state's instead */
+void lm_pcg64_seed(lm_pcg64 *g, uint32_t seed, uint32_t index);
 
 enum { LM_DIST_NONE = 0, LM_DIST_NORMAL = 1, LM_DIST_LOGNORMAL = 2, LM_DIST_TRACE = 3 };
 enum { LM_LOSS_BERNOULLI = 0, LM_LOSS_GE = 1 };
@@ -95,10 +98,15 @@ typedef struct {
     double *arr;
     int64_t *sent;
     double *vals;             /* cap * nv */
+    int fixed;                /* storage attached by the caller (lm_queue_attach): never grows */
 } lm_queue;
 
 int lm_queue_init(lm_queue *q, int nv, int64_t cap);   /* 0, or -1 out of memory */
 void lm_queue_free(lm_queue *q);
+/* the queue on storage the caller owns (cap entries: arr[cap], sent[cap], vals[cap * nv]),
+ * keeping head and len: an FMU whose state is plain memory attaches its arrays before each use,
+ * so a copied state stays valid; a push into a full attached queue fails (-1) */
+int lm_queue_attach(lm_queue *q, int nv, int64_t cap, double *arr, int64_t *sent, double *vals);
 /* the held value before any arrival (the producer's outputs after initialization) */
 int lm_queue_first(lm_queue *q, const double *v, int64_t sent);
 /* an arrived-or-future entry; LM_ORDER_LATEST drops queued entries arriving at or after it

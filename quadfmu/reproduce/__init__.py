@@ -37,6 +37,7 @@ import time
 from pathlib import Path
 
 from . import paper  # noqa: F401 - registers the experiments
+from . import links_study  # noqa: F401 - section 11, the bursty-link study (--sweeps)
 from .registry import REGISTRY, Claim, Experiment, Section, claim_sources, experiment
 from .runner import Runner
 from .schedule import run_section, run_sections

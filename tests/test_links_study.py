@@ -1,0 +1,33 @@
+"""The bursty-link study's section (quadfmu/reproduce/links_study.py): its tolerance table from rows,
+and the committed results (docs/reproduction/sweeps/bursty_links*) read back into it."""
+from __future__ import annotations
+
+from pathlib import Path
+
+from quadfmu.reproduce import REGISTRY
+from quadfmu.reproduce.links_study import _rows, grid, section, tolerates
+
+DOCS = Path(__file__).resolve().parents[1] / "docs" / "reproduction" / "sweeps"
+
+
+def row(c, L, B, ok, rms=0.1):
+    return {"controller": c, "meta.loss_rate": str(L), "meta.burst_samples": str(B),
+            "status": "completed" if ok else "crashed", "rms_error_m": str(rms)}
+
+
+def test_tolerance_per_burst_length():
+    rows = [row("A", 0.1, 1, True), row("A", 0.5, 1, True), row("A", 0.1, 5, True), row("A", 0.5, 5, False),
+            row("A", 0.5, 5, True), row("A", 0.1, 25, False), row("A", 0.5, 25, True)]
+    g, Ls, Bs = grid(rows)
+    assert g["A"][(0.5, 5)][:2] == (1, 2)
+    assert tolerates(g["A"], Ls, Bs) == "B=1: 0.5 (all tried), B=5: 0.1, B=25: fails at 0.1"
+
+
+def test_section_of_the_committed_study():
+    bursty = _rows(DOCS / "bursty_links" / "results.csv")
+    presets = _rows(DOCS / "bursty_links_presets" / "results.csv")
+    assert len(bursty) == 136 and len(presets) == 24
+    md = section(bursty, presets, [], "figures/")
+    for c in ("SMC (boundary layer)", "MRAC", "ASMC", "PID"):
+        assert sum(ln.startswith(f"| {c} |") for ln in md) == 3     # tolerance, RMS, presets
+    assert any(e.name == "bursty_links" and e.opt_in == "sweeps" for e in REGISTRY)
