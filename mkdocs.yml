@@ -7,6 +7,7 @@ nav:
   - Guide:
       - Commands and the Python API: guide/commands.md
       - Sweeps: guide/sweeps.md
+      - Link models: guide/links.md
       - Tuning: guide/tuning.md
       - Using the FMUs in other tools: guide/other-tools.md
       - Importing a third-party FMU: guide/third-party-fmus.md
