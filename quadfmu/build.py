@@ -315,6 +315,9 @@ def build_all(out_dir: Path = DEFAULT_OUT, force: bool = False, verbose: bool = 
     from quadfmu import native
 
     built += native.build_native(adapter_classes(), out_dir, force=force, verbose=verbose)
+    from quadfmu import linkfmu   # the link FMU: native only, in its own folder
+
+    built += native.build_native(linkfmu.adapters(), out_dir / linkfmu.LINKS_DIR, force=force, verbose=verbose)
     return built
 
 
@@ -324,4 +327,5 @@ def validate_all(out_dir: Path = DEFAULT_OUT) -> dict[str, list[str]]:
 
     out_dir = Path(out_dir)
     fmus = sorted(out_dir.glob("*.fmu")) + sorted(out_dir.glob("native/*.fmu")) + sorted(out_dir.glob("native/fmi3/*.fmu"))
+    fmus += sorted(out_dir.glob("links/native/*.fmu")) + sorted(out_dir.glob("links/native/fmi3/*.fmu"))
     return {str(p.relative_to(out_dir)): list(validate_fmu(str(p))) for p in fmus}
