@@ -80,8 +80,14 @@ def inexpressible(scen) -> list[str]:
         ends = (f"{c.src}.{c.src_var} -> {c.dst}.{c.dst_var}" if len(cs) == 1
                 else f"{c.src} -> {c.dst}, {len(cs)} variables")
         notes.append(f"{what} on {key} ({ends})")
-    if any(c.jitter for c in scen.connections):
-        notes.append(f"seed {scen.seed} (draws the jitter)")
+    models: dict[str, dict] = {}
+    for c in scen.connections:
+        if c.link is not None:
+            models.setdefault(c.key, c.link.source)
+    for key, src in models.items():
+        notes.append(f"link model on {key}: {', '.join(f'{k} = {v!r}' for k, v in src.items())}")
+    if any(c.jitter or (c.link is not None and c.link.random) for c in scen.connections):
+        notes.append(f"seed {scen.seed} (draws the jitter and the link models)")
     for s in scen.stop_when:
         notes.append(f"stop condition {s.expr!r} (status {s.status})")
     note = algorithms.get(scen.algorithm).ssp_note
@@ -169,6 +175,14 @@ def build_ssd(scen, sources: dict[str, str]) -> bytes:
     for n in d.get("instances", {}):
         d["instances"][n]["fmu"] = sources[n]
     d["_connections"] = [[c.index, f"{c.src}.{c.src_var}", f"{c.dst}.{c.dst_var}"] for c in scen.connections]
+    for c in scen.connections:   # a link model travels resolved: its preset's keys in, the trace's path absolute
+        raw = d.get("connections", [])[c.index] if c.link is not None else None
+        if isinstance(raw, dict):
+            if raw.pop("preset", None) is not None:
+                raw.update(delay=str(c.delay), jitter=str(c.jitter))
+            raw.update(c.link.source)
+            if c.link.trace_file:
+                raw["delay_trace"] = c.link.trace_file
     anns = ET.SubElement(root, q("ssd:Annotations"))
     ann = ET.SubElement(anns, q("ssc:Annotation"), type=OWN_ANNOTATION)
     own = ET.SubElement(ann, q("sc:Scenario"), format="json")

@@ -22,9 +22,8 @@ FMU_MODELS = {k: v for k, v in MODELS.items() if k != "trace"}   # an FMU reads 
 
 
 @pytest.fixture(scope="module", autouse=True)
-def built():
-    if not all(p.is_file() for p in FMUS.values()):
-        pytest.skip("the link FMU is not built (quadfmu build)")
+def built(fmu_dir):
+    assert all(p.is_file() for p in FMUS.values()), "quadfmu build did not build the link FMU"
 
 
 def params(link, jitter, order, seed, stream, use_u_time=True):

@@ -178,3 +178,18 @@ def test_presets_load_from_set_and_cite_their_source(fmus, tmp_path):
     from statistics import NormalDist
     p95 = link.delay_median * math.exp(link.delay_sigma * NormalDist().inv_cdf(0.95))
     assert 0.0039 < p95 < 0.0041 and link.loss == 0.0012
+
+
+def test_a_preset_link_travels_resolved_through_ssp(fmus, tmp_path):
+    """write_ssp puts the preset's keys (and a trace's absolute path) in the archive: the link read
+    back is the same model, wherever the archive goes."""
+    from orchestrator.ssp import write_ssp
+
+    (tmp_path / "l.toml").write_text('delay_dist = "trace"\ndelay_trace = "d.csv"\nloss = 0.1\ndelay = 0.004\n')
+    (tmp_path / "d.csv").write_text("0.001\n0.002\n")
+    src = write_scenario(tmp_path, text(fmus, 'preset = "l.toml"\n'))
+    notes = write_ssp(src, tmp_path / "s.ssp")
+    assert any("link model on connections[0]" in n and "loss = 0.1" in n for n in notes)
+    a, b = load_scenario(src).connections[0], load_scenario(tmp_path / "s.ssp").connections[0]
+    assert b.link.source.pop("delay_trace") == str(tmp_path / "d.csv") and a.link.source.pop("delay_trace") == "d.csv"
+    assert (a.link.source, a.link.trace, a.delay) == (b.link.source, b.link.trace, b.delay)
