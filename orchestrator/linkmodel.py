@@ -117,11 +117,11 @@ class Stream:
 class Arrivals:
     """The per-sample part of a link model: ``arrival(tick)`` -> arrival tick, or None (lost)."""
 
-    __slots__ = ("d", "jit", "base", "u", "p", "dist", "has_extra", "trace", "tpos", "spike_left",
-                 "log1mp", "bad", "ge")
+    __slots__ = ("d", "jit", "base", "u", "s", "p", "dist", "has_extra", "trace", "tpos", "spike_left",
+                 "log1mp", "bad", "ge", "arrival")
 
     def __init__(self, delay_ticks: int, jitter_ticks: float, p: LinkParams | None, base: int, stream: Stream):
-        self.d, self.jit, self.base, self.u = delay_ticks, jitter_ticks, base, stream.u
+        self.d, self.jit, self.base, self.u, self.s = delay_ticks, jitter_ticks, base, stream.u, stream
         p = p or LinkParams()
         self.p = p
         self.dist = p.delay_dist
@@ -134,8 +134,19 @@ class Arrivals:
         self.log1mp = math.log(1.0 - 1.0 / p.spike_len) if p.spike_len > 1.0 else 0.0
         self.bad = False
         self.ge = p.loss_model == "gilbert-elliott"
+        # jitter alone (the shipped scenarios' links): the same operations without the model's tests
+        self.arrival = self._model if p.random else self._jitter
 
-    def arrival(self, tick: int):
+    def _jitter(self, tick: int):
+        s = self.s            # Stream.u inline (the hot path of every jittered connection)
+        k = s.k
+        if k >= 1024:
+            s.buf = s.rng.random(1024).tolist()
+            k = 0
+        s.k = k + 1
+        return tick + self.d + s.buf[k] * self.jit
+
+    def _model(self, tick: int):
         p, u = self.p, self.u
         a = tick + self.d
         if self.jit:

@@ -24,12 +24,13 @@ class Ring:
     first entry is the value the consumer holds (``init``: the producer's value after
     initialization, arrived at -inf)."""
 
-    __slots__ = ("q", "d", "model", "fifo", "last")
+    __slots__ = ("q", "d", "model", "arrival", "fifo", "last")
 
     def __init__(self, delay_ticks: int, model=None, fifo: bool = True):
         self.q = deque()
         self.d = delay_ticks
         self.model = model
+        self.arrival = model.arrival if model is not None else None
         self.fifo = fifo
         self.last = NEG_INF
 
@@ -37,10 +38,11 @@ class Ring:
         self.q.append((NEG_INF, value, tick))
 
     def publish(self, tick: int, value: float) -> None:
-        if self.model is None:
+        arrival = self.arrival
+        if arrival is None:
             self.q.append((tick + self.d, value, tick))
             return
-        a = self.model.arrival(tick)
+        a = arrival(tick)
         if a is None:
             return
         q = self.q
