@@ -38,7 +38,8 @@ def apply_overrides(raw: dict, overrides: dict) -> list[tuple[str, str]]:
     Keys: ``seed``, ``start``, ``stop``, ``algorithm``, ``name`` (top level);
     ``INST.fmu|rate|period|phase|continuous|record`` (instance settings);
     ``INST.PARAM`` or ``INST.parameters.PARAM`` (a parameter / start value);
-    ``connections[TARGET].delay|jitter`` with TARGET the connection's target
+    ``connections[TARGET].KEY`` (``delay``, ``jitter`` or a link-model key: ``loss``,
+    ``order``, ``preset``, ...; validated by connections.py) with TARGET the connection's target
     ``inst.var`` (each input is driven once, so this is unique) or its index;
     ``meta.KEY`` (free-form metadata).
     """

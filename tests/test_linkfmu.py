@@ -107,3 +107,30 @@ def test_bad_parameter_fails_initialisation_naming_it(bad, named):
         assert any(named in m for _, m in log), log
     finally:
         f.close()
+
+
+def test_fmu_state_restores_the_link():
+    """getFMUstate / setFMUstate (FMI 2.0): the queue, the generator and the model's state are in the
+    copied state: the steps replayed after a restore deliver the same values."""
+    p = params(MODELS["all"], 0.009, "latest", 4, 1)
+    f = Driven(FMUS[2], params={**p, "u": -1.0, "u_time": -1.0})
+    try:
+        f.init()
+
+        def steps(T0, T1):
+            out = []
+            for T in range(T0, T1):
+                u = (T // 4 * 4) / 1000
+                f.set({"u": u, "u_time": u})
+                f.step(T / 1000, 0.001)
+                out.append(tuple(f.get(["y", "age"])))
+            return out
+
+        steps(0, 300)
+        state = f.fmu.getFMUstate()
+        a = steps(300, 700)
+        f.fmu.setFMUstate(state)
+        assert steps(300, 700) == a
+        f.fmu.freeFMUstate(state)
+    finally:
+        f.close()

@@ -202,34 +202,32 @@ int lm_queue_init(lm_queue *q, int nv, int64_t cap)
     return 0;
 }
 
-void lm_queue_free(lm_queue *q)
+static void set_storage(lm_queue *q, int64_t cap, double *arr, int64_t *sent, double *vals)
 {
-    if (q->fixed) {
-        q->cap = q->len = q->head = 0;
-        return;
-    }
-    free(q->arr);
-    free(q->sent);
-    free(q->vals);
-    q->arr = NULL;
-    q->sent = NULL;
-    q->vals = NULL;
-    q->cap = q->len = q->head = 0;
-}
-
-int lm_queue_attach(lm_queue *q, int nv, int64_t cap, double *arr, int64_t *sent, double *vals)
-{
-    int64_t head = q->head, len = q->len;
-    if (cap < 1 || !arr || !sent || !vals)
-        return -1;
-    q->nv = nv;
     q->cap = cap;
     q->arr = arr;
     q->sent = sent;
     q->vals = vals;
-    q->head = head;
-    q->len = len;
+}
+
+void lm_queue_free(lm_queue *q)
+{
+    if (!q->fixed) {
+        free(q->arr);
+        free(q->sent);
+        free(q->vals);
+    }
+    set_storage(q, 0, NULL, NULL, NULL);
+    q->len = q->head = 0;
+}
+
+int lm_queue_attach(lm_queue *q, int nv, int64_t cap, double *arr, int64_t *sent, double *vals)
+{
+    if (cap < 1 || !arr || !sent || !vals)
+        return -1;
+    q->nv = nv;
     q->fixed = 1;
+    set_storage(q, cap, arr, sent, vals);   /* head and len kept */
     return 0;
 }
 
@@ -237,11 +235,13 @@ static int grow(lm_queue *q)
 {
     int64_t cap = q->cap * 2, i;
     size_t nv = (size_t)(q->nv > 0 ? q->nv : 1);
+    double *arr, *vals;
+    int64_t *sent;
     if (q->fixed)
         return -1;
-    double *arr = (double *)malloc((size_t)cap * sizeof(double));
-    int64_t *sent = (int64_t *)malloc((size_t)cap * sizeof(int64_t));
-    double *vals = (double *)malloc((size_t)cap * nv * sizeof(double));
+    arr = (double *)malloc((size_t)cap * sizeof(double));
+    sent = (int64_t *)malloc((size_t)cap * sizeof(int64_t));
+    vals = (double *)malloc((size_t)cap * nv * sizeof(double));
     if (!arr || !sent || !vals) {
         free(arr);
         free(sent);
@@ -257,10 +257,7 @@ static int grow(lm_queue *q)
     free(q->arr);
     free(q->sent);
     free(q->vals);
-    q->arr = arr;
-    q->sent = sent;
-    q->vals = vals;
-    q->cap = cap;
+    set_storage(q, cap, arr, sent, vals);
     q->head = 0;
     return 0;
 }
