@@ -97,21 +97,38 @@ def initial_state(seed: int, index: int) -> tuple[int, int]:
 class Stream:
     """The connection's uniform doubles in [0, 1), drawn 1024 at a time (the same sequence)."""
 
-    __slots__ = ("rng", "buf", "k")
+    __slots__ = ("rng", "buf", "k", "seed", "index", "blocks")
 
     def __init__(self, seed: int, index: int):
         import numpy as np
         self.rng = np.random.default_rng([seed, index])
+        self.seed, self.index = seed, index
         self.buf = None
         self.k = 1024
+        self.blocks = 0       # blocks of 1024 drawn
 
     def u(self) -> float:
         k = self.k
         if k >= 1024:
             self.buf = self.rng.random(1024).tolist()
+            self.blocks += 1
             k = 0
         self.k = k + 1
         return self.buf[k]
+
+    def used(self) -> int:
+        """How many doubles have been used."""
+        return (self.blocks - 1) * 1024 + self.k if self.blocks else 0
+
+    def state_now(self) -> tuple[int, int]:
+        """(state, inc): the 128-bit PCG64 state after the doubles used (the next one is the C
+        side's first), for a C executor taking over mid-run."""
+        import numpy as np
+        g = np.random.PCG64()
+        g.state = np.random.default_rng([self.seed, self.index]).bit_generator.state
+        g.advance(self.used())
+        s = g.state["state"]
+        return int(s["state"]), int(s["inc"])
 
 
 class Arrivals:
@@ -142,6 +159,7 @@ class Arrivals:
         k = s.k
         if k >= 1024:
             s.buf = s.rng.random(1024).tolist()
+            s.blocks += 1
             k = 0
         s.k = k + 1
         return tick + self.d + s.buf[k] * self.jit
@@ -359,6 +377,21 @@ def validate_link(keys: tuple, c: dict, base_dir: Path, P, ovf) -> LinkParams | 
         else:
             p.age_to = tuple(a.split(".", 1))
     return p if len(P.items) == n0 else None
+
+
+def c_state(model: "Arrivals | None", delay_ticks: int, base: int) -> dict:
+    """A link's state now, for the C twin's ``lm_link_resume``: ``c_fields`` with the generator's
+    state after the doubles used and the model's ``tpos``, ``spike_left``, ``bad``."""
+    if model is None:
+        return {**c_fields(None, delay_ticks, 0.0, base, 0, 0), "tpos": 0, "spike_left": 0, "bad": 0}
+    f = c_fields(model.p, delay_ticks, model.jit, base, model.s.seed, model.s.index)
+    state, inc = model.s.state_now()
+    m64 = (1 << 64) - 1
+    f.update(s_hi=state >> 64, s_lo=state & m64, i_hi=inc >> 64, i_lo=inc & m64,
+             tpos=model.tpos, spike_left=model.spike_left, bad=int(model.bad))
+    if not model.p.random:     # jitter alone: the C side draws nothing else
+        f["random"] = 0
+    return f
 
 
 def c_fields(link: LinkParams | None, delay_ticks: int, jitter_ticks: float, base: int,

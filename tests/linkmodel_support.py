@@ -57,6 +57,9 @@ def build_lib(dest: Path):
     lib.lm_link_send.argtypes = [C.POINTER(Link), C.c_int64, C.POINTER(C.c_double)]
     lib.lm_queue_first.argtypes = [C.POINTER(Queue), C.POINTER(C.c_double), C.c_int64]
     lib.lm_queue_init.argtypes = [C.POINTER(Queue), C.c_int, C.c_int64]
+    lib.lm_queue_push.argtypes = [C.POINTER(Queue), C.c_int, C.c_double, C.c_int64, C.POINTER(C.c_double)]
+    lib.lm_link_resume.argtypes = [C.POINTER(Link), C.POINTER(Params), C.POINTER(Pcg), C.c_int64, C.c_int64,
+                                   C.c_int, C.c_double]
     return lib
 
 
@@ -126,3 +129,43 @@ def arrivals_c(lib, link, n, send_every=4, delay_ticks=0, jitter_ticks=0.0, base
     for k in range(n):
         out.append(a.value if lib.lm_link_send(C.byref(L), k * send_every, C.byref(a)) else None)
     return out
+
+
+def handover(lib, link, n_first, n_then, send_every=4, delay_ticks=0, jitter_ticks=0.0, base=1000, seed=1, index=0):
+    """The probe run by the Python Ring for n_first samples, then carried on by the C twin from
+    Ring.c_state() (lm_link_resume, the queue's entries) beside the Python Ring: both reads."""
+    ring = py_ring(link, delay_ticks, jitter_ticks, base, seed, index)
+    ring.init(-1.0, 0)
+    T = 0
+    while T < n_first * send_every:
+        if T % send_every == 0:
+            ring.publish(T, float(T))
+        ring.read(T)
+        T += 1
+    f = ring.c_state(base)
+    trace = (C.c_double * max(1, len(f["trace"])))(*f["trace"])
+    p = Params(**{k: v for k, v in f.items() if k in dict(Params._fields_) and k != "trace"})
+    p.trace = C.cast(trace, C.POINTER(C.c_double))
+    g = Pcg(f["s_hi"], f["s_lo"], f["i_hi"], f["i_lo"])
+    L = Link()
+    lib.lm_link_resume(C.byref(L), C.byref(p), C.byref(g), f["tpos"], f["spike_left"], f["bad"], f["last"])
+    q = Queue()
+    assert lib.lm_queue_init(C.byref(q), 1, 4) == 0
+    (a0, v0, s0), *rest = f["entries"]
+    lib.lm_queue_first(C.byref(q), (C.c_double * 1)(v0), s0)
+    for a, v, s in rest:
+        assert lib.lm_queue_push(C.byref(q), 1, a, s, (C.c_double * 1)(v)) == 0
+    sent = C.c_int64()
+    py, c = [], []
+    try:
+        for T in range(T, (n_first + n_then) * send_every):
+            if T % send_every == 0:
+                ring.publish(T, float(T))
+                v = (C.c_double * 1)(float(T))
+                assert lib.lm_link_push(C.byref(L), C.byref(q), T, v) >= 0
+            py.append((T, ring.read(T), ring.sent(T)))
+            r = lib.lm_queue_read(C.byref(q), float(T), C.byref(sent))
+            c.append((T, r[0], sent.value))
+    finally:
+        lib.lm_queue_free(C.byref(q))
+    return py, c

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from orchestrator.linkmodel import LinkParams, Stream, c_fields
-from linkmodel_support import Pcg, arrivals_c, arrivals_python, build_lib, probe_c, probe_python
+from linkmodel_support import Pcg, arrivals_c, arrivals_python, build_lib, handover, probe_c, probe_python
 
 TRACE = (0.004, 0.0, 0.0125, 0.05, 0.002, 0.0031)
 MODELS = {
@@ -82,3 +82,14 @@ def test_deliveries_bit_for_bit(lib, name, order):
     # the consumer never goes back in time
     sent = [s for _, _, s in py]
     assert all(b >= a for a, b in zip(sent, sent[1:]))
+
+
+@pytest.mark.parametrize("order", ["latest", "fifo"])
+@pytest.mark.parametrize("name", ["jitter", "gilbert-elliott", "trace", "spikes", "all"])
+def test_c_carries_on_from_the_python_state(lib, name, order):
+    """A C executor taking over mid-run (links.Ring.c_state, lm_link_resume): 1300 samples in Python
+    (past a block of 1024 draws), then both on: the same deliveries."""
+    link = dataclasses.replace(MODELS[name] or LinkParams(), order=order)
+    kw = dict(delay_ticks=3, jitter_ticks=10.0 if name in ("jitter", "all") else 0.0, base=1000, seed=2, index=1)
+    py, c = handover(lib, link, 1300, 700, **kw)
+    assert py == c

@@ -107,13 +107,22 @@ double lm_pcg64_double(lm_pcg64 *g)
     return (double)(lm_pcg64_next(g) >> 11) * (1.0 / 9007199254740992.0);
 }
 
-int lm_link_init(lm_link *L, const lm_params *p, const lm_pcg64 *g0)
+void lm_link_resume(lm_link *L, const lm_params *p, const lm_pcg64 *g_now, int64_t tpos, int64_t spike_left,
+                    int bad, double last)
 {
     memset(L, 0, sizeof *L);
     L->p = *p;
-    L->g = *g0;
-    L->last = -INFINITY;
+    L->g = *g_now;
     L->log1mp = p->spike_len > 1.0 ? log(1.0 - 1.0 / p->spike_len) : 0.0;
+    L->tpos = tpos;
+    L->spike_left = spike_left;
+    L->bad = bad;
+    L->last = last;
+}
+
+int lm_link_init(lm_link *L, const lm_params *p, const lm_pcg64 *g0)
+{
+    lm_link_resume(L, p, g0, 0, 0, 0, -INFINITY);
     if (p->random && p->dist == LM_DIST_TRACE) {
         if (p->trace == NULL || p->trace_n <= 0)
             return -1;

@@ -15,6 +15,8 @@
  *      trace's delays) and the generator's initial 128-bit state and increment
  *      (linkmodel.initial_state(seed, connection index): numpy's PCG64 seeded [seed, index];
  *      a grouped connection's variables share the raw index, hence the same draws);
+ *      (a C executor taking over after the Python loop ran some points: links.Ring.c_state()
+ *      and lm_link_resume instead of lm_link_init, its entries pushed into the queue);
  *   2. at setup: lm_pcg64_set, lm_link_init (draws the trace offset), lm_queue_init with the
  *      number of values per sample (1 per expanded connection as the Python loop has them, or
  *      a grouped connection's n variables as one packet: the same deliveries), then
@@ -85,6 +87,12 @@ typedef struct {
 /* the link's state from its parameters and the generator's initial state (draws the trace
  * offset when dist is LM_DIST_TRACE); 0, or -1 for bad parameters (trace without delays) */
 int lm_link_init(lm_link *L, const lm_params *p, const lm_pcg64 *g0);
+
+/* the same link carried on from a state the Python side hands over mid-run (links.Ring.c_state:
+ * the generator's state after the draws used, the model's trace position, spike and
+ * Gilbert-Elliott state, the fifo rule's previous arrival); nothing is drawn */
+void lm_link_resume(lm_link *L, const lm_params *p, const lm_pcg64 *g_now, int64_t tpos, int64_t spike_left,
+                    int bad, double last);
 
 /* one sample sent at tick: 1 and *arrival (fifo clamp applied), or 0: lost (nothing changes
  * but the generator and the model's state) */
