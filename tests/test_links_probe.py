@@ -111,3 +111,12 @@ def test_same_seed_same_bytes_other_seed_differs(fmus, tmp_path):
     a, b, c = csv(4, "a"), csv(4, "b"), csv(5, "c")
     assert a == b
     assert a != c
+
+
+def test_fmi_backend_delivers_the_same(fmus, tmp_path):
+    """The fmi backend (the lean loop's C points between the histories) gives the python backend's rows."""
+    path = scenario(fmus, tmp_path, "spikes", "latest")
+    a = run_scenario(path, {"stop": 0.5}, out_dir=tmp_path / "a", backend="python", recording="memory").load()["sink"]
+    b = run_scenario(path, {"stop": 0.5}, out_dir=tmp_path / "b", backend="fmi", recording="memory").load()["sink"]
+    for k in ("time", "y", "age_y"):
+        assert np.array_equal(a[k], b[k]), k
