@@ -34,6 +34,7 @@ def test_section_of_the_committed_study():
     for c in ("SMC (boundary layer)", "MRAC", "ASMC", "PID"):
         assert sum(ln.startswith(f"| {c} |") for ln in md) == 3     # tolerance, RMS, presets
     assert any(e.name == "bursty_links" and e.opt_in == "sweeps" for e in REGISTRY)
+    assert (DOCS / "bursty_links" / "section.md").read_text().splitlines()[:len(md[:3])] == md[:3]
 
 
 @pytest.mark.parametrize("name,n", [("bursty_links", 136), ("bursty_links_presets", 24)])

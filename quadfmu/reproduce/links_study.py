@@ -4,8 +4,11 @@ mocap -> ctrl link) and ``bursty_links_presets.toml`` (the link presets of ``sce
 each controller on the flight test, two noise seeds. Figures: a survival map per controller and the
 RMS error against the burst length.
 
-Also a command, to make the section's figures and table from finished sweep folders (the committed
-``docs/reproduction/sweeps/``): ``python -m quadfmu.reproduce.links_study SWEEPS_DIR FIGURES_DIR``.
+Also :func:`main`, to make the section's figures and table from finished sweep folders (the committed
+``docs/reproduction/sweeps/bursty_links/``)::
+
+    .venv/bin/python -c "import sys; from quadfmu.reproduce.links_study import main; main(sys.argv[1:])" \
+        SWEEPS_DIR docs/reproduction/sweeps/bursty_links > docs/reproduction/sweeps/bursty_links/section.md
 """
 from __future__ import annotations
 
@@ -163,7 +166,6 @@ def section(bursty: list[dict], presets: list[dict], figs: list[Path], fig_prefi
     return md
 
 
-@experiment("bursty_links", runs=0, opt_in="sweeps", cost=120.0)
 def bursty_links(R, sec):
     """Section 11: the bursty-link study (both sweeps, on a local Dask cluster)."""
     from quadfmu.sweep.command import run_in_folder
@@ -179,11 +181,15 @@ def bursty_links(R, sec):
     sec.md += section(rows["bursty_links"], rows["bursty_links_presets"], figs, "figures/")
 
 
-def main(argv=None) -> int:
+experiment("bursty_links", runs=0, opt_in="sweeps", cost=120.0)(bursty_links)
+
+
+def main(args: list[str]) -> int:
+    """SWEEPS_DIR (holding bursty_links/ and bursty_links_presets/) FIGURES_DIR: the figures
+    written there, the section's markdown printed."""
     import sys
-    args = sys.argv[1:] if argv is None else argv
     if len(args) != 2:
-        print("usage: python -m quadfmu.reproduce.links_study SWEEPS_DIR FIGURES_DIR", file=sys.stderr)
+        print("usage: main([SWEEPS_DIR, FIGURES_DIR])", file=sys.stderr)
         return 2
     sweeps, dest = Path(args[0]), Path(args[1])
     bursty = _rows(sweeps / "bursty_links" / "results.csv")
@@ -192,6 +198,3 @@ def main(argv=None) -> int:
     print("\n".join(section(bursty, presets, figs, "")))
     return 0
 
-
-if __name__ == "__main__":
-    raise SystemExit(main())
