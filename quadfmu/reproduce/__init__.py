@@ -13,6 +13,7 @@ registration order under the claims table assembled from their verdicts.
 | :mod:`.registry` | :class:`Experiment`, :class:`Section`, :class:`Claim`, the ``@experiment`` decorator |
 | :mod:`.runner` | :class:`Runner` (runs a scenario with seeds, keeps results, progress) and the formatting helpers |
 | :mod:`.paper` | the paper's experiments (sections 1-7), delay tolerance (8), tuning (9) and the sweep studies (section 10, ``--sweeps``) |
+| :mod:`.links_study` | the bursty-link study (section 11, ``--sweeps``): its two sweeps, survival map, RMS against burst length |
 | :mod:`.schedule` | the experiments on several forked processes (one per core), longest first (``cost``) in the order their ``uses`` allow, the last one's ``run_many`` spread over them; the report as from one process |
 
 Adding an experiment: a function ``def my_experiment(R, sec)`` decorated with
