@@ -8,6 +8,7 @@ nav:
       - Commands and the Python API: guide/commands.md
       - Results, CSV, MAT and Parquet: guide/results.md
       - Sweeps: guide/sweeps.md
+      - Link models: guide/links.md
       - Tuning: guide/tuning.md
       - Using the FMUs in other tools: guide/other-tools.md
       - Importing a third-party FMU: guide/third-party-fmus.md
