@@ -167,6 +167,12 @@ def cmd_export(args) -> int:
         print(f"error: {run_dir}: not a run folder (no run.json); fix: give the folder `run` wrote",
               file=sys.stderr)
         return 2
+    from .results import load_run
+
+    if not any(len(d.get("time", ())) for d in load_run(run_dir).values()):
+        print(f"error: {run_dir}: no recorded rows (no instance CSV with a row: a run with record = [] "
+              "or recording='memory' writes none); nothing to export", file=sys.stderr)
+        return 2
     try:
         path, notes = export_run(run_dir, args.format, Path(args.out) if args.out else None)
     except ImportError as exc:

@@ -170,6 +170,11 @@ def test_export_strings_and_bad_input(tmp_path, monkeypatch, capsys):
         assert set(_dymola_read(path)) == {"time", "a.k", "a.p", "a.q", "b.r"}
     assert main(["export", str(tmp_path)]) == 2
     assert "not a run folder" in capsys.readouterr().err
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    (empty / "run.json").write_text(json.dumps({"instances": {"a": {"csv": None, "recorded": []}}}))
+    assert main(["export", str(empty)]) == 2
+    assert "no recorded rows" in capsys.readouterr().err and not (empty / "export").exists()
     monkeypatch.setitem(sys.modules, "pyarrow", None)
     monkeypatch.setitem(sys.modules, "pyarrow.parquet", None)
     assert main(["export", str(d), "--format", "parquet"]) == 2
