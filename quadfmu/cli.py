@@ -167,6 +167,17 @@ def _tracking_summary(result) -> str | None:
         return None
 
 
+def _add_plot(sub) -> None:
+    p = sub.add_parser("plot", help="standard figures of a run directory (PNG, SVG or PDF)")
+    p.add_argument("rundir", help="a folder written by `quadfmu run`")
+    p.add_argument("--out", default=None, help="output folder (default RUNDIR/plots)")
+    p.add_argument("--vars", default=None, metavar="INST.VAR,...",
+                   help="instead of the standard figures: these recorded variables, one panel each")
+    p.add_argument("--format", choices=("png", "svg", "pdf"), default="png", help="default png")
+    p.add_argument("--dpi", type=int, default=90, help="resolution of a PNG (default 90)")
+    p.set_defaults(func=_cmd_plot)
+
+
 def build_parser() -> argparse.ArgumentParser:
     from quadfmu.build import DEFAULT_OUT
 
@@ -189,14 +200,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="out/demo", help="output folder")
     p.set_defaults(func=_cmd_demo)
 
-    p = sub.add_parser("plot", help="standard figures of a run directory (PNG, SVG or PDF)")
-    p.add_argument("rundir", help="a folder written by `quadfmu run`")
-    p.add_argument("--out", default=None, help="output folder (default RUNDIR/plots)")
-    p.add_argument("--vars", default=None, metavar="INST.VAR,...",
-                   help="instead of the standard figures: these recorded variables, one panel each")
-    p.add_argument("--format", choices=("png", "svg", "pdf"), default="png", help="default png")
-    p.add_argument("--dpi", type=int, default=90, help="resolution of a PNG (default 90)")
-    p.set_defaults(func=_cmd_plot)
+    _add_plot(sub)
 
     p = sub.add_parser("reproduce", help="rerun the paper's experiments and write report.md")
     p.add_argument("--out", default="out/reproduce", help="output folder (default out/reproduce)")
