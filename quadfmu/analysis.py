@@ -249,7 +249,8 @@ def plant_constants(info: dict) -> dict[str, float]:
 
 
 def plot_run(run: dict, out_dir: Path, title: str = "", prefix: str = "", *, fast: bool = True,
-             fmt: str = "png", dpi: int = 90, events: list | None = None, constants: dict | None = None) -> list[Path]:
+             fmt: str = "png", dpi: int = 90, events: list | None = None, constants: dict | None = None,
+             figures: tuple[str, ...] | None = None) -> list[Path]:
     """Standard figures of a run: 3-D trajectory against the reference, altitude, top view,
     position error, control inputs u1..u4, rotor thrusts T_i against T_max, commanded rotor
     speeds, attitude (true, commanded, measured), measured against true roll (each figure whose
@@ -257,7 +258,8 @@ def plot_run(run: dict, out_dir: Path, title: str = "", prefix: str = "", *, fas
     the time axes (default: the rotor faults the run recorded, :func:`fault_events`; a command
     adds the payload drop, :func:`run_events`); ``constants``: the plant's ``T_max`` and
     ``k_thrust`` (:func:`plant_constants`: the T_max line and the rotor speeds); ``fmt``: one
-    of :data:`FORMATS`; ``fast``: see above."""
+    of :data:`FORMATS`; ``figures``: the names to draw (default all: :data:`FIGURES`);
+    ``fast``: see above."""
     if fmt not in FORMATS:
         raise ValueError(f"format {fmt!r}: one of {', '.join(FORMATS)}")
     plt = pyplot(fast)
@@ -268,6 +270,8 @@ def plot_run(run: dict, out_dir: Path, title: str = "", prefix: str = "", *, fas
            "constants": dict(constants or {})}
     files = []
     for name, figure, margins in _FIGURES:
+        if figures is not None and name not in figures:
+            continue
         fig = figure(plt, run, sig, title, ctx)
         if fig is None:
             continue
@@ -482,6 +486,7 @@ _FIGURES = (("trajectory3d", _fig_trajectory3d, dict(left=0.02, right=0.95, bott
             ("rotors", _fig_rotors, _STACK),
             ("attitude", _fig_attitude, dict(left=0.13, right=0.97, bottom=0.08, top=0.94, hspace=0.12)),
             ("roll", _fig_roll, _STRIP))
+FIGURES = tuple(name for name, _, _ in _FIGURES)
 
 
 def plot_adaptation(run: dict, path: Path, title: str = "", *, fast: bool = True) -> Path | None:

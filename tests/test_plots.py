@@ -77,6 +77,10 @@ def test_the_figures_carry_title_markers_and_t_max(run_dir, tmp_path):
     for stem in ("altitude", "thrusts", "attitude", "roll"):
         assert "payload drop" in text[stem] and "rotor 1 at 50 %" in text[stem], stem
     assert "T_max" in text["thrusts"] and "Omega1 (rad/s)" in text["rotors"] and "theta (deg)" in text["attitude"]
+    assert tuple(names) == analysis.FIGURES
+    # a chosen few; without the plant's constants there are no rotor speeds (k unknown)
+    few = analysis.plot_run(run, tmp_path / "few", figures=("thrusts", "rotors"), fmt="png", dpi=30)
+    assert [f.name for f in few] == ["thrusts.png"]
 
 
 def test_plot_command_formats_dpi_and_vars(run_dir, capsys):
