@@ -17,12 +17,13 @@ from typing import Callable
 
 from .backends import BACKENDS
 from .backends import DEFAULT as DEFAULT_BACKEND
+from .summary import engine_name
 
 
 # The command line's name of each backend (orchestrator.backends.BACKENDS): "inprocess" says what
 # the python backend does (the models' Python classes in this process, no FMI), so that
 # "python" names nothing on the command line but the language.
-ENGINES = {("inprocess" if name == "python" else name): name for name in BACKENDS}
+ENGINES = {engine_name(name): name for name in BACKENDS}
 
 
 class DeprecatedAlias(argparse.Action):

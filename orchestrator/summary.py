@@ -28,13 +28,19 @@ class RunResult:
         return self.data if self.data is not None else load_run(self.out_dir)
 
 
+def engine_name(backend: str | None) -> str | None:
+    """The command line's name of a registered backend (``--engine``): ``inprocess`` for the
+    python backend (the models' Python classes in this process), the others as registered."""
+    return "inprocess" if backend == "python" else backend
+
+
 def summary_text(result: RunResult, extra: str | None = None) -> str:
     """One paragraph: status, simulated and wall time, real-time factor, where the results are."""
     info = result.info or {}
     st = info.get("status", {})
     sim = info.get("simulated_s") or 0.0
     rtf = info.get("real_time_factor")
-    parts = [f"Run {info.get('name', '')!r} ({info.get('backend')}, {info.get('algorithm')}, seed "
+    parts = [f"Run {info.get('name', '')!r} ({engine_name(info.get('backend'))}, {info.get('algorithm')}, seed "
              f"{info.get('seed')}): {result.status.upper()}: {result.message}."]
     parts.append(f"Simulated {sim:.3f} s in {result.wall_time:.2f} s wall"
                  + (f" ({rtf:.1f}x real time)." if rtf else "."))
