@@ -141,7 +141,9 @@ def describe_run(run_dir) -> list[str]:
     st = run_state(run_dir)
     info, state = st["info"], st["state"]
     status = info.get("status") if isinstance(info.get("status"), dict) else {}
-    lines = [f"run {info.get('name', '')!r} in {run_dir}  (backend {info.get('backend')}, algorithm "
+    from .summary import engine_name
+
+    lines = [f"run {info.get('name', '')!r} in {run_dir}  (engine {engine_name(info.get('backend'))}, algorithm "
              f"{info.get('algorithm')}, seed {info.get('seed')}, started {info.get('started_at')})"]
     if info.get("scenario_file"):
         lines.append(f"  scenario: {info['scenario_file']}")
