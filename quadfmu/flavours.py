@@ -12,8 +12,6 @@ from quadfmu.native import out_dir_of
 
 FLAVOURS = {"native": 2, "native-fmi3": 3}   # flavour -> FMI major version of its FMUs
 FLAVOUR_CHOICES = ("python",) + tuple(FLAVOURS)
-FLAVOUR_HELP = ("python: the pythonfmu FMUs (default); native: their C twins, FMI 2.0 "
-                "(build/fmus/native/); native-fmi3: the same as FMI 3.0 (build/fmus/native/fmi3/)")
 # the command line's names (--fmus): "pythonfmu" for the flavour "python", so that "python" names
 # neither a flavour nor an engine there (--engine inprocess: orchestrator.cli.ENGINES)
 FMUS = {"pythonfmu": "python", **{f: f for f in FLAVOURS}}
@@ -23,7 +21,7 @@ FMUS_HELP = ("pythonfmu: the pythonfmu FMUs of build/fmus; native: their C twins
 
 def flavour_overrides(source, overrides: dict | None, flavour: str, fmus_dir: Path | None = None) -> dict:
     """``overrides`` plus ``{"INST.fmu": twin}`` for every instance whose FMU (after the
-    overrides) is one of ``fmus_dir``'s (build/fmus): the one place where ``--flavour`` is
+    overrides) is one of ``fmus_dir``'s (build/fmus): the one place where ``--fmus`` is
     implemented (run, reproduce, sweep, export-ssp call it).  FMUs elsewhere (a scenario may
     name native FMUs directly) stay.  ``flavour="python"``: the overrides unchanged.  Raises
     ScenarioError for a bad scenario and for a missing twin, naming the instance."""
@@ -34,10 +32,10 @@ def flavour_overrides(source, overrides: dict | None, flavour: str, fmus_dir: Pa
     if flavour == "python":
         return overrides
     if flavour not in FLAVOURS:
-        raise ScenarioError([f"--flavour {flavour}: unknown flavour; fix: use one of {', '.join(FLAVOUR_CHOICES)}"])
+        raise ScenarioError([f"--fmus {flavour}: unknown flavour; fix: use one of {', '.join(FMUS)}"])
     if isinstance(source, (str, Path)) and Path(source).suffix.lower() == ".ssp":
-        raise ScenarioError([f"{source}: --flavour {flavour}: the FMUs of an SSP archive are inside it; fix: "
-                             f"choose the flavour when exporting (quadfmu export-ssp --flavour {flavour})"])
+        raise ScenarioError([f"{source}: --fmus {flavour}: the FMUs of an SSP archive are inside it; fix: "
+                             f"choose them when exporting (quadfmu export-ssp --fmus {flavour})"])
     fmus_dir = Path(fmus_dir or DEFAULT_OUT).resolve()
     scen = load_scenario(source, overrides=overrides)
     swaps, missing = {}, []
@@ -51,7 +49,7 @@ def flavour_overrides(source, overrides: dict | None, flavour: str, fmus_dir: Pa
         else:
             missing.append(f"instances.{name}.fmu: {path.name} has no {flavour} twin ({twin} does not exist); "
                            f"fix: write its C twin (fmus/c/README.md) and run quadfmu build, or run with "
-                           f"--flavour python")
+                           f"--fmus pythonfmu")
     if missing:
         raise ScenarioError(missing)
     return {**overrides, **swaps}
