@@ -44,13 +44,13 @@ def rewrite(src: Path, dst: Path, replace: dict) -> Path:
 @pytest.fixture(scope="module")
 def flight_ssp(fmu_dir, tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("ssp") / "flight.ssp"
-    assert main(["export-ssp", str(FLIGHT), "-o", str(out), "--set", "stop=1.5"]) == 0
+    assert main(["export-ssp", str(FLIGHT), "-o", str(out), "--set", "stop=1.5", "--fmus", "pythonfmu"]) == 0
     return out
 
 
 def test_export_warns_and_names_what_went_into_the_project_annotation(fmu_dir, tmp_path, capsys):
     out = tmp_path / "system.ssp"
-    assert main(["export-ssp", str(FLIGHT), "-o", str(out), "--set", "stop=1.5"]) == 0
+    assert main(["export-ssp", str(FLIGHT), "-o", str(out), "--set", "stop=1.5", "--fmus", "pythonfmu"]) == 0
     err = capsys.readouterr().err
     assert f'type="{OWN_ANNOTATION}"' in err
     for what in ("mixed rates (traj 200 Hz, mocap 250 Hz, attitude 150 Hz", "continuous instance plant",
@@ -62,7 +62,7 @@ def test_export_warns_and_names_what_went_into_the_project_annotation(fmu_dir, t
     toml = tmp_path / "plain.toml"
     toml.write_text(f'stop = 1.0\nalgorithm = "jacobi"\n[instances.traj]\nfmu = "{fmu_dir}/Trajectory.fmu"\n'
                     'rate = 200\nparameters = { hover_altitude = 2.0 }\n')
-    assert main(["export-ssp", str(toml), "-o", str(tmp_path / "plain.ssp")]) == 0
+    assert main(["export-ssp", str(toml), "-o", str(tmp_path / "plain.ssp"), "--fmus", "pythonfmu"]) == 0
     assert "warning" not in capsys.readouterr().err
 
 
@@ -268,3 +268,18 @@ def test_typed_values_and_an_edited_ssd(tmp_path):
         scen = load_scenario(p)
     assert any(issubclass(x.category, SspWarning) and "differ" in str(x.message) for x in w)
     assert [(c.src, c.dst, c.delay) for c in scen.connections] == [("src", "t", 0)]
+
+
+def test_export_ssp_ships_the_native_fmus_by_default(fmu_dir, tmp_path):
+    """Other tools cannot run the pythonfmu FMUs: without --fmus the archive holds the C twins."""
+    import io
+
+    out = tmp_path / "hover.ssp"
+    assert main(["export-ssp", str(FLIGHT.parent / "hover.toml"), "-o", str(out)]) == 0
+    with zipfile.ZipFile(out) as z:
+        inner = {n: z.read(n) for n in z.namelist() if n.endswith(".fmu")}
+    assert len(inner) == 5
+    for name, data in inner.items():
+        with zipfile.ZipFile(io.BytesIO(data)) as f:
+            assert b"(native C," in f.read("modelDescription.xml"), name
+            assert not any("pythonfmu" in m for m in f.namelist()), name
