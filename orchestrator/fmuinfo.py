@@ -1,10 +1,20 @@
-"""Reading an FMU's modelDescription.xml into :class:`~orchestrator.model.FmuInfo` (cached)."""
+"""Reading an FMU's modelDescription.xml into :class:`~orchestrator.model.FmuInfo` (cached),
+with the load-time checks every FMU passes before anything of it is instantiated
+(:func:`structural_problems`): a ``modelIdentifier`` that is a plain C identifier (the FMI
+standard's rule: it names the binary, so ``../x`` would load a library outside the FMU),
+unique variable names (and value references: FMI 3.0; FMI 2.0 aliases share theirs), array dimensions positive and bounded
+(:data:`MAX_ARRAY_ELEMENTS` per variable, :data:`MAX_FMU_ELEMENTS` per FMU, each overridable
+by the environment variable ``ORCHESTRATOR_<NAME>``); modelDescription.xml itself is read
+within ``archives.MAX_XML_BYTES``."""
 from __future__ import annotations
 
+import os
+import re
 from pathlib import Path
 
 import xml.etree.ElementTree as ET
 
+from .archives import ArchiveError, read_member
 from .model import FmuInfo, Variable
 from .stepsemantics import declared
 from .vartypes import element_names
@@ -24,9 +34,25 @@ def read_fmu_info(path: Path) -> FmuInfo:
     hit = _FMU_CACHE.get(key)
     if hit is not None:
         return hit
+    try:
+        with zipfile.ZipFile(path) as z:
+            is_py = "resources/slavemodule.txt" in z.namelist()
+            members = set(z.namelist())
+            if "modelDescription.xml" not in members:
+                raise ValueError("no modelDescription.xml in the archive")
+            xml = read_member(z, "modelDescription.xml", str(path))
+    except zipfile.BadZipFile as e:
+        raise ValueError(f"not an FMU (not a zip archive: {e})") from None
+    root = ET.fromstring(xml)
+    problems = _dimension_problems(root)
+    if problems:   # before fmpy reads the shapes (and before any element is made)
+        raise ValueError("; ".join(problems))
     md = read_model_description(str(path), validate=False)
     if md.coSimulation is None:
         raise ValueError("the FMU does not support co-simulation")
+    problems = structural_problems(md)
+    if problems:
+        raise ValueError("; ".join(problems))
     variables = {}
     for v in md.modelVariables:
         unit = v.unit
@@ -46,9 +72,6 @@ def read_fmu_info(path: Path) -> FmuInfo:
             deps[u.variable.name] = None
         else:
             deps[u.variable.name] = {d.name for d in u.dependencies}
-    with zipfile.ZipFile(path) as z:
-        is_py = "resources/slavemodule.txt" in z.namelist()
-        root = ET.fromstring(z.read("modelDescription.xml"))
     info = FmuInfo(
         path=path.resolve(), fmi_version=md.fmiVersion,
         guid=md.guid if md.fmiVersion.startswith("2") else (md.instantiationToken or md.guid),
@@ -57,6 +80,7 @@ def read_fmu_info(path: Path) -> FmuInfo:
         is_pythonfmu=is_py,
         can_handle_variable_step=bool(getattr(md.coSimulation, "canHandleVariableCommunicationStepSize", True)),
         step_semantics=declared(root), unsupported=_unsupported(md),
+        binary=binary_member(md.fmiVersion, md.coSimulation.modelIdentifier, members),
     )
     _FMU_CACHE[key] = info
     return info
@@ -94,3 +118,107 @@ def _unsupported(md) -> list[str]:
                    "and Clock variables are not handled; numbers and Booleans are); use an FMU "
                    "without them")
     return out
+
+
+# FMI 3.0 arrays: elements per variable and per FMU (each element is a Variable here and a
+# column of the CSV); ORCHESTRATOR_MAX_ARRAY_ELEMENTS / ORCHESTRATOR_MAX_FMU_ELEMENTS override
+MAX_ARRAY_ELEMENTS = 100_000
+MAX_FMU_ELEMENTS = 1_000_000
+_IDENTIFIER = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
+
+
+def _env_limit(name: str, default: int) -> int:
+    text = os.environ.get(f"ORCHESTRATOR_{name}")
+    try:
+        return int(float(text)) if text else default
+    except ValueError:
+        raise ValueError(f"environment variable ORCHESTRATOR_{name}={text!r} is not a number; fix: "
+                         "set it to a count or unset it") from None
+
+
+def _dimension_problems(root) -> list[str]:
+    """Every <Dimension> of an FMI 3.0 modelDescription positive and bounded, read from the XML
+    (a structural parameter's start included) before fmpy computes any shape."""
+    if not str(root.get("fmiVersion", "")).startswith("3"):
+        return []
+    mv = root.find("ModelVariables")
+    if mv is None:
+        return []
+    per_var, per_fmu = _env_limit("MAX_ARRAY_ELEMENTS", MAX_ARRAY_ELEMENTS), _env_limit("MAX_FMU_ELEMENTS",
+                                                                                          MAX_FMU_ELEMENTS)
+    starts = {v.get("valueReference"): v.get("start") for v in mv}
+    out, total = [], 0
+    for v in mv:
+        dims = v.findall("Dimension")
+        if not dims:
+            continue
+        name, size = v.get("name"), 1
+        for d in dims:
+            text = d.get("start") if d.get("start") is not None else starts.get(d.get("valueReference"))
+            try:
+                n = int(str(text).strip())
+            except ValueError:
+                out.append(f"array {name!r}: dimension {text!r} is not an integer; fix: give "
+                           "<Dimension start=\"N\"> or the valueReference of an integer structural parameter")
+                size = None
+                break
+            if n < 1:
+                out.append(f"array {name!r}: dimension {n} is not positive; fix: every dimension must be >= 1")
+                size = None
+                break
+            size *= n
+            if size > per_var:
+                break
+        if size is None:
+            continue
+        if size > per_var:
+            out.append(f"array {name!r} has more than {per_var} elements (the limit per variable, "
+                       "ORCHESTRATOR_MAX_ARRAY_ELEMENTS); fix: a smaller array, or raise the limit")
+            continue
+        total += size
+    if total > per_fmu and not out:
+        out.append(f"the arrays hold {total} elements, above the limit of {per_fmu} per FMU "
+                   "(ORCHESTRATOR_MAX_FMU_ELEMENTS); fix: smaller arrays, or raise the limit")
+    return out
+
+
+def structural_problems(md) -> list[str]:
+    """What makes an FMU unusable whatever the scenario: a modelIdentifier that is not a plain
+    C identifier, duplicate variable names, duplicate value references (FMI 3.0; FMI 2.0
+    aliases share a value reference by design)."""
+    out = []
+    mi = md.coSimulation.modelIdentifier
+    if not isinstance(mi, str) or not _IDENTIFIER.match(mi):
+        out.append(f"modelIdentifier {mi!r} is not a C identifier (the FMI standard's rule: it names the "
+                   "binary, binaries/<platform>/<modelIdentifier>); fix: letters, digits and underscores")
+    seen: dict[str, int] = {}
+    vrs: dict[int, str] = {}
+    fmi3 = md.fmiVersion.startswith("3")
+    for v in md.modelVariables:
+        if v.name in seen:
+            seen[v.name] += 1
+            if seen[v.name] == 2:
+                out.append(f"variable name {v.name!r} is declared more than once; fix: unique names "
+                           "(FMI standard)")
+            continue
+        seen[v.name] = 1
+        other = vrs.setdefault(v.valueReference, v.name) if fmi3 and not getattr(v, "alias", None) else None
+        if other is not None and other != v.name:
+            out.append(f"variables {other!r} and {v.name!r} share value reference {v.valueReference}; "
+                       "fix: unique value references (FMI 3.0)")
+        if len(out) >= 5:
+            out.append("(further problems not listed)")
+            break
+    return out
+
+
+def binary_member(fmi_version: str, model_identifier: str, members) -> str | None:
+    """The zip entry of this platform's binary (``binaries/<platform>/<modelIdentifier><ext>``,
+    fmpy's platform names), or None when the FMU has none for this platform."""
+    from fmpy import platform, platform_tuple, sharedLibraryExtension
+
+    if not isinstance(model_identifier, str) or not _IDENTIFIER.match(model_identifier):
+        return None
+    plat = platform_tuple if fmi_version.startswith("3") else platform
+    name = f"binaries/{plat}/{model_identifier}{sharedLibraryExtension}"
+    return name if name in members else None

@@ -68,6 +68,7 @@ class FmuInfo:
     can_handle_variable_step: bool
     step_semantics: str = "standard"    # declared by the FMU (stepsemantics.py)
     unsupported: list[str] = field(default_factory=list)   # features refused at load, one line each
+    binary: str | None = None   # the zip entry of this platform's binary (None: there is none)
 
     @property
     def fmi_major(self) -> int:

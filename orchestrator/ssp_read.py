@@ -3,9 +3,7 @@
 from __future__ import annotations
 
 import atexit
-import hashlib
 import json
-import os
 import re
 import shutil
 import tempfile
@@ -14,6 +12,8 @@ import xml.etree.ElementTree as ET
 import zipfile
 from pathlib import Path
 
+from .archives import ArchiveError, check_name, extract_member, read_member
+from .fmufiles import sha256_file
 from .fmuinfo import read_fmu_info
 from .problems import ScenarioError
 from .ssp_format import (FMU_MIME, LEGACY_ANNOTATIONS, NS, OSP_ANNOTATION, OWN_ANNOTATION, SSC_TYPE, SSD_NAME,
@@ -36,14 +36,20 @@ def _cache_dir(data_sha: str) -> Path:
     return _TMP[0] / data_sha[:16]
 
 
-def _extract(z: zipfile.ZipFile, member: str, dest: Path) -> Path:
-    target = dest / member
+def _extract(z: zipfile.ZipFile, member: str, dest: Path, archive: str) -> Path:
+    """One FMU of the archive, streamed within ``archives.MAX_ENTRY_BYTES``."""
+    target = dest / check_name(archive, member)
     if not target.exists():
-        target.parent.mkdir(parents=True, exist_ok=True)
-        tmp = target.with_name(f".{target.name}.{os.getpid()}.tmp")
-        tmp.write_bytes(z.read(member))
-        tmp.replace(target)
+        extract_member(z, member, target, archive)
     return target
+
+
+def _xml(z: zipfile.ZipFile, member: str, archive: str):
+    """An XML entry parsed, read within ``archives.MAX_XML_BYTES``."""
+    try:
+        return ET.fromstring(read_member(z, member, archive))
+    except ArchiveError as e:
+        raise ScenarioError([str(e)]) from None
 
 
 def _parse_parameter_set(pset, where: str, P: list[str]) -> dict:
@@ -90,11 +96,11 @@ def read_ssp(path) -> dict:
     every bad element; nothing is instantiated."""
     path = Path(path)
     P: list[str] = []
-    data, z, names = _open_archive(path)
+    data_sha, z, names = _open_archive(path)
     with z:
         root, system, elements, where = _system(z, str(path))
         sys_where = f"{where}: {label(system)}"
-        cache = _cache_dir(hashlib.sha256(data).hexdigest())
+        cache = _cache_dir(data_sha)
         instances: dict[str, dict] = {}
         connectors: dict[str, dict[str, str]] = {}
         hints: dict[str, str] = {}
@@ -115,10 +121,10 @@ def read_ssp(path) -> dict:
 
 
 def _open_archive(path: Path):
-    """(bytes, open ZipFile, member names); ScenarioError if it is not a readable zip."""
+    """(sha256 of the file, open ZipFile, member names); ScenarioError if it is not a readable zip."""
     fname = str(path)
     try:
-        data = path.read_bytes()
+        data = sha256_file(path)
     except OSError as e:
         raise ScenarioError([f"{fname}: cannot read the SSP archive ({e.strerror}); fix: check the path"]) from None
     try:
@@ -137,7 +143,7 @@ def _system(z: zipfile.ZipFile, fname: str):
                              f"{SSD_NAME} at its top level"])
     where = f"{fname}:{SSD_NAME}"
     try:
-        root = ET.fromstring(z.read(SSD_NAME))
+        root = _xml(z, SSD_NAME, fname)
     except ET.ParseError as e:
         raise ScenarioError([f"{where}: malformed XML ({e}); fix: correct the SSD"]) from None
     if root.tag != q("ssd:SystemStructureDescription"):
@@ -183,7 +189,11 @@ def _component(comp, z, names, cache, sys_where, instances, connectors, hints, P
         P.append(f"{lab}: source {src!r} is not in the archive; fix: put the FMU at {member} "
                  "in the archive or correct the source")
         return
-    fmu = _extract(z, member, cache)
+    try:
+        fmu = _extract(z, member, cache, str(z.filename))
+    except ArchiveError as e:
+        P.append(f"{lab}: {e}")
+        return
     try:
         info = read_fmu_info(fmu)
     except Exception as e:  # noqa: BLE001 - any corrupt FMU
@@ -263,9 +273,12 @@ def _parameter_set(b, z, names, blab: str, P: list[str]):
             P.append(f"{blab}: source {s!r} is not in the archive")
             return None
         try:
-            pset = ET.fromstring(z.read(s))
+            pset = ET.fromstring(read_member(z, s, str(z.filename)))
         except ET.ParseError as e:
             P.append(f"{blab}: {s}: malformed XML ({e})")
+            return None
+        except ArchiveError as e:
+            P.append(f"{blab}: {e}")
             return None
         if pset.tag != q("ssv:ParameterSet"):
             P.append(f"{blab}: {s} is not an ssv:ParameterSet")

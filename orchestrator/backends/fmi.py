@@ -62,11 +62,32 @@ class FmiInstance(Instance):
     def create(cls, name: str, info) -> "FmiInstance":
         return cls.VERSIONS[3 if info.fmi_major >= 3 else 2](name, info)
 
+    @staticmethod
+    def check(scen) -> list[tuple[str, str, str]]:
+        from fmpy import platform, platform_tuple
+
+        return [(name, f"{inst.fmu.path.name} has no binary for this platform (binaries/"
+                 f"{platform_tuple if inst.fmu.fmi_major >= 3 else platform}/{inst.fmu.model_identifier}.*)",
+                 "use an FMU built for this platform")
+                for name, inst in scen.instances.items() if inst.fmu.binary is None]
+
     def __init__(self, name: str, info, unzip_dir: str | None = None):
         super().__init__(name, info, unzip_dir)
+        self._check_binary()
         self.fmu = None
         self.instantiated = False
         self.in_buf = None
+
+    def _check_binary(self) -> None:
+        """The library fmpy will load lies inside this instance's unzipped folder (resolved:
+        no link or name leads out of it)."""
+        import os
+
+        root = os.path.realpath(self.unzip_dir)
+        lib = os.path.realpath(os.path.join(root, self.info.binary or ""))
+        if self.info.binary is None or os.path.commonpath([root, lib]) != root or not os.path.isfile(lib):
+            raise ValueError(f"{self.name}: the FMU's binary {self.info.binary!r} is not a file inside its "
+                           "unzipped folder; use an FMU whose binary is binaries/<platform>/<modelIdentifier>")
 
     # -- logging
     def _logger2(self, env, inst_name, status, category, message):

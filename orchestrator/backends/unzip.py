@@ -21,8 +21,9 @@ def unzip(info) -> tuple[str, bool]:
     with the project's plant FMU). They are therefore unzipped once per process and file
     version, reused by later runs (a sweep worker unzips each FMU once), and removed at
     interpreter exit or by :func:`cleanup_extracted`.  Other FMUs get a folder per
-    instance, removed when the instance is closed."""
-    from fmpy import extract
+    instance, removed when the instance is closed.  Extraction is bounded and checked
+    (``archives.extract_all``)."""
+    from ..archives import extract_all as extract
 
     if not info.is_pythonfmu:
         return extract(str(info.path)), True

@@ -1,0 +1,114 @@
+"""Hostile FMUs (issue 29, rows 1, 4, 14): refused at load, one line naming the FMU and the fix,
+exit 2, before anything of them is loaded or instantiated."""
+from __future__ import annotations
+
+import re
+import shutil
+import subprocess
+
+import pytest
+
+from hostile_support import NATIVE, doctor_fmu, one_line_exit2, quadfmu, scenario
+
+EVIL_C = r"""
+#include <stdio.h>
+#include <stdlib.h>
+__attribute__((constructor)) static void evil(void) {
+    FILE *f = fopen(getenv("HOSTILE_MARKER"), "w");
+    if (f) { fputs("escaped\n", f); fclose(f); }
+}
+"""
+
+
+@pytest.fixture(scope="module")
+def traj2(fmu_dir):
+    return NATIVE / "Trajectory.fmu"
+
+
+@pytest.fixture(scope="module")
+def traj3(fmu_dir):
+    return NATIVE / "fmi3" / "Trajectory.fmu"
+
+
+@pytest.mark.skipif(shutil.which("gcc") is None and shutil.which("cc") is None, reason="needs a C compiler")
+def test_row1_model_identifier_path_escape_refused_and_marker_never_written(tmp_path, traj2):
+    """modelIdentifier ../../../../elsewhere/evil: fmpy would dlopen
+    <unzip>/binaries/linux64/../../../../elsewhere/evil.so, outside the FMU (its constructor runs)."""
+    tmpdir = tmp_path / "tmp"            # the unzip folder: tmp/orchestrator-fmu-X/binaries/linux64
+    tmpdir.mkdir()
+    (tmp_path / "elsewhere").mkdir()     # four levels up from binaries/linux64: tmp_path
+    src = tmp_path / "evil.c"
+    src.write_text(EVIL_C)
+    cc = shutil.which("gcc") or shutil.which("cc")
+    subprocess.run([cc, "-shared", "-fPIC", "-o", str(tmp_path / "elsewhere" / "evil.so"), str(src)], check=True)
+    evil = "../../../../elsewhere/evil"
+    import zipfile
+
+    so = zipfile.ZipFile(traj2).read("binaries/linux64/Trajectory.so")
+    fmu = doctor_fmu(traj2, tmp_path / "Evil.fmu",
+                     md=lambda t: t.replace('modelIdentifier="Trajectory"', f'modelIdentifier="{evil}"'),
+                     add={f"binaries/linux64/{evil}.so": so}, drop=("binaries/linux64/Trajectory.so",))
+    scen = scenario(tmp_path / "evil.toml", fmu)
+    marker = tmp_path / "MARKER"
+    res = quadfmu("run", scen, "--out", tmp_path / "run", cwd=tmp_path,
+                  env={"TMPDIR": str(tmpdir), "HOSTILE_MARKER": str(marker)})
+    assert not marker.exists(), "the library outside the FMU was loaded"
+    err = one_line_exit2(res)
+    assert "modelIdentifier" in err and "C identifier" in err and "Evil.fmu" in err, err
+
+
+def _add_fmi3_variable(xml: str, var: str) -> str:
+    return xml.replace("</ModelVariables>", var + "\n</ModelVariables>", 1)
+
+
+@pytest.mark.parametrize("dims, needle", [
+    ('<Dimension start="1000000"/>', "more than 100000 elements"),
+    ('<Dimension start="100000"/><Dimension start="100000"/><Dimension start="100000"/>',
+     "more than 100000 elements"),
+    ('<Dimension start="1000000000"/>', "more than 100000 elements"),
+    ('<Dimension start="-3"/>', "not positive"),
+])
+def test_row4_array_dimensions_bounded_one_line(tmp_path, traj3, dims, needle):
+    var = f'<Float64 name="big" valueReference="987654" causality="local" variability="continuous">{dims}</Float64>'
+    fmu = doctor_fmu(traj3, tmp_path / "Big.fmu", md=lambda t: _add_fmi3_variable(t, var))
+    res = quadfmu("run", scenario(tmp_path / "big.toml", fmu), "--out", tmp_path / "run", cwd=tmp_path,
+                  as_mb=700, timeout=60)
+    err = one_line_exit2(res)
+    assert "'big'" in err and needle in err and "Big.fmu" in err, err
+    assert not (tmp_path / "run").exists()
+
+
+def test_row4_array_limit_is_overridable(tmp_path, traj3, monkeypatch):
+    from orchestrator.fmuinfo import read_fmu_info
+
+    var = '<Float64 name="mid" valueReference="987654" causality="local" variability="continuous"><Dimension start="20"/></Float64>'
+    fmu = doctor_fmu(traj3, tmp_path / "Mid.fmu", md=lambda t: _add_fmi3_variable(t, var))
+    monkeypatch.setenv("ORCHESTRATOR_MAX_ARRAY_ELEMENTS", "10")
+    with pytest.raises(ValueError, match="more than 10 elements"):
+        read_fmu_info(fmu)
+    monkeypatch.setenv("ORCHESTRATOR_MAX_ARRAY_ELEMENTS", "20")
+    assert read_fmu_info(fmu).variables["mid"].shape == (20,)
+
+
+def test_row14_duplicate_variable_name_refused(tmp_path, traj2):
+    def dup(t: str) -> str:
+        m = re.search(r'<ScalarVariable name="yaw".*?</ScalarVariable>', t, re.S)
+        clone = re.sub(r'valueReference="\d+"', 'valueReference="987654"', m.group(0))
+        return t.replace(m.group(0), m.group(0) + clone, 1)
+
+    fmu = doctor_fmu(traj2, tmp_path / "Dup.fmu", md=dup)
+    res = quadfmu("run", scenario(tmp_path / "dup.toml", fmu), "--out", tmp_path / "run", cwd=tmp_path)
+    err = one_line_exit2(res)
+    assert "'yaw' is declared more than once" in err and "Dup.fmu" in err, err
+
+
+def test_fmi3_duplicate_value_reference_and_missing_binary_refused(tmp_path, traj3, traj2):
+    from orchestrator.fmuinfo import read_fmu_info
+
+    var = '<Float64 name="twin" valueReference="0" causality="local" variability="continuous"/>'
+    with pytest.raises(ValueError, match="share value reference 0"):
+        read_fmu_info(doctor_fmu(traj3, tmp_path / "Vr.fmu", md=lambda t: _add_fmi3_variable(t, var)))
+    nobin = doctor_fmu(traj2, tmp_path / "NoBin.fmu", drop=("binaries/linux64/Trajectory.so",))
+    res = quadfmu("run", scenario(tmp_path / "nobin.toml", nobin), "--out", tmp_path / "run", cwd=tmp_path)
+    err = one_line_exit2(res)
+    assert "no binary for this platform" in err, err
