@@ -8,10 +8,10 @@ resolved target must lie inside the destination folder.
 The limits (bytes) are module constants, each overridable by an environment variable of
 the same name (``ORCHESTRATOR_MAX_ENTRY_BYTES=4e9``), read when a check runs:
 
-* ``MAX_ENTRY_BYTES`` (1 GiB): one extracted entry (an FMU's binary, an FMU inside an SSP);
+* ``MAX_ENTRY_BYTES`` (256 MiB): one extracted entry (an FMU's binary, an FMU inside an SSP);
 * ``MAX_XML_BYTES`` (64 MiB): one XML document read into memory (modelDescription.xml, an SSD,
   an SSV parameter set);
-* ``MAX_TOTAL_BYTES`` (2 GiB): everything extracted from one archive.
+* ``MAX_TOTAL_BYTES`` (1 GiB): everything extracted from one archive.
 
 A violation raises :class:`ArchiveError` (a ``ValueError``), one line naming the archive, the
 entry and the limit's variable; whatever was partly written is removed.
@@ -24,7 +24,7 @@ import zipfile
 import zlib
 from pathlib import Path, PurePosixPath
 
-LIMITS = {"MAX_ENTRY_BYTES": 1 << 30, "MAX_XML_BYTES": 64 << 20, "MAX_TOTAL_BYTES": 2 << 30}
+LIMITS = {"MAX_ENTRY_BYTES": 256 << 20, "MAX_XML_BYTES": 64 << 20, "MAX_TOTAL_BYTES": 1 << 30}
 _CHUNK = 1 << 20
 
 
