@@ -1,4 +1,13 @@
-"""Stop conditions: the expression compiler (a safe subset of Python) and the validator."""
+"""Stop conditions: the expression compiler (a safe subset of Python) and the validator.
+
+Bounded by construction: ``**`` is float power (``math.pow``: a huge power overflows at once
+instead of computing a big integer for hours with signals waiting), integer literals are
+bounded, every constant sub-expression is evaluated at load (an error there is a load
+problem), only numeric constants are allowed and one trial evaluation finds type errors
+(``min(x)``, ``sqrt(x, y)``) at load.  At run time a domain error (division by zero, ``sqrt``
+or ``log`` of a negative, an overflow) does not escape: the condition records it on its
+holder (``Cond.error``) and reports true, and the loop ends the run "failed" naming the
+condition, the error and the time (``loop.condition``)."""
 from __future__ import annotations
 
 import ast
@@ -26,6 +35,15 @@ _ALLOWED_NODES = (ast.Expression, ast.BoolOp, ast.BinOp, ast.UnaryOp, ast.Compar
 
 
 _NUMBER = NUMERIC_TYPES
+MAX_EXPR_CHARS = 10_000
+MAX_LITERAL = 2 ** 64       # integer literals beyond this (a 5000-digit number) are refused
+# what a condition's evaluation may raise: recorded as the condition's error, never raised
+RUNTIME_ERRORS = (ArithmeticError, ValueError, TypeError)
+
+
+def _pow(a, b):
+    """``a ** b`` of a stop expression: float power (OverflowError at once, never a big int)."""
+    return math.pow(a, b)
 
 
 def compile_condition(expr: str, known: dict[str, set[str]], types: dict | None = None):
@@ -34,17 +52,52 @@ def compile_condition(expr: str, known: dict[str, set[str]], types: dict | None 
     ``inst.var`` (or ``inst.a.b`` for a variable named ``a.b``) becomes an
     argument; only arithmetic, comparisons, boolean operators and the
     functions in SAFE_FUNCS are allowed."""
+    if len(expr) > MAX_EXPR_CHARS:
+        raise ValueError(f"the expression has {len(expr)} characters, more than {MAX_EXPR_CHARS}")
     try:
         tree = ast.parse(expr, mode="eval")
     except SyntaxError as e:
         raise ValueError(f"syntax error in {expr!r}: {e.msg}") from None
+    except (ValueError, RecursionError, MemoryError) as e:   # too deep, a literal too long
+        raise ValueError(f"cannot parse {expr[:60]!r}: {type(e).__name__} {e}".strip()) from None
     t = _References(known, types or {})
-    new = t.visit(tree)
+    try:
+        new = t.visit(tree)
+    except RecursionError:
+        raise ValueError(f"{expr[:60]!r} is nested too deeply") from None
     if not t.refs:
         raise ValueError(f"{expr!r} references no INSTANCE.VARIABLE")
+    _fold_constants(new.body, expr)
     body = ast.unparse(new)
     args = ", ".join(f"_a{i}" for i in range(len(t.refs)))
-    return f"lambda {args}: bool({body})", t.refs
+    src = f"lambda {args}: bool({body})"
+    trial = _Holder()
+    make_condition_function(src, trial)(*([1.0] * len(t.refs)))
+    if isinstance(trial.error, TypeError):
+        raise ValueError(f"{expr!r}: {trial.error}")
+    return src, t.refs
+
+
+class _Holder:
+    error: BaseException | None = None
+
+
+def _env(holder) -> dict:
+    return {"__builtins__": {"bool": bool}, **SAFE_FUNCS, "_pow": _pow, "_holder": holder}
+
+
+def _fold_constants(node, expr: str) -> None:
+    """Evaluate every sub-expression that references no variable; its error is a load problem."""
+    if isinstance(node, ast.expr) and not isinstance(node, (ast.Constant, ast.Name)) and not any(
+            isinstance(n, ast.Name) and n.id.startswith("_a") for n in ast.walk(node)):
+        sub = ast.unparse(node)
+        try:
+            eval(compile(ast.fix_missing_locations(ast.Expression(node)), "<stop_when>", "eval"), _env(None))
+        except RUNTIME_ERRORS as e:
+            raise ValueError(f"{sub!r} in {expr!r} cannot be evaluated: {type(e).__name__}: {e}") from None
+        return
+    for child in ast.iter_child_nodes(node):
+        _fold_constants(child, expr)
 
 
 def _dotted(node) -> list[str] | None:
@@ -97,6 +150,21 @@ class _References(ast.NodeTransformer):
             refs.append(key)
         return ast.copy_location(ast.Name(id=f"_a{refs.index(key)}", ctx=ast.Load()), node)
 
+    def visit_BinOp(self, node):
+        node = self.generic_visit(node)
+        if isinstance(node.op, ast.Pow):   # float power: bounded time whatever the operands
+            return ast.copy_location(ast.Call(func=ast.Name(id="_pow", ctx=ast.Load()),
+                                              args=[node.left, node.right], keywords=[]), node)
+        return node
+
+    def visit_Constant(self, node):
+        v = node.value
+        if type(v) not in (int, float, bool):
+            raise ValueError(f"constant {v!r} not allowed (stop expressions compare numbers)")
+        if type(v) is int and abs(v) > MAX_LITERAL:
+            raise ValueError(f"integer literal of {len(str(abs(v)))} digits not allowed (at most 2**64)")
+        return node
+
     def visit_Name(self, node):
         if node.id not in SAFE_FUNCS:
             if node.id in self.known:
@@ -118,8 +186,18 @@ class _References(ast.NodeTransformer):
         return super().generic_visit(node)
 
 
-def make_condition_function(src: str):
-    return eval(src, {"__builtins__": {"bool": bool}, **SAFE_FUNCS})
+def make_condition_function(src: str, holder=None):
+    """The function of a compiled condition ``lambda ARGS: BODY``: BODY's value, or, when its
+    evaluation raises a domain error (RUNTIME_ERRORS), True with the error stored on
+    ``holder.error`` (the loop then ends the run naming it)."""
+    head, body = src.split(":", 1)
+    code = (f"def _stop({head[len('lambda'):].strip()}):\n"
+            f"    try:\n        return {body.strip()}\n"
+            f"    except _errors as e:\n        _holder.error = e\n        return True\n")
+    env = _env(holder if holder is not None else _Holder())
+    env["_errors"] = RUNTIME_ERRORS
+    exec(compile(code, "<stop_when>", "exec"), env)
+    return env["_stop"]
 
 
 

@@ -182,6 +182,11 @@ def fail_nonfinite(I, t: int, tv: int, base: int):
 
 def condition(cond, tv: int, base: int):
     sc = cond.spec
+    if cond.error is not None:   # its evaluation raised (conditions.make_condition_function)
+        e = cond.error
+        raise Stop("failed", tv, f"stop condition {sc.expr!r} cannot be evaluated at t={tv / base!r} s: "
+                   f"{type(e).__name__}: {e}", call="stop condition",
+                   condition={"index": sc.index, "expr": sc.expr, "error": f"{type(e).__name__}: {e}"})
     msg = f"stop condition {sc.expr!r} true at t={tv / base!r} s"
     if sc.message:
         msg += f": {sc.message}"

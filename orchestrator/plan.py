@@ -68,9 +68,13 @@ class Inst:
 
 
 class Cond:
-    """A stop condition bound to the outputs it reads: ``fn(*args)`` with args the backends."""
+    """A stop condition bound to the outputs it reads: ``fn(*args)`` with args the backends;
+    ``error``: the domain error its evaluation raised (then ``fn`` returned True)."""
 
-    __slots__ = ("spec", "fn", "args", "after")
+    __slots__ = ("spec", "fn", "args", "after", "error")
+
+    def __init__(self):
+        self.error = None
 
 
 class Plan:
@@ -175,8 +179,8 @@ def _conditions(scen: Scenario, plan: Plan) -> None:
             body = body.replace(f"_a{k}", f"_b{iname}.vals[{idx}]")
             if iname not in arg_names:
                 arg_names.insert(0, iname)
-        fn = make_condition_function(f"lambda {', '.join('_b' + a for a in arg_names)}:{body}")
         cond = Cond()
+        fn = make_condition_function(f"lambda {', '.join('_b' + a for a in arg_names)}:{body}", cond)
         cond.spec, cond.fn, cond.after = sc, fn, math.ceil(sc.after * plan.base)
         cond.args = arg_names
         plan.conds.append(cond)
