@@ -9,12 +9,18 @@ Public API::
 
 See orchestrator/README.md for the scenario format and the semantics.
 """
-from .results import load_run, load_run_info
-from .model import Scenario
-from .overrides import parse_set_args
-from .problems import ScenarioError
-from .scenario import load_scenario
-from .scheduler import RunResult, run_scenario, summary_text
+# the public names, imported on first use: a command's start-up (its signal handlers first,
+# ``signals.command_signals``) imports ``orchestrator.signals`` without numpy and fmpy
+_PUBLIC = {"run_scenario": "scheduler", "load_scenario": "scenario", "load_run": "results",
+           "load_run_info": "results", "RunResult": "scheduler", "Scenario": "model",
+           "ScenarioError": "problems", "parse_set_args": "overrides", "summary_text": "scheduler"}
+__all__ = list(_PUBLIC)
 
-__all__ = ["run_scenario", "load_scenario", "load_run", "load_run_info", "RunResult", "Scenario",
-           "ScenarioError", "parse_set_args", "summary_text"]
+
+def __getattr__(name: str):
+    mod = _PUBLIC.get(name)
+    if mod is None:
+        raise AttributeError(f"module 'orchestrator' has no attribute {name!r}")
+    import importlib
+
+    return getattr(importlib.import_module(f".{mod}", __name__), name)

@@ -15,9 +15,6 @@ import sys
 from pathlib import Path
 from typing import Callable
 
-from .backends import BACKENDS
-from .backends import DEFAULT as DEFAULT_BACKEND
-
 
 def add_run_subcommands(subparsers, summary_hook: Callable | None = None) -> None:
     """Register ``run`` and ``info`` on an argparse subparsers object.
@@ -25,6 +22,9 @@ def add_run_subcommands(subparsers, summary_hook: Callable | None = None) -> Non
     ``summary_hook(result: RunResult) -> str | None``: extra text for the end
     summary (e.g. a domain-specific tracking error); exceptions are reported,
     not raised."""
+    from .backends import BACKENDS
+    from .backends import DEFAULT as DEFAULT_BACKEND
+
     p = subparsers.add_parser("run", help="run a co-simulation scenario (TOML) or SSP archive",
                               description="Run a co-simulation scenario and write a run directory.")
     p.add_argument("scenario", help="scenario file (.toml) or SSP archive (.ssp)")
@@ -62,9 +62,10 @@ def cmd_run(args, summary_hook: Callable | None = None) -> int:
     except RunInterrupted as e:   # the run directory is finished: the summary as for any ending
         res = e.result
         print(file=sys.stderr)
-    except KeyboardInterrupt:   # before the run started (while loading the scenario)
-        print("\ninterrupted; nothing was run.", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as e:   # before the run started (while loading the scenario)
+        code = getattr(e, "exit_code", 130)
+        print(f"\n{'terminated' if code == 143 else 'interrupted'}; nothing was run.", file=sys.stderr)
+        return code
     extra = None
     if summary_hook is not None:
         try:
@@ -135,6 +136,9 @@ def _info_run(path: Path) -> int:
 
 
 def main(argv=None) -> int:
+    from .signals import command_signals
+
+    command_signals()   # first: SIGINT / SIGTERM set a flag while the command starts (signals.py)
     from .toplevel import guarded_main
 
     def run() -> int:

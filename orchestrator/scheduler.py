@@ -39,7 +39,7 @@ from .results import write_json_atomic
 from .runfolder import RunFolder, open_run_folder
 from .runinfo import base_info, finish_info
 from .scenario import load_scenario
-from .signals import ENDINGS, RunInterrupted, deferred_signals
+from .signals import ENDINGS, Interrupted, RunInterrupted, deferred_signals, pending
 from .summary import RunResult, summary_text
 
 RECORDINGS = ("csv", "memory", "both")   # run_scenario's recording=
@@ -96,6 +96,8 @@ def run_scenario(scenario_or_path, overrides: dict | None = None, out_dir=None, 
     else:
         scen = load_scenario(scenario_or_path, overrides, check_backend=backend)
     out = Path(out_dir) if out_dir is not None else default_out_dir(scen)
+    if pending():   # a signal while the command started (signals.command_signals): nothing is run
+        raise Interrupted(pending())
     folder = open_run_folder(out, force=force)
     try:
         observers = []

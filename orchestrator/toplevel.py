@@ -6,7 +6,10 @@ into one line on stderr and an exit code:
 * ``BrokenPipeError`` (the reader of stdout went away, e.g. ``PROG info X | head``): nothing
   printed, stdout redirected to /dev/null so that the interpreter's last flush is silent;
   exit 141 (128 + SIGPIPE, what a command killed by SIGPIPE reports);
-* ``KeyboardInterrupt`` outside a run (a run handles Ctrl-C itself): ``interrupted``, exit 130;
+* ``KeyboardInterrupt`` outside a run (a run handles Ctrl-C itself): ``interrupted``, exit 130
+  (``terminated``, 143, for SIGTERM: an exception with ``exit_code``, ``signals.Interrupted``);
+* a signal recorded while the command ran (``signals.command_signals``) that ``main()`` did not
+  end with: ``interrupted`` / ``terminated``, exit 128 + its number (a signal is never lost);
 * any other exception is unexpected: ``PROG: unexpected error: Type: message (full traceback:
   FILE)``, exit 1; FILE is a new file in the temporary folder (``tempfile.gettempdir()``)
   holding the command line and the traceback.
@@ -55,18 +58,38 @@ def write_traceback(prog: str, exc: BaseException) -> str | None:
         return None
 
 
+def _signal_code(code: int, prog: str) -> int:
+    from .signals import ENDINGS, pending
+
+    sig = pending()
+    if sig and code != ENDINGS[sig][1]:
+        _say(f"{prog}: {ENDINGS[sig][0]}")
+        return ENDINGS[sig][1]
+    return code
+
+
 def guarded_main(main: Callable[[], int], prog: str) -> int:
+    from .signals import hold
+
     try:
         code = int(main() or 0)
+        hold()   # from here on a signal only sets the flag: the exit code says it
         sys.stdout.flush()   # a pipe is block-buffered: a closed reader shows here, not at exit
-        return code
+        return _signal_code(code, prog)
     except BrokenPipeError:
         _silence_stdout()
         return EXIT_BROKEN_PIPE
-    except KeyboardInterrupt:
-        _say(f"{prog}: interrupted")
-        return EXIT_INTERRUPTED
+    except KeyboardInterrupt as e:
+        hold()
+        code = getattr(e, "exit_code", None)
+        if code is None:
+            from .signals import ENDINGS, pending
+
+            code = ENDINGS[pending()][1] if pending() else EXIT_INTERRUPTED
+        _say(f"{prog}: {'terminated' if code == 143 else 'interrupted'}")
+        return code
     except Exception as exc:  # noqa: BLE001 - the one place every unexpected error ends
+        hold()
         first = (str(exc).strip().splitlines() or [""])[0]
         path = write_traceback(prog, exc)
         where = f"full traceback: {path}" if path else "no traceback file could be written"

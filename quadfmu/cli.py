@@ -5,12 +5,12 @@ import argparse
 import sys
 from pathlib import Path
 
-from orchestrator.backends import BACKENDS
-from orchestrator.backends import DEFAULT as BACKEND_DEFAULT
+from orchestrator.signals import release as _started   # stdlib only: the start-up stays light
 
 
 def _cmd_build(args) -> int:
     from quadfmu.build import build_all
+    _started()
 
     build_all(Path(args.out), force=args.force)
     return 0
@@ -18,6 +18,7 @@ def _cmd_build(args) -> int:
 
 def _cmd_validate(args) -> int:
     from quadfmu.build import validate_all
+    _started()
 
     results = validate_all(Path(args.out))
     if not results:
@@ -36,6 +37,7 @@ def _cmd_validate(args) -> int:
 
 def _cmd_demo(args) -> int:
     from quadfmu.demo import run_demo
+    _started()
 
     return run_demo(Path(args.out))
 
@@ -44,6 +46,8 @@ def _cmd_plot(args) -> int:
     from orchestrator import load_run
 
     from quadfmu.analysis import plot_run
+
+    _started()
 
     run_dir = Path(args.rundir)
     if not (run_dir / "run.json").exists():
@@ -74,6 +78,7 @@ def _cmd_plot(args) -> int:
 
 def _cmd_reproduce(args) -> int:
     from quadfmu.reproduce import reproduce
+    _started()
 
     if args.workers is not None and args.workers < 1:
         print("--workers: must be >= 1", file=sys.stderr)
@@ -84,6 +89,7 @@ def _cmd_reproduce(args) -> int:
 
 def _cmd_sweep(args) -> int:
     from quadfmu.sweep import sweep_command
+    _started()
 
     return sweep_command(args.sweep, out=args.out, scheduler=args.scheduler, workers=args.workers,
                          keep_runs=args.keep_runs, flavour=args.flavour)
@@ -91,6 +97,7 @@ def _cmd_sweep(args) -> int:
 
 def _cmd_tune(args) -> int:
     from quadfmu.tune import tune_command
+    _started()
 
     return tune_command(args.tuning, trials=args.trials, out=args.out, scheduler=args.scheduler,
                         workers=args.workers, flavour=args.flavour, force=args.force)
@@ -98,6 +105,7 @@ def _cmd_tune(args) -> int:
 
 def _cmd_export_ssp(args) -> int:
     from quadfmu.ssp import export_command
+    _started()
 
     return export_command(args.scenario, out=args.out, overrides=args.overrides, flavour=args.flavour)
 
@@ -145,6 +153,9 @@ def _tracking_summary(result) -> str | None:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from orchestrator.backends import BACKENDS
+    from orchestrator.backends import DEFAULT as BACKEND_DEFAULT
+
     from quadfmu.build import DEFAULT_OUT
 
     parser = argparse.ArgumentParser(prog="quadfmu", description=__doc__)
@@ -227,6 +238,12 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """The console command. Its first statement makes SIGINT / SIGTERM set a flag (before any
+    heavy import: orchestrator.signals); each long command calls ``_started`` (``release``) once
+    its imports are done, ``run`` keeps the flag for the run to adopt."""
+    from orchestrator.signals import command_signals
+
+    command_signals()
     from orchestrator.toplevel import guarded_main
 
     def run() -> int:

@@ -1,0 +1,26 @@
+"""Signals from the first instant (issue 29, row 7; row 8's sweep case): a few tries at random
+moments of start-up; the 50-try version is ``tests/security/stress_signals.py``."""
+from __future__ import annotations
+
+import random
+import time
+
+import pytest
+
+from stress_signals import run_case, tries
+
+
+@pytest.fixture
+def rng():
+    seed = int(time.time() * 1000) % 100000
+    print(f"seed {seed}")
+    return random.Random(seed)
+
+
+def test_row7_run_signals_at_random_start_up_moments(tmp_path, rng, fmu_dir):
+    res = tries(run_case, 4, tmp_path, rng, max_delay=0.6)
+    bad = [t for t in res if not t.ok]
+    assert not bad, [(t.signum, round(t.delay, 3), t.code, t.numpy_at_handler, t.run_json_code,
+                      t.stderr[-300:]) for t in bad]
+    # one line each, never a traceback
+    assert all(len(t.stderr.strip().splitlines()) <= 2 for t in res), [t.stderr for t in res]
