@@ -398,6 +398,52 @@ def read_csv(path: Path) -> tuple[list[str], list[str | None], np.ndarray]:
     return names, units, arr
 
 
+def csv_names(path: Path) -> list[str]:
+    """The variable names of a run CSV's header (the first line only is read)."""
+    with open(path, encoding="utf-8", newline="") as f:
+        header = f.readline().rstrip("\r\n")
+    cols = next(csv.reader([header])) if '"' in header else header.split(",")
+    return [_HDR_RX.match(c).group("name") for c in cols]
+
+
+def iter_columns(path: Path, names: list[str], rows: int = 1 << 16):
+    """The columns ``names`` of a numeric run CSV in chunks of at most ``rows`` rows: one
+    ``{name: float array}`` per chunk, so a file of any length costs the memory of a chunk.
+    Stops, as :func:`read_csv` does, at a truncated last line or a row that is not numbers."""
+    import itertools
+
+    all_names = csv_names(path)
+    idx = [all_names.index(n) for n in names]
+    ncol = len(all_names)
+    with open(path, encoding="utf-8", newline="") as f:
+        f.readline()
+        while True:
+            lines = list(itertools.islice(f, rows))
+            if not lines:
+                return
+            try:   # numpy's parser for a chunk of whole rows; the line by line rules below otherwise
+                arr = np.loadtxt(lines, delimiter=",", usecols=idx, ndmin=2, dtype=float)
+                if len(lines[-1].split(",")) == ncol and lines[-1].endswith("\n"):
+                    yield {n: arr[:, k] for k, n in enumerate(names)}
+                    continue
+            except ValueError:
+                pass
+            good = []
+            for ln in lines:
+                parts = ln.rstrip("\r\n").split(",")
+                if len(parts) != ncol:
+                    break
+                try:
+                    good.append([float(parts[i]) for i in idx])
+                except ValueError:
+                    break
+            if good:
+                arr = np.array(good, dtype=float).reshape(len(good), len(idx))
+                yield {n: arr[:, k] for k, n in enumerate(names)}
+            if len(good) < len(lines):
+                return
+
+
 def _column(col: np.ndarray) -> np.ndarray:
     """A column of read_csv's array: floats, or (a String column) an object array of str."""
     if col.dtype == object and not any(isinstance(x, str) for x in col):

@@ -86,6 +86,114 @@ def summary_line(run: dict) -> str:
             (f"; chattering {m['chattering_N_per_s']:.1f} N/s" if "chattering_N_per_s" in m else ""))
 
 
+STREAM_ROWS = 8192   # rows per chunk of streamed_summary_line (a few MB)
+
+
+def streamed_summary_line(run_dir) -> str:
+    """:func:`summary_line` of a run folder, read in chunks (``orchestrator.results.iter_columns``):
+    the same figures (sums in another order: equal to about 1e-12) for the memory of a chunk,
+    whatever the run's length (loading a 138 MB run took 619 MB)."""
+    m = _streamed_metrics(Path(run_dir))
+    if "rms_error_m" not in m:
+        return ""
+    return (f"tracking: path-following error {m['path_error_pct']:.2f} %, RMS {m['rms_error_m']:.3f} m, "
+            f"max {m['max_error_m']:.3f} m" +
+            (f"; chattering {m['chattering_N_per_s']:.1f} N/s" if "chattering_N_per_s" in m else ""))
+
+
+def _run_csvs(run_dir: Path) -> dict[str, Path]:
+    from orchestrator.results import load_run_info
+
+    meta = load_run_info(run_dir)
+    return {n: run_dir / i["csv"] for n, i in meta.get("instances", {}).items()
+            if i.get("csv") and (run_dir / i["csv"]).exists()}
+
+
+def _streamed_metrics(run_dir: Path) -> dict[str, float]:
+    from orchestrator.results import csv_names, iter_columns
+
+    files = _run_csvs(run_dir)
+    heads = {n: dict.fromkeys(csv_names(p)) for n, p in files.items()}
+    ro = roles(heads)
+    out: dict[str, float] = {}
+    if ro["plant"] and ro["traj"]:
+        acc = _TrackingSums()
+        plant = iter_columns(files[ro["plant"]], ["time", "x", "y", "z"], STREAM_ROWS)
+        buf = None      # plant samples from the one before the next reference time on
+        done = False
+        for R in iter_columns(files[ro["traj"]], ["time", "x_ref", "y_ref", "z_ref"], STREAM_ROWS):
+            t = R["time"]
+            while not done and (buf is None or buf["time"][-1] < t[-1]):
+                chunk = next(plant, None)
+                if chunk is None:
+                    done = True
+                else:
+                    buf = chunk if buf is None else {k: np.concatenate([buf[k], chunk[k]]) for k in buf}
+            if buf is None or not len(buf["time"]):
+                break
+            keep = t <= buf["time"][-1] if done else np.ones(len(t), bool)
+            t = t[keep]
+            if len(t):
+                r = np.stack([np.interp(t, buf["time"], buf[k]) for k in ("x", "y", "z")], axis=1)
+                ref = np.stack([R[k][keep] for k in ("x_ref", "y_ref", "z_ref")], axis=1)
+                acc.add(t, r, ref)
+                first = max(int(np.searchsorted(buf["time"], t[-1], "right")) - 1, 0)
+                buf = {k: v[first:] for k, v in buf.items()}
+            if not keep.all():
+                break
+        if acc.n > 2:
+            out.update(acc.result())
+    c = ro["ctrl"]
+    if c:
+        names = ["time"] + [f"T{i}" for i in range(1, 5)]
+        n, t0, t1, last, tv = 0, None, None, None, np.zeros(4)
+        for C in iter_columns(files[c], names, STREAM_ROWS):
+            T = np.stack([C[f"T{i}"] for i in range(1, 5)], axis=1)
+            if last is not None:
+                T = np.vstack([last, T])
+            tv += np.sum(np.abs(np.diff(T, axis=0)), axis=0)
+            last = T[-1:]
+            t0 = C["time"][0] if t0 is None else t0
+            t1 = C["time"][-1]
+            n += len(C["time"])
+        if n > 2:
+            out["chattering_N_per_s"] = float(np.mean(tv / (t1 - t0)))
+    return out
+
+
+class _TrackingSums:
+    """The running sums of metrics.path_following_error_percent, rms_error and max_error."""
+
+    def __init__(self):
+        self.n, self.err, self.ref, self.sq, self.max = 0, 0.0, 0.0, 0.0, -np.inf
+        self.t0 = self.last = None
+
+    def add(self, t, r, ref) -> None:
+        sel = t >= 0.0                       # flight_metrics' t_from = 0
+        t, r, ref = t[sel], r[sel], ref[sel]
+        if not len(t):
+            return
+        e = metrics.position_error_norm(r, ref)
+        nr = np.linalg.norm(ref, axis=1)
+        if self.last is not None:            # the trapezoid across the chunk boundary
+            t, e, nr = (np.concatenate([[self.last[0]], t]), np.concatenate([[self.last[1]], e]),
+                        np.concatenate([[self.last[2]], nr]))
+        else:
+            self.t0 = t[0]
+        dt = np.diff(t)
+        self.err += float(np.sum(0.5 * (e[1:] + e[:-1]) * dt))
+        self.ref += float(np.sum(0.5 * (nr[1:] + nr[:-1]) * dt))
+        self.sq += float(np.sum(0.5 * (e[1:] ** 2 + e[:-1] ** 2) * dt))
+        self.max = max(self.max, float(np.max(e)))
+        self.n += int(sel.sum())
+        self.last = (t[-1], e[-1], nr[-1])
+
+    def result(self) -> dict[str, float]:
+        return {"path_error_pct": 100.0 * self.err / self.ref if self.ref > 0 else float("nan"),
+                "rms_error_m": float(np.sqrt(self.sq / (self.last[0] - self.t0))),
+                "max_error_m": self.max}
+
+
 # ------------------------------------------------------------------------ plots
 
 # The figures drawn cheaply (pictures, not results: their bytes may change): each curve thinned to

@@ -144,10 +144,12 @@ def _add_flavour(p, default: str = "python") -> None:
 
 def _tracking_summary(result) -> str | None:
     """The quadrotor-specific sentence of `quadfmu run`'s summary."""
-    from quadfmu.analysis import summary_line
+    from quadfmu.analysis import streamed_summary_line, summary_line
 
-    try:
-        return summary_line(result.load()) or None
+    try:   # the CSVs read in chunks: a long run's summary costs what a short one's costs
+        if result.data is not None:
+            return summary_line(result.load()) or None
+        return streamed_summary_line(result.out_dir) or None
     except Exception:  # noqa: BLE001 - a summary must never hide the run's own status
         return None
 
