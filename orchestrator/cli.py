@@ -120,8 +120,13 @@ def cmd_info(args) -> int:
 
 
 def _info_run(path: Path) -> int:
-    from .runfolder import describe_run
+    from .runfolder import LEFTOVERS, describe_run, leftovers_only
 
+    if not (path / "run.json").is_file() and leftovers_only(path):
+        print(f"run folder {path}\n  status: EMPTY: a run was killed while it started (it left only "
+              f"{', '.join(n for n in LEFTOVERS if (path / n).exists())}); nothing was recorded; "
+              f"`run --out {path}` reuses it")
+        return 0
     if not (path / "run.json").is_file():
         print(f"error: {path}: a folder without run.json; fix: give an .fmu file or a run directory",
               file=sys.stderr)

@@ -46,8 +46,22 @@ class FolderUnusable(Exception):
 
     def __init__(self, folder: Path, err: OSError | str):
         self.folder = Path(folder)
-        why = err if isinstance(err, str) else (err.strerror or str(err))
-        super().__init__(f"{self.folder}: cannot write there ({why}); choose another folder")
+        super().__init__(f"{self.folder}: cannot write there ({why(err)}); "
+                         f"{'free space or ' if why(err) == DISK_FULL else ''}choose another folder")
+
+
+DISK_FULL = "the disk is full"
+
+
+def why(err: OSError | str) -> str:
+    """The reason of a failed write in words ("the disk is full" for ENOSPC and EDQUOT)."""
+    import errno
+
+    if isinstance(err, str):
+        return err
+    if err.errno in (errno.ENOSPC, errno.EDQUOT):
+        return DISK_FULL
+    return err.strerror or str(err)
 
 
 def describe(record: dict) -> str:
@@ -170,7 +184,10 @@ def lock_folder(folder, what: str = "writer", wait: float = 0.5) -> FolderLock:
         f.flush()
     except OSError as e:
         fcntl.flock(f, fcntl.LOCK_UN)
-        f.close()
+        try:
+            f.close()   # flushes what the failed write left buffered: fails the same way
+        except OSError:
+            pass
         raise FolderUnusable(folder, e) from None
     _held[key] = [f, 1, record]
     return FolderLock(key, folder)

@@ -7,7 +7,8 @@ anything is instantiated:
   naming the holder, exit 2 for the command line);
 * a folder that holds an earlier run (a ``run.json``) is emptied with ``force`` and refused
   without it; a non-empty folder without ``run.json`` is refused either way (``--force`` never
-  deletes what is not a run);
+  deletes what is not a run), except one holding only what a run killed while it started
+  leaves (:data:`LEFTOVERS`: ``.lock``, ``.reserve``, ``run.json.tmp``): it is reused;
 * it writes ``.reserve`` (:data:`RESERVE_BYTES`), deleted right before the final ``run.json``
   is written: a run that fills the disk still records how it ended;
 * problems (the folder is a file, not writable, the disk is full, busy) are one line each,
@@ -20,12 +21,12 @@ with SIGKILL say, or its machine stopped). :func:`describe_run` is the text of
 """
 from __future__ import annotations
 
-import errno
 import json
 import shutil
 from pathlib import Path
 
 from .folderlock import LOCK_NAME, FolderBusy, FolderUnusable, describe, holder, lock_folder, process_alive
+from .folderlock import why as _why
 from .problems import ScenarioError
 
 RESERVE_NAME = ".reserve"
@@ -56,10 +57,18 @@ class RunFolder:
         self.lock.release()
 
 
-def _why(err: OSError) -> str:
-    if err.errno in (errno.ENOSPC, errno.EDQUOT):
-        return "the disk is full"
-    return err.strerror or str(err)
+# what a run leaves before its run.json exists (killed while it started): no run to keep
+LEFTOVERS = (LOCK_NAME, RESERVE_NAME, "run.json.tmp")
+
+
+def leftovers_only(folder: Path) -> bool:
+    """``folder`` holds nothing but what a run killed while it started leaves (LEFTOVERS), and
+    at least one of them."""
+    try:
+        names = {p.name for p in folder.iterdir()}
+    except OSError:
+        return False
+    return bool(names) and names <= set(LEFTOVERS)
 
 
 def open_run_folder(out, force: bool = False) -> RunFolder:
@@ -69,7 +78,7 @@ def open_run_folder(out, force: bool = False) -> RunFolder:
     except (FolderBusy, FolderUnusable) as e:
         raise ScenarioError([f"--out {e}"]) from None
     try:
-        entries = [p for p in out.iterdir() if p.name != LOCK_NAME]
+        entries = [p for p in out.iterdir() if p.name not in LEFTOVERS]   # a killed start's: reused
         if entries:
             if not (out / "run.json").is_file():
                 raise ScenarioError([f"--out {out}: the folder is not empty and holds no run (no run.json); "

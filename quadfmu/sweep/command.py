@@ -10,6 +10,11 @@ from .spec import Sweep, SweepError, parse_sweep
 from .summary import report
 
 
+# what other commands leave in their folders (the tuning study's file is quadfmu.tune.command's
+# STUDY_DB, not imported: tune imports sweep): a sweep refuses such a folder, as they refuse one
+FOREIGN = {"study.db": "a tuning study", "run.json": "a run"}
+
+
 def run_in_folder(sw: Sweep, out: Path, *, scheduler: str | None = None, workers: int | None = None,
                   keep_runs: bool = False, progress: bool = True, build: bool = True,
                   flavour: str = "python", announce: bool = False) -> tuple[dict, list[Path]]:
@@ -30,6 +35,10 @@ def run_in_folder(sw: Sweep, out: Path, *, scheduler: str | None = None, workers
     except (FolderBusy, FolderUnusable) as e:
         raise SweepError([f"--out {e}"]) from None
     with lock:
+        for name, what in FOREIGN.items():
+            if (out / name).exists():
+                raise SweepError([f"--out {out}: holds {what} ({name}), not a sweep's results; fix: use "
+                                  "another --out"])
         if build:
             from quadfmu.build import DEFAULT_OUT, build_all
 

@@ -116,6 +116,9 @@ class ResultsStore:
                 if "columns" in meta and json.loads(meta["columns"]) != self.columns:
                     raise SweepError([f"{self.path}: written by another sweep "
                                       f"(columns {', '.join(json.loads(meta['columns']))}); use another --out"])
+                if meta.get("sweep", sw.name) != sw.name:
+                    raise SweepError([f"--out {self.out}: holds the results of another sweep "
+                                      f"({meta['sweep']!r}, not {sw.name!r}); fix: use another --out"])
                 if meta.get("format", FORMAT) != FORMAT:
                     raise SweepError([f"{self.path}: results format {meta['format']} (this version reads "
                                       f"{FORMAT}); use another --out"])

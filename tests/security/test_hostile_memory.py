@@ -17,7 +17,7 @@ from hostile_support import ROOT, _limits
 def hover_run(tmp_path_factory, fmu_dir):
     from orchestrator import run_scenario
 
-    from quadfmu.native import flavour_overrides
+    from quadfmu.flavours import flavour_overrides
 
     scen = ROOT / "scenarios" / "hover.toml"
     ov = {k: v for k, v in flavour_overrides(str(scen), {}, "native").items() if k.endswith(".fmu")}
