@@ -25,7 +25,11 @@ def parse_set_args(items: list[str]) -> dict:
         if "=" not in it:
             raise ScenarioError([f"--set {it}: expected KEY=VALUE; fix: e.g. --set plant.mass=1.4"])
         k, v = it.split("=", 1)
-        out[k.strip()] = parse_override_value(v.strip())
+        try:
+            out[k.strip()] = parse_override_value(v.strip())
+        except (ValueError, RecursionError, MemoryError) as e:   # tomllib: a 5000-digit integer, deep nesting
+            raise ScenarioError([f"--set {k.strip()}: cannot read the value ({str(e)[:120] or type(e).__name__}); "
+                                 "fix: a number of at most a few hundred digits, or a flat value"]) from None
     return out
 
 

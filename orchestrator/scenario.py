@@ -49,6 +49,7 @@ def load_scenario(source, overrides: dict | None = None, check_backend: str | No
     timebase = None
     if start is not None and stop is not None and not P.items:
         timebase = _timebase(start, stop, instances, connections)
+        _resolution(start, stop, instances, P)
     scen = Scenario(path=path, name=str(raw.get("name", path.stem if path else "scenario")),
                     description=str(raw.get("description", "")), start=start or Fraction(0),
                     stop=stop or Fraction(0), algorithm=algorithm, seed=seed, instances=instances,
@@ -64,6 +65,20 @@ def load_scenario(source, overrides: dict | None = None, check_backend: str | No
     return scen
 
 
+def parse_toml(text: str, where: str) -> dict:
+    """``tomllib.loads`` with every failure one ScenarioError line: a syntax error, nesting too deep
+    for the parser (RecursionError), an integer beyond Python's digit limit (ValueError)."""
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as e:
+        raise ScenarioError([f"{where}: TOML syntax error: {e}; fix: correct the syntax"]) from None
+    except RecursionError:
+        raise ScenarioError([f"{where}: nested too deeply to read; fix: flatten the tables and arrays"]) from None
+    except (ValueError, MemoryError) as e:
+        raise ScenarioError([f"{where}: cannot read a value ({str(e)[:120] or type(e).__name__}); fix: "
+                             "numbers of at most a few hundred digits"]) from None
+
+
 def _read_source(source):
     """(raw dict, path or None, TOML text or None, folder for relative FMU paths)."""
     text = None
@@ -76,10 +91,10 @@ def _read_source(source):
         except OSError as e:
             raise ScenarioError([f"{path}: cannot read the scenario file ({e.strerror}); "
                                  "fix: check the path"]) from None
-        try:
-            raw = tomllib.loads(text)
-        except tomllib.TOMLDecodeError as e:
-            raise ScenarioError([f"{path}: TOML syntax error: {e}; fix: correct the syntax"]) from None
+        except UnicodeDecodeError as e:
+            raise ScenarioError([f"{path}: not UTF-8 text (byte {e.start}: {e.object[e.start:e.start + 1]!r}); "
+                                 "fix: save the scenario as UTF-8"]) from None
+        raw = parse_toml(text, str(path))
         base_dir = path.resolve().parent
     elif isinstance(source, dict):
         raw = copy.deepcopy(source)
@@ -118,6 +133,17 @@ def _top_level(raw: dict, P: Problems):
         P.add(("meta",), "meta must be a table", "write [meta] with key = value lines")
         meta = {}
     return start, stop, algorithm, seed, meta
+
+
+def _resolution(start, stop, instances, P: Problems) -> None:
+    """Every period long enough that the float time handed to the FMU advances at ``stop``
+    (``t + h > t``): a shorter one would step for ever at the same time."""
+    end = float(max(abs(start), abs(stop)))
+    for name, inst in instances.items():
+        if inst.period is not None and end + float(inst.period) == end:
+            P.add(("instances", name, "rate"), f"period {float(inst.period)!r} s is below the resolution of "
+                  f"the time at stop ({end!r} s as a float)", "give a lower rate",
+                  override=P.override(f"{name}.rate", f"{name}.period"))
 
 
 def _timebase(start, stop, instances, connections) -> TimeBase:

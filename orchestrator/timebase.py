@@ -21,10 +21,24 @@ class TimeError(ValueError):
     pass
 
 
+# the magnitudes a time (s) or rate (Hz) may have: beyond them the float times handed to the
+# FMUs stop advancing (1e300 Hz: h = 1e-300 s, t + h == t) or overflow ("1e400": inf)
+MAX_MAGNITUDE = Fraction(10) ** 15
+MIN_MAGNITUDE = Fraction(1, 10 ** 12)
+
+
 def to_fraction(value, what: str = "value") -> Fraction:
     """Exact rational from a TOML value: int, float (via its shortest repr,
     which is the decimal text that was written), or a string such as
-    ``"1/150"``, ``"0.004"`` or ``"7e-3"``."""
+    ``"1/150"``, ``"0.004"`` or ``"7e-3"``; zero or of a magnitude within
+    [MIN_MAGNITUDE, MAX_MAGNITUDE] (1e-12 to 1e15)."""
+    x = _to_fraction(value, what)
+    if x and not MIN_MAGNITUDE <= abs(x) <= MAX_MAGNITUDE:
+        raise TimeError(f"{what}: {value!r} is outside the usable range (0, or 1e-12 to 1e15 in magnitude)")
+    return x
+
+
+def _to_fraction(value, what: str) -> Fraction:
     if isinstance(value, bool):
         raise TimeError(f"{what}: expected a number, got a boolean")
     if isinstance(value, Fraction):
@@ -36,9 +50,11 @@ def to_fraction(value, what: str = "value") -> Fraction:
             raise TimeError(f"{what}: {value!r} is not finite")
         return Fraction(repr(value))
     if isinstance(value, str):
+        if len(value) > 100:
+            raise TimeError(f"{what}: a number of {len(value)} characters (write e.g. 150, 0.004 or \"1/150\")")
         try:
             return Fraction(value.strip())
-        except (ValueError, ZeroDivisionError):
+        except (ValueError, ZeroDivisionError, OverflowError):
             raise TimeError(f"{what}: cannot read {value!r} as a number "
                             "(write e.g. 150, 0.004 or \"1/150\")") from None
     raise TimeError(f"{what}: expected a number, got {type(value).__name__}")
