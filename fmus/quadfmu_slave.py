@@ -137,8 +137,52 @@ class ModelSlave(Fmi2Slave):
         if names is None:
             names = self._set_cache[key] = self._fast_setter(key)
         if names is False or len(values) != len(names):
-            return super().set_real(vrs, values)
+            if self._settable(vrs, "fmi2SetReal"):
+                super().set_real(vrs, values)
+            return None
         self.__dict__.update(zip(names, values))
+
+    def set_integer(self, vrs, values):
+        if self._settable(vrs, "fmi2SetInteger"):
+            super().set_integer(vrs, values)
+
+    def set_boolean(self, vrs, values):
+        if self._settable(vrs, "fmi2SetBoolean"):
+            super().set_boolean(vrs, values)
+
+    def set_string(self, vrs, values):
+        if self._settable(vrs, "fmi2SetString"):
+            super().set_string(vrs, values)
+
+    # -- the calling rules pythonfmu does not check: an output is never set, a parameter (fixed)
+    # only before exit_initialization_mode, nothing after terminate, no do_step after terminate:
+    # an error logged, nothing set (the FMU binary, native/quadfmu_pyboot.c, makes a call that
+    # logged an error fmi2Error; an exception would be pythonfmu's fmi2Fatal)
+    _mode = "instantiated"
+
+    def _settable(self, vrs, fn: str) -> bool:
+        for vr in vrs:
+            var = self.vars.get(vr)
+            if var is None:
+                continue   # pythonfmu's own error follows
+            why = None
+            if self._mode == "terminated":
+                why = f"not allowed after fmi2Terminate ({var.name})"
+            elif var.causality == Fmi2Causality.output:
+                why = f"{var.name} is an output and cannot be set"
+            elif (var.causality == Fmi2Causality.parameter and var.variability == Fmi2Variability.fixed
+                  and self._mode == "step"):
+                why = f"parameter {var.name} (variability fixed) can be set only before ExitInitializationMode"
+            if why:
+                self.log(f"{self.instance_name}: {fn}: {why}", Fmi2Status.error)
+                return False
+        return True
+
+    def enter_initialization_mode(self):
+        self._mode = "initialization"
+
+    def terminate(self):
+        self._mode = "terminated"
 
     def _plain_names(self, key):
         names = []
@@ -157,8 +201,8 @@ class ModelSlave(Fmi2Slave):
         names = self._plain_names(key)
         if names is None:
             return False
-        for vr in key:   # parameters are settable too; constants are not (pythonfmu: no setter)
-            if self.vars[vr].setter is None:
+        for vr in key:   # inputs only: outputs, parameters and constants take set_real's checks
+            if self.vars[vr].setter is None or self.vars[vr].causality != Fmi2Causality.input:
                 return False
         return names
 
@@ -194,6 +238,7 @@ class ModelSlave(Fmi2Slave):
         self.log(f"{self.instance_name}: {where}{at}: {err}", Fmi2Status.error)
 
     def exit_initialization_mode(self):
+        self._mode = "step"
         try:
             self.setup()
         except Exception as err:  # noqa: BLE001 - reported through the FMI log
@@ -201,6 +246,9 @@ class ModelSlave(Fmi2Slave):
         return not self.failed
 
     def do_step(self, current_time: float, step_size: float) -> bool:
+        if self._mode == "terminated":
+            self.log(f"{self.instance_name}: DoStep is not allowed after fmi2Terminate", Fmi2Status.error)
+            return False
         if self.failed:
             self.log(f"{self.instance_name}: instance failed earlier; terminate it", Fmi2Status.error)
             return False

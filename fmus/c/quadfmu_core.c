@@ -61,7 +61,7 @@ static void clear(QfInstance *inst) {
 
 QfInstance *qf_instantiate(const char *name, const char *token, QfLogFn log, void *host_logger,
                            void *host_env, int logging_on) {
-    QfInstance probe = {(char *)(name ? name : "?"), log, host_logger, host_env, logging_on, NULL};
+    QfInstance probe = {(char *)(name ? name : "?"), log, host_logger, host_env, logging_on, NULL, 0};
     if (name == NULL || name[0] == '\0') {
         qf_log(&probe, QF_ERROR, "%s: instantiate: the instance name is missing", MK_MODEL_IDENTIFIER);
         return NULL;
@@ -84,12 +84,18 @@ QfInstance *qf_instantiate(const char *name, const char *token, QfLogFn log, voi
     *inst = probe;
     inst->name = copy;
     inst->d = d;
+    inst->magic = QF_LIVE;
     clear(inst);
     return inst;
 }
 
+int qf_alive(const QfInstance *inst) {
+    return inst != NULL && inst->magic == QF_LIVE;
+}
+
 void qf_free(QfInstance *inst) {
-    if (inst == NULL) return;
+    if (!qf_alive(inst)) return;   /* NULL, or freed already: nothing to free twice */
+    *(volatile unsigned *)&inst->magic = 0;   /* volatile: a store before free() is otherwise dropped */
     free(inst->d);
     free(inst->name);
     free(inst);

@@ -33,7 +33,15 @@ typedef struct QfInstance {
     void *host_env;       /* componentEnvironment / instanceEnvironment */
     int logging_on;       /* debug logging (errors are logged regardless) */
     QfData *d;            /* size qf_data_size() */
+    unsigned magic;       /* QF_LIVE while the instance lives, cleared by qf_free (last: the
+                           * allocator's own bookkeeping in a freed block overwrites its start) */
 } QfInstance;
+
+#define QF_LIVE 0x51464d55u   /* "QFMU": a live instance (QF_MAGIC marks a serialized state) */
+/* a live instance of this FMU: not NULL, not freed (a host that frees twice or calls after
+ * fmi2FreeInstance / fmi3FreeInstance gets an error status, never a crash, as long as the
+ * freed block was not reused) */
+MK_INTERNAL int qf_alive(const QfInstance *inst);
 
 MK_INTERNAL size_t qf_data_size(void);
 MK_INTERNAL struct MkState *qf_model_state(QfData *d);

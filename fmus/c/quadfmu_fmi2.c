@@ -6,7 +6,8 @@
 #include "quadfmu_core.h"
 
 #define INST ((QfInstance *)c)
-#define CHECK(c) do { if ((c) == NULL) return fmi2Error; } while (0)
+/* NULL or a freed instance (qf_alive): fmi2Error (a freed one's logger went with it: no message) */
+#define CHECK(c) do { if (!qf_alive((QfInstance *)(c))) return fmi2Error; } while (0)
 
 /* The message is passed as the format (as the Reference FMUs do: hosts that do not format
  * varargs, e.g. Python callbacks, see the text); a '%' is doubled so formatting hosts print it. */
@@ -39,7 +40,7 @@ fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, f
     void *logger = functions ? (void *)functions->logger : NULL;
     void *env = functions ? functions->componentEnvironment : NULL;
     if (type != fmi2CoSimulation) {
-        QfInstance probe = {(char *)(name ? name : "?"), log_fmi2, logger, env, 1, NULL};
+        QfInstance probe = {(char *)(name ? name : "?"), log_fmi2, logger, env, 1, NULL, 0};
         qf_log(&probe, QF_ERROR, "%s: fmi2Instantiate: Model Exchange requested; %s is a co-simulation FMU only",
                probe.name, MK_MODEL_IDENTIFIER);
         return NULL;

@@ -10,7 +10,8 @@
 #include "quadfmu_core.h"
 
 #define INST ((QfInstance *)instance)
-#define CHECK() do { if (instance == NULL) return fmi3Error; } while (0)
+/* NULL or a freed instance (qf_alive): fmi3Error (a freed one's logger went with it: no message) */
+#define CHECK() do { if (!qf_alive(INST)) return fmi3Error; } while (0)
 #define VR_TIME ((fmi3ValueReference)MK_N_VARIABLES)
 
 static void log_fmi3(const QfInstance *inst, int status, const char *category, const char *message) {
@@ -20,7 +21,7 @@ static void log_fmi3(const QfInstance *inst, int status, const char *category, c
 
 static fmi3Instance refuse(fmi3String name, fmi3InstanceEnvironment env, fmi3LogMessageCallback logger,
                            const char *what) {
-    QfInstance probe = {(char *)(name ? name : "?"), log_fmi3, (void *)logger, env, 1, NULL};
+    QfInstance probe = {(char *)(name ? name : "?"), log_fmi3, (void *)logger, env, 1, NULL, 0};
     qf_log(&probe, QF_ERROR, "%s: %s requested; %s is a co-simulation FMU only", probe.name, what,
            MK_MODEL_IDENTIFIER);
     return NULL;

@@ -42,7 +42,13 @@
  * must be the previous one plus its step size (the experiment's start time for
  * the first step; relative tolerance 1e-9 of the time, at most 1e-6 of the
  * step) -- a point going backwards or jumping ahead is rejected.  fmi2Get/Set
- * FMUstate carry the expected time with the state; fmi2Reset forgets it.
+ * FMUstate carry the expected time with the state; fmi2Reset forgets it.  A
+ * second fmi2FreeInstance, or any call after it, on the freed pointer returns
+ * fmi2Error (or nothing) without touching pythonfmu: a magic field cleared at
+ * free (as long as the host did not get the freed block back from malloc).
+ * The adapter (fmus/quadfmu_slave.py) logs an error for fmi2Set* on an
+ * output, on a fixed parameter after fmi2ExitInitializationMode, and after
+ * fmi2Terminate, and for fmi2DoStep after fmi2Terminate: fmi2Error here.
  *
  * Statuses and messages.  pythonfmu 0.7.0 ignores what exit_initialization_mode
  * returns (fmi2OK), reports a do_step returning False as fmi2Discard, and
@@ -344,7 +350,13 @@ typedef struct {
     double last_successful_time;  /* pythonfmu's Fmi2Component.lastSuccessfulTime */
     plan_t plans[2][NPLANS];      /* [0] fmi2GetReal, [1] fmi2SetReal */
     int nplans[2];
+    unsigned magic;               /* PB_MAGIC while the instance lives, cleared at fmi2FreeInstance */
 } instance_t;
+
+/* a host that frees twice or calls after fmi2FreeInstance gets fmi2Error (no message: the
+ * logger went with the instance), never a crash, as long as the freed block was not reused */
+#define PB_MAGIC 0x5150594du   /* "QPYM" */
+#define ALIVE(r) ((r) != NULL && (r)->magic == PB_MAGIC)
 
 typedef struct {                  /* what fmi2GetFMUstate hands the host */
     fmi2FMUstate inner;
@@ -763,6 +775,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     if (r->component == NULL) goto fail;   /* pythonfmu logged why (forwarded: fatal) */
     if (left == NULL) report(r, fmi2Warning, "fmi2Instantiate: %s", msg);
     pthread_once(&exit_once, register_exit);  /* after pythonfmu created its static */
+    r->magic = PB_MAGIC;
     return r;
 fail:
     free_record(r);
@@ -772,7 +785,8 @@ fail:
 void fmi2FreeInstance(fmi2Component c)
 {
     instance_t *r = (instance_t *)c;
-    if (r == NULL) return;
+    if (!ALIVE(r)) return;
+    *(volatile unsigned *)&r->magic = 0;   /* volatile: a store before free() is otherwise dropped */
     core.FreeInstance(r->component);
     PyGILState_STATE gs = py.PyGILState_Ensure();
     char msg[1024];
@@ -787,7 +801,7 @@ void fmi2FreeInstance(fmi2Component c)
     free_record(r);
 }
 
-#define UNWRAP instance_t *r = (instance_t *)c; if (r == NULL) return fmi2Error; int before = r->errors;
+#define UNWRAP instance_t *r = (instance_t *)c; if (!ALIVE(r)) return fmi2Error; int before = r->errors;
 #define FORWARD(name, ...) UNWRAP return checked(r, before, core.name(r->component, __VA_ARGS__));
 #define FORWARD0(name) UNWRAP return checked(r, before, core.name(r->component));
 
@@ -796,7 +810,7 @@ fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t nC
 {
     /* pythonfmu keeps logging everything to the wrapper, which filters */
     instance_t *r = (instance_t *)c;
-    if (r == NULL) return fmi2Error;
+    if (!ALIVE(r)) return fmi2Error;
     clear_categories(r);
     r->logging = loggingOn != fmi2False;
     if (r->logging && nCategories > 0 && categories != NULL) {
