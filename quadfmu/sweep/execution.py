@@ -74,21 +74,17 @@ def open_client(scheduler: str | None = None, workers: int | None = None):
     logging.getLogger("distributed.client").setLevel(logging.ERROR)
     if scheduler:
         return Client(scheduler), None
-    import signal
-    import threading
-
     n = workers or os.cpu_count() or 1
-    # the worker processes inherit SIGINT ignored: Ctrl-C reaches this process only, which
-    # cancels the runs and closes the cluster (no traceback from every worker)
-    main = threading.current_thread() is threading.main_thread()
-    old = signal.signal(signal.SIGINT, signal.SIG_IGN) if main else None
-    try:
-        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                               dashboard_address="127.0.0.1:0", silence_logs=logging.CRITICAL, memory_limit=0)
-    finally:
-        if main:
-            signal.signal(signal.SIGINT, old)
+    # the worker processes ignore SIGINT (worker_signals, preloaded): Ctrl-C reaches this process
+    # only, which cancels the runs and closes the cluster (no traceback from every worker); this
+    # process does not ignore it meanwhile (_connected defers it: a signal while the cluster
+    # starts ends the sweep once it has started, it is never lost)
+    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, preload=[_WORKER_SIGNALS],
+                           dashboard_address="127.0.0.1:0", silence_logs=logging.CRITICAL, memory_limit=0)
     return Client(cluster), cluster
+
+
+_WORKER_SIGNALS = "quadfmu.sweep.worker_signals"
 
 
 def _failed_row(run: Run, exc: BaseException | str) -> dict:
@@ -160,13 +156,21 @@ def _connected(client, scheduler, workers):
         dask.config.set(dask_config())
         yield client, None
         return
-    client, cluster = open_client(scheduler, workers)
+    from orchestrator.signals import deferred_signals
+
+    with deferred_signals() as early:   # SIGINT / SIGTERM while the cluster starts: a flag
+        client, cluster = open_client(scheduler, workers)
     try:
+        if early.signum:
+            raise SweepInterrupted(early.signum)
         yield client, cluster
     finally:
-        client.close()
-        if cluster is not None:
-            cluster.close()
+        with deferred_signals() as late:   # and while it closes (distributed's tracebacks otherwise)
+            client.close()
+            if cluster is not None:
+                cluster.close()
+    if late.signum:
+        raise SweepInterrupted(late.signum)
 
 
 def _is_local(client, cluster) -> bool:

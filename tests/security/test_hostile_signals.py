@@ -7,7 +7,7 @@ import time
 
 import pytest
 
-from stress_signals import run_case, tries
+from stress_signals import run_case, sweep_case, tries
 
 
 @pytest.fixture
@@ -24,3 +24,10 @@ def test_row7_run_signals_at_random_start_up_moments(tmp_path, rng, fmu_dir):
                       t.stderr[-300:]) for t in bad]
     # one line each, never a traceback
     assert all(len(t.stderr.strip().splitlines()) <= 2 for t in res), [t.stderr for t in res]
+
+
+def test_row8_sweep_signals_while_the_cluster_starts(tmp_path, rng, fmu_dir):
+    """The cluster's start (about 1-3 s after the handler): never lost, never a traceback."""
+    res = tries(sweep_case, 2, tmp_path, rng, max_delay=3.0)
+    bad = [t for t in res if not t.ok]
+    assert not bad, [(t.signum, round(t.delay, 3), t.code, t.stderr[-300:]) for t in bad]
