@@ -61,6 +61,23 @@ def default_out_dir(scen: Scenario) -> Path:
     return p
 
 
+_EXIT_INIT_CALLS = ("fmi2ExitInitializationMode", "fmi3ExitInitializationMode", "exit_initialization_mode")
+
+
+def _refused_parameters(scen: Scenario, e: FmuError, status: dict) -> None:
+    """An FMU that refuses to leave initialisation with parameters the scenario gave it: bad input
+    (exit code 2), the FMU's own reason (which names the parameter) in the message."""
+    inst = scen.instances.get(e.instance)
+    if e.call not in _EXIT_INIT_CALLS or inst is None or not inst.parameters:
+        return
+    errors = [ln for ln in e.log if ln.startswith(("[Error]", "[Fatal]"))]
+    why = errors[-1].split("] ", 1)[-1] if errors else ""
+    status["bad_input"] = True
+    status["message"] += (f": {why}" if why else "") + (
+        f" (the FMU refused the scenario's parameters of {e.instance}: "
+        f"{', '.join(sorted(inst.parameters))[:200]}; fix: correct the value)")
+
+
 def run_scenario(scenario_or_path, overrides: dict | None = None, out_dir=None, backend: str = "fmi",
                  progress: bool = False, progress_stream=None, force: bool = False,
                  recording: str = "csv") -> RunResult:
@@ -218,6 +235,7 @@ class _Runner:
                 t = (self.tick if self.tick is not None else self.S) / self.base
                 status = {"state": "failed", "t": t, "message": f"{e} at t={t!r} s",
                           "instance": e.instance, "fmi_status": status_name(e.status), "call": e.call}
+                _refused_parameters(scen, e, status)
             except KeyboardInterrupt:   # SIGINT not deferred (a handler of the caller's, or no main thread)
                 interrupted = True
                 t = (self.t_reached or self.S) / self.base
@@ -279,6 +297,8 @@ class _Runner:
             state = status["state"] = "failed"
         # a custom stop status (e.g. "landed", "stopped") is not a failure
         exit_code = EXIT_CODES.get(state, 1) if state in FAILURE_STATES else 0
+        if status.get("bad_input"):   # the FMU refused the scenario's parameters: bad input
+            exit_code = 2
         t_end = status.get("t")
         if t_end is None:
             t_end = float(scen.start)

@@ -71,3 +71,17 @@ def test_row12_13_through_the_command(tmp_path, traj):
     err = one_line_exit2(quadfmu("run", p, "--out", tmp_path / "run", cwd=tmp_path))
     assert "not UTF-8" in err, err
     assert not (tmp_path / "run").exists()
+
+
+@pytest.mark.parametrize("mass", [-1.0, float("nan"), float("inf")])
+def test_a_parameter_the_fmu_refuses_at_initialisation_is_bad_input(tmp_path, fmu_dir, mass):
+    """Weaker spot of issue 29: a NaN, inf or negative parameter refused by the FMU exits 2."""
+    import json
+
+    from orchestrator import run_scenario
+
+    scen = scenario(tmp_path / "p.toml", NATIVE / "QuadrotorPlant.fmu", inst="plant")
+    res = run_scenario(str(scen), overrides={"plant.mass": mass}, out_dir=tmp_path / "run")
+    info = json.loads((tmp_path / "run" / "run.json").read_text())
+    assert res.exit_code == 2 and info["exit_code"] == 2, res.message
+    assert "bad parameter: mass" in res.message and "fix: correct the value" in res.message, res.message
