@@ -114,6 +114,22 @@ def extract_member(z: zipfile.ZipFile, name: str, target: Path, archive: str) ->
     return target
 
 
+def check_archive(z: zipfile.ZipFile, archive: str) -> None:
+    """Every entry's name (no zip-slip) and declared size, and their total, within the limits:
+    what :func:`extract_all` checks before it writes anything (ArchiveError)."""
+    entry_cap, total_cap = limit("MAX_ENTRY_BYTES"), limit("MAX_TOTAL_BYTES")
+    declared = 0
+    for info in z.infolist():
+        check_name(archive, info.filename)
+        if info.file_size > entry_cap:
+            raise _too_big(archive, info.filename, info.file_size, "MAX_ENTRY_BYTES")
+        declared += info.file_size
+    if declared > total_cap:
+        raise ArchiveError(f"{archive}: its entries add up to {_mib(declared)}, above the limit of "
+                           f"{_mib(total_cap)} (MAX_TOTAL_BYTES); fix: check the archive, or raise "
+                           "ORCHESTRATOR_MAX_TOTAL_BYTES if it is genuine")
+
+
 def extract_all(path, dest: str | Path | None = None) -> str:
     """The whole archive ``path`` into ``dest`` (default: a new temporary folder), every name and
     size checked first, each entry streamed within MAX_ENTRY_BYTES, the total within
@@ -132,19 +148,9 @@ def extract_all(path, dest: str | Path | None = None) -> str:
         except (zipfile.BadZipFile, OSError) as e:
             raise ArchiveError(f"{archive}: not a readable zip archive ({e}); fix: build it again") from None
         with z:
-            infos = z.infolist()
-            declared = 0
-            for info in infos:
-                check_name(archive, info.filename)
-                if info.file_size > entry_cap:
-                    raise _too_big(archive, info.filename, info.file_size, "MAX_ENTRY_BYTES")
-                declared += info.file_size
-            if declared > total_cap:
-                raise ArchiveError(f"{archive}: its entries add up to {_mib(declared)}, above the limit of "
-                                   f"{_mib(total_cap)} (MAX_TOTAL_BYTES); fix: check the archive, or raise "
-                                   "ORCHESTRATOR_MAX_TOTAL_BYTES if it is genuine")
+            check_archive(z, archive)
             total = 0
-            for info in infos:
+            for info in z.infolist():
                 target = (root / info.filename).resolve()
                 if target != root and root not in target.parents:   # a name check_name let through
                     raise ArchiveError(f"{archive}: entry {info.filename!r} resolves outside the folder "

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import xml.etree.ElementTree as ET
 
-from .archives import ArchiveError, read_member
+from .archives import check_archive, read_member
 from .model import FmuInfo, Variable
 from .stepsemantics import declared
 from .vartypes import element_names
@@ -40,14 +40,23 @@ def read_fmu_info(path: Path) -> FmuInfo:
             members = set(z.namelist())
             if "modelDescription.xml" not in members:
                 raise ValueError("no modelDescription.xml in the archive")
+            check_archive(z, str(path))   # what unzipping it at instantiation would refuse
             xml = read_member(z, "modelDescription.xml", str(path))
     except zipfile.BadZipFile as e:
         raise ValueError(f"not an FMU (not a zip archive: {e})") from None
-    root = ET.fromstring(xml)
+    try:
+        root = ET.fromstring(xml)
+    except ET.ParseError as e:
+        raise ValueError(f"modelDescription.xml is not well-formed XML ({e})") from None
     problems = _dimension_problems(root)
     if problems:   # before fmpy reads the shapes (and before any element is made)
         raise ValueError("; ".join(problems))
-    md = read_model_description(str(path), validate=False)
+    try:
+        md = read_model_description(str(path), validate=False)
+    except (KeyError, TypeError, ValueError, AttributeError, IndexError) as e:
+        # fmpy's own messages for a malformed description: "'ScalarVariable'", "int() argument ... NoneType"
+        raise ValueError(f"malformed modelDescription.xml (fmpy: {type(e).__name__}: {e}); fix: check it "
+                         "with fmpy.validation or rebuild the FMU") from None
     if md.coSimulation is None:
         raise ValueError("the FMU does not support co-simulation")
     problems = structural_problems(md)

@@ -42,12 +42,8 @@ def test_row1_model_identifier_path_escape_refused_and_marker_never_written(tmp_
     cc = shutil.which("gcc") or shutil.which("cc")
     subprocess.run([cc, "-shared", "-fPIC", "-o", str(tmp_path / "elsewhere" / "evil.so"), str(src)], check=True)
     evil = "../../../../elsewhere/evil"
-    import zipfile
-
-    so = zipfile.ZipFile(traj2).read("binaries/linux64/Trajectory.so")
     fmu = doctor_fmu(traj2, tmp_path / "Evil.fmu",
-                     md=lambda t: t.replace('modelIdentifier="Trajectory"', f'modelIdentifier="{evil}"'),
-                     add={f"binaries/linux64/{evil}.so": so}, drop=("binaries/linux64/Trajectory.so",))
+                     md=lambda t: t.replace('modelIdentifier="Trajectory"', f'modelIdentifier="{evil}"'))
     scen = scenario(tmp_path / "evil.toml", fmu)
     marker = tmp_path / "MARKER"
     res = quadfmu("run", scen, "--out", tmp_path / "run", cwd=tmp_path,
@@ -100,6 +96,21 @@ def test_row14_duplicate_variable_name_refused(tmp_path, traj2):
     res = quadfmu("run", scenario(tmp_path / "dup.toml", fmu), "--out", tmp_path / "run", cwd=tmp_path)
     err = one_line_exit2(res)
     assert "'yaw' is declared more than once" in err and "Dup.fmu" in err, err
+
+
+def test_zip_slip_entry_and_malformed_description_refused_at_load(tmp_path, traj2):
+    """Weaker spots: an FMU entry pointing outside the folder was 'internal error' at instantiation;
+    fmpy's messages for a malformed description were "'ScalarVariable'" and the like."""
+    from orchestrator.fmuinfo import read_fmu_info
+
+    slip = doctor_fmu(traj2, tmp_path / "Slip.fmu", add={"resources/../../evil.txt": b"x"})
+    with pytest.raises(ValueError, match="zip-slip"):
+        read_fmu_info(slip)
+    bad = doctor_fmu(traj2, tmp_path / "NoVr.fmu", md=lambda t: re.sub(r'valueReference="\d+"', "", t, count=1))
+    with pytest.raises(ValueError, match="malformed modelDescription.xml"):
+        read_fmu_info(bad)
+    with pytest.raises(ValueError, match="not well-formed XML"):
+        read_fmu_info(doctor_fmu(traj2, tmp_path / "Torn.fmu", md=lambda t: t[: len(t) // 2]))
 
 
 def test_fmi3_duplicate_value_reference_and_missing_binary_refused(tmp_path, traj3, traj2):
