@@ -11,6 +11,7 @@ nav:
       - Using the FMUs in other tools: guide/other-tools.md
       - Importing a third-party FMU: guide/third-party-fmus.md
       - Performance: guide/performance.md
+      - Limits, bad input and signals: guide/limits.md
   - Architecture: architecture.md
   - Reproduction: reproduction/report.md
   - Tuning studies: tuning/index.md
