@@ -61,6 +61,23 @@ def default_out_dir(scen: Scenario) -> Path:
     return p
 
 
+def _rows_on_disk(out: Path, info: dict, name: str, counted: int) -> int:
+    """The complete rows of instance ``name``'s CSV (lines after the header that end with a
+    newline; a torn last line is not a row), for run.json after a write failed; ``counted``
+    when the instance has no CSV."""
+    csv = (info.get("instances", {}).get(name) or {}).get("csv")
+    if not csv:
+        return counted
+    try:
+        n = 0
+        with open(out / csv, "rb") as f:
+            for chunk in iter(lambda: f.read(1 << 20), b""):
+                n += chunk.count(b"\n")
+        return max(n - 1, 0)
+    except OSError:
+        return counted
+
+
 _EXIT_INIT_CALLS = ("fmi2ExitInitializationMode", "fmi3ExitInitializationMode", "exit_initialization_mode")
 
 
@@ -304,6 +321,9 @@ class _Runner:
             t_end = float(scen.start)
         if self.info:
             counts = {name: (I.steps, self.recorder.rows(name)) for name, I in self.insts.items()}
+            if status.get("call") == "writing the results":   # a full disk: the rows the files hold
+                counts = {name: (steps, _rows_on_disk(self.out, self.info, name, rows))
+                          for name, (steps, rows) in counts.items()}
             finish_info(self.info, status, exit_code, t_end - float(scen.start), wall, self.timing,
                         counts, self.conn_modes)
             self.folder.free_reserve()   # room for the last word on a full disk

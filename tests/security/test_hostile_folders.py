@@ -98,3 +98,22 @@ def test_row11_sweep_refuses_the_results_of_another_sweep(tmp_path, traj):
     with pytest.raises(SweepError, match="holds the results of another sweep \\('one', not 'other'\\)"):
         ResultsStore(out, other)
     ResultsStore(out, one).close()    # the same sweep resumes
+
+
+@pytest.mark.skipif(not _unshare_ok(), reason="needs unshare -m (root) for a small tmpfs")
+def test_row10_disk_full_mid_run_run_json_counts_the_rows_the_csv_holds(tmp_path, traj):
+    import json
+
+    mnt = tmp_path / "mnt"
+    mnt.mkdir()
+    scen = scenario(tmp_path / "s.toml", traj, stop=600, rate=1000)
+    script = (f"mount -t tmpfs -o size=2m tmpfs {mnt} && "
+              f"{QUADFMU} run {scen} --out {mnt}/run --quiet; echo \"exit=$?\"; "
+              f"cat {mnt}/run/run.json; echo; echo \"lines=$(wc -l < {mnt}/run/traj.csv)\"")
+    res = subprocess.run(["unshare", "-m", "sh", "-c", script], capture_output=True, text=True, timeout=120)
+    assert "exit=1" in res.stdout and "Traceback" not in res.stderr, res.stdout[-800:] + res.stderr[-800:]
+    body = res.stdout.split("exit=1", 1)[1]
+    info = json.loads(body[: body.rindex("lines=")])
+    lines = int(body.rsplit("lines=", 1)[1])
+    assert "the disk is full" in info["status"]["message"] or "No space" in info["status"]["message"], info["status"]
+    assert info["instances"]["traj"]["rows"] == lines - 1, (info["instances"]["traj"]["rows"], lines)
