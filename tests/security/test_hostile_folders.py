@@ -107,7 +107,7 @@ def test_row10_disk_full_mid_run_run_json_counts_the_rows_the_csv_holds(tmp_path
     mnt = tmp_path / "mnt"
     mnt.mkdir()
     scen = scenario(tmp_path / "s.toml", traj, stop=600, rate=1000)
-    script = (f"mount -t tmpfs -o size=2m tmpfs {mnt} && "
+    script = (f"mount -t tmpfs -o size=768k tmpfs {mnt} && "
               f"{QUADFMU} run {scen} --out {mnt}/run --quiet; echo \"exit=$?\"; "
               f"cat {mnt}/run/run.json; echo; echo \"lines=$(wc -l < {mnt}/run/traj.csv)\"")
     res = subprocess.run(["unshare", "-m", "sh", "-c", script], capture_output=True, text=True, timeout=120)
