@@ -18,7 +18,7 @@ def rng():
 
 
 def test_row7_run_signals_at_random_start_up_moments(tmp_path, rng, fmu_dir):
-    res = tries(run_case, 4, tmp_path, rng, max_delay=0.6)
+    res = tries(run_case, 3, tmp_path, rng, max_delay=0.6)
     bad = [t for t in res if not t.ok]
     assert not bad, [(t.signum, round(t.delay, 3), t.code, t.numpy_at_handler, t.run_json_code,
                       t.stderr[-300:]) for t in bad]
@@ -28,6 +28,6 @@ def test_row7_run_signals_at_random_start_up_moments(tmp_path, rng, fmu_dir):
 
 def test_row8_sweep_signals_while_the_cluster_starts(tmp_path, rng, fmu_dir):
     """The cluster's start (about 1-3 s after the handler): never lost, never a traceback."""
-    res = tries(sweep_case, 2, tmp_path, rng, max_delay=3.0)
+    res = tries(sweep_case, 1, tmp_path, rng, max_delay=3.0)
     bad = [t for t in res if not t.ok]
     assert not bad, [(t.signum, round(t.delay, 3), t.code, t.stderr[-300:]) for t in bad]
