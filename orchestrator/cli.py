@@ -15,16 +15,6 @@ import sys
 from pathlib import Path
 from typing import Callable
 
-from .backends import BACKENDS
-from .backends import DEFAULT as DEFAULT_BACKEND
-from .summary import engine_name
-
-
-# The command line's name of each backend (orchestrator.backends.BACKENDS): "inprocess" says what
-# the python backend does (the models' Python classes in this process, no FMI), so that
-# "python" names nothing on the command line but the language.
-ENGINES = {engine_name(name): name for name in BACKENDS}
-
 
 class DeprecatedAlias(argparse.Action):
     """An option kept for one release under its old name: the value as the new option's (the
@@ -40,14 +30,29 @@ class DeprecatedAlias(argparse.Action):
         setattr(namespace, self.dest, value)
 
 
-def add_engine_option(p, default: str = DEFAULT_BACKEND) -> None:
+def engines() -> dict[str, str]:
+    """The command line's name of each backend (orchestrator.backends.BACKENDS) -> its registered
+    name: "inprocess" says what the python backend does (the models' Python classes in this
+    process, no FMI), so that "python" names nothing on the command line but the language."""
+    from .backends import BACKENDS
+    from .summary import engine_name
+
+    return {engine_name(name): name for name in BACKENDS}
+
+
+def add_engine_option(p, default: str | None = None) -> None:
     """``--engine fmi|inprocess`` (and the deprecated ``--backend fmi|python``): sets
-    ``args.backend`` to the backend's registered name."""
-    engine_of = {v: k for k, v in ENGINES.items()}
-    p.add_argument("--engine", dest="backend", type=lambda v: ENGINES.get(v, v), choices=tuple(BACKENDS),
-                   metavar="{" + ",".join(ENGINES) + "}", default=default,
+    ``args.backend`` to the backend's registered name (default: the backends' default)."""
+    from .backends import BACKENDS
+    from .backends import DEFAULT as DEFAULT_BACKEND
+
+    default = default or DEFAULT_BACKEND
+    names = engines()
+    engine_of = {v: k for k, v in names.items()}
+    p.add_argument("--engine", dest="backend", type=lambda v: names.get(v, v), choices=tuple(BACKENDS),
+                   metavar="{" + ",".join(names) + "}", default=default,
                    help="; ".join(f"{n}: {BACKENDS[b].HELP}" + (" (default)" if b == default else "")
-                                  for n, b in ENGINES.items()))
+                                  for n, b in names.items()))
     p.add_argument("--backend", dest="backend", choices=tuple(BACKENDS), action=DeprecatedAlias,
                    new="--engine", aliases=engine_of, help="deprecated: --engine (python: inprocess)")
 
@@ -104,9 +109,10 @@ def cmd_run(args, summary_hook: Callable | None = None) -> int:
     except RunInterrupted as e:   # the run directory is finished: the summary as for any ending
         res = e.result
         print(file=sys.stderr)
-    except KeyboardInterrupt:   # before the run started (while loading the scenario)
-        print("\ninterrupted; nothing was run.", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as e:   # before the run started (while loading the scenario)
+        code = getattr(e, "exit_code", 130)
+        print(f"\n{'terminated' if code == 143 else 'interrupted'}; nothing was run.", file=sys.stderr)
+        return code
     extra = None
     if summary_hook is not None:
         try:
@@ -162,6 +168,9 @@ def cmd_info(args) -> int:
 
 def cmd_export(args) -> int:
     from .export import export_run
+    from .signals import release
+
+    release()   # the imports are done: Ctrl-C from here on interrupts the export (signals.py)
 
     run_dir = Path(args.rundir)
     if not (run_dir / "run.json").is_file():
@@ -187,8 +196,13 @@ def cmd_export(args) -> int:
 
 
 def _info_run(path: Path) -> int:
-    from .runfolder import describe_run
+    from .runfolder import LEFTOVERS, describe_run, leftovers_only
 
+    if not (path / "run.json").is_file() and leftovers_only(path):
+        print(f"run folder {path}\n  status: EMPTY: a run was killed while it started (it left only "
+              f"{', '.join(n for n in LEFTOVERS if (path / n).exists())}); nothing was recorded; "
+              f"`run --out {path}` reuses it")
+        return 0
     if not (path / "run.json").is_file():
         print(f"error: {path}: a folder without run.json; fix: give an .fmu file or a run directory",
               file=sys.stderr)
@@ -203,6 +217,9 @@ def _info_run(path: Path) -> int:
 
 
 def main(argv=None) -> int:
+    from .signals import command_signals
+
+    command_signals()   # first: SIGINT / SIGTERM set a flag while the command starts (signals.py)
     from .toplevel import guarded_main
 
     def run() -> int:

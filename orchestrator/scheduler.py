@@ -39,7 +39,7 @@ from .results import write_json_atomic
 from .runfolder import RunFolder, open_run_folder
 from .runinfo import base_info, finish_info
 from .scenario import load_scenario
-from .signals import ENDINGS, RunInterrupted, deferred_signals
+from .signals import ENDINGS, Interrupted, RunInterrupted, deferred_signals, pending
 from .summary import RunResult, summary_text
 
 RECORDINGS = ("csv", "memory", "both")   # run_scenario's recording=
@@ -59,6 +59,40 @@ def default_out_dir(scen: Scenario) -> Path:
         k += 1
         p = base.with_name(f"{base.name}-{k}")
     return p
+
+
+def _rows_on_disk(out: Path, info: dict, name: str, counted: int) -> int:
+    """The complete rows of instance ``name``'s CSV (lines after the header that end with a
+    newline; a torn last line is not a row), for run.json after a write failed; ``counted``
+    when the instance has no CSV."""
+    csv = (info.get("instances", {}).get(name) or {}).get("csv")
+    if not csv:
+        return counted
+    try:
+        n = 0
+        with open(out / csv, "rb") as f:
+            for chunk in iter(lambda: f.read(1 << 20), b""):
+                n += chunk.count(b"\n")
+        return max(n - 1, 0)
+    except OSError:
+        return counted
+
+
+_EXIT_INIT_CALLS = ("fmi2ExitInitializationMode", "fmi3ExitInitializationMode", "exit_initialization_mode")
+
+
+def _refused_parameters(scen: Scenario, e: FmuError, status: dict) -> None:
+    """An FMU that refuses to leave initialisation with parameters the scenario gave it: bad input
+    (exit code 2), the FMU's own reason (which names the parameter) in the message."""
+    inst = scen.instances.get(e.instance)
+    if e.call not in _EXIT_INIT_CALLS or inst is None or not inst.parameters:
+        return
+    errors = [ln for ln in e.log if ln.startswith(("[Error]", "[Fatal]"))]
+    why = errors[-1].split("] ", 1)[-1] if errors else ""
+    status["bad_input"] = True
+    status["message"] += (f": {why}" if why else "") + (
+        f" (the FMU refused the scenario's parameters of {e.instance}: "
+        f"{', '.join(sorted(inst.parameters))[:200]}; fix: correct the value)")
 
 
 def run_scenario(scenario_or_path, overrides: dict | None = None, out_dir=None, backend: str = "fmi",
@@ -96,6 +130,8 @@ def run_scenario(scenario_or_path, overrides: dict | None = None, out_dir=None, 
     else:
         scen = load_scenario(scenario_or_path, overrides, check_backend=backend)
     out = Path(out_dir) if out_dir is not None else default_out_dir(scen)
+    if pending():   # a signal while the command started (signals.command_signals): nothing is run
+        raise Interrupted(pending())
     folder = open_run_folder(out, force=force)
     try:
         observers = []
@@ -216,6 +252,7 @@ class _Runner:
                 t = (self.tick if self.tick is not None else self.S) / self.base
                 status = {"state": "failed", "t": t, "message": f"{e} at t={t!r} s",
                           "instance": e.instance, "fmi_status": status_name(e.status), "call": e.call}
+                _refused_parameters(scen, e, status)
             except KeyboardInterrupt:   # SIGINT not deferred (a handler of the caller's, or no main thread)
                 interrupted = True
                 t = (self.t_reached or self.S) / self.base
@@ -277,11 +314,16 @@ class _Runner:
             state = status["state"] = "failed"
         # a custom stop status (e.g. "landed", "stopped") is not a failure
         exit_code = EXIT_CODES.get(state, 1) if state in FAILURE_STATES else 0
+        if status.get("bad_input"):   # the FMU refused the scenario's parameters: bad input
+            exit_code = 2
         t_end = status.get("t")
         if t_end is None:
             t_end = float(scen.start)
         if self.info:
             counts = {name: (I.steps, self.recorder.rows(name)) for name, I in self.insts.items()}
+            if status.get("call") == "writing the results":   # a full disk: the rows the files hold
+                counts = {name: (steps, _rows_on_disk(self.out, self.info, name, rows))
+                          for name, (steps, rows) in counts.items()}
             finish_info(self.info, status, exit_code, t_end - float(scen.start), wall, self.timing,
                         counts, self.conn_modes)
             self.folder.free_reserve()   # room for the last word on a full disk

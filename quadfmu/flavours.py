@@ -13,7 +13,7 @@ from quadfmu.native import out_dir_of
 FLAVOURS = {"native": 2, "native-fmi3": 3}   # flavour -> FMI major version of its FMUs
 FLAVOUR_CHOICES = ("python",) + tuple(FLAVOURS)
 # the command line's names (--fmus): "pythonfmu" for the flavour "python", so that "python" names
-# neither a flavour nor an engine there (--engine inprocess: orchestrator.cli.ENGINES)
+# neither a flavour nor an engine there (--engine inprocess: orchestrator.cli.engines)
 FMUS = {"pythonfmu": "python", **{f: f for f in FLAVOURS}}
 FMUS_HELP = ("pythonfmu: the pythonfmu FMUs of build/fmus; native: their C twins, FMI 2.0 "
              "(build/fmus/native/); native-fmi3: the same as FMI 3.0 (build/fmus/native/fmi3/)")

@@ -297,10 +297,11 @@ def test_backend_choices_come_from_the_registry():
     import argparse
 
     from orchestrator.backends import BACKENDS
-    from orchestrator.cli import ENGINES, add_run_subcommands
+    from orchestrator.cli import add_run_subcommands, engines
 
     parser = argparse.ArgumentParser()
     add_run_subcommands(parser.add_subparsers())
+    ENGINES = engines()
     assert sorted(ENGINES.values()) == sorted(BACKENDS)     # every backend has its --engine name
     for engine, name in ENGINES.items():
         assert parser.parse_args(["run", "x.toml", "--engine", engine]).backend == name
