@@ -345,12 +345,12 @@ def plant_constants(info: dict) -> dict[str, float]:
     out = {k: float(v) for k, v in (inst.get("parameters") or {}).items()
            if k in ("T_max", "k_thrust") and isinstance(v, (int, float))}
     if len(out) < 2 and inst.get("fmu") and Path(inst["fmu"]).is_file():
-        try:
-            from fmpy import read_model_description
+        try:   # through the orchestrator's bounded archive reading (fmuinfo, archives.py)
+            from orchestrator.fmuinfo import read_fmu_info
 
-            for v in read_model_description(inst["fmu"], validate=False).modelVariables:
-                if v.name in ("T_max", "k_thrust") and v.name not in out and v.start is not None:
-                    out[v.name] = float(v.start)
+            for name, v in read_fmu_info(Path(inst["fmu"])).variables.items():
+                if name in ("T_max", "k_thrust") and name not in out and v.start is not None:
+                    out[name] = float(v.start)
         except Exception:  # noqa: BLE001 - a marker line is never worth failing the figures
             pass
     return out

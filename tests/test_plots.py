@@ -99,3 +99,12 @@ def test_plot_command_formats_dpi_and_vars(run_dir, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("--vars: plant.q, nosuch.x: not recorded; recorded: plant.x")
     assert main(["plot", str(run_dir), "--dpi", "0"]) == 2
+
+
+def test_plant_constants_from_the_fmu_when_the_run_sets_none(fmu_dir):
+    import tomllib
+
+    vehicle = tomllib.loads((Path(__file__).resolve().parent.parent / "plant" / "vehicles" / "f450.toml").read_text())
+    info = {"instances": {"plant": {"recorded": ["x", "y", "z"], "parameters": {"T_max": 8.0},
+                                    "fmu": str(fmu_dir / "QuadrotorPlant.fmu")}}}
+    assert analysis.plant_constants(info) == {"T_max": 8.0, "k_thrust": vehicle["k_thrust"]}
