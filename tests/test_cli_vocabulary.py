@@ -13,7 +13,7 @@ import pytest
 from orchestrator.folderlock import FolderBusy, holder, lock_folder
 from quadfmu.cli import build_parser, main
 
-REPO = Path(__file__).resolve().parent.parent
+REPO = next(p for p in Path(__file__).resolve().parents if (p / "pyproject.toml").is_file())   # the checkout
 HOVER = str(REPO / "scenarios" / "hover.toml")
 
 

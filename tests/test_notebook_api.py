@@ -12,7 +12,7 @@ from orchestrator import ScenarioError
 from orchestrator.export import joined
 from quadfmu.api import typed_row
 
-REPO = Path(__file__).resolve().parent.parent
+REPO = next(p for p in Path(__file__).resolve().parents if (p / "pyproject.toml").is_file())   # the checkout
 HOVER = REPO / "scenarios" / "hover.toml"
 
 

@@ -26,7 +26,7 @@ from quadfmu import cli
 from quadfmu.extras import MissingExtra, require
 from quadfmu.stats import t_quantile
 
-REPO = Path(__file__).resolve().parent.parent
+REPO = next(p for p in Path(__file__).resolve().parents if (p / "pyproject.toml").is_file())   # the checkout
 OPTIONAL = ("matplotlib", "dask", "optuna", "cmaes", "scipy", "orjson", "pandas", "xarray", "pyarrow")
 
 

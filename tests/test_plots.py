@@ -104,7 +104,8 @@ def test_plot_command_formats_dpi_and_vars(run_dir, capsys):
 def test_plant_constants_from_the_fmu_when_the_run_sets_none(fmu_dir):
     import tomllib
 
-    vehicle = tomllib.loads((Path(__file__).resolve().parent.parent / "plant" / "vehicles" / "f450.toml").read_text())
+    repo = next(p for p in Path(__file__).resolve().parents if (p / "pyproject.toml").is_file())
+    vehicle = tomllib.loads((repo / "plant" / "vehicles" / "f450.toml").read_text())
     info = {"instances": {"plant": {"recorded": ["x", "y", "z"], "parameters": {"T_max": 8.0},
                                     "fmu": str(fmu_dir / "QuadrotorPlant.fmu")}}}
     assert analysis.plant_constants(info) == {"T_max": 8.0, "k_thrust": vehicle["k_thrust"]}

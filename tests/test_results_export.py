@@ -17,7 +17,7 @@ from orchestrator.export import export_run, joined
 from orchestrator.results import read_csv, run_units
 from quadfmu.cli import main
 
-REPO = Path(__file__).resolve().parent.parent
+REPO = next(p for p in Path(__file__).resolve().parents if (p / "pyproject.toml").is_file())   # the checkout
 
 
 def _synthetic(run_dir: Path) -> Path:
