@@ -230,8 +230,8 @@ def thin(*series, bins: int = THIN_BINS, fast: bool = True) -> list[np.ndarray]:
 
 class _Reusing:
     """pyplot, whose ``subplots`` hands out again the figure of an earlier call with the same
-    arguments, emptied (lines, collections, patches, texts, images and legend removed, the colour
-    cycle restarted): a new figure costs matplotlib's axes, ticks and text layout again, about 40 %
+    arguments, emptied (lines, collections, patches, texts, images and legend removed, titles and
+    axis labels blanked, the colour cycle restarted): a new figure costs matplotlib's axes, ticks and text layout again, about 40 %
     of drawing one (measured). ``save_figure`` recomputes its data limits and keeps it open.
     Everything else (``figure``: the 3-D one, ``close``, ...) is pyplot's."""
 
@@ -254,6 +254,9 @@ class _Reusing:
             if ax.get_legend() is not None:
                 ax.get_legend().remove()
             ax.set_prop_cycle(None)
+            for loc in ("left", "center", "right"):    # as a new figure: no title or label of the last use
+                ax.set_title("", loc=loc)
+            ax.set_xlabel(""), ax.set_ylabel("")
         return made
 
 

@@ -45,8 +45,10 @@ def test_thin_draws_short_curves_whole_and_nothing_when_off():
 
 
 def _column_extents(t, y) -> np.ndarray:
-    """(top, bottom) row of the drawn line in each pixel column of a figure as the reports draw it."""
-    plt = analysis.pyplot()
+    """(top, bottom) row of the drawn line in each pixel column of a figure as the reports draw it
+    (a new figure each time: pyplot(fast=False); a figure handed out again would keep this test's
+    axis("off") for the next plot)."""
+    plt = analysis.pyplot(fast=False)
     fig, ax = plt.subplots(figsize=(6.5, 3.2))
     ax.plot(t, y, lw=0.6, color="k")
     ax.set_xlim(t[0], t[-1]), ax.set_ylim(-10, 10), ax.axis("off")
