@@ -1,4 +1,4 @@
-"""Host patterns of tests/test_host_patterns.py, each run in a fresh Python process.
+"""Host patterns of tests/fmus/test_host_patterns.py, each run in a fresh Python process.
 
     python host_patterns.py CASE SPEC.json
 

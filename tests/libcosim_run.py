@@ -3,7 +3,7 @@
     python libcosim_run.py FMU < spec.json
 spec: {"dt": s, "nsteps": n, "initial": {vr: value}, "outputs": [vr, ...]}; the
 initial values (parameters and inputs) are set as libcosim initial values, so the
-inputs are constant.  Run in a subprocess by tests/test_interop_libcosim.py."""
+inputs are constant.  Run in a subprocess by tests/fmus/test_interop_libcosim.py."""
 import json
 import sys
 

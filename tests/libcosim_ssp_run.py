@@ -4,7 +4,7 @@
 spec: {"ssp": path, "nsteps": n, "outputs": {instance: [vr, ...]}}; prints
 {instance: [[value per vr] per step]}.  libcosim reads the archive itself (components,
 parameter values, connections, the osp:FixedStepAlgorithm / osp:StepSizeHint annotations).
-Run in a subprocess by tests/test_interop_libcosim_loop.py."""
+Run in a subprocess by tests/orchestrator/test_interop_libcosim_loop.py."""
 import json
 import sys
 

@@ -1,4 +1,4 @@
-"""Twin cases of the controller twins (controllers/*.c) for tests/test_native.py: each native
+"""Twin cases of the controller twins (controllers/*.c) for tests/fmus/test_native.py: each native
 controller against its Python model on the inputs recorded from real closed loops (the Python
 controller flying the Python plant through the noisy sensor, quadfmu/closed_loop.py), every
 output at every step.  A case is (parameters, stop, step, inputs) where inputs(times) returns
@@ -80,7 +80,7 @@ CONTROLLER_TWIN_CASES.update({
                       "Pi_Phi_max": 0.05}, "spiral_faults", 15.0),
         case("MRAC", {**SPIRAL_BELIEFS, "projection": 0.0}, "spiral", 15.0, 0.004),   # the paper's (33)
         # shipped gains through the roll fault: the rotors saturate when the roll returns at 9.8 s
-        # (the prioritised allocation's clamps act; tests/test_allocation.py)
+        # (the prioritised allocation's clamps act; tests/models/test_allocation.py)
         case("MRAC", SPIRAL_BELIEFS, "spiral_faults", 11.0),
     ],
     "ASMC": [

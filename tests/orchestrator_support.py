@@ -131,7 +131,7 @@ def generic_fmus() -> dict[str, Path]:
 
 def c_fmus_or_skip() -> dict[str, Path]:
     """generic_fmus(), with the C test models (Typed2, ...): the test is skipped without a C compiler
-    (tests/test_fmi_types.py, tests/test_step_semantics.py)."""
+    (tests/orchestrator/test_fmi_types.py, tests/orchestrator/test_step_semantics.py)."""
     import pytest
 
     f = generic_fmus()

@@ -245,40 +245,14 @@ def _gain(name: str, v, path: Path, P: list) -> Gain | None:
     return Gain(name, float(lo), float(hi), log)
 
 
-def parse_tuning(path) -> Tuning:
-    """Read and check a tuning file (not the scenarios: :func:`quadfmu.tune.study.resolve` does)."""
-    from quadfmu.components import controller_classes
-
-    path = Path(path).resolve()
-    P: list[str] = []
-    try:
-        raw = tomllib.loads(path.read_text(encoding="utf-8"))
-    except OSError as e:
-        raise TuningError([f"{path}: cannot read the tuning file ({e.strerror})"]) from None
-    except tomllib.TOMLDecodeError as e:
-        raise TuningError([f"{path}: not valid TOML ({e})"]) from None
-    for k in sorted(set(raw) - TOP_KEYS):
-        P.append(f"{path}: {k}: unknown key; expected one of {', '.join(sorted(TOP_KEYS))}")
-    ctrls = controller_classes()
-    cname = raw.get("controller")
-    cls = ctrls.get(cname) if isinstance(cname, str) else None
-    if cls is None:
-        P.append(f"{path}: controller = {cname!r}: not a controller; one of {', '.join(sorted(ctrls))}")
-    trials = raw.get("trials", 100)
-    if not isinstance(trials, int) or isinstance(trials, bool) or trials < 1:
-        P.append(f"{path}: trials = {trials!r}: a positive integer is needed")
-        trials = 1
+def _gains_section(raw: dict, cls, cname, path, P: list[str]) -> list[Gain]:
+    """The tuned gains of ``[gains]``, sources before the gains tied to them (``same_as``)."""
     gains = []
     graw = raw.get("gains")
     if not isinstance(graw, dict) or not graw:
         P.append(f"{path}: [gains]: name at least one gain to tune with its range")
         graw = {}
     known = {g.name for g in cls.GAINS} if cls else set()
-    hand = {}
-    if cls is not None:
-        from controllers.common import load_gains
-
-        hand = load_gains(cls.NAME)
     for name, v in graw.items():
         if cls is not None and name not in known:
             import difflib
@@ -295,12 +269,21 @@ def parse_tuning(path) -> Tuning:
         if g.same_as and g.same_as not in free:
             P.append(f"{path}: gains.{g.name}: same_as = {g.same_as!r} is not a tuned gain with a range")
     gains.sort(key=lambda g: g.same_as is not None)   # sources first
-    s = raw.get("sampler", {})
+    return gains
+
+
+def _table(raw: dict, name: str, keys, path, P: list[str]) -> dict:
+    """The sub-table ``[name]`` (empty when absent), its unknown keys reported."""
+    s = raw.get(name, {})
     if not isinstance(s, dict):
-        P.append(f"{path}: [sampler] must be a table")
-        s = {}
-    for k in sorted(set(s) - SAMPLER_KEYS):
-        P.append(f"{path}: sampler.{k}: unknown key; expected one of {', '.join(sorted(SAMPLER_KEYS))}")
+        P.append(f"{path}: [{name}] must be a table")
+        return {}
+    for k in sorted(set(s) - keys):
+        P.append(f"{path}: {name}.{k}: unknown key; expected one of {', '.join(sorted(keys))}")
+    return s
+
+
+def _check_sampler(s: dict, path, P: list[str]) -> str:
     kind = s.get("kind", "tpe")
     if kind not in SAMPLERS:
         P.append(f"{path}: sampler.kind = {kind!r}: one of {', '.join(SAMPLERS)}")
@@ -309,12 +292,45 @@ def parse_tuning(path) -> Tuning:
             P.append(f"{path}: sampler.{k}: a non-negative integer is needed")
     if not isinstance(s.get("pruning", True), bool):
         P.append(f"{path}: sampler.pruning: must be true or false")
-    o = raw.get("objective", {})
-    if not isinstance(o, dict):
-        P.append(f"{path}: [objective] must be a table")
-        o = {}
-    for k in sorted(set(o) - OBJECTIVE_KEYS):
-        P.append(f"{path}: objective.{k}: unknown key; expected one of {', '.join(sorted(OBJECTIVE_KEYS))}")
+    return kind
+
+
+def _read_toml(path: Path) -> dict:
+    try:
+        return tomllib.loads(path.read_text(encoding="utf-8"))
+    except OSError as e:
+        raise TuningError([f"{path}: cannot read the tuning file ({e.strerror})"]) from None
+    except tomllib.TOMLDecodeError as e:
+        raise TuningError([f"{path}: not valid TOML ({e})"]) from None
+
+
+def parse_tuning(path) -> Tuning:
+    """Read and check a tuning file (not the scenarios: :func:`quadfmu.tune.study.resolve` does)."""
+    from quadfmu.components import controller_classes
+
+    path = Path(path).resolve()
+    P: list[str] = []
+    raw = _read_toml(path)
+    for k in sorted(set(raw) - TOP_KEYS):
+        P.append(f"{path}: {k}: unknown key; expected one of {', '.join(sorted(TOP_KEYS))}")
+    ctrls = controller_classes()
+    cname = raw.get("controller")
+    cls = ctrls.get(cname) if isinstance(cname, str) else None
+    if cls is None:
+        P.append(f"{path}: controller = {cname!r}: not a controller; one of {', '.join(sorted(ctrls))}")
+    trials = raw.get("trials", 100)
+    if not isinstance(trials, int) or isinstance(trials, bool) or trials < 1:
+        P.append(f"{path}: trials = {trials!r}: a positive integer is needed")
+        trials = 1
+    hand = {}
+    if cls is not None:
+        from controllers.common import load_gains
+
+        hand = load_gains(cls.NAME)
+    gains = _gains_section(raw, cls, cname, path, P)
+    s = _table(raw, "sampler", SAMPLER_KEYS, path, P)
+    kind = _check_sampler(s, path, P)
+    o = _table(raw, "objective", OBJECTIVE_KEYS, path, P)
     for k in OBJECTIVE_KEYS & set(o):
         if not _num(o[k]) or o[k] < 0:
             P.append(f"{path}: objective.{k}: a number >= 0 is needed")

@@ -181,53 +181,50 @@ def finished(study) -> int:
     return sum(t.state in (TrialState.COMPLETE, TrialState.PRUNED, TrialState.FAIL) for t in study.trials)
 
 
-def run_trials(tu: Tuning, study, runs: list[TrainRun], n_trials: int, client, progress=True) -> dict:
-    """Ask-and-tell until the study holds n_trials finished trials; returns counts and wall time."""
-    import optuna
-    from dask.distributed import as_completed
-    from distributed import KilledWorker
-    from optuna.trial import TrialState
+class _Trials:
+    """The trials in flight of :func:`run_trials`: each trial's runs submitted as Dask tasks, its
+    running mean reported to Optuna as runs finish, the trial told once (complete, pruned or failed)."""
 
-    from quadfmu.sweep import run_task
+    def __init__(self, tu: Tuning, study, runs: list[TrainRun], n_trials: int, client, progress: bool):
+        from dask.distributed import as_completed
 
-    t0 = time.perf_counter()
-    stats = {"complete": 0, "pruned": 0, "failed": 0, "runs": 0}
-    todo = n_trials - finished(study)
-    if todo <= 0:
-        stats["wall_s"] = 0.0
-        return stats
-    n_workers = max(1, len(client.scheduler_info().get("workers", {})) or 1)
-    inflight: dict = {}      # trial number -> dict(trial, futures, values, rows)
-    by_future: dict = {}
-    ac = as_completed()
-    asked = 0
+        self.tu, self.study, self.runs, self.n_trials, self.client = tu, study, runs, n_trials, client
+        self.progress = progress
+        self.t0 = time.perf_counter()
+        self.stats = {"complete": 0, "pruned": 0, "failed": 0, "runs": 0}
+        self.inflight: dict = {}      # trial number -> dict(trial, futures, values, rows, t0)
+        self.by_future: dict = {}     # future -> (trial number, run index)
+        self.ac = as_completed()
 
-    def ask():
-        nonlocal asked
-        trial = study.ask()
+    def ask(self) -> None:
+        """A new trial: its gains suggested, its runs submitted (earlier trials first)."""
+        from quadfmu.sweep import run_task
+
+        tu, trial = self.tu, self.study.ask()
         gains: dict = {}
         for g in tu.gains:
             gains[g.name] = float(g.suggest(trial, gains))
         futs = []
-        for i, r in enumerate(runs):
+        for i, r in enumerate(self.runs):
             ov = {**r.spec["overrides"], **{f"{tu.instance}.{k}": v for k, v in gains.items()}}
             spec = {**r.spec, "key": f"{r.spec['key']}-t{trial.number}", "overrides": ov}
-            f = client.submit(run_task, spec, key=f"quadfmu-tune-{tu.name}-{os.getpid()}-{int(t0)}-"
-                              f"{trial.number}-{i}", pure=False, priority=-trial.number)
-            by_future[f] = (trial.number, i)
+            f = self.client.submit(run_task, spec, key=f"quadfmu-tune-{tu.name}-{os.getpid()}-{int(self.t0)}-"
+                                   f"{trial.number}-{i}", pure=False, priority=-trial.number)
+            self.by_future[f] = (trial.number, i)
             futs.append(f)
-            ac.add(f)
-        inflight[trial.number] = {"trial": trial, "futures": futs, "values": {}, "rows": {}, "t0": time.time()}
-        asked += 1
+            self.ac.add(f)
+        self.inflight[trial.number] = {"trial": trial, "futures": futs, "values": {}, "rows": {}, "t0": time.time()}
 
-    def close(num, state, value=None, reason=""):
-        st = inflight.pop(num)
+    def close(self, num: int, state, value=None, reason: str = "") -> None:
+        """Tell Optuna how trial ``num`` ended (its runs still out cancelled, its figures kept)."""
+        from optuna.trial import TrialState
+
+        st = self.inflight.pop(num)
         for f in st["futures"]:
             if not f.done():
                 f.cancel()
-            by_future.pop(f, None)
-        trial = st["trial"]
-        rows = st["rows"]
+            self.by_future.pop(f, None)
+        trial, rows = st["trial"], st["rows"]
         rms = [rows[i].get("rms_error_m", float("nan")) for i in sorted(rows)]
         ch = [rows[i].get("chattering_N_per_s", float("nan")) for i in sorted(rows)]
         trial.set_user_attr("runs_done", len(rows))
@@ -238,58 +235,79 @@ def run_trials(tu: Tuning, study, runs: list[TrainRun], n_trials: int, client, p
         if reason:
             trial.set_user_attr("reason", reason[:500])
         if state == TrialState.COMPLETE:
-            study.tell(trial, value)
-            stats["complete"] += 1
+            self.study.tell(trial, value)
+            self.stats["complete"] += 1
         else:
-            study.tell(trial, state=state)
-            stats["pruned" if state == TrialState.PRUNED else "failed"] += 1
-        if progress:
-            _progress(study, tu, num, state, value, reason, finished(study), n_trials, t0, stats)
+            self.study.tell(trial, state=state)
+            self.stats["pruned" if state == TrialState.PRUNED else "failed"] += 1
+        if self.progress:
+            _progress(self.study, self.tu, num, state, value, reason, finished(self.study), self.n_trials,
+                      self.t0, self.stats)
 
+    def take(self, fut) -> None:
+        """One finished run: its row into its trial, which completes, is pruned, fails or goes on."""
+        from distributed import KilledWorker
+        from optuna.trial import TrialState
+
+        if fut not in self.by_future:
+            return      # a cancelled run of a pruned or failed trial
+        num, i = self.by_future.pop(fut)
+        st = self.inflight.get(num)
+        if st is None:
+            return
+        try:
+            row = fut.result()
+        except KilledWorker as e:
+            row = {"status": "failed", "reason": f"the worker process died while running it ({e})"}
+        except Exception as e:  # noqa: BLE001 - a lost run fails its trial
+            row = {"status": "failed", "reason": f"{type(e).__name__}: {e}"}
+        self.stats["runs"] += 1
+        st["rows"][i] = row
+        j = run_objective(row, self.runs[i].stop, self.tu)
+        if j is None:
+            self.close(num, TrialState.FAIL, reason=f"{self.runs[i].label}: {row.get('reason', 'failed')}")
+            return
+        st["values"][i] = j
+        vals = list(st["values"].values())
+        running = sum(vals) / len(vals)
+        if len(vals) == len(self.runs):
+            self.close(num, TrialState.COMPLETE, running)
+        else:
+            st["trial"].report(running, len(vals))
+            if st["trial"].should_prune():
+                self.close(num, TrialState.PRUNED, reason=f"running mean {running:.4g} after {len(vals)} runs")
+
+
+def run_trials(tu: Tuning, study, runs: list[TrainRun], n_trials: int, client, progress=True) -> dict:
+    """Ask-and-tell until the study holds n_trials finished trials, as many in flight as there are
+    workers; returns counts and wall time.  Ctrl-C fails the trials in flight ("interrupted")."""
+    from optuna.trial import TrialState
+
+    todo = n_trials - finished(study)
+    if todo <= 0:
+        return {"complete": 0, "pruned": 0, "failed": 0, "runs": 0, "wall_s": 0.0}
+    n_workers = max(1, len(client.scheduler_info().get("workers", {})) or 1)
+    tr, asked = _Trials(tu, study, runs, n_trials, client, progress), 0
     try:
-        while asked < todo and len(inflight) < n_workers:
-            ask()
-        for fut in ac:
-            if fut not in by_future:
-                continue      # a cancelled run of a pruned or failed trial
-            num, i = by_future.pop(fut)
-            st = inflight.get(num)
-            if st is None:
-                continue
-            try:
-                row = fut.result()
-            except KilledWorker as e:
-                row = {"status": "failed", "reason": f"the worker process died while running it ({e})"}
-            except Exception as e:  # noqa: BLE001 - a lost run fails its trial
-                row = {"status": "failed", "reason": f"{type(e).__name__}: {e}"}
-            stats["runs"] += 1
-            st["rows"][i] = row
-            j = run_objective(row, runs[i].stop, tu)
-            if j is None:
-                close(num, TrialState.FAIL, reason=f"{runs[i].label}: {row.get('reason', 'failed')}")
-            else:
-                st["values"][i] = j
-                vals = list(st["values"].values())
-                running = sum(vals) / len(vals)
-                if len(vals) == len(runs):
-                    close(num, TrialState.COMPLETE, running)
-                else:
-                    st["trial"].report(running, len(vals))
-                    if st["trial"].should_prune():
-                        close(num, TrialState.PRUNED, reason=f"running mean {running:.4g} after {len(vals)} runs")
-            while asked < todo and len(inflight) < n_workers:
-                ask()
-            if not inflight and asked >= todo:
+        while asked < todo and len(tr.inflight) < n_workers:
+            tr.ask()
+            asked += 1
+        for fut in tr.ac:
+            tr.take(fut)
+            while asked < todo and len(tr.inflight) < n_workers:
+                tr.ask()
+                asked += 1
+            if not tr.inflight and asked >= todo:
                 break
     except KeyboardInterrupt:
-        for num in list(inflight):
-            close(num, TrialState.FAIL, reason="interrupted")
+        for num in list(tr.inflight):
+            tr.close(num, TrialState.FAIL, reason="interrupted")
         raise
     finally:
         if progress:
             sys.stderr.write("\n")
-    stats["wall_s"] = time.perf_counter() - t0
-    return stats
+    tr.stats["wall_s"] = time.perf_counter() - tr.t0
+    return tr.stats
 
 
 def _progress(study, tu, num, state, value, reason, done, total, t0, stats):

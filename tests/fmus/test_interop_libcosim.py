@@ -18,7 +18,7 @@ import pytest
 
 from interop_support import DT, NSTEPS, SCRIPTS, fmpy_instance, fmu_path, input_rows, variables
 
-RUNNER = Path(__file__).parent / "libcosim_run.py"
+RUNNER = Path(__file__).parents[1] / "libcosim_run.py"
 
 
 def _fmpy_constant_inputs(path, md, initial, out_vr):

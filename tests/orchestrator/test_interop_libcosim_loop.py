@@ -32,7 +32,7 @@ from orchestrator import load_scenario, run_scenario
 from orchestrator.ssp import write_ssp
 from quadfmu.components import controller_classes
 
-HERE = Path(__file__).parent
+HERE = Path(__file__).parents[1]
 ROOT = HERE.parent
 RUNNER = HERE / "libcosim_ssp_run.py"
 CONTROLLERS = sorted(controller_classes())   # every controller of controllers/ (table1_<NAME>.toml each)

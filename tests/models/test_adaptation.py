@@ -19,7 +19,7 @@ from controllers.adaptation import ball_f, interval, proj, proj1, rk4_proj
 from controllers.asmc import ASMCController
 from controllers.mrac import MRACController
 
-SCEN = Path(__file__).resolve().parent.parent / "scenarios"
+SCEN = Path(__file__).resolve().parents[2] / "scenarios"
 EPS = 0.1
 
 

@@ -28,7 +28,7 @@ def test_model_description_complete(fmu_dir, script):
     assert "quadfmu" in root.get("generationTool")
     cs = root.find("CoSimulation").attrib
     assert cs["canHandleVariableCommunicationStepSize"] == "true"
-    assert cs["canGetAndSetFMUstate"] == "true"  # tests/test_interop_state.py shows it works
+    assert cs["canGetAndSetFMUstate"] == "true"  # tests/fmus/test_interop_state.py shows it works
     assert cs.get("canSerializeFMUstate", "false") == "false"
     units = {u.get("name") for u in root.iter("Unit")}
     for sv in root.iter("ScalarVariable"):

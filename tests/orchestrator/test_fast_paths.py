@@ -9,11 +9,11 @@
 * orchestrator/backends/fmi2.py: SetReal / DoStep / GetReal in one call of the C step helper
   (backends/cstep.py) and through the prototypes without argtypes (RAW_CALLS) against fmpy's
   prototypes, native and pythonfmu FMUs: the same CSVs (the helper's failure paths, and the
-  lean loop's one C call per point: tests/test_lean_loop.py);
+  lean loop's one C call per point: tests/orchestrator/test_lean_loop.py);
 * fmus/native/quadfmu_pyboot.c: the FMU binary's own fmi2SetReal / fmi2GetReal / fmi2DoStep on
   the instance pythonfmu created, against everything through pythonfmu
   (QUADFMU_PYBOOT_REFERENCE), every adapter's FMU through fmpy: values, statuses, messages.
-(The CSV text's fast path: tests/test_results_format.py.)
+(The CSV text's fast path: tests/orchestrator/test_results_format.py.)
 """
 from __future__ import annotations
 
@@ -88,7 +88,7 @@ def test_fmi2_raw_calls_equal_fmpy_prototypes(tmp_path, monkeypatch, flavour):
     from orchestrator.backends import fmi2
     from quadfmu.flavours import flavour_overrides
 
-    scen = Path(__file__).resolve().parents[1] / "scenarios" / "flight_test_asmc.toml"
+    scen = Path(__file__).resolve().parents[2] / "scenarios" / "flight_test_asmc.toml"
     from orchestrator.backends import cstep
 
     ov = flavour_overrides(scen, {"stop": 2.0}, flavour)
@@ -113,7 +113,7 @@ def test_c_step_helper_without_compiler_falls_back(tmp_path, monkeypatch, capsys
     from orchestrator.backends import cstep
     from quadfmu.flavours import flavour_overrides
 
-    scen = Path(__file__).resolve().parents[1] / "scenarios" / "table1_pid.toml"
+    scen = Path(__file__).resolve().parents[2] / "scenarios" / "table1_pid.toml"
     ov = flavour_overrides(scen, {"stop": 1.0}, "native")
     out = {}
     for case in ("helper", "no compiler"):
@@ -145,7 +145,7 @@ def test_fmpy_function_tables_built_once_equal_fmpys(tmp_path, monkeypatch, fmi)
     from orchestrator.backends import fmi as fmib
     from orchestrator.fmuinfo import read_fmu_info
 
-    root = Path(__file__).resolve().parents[1] / "build" / "fmus" / "native"
+    root = Path(__file__).resolve().parents[2] / "build" / "fmus" / "native"
     path = (root / "fmi3" if fmi == 3 else root) / "Sensor.fmu"
     info = read_fmu_info(path)
     base = FMU3Slave if fmi == 3 else FMU2Slave

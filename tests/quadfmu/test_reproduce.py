@@ -32,7 +32,7 @@ def test_claims_marked_reproduced_in_the_shipped_report_hold_in_a_fast_run(fmu_d
 
     from quadfmu.reproduce import CLAIM_SOURCES
 
-    shipped = json.loads((Path(__file__).resolve().parent.parent / "docs" / "reproduction" /
+    shipped = json.loads((Path(__file__).resolve().parents[2] / "docs" / "reproduction" /
                           "results.json").read_text())["claims"]
     held = {c for c, verdict, _ in shipped if verdict == "reproduced"}
     assert held and held <= set(CLAIM_SOURCES)

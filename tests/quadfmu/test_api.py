@@ -12,7 +12,7 @@ import pytest
 import quadfmu
 from orchestrator import ScenarioError
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 HOVER = ROOT / "scenarios" / "hover.toml"
 
 

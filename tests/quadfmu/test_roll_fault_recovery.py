@@ -1,7 +1,7 @@
 """MRAC's roll-fault spiral (scenarios/spiral_mrac_faults.toml: roll fed back as 0 on [5, 9.8] s,
 rotor 1 at 50 % from 20 s) completes on noise seeds that crashed with the per-rotor clip of the
 allocation when the roll measurement returned (controllers/README.md, "Allocation under
-saturation").  Native flavour (the same bytes as the python flavour, tests/test_native_scenarios.py),
+saturation").  Native flavour (the same bytes as the python flavour, tests/quadfmu/test_native_scenarios.py),
 cut at 22 s: past the fault's end and into the rotor fault."""
 from __future__ import annotations
 

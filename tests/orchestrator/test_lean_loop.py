@@ -29,7 +29,7 @@ from orchestrator.runinfo import stable_info
 from test_orchestrator_runs import FAIL
 from test_orchestrator_timing import CHAIN, CLOCK, INTEG, JITTER
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 STOP = CHAIN + """
 [[stop_when]]

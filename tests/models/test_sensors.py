@@ -23,7 +23,7 @@ def _samples(sensor, n, y=None, t0=0.0, dt=0.005):
 
 
 def test_the_sensor_draws_one_row_of_the_noise_stream_per_sample():
-    """The noise is plant.noise.NormalStream(seed) (its algorithm: tests/test_noise.py), one
+    """The noise is plant.noise.NormalStream(seed) (its algorithm: tests/models/test_noise.py), one
     row of N_CHANNELS normals per sample in channel order, scaled by each group's std."""
     g = NormalStream(7, N_CHANNELS, BLOCK)
     ref = [g.row() for _ in range(5)]

@@ -10,7 +10,7 @@ from orchestrator import load_scenario, run_scenario
 
 from quadfmu.analysis import flight_metrics
 
-SCEN = Path(__file__).resolve().parent.parent / "scenarios"
+SCEN = Path(__file__).resolve().parents[2] / "scenarios"
 
 
 def _generator():

@@ -11,7 +11,7 @@ from pathlib import Path
 from controllers.common import load_gains
 from quadfmu.cli import main
 
-SCEN = Path(__file__).resolve().parent.parent / "scenarios"
+SCEN = Path(__file__).resolve().parents[2] / "scenarios"
 
 
 def _write(tmp: Path, text: str, name: str = "tune.toml") -> Path:

@@ -2,7 +2,7 @@
 Python models, on inputs recorded from real closed-loop runs (quadfmu/closed_loop.py: a
 controller of controllers/ flying the Python plant at 200 Hz): every output at every step, bit
 for bit, through fmpy (FMI 2.0), and the FMU state get/set/serialise of both.  The generic
-native tests (tests/test_native.py) cover validation, FMI 3.0, bad parameters and the rest."""
+native tests (tests/fmus/test_native.py) cover validation, FMI 3.0, bad parameters and the rest."""
 from __future__ import annotations
 
 import functools
@@ -252,7 +252,7 @@ BAD = {
         {"drag_y": -0.1}, {"payload_Iyy": 0.0123}, {"theta0": 1.5707955},
         {"payload_mass": 1.2}],
     # seed 1.5, measure_rates 2 or ground_contact 0.5 cannot reach a model any more: the FMI types
-    # (Integer, Boolean) carry no such values (tests/test_sensors.py: the Python model's check)
+    # (Integer, Boolean) carry no such values (tests/models/test_sensors.py: the Python model's check)
     "Sensor": [
         {"seed": -1}, {"delay_samples": 1001}, {"delay_samples": -3},
         {"noise_attitude": -0.1}, {"bias_rotors": math.inf}, {"fault2_channel": 16},

@@ -12,7 +12,7 @@ import pytest
 
 from interop_support import SCRIPTS, fmu_path, normalized, run_fmpy, write_spec
 
-HOST_SOURCE = Path(__file__).parent / "c_host" / "fmi2_host.c"
+HOST_SOURCE = Path(__file__).parents[1] / "c_host" / "fmi2_host.c"
 
 
 @pytest.fixture(scope="session")

@@ -182,7 +182,7 @@ def test_discrete_plant_is_the_continuous_plant_on_the_same_grid(tmp_path):
     on that grid: every CSV byte-identical."""
     from pathlib import Path
 
-    hover = Path(__file__).parents[1] / "scenarios" / "hover.toml"
+    hover = Path(__file__).parents[2] / "scenarios" / "hover.toml"
     runs = {}
     for name, extra in (("cont", {}), ("disc", {"plant.continuous": False, "plant.rate": 200})):
         res = run_scenario(hover, overrides={"stop": 1.0, **extra}, out_dir=tmp_path / name, progress=False)

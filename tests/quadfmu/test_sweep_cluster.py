@@ -21,7 +21,7 @@ import pytest
 from orchestrator_support import generic_fmus
 from quadfmu import sweep as S
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 SCEN = ROOT / "scenarios"
 BIN = Path(sys.executable).parent
 

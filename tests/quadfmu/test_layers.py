@@ -8,7 +8,7 @@ import ast
 import re
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 PACKAGES = ("modelkit", "plant", "controllers", "fmus", "orchestrator", "quadfmu")
 # what each layer may import from the project (besides itself)
 ALLOWED = {"modelkit": set(), "plant": {"modelkit"}, "controllers": {"modelkit", "plant"},

@@ -39,14 +39,14 @@ TWIN_CASES = {
         ({"trajectory": 1.0, "spiral_radius": 2.3, "spiral_climb_rate": -0.4, "spiral_speed": 0.6}, 30.0, 0.01),
     ],
     # no inputs (thrust 0): resting on the ground; tumbling in free fall; the reference path
-    # (motor lag, centre-of-mass offset).  Recorded closed-loop inputs: tests/test_native_plant.py
+    # (motor lag, centre-of-mass offset).  Recorded closed-loop inputs: tests/fmus/test_native_plant.py
     "QuadrotorPlant": [
         ({}, 1.0, 0.01),
         ({"ground_contact": 0.0, "p0": 1.0, "q0": -0.5, "r0": 2.0, "vx0": 1.0, "phi0": 0.2}, 2.0, 0.007),
         ({"tau_motor": 0.02, "r_Cz": 0.01, "ground_contact": 0.0, "q0": 0.3}, 1.0, 0.005),
     ],
     **CONTROLLER_TWIN_CASES,
-    # inputs 0 (the noise, bias, latency and a dropout); recorded inputs: tests/test_native_plant.py
+    # inputs 0 (the noise, bias, latency and a dropout); recorded inputs: tests/fmus/test_native_plant.py
     "Sensor": [
         ({}, 1.0, 0.005),
         ({"seed": 3.0, "delay_samples": 2.0, "bias_attitude": 0.1, "fault1_channel": 0.0,
@@ -72,7 +72,7 @@ def _cases():
 
 def test_every_twin_has_cases():
     missing = [n for n in NAMES if n not in TWIN_CASES or n not in BAD_PARAMETER]
-    assert not missing, f"add twin cases and a bad parameter for {missing} in tests/test_native.py"
+    assert not missing, f"add twin cases and a bad parameter for {missing} in tests/fmus/test_native.py"
 
 
 def _inputs(case, times):

@@ -89,7 +89,7 @@ def test_argparse_exits_pass_through(argv):
     assert e.value.code == (0 if argv == ["--help"] else 2)
 
 
-FLIGHT = Path(__file__).resolve().parent.parent / "scenarios" / "flight_test_mrac.toml"
+FLIGHT = Path(__file__).resolve().parents[2] / "scenarios" / "flight_test_mrac.toml"
 
 
 def _problems(capsys) -> list[str]:

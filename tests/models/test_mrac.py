@@ -103,7 +103,7 @@ def test_mrac_needs_no_scipy():
     import subprocess
     import sys as _sys
     res = subprocess.run([_sys.executable, "-c", code], capture_output=True, text=True, timeout=60,
-                         cwd=str(Path(__file__).resolve().parent.parent))
+                         cwd=str(Path(__file__).resolve().parents[2]))
     assert res.stdout.strip() == "ok", res.stderr
 
 

@@ -102,7 +102,7 @@ def test_fmu_adapter_contract(script):
 def test_every_fmu_has_a_c_twin(script):
     """Twins, not forks: every component has native FMUs, so every adapter's model has its C twin
     beside it (quadfmu.native.twin_source: the controller's module, else MODEL_MODULE), and
-    --flavour native runs every shipped scenario (tests/test_native_scenarios.py would only skip
+    --flavour native runs every shipped scenario (tests/quadfmu/test_native_scenarios.py would only skip
     a scenario with a component that has none)."""
     from quadfmu.native import twin_source
 
@@ -113,7 +113,7 @@ def test_every_fmu_has_a_c_twin(script):
         where = (f"{module.replace('.', '/')}.c" if module else
                  "<package>/<module>.c beside the model, and MODEL_MODULE = \"<package>.<module>\" in the adapter")
         pytest.fail(f"fmus/{script}.py ({cls.__name__}) has no C twin: write {where} "
-                    "(fmus/c/README.md 'How to add a model'; the twin test is tests/test_native.py)")
+                    "(fmus/c/README.md 'How to add a model'; the twin test is tests/fmus/test_native.py)")
 
 
 def test_discovery_finds_the_shipped_components():

@@ -269,7 +269,7 @@ def test_many_instantiations_of_a_thin_pythonfmu_module_in_one_process(fmus, tmp
             f"    gc.collect()\n"
             f"print('ok')\n")
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120,
-                          cwd=Path(__file__).resolve().parents[1])
+                          cwd=Path(__file__).resolve().parents[2])
     assert proc.returncode == 0 and "ok" in proc.stdout, proc.stdout + proc.stderr[-2000:]
     assert load_run(tmp_path / "r2")["t5"]["n"][-1] == 10.0
 

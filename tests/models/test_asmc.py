@@ -16,7 +16,7 @@ import pytest
 from controllers.asmc import GAMMA_THETA_PATTERN, ASMCController, gamma_theta, regressor
 from quadfmu.closed_loop import hover_reference, rms_position_error, run_closed_loop
 from tests.controller_fmu_helpers import fmu_init_error, in_fresh_process
-from tests.test_mrac import BIASED, DT, HOVER_IC, Perturbed, check_fmu_bit_identical, spiral_reference
+from test_mrac import BIASED, DT, HOVER_IC, Perturbed, check_fmu_bit_identical, spiral_reference
 
 # measured: hover RMS after 5 s 0.013 (true), 0.012 m (biased); 30 s spiral RMS 0.016 (true), 0.027 m (biased)
 SPIRAL_BOUND = 0.06

@@ -12,7 +12,7 @@ import pytest
 
 from orchestrator import load_run, run_scenario
 
-FMUS = Path(__file__).resolve().parents[1] / "build" / "fmus"
+FMUS = Path(__file__).resolve().parents[2] / "build" / "fmus"
 NEEDED = ("QuadrotorPlant", "Sensor", "Trajectory", "PID", "Faults")
 
 pytestmark = pytest.mark.skipif(not all((FMUS / f"{n}.fmu").exists() for n in NEEDED),
@@ -73,7 +73,7 @@ def test_closed_loop_of_project_fmus_runs_and_backends_agree(tmp_path):
     # independent of what other tests of this worker loaded into the shared interpreter)
     proc = subprocess.run([sys.executable, "-m", "orchestrator", "run", str(scen), "--out",
                            str(tmp_path / "fmi"), "--quiet"], capture_output=True, text=True, timeout=300,
-                          cwd=Path(__file__).resolve().parents[1])
+                          cwd=Path(__file__).resolve().parents[2])
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert "COMPLETED" in proc.stdout
     b = run_scenario(scen, out_dir=tmp_path / "py", backend="python")

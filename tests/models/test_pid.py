@@ -19,7 +19,7 @@ from plant.mixer import thrusts_from_wrench, wrench_from_thrusts
 from quadfmu.closed_loop import hover_reference, rms_position_error, run_closed_loop
 from tests.controller_fmu_helpers import assert_fmu_matches_python, fmu_init_error, fmu_variables, \
     in_fresh_process
-from tests.test_smc import BIASED, DT, HOVER_IC, Noisy, _random_point, spiral_reference
+from test_smc import BIASED, DT, HOVER_IC, Noisy, _random_point, spiral_reference
 
 
 def pid(biased=False, **extra):

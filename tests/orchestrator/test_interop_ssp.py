@@ -17,7 +17,7 @@ from orchestrator.ssp import LEGACY_ANNOTATIONS, NS, OSP_ANNOTATION, OWN_ANNOTAT
 from orchestrator.ssp_format import SSC_TYPE
 from quadfmu.cli import main
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 # mixed rates (250 / 150 / 200 Hz), a continuous plant, a delayed link with seeded jitter,
 # stop conditions, a record list: everything the project's annotation has to carry
 FLIGHT = ROOT / "scenarios" / "flight_test_smc.toml"
@@ -215,10 +215,10 @@ def test_read_ssp_gives_a_plain_scenario_dict(fmu_dir, flight_ssp):
 def test_the_ssd_is_valid_ssp_1_0(flight_ssp):
     """Against the normative SSP 1.0 schemas (tests/ssp_schema/), the inline parameter sets
     included; the annotations' contents are free-form in SSP (libcosim's element names are
-    checked above and by libcosim itself, tests/test_interop_libcosim_loop.py)."""
+    checked above and by libcosim itself, tests/orchestrator/test_interop_libcosim_loop.py)."""
     from lxml import etree
 
-    here = Path(__file__).parent / "ssp_schema"
+    here = Path(__file__).parents[1] / "ssp_schema"
     wrapper = (f'<xs:schema xmlns:xs="http://www.w3.org/2001/XMLSchema">'
                f'<xs:import namespace="{NS["ssd"]}" schemaLocation="SystemStructureDescription.xsd"/>'
                f'<xs:import namespace="{NS["ssv"]}" schemaLocation="SystemStructureParameterValues.xsd"/>'

@@ -17,7 +17,7 @@ from quadfmu import sweep as S
 from quadfmu.sweep import studies as studies_mod
 from quadfmu.cli import main
 
-SCEN = Path(__file__).resolve().parent.parent / "scenarios"
+SCEN = Path(__file__).resolve().parents[2] / "scenarios"
 
 
 def _write(tmp: Path, text: str, name: str = "sweep.toml") -> Path:

@@ -25,8 +25,8 @@ import pytest
 
 from interop_support import DT, SCRIPTS, fmu_path, input_rows, variables, write_spec
 
-DRIVER = Path(__file__).parent / "host_patterns.py"
-HOST_SOURCE = Path(__file__).parent / "c_host" / "fmi2_host.c"
+DRIVER = Path(__file__).parents[1] / "host_patterns.py"
+HOST_SOURCE = Path(__file__).parents[1] / "c_host" / "fmi2_host.c"
 CYCLES, WARMUP = 1000, 500
 MAX_GROWTH_PER_CYCLE = 2048   # bytes of RSS; was ~13 KiB for the plant before issue 13
 
@@ -203,7 +203,7 @@ def _host_venv(version: str) -> str:
         pytest.skip(f"no pyenv Python {version} on this machine (~/.pyenv/versions/{version}.*)")
     from importlib.metadata import version as dist_version
 
-    root = Path(__file__).resolve().parent.parent / "build" / "host-venvs"
+    root = Path(__file__).resolve().parents[2] / "build" / "host-venvs"
     root.mkdir(parents=True, exist_ok=True)
     venv = root / version
     python = venv / "bin" / "python"
