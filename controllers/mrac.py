@@ -35,7 +35,7 @@ n = 3, N = 3; together the block-diagonal (24)-(35) with n = 12, m = 4):
   solved once at initialisation by :func:`lyapunov` (the 6 unknowns of the symmetric P,
   Gaussian elimination in plain floats: no scipy at run time, and a libm-only C twin
   can do the same operations; agrees with scipy.linalg.solve_continuous_lyapunov to
-  rounding, tests/test_mrac.py).
+  rounding, tests/models/test_mrac.py).
 * control law (32): v = q_cmd'' + Pi_x^T x - Pi_Phi^T Phi(x)  (notes 1 and 4),
   q_cmd'' = (az_ref, 0, 0, psi_ddot_ref).
 * adaptive laws (33): Pi_x' = -Gamma_x x e^T P B, Pi_Phi' = Gamma_Phi Phi e^T P B,

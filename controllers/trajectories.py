@@ -54,7 +54,7 @@ returns the 18 floats named by :data:`REF_NAMES`.  To add a trajectory: write
 a class with ``at(t)`` returning that tuple, give it a new code in
 :class:`TrajectoryKind` (the FMU's Enumeration) and a branch in :func:`make_trajectory`, add its
 parameters to :data:`PARAMETERS`, and test its derivatives with finite
-differences (tests/test_trajectories.py).
+differences (tests/models/test_trajectories.py).
 """
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""The quadfmu Python API in one script (tests/test_api.py runs it; about half a minute).
+"""The quadfmu Python API in one script (tests/quadfmu/test_api.py runs it; about half a minute).
 
     .venv/bin/python docs/api_example.py [OUT]      # OUT: where runs and the sweep go (default out/api_example)
 

@@ -281,7 +281,7 @@ def format_rows_reference(ts: list, vs: list) -> bytes:
 # times faster, with the same text wherever 1e-4 <= |x| < 1e16 (and for 0.0, -0.0); outside
 # that range repr() switches to exponent notation and orjson's layout differs (1e-05 vs
 # 0.00001, 1e-6 vs 1e-06), so those values (and non-finite ones) are found vectorised and
-# written by repr().  tests/test_results_format.py and tests/test_recording.py compare both paths.
+# written by repr().  tests/orchestrator/test_results_format.py and tests/orchestrator/test_recording.py compare both paths.
 
 
 def format_block(a: np.ndarray) -> bytes:

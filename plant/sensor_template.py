@@ -1,7 +1,7 @@
 """Template of a sensor model: copy this file to start a new sensor.
 
 A working, deliberately small sensor (an altimeter: the plant's altitude -z with a bias and
-seeded white Gaussian noise) that shows every part of the contract; ``tests/test_components.py``
+seeded white Gaussian noise) that shows every part of the contract; ``tests/fmus/test_components.py``
 runs :data:`FMU_SCRIPT` against the adapter contract.  It is not one of the project's FMUs
 (no ``fmus/*_fmu.py``), so ``quadfmu build`` does not build it.
 
@@ -15,12 +15,12 @@ To add a sensor ``my_sensor``:
    The adapter class gives the FMU its name (``build/fmus/Altimeter.fmu``) and must not reuse
    the model's name (the script imports the model).  Add ``MODEL_MODULE = "plant.my_sensor"``
    and write the C twin ``plant/my_sensor.c`` (fmus/c/README.md "How to add a model"; the noise
-   stream in C is in ``plant/sensors.c``); ``tests/test_components.py`` fails for an FMU
+   stream in C is in ``plant/sensors.c``); ``tests/fmus/test_components.py`` fails for an FMU
    without one.
-3. Tests of the model in ``tests/test_my_sensor.py``; ``tests/test_components.py`` picks the
+3. Tests of the model in ``tests/test_my_sensor.py``; ``tests/fmus/test_components.py`` picks the
    FMU script up by itself (units, table shape, C twin, finite outputs at hover: an input it
    has no hover value for is named in the failure; add it to ``hover_inputs()`` there); a twin
-   case in ``tests/test_native.py`` (``TWIN_CASES``).
+   case in ``tests/fmus/test_native.py`` (``TWIN_CASES``).
 4. ``quadfmu build``; a scenario connects it: ``[[connections]] from = "plant.z" to = "alt.z"``
    (scenarios/README.md "Your own scenario").
 
@@ -42,7 +42,7 @@ PARAMETERS = (
 INPUTS = (Var("z", "m", "true position Z of the plant (Z down: altitude = -z)"),)
 OUTPUTS = (Var("altitude_m", "m", "measured altitude: -z + bias + noise, held between samples"),)
 
-# What to write to fmus/<name>_fmu.py (tests/test_components.py runs this very text).
+# What to write to fmus/<name>_fmu.py (tests/fmus/test_components.py runs this very text).
 FMU_SCRIPT = '''\
 """Altimeter.fmu: thin adapter over plant.sensor_template.TemplateAltimeter."""
 from quadfmu_slave import ModelSlave

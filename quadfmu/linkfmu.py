@@ -25,7 +25,7 @@ loss), and the send time is the link's step, not the producer's; a sample become
 link's first step at or after its arrival, so arrivals between steps are seen up to one link
 step late. With ``use_u_time``, a ``ticks_per_second`` that is the scenario's time base, the link
 stepped at every consumer point before the consumer and the producer's time as ``u_time``, the
-link delivers exactly the samples of the orchestrator's connection (``tests/test_linkfmu.py``).
+link delivers exactly the samples of the orchestrator's connection (``tests/fmus/test_linkfmu.py``).
 """
 from __future__ import annotations
 

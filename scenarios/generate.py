@@ -3,7 +3,7 @@
 The paper's experiments share most of their structure; keeping the common parts
 here (one place) and writing plain TOML files means every scenario can still be
 read, edited and run alone with `quadfmu run scenarios/<file>.toml`.
-`tests/test_scenarios.py` checks that the shipped files equal what this script writes.
+`tests/quadfmu/test_scenarios.py` checks that the shipped files equal what this script writes.
 
 Choices (documented in scenarios/README.md):
 * controllers' beliefs in the numerical examples: mass -25 %, inertia +30 % (the paper

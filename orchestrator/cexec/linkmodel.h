@@ -29,7 +29,7 @@
  * Numbers: every operation is the Python reference's in the same order (see linkmodel.py's
  * docstring for the draws); compile with -std=c99 -ffp-contract=off (no fused multiply-add)
  * and link libm: the C and Python draws and deliveries are then equal bit for bit
- * (tests/test_linkmodel_c.py). Queue values are doubles (Real connections; an integer or
+ * (tests/orchestrator/test_linkmodel_c.py). Queue values are doubles (Real connections; an integer or
  * Boolean value fits a double exactly).
  */
 #ifndef QUADFMU_LINKMODEL_H
