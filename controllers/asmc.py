@@ -9,15 +9,16 @@ Inner loop on q_3..q_6 = (z, phi, theta, psi) (indices i = 1..4 below):
 * sliding surface (38)-(39): e = q - q_ref (yaw error wrapped), eta = q_ref' - K e,
   sigma = q' - eta = e' + K e, K = diag(K_z, K_phi, K_theta, K_psi) > 0.
   (39) is printed "q_ref' - K q - q_ref"; the bracket belongs around q - q_ref.
-  q_ref' = (vz_ref, phi_ref', theta_ref', psi_dot_ref) (deviation 6; 0 for roll and pitch
+  q_ref' = (vz_ref, phi_ref', theta_ref', psi_dot_ref) (deviation 8; 0 for roll and pitch
   with ref_rates = 0), q_ref'' = (az_ref, 0, 0, psi_ddot_ref).
   eta' = q_ref'' - K e'.
-* control law (40): a = Pi_1 (eta' - K sigma) + Pi_2 Phi (+ d, deviation 3), then
-  u1 = (mass_hat g + a_1) / (cos phi cos theta), (u2, u3, u4) = (a_2, a_3, a_4).
+* control law (40): a = Pi_1 w + Pi_2 Phi (+ d, deviation 3), w = eta' - K sigma, with the weight
+  in the regressor (``weight_regressor`` = 1, the default, deviation 9): w_1 = eta'_1 - K_z sigma_1 - g
+  and u1 = a_1 / (cos phi cos theta); (u2, u3, u4) = (a_2, a_3, a_4).  Only with
+  ``weight_regressor`` = 0 is the weight fed forward instead: u1 = (mass_hat g + a_1) / (cos phi cos theta).
   In the project's frames r_z'' = g - cos(phi) cos(theta) u1 / m, so G_31 < 0:
   M_11 = sign(G_31) = -1 (the paper's M_11 = 1 is its z-up thrust sign) and the
-  ideal Pi_1 is diag(-m, I_x, I_y, I_z); the weight m g, which (36) cannot express
-  with the regressor (37), is fed forward with the belief mass_hat.
+  ideal Pi_1 is diag(-m, I_x, I_y, I_z) either way (deviation 2).
 * adaptive laws (41)-(42), with M = diag(sign G_31, sign G_42, sign G_53, sign G_64):
       Pi_1,ij' = -M_ii Gamma_eta,ij sigma_i (eta' - K sigma)_j        (41)
       Pi_2,ij' = -M_ii Gamma_Theta,ij sigma_i Phi_j                   (42)
@@ -32,15 +33,18 @@ Inner loop on q_3..q_6 = (z, phi, theta, psi) (indices i = 1..4 below):
 * Pi_1(t0) = diag(-mass_hat, Ixx_hat, Iyy_hat, Izz_hat) if init_beliefs = 1 (the
   paper: Pi_1(t0) = 0, init_beliefs = 0); Pi_2(t0) = 0.
 
-Deviations / safeguards (off = the paper's law, all parameters):
+Deviations / safeguards (off = the paper's law, all parameters), numbered as in controllers/README.md
+("ASMC", **Deviations**), the one list:
 
-1. sigma in (41)-(42), sign of (42), M_11 = -1 (above).
-2. init_beliefs (above).
+1. sigma in (41)-(42), sign of (42) (above).
+2. M_11 = -1 (above); with ``weight_regressor`` = 0 the weight fed forward with mass_hat.
 3. constant regressor: d_i' = -M_ii gamma_0_<c> sigma_i, a_i += d_i: the
    regressor (37) has no constant, so a mass error (and the payload drop, and a
    weak rotor) leaves a steady error; gamma_0_<c> = 0 is the paper's law.
-4. leakage: -sigma_mod (Pi - Pi(t0)) in (41)-(42) (0 = off).
-5. projection (``projection`` = 1, controllers/adaptation.py): every adapted entry
+4. init_beliefs (above).
+5. leakage: -sigma_mod (Pi - Pi(t0)) in (41)-(42) (0 = off).
+6. (39) printed "q_ref' - K q - q_ref", read as q_ref' - K (q - q_ref) (above).
+7. projection (``projection`` = 1, controllers/adaptation.py): every adapted entry
    theta' = Proj(theta, raw law) stays in an interval from physical bounds:
    Pi_1,11 in [-mass_factor mass_hat, -mass_hat / mass_factor], Pi_1,jj in
    [I_hat / inertia_factor, inertia_factor I_hat], |Pi_1,ij| <= Pi_1_cross_max (i != j),
@@ -49,18 +53,21 @@ Deviations / safeguards (off = the paper's law, all parameters):
    law is the raw one.  Without it the regressor (eta' - K sigma) of (41), which holds
    -K sigma, drives the diagonal of Pi_1 one way on every transient and noise sample
    (controllers/README.md, issue 14).
-6. reference rates (``ref_rates`` = 1): q_ref' = (vz_ref, phi_ref', theta_ref', psi_dot_ref)
+8. reference rates (``ref_rates`` = 1): q_ref' = (vz_ref, phi_ref', theta_ref', psi_dot_ref)
    with phi_ref', theta_ref' the derivative of the outer loop (controllers/outer_example2.py);
    q_ref'' keeps 0 for roll and pitch.
-7. allocation (``allocation`` = 1): prioritised when the rotors saturate (controllers/common.py).
-8. weight in the regressor (``weight_regressor`` = 1): the first entry of the regressor of Pi_1 is
+9. weight in the regressor (``weight_regressor`` = 1): the first entry of the regressor of Pi_1 is
    eta'_1 - K_z sigma_1 - g and u1 = a_1 / (cos phi cos theta), no mass_hat g fed forward; the
-   ideal Pi_1,11 is still -m, the law (41) unchanged.  With the weight fed forward (0) the mass
-   error is absorbed by d_1 and Pi_1,11 only sees eta'_1 - K_z sigma_1, which in hover is noise
-   times gain: its -K_z sigma_1 part makes Pi_1,11' = -Gamma K_z sigma_1^2 + ... on average, a drift
-   to the bound of the projection (controllers/README.md).  With g in the regressor the weight
-   identifies the mass: g sigma_1 has zero mean under zero-mean noise and outweighs that bias by
-   g / (K_z E[sigma^2] / |E sigma|), so Pi_1,11 settles at -m (before and after the payload drop).
+   ideal Pi_1,11 is still -m.  (41) keeps its form on the augmented regressor, so its update gains
+   a term: Pi_1,11' = Gamma_eta_11 sigma_1 (w_1 - g) holds -Gamma_eta_11 g sigma_1, an integral of
+   sigma_1 = e_z' + K_z e_z, i.e. integral action on the altitude error (what d_1 did before).
+   With the weight fed forward (0) the mass error is absorbed by d_1 and Pi_1,11 only sees
+   eta'_1 - K_z sigma_1, which in hover is noise times gain: its -K_z sigma_1 part makes
+   Pi_1,11' = -Gamma K_z sigma_1^2 + ... on average, a drift to the bound of the projection
+   (controllers/README.md).  With g in the regressor the weight identifies the mass: g sigma_1 has
+   zero mean under zero-mean noise and outweighs that bias, so Pi_1,11 settles at -m (before and
+   after the payload drop).
+10. allocation (``allocation`` = 1): prioritised when the rotors saturate (controllers/common.py).
 
 Integration: the command at t uses the states at t; then (41)-(42) (and d) are
 advanced across [t, t + dt] by one classical RK4 step with the measurement held
@@ -135,9 +142,9 @@ class ASMCController(Controller):
                                       "false: Pi_1(t0) = 0", False),
                 ("weight_regressor", "1", "true: the weight in the regressor of Pi_1: its first entry eta'_1 - K_z sigma_1 - g, "
                                           "no mass_hat g fed forward, so Pi_1,11 estimates the mass from the weight "
-                                          "(deviation 8, controllers/README.md); false: mass_hat g fed forward (deviation 2)",
+                                          "(deviation 9, controllers/README.md); false: mass_hat g fed forward (deviation 2)",
                  False),
-                ("projection", "1", "true: smooth projection keeps every adapted entry in its interval (deviation 5); "
+                ("projection", "1", "true: smooth projection keeps every adapted entry in its interval (deviation 7); "
                                     "false: unbounded, the paper's laws", False),
                 ("proj_eps", "1", "projection boundary layer: the law is untouched inside each interval shrunk by "
                                   "1/sqrt(1 + proj_eps); > 0"),
@@ -217,7 +224,7 @@ class ASMCController(Controller):
 
     def projection_bounds(self):
         """Interval of every state entry (Pi_1 16, Pi_2 36, d 4) from the physical bounds
-        (deviation 5), as :func:`controllers.adaptation.interval` constants (parameters checked by
+        (deviation 7), as :func:`controllers.adaptation.interval` constants (parameters checked by
         :func:`controllers.adaptation.check_bound_parameters`)."""
         p = self.p
         eps, mf, jf = p["proj_eps"], p["mass_factor"], p["inertia_factor"]
