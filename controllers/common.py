@@ -219,7 +219,7 @@ class Allocation(Codes):
     prioritised = 1
 
 
-# the gain of a law that chooses its allocation (MRAC, ASMC); a law without it clips per rotor
+# the gain of a law that chooses its allocation (every shipped law); a law without it clips per rotor
 ALLOCATION_GAIN = ("allocation", "1", "clip (0): inverse of (6) clipped per rotor to [0, T_max_hat]; prioritised "
                                       "(1): roll and pitch, then thrust, then yaw (controllers/README.md)",
                    Allocation.prioritised)

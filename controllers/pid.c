@@ -36,6 +36,7 @@ int qf_setup(QfVars *v, struct QfState *s, double t0, QfError *err) {
         return qf_fail(err, "tau_d = %s: the derivative filter time constant must be > 0", QF_REPR(v->tau_d));
     if (!(0.0 < v->max_tilt && v->max_tilt < 0.5 * QF_PI))
         return qf_fail(err, "max_tilt = %s: must lie in (0, pi/2)", QF_REPR(v->max_tilt));
+    if (qf_check_allocation(v->allocation, err)) return 1;
     /* reset: every state zero (the framework zeroed *s), no previous sample */
     s->has_prev = 0;
     s->prev_dt = 0.0;
@@ -111,5 +112,5 @@ int qf_step(QfVars *v, struct QfState *s, double t, double dt, QfError *err) {
     iw[0] = clamp(iw[0] + v->Ki_rate_rp * ewp * dt, lim_w);
     iw[1] = clamp(iw[1] + v->Ki_rate_rp * ewq * dt, lim_w);
     iw[2] = clamp(iw[2] + v->Ki_rate_yaw * ewr * dt, lim_w);
-    return qf_controller_outputs(v, u1, u2, u3, u4, phr, thr, 0, err);
+    return qf_controller_outputs(v, u1, u2, u3, u4, phr, thr, v->allocation == 1, err);
 }

@@ -31,7 +31,8 @@ from __future__ import annotations
 
 import math
 
-from controllers.common import Controller, attitude_from_acceleration, wrap_angle
+from controllers.common import (ALLOCATION_GAIN, Controller, attitude_from_acceleration, check_allocation,
+                                wrap_angle)
 
 
 def _clamp(v: float, lim: float) -> float:
@@ -70,6 +71,7 @@ class CascadedPIDController(Controller):
         ("Kd_rate_yaw", "1", "rate D gain, yaw"),
         ("I_lim_rate", "rad/s2", "clamp of the rate integrator contributions (anti-windup), >= 0"),
         ("tau_d", "s", "time constant of the first-order filter on the derivative terms, > 0"),
+        ALLOCATION_GAIN,
     )
 
     def validate(self) -> None:
@@ -85,6 +87,7 @@ class CascadedPIDController(Controller):
             raise ValueError(f"tau_d = {p['tau_d']!r}: the derivative filter time constant must be > 0")
         if not 0.0 < p["max_tilt"] < 0.5 * math.pi:
             raise ValueError(f"max_tilt = {p['max_tilt']!r}: must lie in (0, pi/2)")
+        check_allocation(p)
 
     def reset(self) -> None:
         p = self.p

@@ -53,6 +53,7 @@ int qf_setup(QfVars *v, struct QfState *s, double t0, QfError *err) {
         return qf_fail(err, "max_tilt = %s: must lie in (0, pi/2)", QF_REPR(v->max_tilt));
     if (!(0.0 < v->min_tilt_cos && v->min_tilt_cos <= 1.0))
         return qf_fail(err, "min_tilt_cos = %s: must lie in (0, 1]", QF_REPR(v->min_tilt_cos));
+    if (qf_check_allocation(v->allocation, err)) return 1;
 
     /* SlidingModeController.reset: the constants of the per-step law */
     s->sign = v->switching == 0;
@@ -149,5 +150,5 @@ int qf_step(QfVars *v, struct QfState *s, double t, double h, QfError *err) {
     const double u2 = n2 - b2 * sw(sph * iba);
     const double u3 = n3 - b3 * sw(sth * iba);
     const double u4 = n4 - b4 * sw(sps * iba);
-    return qf_controller_outputs(v, u1, u2, u3, u4, phr, thr, 0, err);
+    return qf_controller_outputs(v, u1, u2, u3, u4, phr, thr, v->allocation == 1, err);
 }

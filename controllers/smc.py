@@ -60,7 +60,7 @@ from __future__ import annotations
 
 import math
 
-from controllers.common import (Controller, ReferenceJerk, attitude_from_acceleration,
+from controllers.common import (ALLOCATION_GAIN, Controller, ReferenceJerk, attitude_from_acceleration, check_allocation,
                                 attitude_rates_from_acceleration, horizontal_acceleration_estimate, wrap_angle)
 
 from plant.parameters import Codes
@@ -129,6 +129,7 @@ class SlidingModeController(Controller):
         ("min_tilt_cos", "1", "lower clamp of cos(phi) cos(theta) in E_11 (keeps E invertible), in (0, 1]"),
         ("ref_rates", "1", "true: p_ref, q_ref = phi_ref', theta_ref' from the outer loop's derivative "
                            "(controllers/README.md); false: taken as 0 (Example 4)", False),
+        ALLOCATION_GAIN,
     )
 
     def validate(self) -> None:
@@ -154,6 +155,7 @@ class SlidingModeController(Controller):
             raise ValueError(f"max_tilt = {p['max_tilt']!r}: must lie in (0, pi/2)")
         if not 0.0 < p["min_tilt_cos"] <= 1.0:
             raise ValueError(f"min_tilt_cos = {p['min_tilt_cos']!r}: must lie in (0, 1]")
+        check_allocation(p)
 
     def reset(self) -> None:
         # precomputed constants of the per-step law (no allocation per step)
