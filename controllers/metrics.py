@@ -27,6 +27,34 @@ def path_following_error_percent(t, r, r_ref) -> float:
     return 100.0 * _trapz(position_error_norm(r, r_ref), t) / den if den > 0 else float("nan")
 
 
+def path_distance(r, r_ref) -> np.ndarray:
+    """Distance of each position to the reference PATH (the polyline through every reference sample,
+    whatever its time): unlike ||r - r_ref|| it does not count a lag along the path, and unlike
+    :func:`path_following_error_percent` it does not depend on where the inertial origin is."""
+    from scipy.spatial import cKDTree
+
+    r, P = np.asarray(r, float), np.asarray(r_ref, float)
+    if len(P) < 2:
+        return position_error_norm(r, np.broadcast_to(P, r.shape))
+    _, i = cKDTree(P).query(r)
+    best = np.linalg.norm(r - P[i], axis=1)
+    for a, b in ((i - 1, i), (i, i + 1)):   # the two segments at the nearest sample
+        ok = (a >= 0) & (b < len(P))
+        a, b = np.clip(a, 0, len(P) - 1), np.clip(b, 0, len(P) - 1)
+        d = P[b] - P[a]
+        dd = np.einsum("ij,ij->i", d, d)
+        s = np.clip(np.einsum("ij,ij->i", r - P[a], d) / np.where(dd > 0, dd, 1.0), 0.0, 1.0)
+        dist = np.linalg.norm(r - (P[a] + s[:, None] * d), axis=1)
+        best = np.where(ok & (dist < best), dist, best)
+    return best
+
+
+def mean_path_distance(t, r, r_ref) -> float:
+    """Time mean of :func:`path_distance` (m): the origin-invariant path-following error."""
+    t = np.asarray(t, float)
+    return _trapz(path_distance(r, r_ref), t) / (t[-1] - t[0])
+
+
 def rms_error(t, r, r_ref) -> float:
     """Time-weighted RMS of ||r - r_ref|| (m)."""
     t = np.asarray(t, float)

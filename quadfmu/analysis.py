@@ -62,6 +62,7 @@ def flight_metrics(run: dict, drop_time: float | None = None, t_from: float = 0.
         sel = t >= t_from
         t, r, ref = t[sel], r[sel], ref[sel]
         out["path_error_pct"] = metrics.path_following_error_percent(t, r, ref)
+        out["path_distance_m"] = metrics.mean_path_distance(t, r, ref)
         out["rms_error_m"] = metrics.rms_error(t, r, ref)
         out["max_error_m"] = metrics.max_error(r, ref)
         if drop_time is not None and drop_time >= 0:

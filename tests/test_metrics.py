@@ -34,3 +34,22 @@ def test_peak_variation_and_recovery_time():
     err = np.where(t < 6.0, 0.5, 0.01)
     assert metrics.recovery_time(t, err, t_event=5.0) == pytest.approx(1.0, abs=0.011)
     assert np.isnan(metrics.recovery_time(t, np.ones_like(t), t_event=5.0))
+
+
+def test_distance_to_the_path_ignores_the_origin_and_a_lag_along_the_path():
+    """The origin-invariant path-following error: a vehicle on the circle but 1 s late has distance 0
+    (its tracking error is not), a circle 0.1 m wider has 0.1 m, and moving the origin changes
+    nothing (while today's percent error changes)."""
+    t = np.linspace(0.0, 20.0, 4001)
+    ref = np.stack([5 * np.cos(0.2 * t), 5 * np.sin(0.2 * t), -1.0 - 0.1 * t], axis=1)
+    late = np.stack([5 * np.cos(0.2 * (t - 1.0)), 5 * np.sin(0.2 * (t - 1.0)), -1.0 - 0.1 * (t - 1.0)], axis=1)
+    inside = late[t >= 1.0]
+    assert metrics.path_distance(inside, ref).max() < 1e-3
+    assert metrics.rms_error(t, late, ref) > 0.9
+    wide = ref * np.array([5.1 / 5, 5.1 / 5, 1.0])
+    assert metrics.mean_path_distance(t, wide, ref) == pytest.approx(0.1, abs=1e-3)
+    shift = np.array([100.0, -50.0, 3.0])
+    assert metrics.mean_path_distance(t, wide + shift, ref + shift) == pytest.approx(
+        metrics.mean_path_distance(t, wide, ref), rel=1e-9)
+    assert metrics.path_following_error_percent(t, wide + shift, ref + shift) != pytest.approx(
+        metrics.path_following_error_percent(t, wide, ref), rel=0.1)
