@@ -14,8 +14,9 @@ Three measurements, each with its goal, printed as a table and written as JSON:
   worker counts alternate over ``--reps`` repetitions; each cluster is started first and warmed
   by one short run per worker, not timed); runs/s of the best repetition of each, and their
   ratio; goal: 2 workers >= 1.8x 1 worker.
-* ``reproduce``: ``quadfmu reproduce --flavour native`` into a fresh folder, in a subprocess:
-  wall time and the CPU time of the process tree; goal: under 15 s.
+* ``reproduce``: ``quadfmu reproduce --flavour native --seeds 1`` into a fresh folder, in a subprocess:
+  wall time and the CPU time of the process tree; goal: under 15 s (issue 17's goal is for one seed;
+  the default of 10 seeds, issue 26, runs every experiment ten times and adds the ablations).
 
 The load average before and after each is printed and kept: on a shared machine the wall
 times are only results in a quiet slot (the ratio of throughput is less sensitive). The JSON's
@@ -138,7 +139,7 @@ def throughput(flavour: str, n: int, reps: int, tmp: Path, log) -> dict:
 
 
 def reproduce(flavour: str, tmp: Path) -> dict:
-    r = _timed([QUADFMU, "reproduce", "--flavour", flavour, "--out", tmp / "reproduce"], REPO)
+    r = _timed([QUADFMU, "reproduce", "--flavour", flavour, "--seeds", "1", "--out", tmp / "reproduce"], REPO)
     r.pop("stdout")
     return r
 

@@ -78,6 +78,9 @@ def _cmd_reproduce(args) -> int:
     if args.workers is not None and args.workers < 1:
         print("--workers: must be >= 1", file=sys.stderr)
         return 2
+    if args.seeds < 1:
+        print(f"--seeds {args.seeds}: must be >= 1", file=sys.stderr)
+        return 2
     return reproduce(Path(args.out), seeds=args.seeds, only=args.only, backend=args.backend,
                      sweeps=args.sweeps, flavour=args.flavour, workers=args.workers)
 
@@ -170,8 +173,10 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("reproduce", help="rerun the paper's experiments and write report.md")
     p.add_argument("--out", default="out/reproduce", help="output folder (default out/reproduce)")
-    p.add_argument("--seeds", type=int, default=1, help="noise seeds per experiment (mean and 95 %% interval)")
-    from quadfmu.reproduce import EXPERIMENTS   # the registry's names, in report order
+    from quadfmu.reproduce import DEFAULT_SEEDS, EXPERIMENTS   # the registry's names, in report order
+
+    p.add_argument("--seeds", type=int, default=DEFAULT_SEEDS,
+                   help=f"noise seeds per experiment (mean and 95 %% interval; default {DEFAULT_SEEDS})")
 
     p.add_argument("--only", default=None, help="run only the experiments whose names contain one of these comma-separated texts "
                         f"({', '.join(EXPERIMENTS)})")
@@ -180,7 +185,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="also run scenarios/sweeps/ (latency, attitude rate; ~5 min on 2 cores) as section 10")
     p.add_argument("--workers", type=int, default=None,
                    help="processes the experiments run on (default: one per core)")
-    _add_flavour(p)
+    _add_flavour(p, default="native")
     p.set_defaults(func=_cmd_reproduce)
 
     p = sub.add_parser("sweep", help="a parameter sweep on Dask: DIR/results.csv, summary.md, plots")

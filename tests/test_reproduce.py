@@ -10,7 +10,7 @@ from quadfmu.reproduce import reproduce
 
 
 def test_fast_reproduction_reports_numbers_recomputed_from_its_runs(fmu_dir, tmp_path):
-    assert reproduce(tmp_path, only="asmc_faults", stop=10.0) == 0
+    assert reproduce(tmp_path, only="asmc_faults", stop=10.0, seeds=1) == 0
     report = (tmp_path / "report.md").read_text()
     res = json.loads((tmp_path / "results.json").read_text())
     run = res["runs"]["spiral_asmc_faults"][0]
@@ -27,20 +27,22 @@ def test_unknown_experiment_is_refused(fmu_dir, tmp_path, capsys):
 
 def test_claims_marked_reproduced_in_the_shipped_report_hold_in_a_fast_run(fmu_dir, tmp_path):
     """Every claim the shipped report (docs/reproduction) marks reproduced is reproduced again by
-    a fast run (missions cut at 25 s: after the 17 s and 20 s propeller faults and the roll fault)."""
+    a fast run (one seed, missions cut at 25 s: after the 17 s and 20 s propeller faults and the roll
+    fault); a claim whose rule needs a later time (the flight test's 58 s motor fault) is not judged."""
     from pathlib import Path
 
-    from quadfmu.reproduce import CLAIM_SOURCES
+    from quadfmu.reproduce import CLAIM_SOURCES, REGISTRY
 
     shipped = json.loads((Path(__file__).resolve().parent.parent / "docs" / "reproduction" /
                           "results.json").read_text())["claims"]
-    held = {c for c, verdict, _ in shipped if verdict == "reproduced"}
+    held = {c["claim"] for c in shipped if c["result"] == "reproduced"}
     assert held and held <= set(CLAIM_SOURCES)
+    until = {r.quote: r.until for e in REGISTRY for r in e.claims.values()}
     experiments = sorted({e for c in held for e in CLAIM_SOURCES[c]})
-    assert reproduce(tmp_path, only=",".join(experiments), stop=25.0) == 0
-    fast = {c: verdict for c, verdict, _ in json.loads((tmp_path / "results.json").read_text())["claims"]}
+    assert reproduce(tmp_path, only=",".join(experiments), stop=25.0, seeds=1) == 0
+    fast = {c["claim"]: c["result"] for c in json.loads((tmp_path / "results.json").read_text())["claims"]}
     for claim in held:
-        assert fast.get(claim) == "reproduced", (claim, fast.get(claim))
+        assert fast.get(claim) == ("not judged" if until[claim] > 25.0 else "reproduced"), (claim, fast.get(claim))
 
 
 def test_seeds_give_a_mean_with_a_95_percent_interval_over_different_noise(fmu_dir, tmp_path):
@@ -61,7 +63,7 @@ def test_the_experiment_registry_declares_each_name_and_claim_once():
 
     names = [e.name for e in REGISTRY]
     assert len(names) == len(set(names)) and set(EXPERIMENTS) <= set(names)
-    declared = [c for e in REGISTRY for c in e.claims.values()]
+    declared = [c.quote for e in REGISTRY for c in e.claims.values()]
     assert len(declared) == len(set(declared)) == len(CLAIM_SOURCES)
     for e in REGISTRY:
         assert all(names.index(u) < names.index(e.name) for u in e.uses)
@@ -72,7 +74,7 @@ def test_the_experiment_registry_declares_each_name_and_claim_once():
     assert [e.name for e in REGISTRY] == names       # refused registrations leave it unchanged
     sec = Section(REGISTRY[0])
     with pytest.raises(KeyError):
-        sec.judge("not_a_declared_key", True, "")
+        sec.judge("not_a_declared_key", [1.0], "")
 
 
 def test_what_tuning_changed_reruns_each_run_of_the_controller_with_the_hand_chosen_gains(tmp_path, monkeypatch):
@@ -138,8 +140,8 @@ def test_experiments_on_two_processes_write_the_report_of_one(fmu_dir, tmp_path)
     it reads; tuning, the last, runs in the parent and spreads its reruns over the workers): the
     same report, results and figures as one process."""
     only = "mrac_faults,asmc_faults,smc_roll_fault,tuning"
-    assert reproduce(tmp_path / "one", only=only, stop=2.0, workers=1) == 0
-    assert reproduce(tmp_path / "two", only=only, stop=2.0, workers=2) == 0
+    assert reproduce(tmp_path / "one", only=only, stop=2.0, workers=1, seeds=1) == 0
+    assert reproduce(tmp_path / "two", only=only, stop=2.0, workers=2, seeds=1) == 0
     assert (tmp_path / "one" / "report.md").read_text() == (tmp_path / "two" / "report.md").read_text()
     res = [json.loads((tmp_path / d / "results.json").read_text()) for d in ("one", "two")]
     for r in res:
@@ -154,3 +156,83 @@ def test_experiments_on_two_processes_write_the_report_of_one(fmu_dir, tmp_path)
     assert figs and figs == sorted(p.name for p in (tmp_path / "two" / "figures").iterdir())
     assert all((tmp_path / "one" / "figures" / f).read_bytes() == (tmp_path / "two" / "figures" / f).read_bytes()
                for f in figs)
+
+
+def _failing(rule):
+    """A value on the wrong side of ``rule``'s threshold (the counter-example)."""
+    step = max(1.0, abs(rule.threshold))
+    return rule.threshold + step if rule.op in ("<", "<=") else rule.threshold - step
+
+
+def test_every_claim_has_a_rule_that_can_fail_on_a_counter_example():
+    """The pre-registered verdicts: every claim of every experiment is a Rule (the paper's words, the
+    per-seed metric, a comparison and a finite threshold, why it separates); each rule fails on a value
+    beyond its threshold and on a missing or NaN value, holds on the other side, and at the threshold
+    itself exactly when the comparison is not strict. No simulation."""
+    import math
+
+    from quadfmu.reproduce import REGISTRY, UNTESTABLE
+
+    rules = [r for e in REGISTRY for r in e.claims.values()]
+    assert len(rules) >= 15
+    for r in rules:
+        assert r.quote and r.metric and r.why, r
+        assert math.isfinite(r.threshold)
+        bad, good = _failing(r), 2 * r.threshold - _failing(r)
+        assert not r.holds(bad) and r.holds(good), r
+        assert not r.holds(float("nan")) and not r.holds(None), r
+        assert r.holds(r.threshold) == (r.op in ("<=", ">=")), r
+        assert r.text().startswith(r.metric)
+    quotes = [r.quote for r in rules] + [q for q, _ in UNTESTABLE]
+    assert len(quotes) == len(set(quotes))
+    assert all(why for _, why in UNTESTABLE)
+
+
+def test_a_verdict_counts_the_seeds_its_rule_holds_on():
+    import pytest
+
+    from quadfmu.reproduce import REGISTRY, Rule, experiment
+    from quadfmu.reproduce.registry import Section, verdict
+
+    r = Rule("q", "m", ">=", 1.0, "w", until=30.0)
+    assert verdict(r, [1.0] * 10) == ("reproduced", "10/10")
+    assert verdict(r, [0.0] * 10) == ("not reproduced", "0/10")
+    assert verdict(r, [1.0, 0.0, float("nan")]) == ("partly", "1/3")
+    e = next(e for e in REGISTRY if e.claims)
+    key, rule = next(iter(e.claims.items()))
+    sec = Section(e)
+    sec.judge(key, [_failing(rule)] * 3, "m")
+    assert sec.claims[-1].result == "not reproduced" and sec.claims[-1].held == "0/3"
+    with pytest.raises(ValueError, match="op"):
+        Rule("q", "m", "==", 1.0)
+    with pytest.raises(ValueError, match="finite"):
+        Rule("q", "m", "<", float("inf"))
+    with pytest.raises(ValueError, match="no Rule"):
+        experiment("a_claim_without_rule", runs=1, claims={"k": "a sentence"})(lambda R, sec: None)
+    long = next(r for e in REGISTRY for r in e.claims.values() if r.until > 25.0)
+    owner = next(e for e in REGISTRY if long in e.claims.values())
+    sec = Section(owner)
+    sec.judge(next(k for k, v in owner.claims.items() if v is long), [1.0], "m", stop=25.0)
+    assert sec.claims[-1].result == "not judged"
+
+
+def test_each_ablation_reads_a_declared_claim_with_the_claims_own_value():
+    from quadfmu.reproduce import REGISTRY, paper
+
+    rules = {(e.name, k) for e in REGISTRY for k in e.claims}
+    ablations = next(e for e in REGISTRY if e.name == "ablations")
+    for what, exp, key, scen, ov, tag in paper.ABLATIONS:
+        assert (exp, key) in rules and exp in ablations.uses, (exp, key)
+        assert key in paper.ABLATION_VALUES and (exp, key) in paper.ABLATION_BASE
+        assert ov and tag.startswith("abl_")
+    assert len({a[-1] for a in paper.ABLATIONS}) == len(paper.ABLATIONS)
+
+
+def test_gain_norms_and_the_range_factor():
+    from quadfmu.reproduce import paper
+
+    assert paper.outside_factor(50.0, 10.0, 100.0) == 1.0
+    assert paper.outside_factor(1.0, 10.0, 100.0) == 10.0 and paper.outside_factor(200.0, 10.0, 100.0) == 2.0
+    assert paper._norm([[3.0, 0.0], [0.0, -4.0]]) == 4.0   # the largest singular value
+    norms = paper.gain_norms()
+    assert set(norms) == set(paper.GAIN_RANGES) and all(v > 0 for d in norms.values() for v in d.values())

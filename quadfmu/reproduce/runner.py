@@ -14,6 +14,12 @@ from quadfmu.seeds import seed_overrides
 
 REPO = Path(__file__).resolve().parents[2]
 SCEN = REPO / "scenarios"
+# the report's noise seeds are FIRST_SEED, FIRST_SEED + 1, ...: none of them chose a gain (the hand-chosen
+# gains were checked on seeds 1-10 (controllers/README.md), the tuning studies train on 101-102 and hold
+# out 201-202)
+FIRST_SEED = 301
+# the metrics also computed after the take-off transient (Runner.run(after=...))
+AFTER_METRICS = ("path_error_pct", "path_distance_m", "rms_error_m", "max_error_m")
 
 
 def ci95(values: list[float]) -> tuple[float, float]:
@@ -51,7 +57,11 @@ class Runner:
                          f"~{eta:4.0f} s left ")
         sys.stderr.flush()
 
-    def run(self, scenario: str, overrides: dict | None = None, tag: str | None = None) -> list[dict]:
+    def run(self, scenario: str, overrides: dict | None = None, tag: str | None = None,
+            after: float | None = None) -> list[dict]:
+        """``scenario`` on each of the report's seeds (:data:`FIRST_SEED` on), its results kept as
+        ``results[tag]``. The first seed's run folder has its CSVs (the figures, a reader); the others
+        record in memory only, and only the first keeps its recorded arrays (``"data"``). ``after``: the metrics also from that time on (keys ``<metric>_after``)."""
         from orchestrator import run_scenario
 
         from quadfmu.native import flavour_overrides
@@ -61,8 +71,7 @@ class Runner:
         runs = []
         for k in range(self.seeds):
             ov = dict(overrides or {})
-            if k:
-                ov.update(seed_overrides(SCEN / f"{scenario}.toml", 1 + k))
+            ov.update(seed_overrides(SCEN / f"{scenario}.toml", FIRST_SEED + k))
             if self.stop is not None:
                 ov["stop"] = self.stop
             self._progress(f"{tag} seed {k + 1}")
@@ -70,12 +79,17 @@ class Runner:
             res = run_scenario(SCEN / f"{scenario}.toml", overrides=ov,
                                out_dir=self.out / "runs" / f"{tag}-seed{k + 1}", backend=self.backend,
                                force=True,   # the report's own run folders: a rerun replaces them
-                               recording="both")   # the CSVs, and the values without reading them back
+                               # the first seed: the CSVs too; every seed: the values without reading them back
+                               recording="both" if k == 0 else "memory")
             data = res.load()
             meta = res.info.get("scenario", {}).get("meta", {}) if isinstance(res.info, dict) else {}
             m = flight_metrics(data, drop_time=meta.get("drop_time"), hold_end=meta.get("hold_end"))
+            if after is not None:
+                m.update({f"{key}_after": v for key, v in flight_metrics(data, t_from=after).items()
+                          if key in AFTER_METRICS})
             runs.append({"status": res.status, "t_end": res.t_end, "message": res.message,
-                         "wall_time": res.wall_time, "metrics": m, "dir": str(res.out_dir), "data": data})
+                         "wall_time": res.wall_time, "metrics": m, "dir": str(res.out_dir), "seed": FIRST_SEED + k,
+                         **({"data": data} if k == 0 else {})})   # the figures draw the first seed
             self.done += 1
         self.results[tag] = runs
         return runs
@@ -105,8 +119,55 @@ def stat(runs: list[dict], key: str, nd: int = 2) -> str:
 
 
 def status(runs: list[dict]) -> str:
-    st = [r["status"] if r["status"] != "crashed" else f"crashed at {r['t_end']:.1f} s" for r in runs]
-    return st[0] if len(set(st)) == 1 else ", ".join(st)
+    """"completed" (every seed), else the count and where they crashed: "7/10 completed; crashed at 10.2-10.3 s"."""
+    if not runs:
+        return "-"
+    done = sum(r["status"] == "completed" for r in runs)
+    if done == len(runs):
+        return "completed" if len(runs) == 1 else f"{done}/{len(runs)} completed"
+    ends = sorted(r["t_end"] for r in runs if r["status"] == "crashed")
+    other = sorted({r["status"] for r in runs} - {"completed", "crashed"})
+    lo, hi = (f"{ends[0]:.1f}", f"{ends[-1]:.1f}") if ends else ("", "")
+    span = (f"{lo} s" if lo == hi else f"{lo}-{hi} s") if ends else ""
+    return (f"{done}/{len(runs)} completed" + (f"; crashed at {span}" if span else "")
+            + (f"; {', '.join(other)}" if other else ""))
+
+
+def completes(runs: list[dict]) -> list[float]:
+    """Per seed: 1.0 if the run completed, else 0.0 (a rule's value)."""
+    return [1.0 if r["status"] == "completed" else 0.0 for r in runs]
+
+
+def values(runs: list[dict], key: str, never: float | None = None) -> list[float]:
+    """Per seed: the metric ``key`` (NaN where missing). ``never``: the value of a completed run whose
+    metric is NaN (a recovery that never came: +inf, so that "recovers later than" holds)."""
+    out = []
+    for r in runs:
+        v = r["metrics"].get(key, float("nan"))
+        if never is not None and math.isnan(v) and r["status"] == "completed":
+            v = never
+        out.append(v if r["status"] == "completed" or never is None else float("nan"))
+    return out
+
+
+def ratios(a: list[dict], b: list[dict], key: str) -> list[float]:
+    """Per seed (paired by seed): a's metric over b's; NaN where either did not complete."""
+    out = []
+    for x, y in zip(a, b):
+        vx, vy = x["metrics"].get(key, float("nan")), y["metrics"].get(key, float("nan"))
+        ok = x["status"] == y["status"] == "completed" and vy and not math.isnan(vx)
+        out.append(vx / vy if ok else float("nan"))
+    return out
+
+
+def interval(vals: list[float], nd: int = 2) -> str:
+    """mean ± 95 % interval of finite values ("n/a" if none; the count when some are missing)."""
+    finite = [v for v in vals if v is not None and math.isfinite(v)]
+    mean_, ci = ci95(finite)
+    if not finite:
+        return "n/a"
+    txt = fmt(mean_, nd) if math.isnan(ci) else f"{fmt(mean_, nd)} ± {fmt(ci, nd)}"
+    return txt + (f" ({len(finite)} of {len(vals)})" if len(finite) < len(vals) else "")
 
 
 def all_completed(runs) -> bool:

@@ -134,6 +134,48 @@ def _runs_table(rows_a: list[dict], rows_b: list[dict]) -> list[str]:
     return md
 
 
+ADOPTION_RULE = ("a study's best set is adopted when, on the held-out runs, its mean J is lower than the "
+                 "hand-chosen set's and no run the hand-chosen set completes crashes with it")
+
+
+def adoption(hand: list[dict], tuned: list[dict]) -> tuple[bool, str]:
+    """The adoption rule (``ADOPTION_RULE``, the one place it is written; the README and the
+    reproduction's tuning section apply it): (adopt?, why) from the held-out rows of both sets
+    (dicts with ``status`` and ``J``, in the same order)."""
+    def mean_j(rows):
+        v = [r["J"] for r in rows if r.get("J") is not None and math.isfinite(r["J"])]
+        return sum(v) / len(v) if v else float("nan")
+    if not hand or len(hand) != len(tuned):
+        return False, "no held-out comparison"
+    lost = [a.get("label", str(i)) for i, (a, b) in enumerate(zip(hand, tuned))
+            if a.get("status") == "completed" and b.get("status") != "completed"]
+    jh, jt = mean_j(hand), mean_j(tuned)
+    if lost:
+        return False, f"the tuned set crashes held-out runs the hand-chosen set completes ({', '.join(lost)})"
+    if not jt < jh:
+        return False, f"held-out mean J not lower ({_f(jt, 4)} against {_f(jh, 4)})"
+    return True, f"held-out mean J {_f(jt, 4)} < {_f(jh, 4)}, no run lost"
+
+
+def read_holdout(summary_md: str) -> tuple[list[dict], list[dict]]:
+    """The held-out rows (hand-chosen, tuned) of a summary.md written by :func:`summary` (label,
+    status, J per run): the table :func:`_runs_table` writes, read back."""
+    hand, tuned = [], []
+    lines = summary_md.splitlines()
+    try:
+        start = lines.index("## Held-out runs (not seen by the optimiser)")
+    except ValueError:
+        return [], []
+    for ln in lines[start + 1:]:
+        cells = [c.strip() for c in ln.strip().strip("|").split("|")]
+        if len(cells) != 3 or cells[0].startswith(("run", "---", "**")):
+            continue
+        for cell, rows in ((cells[1], hand), (cells[2], tuned)):
+            parts = [x.strip() for x in cell.split("/")]
+            rows.append({"label": cells[0], "status": parts[0], "J": float(parts[-1]) if parts[-1] != "-" else math.nan})
+    return hand, tuned
+
+
 def summary(tu: Tuning, study, out: Path, n_train: int, stats: dict, holdout: tuple | None,
             imp: dict, files: list[Path]) -> Path:
     from optuna.trial import TrialState
@@ -175,7 +217,9 @@ def summary(tu: Tuning, study, out: Path, n_train: int, stats: dict, holdout: tu
     md[-1] += "."
     if holdout:
         a, b = holdout
+        ok, why = adoption(a, b)
         md += ["", "## Held-out runs (not seen by the optimiser)", ""] + _runs_table(a, b)
+        md += ["", f"Adoption rule ({ADOPTION_RULE}): {'adopt' if ok else 'do not adopt'}: {why}."]
     md += ["", "Files: " + ", ".join(f"[{f.name}]({f.name})" for f in files)]
     (out / "summary.md").write_text("\n".join(md) + "\n")
     return out / "summary.md"
