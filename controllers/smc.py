@@ -63,7 +63,7 @@ import math
 from controllers.common import (ALLOCATION_GAIN, Controller, ReferenceJerk, attitude_from_acceleration, check_allocation,
                                 attitude_rates_from_acceleration, horizontal_acceleration_estimate, wrap_angle)
 
-from plant.parameters import Codes
+from modelkit.schema import Codes
 
 
 class Switching(Codes):

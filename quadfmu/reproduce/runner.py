@@ -64,7 +64,7 @@ class Runner:
         record in memory only, and only the first keeps its recorded arrays (``"data"``). ``after``: the metrics also from that time on (keys ``<metric>_after``)."""
         from orchestrator import run_scenario
 
-        from quadfmu.native import flavour_overrides
+        from quadfmu.flavours import flavour_overrides
 
         tag = tag or scenario
         self.calls[tag] = (scenario, dict(overrides or {}))
