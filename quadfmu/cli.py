@@ -182,7 +182,7 @@ def build_parser() -> argparse.ArgumentParser:
                         f"({', '.join(EXPERIMENTS)})")
     p.add_argument("--backend", default=BACKEND_DEFAULT, choices=tuple(BACKENDS), help=f"default {BACKEND_DEFAULT}")
     p.add_argument("--sweeps", action="store_true",
-                   help="also run scenarios/sweeps/ (latency, attitude rate; ~5 min on 2 cores) as section 10")
+                   help="also run scenarios/sweeps/ (latency, attitude rate; ~5 min on 2 cores) as the last section")
     p.add_argument("--workers", type=int, default=None,
                    help="processes the experiments run on (default: one per core)")
     _add_flavour(p, default="native")

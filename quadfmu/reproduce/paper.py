@@ -96,7 +96,7 @@ def smc_spiral(R, sec):
     b0 = R.run("spiral_smc", QUIET, tag="spiral_smc_noise_free")
     plot_run(a[0]["data"], fig, "SMC (sign): spiral, 75 % from 17 s", prefix="fig3-5_smc_sign_")
     plot_run(b[0]["data"], fig, "SMC (boundary layer)", prefix="fig3-5_smc_bl_")
-    cols = [("path error %", "path_error_pct", 2), ("RMS m", "rms_error_m", 3), ("chattering N/s", "chattering_N_per_s", 1)]
+    cols = [("path error %", "path_error_pct", 2), ("RMS m", "rms_error_m", 3), ("chattering N/s", "chattering_N_per_s", 2)]
     sec.md += ["## SMC on the spiral (Figures 3-5)", "",
                "Rotor 1 at 75 % from 17 s (the text; Figure 3's caption says 20 s), noise at 200 Hz, "
                "biased estimates.", "",
@@ -180,7 +180,7 @@ def asmc_faults(R, sec):
                               f"{stat(a, 'chattering_N_per_s', 1)} N/s; seeds where both completed)", R.stop)
 
 
-def _ratio_to_best(R, key: str, metric: str) -> list[float]:
+def _ratio_to_best(R, metric: str) -> list[float]:
     """Per seed: ASMC's ``metric`` over the smaller of the sign SMC's and MRAC's on Table 1."""
     a, s, m = (R.results[f"table1_{k}"] for k in ("asmc", "smc_sign", "mrac"))
     out = []
@@ -237,7 +237,7 @@ def table1(R, sec):
                f"{_ranking(R, paper3, 'path_error_pct_after')}",
                f"- distance to the path, whole run: {_ranking(R, paper3, 'path_distance_m')}; after take-off: "
                f"{_ranking(R, paper3, 'path_distance_m_after')}", "", "![](figures/fig11_error.png)", ""]
-    w, p = _ratio_to_best(R, "asmc", "path_error_pct"), _ratio_to_best(R, "asmc", "path_distance_m_after")
+    w, p = _ratio_to_best(R, "path_error_pct"), _ratio_to_best(R, "path_distance_m_after")
     errs = ", ".join(f"{k} {stat(R.results[f'table1_{k}'], 'path_error_pct')} %" for k in paper3)
     sec.judge("smallest", w, f"ratio {interval(w)}; {errs}", R.stop)
     dist = ", ".join(f"{k} {stat(R.results[f'table1_{k}'], 'path_distance_m_after', 3)} m" for k in paper3)

@@ -12,7 +12,7 @@ One module per concern, in the order a sweep goes through them:
 | :mod:`.cluster` | workers that share no filesystem with the client: the FMUs by content (a worker plugin per sha256), the workers' environment check, run folders as data |
 | :mod:`.execution` | the Dask settings, the client (local cluster or ``--scheduler``), :func:`execute` |
 | :mod:`.summary` | ``summary.md`` and the plots (:func:`report`) |
-| :mod:`.studies` | the shipped studies as section 10 of ``quadfmu reproduce --sweeps`` |
+| :mod:`.studies` | the shipped studies as the last section of ``quadfmu reproduce --sweeps`` |
 | :mod:`.command` | :func:`run_in_folder` (lock, build, resolve, execute, report: what every caller does) and the ``quadfmu sweep`` command with its exit codes |
 
 Everything a caller needs is importable from here (``from quadfmu import sweep as S``).

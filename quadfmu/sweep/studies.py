@@ -1,4 +1,4 @@
-"""The shipped sweep studies (scenarios/sweeps/) as section 10 of `quadfmu reproduce --sweeps`."""
+"""The shipped sweep studies (scenarios/sweeps/) as the last section of `quadfmu reproduce --sweeps`."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -15,7 +15,7 @@ def report_section(out: Path, workers: int | None = None, flavour: str = "python
     copies their figures into out/figures and returns the report's section (markdown lines)."""
     import shutil
 
-    md = ["## 10. Sweeps on the flight test: motion-capture latency and attitude rate (`quadfmu sweep`)", "",
+    md = ["## Sweeps on the flight test: motion-capture latency and attitude rate (`quadfmu sweep`)", "",
           "The study the paper could not do: each controller on the flight test against the fixed "
           "mocap -> controller delay and against the attitude sensor's rate (shipped sweep files in "
           "`scenarios/sweeps/`; every run in `sweeps/NAME/results.csv`).", ""]
