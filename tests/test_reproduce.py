@@ -236,3 +236,13 @@ def test_gain_norms_and_the_range_factor():
     assert paper._norm([[3.0, 0.0], [0.0, -4.0]]) == 4.0   # the largest singular value
     norms = paper.gain_norms()
     assert set(norms) == set(paper.GAIN_RANGES) and all(v > 0 for d in norms.values() for v in d.values())
+
+
+def test_the_claims_table_escapes_the_pipes_of_a_norm():
+    """The paper writes norms as ||G||: in a markdown table cell the pipes are escaped, so each row
+    keeps its five columns."""
+    from quadfmu.reproduce import Claim, _claims_table
+
+    md = _claims_table([Claim("a ||G|| b", "reproduced", "||G|| = 1", "||G|| <= 2", "1/1")])
+    row = next(ln for ln in md if ln.startswith("| a"))
+    assert row.count("|") - row.count("\\|") == 6

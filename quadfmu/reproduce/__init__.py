@@ -89,8 +89,14 @@ def _claims_table(claims: list[Claim]) -> list[str]:
 
     return ["## The paper's claims", "", "| claim | rule (per seed) | seeds | result | measured |",
             "|---|---|---|---|---|",
-            *[f"| {c.claim} | {c.rule} | {c.held} | **{c.result}** | {c.measured} |" for c in claims],
-            *[f"| {q} | - | - | **untestable** | {why} |" for q, why in UNTESTABLE], ""]
+            *[f"| {_cell(c.claim)} | {_cell(c.rule)} | {c.held} | **{c.result}** | {_cell(c.measured)} |"
+              for c in claims],
+            *[f"| {_cell(q)} | - | - | **untestable** | {_cell(why)} |" for q, why in UNTESTABLE], ""]
+
+
+def _cell(text: str) -> str:
+    """A markdown table cell: its pipes escaped (the paper's norms are written ||G||)."""
+    return text.replace("|", "\\|")
 
 
 def _numbered(sections_md: list[str]) -> list[str]:
