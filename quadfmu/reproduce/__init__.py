@@ -15,6 +15,7 @@ registration order under the claims table assembled from their verdicts.
 | :mod:`.runner` | :class:`Runner` (runs a scenario with seeds, keeps results, progress) and the formatting helpers |
 | :mod:`.paper` | the paper's experiments and their rules, the ablations, the claims not tested before, delay tolerance, tuning and the sweep studies (``--sweeps``) |
 | :mod:`.cost` | the controllers' per-step cost, Python model and C twin (the compute-cost section) |
+| :mod:`.links_study` | the bursty-link study (``--sweeps``, after the sweep studies): its two sweeps, survival map, RMS against burst length |
 | :mod:`.schedule` | the experiments on several forked processes (one per core), longest first (``cost``) in the order their ``uses`` allow, the last one's ``run_many`` spread over them; the report as from one process |
 
 Adding an experiment: a function ``def my_experiment(R, sec)`` decorated with
@@ -48,6 +49,7 @@ from pathlib import Path
 from . import paper  # noqa: F401 - registers the experiments
 # opt-in sections (`--sweeps`): a module beside paper.py registering @experiment(..., opt_in="sweeps"),
 # imported here on one line of its own
+from . import links_study  # noqa: F401 - the bursty-link study (--sweeps)
 from .registry import REGISTRY, UNTESTABLE, Claim, Experiment, Rule, Section, claim_sources, experiment, untestable
 from .runner import Runner
 from .schedule import run_section, run_sections
