@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import statistics
 import time
+from pathlib import Path
 
 DT = 0.005
 
@@ -26,13 +27,14 @@ class _Native:
     """A controller's native FMU (fmpy, FMI 2.0 co-simulation) stepping with its inputs held."""
 
     def __init__(self, path, meas, ref):
-        from fmpy import extract, read_model_description
+        from fmpy import read_model_description
         from fmpy.fmi2 import FMU2Slave
 
         from controllers.common import MEASUREMENT_NAMES, REFERENCE_NAMES
+        from orchestrator.archives import extract_all   # every name and size checked (not fmpy.extract)
 
-        md = read_model_description(str(path))
-        self.dir = extract(str(path))
+        self.dir = extract_all(path)
+        md = read_model_description(str(Path(self.dir) / "modelDescription.xml"))
         self.fmu = FMU2Slave(guid=md.guid, unzipDirectory=self.dir,
                              modelIdentifier=md.coSimulation.modelIdentifier, instanceName="cost")
         self.fmu.instantiate()
