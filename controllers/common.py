@@ -24,7 +24,7 @@ import tomllib
 from pathlib import Path
 
 from plant.mixer import thrusts_from_wrench, wrench_from_thrusts
-from plant.parameters import Codes, finite_inputs, table, typed
+from plant.parameters import Codes, Var, bounded, finite_inputs, table, typed
 from plant.vehicles import load_vehicle
 
 GAINS_DIR = Path(__file__).parent / "gains"
@@ -42,10 +42,7 @@ MEASUREMENTS = table(
     ("p_m", "rad/s", "measured body rate p"),
     ("q_m", "rad/s", "measured body rate q"),
     ("r_m", "rad/s", "measured body rate r"),
-    ("Omega1_m", "rad/s", "measured speed of rotor 1"),
-    ("Omega2_m", "rad/s", "measured speed of rotor 2"),
-    ("Omega3_m", "rad/s", "measured speed of rotor 3"),
-    ("Omega4_m", "rad/s", "measured speed of rotor 4"),
+    *(Var(f"Omega{i}_m", "rad/s", f"measured speed of rotor {i}", display_unit="rpm") for i in range(1, 5)),
 )
 
 REFERENCES = table(
@@ -63,8 +60,8 @@ REFERENCES = table(
     ("psi_ddot_ref", "rad/s2", "reference yaw acceleration"),
 )
 
-OUTPUTS = table(
-    ("T1", "N", "commanded thrust of rotor 1, clipped to [0, T_max_hat]"),
+OUTPUTS = bounded(table(
+    ("T1", "N", "commanded thrust of rotor 1, clipped to [0, T_max_hat]; 0 until the first step"),
     ("T2", "N", "commanded thrust of rotor 2"),
     ("T3", "N", "commanded thrust of rotor 3"),
     ("T4", "N", "commanded thrust of rotor 4"),
@@ -74,10 +71,10 @@ OUTPUTS = table(
     ("u4", "N.m", "yaw moment after saturation"),
     ("phi_ref", "rad", "reference roll from the outer loop"),
     ("theta_ref", "rad", "reference pitch from the outer loop"),
-)
+), {"T1": (0.0, None), "T2": (0.0, None), "T3": (0.0, None), "T4": (0.0, None), "u1": (0.0, None)})
 
 # the beliefs: NAME_hat estimates the vehicle file's NAME (g: g itself); defaults from the F450 file
-BELIEFS = table(
+BELIEFS = bounded(table(
     ("mass_hat", "kg", "controller's estimate of the mass"),
     ("Ixx_hat", "kg.m2", "estimate of Ixx"),
     ("Iyy_hat", "kg.m2", "estimate of Iyy"),
@@ -88,7 +85,8 @@ BELIEFS = table(
     ("T_max_hat", "N", "thrust limit per rotor used to clip the command"),
     ("I_P_hat", "kg.m2", "estimate of the propeller inertia"),
     ("g", "m/s2", "gravitational acceleration"),
-)
+), {n: (0.0, None) for n in ("mass_hat", "Ixx_hat", "Iyy_hat", "Izz_hat", "arm_length_hat", "c_T_hat",
+                             "k_thrust_hat", "T_max_hat", "g")})   # each > 0 (Controller.__init__)
 
 MEASUREMENT_NAMES = tuple(m.name for m in MEASUREMENTS)
 REFERENCE_NAMES = tuple(r.name for r in REFERENCES)

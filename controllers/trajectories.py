@@ -61,7 +61,7 @@ from __future__ import annotations
 import math
 
 from controllers.common import REFERENCES
-from plant.parameters import Codes, checked, merged, table
+from plant.parameters import Codes, bounded, checked, merged, table
 
 # the controllers' reference inputs (controllers.common.REFERENCES) plus jerk and snap
 OUTPUTS = REFERENCES + table(
@@ -85,7 +85,7 @@ class TrajectoryKind(Codes):
 
 TRAJECTORY_CODES = {k.value: k.name for k in TrajectoryKind}
 
-PARAMETERS = table(   # (name, unit, description, default)
+PARAMETERS = bounded(table(   # (name, unit, description, default)
     ("trajectory", "1", "0 = hover, 1 = cylindrical spiral, 2 = circle, 3 = flight-test mission "
      "(take-off, hold, descent, circle)", TrajectoryKind.spiral),   # an Enumeration
     ("yaw", "rad", "constant reference yaw psi_ref", 0.0),
@@ -112,7 +112,8 @@ PARAMETERS = table(   # (name, unit, description, default)
     ("mission_descent_start", "s", "mission: descent start (>= take-off time); the circle "
      "starts at the end of the descent", 25.0),
     ("mission_descent_time", "s", "mission: descent duration (> 0)", 5.0),
-)
+), {n: (0.0, None) for n in ("hover_transition_time", "spiral_radius", "spiral_speed", "circle_radius",
+                             "circle_speed", "speed_ramp_time", "mission_takeoff_time", "mission_descent_time")})
 
 
 def default_parameters() -> dict[str, float]:

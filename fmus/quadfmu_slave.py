@@ -36,7 +36,7 @@ from operator import attrgetter
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Integer, Real
 from pythonfmu.enums import Fmi2Status
 
-from plant.parameters import fmi_type, table
+from plant.parameters import calculated, fmi_type, table
 
 QUADFMU_VERSION = "0.1.0"
 _GUID_NAMESPACE = uuid.UUID("6f1d5c1e-8a36-4a5e-9a55-2f4b1f0f4a11")
@@ -90,7 +90,8 @@ class ModelSlave(Fmi2Slave):
         for v in self.INPUTS:
             self._declare(v, Fmi2Causality.input, _variability(v.start, sampled), None)
         for v in self.OUTPUTS:
-            self._declare(v, Fmi2Causality.output, _variability(v.start, sampled), Fmi2Initial.exact)
+            self._declare(v, Fmi2Causality.output, _variability(v.start, sampled),
+                          Fmi2Initial.calculated if v.initial == "calculated" else Fmi2Initial.exact)
 
     def _declare(self, v, causality, variability, initial):
         # the start's Python type: float Real, int Integer, bool Boolean, a Codes member Enumeration
@@ -249,7 +250,8 @@ class ControllerSlave(ModelSlave):
         cls.PARAMETERS = (tuple(b.with_start(beliefs[b.name]) for b in BELIEFS)
                           + tuple(g.with_start(gains[g.name]) for g in ctrl.GAINS))
         cls.INPUTS = MEASUREMENTS + REFERENCES
-        cls.OUTPUTS = OUTPUTS + ctrl.ADAPTED
+        # the adapted quantities are the model's beliefs once set up (adapted() in setup): calculated
+        cls.OUTPUTS = OUTPUTS + calculated(ctrl.ADAPTED)
         cls.description = " ".join((ctrl.__doc__ or ctrl.NAME).split())
 
     def setup(self):
@@ -281,6 +283,11 @@ class TimeSignalSlave(ModelSlave):
 
     SAMPLED = True
     _start_time = 0.0
+
+    def __init_subclass__(cls, **kwargs):
+        super().__init_subclass__(**kwargs)
+        # setup() publishes the signal at the start time, a function of the parameters: calculated
+        cls.OUTPUTS = calculated(cls.OUTPUTS)
 
     def make_model(self, params: dict):  # pragma: no cover - overridden
         raise NotImplementedError

@@ -3,12 +3,13 @@ from operator import attrgetter
 
 from quadfmu_slave import ModelSlave
 
-from plant.parameters import Var
+from plant.parameters import Var, calculated
 from plant.quadrotor import OUTPUTS as PLANT_OUTPUTS
 from plant.sensors import CHANNELS, PARAMETERS
 from plant.sensors import Sensor as SensorModel
 
 _UNITS = {v.name: v.unit for v in PLANT_OUTPUTS}
+_DISPLAY = {v.name: v.display_unit for v in PLANT_OUTPUTS}
 _OUT_NAMES = tuple(f"{c}_m" for c in CHANNELS)
 _READ_INPUTS = attrgetter(*CHANNELS)
 
@@ -32,12 +33,13 @@ class Sensor(ModelSlave):
     SAMPLED = True        # one sample per doStep, held: discrete outputs
     FEEDTHROUGH = True    # the sample at t is of the inputs set at t
     PARAMETERS = PARAMETERS
-    INPUTS = tuple(Var(c, _UNITS[c], f"true {c} from the plant (sampled at the start of each step)")
-                   for c in CHANNELS)
-    OUTPUTS = tuple(Var(f"{c}_m", _UNITS[c], f"measured {c} (held between samples; 0 if not measured)")
-                    for c in CHANNELS) + (
+    INPUTS = tuple(Var(c, _UNITS[c], f"true {c} from the plant (sampled at the start of each step)",
+                       display_unit=_DISPLAY[c]) for c in CHANNELS)
+    # setup() publishes the first sample (of the inputs at initialisation, with its noise): calculated
+    OUTPUTS = calculated(tuple(Var(f"{c}_m", _UNITS[c], f"measured {c} (held between samples; 0 if not "
+                                   "measured)", display_unit=_DISPLAY[c]) for c in CHANNELS) + (
         Var("valid", "1", "true = every measured channel fresh, false = a dropout fault window is "
-            "active (dropped channels hold their last value)", True),)
+            "active (dropped channels hold their last value)", True),))
 
     def setup(self):
         self.model = SensorModel(self.parameter_values())

@@ -23,7 +23,7 @@ staircase at the FMU's rate.
 """
 from __future__ import annotations
 
-from plant.parameters import Codes, checked, integer, merged, table
+from plant.parameters import Codes, bounded, checked, integer, merged, table
 
 N_FAULTS = 3
 TIME_TOL = 1e-9
@@ -48,12 +48,14 @@ def _parameter_table():
             (f"fault{i}_ramp", "s", "duration of a linear ramp from 1 to the final efficiency; "
              "0 = step", 0.0),
         ]
-    return table(*rows)
+    return bounded(rows, {n: r for i in range(1, N_FAULTS + 1)
+                          for n, r in ((f"fault{i}_efficiency", (0.0, 1.0)), (f"fault{i}_ramp", (0.0, None)))})
 
 
 PARAMETERS = _parameter_table()   # (name, unit, description, default)
-OUTPUTS = table(*((f"eta{r}", "1", f"efficiency of rotor {r} (1 = healthy), to the plant's eta{r}", 1.0)
-                   for r in range(1, 5)))
+OUTPUTS = bounded(((f"eta{r}", "1", f"efficiency eta_{r} of rotor {r} in (7), T_{r} = eta_{r} k Omega_{r}^2 "
+                    f"(1 = healthy), to the plant's eta{r}", 1.0) for r in range(1, 5)),
+                  {f"eta{r}": (0.0, 1.0) for r in range(1, 5)})
 
 
 def default_parameters() -> dict[str, float]:

@@ -24,6 +24,11 @@ class Var(NamedTuple):
     unit: str            # "1": dimensionless; otherwise a unit of quadfmu.model_description.BASE_UNITS
     description: str
     start: float = 0.0   # start value (parameters: the default; its Python type gives the FMI type)
+    min: float | None = None   # the range the model accepts (parameters) or its values lie in
+    max: float | None = None   # (outputs), inclusive; None: unbounded (FMI min / max)
+    initial: str | None = None   # outputs: "calculated" when the value after initialisation is
+    #                              computed (from parameters or inputs); None: "exact", it is start
+    display_unit: str | None = None   # None: the unit's default (quadfmu.model_description.DISPLAY_UNITS)
 
     def with_start(self, value) -> "Var":
         """This row with another start value of the row's own type (a default read from a data
@@ -82,6 +87,28 @@ def typed(start, value, name: str):
             or value != int(value) or not INT32[0] <= value <= INT32[1]:
         raise ValueError(f"{name} = {value!r}: must be an integer in [{INT32[0]}, {INT32[1]}]")
     return int(value)
+
+
+def bounded(rows, ranges: dict) -> tuple[Var, ...]:
+    """``rows`` with ``min`` / ``max`` from ``ranges`` (name -> (min, max), None: unbounded);
+    a name that is not a row raises (a range never silently misses its variable)."""
+    rows = table(*rows)
+    unknown = set(ranges) - {r.name for r in rows}
+    if unknown:
+        raise ValueError(f"bounded: no row named {sorted(unknown)}")
+    return tuple(r._replace(min=ranges[r.name][0], max=ranges[r.name][1]) if r.name in ranges else r
+                 for r in rows)
+
+
+def calculated(rows, names=None) -> tuple[Var, ...]:
+    """``rows`` (outputs) marked ``initial="calculated"``: their value after initialisation is
+    computed from parameters or inputs, so they declare no start (``names``: only those rows)."""
+    rows = table(*rows)
+    if names is not None:
+        unknown = set(names) - {r.name for r in rows}
+        if unknown:
+            raise ValueError(f"calculated: no row named {sorted(unknown)}")
+    return tuple(r._replace(initial="calculated") if names is None or r.name in names else r for r in rows)
 
 
 def table(*rows) -> tuple[Var, ...]:

@@ -58,7 +58,7 @@ import math
 import numpy as np
 
 from plant.mixer import wrench_from_thrusts
-from plant.parameters import table
+from plant.parameters import Var, bounded, calculated, table
 from plant.vehicles import load_vehicle
 
 
@@ -70,41 +70,46 @@ class PlantError(ValueError):
         super().__init__(f"{name} = {value!r}: {why}")
 
 
+# the checks of validate_parameters, also the parameters' declared ranges (FMI min)
+POSITIVE = ("mass", "Ixx", "Iyy", "Izz", "arm_length", "k_thrust", "T_max", "h_max")
+NONNEGATIVE = ("c_T", "I_P", "tau_motor", "drag_x", "drag_y", "drag_z",
+               "payload_mass", "payload_Ixx", "payload_Iyy", "payload_Izz")
+
 # name, unit, description  (defaults of vehicle parameters: plant/vehicles/f450.toml)
-VEHICLE_PARAMETERS = table(
-    ("mass", "kg", "total mass at t0, including any payload"),
-    ("Ixx", "kg.m2", "moment of inertia about body x through A (propellers excluded)"),
-    ("Iyy", "kg.m2", "moment of inertia about body y through A (propellers excluded)"),
-    ("Izz", "kg.m2", "moment of inertia about body z through A (propellers excluded)"),
-    ("arm_length", "m", "distance l of each rotor from A, rotors on the body axes, mixer (6)"),
-    ("k_thrust", "N.s2/rad2", "thrust coefficient k of (7), T = eta k Omega^2"),
+VEHICLE_PARAMETERS = bounded(table(
+    ("mass", "kg", "total mass m of (4) at t0, including any payload; > 0"),
+    ("Ixx", "kg.m2", "moment of inertia I_xx of (5) about body x through A (propellers excluded); > 0"),
+    ("Iyy", "kg.m2", "moment of inertia I_yy of (5) about body y through A (propellers excluded); > 0"),
+    ("Izz", "kg.m2", "moment of inertia I_zz of (5) about body z through A (propellers excluded); > 0"),
+    ("arm_length", "m", "distance l of each rotor from A, rotors on the body axes, mixer (6); > 0"),
+    ("k_thrust", "N.s2/rad2", "thrust coefficient k of (7), T = eta k Omega^2; > 0"),
     ("c_T", "m", "torque-to-thrust ratio c_T of the mixer (6)"),
     ("I_P", "kg.m2", "propeller inertia about its spin axis (thin disc), gyroscopic term of (5)"),
-    ("r_Cx", "m", "centre of mass C relative to A, body x (constant)"),
+    ("r_Cx", "m", "centre of mass C relative to A, body x (constant r_C of (4)-(5))"),
     ("r_Cy", "m", "centre of mass C relative to A, body y (constant)"),
     ("r_Cz", "m", "centre of mass C relative to A, body z (constant)"),
-    ("T_max", "N", "maximum thrust per rotor; commanded thrust is clipped to [0, T_max]"),
+    ("T_max", "N", "maximum thrust per rotor; commanded thrust is clipped to [0, T_max]; > 0"),
     ("tau_motor", "s", "rotor-speed first-order lag time constant; 0 = ideal motors"),
-    ("drag_x", "N.s/m", "linear aerodynamic drag coefficient along body x"),
+    ("drag_x", "N.s/m", "linear aerodynamic drag coefficient along body x (F = -diag(drag) v_A in (4))"),
     ("drag_y", "N.s/m", "linear aerodynamic drag coefficient along body y"),
     ("drag_z", "N.s/m", "linear aerodynamic drag coefficient along body z"),
-    ("g", "m/s2", "gravitational acceleration (along inertial +Z, down)"),
-    ("payload_mass", "kg", "part of mass released at payload_drop_time"),
-    ("payload_Ixx", "kg.m2", "part of Ixx released with the payload (0: point mass at A)"),
-    ("payload_Iyy", "kg.m2", "part of Iyy released with the payload"),
-    ("payload_Izz", "kg.m2", "part of Izz released with the payload"),
+    ("g", "m/s2", "gravitational acceleration of F_g in (4) (along inertial +Z, down)"),
+    ("payload_mass", "kg", "part of mass released at payload_drop_time (S2); < mass"),
+    ("payload_Ixx", "kg.m2", "part of Ixx released with the payload (S3) (0: point mass at A); < Ixx"),
+    ("payload_Iyy", "kg.m2", "part of Iyy released with the payload (S3); < Iyy"),
+    ("payload_Izz", "kg.m2", "part of Izz released with the payload (S3); < Izz"),
     ("payload_drop_time", "s", "time of the payload drop (S2); never when negative"),
-    ("h_max", "s", "largest RK4 substep inside one communication step"),
+    ("h_max", "s", "largest RK4 substep inside one communication step; > 0"),
     ("ground_contact", "1", "true (1): inelastic, frictional ground plane at Z = 0 (the vehicle rests on "
      "it until the thrust lifts it); false (0): no ground", True),   # a bool start: Boolean
-)
+), {name: (0.0, None) for name in POSITIVE + NONNEGATIVE})
 
-INITIAL_CONDITIONS = table(
+INITIAL_CONDITIONS = bounded(table(
     ("x0", "m", "initial position X of A (inertial, Z down)"),
     ("y0", "m", "initial position Y of A"),
     ("z0", "m", "initial position Z of A (altitude is -z)"),
     ("phi0", "rad", "initial roll angle"),
-    ("theta0", "rad", "initial pitch angle"),
+    ("theta0", "rad", "initial pitch angle, inside (-pi/2, pi/2) where (3) is regular"),
     ("psi0", "rad", "initial yaw angle"),
     ("vx0", "m/s", "initial inertial velocity along X"),
     ("vy0", "m/s", "initial inertial velocity along Y"),
@@ -112,38 +117,40 @@ INITIAL_CONDITIONS = table(
     ("p0", "rad/s", "initial body roll rate"),
     ("q0", "rad/s", "initial body pitch rate"),
     ("r0", "rad/s", "initial body yaw rate"),
-)
+), {"theta0": (-0.5 * math.pi, 0.5 * math.pi)})   # (3) is singular at +-pi/2 (validate_parameters)
 
 INPUTS = table(
-    ("T1", "N", "commanded thrust of rotor 1 (on +x)", 0.0),
-    ("T2", "N", "commanded thrust of rotor 2 (on +y)", 0.0),
-    ("T3", "N", "commanded thrust of rotor 3 (on -x)", 0.0),
-    ("T4", "N", "commanded thrust of rotor 4 (on -y)", 0.0),
-    ("eta1", "1", "efficiency of rotor 1 (1 = healthy)", 1.0),
-    ("eta2", "1", "efficiency of rotor 2 (1 = healthy)", 1.0),
-    ("eta3", "1", "efficiency of rotor 3 (1 = healthy)", 1.0),
-    ("eta4", "1", "efficiency of rotor 4 (1 = healthy)", 1.0),
+    ("T1", "N", "commanded thrust of rotor 1 (on +x), clipped to [0, T_max]; mixer (6), (7)", 0.0),
+    ("T2", "N", "commanded thrust of rotor 2 (on +y), clipped to [0, T_max]", 0.0),
+    ("T3", "N", "commanded thrust of rotor 3 (on -x), clipped to [0, T_max]", 0.0),
+    ("T4", "N", "commanded thrust of rotor 4 (on -y), clipped to [0, T_max]", 0.0),
+    ("eta1", "1", "efficiency eta_1 of rotor 1 in (7) (1 = healthy), clamped to [0, 1]", 1.0),
+    ("eta2", "1", "efficiency eta_2 of rotor 2 in (7), clamped to [0, 1]", 1.0),
+    ("eta3", "1", "efficiency eta_3 of rotor 3 in (7), clamped to [0, 1]", 1.0),
+    ("eta4", "1", "efficiency eta_4 of rotor 4 in (7), clamped to [0, 1]", 1.0),
 )
 
-OUTPUTS = table(
-    ("x", "m", "position X of A in the inertial frame (Z down)"),
+# after initialisation the outputs are the initial conditions and the mass (calculated); the
+# rotor speeds start at rest (exact 0: there is no initial rotor speed)
+OUTPUTS = bounded(calculated(table(
+    ("x", "m", "position X of A in the inertial frame (Z down), r_A^I of (1)"),
     ("y", "m", "position Y of A in the inertial frame"),
     ("z", "m", "position Z of A in the inertial frame (altitude = -z)"),
-    ("vx", "m/s", "inertial velocity of A along X"),
+    ("vx", "m/s", "inertial velocity of A along X, R v_A of (1)"),
     ("vy", "m/s", "inertial velocity of A along Y"),
     ("vz", "m/s", "inertial velocity of A along Z"),
-    ("phi", "rad", "roll angle (3-2-1 Euler), integrated, not wrapped"),
-    ("theta", "rad", "pitch angle (3-2-1 Euler)"),
-    ("psi", "rad", "yaw angle (3-2-1 Euler), unwrapped (continuous)"),
-    ("p", "rad/s", "body angular velocity about x"),
+    ("phi", "rad", "roll angle (3-2-1 Euler) of (3), integrated, not wrapped"),
+    ("theta", "rad", "pitch angle (3-2-1 Euler) of (3); the step fails at +-pi/2, where (3) is singular"),
+    ("psi", "rad", "yaw angle (3-2-1 Euler) of (3), unwrapped (continuous)"),
+    ("p", "rad/s", "body angular velocity about x, omega of (5)"),
     ("q", "rad/s", "body angular velocity about y"),
     ("r", "rad/s", "body angular velocity about z"),
-    ("Omega1", "rad/s", "rotor 1 speed magnitude"),
-    ("Omega2", "rad/s", "rotor 2 speed magnitude"),
-    ("Omega3", "rad/s", "rotor 3 speed magnitude"),
-    ("Omega4", "rad/s", "rotor 4 speed magnitude"),
-    ("m_total", "kg", "current total mass (drops with the payload)"),
-)
+    *(Var(f"Omega{i}", "rad/s", f"rotor {i} speed magnitude (T_{i} = eta_{i} k Omega_{i}^2, (7))",
+          display_unit="rpm") for i in range(1, 5)),
+    ("m_total", "kg", "current total mass: mass, less payload_mass after the payload drop (S2)"),
+), ("x", "y", "z", "vx", "vy", "vz", "phi", "theta", "psi", "p", "q", "r", "m_total")),
+    {"theta": (-0.5 * math.pi, 0.5 * math.pi), "m_total": (0.0, None),
+     **{f"Omega{i}": (0.0, None) for i in range(1, 5)}})
 
 OUTPUT_NAMES = tuple(o.name for o in OUTPUTS)
 THETA_LIMIT = 0.5 * math.pi - 1e-6  # |theta| beyond this: Gamma of (3) singular
@@ -164,12 +171,10 @@ def validate_parameters(p: dict[str, float]) -> None:
         v = p[name]
         if not isinstance(v, (int, float)) or not math.isfinite(v):
             raise PlantError(name, v, "must be a finite number")
-    positive = ("mass", "Ixx", "Iyy", "Izz", "arm_length", "k_thrust", "T_max", "h_max")
-    for name in positive:
+    for name in POSITIVE:
         if p[name] <= 0.0:
             raise PlantError(name, p[name], "must be > 0")
-    for name in ("c_T", "I_P", "tau_motor", "drag_x", "drag_y", "drag_z",
-                 "payload_mass", "payload_Ixx", "payload_Iyy", "payload_Izz"):
+    for name in NONNEGATIVE:
         if p[name] < 0.0:
             raise PlantError(name, p[name], "must be >= 0")
     if p["payload_mass"] >= p["mass"]:

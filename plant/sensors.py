@@ -63,7 +63,7 @@ from __future__ import annotations
 import math
 
 from plant.noise import NormalStream
-from plant.parameters import Codes, checked, finite_inputs, integer, merged, table
+from plant.parameters import Codes, bounded, checked, finite_inputs, integer, merged, table
 
 CHANNELS = ("x", "y", "z", "vx", "vy", "vz", "phi", "theta", "psi", "p", "q", "r",
             "Omega1", "Omega2", "Omega3", "Omega4")
@@ -140,7 +140,8 @@ def _parameter_table():
             (f"fault{i}_start", "s", "window start: active for start <= t <= end", 0.0),
             (f"fault{i}_end", "s", "window end (>= start)", 0.0),
         ]
-    return table(*rows)
+    return bounded(rows, {"seed": (0, MAX_SEED), "delay_samples": (0, MAX_DELAY),
+                          **{f"noise_{g[0]}": (0.0, None) for g in GROUPS}})
 
 
 PARAMETERS = _parameter_table()   # (name, unit, description, default)

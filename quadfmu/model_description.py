@@ -54,12 +54,13 @@ Use from the pythonfmu side::
 from __future__ import annotations
 
 import datetime as _dt
+import math
 from dataclasses import dataclass, field
 from xml.etree import ElementTree as ET
 
 from orchestrator.stepsemantics import STANDARD, START
 from orchestrator.stepsemantics import annotation as _step_annotation
-from plant.parameters import fmi_type
+from plant.parameters import fmi_type, table
 
 # unit name -> SI base-unit exponents (FMI BaseUnit attributes)
 BASE_UNITS = {
@@ -83,6 +84,15 @@ BASE_UNITS = {
     "1/s2": {"s": -2},
     "1/s3": {"s": -3},
 }
+
+# a unit's display units (FMI DisplayUnit: value in the display unit = factor * value), and the
+# one a variable of that unit shows by default (a Var's display_unit overrides it)
+DISPLAY_UNITS = {
+    "rad": {"deg": 180.0 / math.pi},
+    "rad/s": {"deg/s": 180.0 / math.pi, "rpm": 30.0 / math.pi},
+    "rad/s2": {"deg/s2": 180.0 / math.pi},
+}
+DEFAULT_DISPLAY_UNIT = {"rad": "deg", "rad/s": "deg/s", "rad/s2": "deg/s2"}
 
 CAUSALITIES = ("parameter", "input", "output")
 DEFAULT_EXPERIMENT = {"startTime": 0.0, "stopTime": 10.0, "stepSize": 0.01}
@@ -109,6 +119,16 @@ class Variable:
     description: str
     start: float | int | bool
     declared_type: type | None = None   # Enumeration: its plant.parameters.Codes class
+    min: float | None = None            # declared range (inclusive); None: unbounded
+    max: float | None = None
+    initial: str | None = None          # outputs: "exact" (start is the value after
+    #                                     initialisation) or "calculated" (no start); else None
+    display_unit: str | None = None     # Real: a DisplayUnit of its unit (DISPLAY_UNITS)
+
+    @property
+    def has_start(self) -> bool:
+        """FMI: every parameter and input has a start, an output only with initial="exact"."""
+        return self.initial != "calculated"
 
 
 @dataclass
@@ -150,27 +170,61 @@ class ModelInfo:
                              "quadfmu.model_description.BASE_UNITS; add them")
         return used
 
+    def display_units(self, unit: str) -> list[str]:
+        """The display units of ``unit`` that this FMU's variables use (UnitDefinitions)."""
+        return sorted({v.display_unit for v in self.variables if v.unit == unit and v.display_unit})
+
 
 def variables(parameters, inputs, outputs, *, sampled: bool) -> list[Variable]:
     """Variables from the three tables, value references in table order."""
     out = []
-    for causality, table in zip(CAUSALITIES, (parameters, inputs, outputs)):
-        for name, unit, desc, start in table:
-            t = variable_type(start)
+    for causality, rows in zip(CAUSALITIES, (parameters, inputs, outputs)):
+        for r in table(*rows):
+            t = variable_type(r.start)
             if causality == "parameter":
                 variability = "fixed"
             elif t != "Real" or sampled:
                 variability = "discrete"
             else:
                 variability = "continuous"
-            out.append(Variable(name, len(out), causality, t, variability,
-                                None if unit in ("1", "", None) else unit, desc, start,
-                                type(start) if t == "Enumeration" else None))
+            unit = None if r.unit in ("1", "", None) else r.unit
+            display = None
+            if t == "Real" and unit in DISPLAY_UNITS:
+                display = r.display_unit or DEFAULT_DISPLAY_UNIT[unit]
+                if display not in DISPLAY_UNITS[unit]:
+                    raise ValueError(f"{r.name}: display unit {display!r} of {unit} unknown; fix: use one of "
+                                     f"{sorted(DISPLAY_UNITS[unit])} or add it to "
+                                     "quadfmu.model_description.DISPLAY_UNITS")
+            elif r.display_unit:
+                raise ValueError(f"{r.name}: display unit {r.display_unit!r} for unit {r.unit!r}: fix: add "
+                                 "the unit to quadfmu.model_description.DISPLAY_UNITS")
+            if r.initial not in (None, "exact", "calculated"):
+                raise ValueError(f"{r.name}: initial {r.initial!r}; fix: None (exact) or 'calculated'")
+            if r.initial == "calculated" and causality != "output":
+                raise ValueError(f"{r.name}: initial='calculated' is for outputs only (a {causality} has a start)")
+            initial = (r.initial or "exact") if causality == "output" else None
+            if t == "Boolean" and (r.min is not None or r.max is not None):
+                raise ValueError(f"{r.name}: a Boolean has no min / max")
+            if r.min is not None and r.max is not None and r.min > r.max:
+                raise ValueError(f"{r.name}: min {r.min!r} > max {r.max!r}")
+            if initial != "calculated" and ((r.min is not None and r.start < r.min)
+                                            or (r.max is not None and r.start > r.max)):
+                raise ValueError(f"{r.name}: start {r.start!r} outside [min, max] = [{r.min}, {r.max}]")
+            out.append(Variable(r.name, len(out), causality, t, variability, unit, r.description, r.start,
+                                type(r.start) if t == "Enumeration" else None,
+                                _bound(t, r.min), _bound(t, r.max), initial, display))
     names = [v.name for v in out]
     dup = sorted({n for n in names if names.count(n) > 1})
     if dup:
         raise ValueError(f"variable name(s) {dup} declared twice")
     return out
+
+
+def _bound(kind: str, x):
+    """A range bound as the variable's type (Integer and Enumeration bounds are integers)."""
+    if x is None:
+        return None
+    return float(x) if kind == "Real" else int(x)
 
 
 def describe(cls) -> ModelInfo:
@@ -221,8 +275,10 @@ def _common(root, units, info, fmi_major: int):
     if units:
         ud = ET.SubElement(root, "UnitDefinitions")
         for u in units:
-            ET.SubElement(ET.SubElement(ud, "Unit", name=u), "BaseUnit",
-                          {k: str(v) for k, v in BASE_UNITS[u].items()})
+            unit = ET.SubElement(ud, "Unit", name=u)
+            ET.SubElement(unit, "BaseUnit", {k: str(v) for k, v in BASE_UNITS[u].items()})
+            for d in info.display_units(u):
+                ET.SubElement(unit, "DisplayUnit", name=d, factor=_num(DISPLAY_UNITS[u][d]))
     _type_definitions(root, info, fmi_major)
     lc = ET.SubElement(root, "LogCategories")
     for name, desc in LOG_CATEGORIES:
@@ -234,9 +290,28 @@ def _common(root, units, info, fmi_major: int):
     for v in info.variables:
         attrs = {"name": v.name, "valueReference": str(v.vr), "description": v.description,
                  "causality": v.causality, "variability": v.variability}
-        if v.causality == "output":
-            attrs["initial"] = "exact"
+        if v.initial is not None:
+            attrs["initial"] = v.initial
         yield v, attrs, mv
+
+
+def _typed_attributes(v: Variable) -> dict[str, str]:
+    """declaredType, unit, displayUnit, min, max, start of a variable (the attributes of FMI 2.0's
+    type element; FMI 3.0 puts them on the variable), in the standards' order."""
+    a = {}
+    if v.declared_type is not None:
+        a["declaredType"] = v.declared_type.__name__
+    if v.unit and v.type == "Real":
+        a["unit"] = v.unit
+        if v.display_unit:
+            a["displayUnit"] = v.display_unit
+    if v.min is not None:
+        a["min"] = _num(v.min)
+    if v.max is not None:
+        a["max"] = _num(v.max)
+    if v.has_start:
+        a["start"] = _num(v.start)
+    return a
 
 
 def fmi2_xml(info: ModelInfo, *, guid: str, generation_tool: str, version: str = "0.1.0",
@@ -264,16 +339,16 @@ def fmi2_xml(info: ModelInfo, *, guid: str, generation_tool: str, version: str =
             ET.SubElement(sf, "File", name=f)
     for v, attrs, mv in _common(root, info.units(), info, 2):
         sv = ET.SubElement(mv, "ScalarVariable", attrs)
-        typed = {"start": _num(v.start)}
-        if v.declared_type is not None:
-            typed = {"declaredType": v.declared_type.__name__, **typed}
-        if v.unit and v.type == "Real":
-            typed["unit"] = v.unit
-        ET.SubElement(sv, v.type, typed)
+        ET.SubElement(sv, v.type, _typed_attributes(v))
     ms = ET.SubElement(root, "ModelStructure")
     outs = ET.SubElement(ms, "Outputs")
     for v in info.of("output"):
         ET.SubElement(outs, "Unknown", index=str(v.vr + 1), dependencies=_dependencies(info, lambda u: u.vr + 1))
+    calc = [v for v in info.of("output") if not v.has_start]
+    if calc:   # computed during initialisation (from parameters and inputs: no dependency list = all)
+        iu = ET.SubElement(ms, "InitialUnknowns")
+        for v in calc:
+            ET.SubElement(iu, "Unknown", index=str(v.vr + 1))
     ET.indent(root)
     return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
 
@@ -304,12 +379,7 @@ def fmi3_xml(info: ModelInfo, *, token: str, generation_tool: str, version: str 
         "providesIntermediateUpdate": "false", "canReturnEarlyAfterIntermediateUpdate": "false",
         "hasEventMode": "false", "providesEvaluateDiscreteStates": "false"})
     for v, attrs, mv in _common(root, sorted(set(info.units()) | {"s"}), info, 3):   # s: time's unit
-        if v.declared_type is not None:
-            attrs["declaredType"] = v.declared_type.__name__
-        if v.unit and v.type == "Real":
-            attrs["unit"] = v.unit
-        attrs["start"] = _num(v.start)
-        ET.SubElement(mv, FMI3_TYPES[v.type], attrs)
+        ET.SubElement(mv, FMI3_TYPES[v.type], {**attrs, **_typed_attributes(v)})
     mv = root.find("ModelVariables")
     ET.SubElement(mv, "Float64", {"name": "time", "valueReference": str(len(info.variables)),
                                   "causality": "independent", "variability": "continuous",
@@ -317,6 +387,9 @@ def fmi3_xml(info: ModelInfo, *, token: str, generation_tool: str, version: str 
     ms = ET.SubElement(root, "ModelStructure")
     for v in info.of("output"):
         ET.SubElement(ms, "Output", valueReference=str(v.vr), dependencies=_dependencies(info, lambda u: u.vr))
+    for v in info.of("output"):
+        if not v.has_start:
+            ET.SubElement(ms, "InitialUnknown", valueReference=str(v.vr))
     _step_annotation(root, 3, info.step_semantics)
     ET.indent(root)
     return ET.tostring(root, encoding="UTF-8", xml_declaration=True)

@@ -61,7 +61,7 @@ def test_pythonfmu_default_state_would_not_be_enough(fmu_dir):
         from quadrotor_plant_fmu import QuadrotorPlant
     finally:
         sys.path.remove(str(FMU_SOURCES))
-    outs = [n for n, _, _, _ in QuadrotorPlant.OUTPUTS]
+    outs = [v.name for v in QuadrotorPlant.OUTPUTS]
 
     def trajectory(get, put):
         s = QuadrotorPlant(instance_name="p")

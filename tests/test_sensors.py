@@ -218,7 +218,8 @@ def test_names_and_units_match_the_plant_outputs_and_controller_inputs(fmu_dir):
     md = read_model_description(str(fmu_dir / "Sensor.fmu"))
     var = {v.name: v for v in md.modelVariables}
     plant = {v.name: v.unit for v in OUTPUTS}
-    for c, (m, unit, _, _) in zip(CHANNELS, MEASUREMENTS):
+    for c, row in zip(CHANNELS, MEASUREMENTS):
+        m, unit = row.name, row.unit
         assert m == f"{c}_m" and var[m].causality == "output" and var[c].causality == "input"
         assert var[c].unit == var[m].unit == unit == plant[c]
 
