@@ -100,7 +100,7 @@ def test_outputs_after_initialisation_are_the_declared_starts(fmu_dir, flavour, 
             if lo is not None and x < float(lo) or hi is not None and x > float(hi):
                 wrong.append(f"{n} = {x!r} outside the declared [{lo}, {hi}]")
     assert not wrong, (f"{flavour} {name}: outputs after initialisation contradict the modelDescription: "
-                       f"{wrong}; fix: mark them calculated (plant.parameters.calculated) or correct the "
+                       f"{wrong}; fix: mark them calculated (modelkit.schema.calculated) or correct the "
                        "start in the variable table")
 
 
