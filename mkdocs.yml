@@ -10,7 +10,19 @@ nav:
       - Tuning: guide/tuning.md
       - Using the FMUs in other tools: guide/other-tools.md
       - Importing a third-party FMU: guide/third-party-fmus.md
+      - "The FMUs' interface and reference results": guide/fmu-interface.md
       - Performance: guide/performance.md
+  - FMU reference:
+      - fmus/README.md
+      - fmus/wiring.md
+      - fmus/ASMC.md
+      - fmus/Faults.md
+      - fmus/MRAC.md
+      - fmus/PID.md
+      - fmus/QuadrotorPlant.md
+      - fmus/Sensor.md
+      - fmus/SMC.md
+      - fmus/Trajectory.md
   - Architecture: architecture.md
   - Reproduction: reproduction/report.md
   - Tuning studies: tuning/index.md

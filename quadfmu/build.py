@@ -191,6 +191,11 @@ def _describe(fmu: Path, cls, probe) -> None:
     members["modelDescription.xml"] = fmi2_xml(
         info, guid=guid, generation_tool=f"PythonFMU {pythonfmu.__version__}", version=version("quadfmu"),
         can_serialize_state=False, needs_execution_tool=True)
+    from quadfmu import fmudoc
+    from quadfmu.native import twin_source
+
+    # the interface reference (FMI's place for it)
+    members[fmudoc.INDEX_HTML] = fmudoc.html(cls, twin=twin_source(cls) is not None).encode()
     _write_members(fmu, members)
 
 
@@ -303,6 +308,9 @@ def build_all(out_dir: Path = DEFAULT_OUT, force: bool = False, verbose: bool = 
             probe = cls(instance_name="probe", resources=str(FMU_SOURCES))
             _describe(staged, cls, probe)
             _install_wrapper(staged, wrapper, script)
+            from quadfmu import reference_result
+
+            reference_result.add(staged)   # its outputs over the DefaultExperiment (FMI-LS-REF)
             os.replace(staged, fmu)
         finally:
             os.environ.pop("QUADFMU_SOURCE_HASH", None)

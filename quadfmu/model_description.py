@@ -410,7 +410,11 @@ def build_description_xml(model_identifier: str, sources: list[str], libraries=(
 
 
 def description_sources() -> list[Path]:
-    """The modules that write every FMU's modelDescription.xml (part of every build hash)."""
+    """The modules that write every FMU's modelDescription.xml, its documentation/index.html
+    (quadfmu/fmudoc.py) and its reference result (quadfmu/reference_result.py): part of every
+    build hash."""
     import orchestrator.stepsemantics
 
-    return [Path(__file__), Path(orchestrator.stepsemantics.__file__)]
+    here = Path(__file__)
+    return [here, Path(orchestrator.stepsemantics.__file__), here.with_name("fmudoc.py"),
+            here.with_name("reference_result.py")]

@@ -220,6 +220,9 @@ def build_one(cls, script: Path, twin: Path, fmi: int, dest_dir: Path) -> Path:
             members["modelDescription.xml"] = md.fmi3_xml(info, token=token, generation_tool=tool)
             (src / "buildDescription.xml").write_bytes(md.build_description_xml(name, srcs))
         members[f"binaries/{platform_dir(fmi)}/{name}.so"] = so.read_bytes()
+        from quadfmu import fmudoc
+
+        members[fmudoc.INDEX_HTML] = fmudoc.html(cls, twin=True).encode()   # the interface reference (FMI's place)
         for f in sorted(src.iterdir()):
             members[f"sources/{f.name}"] = f.read_bytes()
     dest_dir.mkdir(parents=True, exist_ok=True)
@@ -228,6 +231,9 @@ def build_one(cls, script: Path, twin: Path, fmi: int, dest_dir: Path) -> Path:
     with zipfile.ZipFile(tmp_fmu, "w", zipfile.ZIP_DEFLATED) as z:
         for n, data in members.items():
             z.writestr(n, data)
+    from quadfmu import reference_result
+
+    reference_result.add(tmp_fmu)   # its outputs over the DefaultExperiment (FMI-LS-REF)
     tmp_fmu.replace(fmu)
     return fmu
 
