@@ -159,6 +159,11 @@ class ASMCController(Controller):
                 ("d_theta", "N.m", "adapted constant pitch moment d_3"),
                 ("d_psi", "N.m", "adapted constant yaw moment d_4"))
 
+    # what validate() refuses outside: K, gamma_j, Gamma_eta's diagonal > 0; gamma_0, sigma_mod >= 0
+    GAIN_RANGES = {n: (0.0, None) for n in (*(f"K_{c}" for c in CHANNELS), *(f"gamma_{k}" for k in range(1, 10)),
+                                            *(f"gamma_0_{c}" for c in CHANNELS),
+                                            *(f"Gamma_eta_{i}{i}" for i in range(1, 5)), "sigma_mod")}
+
     def validate(self):
         p = self.p
         for c in CHANNELS:

@@ -132,12 +132,16 @@ class Controller:
 
     NAME = ""
     GAINS: tuple = ()
+    # declared ranges of gains (name -> (min, max), inclusive; the FMU's min / max): the names
+    # validate() refuses outside them (its strict "> 0" declares min 0)
+    GAIN_RANGES: dict = {}
     # adapted quantities a user may watch: table (name, unit, description), values from adapted()
     ADAPTED: tuple = ()
 
     def __init_subclass__(cls, **kwargs):
         super().__init_subclass__(**kwargs)
-        cls.GAINS = table(*cls.GAINS)   # the one table shape (modelkit.schema.Var), whatever was written
+        # the one table shape (modelkit.schema.Var), whatever was written, with the declared ranges
+        cls.GAINS = bounded(table(*cls.GAINS), cls.GAIN_RANGES)
         cls.ADAPTED = table(*cls.ADAPTED)
 
     def __init__(self, params: dict[str, float] | None = None):

@@ -220,9 +220,12 @@ class MRACController(Controller):
             out.append(dict(A=A, B=B, B_ref=B_ref, C=C, A_ref=A_ref, K_x=K_x, Lambda=Lam, Q=Q, P=P))
         return out
 
+    ADAPTATION_GAINS = ("Gamma_x_q", "Gamma_x_qd", "Gamma_x_xi", "Gamma_Phi_1", "Gamma_Phi_2", "Gamma_Phi_3")  # > 0
+    GAIN_RANGES = {n: (0.0, None) for n in ADAPTATION_GAINS + ("Q_scale", "sigma_mod")}
+
     def validate(self):
         p = self.p
-        for name in ("Gamma_x_q", "Gamma_x_qd", "Gamma_x_xi", "Gamma_Phi_1", "Gamma_Phi_2", "Gamma_Phi_3"):
+        for name in self.ADAPTATION_GAINS:
             if not p[name] > 0.0:
                 raise ValueError(f"{name} = {p[name]!r}: Gamma_x and Gamma_Phi of (33) must be "
                                  f"positive definite (diagonal entries > 0)")

@@ -72,13 +72,18 @@ class CascadedPIDController(Controller):
         ("tau_d", "s", "time constant of the first-order filter on the derivative terms, > 0"),
     )
 
+    PROPORTIONAL = ("Kp_xy", "Kp_z", "Kp_vxy", "Kp_vz", "Kp_att", "Kp_yaw", "Kp_rate_rp", "Kp_rate_yaw")   # > 0
+    NONNEGATIVE = ("Ki_vxy", "Kd_vxy", "Ki_vz", "Kd_vz", "Ki_rate_rp", "Kd_rate_rp", "Ki_rate_yaw",
+                   "Kd_rate_yaw", "I_lim_vxy", "I_lim_vz", "I_lim_rate")
+    GAIN_RANGES = {**{n: (0.0, None) for n in PROPORTIONAL + NONNEGATIVE + ("tau_d",)},
+                   "max_tilt": (0.0, 0.5 * math.pi)}
+
     def validate(self) -> None:
         p = self.p
-        for name in ("Kp_xy", "Kp_z", "Kp_vxy", "Kp_vz", "Kp_att", "Kp_yaw", "Kp_rate_rp", "Kp_rate_yaw"):
+        for name in self.PROPORTIONAL:
             if p[name] <= 0.0:
                 raise ValueError(f"{name} = {p[name]!r}: a proportional gain must be > 0")
-        for name in ("Ki_vxy", "Kd_vxy", "Ki_vz", "Kd_vz", "Ki_rate_rp", "Kd_rate_rp", "Ki_rate_yaw",
-                     "Kd_rate_yaw", "I_lim_vxy", "I_lim_vz", "I_lim_rate"):
+        for name in self.NONNEGATIVE:
             if p[name] < 0.0:
                 raise ValueError(f"{name} = {p[name]!r}: must be >= 0")
         if p["tau_d"] <= 0.0:

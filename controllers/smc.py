@@ -131,6 +131,12 @@ class SlidingModeController(Controller):
                            "(controllers/README.md); false: taken as 0 (Example 4)", False),
     )
 
+    POSITIVE = ("boundary_width", "boundary_width_att", "c", "K_x", "K_y", "K_z", "K_phi", "K_theta", "K_psi")
+    FRACTIONS = ("k_ux", "k_uy", "k_u1", "k_u2", "k_u3", "k_u4")   # in [0, 1)
+    BOUNDS = ("rho_mass", "rho_inertia", "d_rotor")                # >= 0
+    GAIN_RANGES = {**{n: (0.0, None) for n in POSITIVE + BOUNDS}, **{n: (0.0, 1.0) for n in FRACTIONS},
+                   "max_tilt": (0.0, 0.5 * math.pi), "min_tilt_cos": (0.0, 1.0)}
+
     def validate(self) -> None:
         p = self.p
         if p["switching"] not in (0, 1):   # an Enumeration: an FMU's setInteger may give any integer
@@ -144,10 +150,10 @@ class SlidingModeController(Controller):
             if p[name] <= 0.0:
                 raise ValueError(f"{name} = {p[name]!r}: the manifold slope must be > 0 "
                                  "(alpha(x1) = -K x1 must stabilise (13), (15)-(16))")
-        for name in ("k_ux", "k_uy", "k_u1", "k_u2", "k_u3", "k_u4"):
+        for name in self.FRACTIONS:
             if not 0.0 <= p[name] < 1.0:
                 raise ValueError(f"{name} = {p[name]!r}: (21)-(22) need k_i in [0, 1)")
-        for name in ("rho_mass", "rho_inertia", "d_rotor"):
+        for name in self.BOUNDS:
             if p[name] < 0.0:
                 raise ValueError(f"{name} = {p[name]!r}: an uncertainty bound must be >= 0")
         if not 0.0 < p["max_tilt"] < 0.5 * math.pi:
