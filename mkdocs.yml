@@ -19,6 +19,7 @@ nav:
       - fmus/ASMC.md
       - fmus/Faults.md
       - fmus/MRAC.md
+      - fmus/NetworkLink.md
       - fmus/PID.md
       - fmus/QuadrotorPlant.md
       - fmus/Sensor.md

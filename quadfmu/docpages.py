@@ -9,7 +9,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from quadfmu import fmudoc
+from quadfmu import fmudoc, linkfmu
 from quadfmu.build import adapter_classes
 from quadfmu.native import twin_source
 
@@ -17,7 +17,7 @@ from quadfmu.native import twin_source
 def pages() -> dict[Path, str]:
     """Every page of docs/fmus: path -> content."""
     out = {fmudoc.DOCS / f"{cls.__name__}.md": fmudoc.markdown(cls, twin_source(cls) is not None)
-           for _, cls in adapter_classes()}
+           for _, cls in adapter_classes() + linkfmu.adapters()}
     out[fmudoc.DOCS / "wiring.md"] = fmudoc.wiring()
     names = sorted(p.stem for p in out if p.stem != "wiring")
     out[fmudoc.DOCS / "README.md"] = "\n".join(

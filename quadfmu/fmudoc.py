@@ -78,6 +78,14 @@ def row(v: md.Variable) -> dict[str, str]:
 
 
 def _flavours(cls, twin: bool) -> list[str]:
+    from pythonfmu import Fmi2Slave
+
+    from quadfmu import linkfmu
+
+    if not issubclass(cls, Fmi2Slave):   # a native-only FMU (the link FMU, in its own folder)
+        base = f"build/fmus/{linkfmu.LINKS_DIR}"
+        return [f"`{base}/native/{cls.__name__}.fmu`: native C, FMI 2.0 (source FMU)",
+                f"`{base}/native/fmi3/{cls.__name__}.fmu`: native C, FMI 3.0 (source FMU)"]
     out = [f"`build/fmus/{cls.__name__}.fmu`: pythonfmu, FMI 2.0 (needs the building Python)"]
     if twin:
         out += [f"`build/fmus/native/{cls.__name__}.fmu`: native C twin, FMI 2.0 (source FMU)",
@@ -175,11 +183,14 @@ def _rate(inst) -> str:
 
 
 def _link(c) -> str:
-    if not c.delay and not c.jitter:
+    link = getattr(c, "link", None)   # a link model (loss, random delays, ...): its keys as given
+    if not c.delay and not c.jitter and link is None:
         return "direct"
     parts = [f"delay {float(c.delay)} s"] if c.delay else []
     if c.jitter:
         parts.append(f"jitter up to {float(c.jitter)} s")
+    if link is not None:
+        parts.append("link model " + ", ".join(f"{k} = {v}" for k, v in sorted(link.source.items())))
     return ", ".join(parts)
 
 

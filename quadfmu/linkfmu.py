@@ -31,7 +31,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from modelkit.schema import table
+from modelkit.schema import bounded, calculated, table
 
 
 class NetworkLink:
@@ -44,7 +44,8 @@ class NetworkLink:
     MODEL_MODULE = "orchestrator.cexec.linkfmu"   # the C model: orchestrator/cexec/linkfmu.c
     SAMPLED = True
     FEEDTHROUGH = True
-    PARAMETERS = table(
+    # the ranges orchestrator/cexec/linkfmu.c's mk_setup accepts (FMI min / max)
+    PARAMETERS = bounded(table(
         ("delay", "s", "fixed delay", 0.0),
         ("jitter", "s", "uniform extra delay in [0, jitter)", 0.0),
         ("loss", "1", "Bernoulli loss probability per sample (loss_model = 0)", 0.0),
@@ -66,15 +67,20 @@ class NetworkLink:
         ("stream", "1", "the stream (the connection index of the orchestrator)", 0),
         ("ticks_per_second", "1", "time base: times are rounded to ticks of 1/ticks_per_second s", 1000000.0),
         ("use_u_time", "1", "true: u_time is the send time, a sample is sent when it changes", False),
-    )
+    ), {**{n: (0.0, 1.0) for n in ("loss", "p_gb", "p_bg", "loss_good", "loss_bad", "spike_p")},
+        **{n: (0.0, None) for n in ("delay", "jitter", "delay_mean", "delay_std", "delay_median", "delay_sigma",
+                                    "spike_delay", "seed", "stream")},
+        "loss_model": (0, 1), "delay_dist": (0, 2), "order": (0, 1), "spike_len": (1.0, None),
+        "ticks_per_second": (1.0, 1e12)})
     INPUTS = table(
         ("u", "1", "the value sent", 0.0),
         ("u_time", "s", "its send time (with use_u_time)", 0.0),
     )
-    OUTPUTS = table(
-        ("y", "1", "the value delivered (held until a newer sample arrives)", 0.0),
+    # after initialisation y is u as set before it (calculated), age 0
+    OUTPUTS = calculated(table(
+        ("y", "1", "the value delivered (held until a newer sample arrives); after initialisation: u", 0.0),
         ("age", "s", "the age of the held value: time minus its send time", 0.0),
-    )
+    ), ("y",))
 
 
 def adapters() -> list[tuple[Path, type]]:

@@ -13,9 +13,12 @@ from pathlib import Path
 import pytest
 from fmpy import extract, read_model_description
 
-from quadfmu.build import DEFAULT_OUT, adapter_classes
+from quadfmu.build import adapter_classes
+from quadfmu.linkfmu import LINKS_DIR
+from quadfmu.linkfmu import adapters as link_adapters
 
 NAMES = sorted(cls.__name__ for _, cls in adapter_classes())
+LINK_NAMES = sorted(cls.__name__ for _, cls in link_adapters())   # native only, in build/fmus/links
 FLAVOURS = {"python": ("", 2), "native": ("native", 2), "native-fmi3": ("native/fmi3", 3)}
 SCENARIOS = Path(__file__).resolve().parent.parent / "scenarios"
 
@@ -78,11 +81,16 @@ def _start(v):
 
 
 def fmu_path(fmu_dir: Path, flavour: str, name: str) -> Path:
+    if name in LINK_NAMES:
+        return fmu_dir / LINKS_DIR / FLAVOURS[flavour][0] / f"{name}.fmu"
     return fmu_dir / FLAVOURS[flavour][0] / f"{name}.fmu"
 
 
-@pytest.mark.parametrize("flavour", sorted(FLAVOURS))
-@pytest.mark.parametrize("name", NAMES)
+CASES = ([(f, n) for n in NAMES for f in sorted(FLAVOURS)]
+         + [(f, n) for n in LINK_NAMES for f in ("native", "native-fmi3")])
+
+
+@pytest.mark.parametrize("flavour, name", CASES)
 def test_outputs_after_initialisation_are_the_declared_starts(fmu_dir, flavour, name):
     outs, values = outputs_after_init(fmu_path(fmu_dir, flavour, name))
     wrong = []

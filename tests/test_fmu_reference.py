@@ -13,10 +13,14 @@ from fmpy import read_model_description
 from quadfmu import docpages, fmudoc
 from quadfmu import model_description as md
 from quadfmu.build import adapter_classes
+from quadfmu.linkfmu import LINKS_DIR
+from quadfmu.linkfmu import adapters as link_adapters
 from quadfmu.native import twin_source
 
-CLASSES = {cls.__name__: cls for _, cls in adapter_classes()}
+LINKS = {cls.__name__: cls for _, cls in link_adapters()}   # native only, in build/fmus/links
+CLASSES = {cls.__name__: cls for _, cls in adapter_classes()} | LINKS
 FLAVOURS = {"python": "", "native": "native", "native-fmi3": "native/fmi3"}
+CASES = [(f, n) for n in sorted(CLASSES) for f in sorted(FLAVOURS) if not (n in LINKS and f == "python")]
 
 
 def test_committed_reference_is_the_generated_one():
@@ -70,10 +74,9 @@ def _table_row(v: md.Variable) -> dict:
             "min": v.min, "max": v.max, "description": v.description, "initial": v.initial}
 
 
-@pytest.mark.parametrize("flavour", sorted(FLAVOURS))
-@pytest.mark.parametrize("name", sorted(CLASSES))
+@pytest.mark.parametrize("flavour, name", CASES)
 def test_built_fmu_carries_the_reference_and_agrees_with_it(fmu_dir, flavour, name):
-    path = fmu_dir / FLAVOURS[flavour] / f"{name}.fmu"
+    path = (fmu_dir / LINKS_DIR if name in LINKS else fmu_dir) / FLAVOURS[flavour] / f"{name}.fmu"
     cls = CLASSES[name]
     with zipfile.ZipFile(path) as z:
         assert fmudoc.INDEX_HTML in z.namelist(), f"{path.name}: no {fmudoc.INDEX_HTML}; fix: quadfmu build"

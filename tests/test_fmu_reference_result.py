@@ -12,8 +12,11 @@ from fmpy import read_model_description
 
 from quadfmu import reference_result as rr
 from quadfmu.build import adapter_classes
+from quadfmu.linkfmu import LINKS_DIR
+from quadfmu.linkfmu import adapters as link_adapters
 
 NAMES = sorted(cls.__name__ for _, cls in adapter_classes())
+LINK_NAMES = sorted(cls.__name__ for _, cls in link_adapters())   # native only, in build/fmus/links
 FLAVOURS = {"python": "", "native": "native", "native-fmi3": "native/fmi3"}
 
 
@@ -27,11 +30,14 @@ def shipped(path):
         return manifest, rr.parse_csv(z.read(rr.csv_member(mid)).decode())
 
 
-@pytest.mark.parametrize("name", NAMES)
+@pytest.mark.parametrize("name", NAMES + LINK_NAMES)
 def test_rerunning_the_default_experiment_gives_the_shipped_result(fmu_dir, name):
     results = {}
+    link = name in LINK_NAMES
     for flavour, sub in FLAVOURS.items():
-        path = fmu_dir / sub / f"{name}.fmu"
+        if link and flavour == "python":
+            continue
+        path = (fmu_dir / LINKS_DIR if link else fmu_dir) / sub / f"{name}.fmu"
         manifest, (cols, rows) = shipped(path)
         related = manifest.find("Related")
         assert related is not None and related.get("role") == "result"
@@ -50,5 +56,6 @@ def test_rerunning_the_default_experiment_gives_the_shipped_result(fmu_dir, name
                           f"reference result at (time, column) {diff[:5]}; fix: quadfmu build (an FMU older "
                           "than its sources), or find the non-determinism")
         results[flavour] = rows
-    assert results["native"] == results["python"], f"{name}: the native twin's reference differs from pythonfmu's"
+    if not link:
+        assert results["native"] == results["python"], f"{name}: the native twin's reference differs from pythonfmu's"
     assert results["native-fmi3"] == results["native"], f"{name}: FMI 3.0 and FMI 2.0 references differ"
