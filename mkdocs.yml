@@ -13,6 +13,7 @@ nav:
       - Importing a third-party FMU: guide/third-party-fmus.md
       - "The FMUs' interface and reference results": guide/fmu-interface.md
       - Performance: guide/performance.md
+      - Limits, bad input and signals: guide/limits.md
   - FMU reference:
       - fmus/README.md
       - fmus/wiring.md
