@@ -12,7 +12,7 @@ Variants, each timed as wall time and CPU time:
 * ``fmi native``, ``fmi native, nothing recorded``: the same with the native C twins
   (``--flavour native``: build/fmus/native/); an instance without a twin would keep its
   pythonfmu FMU (named ``native*`` then); ``fmi native, no C step helper``: the native flavour
-  with ``orchestrator.backends.cstep.ENABLED = False`` (three ctypes calls per instance step and
+  with ``RunOptions(c_step=False)`` (three ctypes calls per instance step and
   the input copies in Python: the helper's effect, measured in the same run);
   ``fmi native, rows kept, no CSV text``: recording as shipped but no text made
   (``results.block_parts`` returning nothing): the recording's share split into keeping the
@@ -118,9 +118,7 @@ def _orchestrator(scenario, overrides, c_helper=True, text=True, reference_wrapp
         import os
 
         from orchestrator import results, run_scenario
-        from orchestrator.backends import cstep
-
-        cstep.ENABLED = c_helper
+        from orchestrator import RunOptions
         fmt = results.block_parts
         if not text:
             results.block_parts = lambda a: []
@@ -128,9 +126,9 @@ def _orchestrator(scenario, overrides, c_helper=True, text=True, reference_wrapp
             os.environ["QUADFMU_PYBOOT_REFERENCE"] = "1"
         try:
             with tempfile.TemporaryDirectory(prefix="bench-") as d:
-                res = run_scenario(str(scenario), overrides=overrides, out_dir=d, backend="fmi", progress=False)
+                res = run_scenario(str(scenario), overrides=overrides, out_dir=d, backend="fmi", progress=False,
+                                   options=RunOptions(c_step=c_helper))
         finally:
-            cstep.ENABLED = True
             results.block_parts = fmt
             os.environ.pop("QUADFMU_PYBOOT_REFERENCE", None)
         if res.status != "completed":

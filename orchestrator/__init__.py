@@ -11,10 +11,11 @@ See orchestrator/README.md for the scenario format and the semantics.
 """
 from .results import load_run, load_run_info
 from .model import Scenario
+from .options import RunOptions
 from .overrides import parse_set_args
 from .problems import ScenarioError
 from .scenario import load_scenario
 from .scheduler import RunResult, run_scenario, summary_text
 
-__all__ = ["run_scenario", "load_scenario", "load_run", "load_run_info", "RunResult", "Scenario",
+__all__ = ["run_scenario", "load_scenario", "load_run", "load_run_info", "RunOptions", "RunResult", "Scenario",
            "ScenarioError", "parse_set_args", "summary_text"]

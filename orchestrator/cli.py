@@ -17,6 +17,7 @@ from typing import Callable
 
 from .backends import BACKENDS
 from .backends import DEFAULT as DEFAULT_BACKEND
+from .options import EXECUTORS, RunOptions
 
 
 def add_run_subcommands(subparsers, summary_hook: Callable | None = None) -> None:
@@ -35,6 +36,10 @@ def add_run_subcommands(subparsers, summary_hook: Callable | None = None) -> Non
     p.add_argument("--backend", choices=tuple(BACKENDS), default=DEFAULT_BACKEND,
                    help="; ".join(f"{n}: {c.HELP}" + (" (default)" if n == DEFAULT_BACKEND else "")
                                   for n, c in BACKENDS.items()))
+    p.add_argument("--executor", choices=EXECUTORS, default="auto",
+                   help="how the schedule runs (same results): auto (default: the C executor where "
+                        "every instance and link can be driven from C, else compiled), c, compiled "
+                        "(Python points), reference (the reference loop and every reference path)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--force", action="store_true",
                    help="--out holds an earlier run: delete it first (default: refuse)")
@@ -54,8 +59,10 @@ def cmd_run(args, summary_hook: Callable | None = None) -> int:
 
     try:
         overrides = parse_set_args(args.overrides)
+        executor = getattr(args, "executor", "auto")
+        options = RunOptions.reference() if executor == "reference" else RunOptions(executor=executor)
         res = run_scenario(args.scenario, overrides=overrides, out_dir=args.out, backend=args.backend,
-                           progress=not args.quiet, force=getattr(args, "force", False))
+                           progress=not args.quiet, force=getattr(args, "force", False), options=options)
     except ScenarioError as e:
         e.report(sys.stderr)
         return 2

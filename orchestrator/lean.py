@@ -20,7 +20,7 @@ time and the buffer's bytes appended inline, the reference loop's ``row(t, vals)
 call), the stop conditions.  The one difference: ``run.t_reached`` is updated once per
 point (after its last step) rather than per step; nothing reads it inside a point.
 
-With the C step helper (``backends/cstep.py``; ``C_POINTS``), each run of a point's ops that
+With the C step helper (``backends/cstep.py``; ``RunOptions.c_step``), each run of a point's ops that
 the helper can do (fmi2 instances on the all-Real path: input copies from such instances,
 SetReal, DoStep, GetReal, statuses, the non-finite check) is one ``qs_run`` call, and the
 Python lines after it are each step's count, ``vals``, row and stop conditions (``_segments``
@@ -31,8 +31,8 @@ reference non-finite check, and the rest of the run of ops if that check passes.
 Instances nothing in Python reads during the points keep no ``vals`` list (``_lazy``,
 ``Lean.finish``).
 
-``LEAN = False`` in ``loop.py`` runs the reference loop alone (the tests compare the two on
-every kind of schedule; ``C_POINTS = False`` or the helper off keeps the points in Python).  A cycle of more than ``MAX_CYCLE_POINTS`` points, or a run shorter
+``RunOptions(executor="reference")`` runs the reference loop alone (the tests compare the two
+on every kind of schedule; ``c_step=False`` or the helper unavailable keeps the points in Python).  A cycle of more than ``MAX_CYCLE_POINTS`` points, or a run shorter
 than its periodic part, runs the reference loop alone.
 """
 from __future__ import annotations
@@ -42,14 +42,8 @@ import heapq
 import math
 
 from .backends import cstep
-from .results import RowStore
 
 MAX_CYCLE_POINTS = 4096
-
-# each point's runs of fmi2 ops (input copies, SetReal, DoStep, GetReal, the statuses and the
-# non-finite check) as one call of the C step helper (backends/cstep.py); False: every op in
-# Python (the reference the tests compare with; also when the helper is not available)
-C_POINTS = True
 
 
 class Lean:
@@ -71,7 +65,7 @@ class Lean:
         """After the last compiled point: every instance's ``vals`` its outputs (the reference
         loop reads them on); the stores' rows have their times again."""
         for b in self.lazy:
-            b.vals = b._out_buf[:]
+            b.vals = b.out_buf[:]
         for store, _ in self.row_ticks:
             store.end_implicit()
 
@@ -175,7 +169,8 @@ def compile_lean(run, algorithm, names: dict) -> Lean | None:
     lean = Lean()
     lean.T, lean.L, lean.cycles, lean.snapshot = T, L, cycles, snapshot
     lean.points = []
-    lean.lazy = _lazy(insts)
+    c_points = run.options.c_step and cstep.library() is not None
+    lean.lazy = _lazy(insts, c_points)
     lean.base = base
     row_ticks: dict = {}        # instance name -> (store, its rows' tick offsets in a cycle)
     for n, (off, due, nexts) in enumerate(cycle):
@@ -196,7 +191,7 @@ def compile_lean(run, algorithm, names: dict) -> Lean | None:
         for op, I in ops:
             if op == "step" and _row_store(I) is not None:
                 row_ticks.setdefault(I.name, (_row_store(I), []))[1].append(off + hd[I.name][1])
-        segs = _segments(ops) if C_POINTS and cstep.library() is not None else [("py", ops)]
+        segs = _segments(ops) if c_points else [("py", ops)]
         if any(kind == "c" for kind, _ in segs):
             lines.append("    dtf = DT")
             lines.append("    dtf.value = tf")
@@ -222,7 +217,7 @@ def compile_lean(run, algorithm, names: dict) -> Lean | None:
 
 def _c_able(I, op: str) -> bool:
     """Whether the C helper can do this op: an fmi2 instance on the raw all-Real path
-    (``b._cop``), and for a read every zero-delay source such an instance too (histories are
+    (``b.step_op()``), and for a read every zero-delay source such an instance too (histories are
     read in Python, before the op's segment)."""
     if not _c_own(I.b):
         return False
@@ -230,9 +225,9 @@ def _c_able(I, op: str) -> bool:
 
 
 def _c_own(b) -> bool:
-    """``b`` has a C helper op and its ``step`` is still the backend's own: a step replaced
-    after configure (a wrapper, a test hook) must run, so its instance keeps its Python lines."""
-    return getattr(b, "_cop", None) is not None and b.step is getattr(b, "_c_own_step", None)
+    """``b`` has a C helper op (None if its ``step`` was replaced after configure: a wrapper,
+    a test hook must run, so its instance keeps its Python lines)."""
+    return b.step_op() is not None
 
 
 def _segments(ops: list) -> list:
@@ -264,14 +259,14 @@ class CSegment:
     __slots__ = ("plan", "items", "run", "base", "names")
 
 
-def _lazy(insts) -> list:
+def _lazy(insts, c_points: bool) -> list:
     """The fmi2 instances (C helper) whose ``vals`` nothing in Python reads during the compiled
     points, so the fast path leaves them out (the C helper copies from the outputs buffer,
     stop conditions read it through ``Outputs``, the recorder's RowStore appends its bytes):
     no row but an inline one (``_row_store``), no publications of their own, every
     instance reading them reads in C, and every stop condition reading them belongs to C
     instances only (a Python step evaluates its conditions on the backends' ``vals``)."""
-    if not (C_POINTS and cstep.library() is not None):
+    if not c_points:
         return []
     read = set()
     for I in insts:
@@ -291,7 +286,7 @@ class Outputs:
     __slots__ = ("vals",)
 
     def __init__(self, b):
-        self.vals = b._out_buf
+        self.vals = b.out_buf
 
 
 def _c_lines(seg: list, idx: dict, env: dict, hd: dict, tag: str, base: int, names: dict,
@@ -356,7 +351,7 @@ def _post_lines(I, k: int, env: dict, dtv: int, ind: str, lazy: bool) -> list[st
     """What the reference ``step`` does after a step that the C helper made and checked (the
     statuses, the outputs' finiteness): the count, the outputs as the instance's ``vals``
     (unless ``lazy``: ``Lean.finish``), publications, the row, the stop conditions."""
-    env[f"I{k}"], env[f"b{k}"], env[f"out{k}"] = I, I.b, I.b._out_buf
+    env[f"I{k}"], env[f"b{k}"], env[f"out{k}"] = I, I.b, I.b.out_buf
     out = [f"{ind}I{k}.steps += 1"]
     if not lazy:
         out.append(f"{ind}vals = b{k}.vals = out{k}[:]")
@@ -389,11 +384,11 @@ def c_slow(S, r: int, t: int, tf: float, dtf) -> None:
 def _post(S, I, h, dtv, t) -> None:
     """The instance's outputs as its ``vals`` (and those of the C-helper instances its stop
     conditions read: a lazy one's may be old), then the reference loop's ``after_step``."""
-    I.b.vals = I.b._out_buf[:]
+    I.b.vals = I.b.out_buf[:]
     for cond in I.conds:
         for b in cond.args:
-            if getattr(b, "_cop", None) is not None:
-                b.vals = b._out_buf[:]
+            if b.step_op() is not None:
+                b.vals = b.out_buf[:]
     S.names["after_step"](I, t, t + dtv, S.base)
 
 
@@ -431,10 +426,10 @@ def _step_lines(I, k: int, env: dict, h: float, dtv: int, tag: str) -> list[str]
 
 
 def _row_store(I):
-    """The recorder's RowStore of ``I`` when its row is written inline from the backend's output
+    """The recorder's row sink of ``I`` when its row is written inline from the backend's output
     buffer (no ``vals`` list needed), else None."""
-    store = getattr(I.row, "__self__", None)
-    if isinstance(store, RowStore) and store.floats and I.b.out_buf is not None:
+    store = I.sink
+    if store is not None and store.floats and I.b.out_buf is not None:
         return store
     return None
 
@@ -460,7 +455,7 @@ def _tail_lines(I, k: int, env: dict, ind: str, outputs: bool = False) -> list[s
         env[f"C{k}_{m}"], env[f"F{k}_{m}"] = cond, cond.fn
         args = []
         for a, B in enumerate(cond.args):
-            env[f"X{k}_{m}_{a}"] = Outputs(B) if outputs and getattr(B, "_cop", None) is not None else B
+            env[f"X{k}_{m}_{a}"] = Outputs(B) if outputs and B.step_op() is not None else B
             args.append(f"X{k}_{m}_{a}")
         out.append(f"{ind}if tv >= {cond.after} and F{k}_{m}({', '.join(args)}):")
         out.append(f"{ind}    condition(C{k}_{m}, tv, base)")

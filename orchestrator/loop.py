@@ -11,8 +11,8 @@ about every 256 points.  A failure or a stop condition ends the loop with :class
 
 Between the points before the schedule's periodic part and the rest, the periodic part runs
 compiled (``lean.py``: one generated function per point of one cycle, every branch resolved
-once per run); ``LEAN = False`` runs the reference loop below alone, and the tests compare
-the two (tests/test_lean_loop.py).
+once per run); ``RunOptions(executor="reference")`` runs the reference loop below alone, and
+the tests compare the two (tests/test_lean_loop.py).
 
 ``read`` and ``step`` are deliberately long closures over local names: they run once per
 instance per point (the hot path), and every attribute lookup or call saved here is
@@ -33,9 +33,6 @@ class Stop(Exception):
     def __init__(self, status: str, tick: int | None, message: str, **extra):
         super().__init__(message)
         self.status, self.tick, self.message, self.extra = status, tick, message, extra
-
-
-LEAN = True   # the compiled periodic part (lean.py); False: the reference loop alone
 
 
 def master_loop(run, algorithm, periodic: list) -> None:
@@ -119,7 +116,8 @@ def master_loop(run, algorithm, periodic: list) -> None:
 
     run.t_reached = S
     lean = compile_lean(run, algorithm, {"fail_step": fail_step, "fail_nonfinite": fail_nonfinite,
-                                         "condition": condition, "after_step": after_step}) if LEAN else None
+                                         "condition": condition, "after_step": after_step}) \
+        if run.options.executor != "reference" else None
     if lean is None:
         reference(E)
     else:

@@ -14,6 +14,12 @@ An observer has three hooks (``Observer``):
 * ``close(t)``: once at the end of the run (every exit path); ``t`` is the time reached
   when the loop finished normally, else None.
 
+A recorder may also offer a row sink (``sink(name) -> results.RowStore | None``): the store
+whose ``row`` it returned from ``register``.  A fast path that makes the rows elsewhere (the
+compiled points' inline rows from the output buffer, the C executor's row buffers) appends
+them to the sink directly (``append_bytes`` of ``view(buf)`` with ``implicit`` times,
+``append_block``) instead of calling ``row``; the rows are the same.
+
 :class:`CsvRecorder` streams one CSV per recorded instance (``results.CsvWriter``: rows kept
 binary in a ``results.RowStore``, text in blocks); another recorder only has to keep this
 contract and the file layout ``load_run`` reads.  :class:`MemoryRecorder` keeps the same values
@@ -41,6 +47,10 @@ class Observer(Protocol):
     def close(self, t: float | None) -> None: ...
 
 
+class RowSinkObserver(Observer, Protocol):
+    def sink(self, name: str) -> RowStore | None: ...
+
+
 class CsvRecorder:
     """``<instance>.csv`` per recorded instance: rows kept binary (``results.RowStore``) and
     written as text in blocks (every ``CHUNK_ROWS`` rows of an instance, and on every flush),
@@ -64,6 +74,10 @@ class CsvRecorder:
         if self.memory is not None:
             self.memory.adopt(name, list(names), w)
         return w.store.row
+
+    def sink(self, name: str) -> RowStore | None:
+        w = self.writers.get(name)
+        return w.store if w is not None else None
 
     def rows(self, name: str) -> int:
         w = self.writers.get(name)
@@ -113,6 +127,9 @@ class MemoryRecorder:
         store = RowStore(len(names), floats)
         self._names[name], self._stores[name], self._blocks[name] = list(names), store, []
         return store.row
+
+    def sink(self, name: str) -> RowStore | None:
+        return self._stores.get(name)
 
     def rows(self, name: str) -> int:
         if name in self._writers:

@@ -20,7 +20,7 @@ class Inst:
 
     __slots__ = ("name", "spec", "b", "rank", "continuous", "period", "h", "out_names", "out_index",
                  "in_names", "direct", "blocks", "rings", "pubs", "row", "rec_n", "conds", "sources",
-                 "steps", "end", "links")
+                 "steps", "end", "links", "sink")
 
     def __init__(self, name, spec):
         self.name = name
@@ -37,6 +37,7 @@ class Inst:
         self.rings: list = []       # (input index j, Ring)
         self.pubs: list = []        # (Ring, output index i) this instance publishes into
         self.row = None             # the recorder's row(t, values), or None
+        self.sink = None            # the recorder's row sink (results.RowStore) when ``row`` is its row alone
         self.rec_n = 0
         self.conds: list = []
         self.sources: list[tuple[int, int]] = []

@@ -32,9 +32,6 @@ _HDR_RX = re.compile(r"^(?P<name>.*?)(?: \[(?P<unit>[^\]]*)\])?$")
 
 
 CHUNK_ROWS = 4096   # rows of an instance turned into one block (and its text) at a time
-# The rows of all-double instances kept as bytes (RowStore); False: every row kept as the list
-# handed (the reference path: lists, their types checked per block; tests compare the two)
-BINARY_ROWS = True
 
 
 class RowStore:
@@ -44,7 +41,7 @@ class RowStore:
     first ``n`` values to two ``array('d')`` buffers: from a C double buffer (a ctypes array or
     a numpy view: its bytes, one ``frombytes`` per row, no Python float made) or from a list.
     ``floats=True`` is the caller's promise that every recorded value is a C double (an FMU's
-    Real outputs read through a double buffer); otherwise (Integer / Boolean / String
+    Real outputs read through a double buffer; the run's ``RunOptions.binary_rows``); otherwise (Integer / Boolean / String
     columns, or a python backend whose model may hand ints) the rows are kept as the lists
     they came in, exactly.  :meth:`take` turns the rows kept so far into one block:
     ``float64`` of shape (rows, 1 + n), time first, or (lists mode) the lists themselves.
@@ -56,7 +53,7 @@ class RowStore:
     __slots__ = ("n", "floats", "rows", "_t", "_v", "_ts", "_vs", "append_bytes", "_segs")
 
     def __init__(self, n: int, floats: bool):
-        self.n, self.floats = n, floats and BINARY_ROWS
+        self.n, self.floats = n, floats
         self.rows = 0                  # rows taken by take()
         self._t, self._v = array("d"), array("d")   # explicit times; every row's values
         self._ts: list = []            # lists mode: times and value lists, kept as handed
@@ -108,6 +105,18 @@ class RowStore:
             self._v.fromlist(values if len(values) == self.n else values[:self.n])
         else:
             self._v.frombytes(self.view(values))
+
+    def append_block(self, a) -> None:
+        """Rows made elsewhere (the C executor's row buffers): ``a`` a C-contiguous float64
+        array (rows, 1 + n), time first; explicit times (an implicit stretch ends)."""
+        if not self.floats:
+            for r in a.tolist():
+                self.row(r[0], r[1:])
+            return
+        self.end_implicit()
+        if len(a):
+            self._t.frombytes(a[:, 0].tobytes())
+            self._v.frombytes(a[:, 1:].tobytes())
 
     def pending(self) -> int:
         return len(self._v) // self.n + len(self._ts)

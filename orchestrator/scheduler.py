@@ -33,6 +33,7 @@ from .links import NEG_INF, direct_blocks
 from .loop import Stop, master_loop
 from .model import Scenario
 from .observers import CsvRecorder, MemoryRecorder, ProgressObserver
+from .options import RunOptions
 from .plan import make_plan
 from .problems import ScenarioError
 from .results import write_json_atomic
@@ -63,7 +64,7 @@ def default_out_dir(scen: Scenario) -> Path:
 
 def run_scenario(scenario_or_path, overrides: dict | None = None, out_dir=None, backend: str = "fmi",
                  progress: bool = False, progress_stream=None, force: bool = False,
-                 recording: str = "csv") -> RunResult:
+                 recording: str = "csv", options: RunOptions | None = None) -> RunResult:
     """Validate and run a scenario; write the run directory; return a RunResult.
 
     ``scenario_or_path``: a path to a TOML file, a dict, or a loaded Scenario.
@@ -76,6 +77,8 @@ def run_scenario(scenario_or_path, overrides: dict | None = None, out_dir=None, 
     ``recording``: "csv" (``<instance>.csv`` files, ``RunResult.load()`` reads them), "memory"
     (no CSV: the recorded values stay in memory as ``RunResult.data``, the arrays ``load()``
     would read back; the folder holds run.json only) or "both" (the files and ``data``).
+    ``options``: how the run is executed (``options.RunOptions``: the executor, the fast or
+    reference paths; default ``RunOptions()``); the results are the same for every choice.
     Raises ScenarioError (nothing is instantiated) for bad input, a busy or unusable
     ``out_dir`` included; FMU failures and stop conditions are reported in the result, not
     raised.  SIGINT / SIGTERM during the run (main thread) end it after the current
@@ -103,7 +106,8 @@ def run_scenario(scenario_or_path, overrides: dict | None = None, out_dir=None, 
             observers.append(ProgressObserver(float(scen.start), float(scen.stop), stream=progress_stream,
                                               label=scen.name))
         with deferred_signals() as flag:
-            result = _Runner(scen, out, backend, observers, folder, flag, recording).run()
+            result = _Runner(scen, out, backend, observers, folder, flag, recording,
+                             options if options is not None else RunOptions()).run()
     finally:
         folder.close()
     if flag.signum:
@@ -115,8 +119,9 @@ class _Runner:
     """One run: plan, run.json, instances set up, the master loop, every exit path."""
 
     def __init__(self, scen: Scenario, out: Path, backend: str, observers: list, folder: RunFolder, signals,
-                 recording: str = "csv"):
+                 recording: str = "csv", options: RunOptions | None = None):
         self.scen, self.out, self.backend = scen, out, backend
+        self.options = options if options is not None else RunOptions()
         self.folder, self.signals = folder, signals   # signals: the StopFlag master_loop reads
         self.algorithm = algorithms.get(scen.algorithm)
         # the recorder (its row counts go into run.json); "both": the memory copy beside the CSVs
@@ -144,7 +149,7 @@ class _Runner:
             # outputs are held until then); FMUs that check that doStep continues from the
             # start time (FMI 2.0 4.2.1, the Reference FMUs) would refuse a later first step
             t0 = (self.S + (0 if I.continuous else I.spec.phase_ticks)) / self.base
-            I.b = make_instance(self.backend, name, I.spec.fmu)
+            I.b = make_instance(self.backend, name, I.spec.fmu, self.options)
             I.b.setup(t0, I.spec.parameters)
             if I.b.n_errors:
                 # an FMU that logs an error during initialization but returns OK (pythonfmu
@@ -181,12 +186,18 @@ class _Runner:
         for name, I in self.insts.items():
             rec = list(I.spec.record)
             units = [I.spec.fmu.variables[v].unit for v in rec]
-            floats = getattr(I.b, "out_buf", None) is not None    # the outputs come as C doubles
-            rows = [r for r in (o.register(name, rec, units, floats) for o in self.observers) if r is not None]
+            # the outputs come as C doubles (kept as bytes unless the options say otherwise)
+            floats = getattr(I.b, "out_buf", None) is not None and self.options.binary_rows
+            regs = [(o, o.register(name, rec, units, floats)) for o in self.observers]
+            rows = [(o, r) for o, r in regs if r is not None]
             if len(rows) == 1:
-                I.row = rows[0]
+                o, I.row = rows[0]
+                sink = getattr(o, "sink", None)
+                I.sink = sink(name) if sink is not None else None
+                if I.sink is not None and I.sink.row != I.row:
+                    I.sink = None
             elif rows:
-                def row(t, values, rows=tuple(rows)):
+                def row(t, values, rows=tuple(r for _, r in rows)):
                     for r in rows:
                         r(t, values)
                 I.row = row

@@ -9,7 +9,7 @@
 * orchestrator/links.py: the block copies of zero-delay inputs (direct_blocks) cover
   every input exactly once;
 * orchestrator/backends/fmi2.py: SetReal / DoStep / GetReal in one call of the C step helper
-  (backends/cstep.py) and through the prototypes without argtypes (RAW_CALLS) against fmpy's
+  (backends/cstep.py) and through the prototypes without argtypes (RunOptions.raw_calls) against fmpy's
   prototypes, native and pythonfmu FMUs: the same CSVs (the helper's failure paths, and the
   lean loop's one C call per point: tests/test_lean_loop.py);
 * fmus/native/quadfmu_pyboot.c: the FMU binary's own fmi2SetReal / fmi2GetReal / fmi2DoStep on
@@ -114,8 +114,7 @@ def test_direct_blocks_cover_every_input_once():
 def test_fmi2_raw_calls_equal_fmpy_prototypes(tmp_path, monkeypatch, flavour):
     from pathlib import Path
 
-    from orchestrator import run_scenario
-    from orchestrator.backends import fmi2
+    from orchestrator import RunOptions, run_scenario
     from quadfmu.native import flavour_overrides
 
     scen = Path(__file__).resolve().parents[1] / "scenarios" / "flight_test_asmc.toml"
@@ -125,10 +124,8 @@ def test_fmi2_raw_calls_equal_fmpy_prototypes(tmp_path, monkeypatch, flavour):
     out = {}
     assert cstep.library() is not None, cstep.NOTE      # the machine has a C compiler (CI too)
     for mode, raw, helper in (("c helper", True, True), ("raw", True, False), ("fmpy", False, False)):
-        monkeypatch.setattr(fmi2, "RAW_CALLS", raw)
-        monkeypatch.setattr(cstep, "ENABLED", helper)
         d = tmp_path / mode.replace(" ", "_")
-        res = run_scenario(scen, overrides=ov, out_dir=d)
+        res = run_scenario(scen, overrides=ov, out_dir=d, options=RunOptions(raw_calls=raw, c_step=helper))
         assert res.status == "completed", res.message
         out[mode] = {f.name: f.read_bytes() for f in sorted(d.glob("*.csv"))}
     assert out["fmpy"] and out["c helper"] == out["fmpy"] and out["raw"] == out["fmpy"]
@@ -181,8 +178,7 @@ def test_fmpy_function_tables_built_once_equal_fmpys(tmp_path, monkeypatch, fmi)
     base = FMU3Slave if fmi == 3 else FMU2Slave
     tables = []
     for cached in (True, True, False):
-        monkeypatch.setattr(fmib, "CACHE_FUNCTION_TABLES", cached)
-        s = fmib.slave_class(base)(guid=info.guid, unzipDirectory=extract(str(path), str(tmp_path / str(len(tables)))),
+        s = fmib.slave_class(base, cached)(guid=info.guid, unzipDirectory=extract(str(path), str(tmp_path / str(len(tables)))),
                                    modelIdentifier=info.model_identifier, instanceName="s")
         tables.append({n: (f.argnames, f.argtypes, f.restype, ctypes.cast(f, ctypes.c_void_p).value)
                        for n, f in s._functions.items()})

@@ -1,4 +1,4 @@
-"""The lean master loop (orchestrator/lean.py) against the reference loop (loop.LEAN = False):
+"""The lean master loop (orchestrator/lean.py) against the reference loop (RunOptions executor "reference"):
 the same CSV bytes and the same run.json (without its volatile fields) on every kind of
 schedule: multirate with a phase and a delay, jitter, Gauss-Seidel and Jacobi chains, a
 continuous instance on a merged grid, a stop condition and failures inside the periodic part,
@@ -6,7 +6,7 @@ a shipped scenario through both backends; and the schedule's periodic part is fo
 shipped scenario (else the shipped runs would silently take the reference loop).
 
 The lean loop's C points (one call of the C step helper per run of fmi2 ops of a point:
-lean.C_POINTS, backends/cstep.py) against the whole reference (the reference loop, the helper
+RunOptions.c_step, backends/cstep.py) against the whole reference (the reference loop, the helper
 off): the same CSV bytes and run.json, pythonfmu FMUs (the helper holding the GIL) and C FMUs
 (tests/fmus_generic/creal2.c), direct copies and histories, a pythonfmu FMU between C ones,
 several rates, a delay, both algorithms, a stop condition, and every failure kind: fmi2SetReal,
@@ -20,7 +20,7 @@ from pathlib import Path
 
 import pytest
 
-from orchestrator import algorithms, lean, load_scenario, loop, run_scenario
+from orchestrator import RunOptions, algorithms, load_scenario, loop, run_scenario
 from orchestrator.backends import cstep
 from orchestrator.lean import _schedule, compile_lean
 from orchestrator.plan import make_plan
@@ -45,7 +45,6 @@ def fmus():
 
 
 def _run(scen, out: Path, lean: bool, monkeypatch, **kw):
-    monkeypatch.setattr(loop, "LEAN", lean)
     compiled = []
 
     def spy(*a, **k):
@@ -53,7 +52,7 @@ def _run(scen, out: Path, lean: bool, monkeypatch, **kw):
         return compiled[-1]
 
     monkeypatch.setattr(loop, "compile_lean", spy)
-    res = run_scenario(scen, out_dir=out, **kw)
+    res = run_scenario(scen, out_dir=out, options=RunOptions(executor="compiled" if lean else "reference"), **kw)
     if lean:   # the periodic part did run compiled (else the comparison would prove nothing)
         assert compiled and compiled[0] is not None and compiled[0].cycles > 1
     files = {f.name: f.read_bytes() for f in sorted(out.glob("*.csv"))}
@@ -221,9 +220,7 @@ UNRECORDED = {f"{n}.record": [] for n in "abce"}
 def _fast_or_reference(scen, out: Path, fast: bool, monkeypatch, overrides=None):
     """A run with the C points (and the helper per step) or the whole reference; the number of
     qs_run plans the lean loop built."""
-    monkeypatch.setattr(cstep, "ENABLED", fast)
-    monkeypatch.setattr(lean, "C_POINTS", fast)
-    monkeypatch.setattr(loop, "LEAN", fast)
+    options = RunOptions(executor="compiled", c_step=True) if fast else RunOptions(executor="reference", c_step=False)
     plans = []
     real = cstep.Plan
 
@@ -241,7 +238,7 @@ def _fast_or_reference(scen, out: Path, fast: bool, monkeypatch, overrides=None)
         return lean_
 
     monkeypatch.setattr(loop, "compile_lean", spy_compile)
-    res = run_scenario(scen, out_dir=out, overrides=overrides)
+    res = run_scenario(scen, out_dir=out, overrides=overrides, options=options)
     files = {f.name: f.read_bytes() for f in sorted(out.glob("*.csv"))}
     return res, files, stable_info(json.loads((out / "run.json").read_text())), plans, lazy
 

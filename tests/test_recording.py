@@ -1,5 +1,5 @@
 """Recording kept binary (results.RowStore, issue 17) against its reference path (every row
-kept as the list handed, results.BINARY_ROWS = False) and against the CSV format's definition
+kept as the list handed, RunOptions(binary_rows=False)) and against the CSV format's definition
 (results.format_rows_reference, repr() of every value): rows handed as C double buffers
 (ctypes arrays, numpy views) or lists, awkward values, chunk boundaries, Integer / Boolean /
 String columns, the memory recorder alone and beside the CSVs, rows on disk after a flush,
@@ -15,7 +15,7 @@ import struct
 import numpy as np
 import pytest
 
-from orchestrator import load_run, loop, observers, results, run_scenario
+from orchestrator import RunOptions, load_run, loop, observers, results, run_scenario
 from orchestrator.vartypes import Text
 from orchestrator_support import generic_fmus, write_scenario
 from test_orchestrator_runs import MIX, fmt
@@ -82,8 +82,7 @@ def test_the_reference_path_gives_the_same_bytes(tmp_path, monkeypatch):
     ts, vs = _rows(3, 300, 4)
     out = {}
     for binary in (True, False):
-        monkeypatch.setattr(results, "BINARY_ROWS", binary)
-        w = results.CsvWriter(tmp_path / f"{binary}.csv", ["p", "q", "r", "s"], ["m", None, "s", None], floats=True)
+        w = results.CsvWriter(tmp_path / f"{binary}.csv", ["p", "q", "r", "s"], ["m", None, "s", None], floats=binary)
         assert w.store.floats is binary
         for i, (t, v) in enumerate(zip(ts, vs)):
             w.write(t, v)
@@ -187,13 +186,13 @@ def test_runs_through_the_inline_rows_match_the_reference_path(tmp_path, monkeyp
         return compiled[-1]
 
     monkeypatch.setattr(loop, "compile_lean", spy)
-    res = run_scenario(scen, out_dir=tmp_path / "fast", recording="both", backend="fmi")
+    res = run_scenario(scen, out_dir=tmp_path / "fast", recording="both", backend="fmi",
+                       options=RunOptions(executor="compiled"))
     assert res.status == "completed", res.message
     names = {n for _, fn in compiled[0].points for n in fn.__code__.co_names}
     assert any(f"rb{k}" in names for k in range(5))      # the inline rows did run
-    monkeypatch.setattr(results, "BINARY_ROWS", False)
-    monkeypatch.setattr(loop, "LEAN", False)
-    ref = run_scenario(scen, out_dir=tmp_path / "ref", recording="both", backend="fmi")
+    ref = run_scenario(scen, out_dir=tmp_path / "ref", recording="both", backend="fmi",
+                       options=RunOptions(executor="reference", binary_rows=False))
     fast_files = sorted(p.name for p in (tmp_path / "fast").glob("*.csv"))
     assert fast_files == ["c150.csv", "c200.csv", "c250.csv", "src.csv", "x.csv"]
     for f in fast_files:

@@ -28,7 +28,8 @@ from .unzip import cleanup_extracted, unzip
 class Backend(Protocol):
     """One FMU instance driven by a backend.
 
-    * ``create(name, info)`` (classmethod): the instance object (nothing loaded yet);
+    * ``create(name, info, options=None)`` (classmethod): the instance object (nothing loaded
+      yet); ``options`` the run's ``RunOptions`` (fast or reference paths);
     * ``check(scen) -> [(instance, problem, fix)]`` (staticmethod): what this backend cannot
       run, checked while loading (``--backend``), before anything is instantiated;
     * ``setup(start, params)``: instantiate, setupExperiment, enter initialization mode,
@@ -45,6 +46,12 @@ class Backend(Protocol):
     * ``out_buf``: None, or a C double buffer (ctypes array) that holds the values of
       ``vals`` after every ``step`` and ``read`` (every output a C double): the recorder
       copies its rows from it;
+    * ``keep_gil``: whether the hot calls hold the GIL (for the C step helper's prototype);
+    * capabilities of the fast paths (None where an instance has none): ``c_handle()`` (the
+      function pointers, component, value references and buffers the C executor drives it
+      through: ``base.CHandle``), ``step_op()`` (the C step helper's op, FMI 2.0),
+      ``call_failed(call, st, t, h, t_end=None)`` (the status after the backend's own handler
+      of a hot call that another path made and that failed, or asked to end the run);
     * ``close()``: terminate and free (after a fatal status: free only), remove the
       unzipped folder; never raises;
     * ``HELP``: one line for the ``--backend`` help;
@@ -75,6 +82,8 @@ class Backend(Protocol):
 
     def step(self, t: float, h: float) -> int: ...
 
+    def c_handle(self): ...
+
     def read(self) -> int: ...
 
     def close(self) -> None: ...
@@ -84,12 +93,13 @@ BACKENDS: dict[str, type] = {"fmi": FmiInstance, "python": PythonInstance}
 DEFAULT = "fmi"
 
 
-def make_instance(backend: str, name: str, info) -> Backend:
+def make_instance(backend: str, name: str, info, options=None) -> Backend:
+    """A new instance of ``backend`` for FMU ``info`` (``options``: the run's RunOptions)."""
     try:
         cls = BACKENDS[backend]
     except KeyError:
         raise ValueError(f"unknown backend {backend!r} (use {' or '.join(BACKENDS)})") from None
-    return cls.create(name, info)
+    return cls.create(name, info, options)
 
 
 __all__ = ["BACKENDS", "DEFAULT", "Backend", "FmiInstance", "FmuError", "Instance", "PythonInstance",

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections import deque
 
+from ..options import DEFAULT as DEFAULT_OPTIONS
 from ..vartypes import coerce_value
 from .unzip import unzip
 
@@ -99,6 +100,22 @@ def start_value_groups(info, params) -> dict[str, tuple[list, list]]:
     return groups
 
 
+class CHandle:
+    """An instance as the C executor drives it (``Instance.c_handle``): FMI major version,
+    component pointer, the addresses of its hot functions by FMI name (FMI 2.0: fmi2SetReal,
+    fmi2DoStep, fmi2GetReal; 3.0: fmi3SetFloat64, fmi3DoStep, fmi3GetFloat64), the value
+    reference arrays and the C double buffers of its inputs and outputs (ctypes arrays the
+    executor reads and writes in place: ``in_buf`` / ``out_buf`` stay the instance's own), and
+    whether its calls need the GIL held (a pythonfmu FMU's binary)."""
+
+    __slots__ = ("fmi", "component", "functions", "in_vr", "out_vr", "in_buf", "out_buf", "needs_gil")
+
+    def __init__(self, fmi, component, functions, in_vr, out_vr, in_buf, out_buf, needs_gil):
+        self.fmi, self.component, self.functions = fmi, component, functions
+        self.in_vr, self.out_vr, self.in_buf, self.out_buf = in_vr, out_vr, in_buf, out_buf
+        self.needs_gil = needs_gil
+
+
 class Instance:
     """What both backends keep per instance: name, FMU info, last log lines, failure flags,
     the unzipped folder (own or shared), and the buffers of the per-step values."""
@@ -123,10 +140,25 @@ class Instance:
         # the outputs as a C double buffer holding the values of ``vals`` after every step
         # and read (all-Real instances of the fmi backend), else None
         self.out_buf = None
+        self.options = DEFAULT_OPTIONS    # the run's RunOptions (``create``)
+        # the hot calls hold the GIL (a pythonfmu FMU's binary takes it anyway); read by the
+        # compiled points' C step helper to choose its prototype
+        self.keep_gil = False
 
     @classmethod
-    def create(cls, name: str, info) -> "Instance":
-        return cls(name, info)
+    def create(cls, name: str, info, options=None) -> "Instance":
+        inst = cls(name, info)
+        inst.options = options if options is not None else DEFAULT_OPTIONS
+        return inst
+
+    def c_handle(self):
+        """What the C executor (``cexec/``) needs to drive this instance without Python, or
+        None (this backend or this instance cannot be driven from C): see ``fmi2.py``."""
+        return None
+
+    def step_op(self):
+        """The C step helper's op of this instance (FMI 2.0, ``fmi2.py``), or None."""
+        return None
 
     @staticmethod
     def check(scen) -> list[tuple[str, str, str]]:

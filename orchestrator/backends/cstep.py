@@ -9,7 +9,8 @@ symbol), knows no model.  Compiled on first use with the machine's C compiler (`
 loaded with ctypes.  With no compiler, or a build or load that fails, :func:`library` returns
 None, one line on stderr says why, and the Python path runs (the same calls, the same results).
 
-``ENABLED = False`` (or ``ORCHESTRATOR_CSTEP=0`` in the environment) turns it off (the reference path: ``fmi2.py``'s three calls per step and
+``RunOptions(c_step=False)`` (default when ``ORCHESTRATOR_CSTEP=0`` is in the environment) does
+without it (the reference path: ``fmi2.py``'s three calls per step and
 ``lean.py``'s Python reads); ``tests/test_fast_paths.py`` and ``tests/test_lean_loop.py``
 compare the two.  The helper is called through a CFUNCTYPE prototype (ctypes releases the GIL:
 a C FMU does not block the host's other threads) or, for an FMU whose binary needs the GIL held
@@ -24,8 +25,6 @@ import subprocess
 import sys
 import tempfile
 from pathlib import Path
-
-ENABLED = os.environ.get("ORCHESTRATOR_CSTEP", "1") != "0"
 
 SOURCE = Path(__file__).with_name("cstep.c")
 CFLAGS = ["-std=c99", "-O2", "-ffp-contract=off", "-shared", "-fPIC"]
@@ -87,9 +86,7 @@ def _build() -> Path:
 
 
 def library():
-    """The loaded helper, or None (``ENABLED`` False, or it could not be built: ``NOTE``)."""
-    if not ENABLED:
-        return None
+    """The loaded helper, or None (it could not be built: ``NOTE``)."""
     if not _LIB:
         try:
             lib = ctypes.CDLL(str(_build()))
@@ -115,9 +112,9 @@ def prototypes(lib, keep_gil: bool):
 
 
 def make_op(b, h: float = 0.0) -> Op:
-    """An op stepping fmi2 instance ``b`` (a copy of its ``b._cop``) with step size ``h``, no copies."""
+    """An op stepping fmi2 instance ``b`` (a copy of its ``b.step_op()``) with step size ``h``, no copies."""
     op = Op()
-    ctypes.memmove(ctypes.addressof(op), ctypes.addressof(b._cop), ctypes.sizeof(Op))
+    ctypes.memmove(ctypes.addressof(op), ctypes.addressof(b.step_op()), ctypes.sizeof(Op))
     op.h = h
     op.do_step = 1
     return op
@@ -142,7 +139,7 @@ def copies(op: Op, pairs: list[tuple[int, object, int]], keep: list) -> None:
     dst = (ctypes.c_size_t * max(1, n))(*(j for j, _, _ in pairs))
     src = (_c_double_p * max(1, n))()
     for m, (_, B, i) in enumerate(pairs):
-        src[m] = ctypes.cast(ctypes.addressof(B._out_buf) + 8 * i, _c_double_p)
+        src[m] = ctypes.cast(ctypes.addressof(B.out_buf) + 8 * i, _c_double_p)
     keep += [dst, src]
     op.n_copy = n
     op.copy_dst = ctypes.addressof(dst)

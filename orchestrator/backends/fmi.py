@@ -10,17 +10,22 @@ import shutil
 
 from ..model import REAL_TYPES
 from ..vartypes import Text
-from .base import FmuError, Instance, array_values, start_value_groups, status_name
+from .base import CHandle, FmuError, Instance, array_values, start_value_groups, status_name
 from .fmilog import SINKS
 
 LEAKED: list = []      # fmpy objects of instances that returned fatal (never freed)
 
 _FUNCTION_TABLES: dict[type, list] = {}
-CACHE_FUNCTION_TABLES = True    # False: fmpy's _loadFunctions for every instance (the reference)
+
+
+def slave_class(base: type, cache_tables: bool = True) -> type:
+    """``_slave_class(base)``, or fmpy's ``base`` itself when not ``cache_tables`` (fmpy's
+    ``_loadFunctions`` for every instance: the reference, ``RunOptions.cache_function_tables``)."""
+    return _slave_class(base) if cache_tables else base
 
 
 @functools.lru_cache(maxsize=None)
-def slave_class(base: type) -> type:
+def _slave_class(base: type) -> type:
     """fmpy's ``base`` (FMU2Slave, FMU3Slave) with its function table built once per process.
 
     fmpy's ``_loadFunctions`` reads the signature of every FMI method with ``inspect`` for
@@ -31,7 +36,7 @@ def slave_class(base: type) -> type:
     errors: a function missing from a library raises AttributeError as fmpy's would)."""
     class Slave(base):
         def _loadFunctions(self) -> None:
-            table = _FUNCTION_TABLES.get(base) if CACHE_FUNCTION_TABLES else None
+            table = _FUNCTION_TABLES.get(base)
             if table is None:
                 super()._loadFunctions()
                 _FUNCTION_TABLES[base] = [(n, f.argnames, f.argtypes, f.restype)
@@ -59,14 +64,17 @@ class FmiInstance(Instance):
     VERSIONS: dict[int, type] = {}     # FMI major version -> subclass (fmi2.py, fmi3.py add theirs)
 
     @classmethod
-    def create(cls, name: str, info) -> "FmiInstance":
-        return cls.VERSIONS[3 if info.fmi_major >= 3 else 2](name, info)
+    def create(cls, name: str, info, options=None) -> "FmiInstance":
+        return Instance.create.__func__(cls.VERSIONS[3 if info.fmi_major >= 3 else 2], name, info, options)
 
     def __init__(self, name: str, info, unzip_dir: str | None = None):
         super().__init__(name, info, unzip_dir)
         self.fmu = None
         self.instantiated = False
         self.in_buf = None
+        self._fn_addr = None     # the hot functions' addresses (all-Real path: c_handle)
+        self._cop = None         # the C step helper's op (fmi2.py)
+        self._own_step = None    # the step configure bound (a later replacement must run)
 
     # -- logging
     def _logger2(self, env, inst_name, status, category, message):
@@ -131,6 +139,14 @@ class FmiInstance(Instance):
         self._out_buf = (c_double * len(out_vrs))()
         self.out_buf = self._out_buf   # the outputs as C doubles (the recorder copies its rows from it)
         self._bind(self.fmu._functions, len(in_vrs), len(out_vrs))
+
+    def c_handle(self):
+        """The instance for the C executor (``base.CHandle``), or None: not on the all-Real
+        path (typed or array variables), or ``step`` replaced after configure."""
+        if self._fn_addr is None or self.step is not self._own_step:
+            return None
+        return CHandle(3 if self.info.fmi_major >= 3 else 2, self.fmu.component, self._fn_addr, self._in_vr,
+                       self._out_vr, self.in_buf, self._out_buf, self.info.is_pythonfmu)
 
     def _configure_typed(self, in_vrs, out_vrs, in_types, out_types, in_vars=None, out_vars=None) -> None:
         """Inputs and outputs of several types, or FMI 3.0 array elements: one get/set call

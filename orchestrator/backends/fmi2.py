@@ -12,10 +12,9 @@ from .fmilog import SINKS, shared_fmi2_logger
 
 # SetReal / DoStep / GetReal through prototypes without argtypes, called with ctypes objects
 # built once (raw_prototype; for pythonfmu FMUs the GIL-keeping one): ctypes' per-argument
-# conversion is the larger part of a call's cost (benchmarks/run.py, "FMI calls": about 1.1
-# -> 0.4 us per SetReal / GetReal of a native FMU).  False: fmpy's prototypes (``_step``, the
-# reference path tests/test_fast_paths.py compares with).
-RAW_CALLS = True
+# conversion is the larger part of a call's cost (benchmarks/run.py, "FMI calls").
+# RunOptions.raw_calls False: fmpy's prototypes (``_step``, the reference path
+# tests/test_fast_paths.py compares with).
 
 
 def raw_prototype(f):
@@ -39,7 +38,7 @@ class Fmi2Instance(FmiInstance):
                                fmi2CallbackFunctions)
 
         info = self.info
-        self.fmu = slave_class(FMU2Slave)(guid=info.guid, unzipDirectory=self.unzip_dir,
+        self.fmu = slave_class(FMU2Slave, self.options.cache_function_tables)(guid=info.guid, unzipDirectory=self.unzip_dir,
                                           modelIdentifier=info.model_identifier, instanceName=self.name)
         cb = fmi2CallbackFunctions()
         SINKS[self.name.encode("utf-8")] = self
@@ -73,20 +72,31 @@ class Fmi2Instance(FmiInstance):
         # arguments as ctypes objects built once: valid for both kinds of prototype
         self._c_arg = ctypes.c_void_p(self.fmu.component)
         self._n_in_arg, self._n_out_arg = ctypes.c_size_t(n_in), ctypes.c_size_t(n_out)
-        if not RAW_CALLS:
+        self._fn_addr = {n: cstep.address(fn[n]) for n in ("fmi2SetReal", "fmi2DoStep", "fmi2GetReal")}
+        self._cop = None
+        opts = self.options
+        if not opts.raw_calls:
             self.step = self._step
+            self._own_step = self.step
             return
-        self.keep_gil = self.info.is_pythonfmu and pythonfmu_fixes.KEEP_GIL_FOR_PYTHONFMU
+        self.keep_gil = self.info.is_pythonfmu and opts.keep_gil_for_pythonfmu
         proto = pythonfmu_fixes.keep_gil if self.keep_gil else raw_prototype
-        lib = cstep.library()
+        lib = cstep.library() if opts.c_step else None
         if lib is not None:
             self._cop = self._c_op(n_in, n_out)
             self.step = self._c_step(lib)
         self._set, self._get, self._do = (proto(f) for f in (self._set, self._get, self._do))
         if lib is None:
             self.step = self._raw_step()
-        else:
-            self._c_own_step = self.step   # lean.py: a step replaced later keeps its Python lines
+        self._own_step = self.step   # a step replaced later (a wrapper, a test hook) must run
+
+    def step_op(self):
+        """The C step helper's op of this instance (``cstep.Op``: its functions, component, value
+        references and buffers; ``cstep.make_op`` copies it per use), or None: no helper, or
+        ``step`` replaced after configure (a wrapper, a test hook: it must run)."""
+        if self._cop is None or self.step is not self._own_step:
+            return None
+        return self._cop
 
     def _c_op(self, n_in: int, n_out: int) -> "cstep.Op":
         """The C helper's op of this instance (its functions, component, value references and
@@ -103,14 +113,22 @@ class Fmi2Instance(FmiInstance):
     def c_failed(self, code: int, st: int, t: float, h: float) -> int:
         """The Python path's answer to the C helper's failed call ``code`` (cstep.SET / DO /
         GET) with status ``st``: the same handler as ``_raw_step``'s (messages, fmi2Terminated)."""
-        if code == cstep.DO:
-            return self._step_failed("fmi2DoStep", st, t, h)
-        return self._bad(cstep.CALLS[code], st)
+        return self.call_failed(cstep.CALLS[code], st, t, h)
+
+    def call_failed(self, call: str, st: int, t: float, h: float, t_end: float | None = None) -> int:
+        """The Python path's answer to a hot call made outside it (the C step helper, the C
+        executor) that returned ``st`` > Warning: the same handler as ``_raw_step``'s (the
+        failed call, fmi2Terminated after a Discard of fmi2DoStep); the status to hand on."""
+        if call == "fmi2DoStep":
+            return self._step_failed(call, st, t, h)
+        return self._bad(call, st)
 
     def _c_step(self, lib):
         """``_raw_step`` as one call of the C helper (qs_step: the same three calls, statuses)."""
         _, qstep = cstep.prototypes(lib, self.keep_gil)
-        op = cstep.make_op(self)
+        op = cstep.Op()
+        ctypes.memmove(ctypes.addressof(op), ctypes.addressof(self._cop), ctypes.sizeof(op))
+        op.do_step = 1
         ref, res = ctypes.pointer(op), (ctypes.c_int * 2)()
         out, dbl, inst, failed = self._out_buf, ctypes.c_double, self, self.c_failed
         self._c_keep = (op, ref, res)

@@ -24,7 +24,7 @@ class Fmi3Instance(FmiInstance):
         from fmpy.fmi3 import FMU3Slave
 
         info = self.info
-        self.fmu = slave_class(FMU3Slave)(guid=info.guid, unzipDirectory=self.unzip_dir,
+        self.fmu = slave_class(FMU3Slave, self.options.cache_function_tables)(guid=info.guid, unzipDirectory=self.unzip_dir,
                                           modelIdentifier=info.model_identifier, instanceName=self.name)
         self.failed_call = "fmi3InstantiateCoSimulation"
         self.fmu.instantiate(loggingOn=True, logMessage=self._logger3)
@@ -62,7 +62,17 @@ class Fmi3Instance(FmiInstance):
         self._last = ctypes.c_double()
         self._pev, self._pterm = ctypes.pointer(self._ev), ctypes.pointer(self._term)
         self._pearly, self._plast = ctypes.pointer(self._early), ctypes.pointer(self._last)
-        self.step = self._step
+        self.step = self._own_step = self._step
+        self._fn_addr = {n: ctypes.cast(fn[n], ctypes.c_void_p).value
+                         for n in ("fmi3SetFloat64", "fmi3DoStep", "fmi3GetFloat64")}
+
+    def call_failed(self, call: str, st: int, t: float, h: float, t_end: float | None = None) -> int:
+        """The Python path's answer to a hot call made outside it (the C executor): ``st`` >
+        Warning from ``call``, or (``t_end`` given) fmi3DoStep's terminateSimulation with the
+        outputs valid at ``t_end`` (``_step``'s handlers)."""
+        if t_end is not None:
+            return self._terminated(t_end)
+        return self._bad(call, st)
 
     def _read_outputs(self) -> int:
         return self._get(self.fmu.component, self._out_vr, self._n_out, self._out_buf, self._n_out)

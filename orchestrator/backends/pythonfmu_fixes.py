@@ -40,7 +40,7 @@ def compensate_pythonfmu_findclass(resources: Path) -> None:
 # same function, arguments and results; other Python threads still get the GIL at the
 # interpreter's switch interval while the FMU's Python code runs.  Other FMUs keep ctypes'
 # default (a C FMU must not block the host's other threads).
-KEEP_GIL_FOR_PYTHONFMU = True
+# RunOptions.keep_gil_for_pythonfmu False: ctypes' default for them too (the reference).
 
 
 def keep_gil(f):
