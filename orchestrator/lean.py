@@ -111,21 +111,15 @@ def _key(heap) -> list:
     return sorted((t, r) for t, r, _ in heap)
 
 
-def _schedule(insts, S: int, E: int):
-    """The schedule's periodic part on ticks alone: (T, L, cycle, snapshot, max_next) or None;
-    cycle: (offset, due instances in pop order, next tick of each) per point of [T, T + L)."""
-    L = _cycle_length(insts)
-    A = _periodic_from(insts, S)
-    heap = initial_heap(insts, S, E)
+def tick_points(heap: list, E: int, until: int | None = None):
+    """The reference loop's points on ticks alone, from ``heap`` (a heap of (tick, rank,
+    instance), advanced in place) up to ``until`` (exclusive; None: stop): (tick, due
+    instances in pop order, the next tick of each) per point."""
     pop, push = heapq.heappop, heapq.heappush
-    T = snapshot = None
-    cycle, max_next = [], 0
     while heap:
         t = heap[0][0]
-        if T is None and t >= A:
-            T, snapshot = t, list(heap)
-        if T is not None and t >= T + L:
-            break
+        if until is not None and t >= until:
+            return
         due = []
         while heap and heap[0][0] == t:
             due.append(pop(heap)[2])
@@ -135,15 +129,27 @@ def _schedule(insts, S: int, E: int):
             nexts.append(nt)
             if nt < E:
                 push(heap, (nt, I.rank, I))
-        if T is not None:
-            cycle.append((t - T, tuple(due), tuple(nexts)))
-            max_next = max(max_next, *nexts)
-            if len(cycle) > MAX_CYCLE_POINTS:
-                return None
-    else:
-        return None            # the run ends before one whole cycle
-    if T is None or _key(heap) != [(t + L, r) for t, r in _key(snapshot)]:
+        yield t, tuple(due), tuple(nexts)
+
+
+def _schedule(insts, S: int, E: int):
+    """The schedule's periodic part on ticks alone: (T, L, cycle, snapshot, max_next) or None;
+    cycle: (offset, due instances in pop order, next tick of each) per point of [T, T + L)."""
+    L = _cycle_length(insts)
+    heap = initial_heap(insts, S, E)
+    for _ in tick_points(heap, E, _periodic_from(insts, S)):
+        pass
+    if not heap:
         return None
+    T, snapshot = heap[0][0], list(heap)
+    cycle, max_next = [], 0
+    for t, due, nexts in tick_points(heap, E, T + L):
+        cycle.append((t - T, due, nexts))
+        max_next = max(max_next, *nexts)
+        if len(cycle) > MAX_CYCLE_POINTS:
+            return None
+    if not heap or _key(heap) != [(t + L, r) for t, r in _key(snapshot)]:
+        return None            # the run ends before one whole cycle, or it is not periodic
     return T, L, cycle, snapshot, max_next
 
 

@@ -9,7 +9,10 @@ status, then ``after_step`` the finiteness, publishes into histories, hands the 
 recorder, checks the stop conditions; ``step`` schedules the instance's next point.  Observers' ``periodic`` runs
 about every 256 points.  A failure or a stop condition ends the loop with :class:`Stop`.
 
-Between the points before the schedule's periodic part and the rest, the periodic part runs
+With ``RunOptions.executor`` "auto" or "c", the C executor (``cexec/``) runs every point when
+its planner allows (``cexec/engine.py``, the same handlers below for every event it hands
+back); else, or with "compiled": between the points before the schedule's periodic part and
+the rest, the periodic part runs
 compiled (``lean.py``: one generated function per point of one cycle, every branch resolved
 once per run); ``RunOptions(executor="reference")`` runs the reference loop below alone, and
 the tests compare the two (tests/test_lean_loop.py).
@@ -24,6 +27,7 @@ import heapq
 import math
 
 from .backends import status_name
+from .cexec import engine as cexec_engine
 from .lean import compile_lean, initial_heap
 
 
@@ -115,10 +119,22 @@ def master_loop(run, algorithm, periodic: list) -> None:
         lean.finish()
 
     run.t_reached = S
-    lean = compile_lean(run, algorithm, {"fail_step": fail_step, "fail_nonfinite": fail_nonfinite,
-                                         "condition": condition, "after_step": after_step}) \
-        if run.options.executor != "reference" else None
+    names = {"fail_step": fail_step, "fail_nonfinite": fail_nonfinite, "condition": condition,
+             "after_step": after_step}
+    executor = run.options.executor
+    if executor in ("auto", "c"):
+        cplan, reason = cexec_engine.prepare(run, algorithm)
+        if cplan is not None:
+            run.executor = {"used": "c", "points": cplan.n_points}
+            cexec_engine.run(run, cplan, periodic, names)
+            run.t_reached = E
+            return
+        run.executor = {"used": "compiled", "reason": reason}
+    lean = compile_lean(run, algorithm, names) if executor != "reference" else None
+    if lean is not None and run.executor is None:
+        run.executor = {"used": "compiled"}
     if lean is None:
+        run.executor = {"used": "reference", **({"reason": run.executor["reason"]} if run.executor else {})}
         reference(E)
     else:
         reference(lean.T)

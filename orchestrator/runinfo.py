@@ -116,8 +116,9 @@ def finish_info(info: dict, status: dict, exit_code: int, sim: float, wall: floa
 
 # run.json keys that legitimately change between two runs of the same scenario (at any depth)
 VOLATILE = frozenset({"format", "started_at", "finished_at", "wall_time_s", "real_time_factor", "versions",
-                      "timing", "sha256", "guid", "scenario_file", "process"})
-# scenario_file: the checkout's path; process: the writer's pid and start time
+                      "timing", "sha256", "guid", "scenario_file", "process", "executor"})
+# scenario_file: the checkout's path; process: the writer's pid and start time; executor: which
+# loop ran the points (the C executor, the compiled points, the reference loop), not what they computed
 
 
 def stable_info(obj):

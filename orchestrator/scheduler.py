@@ -134,6 +134,7 @@ class _Runner:
         self.info: dict = {}
         self.tick = None
         self.t_reached = None
+        self.executor: dict | None = None    # which loop ran the points, and why (master_loop)
         self.timing: dict = {}
 
     def _plan(self):
@@ -252,10 +253,11 @@ class _Runner:
         self._setup_instances()
         if self.signals.signum:   # a signal during the setup: no step is taken
             raise self.signal_stop(self.S)
-        t_loop = time.perf_counter()
+        t_loop, cpu_loop = time.perf_counter(), time.process_time()
         self.timing["setup_s"] = t_loop - t_setup
         master_loop(self, self.algorithm, [o.periodic for o in self.observers])
         self.timing["loop_s"] = time.perf_counter() - t_loop
+        self.timing["loop_cpu_s"] = time.process_time() - cpu_loop   # this process, every thread
         for o in self.observers:
             if o is not self.recorder:
                 o.close(self.t_reached / self.base)
@@ -295,6 +297,8 @@ class _Runner:
             counts = {name: (I.steps, self.recorder.rows(name)) for name, I in self.insts.items()}
             finish_info(self.info, status, exit_code, t_end - float(scen.start), wall, self.timing,
                         counts, self.conn_modes)
+            if self.executor is not None:
+                self.info["executor"] = self.executor
             self.folder.free_reserve()   # room for the last word on a full disk
             try:
                 write_json_atomic(self.out / "run.json", self.info)

@@ -26,6 +26,7 @@ import pytest
 from pythonfmu import Fmi2Slave
 
 from quadfmu.components import adapters
+from orchestrator import cbuild
 
 ADAPTERS = sorted(adapters())   # every FMU script of fmus/ (quadfmu.components)
 
@@ -122,7 +123,7 @@ def test_fmi2_raw_calls_equal_fmpy_prototypes(tmp_path, monkeypatch, flavour):
 
     ov = flavour_overrides(scen, {"stop": 2.0}, flavour)
     out = {}
-    assert cstep.library() is not None, cstep.NOTE      # the machine has a C compiler (CI too)
+    assert cstep.library() is not None, cbuild.NOTES      # the machine has a C compiler (CI too)
     for mode, raw, helper in (("c helper", True, True), ("raw", True, False), ("fmpy", False, False)):
         d = tmp_path / mode.replace(" ", "_")
         res = run_scenario(scen, overrides=ov, out_dir=d, options=RunOptions(raw_calls=raw, c_step=helper))
@@ -145,15 +146,15 @@ def test_c_step_helper_without_compiler_falls_back(tmp_path, monkeypatch, capsys
     out = {}
     for case in ("helper", "no compiler"):
         if case == "no compiler":
-            monkeypatch.setattr(cstep, "_LIB", [])
-            monkeypatch.setattr(cstep, "NOTE", [])
+            cbuild.forget("cstep")
             monkeypatch.setenv("ORCHESTRATOR_CACHE", str(tmp_path / "cache"))
             monkeypatch.setenv("CC", str(tmp_path / "no-such-cc"))
         d = tmp_path / case.replace(" ", "_")
         res = run_scenario(scen, overrides=ov, out_dir=d, progress=False)
         assert res.status == "completed", res.message
         out[case] = {f.name: f.read_bytes() for f in sorted(d.glob("*.csv"))}
-    assert cstep.library() is None and "no-such-cc" in cstep.NOTE[0]
+    assert cstep.library() is None and "no-such-cc" in cbuild.NOTES["cstep"]
+    cbuild.forget("cstep")
     err = capsys.readouterr().err
     assert err.count("the C step helper is not used") == 1 and "the Python path runs" in err
     assert out["helper"] and out["helper"] == out["no compiler"]

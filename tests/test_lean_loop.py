@@ -21,6 +21,7 @@ from pathlib import Path
 import pytest
 
 from orchestrator import RunOptions, algorithms, load_scenario, loop, run_scenario
+from orchestrator import cbuild
 from orchestrator.backends import cstep
 from orchestrator.lean import _schedule, compile_lean
 from orchestrator.plan import make_plan
@@ -244,7 +245,7 @@ def _fast_or_reference(scen, out: Path, fast: bool, monkeypatch, overrides=None)
 
 
 def _same_as_reference(scen, tmp_path, monkeypatch, overrides=None):
-    assert cstep.library() is not None, cstep.NOTE      # the machine has a C compiler (CI too)
+    assert cstep.library() is not None, cbuild.NOTES      # the machine has a C compiler (CI too)
     a = _fast_or_reference(scen, tmp_path / "fast", True, monkeypatch, overrides)
     b = _fast_or_reference(scen, tmp_path / "ref", False, monkeypatch, overrides)
     if overrides:

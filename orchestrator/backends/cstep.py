@@ -3,11 +3,10 @@ fmi2DoStep, fmi2GetReal, the statuses, the outputs' finiteness) and a zero-delay
 copies in one C call instead of three ctypes calls and Python copies.
 
 Generic: it calls any FMI 2.0 FMU's own functions through their pointers (no extension
-symbol), knows no model.  Compiled on first use with the machine's C compiler (``$CC`` or
-``cc``), cached by the hash of its source, the compiler and the flags in
-``$ORCHESTRATOR_CACHE`` (default ``$XDG_CACHE_HOME/orchestrator`` or ``~/.cache/orchestrator``),
-loaded with ctypes.  With no compiler, or a build or load that fails, :func:`library` returns
-None, one line on stderr says why, and the Python path runs (the same calls, the same results).
+symbol), knows no model.  Compiled on first use (``orchestrator/cbuild.py``: ``$CC``, cached in
+``$ORCHESTRATOR_CACHE``).  With no compiler, or a build or load that fails, :func:`library`
+returns None, one line on stderr says why, and the Python path runs (the same calls, the same
+results).
 
 ``RunOptions(c_step=False)`` (default when ``ORCHESTRATOR_CSTEP=0`` is in the environment) does
 without it (the reference path: ``fmi2.py``'s three calls per step and
@@ -19,15 +18,11 @@ a C FMU does not block the host's other threads) or, for an FMU whose binary nee
 from __future__ import annotations
 
 import ctypes
-import hashlib
-import os
-import subprocess
-import sys
-import tempfile
 from pathlib import Path
 
+from .. import cbuild
+
 SOURCE = Path(__file__).with_name("cstep.c")
-CFLAGS = ["-std=c99", "-O2", "-ffp-contract=off", "-shared", "-fPIC"]
 
 # what stopped qs_run (res[0]); the calls' names are those of fmi2.py's messages
 SET, DO, GET, NONFINITE = 1, 2, 3, 4
@@ -47,57 +42,13 @@ class Op(ctypes.Structure):
                 ("do_step", ctypes.c_int), ("pad", ctypes.c_int)]
 
 
-_LIB: list = []          # [library or None] once tried
-NOTE: list[str] = []      # why the helper is not used (one line), once tried
-
-
-def cache_dir() -> Path:
-    d = os.environ.get("ORCHESTRATOR_CACHE")
-    if d:
-        return Path(d)
-    return Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "orchestrator"
-
-
-def _compiler() -> str:
-    return os.environ.get("CC", "cc")
-
-
-def _build() -> Path:
-    src = SOURCE.read_bytes()
-    cc = _compiler()
-    h = hashlib.sha256(src + "\0".join([cc, *CFLAGS, sys.platform]).encode()).hexdigest()[:16]
-    d = cache_dir()
-    lib = d / f"cstep-{h}{'.dll' if sys.platform == 'win32' else '.so'}"
-    if lib.exists():
-        return lib
-    d.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=lib.stem + "-", suffix=lib.suffix, dir=d)
-    os.close(fd)
-    try:
-        p = subprocess.run([cc, *CFLAGS, "-o", tmp, str(SOURCE)], capture_output=True, text=True,
-                           timeout=120)
-        if p.returncode != 0:
-            raise RuntimeError(f"{cc} exited {p.returncode}: {(p.stderr or p.stdout).strip()[-300:]}")
-        os.replace(tmp, lib)        # atomic: a concurrent process finds a whole library or none
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-    return lib
-
-
 def library():
-    """The loaded helper, or None (it could not be built: ``NOTE``)."""
-    if not _LIB:
-        try:
-            lib = ctypes.CDLL(str(_build()))
-            lib.qs_run.restype = ctypes.c_int
-            lib.qs_step.restype = ctypes.c_int
-            _LIB.append(lib)
-        except (OSError, RuntimeError, subprocess.SubprocessError) as e:
-            _LIB.append(None)
-            NOTE.append(f"the C step helper is not used ({e}); the Python path runs (same results)")
-            print(f"orchestrator: {NOTE[0]}", file=sys.stderr, flush=True)
-    return _LIB[0]
+    """The loaded helper, or None (it could not be built: ``cbuild.NOTES["cstep"]``)."""
+    lib = cbuild.load("cstep", "the C step helper", [SOURCE])
+    if lib is not None and lib.qs_run.restype is not ctypes.c_int:
+        lib.qs_run.restype = ctypes.c_int
+        lib.qs_step.restype = ctypes.c_int
+    return lib
 
 
 def address(f) -> int:

@@ -212,10 +212,16 @@ CX_EXPORT int cx_run(cx_exec *x, int64_t until_tick, int64_t max_points);
    truth, 0 to go on): the next cx_run continues the step.  0, or -1 if nothing is pending. */
 CX_EXPORT int cx_accept(cx_exec *x, int value);
 
+/* Evaluate stop condition `cond` on the instances' current outputs (its `after` ignored): 1
+   true, 0 false, -1 an operation the host decides (CX_DEFER's cases), -2 no such condition. */
+CX_EXPORT int cx_condition(cx_exec *x, int32_t cond);
+
 CX_EXPORT const cx_event *cx_last_event(const cx_exec *x);
 CX_EXPORT int64_t cx_next_tick(const cx_exec *x);     /* the next point's tick, stop at the end */
 CX_EXPORT int64_t cx_t_reached(const cx_exec *x);     /* the latest outputs' tick             */
 CX_EXPORT int64_t cx_points(const cx_exec *x);        /* points completed                     */
+CX_EXPORT int64_t cx_last_tick(const cx_exec *x);     /* the last completed point's tick (start
+                                                         before the first)                    */
 CX_EXPORT void cx_free(cx_exec *x);
 CX_EXPORT int cx_abi_version(void);
 
