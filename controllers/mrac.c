@@ -11,7 +11,7 @@
 #define N_CH 4
 #define N_ST 10   /* per channel: x_ref (3), xi, Pi_x (3), Pi_Phi (3) */
 
-struct QfState {
+struct MkState {
     int started, ref_rates, has_bounds;
     double Aref[N_CH][3];   /* row 2 of A_ref: -a_p, -a_d, -a_i */
     double PB[N_CH][3];     /* P B of (34) */
@@ -20,13 +20,13 @@ struct QfState {
     double s[N_CH][N_ST], s0[N_CH][N_ST];
     QfReferenceJerk jerk;
 };
-const size_t qf_state_size = sizeof(struct QfState);
+const size_t mk_state_size = sizeof(struct MkState);
 
 static const char *const CHANNELS[N_CH] = {"z", "phi", "theta", "psi"};
 
 /* mrac.lyapunov for n = 3: P of A^T P + P A + Q = 0 by Gaussian elimination on the six unknowns
  * p11, p12, p13, p22, p23, p33 (partial pivoting: the first largest |pivot|) */
-static int lyapunov3(const double A[3][3], const double Q[3][3], double P[3][3], QfError *err) {
+static int lyapunov3(const double A[3][3], const double Q[3][3], double P[3][3], MkError *err) {
     enum { n = 3, m = 6 };
     int idx[m][2], pos[n][n], k = 0;
     for (int i = 0; i < n; i++)
@@ -45,7 +45,7 @@ static int lyapunov3(const double A[3][3], const double Q[3][3], double P[3][3],
         for (int r = c + 1; r < m; r++)
             if (fabs(M[r][c]) > fabs(M[piv][c])) piv = r;
         if (M[piv][c] == 0.0)
-            return qf_fail(err, "the Lyapunov equation (34) has no unique solution (A_ref not Hurwitz)");
+            return mk_fail(err, "the Lyapunov equation (34) has no unique solution (A_ref not Hurwitz)");
         if (piv != c) {
             for (k = 0; k < m; k++) {
                 const double tmp = M[c][k];
@@ -72,7 +72,7 @@ static int lyapunov3(const double A[3][3], const double Q[3][3], double P[3][3],
     return 0;
 }
 
-static void write_adapted(QfVars *v, const struct QfState *s) {
+static void write_adapted(MkVars *v, const struct MkState *s) {
     double *pix[N_CH][3] = {{&v->Pix_z_p, &v->Pix_z_d, &v->Pix_z_i},
                             {&v->Pix_phi_p, &v->Pix_phi_d, &v->Pix_phi_i},
                             {&v->Pix_theta_p, &v->Pix_theta_d, &v->Pix_theta_i},
@@ -89,7 +89,7 @@ static void write_adapted(QfVars *v, const struct QfState *s) {
     v->Izz_est = v->Izz_hat * s->s[3][4] / s->Kx[3][0];
 }
 
-int qf_setup(QfVars *v, struct QfState *s, double t0, QfError *err) {
+int mk_setup(MkVars *v, struct MkState *s, double t0, MkError *err) {
     if (qf_controller_check_base(v, err)) return 1;
     /* MRACController.validate */
     const QfNamedValue gammas[] = {{"Gamma_x_q", v->Gamma_x_q}, {"Gamma_x_qd", v->Gamma_x_qd},
@@ -97,12 +97,12 @@ int qf_setup(QfVars *v, struct QfState *s, double t0, QfError *err) {
                                    {"Gamma_Phi_2", v->Gamma_Phi_2}, {"Gamma_Phi_3", v->Gamma_Phi_3}};
     for (int i = 0; i < 6; i++)
         if (!(gammas[i].value > 0.0))
-            return qf_fail(err, "%s = %s: Gamma_x and Gamma_Phi of (33) must be positive definite (diagonal "
-                           "entries > 0)", gammas[i].name, QF_REPR(gammas[i].value));
+            return mk_fail(err, "%s = %s: Gamma_x and Gamma_Phi of (33) must be positive definite (diagonal "
+                           "entries > 0)", gammas[i].name, MK_REPR(gammas[i].value));
     if (!(v->Q_scale > 0.0))
-        return qf_fail(err, "Q_scale = %s: Q of (34) must be positive definite", QF_REPR(v->Q_scale));
+        return mk_fail(err, "Q_scale = %s: Q of (34) must be positive definite", MK_REPR(v->Q_scale));
     if (v->sigma_mod < 0.0)
-        return qf_fail(err, "sigma_mod = %s: leakage must be >= 0", QF_REPR(v->sigma_mod));
+        return mk_fail(err, "sigma_mod = %s: leakage must be >= 0", MK_REPR(v->sigma_mod));
     if (qf_validate_outer(v->kp_xy, v->kd_xy, v->max_tilt, err)) return 1;
     if (qf_check_allocation(v->allocation, err)) return 1;
     /* design: per channel A_ref (31), the Hurwitz check, P of (34) */
@@ -113,9 +113,9 @@ int qf_setup(QfVars *v, struct QfState *s, double t0, QfError *err) {
     for (int c = 0; c < N_CH; c++) {
         const double ap = aref[c][0], ad = aref[c][1], ai = aref[c][2];
         if (!(ad > 0.0 && ai > 0.0 && ap * ad > ai))
-            return qf_fail(err, "Aref_%s_p, Aref_%s_d, Aref_%s_i = (%s, %s, %s): A_ref of channel %s is not "
+            return mk_fail(err, "Aref_%s_p, Aref_%s_d, Aref_%s_i = (%s, %s, %s): A_ref of channel %s is not "
                            "Hurwitz; need a_d > 0, a_i > 0, a_p a_d > a_i", CHANNELS[c], CHANNELS[c],
-                           CHANNELS[c], QF_REPR(ap), QF_REPR(ad), QF_REPR(ai), CHANNELS[c]);
+                           CHANNELS[c], MK_REPR(ap), MK_REPR(ad), MK_REPR(ai), CHANNELS[c]);
         const double A[3][3] = {{0.0, 1.0, 0.0}, {-ap, -ad, -ai}, {1.0, 0.0, 0.0}};
         double Q[3][3], P[3][3];
         for (int i = 0; i < 3; i++)
@@ -170,62 +170,9 @@ static void regressor(int c, double zd, double phd, double thd, double psd, doub
 
 static double clip(double x, const QfInterval *b) { return x < b->lo ? b->lo : (x > b->hi ? b->hi : x); }
 
-/* MRACController._rk4_fast (sigma_mod = 0), with and without projection */
-static void rk4_fast(const struct QfState *st, int c, double y[N_ST], double x0, double x1, const double ph[3],
-                     double dt, const QfVars *v) {
-    const double a0 = st->Aref[c][0], a1 = st->Aref[c][1], a2 = st->Aref[c][2];
-    const double p0 = st->PB[c][0], p1 = st->PB[c][1], p2 = st->PB[c][2];
-    const double gx0 = v->Gamma_x_q, gx1 = v->Gamma_x_qd, gx2 = v->Gamma_x_xi;
-    const double gp0 = v->Gamma_Phi_1, gp1 = v->Gamma_Phi_2, gp2 = v->Gamma_Phi_3;
-    const double G0 = -gx0 * x0, G1 = -gx1 * x1, n2 = -gx2;
-    const double F0 = gp0 * ph[0], F1 = gp1 * ph[1], F2 = gp2 * ph[2];
-    const double y0 = y[0], y1 = y[1], y2 = y[2], y3 = y[3];
-    const double h2 = 0.5 * dt;
-    const double s1 = p0 * (x0 - y0) + p1 * (x1 - y1) + p2 * (y3 - y2);
-    const double d1 = a0 * y0 + a1 * y1 + a2 * y2;
-    const double z0 = y0 + h2 * y1, z1 = y1 + h2 * d1, z2 = y2 + h2 * y0, z3 = y3 + h2 * x0;
-    const double s2 = p0 * (x0 - z0) + p1 * (x1 - z1) + p2 * (z3 - z2);
-    const double d2 = a0 * z0 + a1 * z1 + a2 * z2;
-    const double w0 = y0 + h2 * z1, w1 = y1 + h2 * d2, w2 = y2 + h2 * z0, w3 = y3 + h2 * x0;
-    const double s3 = p0 * (x0 - w0) + p1 * (x1 - w1) + p2 * (w3 - w2);
-    const double d3 = a0 * w0 + a1 * w1 + a2 * w2;
-    const double v0 = y0 + dt * w1, v1 = y1 + dt * d3, v2 = y2 + dt * w0, v3 = y3 + dt * x0;
-    const double s4 = p0 * (x0 - v0) + p1 * (x1 - v1) + p2 * (v3 - v2);
-    const double d4 = a0 * v0 + a1 * v1 + a2 * v2;
-    const double h6 = dt / 6.0;
-    double out[N_ST];
-    out[0] = y0 + h6 * (y1 + 2.0 * z1 + 2.0 * w1 + v1);
-    out[1] = y1 + h6 * (d1 + 2.0 * d2 + 2.0 * d3 + d4);
-    out[2] = y2 + h6 * (y0 + 2.0 * z0 + 2.0 * w0 + v0);
-    out[3] = y3 + h6 * (x0 + 2.0 * x0 + 2.0 * x0 + x0);
-    if (st->has_bounds) {
-        const QfInterval *b = st->bounds[c];
-        const double r4[4] = {G0 * s1, G0 * s2, G0 * s3, G0 * s4};
-        const double r5[4] = {G1 * s1, G1 * s2, G1 * s3, G1 * s4};
-        const double r6[4] = {n2 * y3 * s1, n2 * z3 * s2, n2 * w3 * s3, n2 * v3 * s4};
-        const double r7[4] = {F0 * s1, F0 * s2, F0 * s3, F0 * s4};
-        const double r8[4] = {F1 * s1, F1 * s2, F1 * s3, F1 * s4};
-        const double r9[4] = {F2 * s1, F2 * s2, F2 * s3, F2 * s4};
-        out[4] = qf_rk4_proj(y[4], r4, 0.0, 0.0, &b[0], dt);
-        out[5] = qf_rk4_proj(y[5], r5, 0.0, 0.0, &b[1], dt);
-        out[6] = qf_rk4_proj(y[6], r6, 0.0, 0.0, &b[2], dt);
-        out[7] = qf_rk4_proj(y[7], r7, 0.0, 0.0, &b[3], dt);
-        out[8] = qf_rk4_proj(y[8], r8, 0.0, 0.0, &b[4], dt);
-        out[9] = qf_rk4_proj(y[9], r9, 0.0, 0.0, &b[5], dt);
-    } else {
-        out[4] = y[4] + h6 * (G0 * s1 + 2.0 * (G0 * s2) + 2.0 * (G0 * s3) + G0 * s4);
-        out[5] = y[5] + h6 * (G1 * s1 + 2.0 * (G1 * s2) + 2.0 * (G1 * s3) + G1 * s4);
-        out[6] = y[6] + h6 * (n2 * y3 * s1 + 2.0 * (n2 * z3 * s2) + 2.0 * (n2 * w3 * s3) + n2 * v3 * s4);
-        out[7] = y[7] + h6 * (F0 * s1 + 2.0 * (F0 * s2) + 2.0 * (F0 * s3) + F0 * s4);
-        out[8] = y[8] + h6 * (F1 * s1 + 2.0 * (F1 * s2) + 2.0 * (F1 * s3) + F1 * s4);
-        out[9] = y[9] + h6 * (F2 * s1 + 2.0 * (F2 * s2) + 2.0 * (F2 * s3) + F2 * s4);
-    }
-    for (int k = 0; k < N_ST; k++) y[k] = out[k];
-}
-
 /* MRACController._rhs */
-static void rhs(const struct QfState *st, int c, const double y[N_ST], double x0, double x1, const double ph[3],
-                const QfVars *v, double d[N_ST]) {
+static void rhs(const struct MkState *st, int c, const double y[N_ST], double x0, double x1, const double ph[3],
+                const MkVars *v, double d[N_ST]) {
     const double *r1 = st->Aref[c], *pb = st->PB[c];
     const double x2 = y[3];
     const double s = pb[0] * (x0 - y[0]) + pb[1] * (x1 - y[1]) + pb[2] * (x2 - y[2]);
@@ -247,8 +194,8 @@ static void rhs(const struct QfState *st, int c, const double y[N_ST], double x0
 }
 
 /* MRACController._rk4 (the general path: sigma_mod != 0) */
-static void rk4(const struct QfState *st, int c, double y[N_ST], double x0, double x1, const double ph[3],
-                double dt, const QfVars *v) {
+static void rk4(const struct MkState *st, int c, double y[N_ST], double x0, double x1, const double ph[3],
+                double dt, const MkVars *v) {
     double k1[N_ST], k2[N_ST], k3[N_ST], k4[N_ST], tmp[N_ST];
     const double h2 = 0.5 * dt;
     rhs(st, c, y, x0, x1, ph, v, k1);
@@ -264,7 +211,7 @@ static void rk4(const struct QfState *st, int c, double y[N_ST], double x0, doub
         for (int k = 4; k < N_ST; k++) y[k] = clip(y[k], &st->bounds[c][k - 4]);
 }
 
-int qf_step(QfVars *v, struct QfState *s, double t, double dt, QfError *err) {
+int mk_step(MkVars *v, struct MkState *s, double t, double dt, MkError *err) {
     double meas[QF_N_MEAS], ref[QF_N_REF];
     if (qf_controller_inputs(v, t, meas, ref, err)) return 1;
     const double phi = meas[M_PHI], theta = meas[M_THETA];
@@ -300,8 +247,7 @@ int qf_step(QfVars *v, struct QfState *s, double t, double dt, QfError *err) {
         regressor(c, meas[M_VZ], phd, thd, psd, om_bar, ph);
         const double x0 = ex[c], x1 = exd[c], x2 = st[3];
         vc[c] = ff[c] + (st[4] * x0 + st[5] * x1 + st[6] * x2 - st[7] * ph[0] - st[8] * ph[1] - st[9] * ph[2]);
-        if (v->sigma_mod == 0.0) rk4_fast(s, c, st, x0, x1, ph, dt, v);
-        else rk4(s, c, st, x0, x1, ph, dt, v);
+        rk4(s, c, st, x0, x1, ph, dt, v);
     }
     /* Example 6 feedback linearisation with the beliefs */
     const double u1 = v->mass_hat * (v->g - vc[0]) / (cph * cth);

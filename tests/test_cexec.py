@@ -134,7 +134,7 @@ def test_phases_delays_and_a_period_that_does_not_divide_stop(fmus, tmp_path, al
                                                ("native-fmi3", "table1_smc")])
 def test_shipped_native_scenarios_run_in_c(tmp_path, flavour, scenario):
     """executor "auto" takes the C executor for the native flavours (FMI 2.0 and 3.0)."""
-    from quadfmu.native import flavour_overrides
+    from quadfmu.flavours import flavour_overrides
 
     path = ROOT / "scenarios" / f"{scenario}.toml"
     res, _ = _same(path, tmp_path, executor="auto", overrides=flavour_overrides(path, {"stop": 1.5}, flavour))
@@ -142,7 +142,7 @@ def test_shipped_native_scenarios_run_in_c(tmp_path, flavour, scenario):
 
 
 def test_auto_leaves_pythonfmu_and_jitter_to_the_python_loop(tmp_path):
-    from quadfmu.native import flavour_overrides
+    from quadfmu.flavours import flavour_overrides
 
     path = ROOT / "scenarios" / "table1_pid.toml"
     res = run_scenario(path, overrides={"stop": 0.05}, out_dir=tmp_path / "py")
