@@ -11,6 +11,7 @@ import operator
 from collections import deque
 
 NEG_INF = float("-inf")
+DRAW_BLOCK = 1024     # jitter draws made at a time (the C executor asks for the same blocks)
 
 
 class Ring:
@@ -31,8 +32,8 @@ class Ring:
         a = tick + self.d
         if self.jit:
             k = self.k
-            if self.buf is None or k >= 1024:
-                self.buf = (self.rng.random(1024) * self.jit).tolist()
+            if self.buf is None or k >= DRAW_BLOCK:
+                self.buf = (self.rng.random(DRAW_BLOCK) * self.jit).tolist()
                 k = 0
             a = a + self.buf[k]
             self.k = k + 1

@@ -73,14 +73,11 @@ def test_c_fmus_equal_reference(fmus, tmp_path, case):
 
 @pytest.mark.parametrize("case", sorted(CASES))
 def test_generic_schedules_equal_reference(fmus, tmp_path, case):
-    """The orchestrator's schedule kinds on the pythonfmu test FMUs (executor "c"); jitter is
-    left to the Python loop, saying so."""
+    """The orchestrator's schedule kinds on the pythonfmu test FMUs (executor "c"), jitter
+    included (the draws of links.py's Ring handed to the executor in its blocks)."""
     text, ov = CASES[case]
     scen = write_scenario(tmp_path, text.format(**{k: str(v) for k, v in fmus.items()}))
-    jitter = case == "jitter"
-    _, ex = _same(scen, tmp_path, used="compiled" if jitter else "c", overrides=ov or None)
-    if jitter:
-        assert "has jitter" in ex["reason"]
+    _same(scen, tmp_path, overrides=ov or None)
 
 
 PHASES = """
@@ -131,7 +128,7 @@ def test_phases_delays_and_a_period_that_does_not_divide_stop(fmus, tmp_path, al
 
 
 @pytest.mark.parametrize("flavour,scenario", [("native", "table1_asmc"), ("native", "spiral_pid_faults"),
-                                               ("native-fmi3", "table1_smc")])
+                                               ("native-fmi3", "table1_smc"), ("native", "flight_test_mrac")])
 def test_shipped_native_scenarios_run_in_c(tmp_path, flavour, scenario):
     """executor "auto" takes the C executor for the native flavours (FMI 2.0 and 3.0)."""
     from quadfmu.flavours import flavour_overrides
@@ -141,15 +138,10 @@ def test_shipped_native_scenarios_run_in_c(tmp_path, flavour, scenario):
     assert res.status == "completed"
 
 
-def test_auto_leaves_pythonfmu_and_jitter_to_the_python_loop(tmp_path):
-    from quadfmu.flavours import flavour_overrides
-
+def test_auto_leaves_pythonfmu_to_the_python_loop(tmp_path):
     path = ROOT / "scenarios" / "table1_pid.toml"
     res = run_scenario(path, overrides={"stop": 0.05}, out_dir=tmp_path / "py")
     assert res.info["executor"]["used"] == "compiled" and "pythonfmu" in res.info["executor"]["reason"]
-    path = ROOT / "scenarios" / "flight_test_pid.toml"
-    res = run_scenario(path, overrides=flavour_overrides(path, {"stop": 0.05}, "native"), out_dir=tmp_path / "j")
-    assert res.info["executor"]["used"] == "compiled" and "jitter" in res.info["executor"]["reason"]
 
 
 def test_fmi3_requested_end(fmus, tmp_path):

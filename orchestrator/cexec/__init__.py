@@ -13,10 +13,10 @@ from pathlib import Path
 from .. import cbuild
 
 HERE = Path(__file__).resolve().parent
-ABI = 1
+ABI = 2
 
 # cx_run's results (cexec.h)
-DONE, PAUSED, ROWS_FULL, FAILED, NONFINITE, STOP, DEFER, TERMINATE, ERROR = 0, 1, 2, 3, 4, 5, 6, 7, -1
+DONE, PAUSED, ROWS_FULL, FAILED, NONFINITE, STOP, DEFER, TERMINATE, DRAWS, ERROR = 0, 1, 2, 3, 4, 5, 6, 7, 8, -1
 OP_COPY, OP_RING, OP_STEP = 1, 2, 3
 
 _i32, _i64, _dbl, _vp, _sz = ctypes.c_int32, ctypes.c_int64, ctypes.c_double, ctypes.c_void_p, ctypes.c_size_t
@@ -49,7 +49,7 @@ class Pub(ctypes.Structure):
 
 
 class RingPlan(ctypes.Structure):
-    _fields_ = [("delay", _i64)]
+    _fields_ = [("delay", _i64), ("jitter", _dbl)]
 
 
 class ExprOp(ctypes.Structure):
@@ -73,7 +73,7 @@ class Plan(ctypes.Structure):
 
 class Event(ctypes.Structure):
     _fields_ = [("result", _i32), ("inst", _i32), ("name", ctypes.c_char_p), ("call", ctypes.c_char_p),
-                ("status", _i32), ("cond", _i32), ("tick", _i64), ("tv", _i64), ("h", _dbl),
+                ("status", _i32), ("cond", _i32), ("ring", _i32), ("pad0", _i32), ("tick", _i64), ("tv", _i64), ("h", _dbl),
                 ("t_end", _dbl), ("message", ctypes.c_char * 256)]
 
 
@@ -93,6 +93,7 @@ def library():
         lib.cx_run.argtypes = [_vp, _i64, _i64]
         lib.cx_accept.argtypes = [_vp, ctypes.c_int]
         lib.cx_ring_push.argtypes = [_vp, _i32, _dbl, _dbl]
+        lib.cx_ring_draws.argtypes = [_vp, _i32, _vp, _sz]
         lib.cx_last_event.restype = ctypes.POINTER(Event)
         lib.cx_last_event.argtypes = [_vp]
         for f in ("cx_next_tick", "cx_t_reached", "cx_points", "cx_last_tick"):

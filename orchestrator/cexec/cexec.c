@@ -14,6 +14,9 @@
 typedef struct {
     double *arr, *val;       /* arrival ticks and values, live from head to head + len */
     size_t head, len, cap;
+    double last;             /* the latest arrival (jitter: arrivals never go back) */
+    double *draws;           /* jitter: the host's draws, used from k on */
+    size_t n_draws, k;
 } ring;
 
 struct cx_exec {
@@ -275,6 +278,14 @@ static int step(cx_exec *x, const cx_op *o, int64_t tick)
             set_event(x, CX_ROWS_FULL, o->inst, tick);
             return CX_ROWS_FULL;
         }
+        for (int32_t m = 0; m < in->n_pub; m++) {
+            int32_t rg = p->pubs[in->first_pub + m].ring;
+            if (p->rings[rg].jitter != 0.0 && x->rings[rg].k >= x->rings[rg].n_draws) {
+                set_event(x, CX_DRAWS, o->inst, tick);
+                x->ev.ring = rg;
+                return CX_DRAWS;
+            }
+        }
         double tf = (double)tick / (double)p->base;
         int worst = 0, st;
         if (in->fmi == 3) {
@@ -331,7 +342,14 @@ static int step(cx_exec *x, const cx_op *o, int64_t tick)
     if (x->stage == 1) {
         for (int32_t m = 0; m < in->n_pub; m++) {
             const cx_pub *pb = &p->pubs[in->first_pub + m];
-            if (ring_push(&x->rings[pb->ring], (double)(tv + p->rings[pb->ring].delay), in->out_buf[pb->out])) {
+            ring *rg = &x->rings[pb->ring];
+            double a = (double)(tv + p->rings[pb->ring].delay);
+            if (p->rings[pb->ring].jitter != 0.0) {   /* links.py Ring.publish */
+                a = a + rg->draws[rg->k++];
+                if (a < rg->last) a = rg->last;
+            }
+            rg->last = a;
+            if (ring_push(rg, a, in->out_buf[pb->out])) {
                 set_event(x, CX_ERROR, o->inst, tick);
                 snprintf(x->ev.message, sizeof x->ev.message, "%s: out of memory for a history", in->name);
                 x->ended = 1;
@@ -545,8 +563,25 @@ CX_EXPORT cx_exec *cx_new(const cx_plan *plan, cx_instance *insts, char *err, si
     x->I = insts;
     x->t_reached = plan->start;
     x->last_tick = plan->start;
+    for (int32_t k = 0; k < plan->n_rings; k++)
+        x->rings[k].last = -INFINITY;
     x->ev.inst = -1;
     return x;
+}
+
+CX_EXPORT int cx_ring_draws(cx_exec *x, int32_t r, const double *draws, size_t n)
+{
+    if (r < 0 || r >= x->p->n_rings) return -1;
+    ring *rg = &x->rings[r];
+    if (n > rg->n_draws) {
+        double *d = realloc(rg->draws, n * sizeof(double));
+        if (!d) return -1;
+        rg->draws = d;
+    }
+    memcpy(rg->draws, draws, n * sizeof(double));
+    rg->n_draws = n;
+    rg->k = 0;
+    return 0;
 }
 
 CX_EXPORT int cx_ring_push(cx_exec *x, int32_t r, double arrival, double value)
@@ -582,6 +617,7 @@ CX_EXPORT void cx_free(cx_exec *x)
         for (int32_t k = 0; k < x->p->n_rings; k++) {
             free(x->rings[k].arr);
             free(x->rings[k].val);
+            free(x->rings[k].draws);
         }
         free(x->rings);
     }

@@ -13,7 +13,7 @@
    order.  The executor runs them against the instances, exactly as the reference loop does:
 
      CX_OP_COPY   in_buf[a] of inst = out_buf[c] of instance b          (zero-delay link)
-     CX_OP_RING   in_buf[a] of inst = ring_read(ring b, tick)            (delay / history)
+     CX_OP_RING   in_buf[a] of inst = ring_read(ring b, tick)     (delay / jitter / history)
      CX_OP_STEP   inst steps from tick with step size h (a double the planner computed in
                   the host's arithmetic); its outputs are valid at tv = tick + a:
                     FMI 2.0: fmi2SetReal (n_in > 0), fmi2DoStep(c, tick/base, h, fmi2True),
@@ -44,7 +44,7 @@
 #include "fmi2FunctionTypes.h"
 #include "fmi3FunctionTypes.h"
 
-#define CX_ABI_VERSION 1
+#define CX_ABI_VERSION 2
 
 #ifdef _WIN32
 #define CX_EXPORT __declspec(dllexport)
@@ -68,6 +68,9 @@ enum {
                            ends the run                                                     */
     CX_TERMINATE = 7,   /* FMI 3.0 terminateSimulation after the step: event.t_end (the
                            lastSuccessfulTime of an early return, else tick/base + h)        */
+    CX_DRAWS = 8,       /* ring event.ring (a connection with jitter) has used its draws: give
+                           it the next ones (cx_ring_draws), call cx_run again (nothing of the
+                           pending step has been done)                                        */
     CX_ERROR = -1       /* misuse (a bad plan, cx_run after an ending): event.message          */
 };
 
@@ -131,6 +134,9 @@ typedef struct {
 
 typedef struct {
     int64_t delay;                 /* arrival = tv + delay (ticks)                           */
+    double jitter;                 /* 0, or: arrival = max(tv + delay + draw, the previous
+                                      arrival), draw the ring's next value (the host's draws:
+                                      U(0, 1) * jitter in ticks, links.py Ring)              */
 } cx_ring_plan;
 
 /* Stop expressions: a stack machine over doubles, Python's semantics (truth: != 0.0, so NaN
@@ -186,6 +192,8 @@ typedef struct {
     const char *call;              /* "fmi2DoStep", ... (CX_FAILED)                           */
     int32_t status;                /* the FMI status (CX_FAILED; CX_NONFINITE: the worst)     */
     int32_t cond;                  /* CX_STOP, CX_DEFER: the condition's index               */
+    int32_t ring;                  /* CX_DRAWS: the ring                                      */
+    int32_t pad0;
     int64_t tick;                  /* the point's tick                                        */
     int64_t tv;                    /* the outputs' tick (CX_NONFINITE, CX_STOP, CX_DEFER)     */
     double h;                      /* the step size of that step                              */
@@ -203,6 +211,9 @@ CX_EXPORT cx_exec *cx_new(const cx_plan *plan, cx_instance *insts, char *err, si
 /* The history before the first point: push (arrival, value) into ring r, in arrival order
    (the orchestrator pushes (-inf, the producer's output after initialization)). 0 or -1. */
 CX_EXPORT int cx_ring_push(cx_exec *x, int32_t ring, double arrival, double value);
+
+/* The next `n` draws of ring r (after CX_DRAWS; copied): 0 or -1. */
+CX_EXPORT int cx_ring_draws(cx_exec *x, int32_t ring, const double *draws, size_t n);
 
 /* Run the points with tick < until_tick, at most max_points of them (<= 0: no limit), from
    where the last call stopped; the CX_* code (cx_event for the details). */

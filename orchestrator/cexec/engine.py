@@ -12,7 +12,8 @@ from __future__ import annotations
 
 import ctypes
 
-from . import DEFER, DONE, ERROR, FAILED, NONFINITE, PAUSED, ROWS_FULL, STOP, TERMINATE, library
+from . import DEFER, DONE, DRAWS, ERROR, FAILED, NONFINITE, PAUSED, ROWS_FULL, STOP, TERMINATE, library
+from ..links import DRAW_BLOCK
 from .planner import make_plan
 
 BATCH = 256
@@ -71,6 +72,13 @@ def run(run, cp, periodic: list, names: dict) -> None:
         while True:
             code = cx_run(x, E, BATCH)
             flush()
+            if code == DRAWS:
+                # the next draws of a jittered connection, as links.py Ring.publish makes them
+                ring = cp.rings[ev.ring]
+                draws = ring.rng.random(DRAW_BLOCK) * ring.jit
+                if lib.cx_ring_draws(x, ev.ring, draws.ctypes.data, DRAW_BLOCK):
+                    raise MemoryError("the C executor's draws")
+                continue
             if code == PAUSED or code == ROWS_FULL:
                 if signals.signum:
                     sync()

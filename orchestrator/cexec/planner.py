@@ -31,7 +31,7 @@ class CPlan:
     (per index: the row buffer, a float64 array (ROW_CAP, 1 + n_rec), or None), ``ring_init``
     ((ring, arrival, value) to push before the first point)."""
 
-    __slots__ = ("plan", "cinsts", "insts", "rows", "ring_init", "keep", "n_points", "needs_gil")
+    __slots__ = ("plan", "cinsts", "insts", "rows", "ring_init", "keep", "n_points", "needs_gil", "rings")
 
 
 def why_not(run, gil: bool = False) -> str | None:
@@ -48,10 +48,6 @@ def why_not(run, gil: bool = False) -> str | None:
                     "executor \"c\")")
         if I.row is not None and I.sink is None:
             return f"{I.name}: its rows go to several observers (no single row sink)"
-        for j, ring in I.rings:
-            if ring.jit:
-                return (f"the connection into {I.name}.{I.in_names[j]} has jitter (random link delays run "
-                        "in the Python loop until the links' C twin is there)")
     if max(abs(run.E), abs(run.S), run.base) >= _EXACT:
         return "ticks beyond 2**53"
     return None
@@ -138,6 +134,7 @@ def make_plan(run, algorithm) -> CPlan | str:
         ci.first_cond, ci.n_cond = len(cond_list), len(I.conds)
         cond_list += [conds[id(c)] for c in I.conds]
     cp.cinsts = cinsts
+    cp.rings = rings
     cp.ring_init = [(ring_index[id(r)], float(a), float(v)) for r in rings for a, v in r.q]
 
     p = Plan()
@@ -145,7 +142,7 @@ def make_plan(run, algorithm) -> CPlan | str:
     p.T, p.L, p.cycles = T, L, cycles
     for name, items, typ in (("head", head, Point), ("cycle", body, Point), ("tail", tail, Point),
                              ("ops", ops, Op), ("pubs", pubs, Pub),
-                             ("rings", [RingPlan(r.d) for r in rings], RingPlan),
+                             ("rings", [RingPlan(r.d, r.jit) for r in rings], RingPlan),
                              ("conds", cond_structs, Cond),
                              ("cond_list", cond_list, ctypes.c_int32), ("expr", expr, ExprOp)):
         arr = (typ * max(1, len(items)))(*items)
