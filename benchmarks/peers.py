@@ -11,9 +11,9 @@ Variants, each timed as wall time and CPU time:
   SetReal / GetReal / DoStep off: their effect, measured in the same run);
 * ``fmi native``, ``fmi native, nothing recorded``: the same with the native C twins
   (``--flavour native``: build/fmus/native/); an instance without a twin would keep its
-  pythonfmu FMU (named ``native*`` then); ``fmi native, no C step helper``: the native flavour
-  with ``RunOptions(c_step=False)`` (three ctypes calls per instance step and
-  the input copies in Python: the helper's effect, measured in the same run);
+  pythonfmu FMU (named ``native*`` then); ``fmi native, compiled points``: the native flavour
+  with ``RunOptions(executor="compiled")`` (the Python fast path instead of the C executor:
+  the executor's effect, measured in the same run);
   ``fmi native, rows kept, no CSV text``: recording as shipped but no text made
   (``results.block_parts`` returning nothing): the recording's share split into keeping the
   rows (this against nothing recorded) and their CSV text (the shipped run against this);
@@ -49,8 +49,8 @@ benchmark), format ``quadfmu-sweep-benchmark/1``::
 
 printed with the commit, date and load they were measured at.
 
-Alone: ``.venv/bin/python benchmarks/peers.py --reps 7 --only "fmi native" "fmi native, no C step
-helper" "C single loop"`` (the variants named, and the goals they give).
+Alone: ``.venv/bin/python benchmarks/peers.py --reps 7 --only "fmi native" "fmi native, compiled
+points" "C single loop"`` (the variants named, and the goals they give).
 """
 from __future__ import annotations
 
@@ -101,15 +101,15 @@ def native_overrides(scenario: Path) -> tuple[dict, list[str]]:
 
 
 def _timed(fn):
-    """A variant timed in this process: (wall s, CPU s)."""
+    """A variant timed in this process: (wall s, CPU s, the loop's CPU s ``fn`` returns, or None)."""
     def run():
         c0, w0 = time.process_time(), time.perf_counter()
-        fn()
-        return time.perf_counter() - w0, time.process_time() - c0
+        loop = fn()
+        return time.perf_counter() - w0, time.process_time() - c0, loop
     return run
 
 
-def _orchestrator(scenario, overrides, c_helper=True, text=True, reference_wrapper=False):
+def _orchestrator(scenario, overrides, executor="auto", text=True, reference_wrapper=False):
     """``text=False``: the rows kept as shipped but no CSV text made (``results.block_parts``
     replaced for the run): the recording's cost split into keeping the rows and their text.
     ``reference_wrapper``: the pythonfmu FMUs' binary without its fast paths (every FMI call
@@ -127,12 +127,13 @@ def _orchestrator(scenario, overrides, c_helper=True, text=True, reference_wrapp
         try:
             with tempfile.TemporaryDirectory(prefix="bench-") as d:
                 res = run_scenario(str(scenario), overrides=overrides, out_dir=d, backend="fmi", progress=False,
-                                   options=RunOptions(c_step=c_helper))
+                                   options=RunOptions(executor=executor))
         finally:
             results.block_parts = fmt
             os.environ.pop("QUADFMU_PYBOOT_REFERENCE", None)
         if res.status != "completed":
             raise RuntimeError(f"{scenario.name}: {res.status}: {res.message}")
+        return res.info["timing"]["loop_cpu_s"]
     return _timed(run)
 
 
@@ -226,8 +227,8 @@ def bench_peers(reps: int, log, only=None) -> dict:
                 "fmi python, nothing recorded": _orchestrator(SCENARIO, lean),
                 f"fmi native{star}": _orchestrator(SCENARIO, ov),
                 f"fmi native{star}, nothing recorded": _orchestrator(SCENARIO, {**ov, **lean}),
-                # the native flavour without the C step helper (backends/cstep.py): its effect
-                f"fmi native{star}, no C step helper": _orchestrator(SCENARIO, ov, c_helper=False),
+                # the native flavour without the C executor (orchestrator/cexec/): its effect
+                f"fmi native{star}, compiled points": _orchestrator(SCENARIO, ov, executor="compiled"),
                 f"fmi native{star}, rows kept, no CSV text": _orchestrator(SCENARIO, ov, text=False),
                 "plain-Python loop": _plain_python()}
     want = (lambda name: True) if not only else (lambda name: name.rstrip("*") in only or name in only)
@@ -249,17 +250,20 @@ def bench_peers(reps: int, log, only=None) -> dict:
             log(f"  libcosim skipped: {e}")
     for name, fn in variants.items():      # warm-up
         fn()
-    runs = {k: {"wall_s": [], "cpu_s": []} for k in variants}
+    runs = {k: {"wall_s": [], "cpu_s": [], "loop_cpu_s": []} for k in variants}
     names = list(variants)
     for r in range(reps):
         for name in (names if r % 2 == 0 else names[::-1]):
-            w, c = variants[name]()
+            w, c, *loop = variants[name]()
             runs[name]["wall_s"].append(w)
             runs[name]["cpu_s"].append(c)
+            # the loop's CPU time: run.json's timing.loop_cpu_s; a peer timed as a whole loop
+            # (the C single loop) is all loop
+            runs[name]["loop_cpu_s"].append(loop[0] if loop and loop[0] is not None else c)
     out = {"scenario": SCENARIO.name, "native_missing": missing, "c_loop_same_state": c_same, "variants": {}}
     for name, v in runs.items():
         out["variants"][name] = {k: {"median": statistics.median(x), "min": min(x), "max": max(x)}
-                                 for k, x in v.items()}
+                                 for k, x in v.items() if x}
         m = out["variants"][name]
         log(f"  {name:34s} wall {m['wall_s']['median']:7.3f} s  CPU {m['cpu_s']['median']:7.3f} s")
     return out
@@ -271,7 +275,11 @@ def _goal(measured, limit, op="<=", note=""):
 
 
 def peer_goals(p: dict) -> dict:
-    """Issue 17's goals from the peers' medians: {goal: {measured, limit, op, met, note}}."""
+    """Issue 24's goals from the peers' medians: {goal: {measured, limit, op, met, note}}:
+    the native flavour's loop (the C executor) within 2x of the C single loop (loop CPU
+    time), the native run at most 0.5x libcosim sequential (CPU), recording at most 10 % of
+    a run (loop CPU: 1 - nothing recorded / shipped); the python flavour's ratio to the
+    plain-Python loop (issue 17's 3x) for comparison."""
     v = p["variants"]
     star = "*" if p["native_missing"] else ""
     note = f"mixed flavour: {', '.join(p['native_missing'])} without a native twin" if star else ""
@@ -279,23 +287,27 @@ def peer_goals(p: dict) -> dict:
     g = {}
 
     def ratio(a, b, key):
-        if a not in v or b not in v:
+        if a not in v or b not in v or key not in v[a] or key not in v[b]:
             return None
         return v[a][key]["median"] / v[b][key]["median"]
 
+    g["native flavour loop (C executor) / C single loop (loop CPU)"] = _goal(
+        ratio(nat, "C single loop", "loop_cpu_s"), 2.0,
+        note=note if "C single loop" in v else "the C single loop did not build or run (see the log)")
+    g["native flavour loop, nothing recorded / C single loop (loop CPU)"] = _goal(
+        ratio(f"{nat}, nothing recorded", "C single loop", "loop_cpu_s"), 2.0, note="the same without recording")
+    g["native flavour, C executor / compiled points (loop CPU)"] = _goal(
+        ratio(nat, f"{nat}, compiled points", "loop_cpu_s"), 1.0, note="the executor against the Python fast path")
     for key in ("cpu_s", "wall_s"):
         k = key.split("_")[0]
         g[f"python flavour / plain-Python loop ({k})"] = _goal(ratio("fmi python", "plain-Python loop", key), 3.0)
-        g[f"native flavour / C single loop ({k})"] = _goal(
-            ratio(nat, "C single loop", key), 15.0,
-            note=note if "C single loop" in v else "the C single loop did not build or run (see the log)")
         g[f"native flavour / libcosim, same archive and FMUs ({k})"] = _goal(
             ratio(nat, cosim, key), 0.5,
             note=(note or "against libcosim with no worker thread") if cosim in v
             else "libcosim sequential did not run (see the log)")
-        for flav, name in (("python", "fmi python"), ("native", nat)):
-            r = ratio(f"{name}, nothing recorded", name, key)
-            g[f"recording share, {flav} flavour ({k})"] = _goal(None if r is None else 1.0 - r, 0.10)
+    for flav, name in (("python", "fmi python"), ("native", nat)):
+        r = ratio(f"{name}, nothing recorded", name, "loop_cpu_s")
+        g[f"recording share, {flav} flavour (loop CPU)"] = _goal(None if r is None else 1.0 - r, 0.10)
     return g
 
 

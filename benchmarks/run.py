@@ -321,8 +321,7 @@ def bench_calls(n: int, log) -> dict:
     """Per-call cost of fmi2SetReal (every input), fmi2DoStep (5 ms) and fmi2GetReal (every
     output) of one instance through the fmi backend's own bound functions and arguments (the
     prototypes without argtypes, ``fmi2.RAW_CALLS``) and through fmpy's prototypes (the reference
-    path), and the three as one call of the C step helper (``backends/cstep.py``, ``qs_step``); us
-    per call, CPU time, median of 3 loops of n calls.  DoStep includes the model's step.
+    path); us per call, CPU time, median of 3 loops of n calls.  DoStep includes the model's step.
     ``pythonfmu, reference wrapper``: the same pythonfmu FMU with every call through pythonfmu
     (QUADFMU_PYBOOT_REFERENCE at instantiation: fmus/native/quadfmu_pyboot.c's fast paths off)."""
     import ctypes
@@ -365,26 +364,6 @@ def bench_calls(n: int, log) -> dict:
             "fmpy": (lambda: f["fmi2SetReal"](comp, b._in_vr, len(ins), b.in_buf), do_fmpy,
                      lambda: f["fmi2GetReal"](comp, b._out_vr, len(outs), b._out_buf))}
         row = {"fmu": rel, "flavour": flavour, "inputs": len(ins), "outputs": len(outs)}
-        from orchestrator.backends import cstep
-
-        lib = cstep.library()
-        if lib is not None and getattr(b, "_c_keep", None) is not None:
-            # SetReal + DoStep + GetReal as one call of the C step helper (qs_step)
-            qstep = cstep.prototypes(lib, b.keep_gil)[1]
-            _, ref, res3 = b._c_keep
-
-            def helper():
-                t[0] += h
-                return qstep(ref, ctypes.c_double(t[0] - h), ch, res3)
-            per = []
-            for _ in range(3):
-                c0 = time.process_time()
-                for _ in range(n):
-                    st = helper()
-                per.append(1e6 * (time.process_time() - c0) / n)
-                if st > 1:
-                    raise RuntimeError(f"{rel}: the C step helper returned {st}")
-            row["helper_us"] = statistics.median(per)
         for pname, fns in paths.items():
             for call, fn in zip(("SetReal", "DoStep", "GetReal"), fns):
                 per = []
@@ -401,8 +380,7 @@ def bench_calls(n: int, log) -> dict:
         out[key] = row
         log(f"  {key:28s} ({len(ins):2d} in, {len(outs):2d} out)  "
             + "  ".join(f"{c} {row[f'{c}_raw_us']:.2f} us (fmpy {row[f'{c}_fmpy_us']:.2f})"
-                        for c in ("SetReal", "DoStep", "GetReal"))
-            + (f"  all three in one C step helper call {row['helper_us']:.2f} us" if "helper_us" in row else ""))
+                        for c in ("SetReal", "DoStep", "GetReal")))
     return out
 
 
@@ -467,12 +445,11 @@ def table(res: dict) -> str:
         lines += _missions_table(res)
     if res.get("calls"):
         lines.append("| FMI call, us per call (CPU) | inputs / outputs | SetReal | DoStep (incl. the model) | GetReal "
-                     "| all three, one C step helper call | SetReal, fmpy's prototypes | DoStep, fmpy's | GetReal, fmpy's |")
-        lines.append("|---|---|---|---|---|---|---|---|---|")
+                     "| SetReal, fmpy's prototypes | DoStep, fmpy's | GetReal, fmpy's |")
+        lines.append("|---|---|---|---|---|---|---|---|")
         for k, r in res["calls"].items():
-            hlp = f"{r['helper_us']:.2f}" if r.get("helper_us") is not None else "-"
             lines.append(f"| {r['flavour'].split(',')[0]} {k} | {r['inputs']} / {r['outputs']} | {r['SetReal_raw_us']:.2f} "
-                         f"| {r['DoStep_raw_us']:.2f} | {r['GetReal_raw_us']:.2f} | {hlp} | {r['SetReal_fmpy_us']:.2f} "
+                         f"| {r['DoStep_raw_us']:.2f} | {r['GetReal_raw_us']:.2f} | {r['SetReal_fmpy_us']:.2f} "
                          f"| {r['DoStep_fmpy_us']:.2f} | {r['GetReal_fmpy_us']:.2f} |")
         lines.append("")
     lines += _rest_table(res)

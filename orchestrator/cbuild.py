@@ -1,4 +1,4 @@
-"""The orchestrator's own C libraries (the C step helper, the C executor), compiled on first use.
+"""The orchestrator's own C library (the C executor, cexec/), compiled on first use.
 
 :func:`load` compiles C sources with the machine's C compiler (``$CC`` or ``cc``) into a shared
 library cached by the hash of the sources, the headers, the compiler and the flags in

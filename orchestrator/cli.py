@@ -38,8 +38,8 @@ def add_run_subcommands(subparsers, summary_hook: Callable | None = None) -> Non
                                   for n, c in BACKENDS.items()))
     p.add_argument("--executor", choices=EXECUTORS, default="auto",
                    help="how the schedule runs (same results): auto (default: the C executor where "
-                        "every instance and link can be driven from C, else compiled), c, compiled "
-                        "(Python points), reference (the reference loop and every reference path)")
+                        "every instance can be driven from C, else compiled), compiled (Python "
+                        "points), reference (the reference loop and every reference path)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--force", action="store_true",
                    help="--out holds an earlier run: delete it first (default: refuse)")

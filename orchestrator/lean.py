@@ -20,28 +20,19 @@ time and the buffer's bytes appended inline, the reference loop's ``row(t, vals)
 call), the stop conditions.  The one difference: ``run.t_reached`` is updated once per
 point (after its last step) rather than per step; nothing reads it inside a point.
 
-With the C step helper (``backends/cstep.py``; ``RunOptions.c_step``), each run of a point's ops that
-the helper can do (fmi2 instances on the all-Real path: input copies from such instances,
-SetReal, DoStep, GetReal, statuses, the non-finite check) is one ``qs_run`` call, and the
-Python lines after it are each step's count, ``vals``, row and stop conditions (``_segments``
-says where a run must end: after a step with publications or stop conditions, at a change of
-GIL kind, at an op the helper cannot do).  A call that stops early goes to ``c_slow``: the
-Python part of the steps before, then the reference handler of the failed call or the
-reference non-finite check, and the rest of the run of ops if that check passes.
-Instances nothing in Python reads during the points keep no ``vals`` list (``_lazy``,
-``Lean.finish``).
+The C executor (``cexec/``) runs the whole schedule in C where its planner allows; these
+compiled points are the Python fast path for the runs it leaves (typed instances, the python
+backend, a stop condition it does not compile), and ``tick_points`` / ``_schedule`` /
+``point_ops`` / ``step_size`` are the schedule both read.
 
 ``RunOptions(executor="reference")`` runs the reference loop alone (the tests compare the two
-on every kind of schedule; ``c_step=False`` or the helper unavailable keeps the points in Python).  A cycle of more than ``MAX_CYCLE_POINTS`` points, or a run shorter
-than its periodic part, runs the reference loop alone.
+on every kind of schedule).  A cycle of more than ``MAX_CYCLE_POINTS`` points, or a run
+shorter than its periodic part, runs the reference loop alone.
 """
 from __future__ import annotations
 
-import ctypes
 import heapq
 import math
-
-from .backends import cstep
 
 MAX_CYCLE_POINTS = 4096
 
@@ -49,10 +40,9 @@ MAX_CYCLE_POINTS = 4096
 class Lean:
     """The compiled periodic part: from tick ``T``, ``cycles`` repetitions of ``points``
     ((offset, function) per point of one cycle of length ``L``); ``heap_at(k)`` is the
-    reference loop's heap after k cycles; ``lazy``: the fmi2 instances whose ``vals`` the
-    compiled points do not keep (nothing in Python reads them there): ``finish`` sets them."""
+    reference loop's heap after k cycles."""
 
-    __slots__ = ("T", "L", "cycles", "points", "snapshot", "lazy", "base", "row_ticks")
+    __slots__ = ("T", "L", "cycles", "points", "snapshot", "base", "row_ticks")
 
     def begin(self) -> None:
         """Before the first compiled point: the recorder's stores whose rows the points append
@@ -62,10 +52,7 @@ class Lean:
             store.implicit(self.T, self.L, offsets, self.base)
 
     def finish(self) -> None:
-        """After the last compiled point: every instance's ``vals`` its outputs (the reference
-        loop reads them on); the stores' rows have their times again."""
-        for b in self.lazy:
-            b.vals = b.out_buf[:]
+        """After the last compiled point: the stores' rows have their times again."""
         for store, _ in self.row_ticks:
             store.end_implicit()
 
@@ -153,6 +140,21 @@ def _schedule(insts, S: int, E: int):
     return T, L, cycle, snapshot, max_next
 
 
+def step_size(I, t: int, nt: int, base: int) -> tuple[float, int]:
+    """(the step size, the outputs' tick offset) of ``I``'s step from point t to nt, as the
+    reference loop's ``step`` computes them."""
+    if I.continuous:
+        return (nt - t) / base, nt - t
+    return I.h, (I.period if I.end else 0)
+
+
+def point_ops(algorithm, t: int, due) -> list:
+    """What ``algorithm.point`` does at point t: ("read" | "step", instance) in its order."""
+    ops = []
+    algorithm.point(list(due), t, lambda I, t: ops.append(("read", I)), lambda I, t: ops.append(("step", I)))
+    return ops
+
+
 def compile_lean(run, algorithm, names: dict) -> Lean | None:
     """The compiled periodic part of ``run``'s schedule, or None (reference loop only).
     ``names``: the helpers of ``loop.py`` (fail_step, fail_nonfinite, condition, after_step)."""
@@ -166,8 +168,7 @@ def compile_lean(run, algorithm, names: dict) -> Lean | None:
     if cycles <= 0:
         return None
     idx = {I.name: k for k, I in enumerate(insts)}
-    # DT: the points' time as the C helper's argument (one c_double, its value set per point)
-    env = {"base": base, "run": run, "c_slow": c_slow, "DT": ctypes.c_double(), **names}
+    env = {"base": base, "run": run, **names}
     for k, I in enumerate(insts):
         env[f"I{k}"] = I
         env[f"b{k}"] = I.b
@@ -175,227 +176,32 @@ def compile_lean(run, algorithm, names: dict) -> Lean | None:
     lean = Lean()
     lean.T, lean.L, lean.cycles, lean.snapshot = T, L, cycles, snapshot
     lean.points = []
-    c_points = run.options.c_step and cstep.library() is not None
-    lean.lazy = _lazy(insts, c_points)
     lean.base = base
     row_ticks: dict = {}        # instance name -> (store, its rows' tick offsets in a cycle)
     for n, (off, due, nexts) in enumerate(cycle):
         t = T + off
-        ops = []
-        algorithm.point(list(due), t, lambda I, t: ops.append(("read", I)), lambda I, t: ops.append(("step", I)))
+        ops = point_ops(algorithm, t, due)
         nt_of = {I.name: nt for I, nt in zip(due, nexts)}
         lines = ["def point(t, tf):"]
-        dtv_max = None
-        hd = {}
-        for op, I in ops:
-            if op == "step":
-                nt = nt_of[I.name]
-                h = (nt - t) / base if I.continuous else I.h
-                dtv = (nt - t) if I.continuous else (I.period if I.end else 0)
-                dtv_max = dtv if dtv_max is None else max(dtv_max, dtv)
-                hd[I.name] = (h, dtv)
+        hd = {I.name: step_size(I, t, nt_of[I.name], base) for op, I in ops if op == "step"}
         for op, I in ops:
             if op == "step" and _row_store(I) is not None:
                 row_ticks.setdefault(I.name, (_row_store(I), []))[1].append(off + hd[I.name][1])
-        segs = _segments(ops) if c_points else [("py", ops)]
-        if any(kind == "c" for kind, _ in segs):
-            lines.append("    dtf = DT")
-            lines.append("    dtf.value = tf")
-        for m, seg in enumerate(segs):
-            if seg[0] == "c":
-                lines += _c_lines(seg[1], idx, env, hd, f"{n}_{m}", base, names, lean.lazy)
-                continue
-            for op, I in seg[1]:
-                k = idx[I.name]
-                if op == "read":
-                    lines += _read_lines(I, k, env)
-                else:
-                    lines += _step_lines(I, k, env, *hd[I.name], f"{n}_{k}")
-        if dtv_max is not None:
-            lines += [f"    tr = t + {dtv_max}", "    if tr > run.t_reached:", "        run.t_reached = tr"]
+            k = idx[I.name]
+            if op == "read":
+                lines += _read_lines(I, k, env)
+            else:
+                lines += _step_lines(I, k, env, *hd[I.name], f"{n}_{k}")
+        if hd:
+            lines += [f"    tr = t + {max(d for _, d in hd.values())}", "    if tr > run.t_reached",
+                      "        run.t_reached = tr"]
+            lines[-2] += ":"
         lines.append("    return None")
         ns = dict(env)
         exec(compile("\n".join(lines), f"<lean point {n}>", "exec"), ns)   # noqa: S102 - our own text
         lean.points.append((off, ns["point"]))
     lean.row_ticks = list(row_ticks.values())
     return lean
-
-
-def _c_able(I, op: str) -> bool:
-    """Whether the C helper can do this op: an fmi2 instance on the raw all-Real path
-    (``b.step_op()``), and for a read every zero-delay source such an instance too (histories are
-    read in Python, before the op's segment)."""
-    if not _c_own(I.b):
-        return False
-    return op == "step" or all(_c_own(B) for _, B, _ in I.links)
-
-
-def _c_own(b) -> bool:
-    """``b`` has a C helper op (None if its ``step`` was replaced after configure: a wrapper,
-    a test hook must run, so its instance keeps its Python lines)."""
-    return b.step_op() is not None
-
-
-def _segments(ops: list) -> list:
-    """The point's ops as ("c", ops) runs for one qs_run call each and ("py", ops) runs.  A C
-    run ends after a step whose instance publishes into histories or has stop conditions
-    (Python must run those before any later op), and where the GIL kind changes."""
-    segs, cur, gil = [], None, None
-    for op, I in ops:
-        if not _c_able(I, op):
-            cur = None
-            if segs and segs[-1][0] == "py":
-                segs[-1][1].append((op, I))
-            else:
-                segs.append(("py", [(op, I)]))
-            continue
-        if cur is None or I.b.keep_gil != gil:
-            cur, gil = [], I.b.keep_gil
-            segs.append(("c", cur))
-        cur.append((op, I))
-        if op == "step" and (I.pubs or I.conds):
-            cur = None
-    return segs
-
-
-class CSegment:
-    """One qs_run call of a point: the plan, and per op the instance, step size and output-time
-    offset of its step (None for a read alone)."""
-
-    __slots__ = ("plan", "items", "run", "base", "names")
-
-
-def _lazy(insts, c_points: bool) -> list:
-    """The fmi2 instances (C helper) whose ``vals`` nothing in Python reads during the compiled
-    points, so the fast path leaves them out (the C helper copies from the outputs buffer,
-    stop conditions read it through ``Outputs``, the recorder's RowStore appends its bytes):
-    no row but an inline one (``_row_store``), no publications of their own, every
-    instance reading them reads in C, and every stop condition reading them belongs to C
-    instances only (a Python step evaluates its conditions on the backends' ``vals``)."""
-    if not c_points:
-        return []
-    read = set()
-    for I in insts:
-        if not _c_able(I, "read"):
-            read.update(id(B) for _, B, _ in I.links)
-        for cond in I.conds:
-            if not all(_c_able(J, "step") for J in insts if any(J.b is b for b in cond.args)):
-                read.update(id(b) for b in cond.args)
-    return [I.b for I in insts if _c_able(I, "step") and (I.row is None or _row_store(I) is not None)
-            and not I.pubs and id(I.b) not in read]
-
-
-class Outputs:
-    """What a stop condition reads of a C-helper instance in the compiled points: ``vals``
-    its outputs buffer (the values its ``vals`` list would hold)."""
-
-    __slots__ = ("vals",)
-
-    def __init__(self, b):
-        self.vals = b.out_buf
-
-
-def _c_lines(seg: list, idx: dict, env: dict, hd: dict, tag: str, base: int, names: dict,
-             lazy: list) -> list[str]:
-    """A run of C-able ops: histories read in Python, then one qs_run call; its fast path
-    (every op ran through) does each step's Python part (``_post_lines``), its slow path
-    ``c_slow`` (a failed call, a non-finite output)."""
-    ops, items, keep, out = [], [], [], []
-    pending = None            # (instance, copies) of a read not yet attached to an op
-    for op, I in seg:
-        b = I.b
-        if op == "read":
-            for m, (j, ring) in enumerate(I.rings):
-                k = idx[I.name]
-                env[f"rr{k}_{m}"], env[f"buf{k}"] = ring.read, b.in_buf
-                out.append(f"    buf{k}[{j}] = rr{k}_{m}(t)")
-            if pending is not None:
-                ops.append(_copy_op(*pending, keep))
-                items.append(None)
-            pending = (I, I.links) if I.links else None
-            continue
-        h, dtv = hd[I.name]
-        o = cstep.make_op(b, h)
-        if pending is not None and pending[0] is I:
-            cstep.copies(o, pending[1], keep)
-            pending = None
-        elif pending is not None:
-            ops.append(_copy_op(*pending, keep))
-            items.append(None)
-            pending = None
-        ops.append(o)
-        items.append((I, h, dtv))
-    if pending is not None:
-        ops.append(_copy_op(*pending, keep))
-        items.append(None)
-    S = CSegment()
-    S.plan, S.items, S.base, S.names = cstep.Plan(ops, keep), items, base, names
-    S.run = cstep.prototypes(cstep.library(), seg[0][1].b.keep_gil)[0]
-    env[f"S{tag}"], env[f"Q{tag}"], env[f"P{tag}"], env[f"R{tag}"] = S, S.run, S.plan.ops, S.plan.res
-    n = S.plan.n
-    out.append(f"    r = Q{tag}(P{tag}, 0, {n}, dtf, R{tag})")
-    out.append(f"    if r != {n}:")
-    out.append(f"        c_slow(S{tag}, r, t, tf, dtf)")
-    out.append("    else:")
-    for it in items:
-        if it is not None:
-            I, _, dtv = it
-            out += _post_lines(I, idx[I.name], env, dtv, "        ", any(I.b is b for b in lazy))
-    if out[-1] == "    else:":
-        out.append("        pass")
-    return out
-
-
-def _copy_op(I, links, keep) -> "cstep.Op":
-    o = cstep.make_op(I.b)
-    o.do_step = 0
-    cstep.copies(o, links, keep)
-    return o
-
-
-def _post_lines(I, k: int, env: dict, dtv: int, ind: str, lazy: bool) -> list[str]:
-    """What the reference ``step`` does after a step that the C helper made and checked (the
-    statuses, the outputs' finiteness): the count, the outputs as the instance's ``vals``
-    (unless ``lazy``: ``Lean.finish``), publications, the row, the stop conditions."""
-    env[f"I{k}"], env[f"b{k}"], env[f"out{k}"] = I, I.b, I.b.out_buf
-    out = [f"{ind}I{k}.steps += 1"]
-    if not lazy:
-        out.append(f"{ind}vals = b{k}.vals = out{k}[:]")
-    if I.pubs or I.conds or (I.row is not None and _row_store(I) is None):
-        out.append(f"{ind}tv = t + {dtv}")
-    return out + _tail_lines(I, k, env, ind, outputs=True)
-
-
-def c_slow(S, r: int, t: int, tf: float, dtf) -> None:
-    """A qs_run call stopped at op ``r``: the Python part of the steps before it, then the
-    reference path's answer: a failed call (the instance's own handler, then ``fail_step``),
-    or outputs the C check flagged (the reference check decides; if they pass, the rest of
-    the segment runs on)."""
-    plan, items, done = S.plan, S.items, 0
-    while True:
-        for it in items[done:r]:
-            if it is not None:
-                _post(S, *it, t)
-        if r == plan.n:
-            return
-        I, h, dtv = items[r]
-        code, st = plan.res[0], plan.res[1]
-        if code != cstep.NONFINITE:
-            S.names["fail_step"](I, t, I.b.c_failed(code, st, tf, h), S.base)
-        _post(S, I, h, dtv, t)     # the reference check decides
-        done = r + 1
-        r = S.run(plan.ops, done, plan.n, dtf, plan.res) if done < plan.n else plan.n
-
-
-def _post(S, I, h, dtv, t) -> None:
-    """The instance's outputs as its ``vals`` (and those of the C-helper instances its stop
-    conditions read: a lazy one's may be old), then the reference loop's ``after_step``."""
-    I.b.vals = I.b.out_buf[:]
-    for cond in I.conds:
-        for b in cond.args:
-            if b.step_op() is not None:
-                b.vals = b.out_buf[:]
-    S.names["after_step"](I, t, t + dtv, S.base)
 
 
 def _read_lines(I, k: int, env: dict) -> list[str]:
@@ -440,9 +246,8 @@ def _row_store(I):
     return None
 
 
-def _tail_lines(I, k: int, env: dict, ind: str, outputs: bool = False) -> list[str]:
-    """Publications, the row, the stop conditions of one step (``vals``, ``tv`` bound);
-    ``outputs``: the conditions read C-helper instances through ``Outputs``."""
+def _tail_lines(I, k: int, env: dict, ind: str) -> list[str]:
+    """Publications, the row, the stop conditions of one step (``vals``, ``tv`` bound)."""
     out = []
     for m, (ring, i) in enumerate(I.pubs):
         env[f"pub{k}_{m}"] = ring.publish
@@ -461,7 +266,7 @@ def _tail_lines(I, k: int, env: dict, ind: str, outputs: bool = False) -> list[s
         env[f"C{k}_{m}"], env[f"F{k}_{m}"] = cond, cond.fn
         args = []
         for a, B in enumerate(cond.args):
-            env[f"X{k}_{m}_{a}"] = Outputs(B) if outputs and B.step_op() is not None else B
+            env[f"X{k}_{m}_{a}"] = B
             args.append(f"X{k}_{m}_{a}")
         out.append(f"{ind}if tv >= {cond.after} and F{k}_{m}({', '.join(args)}):")
         out.append(f"{ind}    condition(C{k}_{m}, tv, base)")

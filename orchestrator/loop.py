@@ -9,7 +9,7 @@ status, then ``after_step`` the finiteness, publishes into histories, hands the 
 recorder, checks the stop conditions; ``step`` schedules the instance's next point.  Observers' ``periodic`` runs
 about every 256 points.  A failure or a stop condition ends the loop with :class:`Stop`.
 
-With ``RunOptions.executor`` "auto" or "c", the C executor (``cexec/``) runs every point when
+With ``RunOptions.executor`` "auto", the C executor (``cexec/``) runs every point when
 its planner allows (``cexec/engine.py``, the same handlers below for every event it hands
 back); else, or with "compiled": between the points before the schedule's periodic part and
 the rest, the periodic part runs
@@ -122,7 +122,7 @@ def master_loop(run, algorithm, periodic: list) -> None:
     names = {"fail_step": fail_step, "fail_nonfinite": fail_nonfinite, "condition": condition,
              "after_step": after_step}
     executor = run.options.executor
-    if executor in ("auto", "c"):
+    if executor == "auto":
         cplan, reason = cexec_engine.prepare(run, algorithm)
         if cplan is not None:
             run.executor = {"used": "c", "points": cplan.n_points}

@@ -9,27 +9,19 @@ field.
 """
 from __future__ import annotations
 
-import os
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 
-EXECUTORS = ("auto", "c", "compiled", "reference")
-
-
-def _c_step_default() -> bool:
-    return os.environ.get("ORCHESTRATOR_CSTEP", "1") != "0"
+EXECUTORS = ("auto", "compiled", "reference")
 
 
 @dataclass(frozen=True)
 class RunOptions:
     """How a run is executed (never what it computes: every choice gives the same results).
 
-    * ``executor``: "auto" (the C executor, ``cexec/``, when the planner finds every
-      instance and link drivable from C, else "compiled"), "c" (the same; the reason it is
-      not used goes to run.json's ``executor``), "compiled" (the schedule's periodic part as
+    * ``executor``: "auto" (the C executor, ``cexec/``, when its planner finds every
+      instance drivable from C, else "compiled"; run.json's ``executor`` says which ran and
+      why), "compiled" (the schedule's periodic part as
       compiled Python points, ``lean.py``), "reference" (the heap loop of ``loop.py`` alone);
-    * ``c_step``: the fmi backend steps FMI 2.0 all-Real instances through the C step helper
-      (``backends/cstep.py``), and the compiled points hand it runs of ops (default: on
-      unless ``ORCHESTRATOR_CSTEP=0`` is in the environment);
     * ``binary_rows``: the recorder keeps rows of C doubles as bytes (``results.RowStore``);
       False: every row as the list handed;
     * ``raw_calls``: FMI 2.0 SetReal / DoStep / GetReal through prototypes without argtypes;
@@ -41,7 +33,6 @@ class RunOptions:
     """
 
     executor: str = "auto"
-    c_step: bool = field(default_factory=_c_step_default)
     binary_rows: bool = True
     raw_calls: bool = True
     keep_gil_for_pythonfmu: bool = True
@@ -54,7 +45,7 @@ class RunOptions:
     @classmethod
     def reference(cls) -> "RunOptions":
         """Every reference path: the heap loop, three fmpy calls per step, rows as lists."""
-        return cls(executor="reference", c_step=False, binary_rows=False, raw_calls=False,
+        return cls(executor="reference", binary_rows=False, raw_calls=False,
                    keep_gil_for_pythonfmu=False, cache_function_tables=False)
 
     def but(self, **changes) -> "RunOptions":

@@ -120,7 +120,7 @@ def generic_fmus() -> dict[str, Path]:
                 declare_start_of_step(fmu)
             build_fmi3(root)
             build_c_fmu(root, "typed2", "Typed2", 2)     # standard step semantics, every FMI 2.0 type
-            build_c_fmu(root, "creal2", "CReal2", 2)     # Real only (the C step helper), failure modes
+            build_c_fmu(root, "creal2", "CReal2", 2)     # Real only (the C executor), failure modes
             build_c_fmu(root, "typed3", "Typed3", 3)     # FMI 3.0 scalar types
             build_c_fmu(root, "array3", "Array3", 3)     # FMI 3.0 arrays
             for src, ident in (("clocked3", "Clocked3"),):

@@ -5,7 +5,7 @@ semantics, phases, a period that does not divide stop, fixed delays (histories),
 conditions, every failure kind of a C FMU (fmi2SetReal / fmi2DoStep / fmi2GetReal errors, Fatal,
 the FMU's request to end the simulation, NaN, a sum that overflows, huge finite outputs),
 FMI 3.0 (the project's native-fmi3 FMUs, terminateSimulation); pythonfmu FMUs driven from C
-under executor "c" (the GIL held); the runs it must leave to the Python loop (jitter, typed
+under executor "auto" (the GIL held); the runs it must leave to the Python loop (jitter, typed
 instances) say why; and the stop-expression machine against Python on values that make
 Python raise."""
 from __future__ import annotations
@@ -41,7 +41,7 @@ def _run(scen, out: Path, options, **kw):
     return res, files, stable_info(info), info.get("executor")
 
 
-def _same(scen, tmp_path, executor="c", used="c", **kw):
+def _same(scen, tmp_path, executor="auto", used="c", **kw):
     """The executor's run equals the reference loop's; ``used``: the loop that must have run."""
     a = _run(scen, tmp_path / "c", RunOptions(executor=executor), **kw)
     b = _run(scen, tmp_path / "ref", RunOptions.reference(), **kw)
@@ -56,7 +56,7 @@ def _same(scen, tmp_path, executor="c", used="c", **kw):
 @pytest.mark.parametrize("case", sorted(C_CASES))
 def test_c_fmus_equal_reference(fmus, tmp_path, case):
     """Every schedule and failure of the C chain (tests/fmus_generic/creal2.c), the pythonfmu
-    clock source and consumer driven from C with the GIL held (executor "c")."""
+    clock source and consumer driven from C with the GIL held (executor "auto")."""
     algo, sem, rate_b, mode, delay, extra = C_CASES[case]
     names = {k: str(v) for k, v in fmus.items()}
     text = CCHAIN.format(algo=algo, sem=sem, rate_b=rate_b, mode=mode, delay=delay,
@@ -73,7 +73,7 @@ def test_c_fmus_equal_reference(fmus, tmp_path, case):
 
 @pytest.mark.parametrize("case", sorted(CASES))
 def test_generic_schedules_equal_reference(fmus, tmp_path, case):
-    """The orchestrator's schedule kinds on the pythonfmu test FMUs (executor "c"), jitter
+    """The orchestrator's schedule kinds on the pythonfmu test FMUs (executor "auto"), jitter
     included (the draws of links.py's Ring handed to the executor in its blocks)."""
     text, ov = CASES[case]
     scen = write_scenario(tmp_path, text.format(**{k: str(v) for k, v in fmus.items()}))
@@ -138,10 +138,12 @@ def test_shipped_native_scenarios_run_in_c(tmp_path, flavour, scenario):
     assert res.status == "completed"
 
 
-def test_auto_leaves_pythonfmu_to_the_python_loop(tmp_path):
+def test_python_flavour_runs_in_c_with_the_gil_held(tmp_path):
+    """The pythonfmu FMUs (the python flavour) are driven from C too, the executor called with
+    the GIL held (their binary takes it in every call)."""
     path = ROOT / "scenarios" / "table1_pid.toml"
-    res = run_scenario(path, overrides={"stop": 0.05}, out_dir=tmp_path / "py")
-    assert res.info["executor"]["used"] == "compiled" and "pythonfmu" in res.info["executor"]["reason"]
+    res, _ = _same(path, tmp_path, overrides={"stop": 0.3})
+    assert res.status == "completed"
 
 
 def test_fmi3_requested_end(fmus, tmp_path):
@@ -177,7 +179,7 @@ def test_signal_ends_the_run_between_batches(fmus, tmp_path, monkeypatch):
     monkeypatch.setattr(observers.CsvRecorder, "periodic", lambda self, t, orig=observers.CsvRecorder.periodic:
                         (orig(self, t), periodic_hook(t)))
     with pytest.raises(signals.RunInterrupted) as e:
-        run_scenario(scen, out_dir=tmp_path / "r", options=RunOptions(executor="c"))
+        run_scenario(scen, out_dir=tmp_path / "r", options=RunOptions(executor="auto"))
     res = e.value.result
     assert res.status == "interrupted" and res.info["executor"]["used"] == "c"
     rows = res.load()

@@ -6,10 +6,9 @@
   for references the fast path does not cover (errors as pythonfmu raises them);
 * orchestrator/links.py: the block copies of zero-delay inputs (direct_blocks) cover
   every input exactly once;
-* orchestrator/backends/fmi2.py: SetReal / DoStep / GetReal in one call of the C step helper
-  (backends/cstep.py) and through the prototypes without argtypes (RunOptions.raw_calls) against fmpy's
-  prototypes, native and pythonfmu FMUs: the same CSVs (the helper's failure paths, and the
-  lean loop's one C call per point: tests/test_lean_loop.py);
+* orchestrator/backends/fmi2.py: SetReal / DoStep / GetReal through the prototypes without
+  argtypes (RunOptions.raw_calls) against fmpy's prototypes, native and pythonfmu FMUs: the
+  same CSVs; the C executor without a compiler falls back to the same results;
 * fmus/native/quadfmu_pyboot.c: the FMU binary's own fmi2SetReal / fmi2GetReal / fmi2DoStep on
   the instance pythonfmu created, against everything through pythonfmu
   (QUADFMU_PYBOOT_REFERENCE), every adapter's FMU through fmpy: values, statuses, messages.
@@ -89,45 +88,45 @@ def test_fmi2_raw_calls_equal_fmpy_prototypes(tmp_path, monkeypatch, flavour):
     from quadfmu.flavours import flavour_overrides
 
     scen = Path(__file__).resolve().parents[1] / "scenarios" / "flight_test_asmc.toml"
-    from orchestrator.backends import cstep
-
     ov = flavour_overrides(scen, {"stop": 2.0}, flavour)
     out = {}
-    assert cstep.library() is not None, cbuild.NOTES      # the machine has a C compiler (CI too)
-    for mode, raw, helper in (("c helper", True, True), ("raw", True, False), ("fmpy", False, False)):
-        d = tmp_path / mode.replace(" ", "_")
-        res = run_scenario(scen, overrides=ov, out_dir=d, options=RunOptions(raw_calls=raw, c_step=helper))
+    for mode, raw in (("raw", True), ("fmpy", False)):
+        d = tmp_path / mode
+        res = run_scenario(scen, overrides=ov, out_dir=d, options=RunOptions(executor="compiled", raw_calls=raw))
         assert res.status == "completed", res.message
         out[mode] = {f.name: f.read_bytes() for f in sorted(d.glob("*.csv"))}
-    assert out["fmpy"] and out["c helper"] == out["fmpy"] and out["raw"] == out["fmpy"]
+    assert out["fmpy"] and out["raw"] == out["fmpy"]
 
 
-def test_c_step_helper_without_compiler_falls_back(tmp_path, monkeypatch, capsys):
-    """No C compiler (or a failed build): the helper is not used, one line on stderr says why,
-    and the run takes the Python path with the same results."""
+def test_c_executor_without_compiler_falls_back(tmp_path, monkeypatch, capsys):
+    """No C compiler (or a failed build): the C executor is not used, one line on stderr says
+    why, run.json says which loop ran and why, and the results are the same."""
     from pathlib import Path
 
     from orchestrator import run_scenario
-    from orchestrator.backends import cstep
+    from orchestrator.cexec import library
     from quadfmu.flavours import flavour_overrides
 
     scen = Path(__file__).resolve().parents[1] / "scenarios" / "table1_pid.toml"
     ov = flavour_overrides(scen, {"stop": 1.0}, "native")
-    out = {}
-    for case in ("helper", "no compiler"):
+    out, used = {}, {}
+    for case in ("executor", "no compiler"):
         if case == "no compiler":
-            cbuild.forget("cstep")
+            cbuild.forget("cexec")
             monkeypatch.setenv("ORCHESTRATOR_CACHE", str(tmp_path / "cache"))
             monkeypatch.setenv("CC", str(tmp_path / "no-such-cc"))
         d = tmp_path / case.replace(" ", "_")
         res = run_scenario(scen, overrides=ov, out_dir=d, progress=False)
         assert res.status == "completed", res.message
         out[case] = {f.name: f.read_bytes() for f in sorted(d.glob("*.csv"))}
-    assert cstep.library() is None and "no-such-cc" in cbuild.NOTES["cstep"]
-    cbuild.forget("cstep")
+        used[case] = res.info["executor"]
+    assert library() is None and "no-such-cc" in cbuild.NOTES["cexec"]
+    cbuild.forget("cexec")
     err = capsys.readouterr().err
-    assert err.count("the C step helper is not used") == 1 and "the Python path runs" in err
-    assert out["helper"] and out["helper"] == out["no compiler"]
+    assert err.count("the C executor is not used") == 1 and "the Python path runs" in err
+    assert used["executor"]["used"] == "c"
+    assert used["no compiler"]["used"] == "compiled" and "no-such-cc" in used["no compiler"]["reason"]
+    assert out["executor"] and out["executor"] == out["no compiler"]
 
 
 @pytest.mark.parametrize("fmi", [2, 3])

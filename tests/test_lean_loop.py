@@ -5,14 +5,12 @@ continuous instance on a merged grid, a stop condition and failures inside the p
 a shipped scenario through both backends; and the schedule's periodic part is found for every
 shipped scenario (else the shipped runs would silently take the reference loop).
 
-The lean loop's C points (one call of the C step helper per run of fmi2 ops of a point:
-RunOptions.c_step, backends/cstep.py) against the whole reference (the reference loop, the helper
-off): the same CSV bytes and run.json, pythonfmu FMUs (the helper holding the GIL) and C FMUs
-(tests/fmus_generic/creal2.c), direct copies and histories, a pythonfmu FMU between C ones,
-several rates, a delay, both algorithms, a stop condition, and every failure kind: fmi2SetReal,
-fmi2DoStep (Error, Fatal), fmi2GetReal failing, the FMU's request to end the simulation
-(Discard with fmi2Terminated), a NaN output, finite outputs whose sum overflows, huge finite outputs (the helper's check
-flags them, the reference check passes them: the point goes on), Warnings."""
+The compiled points on C FMUs (tests/fmus_generic/creal2.c; C_CASES, also run through the C
+executor by tests/test_cexec.py) against the whole reference (RunOptions.reference()): direct
+copies and histories, a pythonfmu FMU between C ones, several rates, a delay, both algorithms,
+a stop condition, and every failure kind: fmi2SetReal, fmi2DoStep (Error, Fatal), fmi2GetReal
+failing, the FMU's request to end the simulation (Discard with fmi2Terminated), a NaN output,
+finite outputs whose sum overflows, huge finite outputs, Warnings."""
 from __future__ import annotations
 
 import json
@@ -21,8 +19,6 @@ from pathlib import Path
 import pytest
 
 from orchestrator import RunOptions, algorithms, load_scenario, loop, run_scenario
-from orchestrator import cbuild
-from orchestrator.backends import cstep
 from orchestrator.lean import _schedule, compile_lean
 from orchestrator.plan import make_plan
 from orchestrator_support import generic_fmus, write_scenario
@@ -214,58 +210,35 @@ C_CASES = {"gs-direct": ("gauss-seidel", "start-of-step", 100, 0, 0.0, ""),
            "sum-overflows": ("gauss-seidel", "start-of-step", 100, 9, 0.0, "")}
 
 
-# "unrecorded*": the C instances record nothing (their vals are not kept per point: Lean.lazy)
+# "unrecorded*": the C instances record nothing
 UNRECORDED = {f"{n}.record": [] for n in "abce"}
 
 
-def _fast_or_reference(scen, out: Path, fast: bool, monkeypatch, overrides=None):
-    """A run with the C points (and the helper per step) or the whole reference; the number of
-    qs_run plans the lean loop built."""
-    options = RunOptions(executor="compiled", c_step=True) if fast else RunOptions(executor="reference", c_step=False)
-    plans = []
-    real = cstep.Plan
-
-    def spy(*a, **k):
-        plans.append(real(*a, **k))
-        return plans[-1]
-
-    monkeypatch.setattr(cstep, "Plan", spy)
-    lazy = []
-    real_compile = loop.compile_lean
-
-    def spy_compile(*a, **k):
-        lean_ = real_compile(*a, **k)
-        lazy.extend(lean_.lazy if lean_ is not None else [])
-        return lean_
-
-    monkeypatch.setattr(loop, "compile_lean", spy_compile)
-    res = run_scenario(scen, out_dir=out, overrides=overrides, options=options)
-    files = {f.name: f.read_bytes() for f in sorted(out.glob("*.csv"))}
-    return res, files, stable_info(json.loads((out / "run.json").read_text())), plans, lazy
-
-
-def _same_as_reference(scen, tmp_path, monkeypatch, overrides=None):
-    assert cstep.library() is not None, cbuild.NOTES      # the machine has a C compiler (CI too)
-    a = _fast_or_reference(scen, tmp_path / "fast", True, monkeypatch, overrides)
-    b = _fast_or_reference(scen, tmp_path / "ref", False, monkeypatch, overrides)
-    if overrides:
-        assert a[4]                   # some instances' vals were left out per point
-    assert a[3] and not b[3]          # the C points did run (else the comparison proves nothing)
+def _same_as_reference(scen, tmp_path, overrides=None):
+    """The compiled points (the C executor off) against every reference path."""
+    a = _run_with(scen, tmp_path / "fast", RunOptions(executor="compiled"), overrides)
+    b = _run_with(scen, tmp_path / "ref", RunOptions.reference(), overrides)
     assert a[1] and a[1] == b[1]
     assert a[2] == b[2]
     assert (a[0].status, a[0].message, a[0].t_end) == (b[0].status, b[0].message, b[0].t_end)
     return a[0]
 
 
+def _run_with(scen, out: Path, options, overrides):
+    res = run_scenario(scen, out_dir=out, overrides=overrides, options=options)
+    files = {f.name: f.read_bytes() for f in sorted(out.glob("*.csv"))}
+    return res, files, stable_info(json.loads((out / "run.json").read_text()))
+
+
 @pytest.mark.parametrize("case", sorted(C_CASES))
-def test_c_points_equal_reference_c_fmus(fmus, tmp_path, monkeypatch, case):
+def test_compiled_points_equal_reference_c_fmus(fmus, tmp_path, case):
     if "CReal2" not in fmus:
         pytest.skip("no C compiler for the C test FMU")
     algo, sem, rate_b, mode, delay, extra = C_CASES[case]
     names = {k: str(v) for k, v in fmus.items()}
     text = CCHAIN.format(algo=algo, sem=sem, rate_b=rate_b, mode=mode, delay=delay,
                          extra=extra.format(**names), **names)
-    res = _same_as_reference(write_scenario(tmp_path, text), tmp_path, monkeypatch,
+    res = _same_as_reference(write_scenario(tmp_path, text), tmp_path,
                              UNRECORDED if case.startswith("unrecorded") else None)
     expect = {0: "completed", 1: "failed", 2: "stopped", 3: "failed", 4: "failed", 5: "failed",
               6: "completed", 7: "failed", 8: "completed", 9: "failed"}[mode]
@@ -277,10 +250,3 @@ def test_c_points_equal_reference_c_fmus(fmus, tmp_path, monkeypatch, case):
     if mode in call:
         assert res.message.startswith("b: ") and call[mode] in res.message, res.message
         assert "t=0.5" in res.message or "t=0.51" in res.message or mode == 4, res.message
-
-
-@pytest.mark.parametrize("case", sorted(c for c, (_, ov) in CASES.items() if not ov))  # with an override: test_lean_equals_reference
-def test_c_points_equal_reference_pythonfmu(fmus, tmp_path, monkeypatch, case):
-    text, _ = CASES[case]
-    scen = write_scenario(tmp_path, text.format(**{k: str(v) for k, v in fmus.items()}))
-    _same_as_reference(scen, tmp_path, monkeypatch)

@@ -20,10 +20,10 @@ def test_reference_is_every_reference_path():
     assert fast.executor == "auto" and fast.binary_rows and fast.raw_calls
     assert fast.but(executor="compiled").executor == "compiled" and fast.executor == "auto"
     with pytest.raises(dataclasses.FrozenInstanceError):
-        fast.executor = "c"
+        fast.executor = "compiled"
     with pytest.raises(ValueError, match="executor='fast'"):
         RunOptions(executor="fast")
-    assert set(EXECUTORS) == {"auto", "c", "compiled", "reference"}
+    assert set(EXECUTORS) == {"auto", "compiled", "reference"}
 
 
 def test_options_reach_the_backends_and_the_recorder(tmp_path, monkeypatch):
@@ -36,7 +36,7 @@ def test_options_reach_the_backends_and_the_recorder(tmp_path, monkeypatch):
 
     def spy(self):
         real(self)
-        seen.append({n: (I.b.options, I.b.step_op() is not None, I.sink is not None and I.sink.floats)
+        seen.append({n: (I.b.options, I.b.keep_gil, I.sink is not None and I.sink.floats)
                      for n, I in self.insts.items()})
 
     monkeypatch.setattr(scheduler._Runner, "_register_observers", spy)
@@ -46,6 +46,7 @@ def test_options_reach_the_backends_and_the_recorder(tmp_path, monkeypatch):
         res = run_scenario(scen, out_dir=tmp_path / f"r{k}", overrides={"stop": 0.05}, options=opts)
         assert res.status == "completed", res.message
     ref, fast = seen
-    assert all(o is not None and o.executor == "reference" and not op and not floats
-               for o, op, floats in ref.values())
-    assert all(o.executor == "compiled" and floats for o, _, floats in fast.values())
+    # the generic test FMUs are pythonfmu FMUs: the fast options keep the GIL in their calls
+    assert all(o is not None and o.executor == "reference" and not gil and not floats
+               for o, gil, floats in ref.values())
+    assert all(o.executor == "compiled" and gil and floats for o, gil, floats in fast.values())

@@ -46,11 +46,10 @@ class Backend(Protocol):
     * ``out_buf``: None, or a C double buffer (ctypes array) that holds the values of
       ``vals`` after every ``step`` and ``read`` (every output a C double): the recorder
       copies its rows from it;
-    * ``keep_gil``: whether the hot calls hold the GIL (for the C step helper's prototype);
-    * capabilities of the fast paths (None where an instance has none): ``c_handle()`` (the
-      function pointers, component, value references and buffers the C executor drives it
-      through: ``base.CHandle``), ``step_op()`` (the C step helper's op, FMI 2.0),
-      ``call_failed(call, st, t, h, t_end=None)`` (the status after the backend's own handler
+    * ``keep_gil``: whether the hot calls hold the GIL;
+    * the fast path's capabilities: ``c_handle()`` (the function pointers, component, value
+      references and buffers the C executor drives it through: ``base.CHandle``; None: it
+      cannot), ``call_failed(call, st, t, h, t_end=None)`` (the status after the backend's own handler
       of a hot call that another path made and that failed, or asked to end the run);
     * ``close()``: terminate and free (after a fatal status: free only), remove the
       unzipped folder; never raises;

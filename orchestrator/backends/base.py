@@ -141,8 +141,7 @@ class Instance:
         # and read (all-Real instances of the fmi backend), else None
         self.out_buf = None
         self.options = DEFAULT_OPTIONS    # the run's RunOptions (``create``)
-        # the hot calls hold the GIL (a pythonfmu FMU's binary takes it anyway); read by the
-        # compiled points' C step helper to choose its prototype
+        # the hot calls hold the GIL (a pythonfmu FMU's binary takes it anyway)
         self.keep_gil = False
 
     @classmethod
@@ -154,10 +153,6 @@ class Instance:
     def c_handle(self):
         """What the C executor (``cexec/``) needs to drive this instance without Python, or
         None (this backend or this instance cannot be driven from C): see ``fmi2.py``."""
-        return None
-
-    def step_op(self):
-        """The C step helper's op of this instance (FMI 2.0, ``fmi2.py``), or None."""
         return None
 
     @staticmethod

@@ -73,7 +73,6 @@ class FmiInstance(Instance):
         self.instantiated = False
         self.in_buf = None
         self._fn_addr = None     # the hot functions' addresses (all-Real path: c_handle)
-        self._cop = None         # the C step helper's op (fmi2.py)
         self._own_step = None    # the step configure bound (a later replacement must run)
 
     # -- logging

@@ -5,7 +5,7 @@ from __future__ import annotations
 import ctypes
 from pathlib import Path
 
-from . import cstep, pythonfmu_fixes
+from . import pythonfmu_fixes
 from .fmi import FmiInstance, slave_class
 from .fmilog import SINKS, shared_fmi2_logger
 
@@ -72,8 +72,8 @@ class Fmi2Instance(FmiInstance):
         # arguments as ctypes objects built once: valid for both kinds of prototype
         self._c_arg = ctypes.c_void_p(self.fmu.component)
         self._n_in_arg, self._n_out_arg = ctypes.c_size_t(n_in), ctypes.c_size_t(n_out)
-        self._fn_addr = {n: cstep.address(fn[n]) for n in ("fmi2SetReal", "fmi2DoStep", "fmi2GetReal")}
-        self._cop = None
+        self._fn_addr = {n: ctypes.cast(fn[n], ctypes.c_void_p).value
+                         for n in ("fmi2SetReal", "fmi2DoStep", "fmi2GetReal")}
         opts = self.options
         if not opts.raw_calls:
             self.step = self._step
@@ -81,65 +81,16 @@ class Fmi2Instance(FmiInstance):
             return
         self.keep_gil = self.info.is_pythonfmu and opts.keep_gil_for_pythonfmu
         proto = pythonfmu_fixes.keep_gil if self.keep_gil else raw_prototype
-        lib = cstep.library() if opts.c_step else None
-        if lib is not None:
-            self._cop = self._c_op(n_in, n_out)
-            self.step = self._c_step(lib)
         self._set, self._get, self._do = (proto(f) for f in (self._set, self._get, self._do))
-        if lib is None:
-            self.step = self._raw_step()
+        self.step = self._raw_step()
         self._own_step = self.step   # a step replaced later (a wrapper, a test hook) must run
 
-    def step_op(self):
-        """The C step helper's op of this instance (``cstep.Op``: its functions, component, value
-        references and buffers; ``cstep.make_op`` copies it per use), or None: no helper, or
-        ``step`` replaced after configure (a wrapper, a test hook: it must run)."""
-        if self._cop is None or self.step is not self._own_step:
-            return None
-        return self._cop
-
-    def _c_op(self, n_in: int, n_out: int) -> "cstep.Op":
-        """The C helper's op of this instance (its functions, component, value references and
-        buffers); ``cstep.make_op`` copies it per use."""
-        a = cstep.address
-        op = cstep.Op()
-        op.c = self.fmu.component
-        op.set, op.dostep, op.get = a(self._set), a(self._do), a(self._get)
-        op.in_vr, op.n_in, op.in_buf = ctypes.addressof(self._in_vr), n_in, ctypes.addressof(self.in_buf)
-        op.out_vr, op.n_out, op.out_buf = ctypes.addressof(self._out_vr), n_out, ctypes.addressof(self._out_buf)
-        op.do_step = 1
-        return op
-
-    def c_failed(self, code: int, st: int, t: float, h: float) -> int:
-        """The Python path's answer to the C helper's failed call ``code`` (cstep.SET / DO /
-        GET) with status ``st``: the same handler as ``_raw_step``'s (messages, fmi2Terminated)."""
-        return self.call_failed(cstep.CALLS[code], st, t, h)
-
     def call_failed(self, call: str, st: int, t: float, h: float, t_end: float | None = None) -> int:
-        """The Python path's answer to a hot call made outside it (the C step helper, the C
-        executor) that returned ``st`` > Warning: the same handler as ``_raw_step``'s (the
+        """The Python path's answer to a hot call made outside it (the C executor) that returned ``st`` > Warning: the same handler as ``_raw_step``'s (the
         failed call, fmi2Terminated after a Discard of fmi2DoStep); the status to hand on."""
         if call == "fmi2DoStep":
             return self._step_failed(call, st, t, h)
         return self._bad(call, st)
-
-    def _c_step(self, lib):
-        """``_raw_step`` as one call of the C helper (qs_step: the same three calls, statuses)."""
-        _, qstep = cstep.prototypes(lib, self.keep_gil)
-        op = cstep.Op()
-        ctypes.memmove(ctypes.addressof(op), ctypes.addressof(self._cop), ctypes.sizeof(op))
-        op.do_step = 1
-        ref, res = ctypes.pointer(op), (ctypes.c_int * 2)()
-        out, dbl, inst, failed = self._out_buf, ctypes.c_double, self, self.c_failed
-        self._c_keep = (op, ref, res)
-
-        def step(t: float, h: float) -> int:
-            st = qstep(ref, dbl(t), dbl(h), res)
-            if st > 1:
-                return failed(res[0], st, t, h)
-            inst.vals = out[:]
-            return st
-        return step
 
     def _step_failed(self, call: str, st: int, t: float, h: float) -> int:
         """Discard from fmi2DoStep with fmi2Terminated true: the FMU asks to end the

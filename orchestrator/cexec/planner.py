@@ -34,18 +34,15 @@ class CPlan:
     __slots__ = ("plan", "cinsts", "insts", "rows", "ring_init", "keep", "n_points", "needs_gil", "rings")
 
 
-def why_not(run, gil: bool = False) -> str | None:
-    """Why the C executor cannot run ``run`` exactly as the reference loop, or None (``gil``:
-    instances whose calls need the GIL held, pythonfmu FMUs, are driven too: the executor is
-    then called with the GIL held)."""
+def why_not(run) -> str | None:
+    """Why the C executor cannot run ``run`` exactly as the reference loop, or None.
+    Instances whose calls need the GIL held (pythonfmu FMUs) are driven too: the executor is
+    then called with the GIL held (``engine.py``)."""
     for I in run.insts.values():
         h = I.b.c_handle()
         if h is None:
             return f"{I.name}: not an FMI instance on the all-Real scalar path (typed or array variables, " \
                    "the python backend, or a replaced step)"
-        if h.needs_gil and not gil:
-            return (f"{I.name}: a pythonfmu FMU (its calls take the GIL: driven from C only with "
-                    "executor \"c\")")
         if I.row is not None and I.sink is None:
             return f"{I.name}: its rows go to several observers (no single row sink)"
     if max(abs(run.E), abs(run.S), run.base) >= _EXACT:
@@ -56,7 +53,7 @@ def why_not(run, gil: bool = False) -> str | None:
 def make_plan(run, algorithm) -> CPlan | str:
     """The plan of ``run`` (after setup: instances bound, histories holding their initial
     values), or a one-line reason it cannot be run in C."""
-    reason = why_not(run, run.options.executor == "c")
+    reason = why_not(run)
     if reason is not None:
         return reason
     insts = list(run.insts.values())
@@ -156,11 +153,9 @@ def make_plan(run, algorithm) -> CPlan | str:
 def _point(t, due, nexts, tick, algorithm, ops, index, ring_index, base) -> Point:
     """The ops of the point at ``t`` appended to ``ops``; the point (``tick``: t, or its offset in
     the cycle)."""
-    rec = []
-    algorithm.point(list(due), t, lambda I, t: rec.append(("read", I)), lambda I, t: rec.append(("step", I)))
     nt_of = {id(I): nt for I, nt in zip(due, nexts)}
     first, reach, steps = len(ops), 0, 0
-    for kind, I in rec:
+    for kind, I in lean.point_ops(algorithm, t, due):
         k = index[id(I.b)]
         if kind == "read":
             for j, B, i in I.links:
@@ -168,9 +163,7 @@ def _point(t, due, nexts, tick, algorithm, ops, index, ring_index, base) -> Poin
             for j, ring in I.rings:
                 ops.append(Op(OP_RING, k, j, ring_index[id(ring)], 0, 0.0))
             continue
-        nt = nt_of[id(I)]
-        h = (nt - t) / base if I.continuous else I.h
-        dtv = (nt - t) if I.continuous else (I.period if I.end else 0)
+        h, dtv = lean.step_size(I, t, nt_of[id(I)], base)
         reach = dtv if not steps else max(reach, dtv)
         steps += 1
         ops.append(Op(OP_STEP, k, dtv, 0, 0, h))
