@@ -7,6 +7,7 @@ Use it before and after a change that must not change results (issue 16):
     # 2. after each step of your change
     .venv/bin/python benchmarks/compare_runs.py check /tmp/ref
     # both flavours: --flavours python native (record and check alike)
+    # the engines against each other: record with --executor reference, check with the default
 
 ``record DIR`` runs ``scenarios/*.toml`` (or the ``--scenarios`` given) through each backend
 (every registered backend by default: fmi, python) into ``DIR/runs/<backend>/<scenario>/`` and writes
@@ -41,12 +42,15 @@ def _run_json_digest(run_dir: Path) -> str:
     return hashlib.sha256(json.dumps(stable_info(info), sort_keys=True).encode()).hexdigest()
 
 
-def run_all(out: Path, scenarios: list[Path], backends: list[str], flavours: list[str]) -> dict:
+def run_all(out: Path, scenarios: list[Path], backends: list[str], flavours: list[str],
+            executor: str = "auto") -> dict:
     """Run every scenario through every backend and flavour into ``out``; return {key: {file: digest}}
     (key ``<backend>/<scenario>``, ``<backend>-<flavour>/<scenario>`` for a flavour other than python;
     the native flavours with the fmi backend only: the python backend runs the Python models)."""
-    from orchestrator import run_scenario
+    from orchestrator import RunOptions, run_scenario
     from quadfmu.flavours import flavour_overrides
+
+    options = RunOptions.reference() if executor == "reference" else RunOptions(executor=executor)
 
     table = {}
     runs = [(f, b) for f in flavours for b in backends if f == "python" or b == "fmi"]
@@ -55,7 +59,8 @@ def run_all(out: Path, scenarios: list[Path], backends: list[str], flavours: lis
         for scn in scenarios:
             d = out / "runs" / tag / scn.stem
             ov = flavour_overrides(scn, {}, flavour)
-            res = run_scenario(scn, overrides=ov, out_dir=d, backend=backend, progress=False, force=True)
+            res = run_scenario(scn, overrides=ov, out_dir=d, backend=backend, progress=False, force=True,
+                               options=options)
             entry = {"status": res.status}
             for f in sorted(d.glob("*.csv")):
                 entry[f.name] = hashlib.sha256(f.read_bytes()).hexdigest()
@@ -63,7 +68,8 @@ def run_all(out: Path, scenarios: list[Path], backends: list[str], flavours: lis
             entry["run.json"] = _run_json_digest(d)
             entry["fmus"] = {n: i["sha256"] for n, i in info["instances"].items()}
             table[f"{tag}/{scn.stem}"] = entry
-            print(f"{tag:10s} {scn.stem:28s} {res.status:10s} {len(entry) - 3} CSV", flush=True)
+            used = (res.info.get("executor") or {}).get("used", "?")
+            print(f"{tag:10s} {scn.stem:28s} {res.status:10s} {len(entry) - 3} CSV  ({used})", flush=True)
     return table
 
 
@@ -77,6 +83,10 @@ def main(argv=None) -> int:
     ap.add_argument("--flavours", nargs="*", default=["python"],
                     help="FMU flavours (python, native, native-fmi3; default python): a native flavour runs "
                          "through the fmi backend only, every instance with a twin swapped as --flavour does")
+    ap.add_argument("--executor", default="auto", choices=("auto", "compiled", "reference"),
+                    help="how the runs are executed (reference: RunOptions.reference(), every reference "
+                         "path): record with one, check with another, e.g. the C executor against the "
+                         "reference loop")
     args = ap.parse_args(argv)
     scenarios = args.scenarios or sorted((ROOT / "scenarios").glob("*.toml"))
     if args.backends is None:
@@ -86,7 +96,7 @@ def main(argv=None) -> int:
     ref_file = args.ref / "reference.json"
     if args.mode == "record":
         args.ref.mkdir(parents=True, exist_ok=True)
-        table = run_all(args.ref, scenarios, args.backends, args.flavours)
+        table = run_all(args.ref, scenarios, args.backends, args.flavours, args.executor)
         ref_file.write_text(json.dumps(table, indent=1, sort_keys=True) + "\n")
         print(f"reference of {len(table)} runs written to {ref_file}")
         return 0
@@ -99,7 +109,7 @@ def main(argv=None) -> int:
         if (args.ref / "runs" / key / "run.json").is_file():
             entry["run.json"] = _run_json_digest(args.ref / "runs" / key)
     with tempfile.TemporaryDirectory(prefix="compare_runs-") as tmp:
-        now = run_all(Path(tmp), scenarios, args.backends, args.flavours)
+        now = run_all(Path(tmp), scenarios, args.backends, args.flavours, args.executor)
     bad = []
     fmus_now = {f for e in now.values() for f in e.get("fmus", {}).values()}
     fmus_ref = {f for e in ref.values() for f in e.get("fmus", {}).values()}
