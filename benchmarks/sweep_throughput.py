@@ -9,7 +9,7 @@ Three measurements, each with its goal, printed as a table and written as JSON:
   (the 48 flight-test runs, 50 s each) as a user runs it, in a subprocess into a fresh folder:
   its wall time from start to exit (FMU build check, resolving the 48 runs, starting the local
   cluster, the runs, the summary and plots), and the runs' part alone (``execute``'s wall time,
-  the command's "(N s)"); goal: the whole command under 20 s.
+  the command's "(N s)"); goal (issue 24): the whole command under 10 s.
 * ``throughput``: the first ``--runs`` runs of the same study on 1 and on 2 local workers (the
   worker counts alternate over ``--reps`` repetitions; each cluster is started first and warmed
   by one short run per worker, not timed); runs/s of the best repetition of each, and their
@@ -43,7 +43,7 @@ sys.path.insert(0, str(REPO))
 
 STUDY = REPO / "scenarios" / "sweeps" / "latency_study.toml"
 QUADFMU = Path(sys.executable).with_name("quadfmu")
-GOALS = {"latency_s": 20.0, "speedup": 1.8, "reproduce_s": 15.0}
+GOALS = {"latency_s": 10.0, "speedup": 1.8, "reproduce_s": 15.0}   # issue 24: the latency study under 10 s
 DEFAULT_JSON = REPO / "benchmarks" / "results" / "sweep_throughput.json"
 FORMAT = "quadfmu-sweep-benchmark/1"   # what benchmarks/peers.py (sweep_goals) reads
 

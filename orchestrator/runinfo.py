@@ -40,18 +40,32 @@ def _registered_packages() -> tuple[str, ...]:
 
 
 def package_versions() -> dict:
-    from importlib.metadata import version
-
     out = {"python": platform.python_version()}
     names = VERSION_PACKAGES + [p for p in _registered_packages() if p not in VERSION_PACKAGES]
+    out.update(_versions(tuple(names)))
+    out["platform"] = _platform()
+    out["pid"] = os.getpid()
+    return out
+
+
+@functools.lru_cache(maxsize=None)
+def _versions(names: tuple) -> dict:
+    """The installed versions of ``names`` (read once per process: the metadata lookups were a
+    tenth of a native run's CPU time)."""
+    from importlib.metadata import version
+
+    out = {}
     for mod in names:
         try:
             out[mod] = version(mod)
         except Exception:  # noqa: BLE001
             out[mod] = None
-    out["platform"] = platform.platform()
-    out["pid"] = os.getpid()
     return out
+
+
+@functools.lru_cache(maxsize=None)
+def _platform() -> str:
+    return platform.platform()
 
 
 def now_iso() -> str:

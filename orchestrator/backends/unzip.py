@@ -7,6 +7,12 @@ import shutil
 import threading
 
 _EXTRACTED: dict[tuple, str] = {}
+_NOT_LOADED = ("sources/", "documentation/")
+
+
+def run_time_member(name: str) -> bool:
+    """The archive members an instance may read at run time (not its sources, documentation)."""
+    return not name.startswith(_NOT_LOADED)
 _EXTRACT_LOCK = threading.Lock()
 
 
@@ -21,11 +27,13 @@ def unzip(info) -> tuple[str, bool]:
     with the project's plant FMU). They are therefore unzipped once per process and file
     version, reused by later runs (a sweep worker unzips each FMU once), and removed at
     interpreter exit or by :func:`cleanup_extracted`.  Other FMUs get a folder per
-    instance, removed when the instance is closed."""
+    instance, removed when the instance is closed, without the archive's ``sources/`` and
+    ``documentation/`` (:func:`run_time_member`: a run loads the binary, never the sources; fewer
+    files to write and remove per run)."""
     from fmpy import extract
 
     if not info.is_pythonfmu:
-        return extract(str(info.path)), True
+        return extract(str(info.path), include=run_time_member), True
     st = os.stat(info.path)
     key = (str(info.path), st.st_size, st.st_mtime_ns)
     with _EXTRACT_LOCK:
