@@ -31,11 +31,12 @@ What it measures, in one process (so the figures are comparable):
    600 s run needs no more than the 10 s run; the same run again under ``tracemalloc`` gives the
    peak of the run's own Python allocations (less noisy than the RSS, which imports dominate).
 
-6. peers (issue 17, ``benchmarks/peers.py``): the ASMC spiral through ``fmi`` with the pythonfmu
-   FMUs and with the native C twins, each also recording nothing, libcosim on the exported SSP
+6. peers (issues 17 and 24, ``benchmarks/peers.py``): the ASMC spiral through ``fmi`` with the
+   pythonfmu FMUs and with the native C twins (the C executor; also through the compiled
+   points), each also recording nothing, libcosim on the exported SSP
    archive with the same native FMUs, a plain-Python single loop of the same models and the C
    single loop of the same twins (``benchmarks/c_loop.py``); wall and CPU time, alternating;
-   issue 17's goals printed from their ratios with met / NOT MET, with the load average at the
+   issue 24's goals printed from their ratios with met / NOT MET, with the load average at the
    start and the end (the machine is shared: the CPU-time ratios are the less load-sensitive
    ones), and the sweep / reproduce goals from ``benchmarks/sweep_throughput.py``'s JSON
    (``peers.SWEEP_JSON``, with the commit, date and load it was measured at).
@@ -543,7 +544,7 @@ def _rest_table(res: dict) -> list[str]:
 
 
 def goals(res: dict) -> dict:
-    """{goal: {measured, limit, op, met, note}}: issue 17's (peers, then the sweep benchmark's),
+    """{goal: {measured, limit, op, met, note}}: issue 24's (peers, then the sweep benchmark's),
     then issue 8's where the missions were measured."""
     from peers import _goal, peer_goals, sweep_goals
 
