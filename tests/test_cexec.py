@@ -270,3 +270,13 @@ def test_expressions_it_does_not_compile(expr):
     src, refs = compile_condition(expr, {"plant": {"x", "y", "z"}})
     with pytest.raises(NotCompilable):
         compile_expr(src, refs, {r: (0, k) for k, r in enumerate(refs)})
+
+
+def test_rows_kept_as_lists_from_the_executor(fmus, tmp_path):
+    """RunOptions(binary_rows=False) with the executor: its row blocks become the lists the
+    reference path keeps (RowStore.append_block), the same bytes."""
+    text = PHASES.format(algo="jacobi", **{k: str(v) for k, v in fmus.items()})
+    scen = write_scenario(tmp_path, text)
+    a = _run(scen, tmp_path / "lists", RunOptions(binary_rows=False))
+    b = _run(scen, tmp_path / "ref", RunOptions.reference())
+    assert a[3]["used"] == "c" and a[1] and a[1] == b[1] and a[2] == b[2]

@@ -1,6 +1,7 @@
 """The C executor of the orchestrator's schedule: the ctypes binding of ``cexec.h``.
 
-``cexec.c`` (every ``.c`` of this folder) is compiled on first use (``orchestrator/cbuild.py``:
+``SOURCES`` (``cexec.c``; a C twin the executor calls is added there when it is wired in) are
+compiled on first use (``orchestrator/cbuild.py``:
 ``$CC``, the FMI headers of fmpy's ``c-code``, cached) and loaded with ctypes; the structures
 below mirror the header's.  ``planner.py`` turns a run into a plan (or says why it cannot),
 ``engine.py`` runs it in batches between which the loop's signals and observers are served.
@@ -13,6 +14,7 @@ from pathlib import Path
 from .. import cbuild
 
 HERE = Path(__file__).resolve().parent
+SOURCES = ("cexec.c",)
 ABI = 2
 
 # cx_run's results (cexec.h)
@@ -85,7 +87,7 @@ def fmi_headers() -> Path:
 
 def library():
     """The loaded executor, or None (it could not be built: ``cbuild.NOTES["cexec"]``)."""
-    lib = cbuild.load("cexec", "the C executor", sorted(HERE.glob("*.c")), [HERE, fmi_headers()], ["-lm"])
+    lib = cbuild.load("cexec", "the C executor", [HERE / n for n in SOURCES], [HERE, fmi_headers()], ["-lm"])
     if lib is not None and not getattr(lib, "_cx_typed", False):
         lib.cx_new.restype = _vp
         lib.cx_new.argtypes = [_vp, _vp, ctypes.c_char_p, _sz]
