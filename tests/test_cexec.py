@@ -73,11 +73,14 @@ def test_c_fmus_equal_reference(fmus, tmp_path, case):
 
 @pytest.mark.parametrize("case", sorted(CASES))
 def test_generic_schedules_equal_reference(fmus, tmp_path, case):
-    """The orchestrator's schedule kinds on the pythonfmu test FMUs (executor "auto"), jitter
-    included (the draws of links.py's Ring handed to the executor in its blocks)."""
+    """The orchestrator's schedule kinds on the pythonfmu test FMUs (executor "auto"); a link
+    model (jitter) is left to the Python loop, saying so."""
     text, ov = CASES[case]
     scen = write_scenario(tmp_path, text.format(**{k: str(v) for k, v in fmus.items()}))
-    _same(scen, tmp_path, overrides=ov or None)
+    jitter = case == "jitter"
+    _, ex = _same(scen, tmp_path, used="compiled" if jitter else "c", overrides=ov or None)
+    if jitter:
+        assert "has a link model" in ex["reason"]
 
 
 PHASES = """
@@ -128,7 +131,7 @@ def test_phases_delays_and_a_period_that_does_not_divide_stop(fmus, tmp_path, al
 
 
 @pytest.mark.parametrize("flavour,scenario", [("native", "table1_asmc"), ("native", "spiral_pid_faults"),
-                                               ("native-fmi3", "table1_smc"), ("native", "flight_test_mrac")])
+                                               ("native-fmi3", "table1_smc")])
 def test_shipped_native_scenarios_run_in_c(tmp_path, flavour, scenario):
     """executor "auto" takes the C executor for the native flavours (FMI 2.0 and 3.0)."""
     from quadfmu.flavours import flavour_overrides

@@ -17,6 +17,7 @@ import heapq
 import numpy as np
 
 from .. import lean
+from ..links import Ring
 from . import ABI, OP_COPY, OP_RING, OP_STEP, Cond, ExprOp, Functions, Instance, Op, Plan, Point, Pub, RingPlan
 from .exprs import NotCompilable, compile_expr
 
@@ -31,7 +32,7 @@ class CPlan:
     (per index: the row buffer, a float64 array (ROW_CAP, 1 + n_rec), or None), ``ring_init``
     ((ring, arrival, value) to push before the first point)."""
 
-    __slots__ = ("plan", "cinsts", "insts", "rows", "ring_init", "keep", "n_points", "needs_gil", "rings")
+    __slots__ = ("plan", "cinsts", "insts", "rows", "ring_init", "keep", "n_points", "needs_gil")
 
 
 def why_not(run) -> str | None:
@@ -45,6 +46,11 @@ def why_not(run) -> str | None:
                    "the python backend, or a replaced step)"
         if I.row is not None and I.sink is None:
             return f"{I.name}: its rows go to several observers (no single row sink)"
+        for j, ring in I.rings:
+            if not isinstance(ring, Ring) or ring.model is not None:
+                return (f"the connection into {I.name}.{I.in_names[j]} has a link model (jitter, loss, "
+                        "a delay distribution, an age_to input): the executor does not drive "
+                        "linkmodel.c yet")
     if max(abs(run.E), abs(run.S), run.base) >= _EXACT:
         return "ticks beyond 2**53"
     return None
@@ -131,15 +137,14 @@ def make_plan(run, algorithm) -> CPlan | str:
         ci.first_cond, ci.n_cond = len(cond_list), len(I.conds)
         cond_list += [conds[id(c)] for c in I.conds]
     cp.cinsts = cinsts
-    cp.rings = rings
-    cp.ring_init = [(ring_index[id(r)], float(a), float(v)) for r in rings for a, v in r.q]
+    cp.ring_init = [(ring_index[id(r)], float(a), float(v)) for r in rings for a, v, _ in r.entries()]
 
     p = Plan()
     p.abi, p.n_inst, p.base, p.start, p.stop = ABI, len(insts), base, S, E
     p.T, p.L, p.cycles = T, L, cycles
     for name, items, typ in (("head", head, Point), ("cycle", body, Point), ("tail", tail, Point),
                              ("ops", ops, Op), ("pubs", pubs, Pub),
-                             ("rings", [RingPlan(r.d, r.jit) for r in rings], RingPlan),
+                             ("rings", [RingPlan(r.d) for r in rings], RingPlan),
                              ("conds", cond_structs, Cond),
                              ("cond_list", cond_list, ctypes.c_int32), ("expr", expr, ExprOp)):
         arr = (typ * max(1, len(items)))(*items)
