@@ -1,11 +1,11 @@
 """The C executor (orchestrator/cexec/) against the reference loop (RunOptions.reference()):
 the same CSV bytes, the same run.json (without its volatile fields) and the same status on
 every kind of schedule: Gauss-Seidel and Jacobi, continuous and discrete instances, both step
-semantics, phases, a period that does not divide stop, fixed delays (histories), stop
-conditions, every failure kind of a C FMU (fmi2SetReal / fmi2DoStep / fmi2GetReal errors, Fatal,
+semantics, phases, a period that does not divide stop, delays, every link model of issue 25
+with both orders and age_to (cexec/linkmodel.c), stop conditions, every failure kind of a C FMU (fmi2SetReal / fmi2DoStep / fmi2GetReal errors, Fatal,
 the FMU's request to end the simulation, NaN, a sum that overflows, huge finite outputs),
 FMI 3.0 (the project's native-fmi3 FMUs, terminateSimulation); pythonfmu FMUs driven from C
-under executor "auto" (the GIL held); the runs it must leave to the Python loop (jitter, typed
+under executor "auto" (the GIL held); the runs it must leave to the Python loop (typed
 instances) say why; and the stop-expression machine against Python on values that make
 Python raise."""
 from __future__ import annotations
@@ -73,14 +73,11 @@ def test_c_fmus_equal_reference(fmus, tmp_path, case):
 
 @pytest.mark.parametrize("case", sorted(CASES))
 def test_generic_schedules_equal_reference(fmus, tmp_path, case):
-    """The orchestrator's schedule kinds on the pythonfmu test FMUs (executor "auto"); a link
-    model (jitter) is left to the Python loop, saying so."""
+    """The orchestrator's schedule kinds on the pythonfmu test FMUs (executor "auto"), jitter
+    included (the connection's link model through cexec/linkmodel.c)."""
     text, ov = CASES[case]
     scen = write_scenario(tmp_path, text.format(**{k: str(v) for k, v in fmus.items()}))
-    jitter = case == "jitter"
-    _, ex = _same(scen, tmp_path, used="compiled" if jitter else "c", overrides=ov or None)
-    if jitter:
-        assert "has a link model" in ex["reason"]
+    _same(scen, tmp_path, overrides=ov or None)
 
 
 PHASES = """
@@ -131,7 +128,7 @@ def test_phases_delays_and_a_period_that_does_not_divide_stop(fmus, tmp_path, al
 
 
 @pytest.mark.parametrize("flavour,scenario", [("native", "table1_asmc"), ("native", "spiral_pid_faults"),
-                                               ("native-fmi3", "table1_smc")])
+                                               ("native-fmi3", "table1_smc"), ("native", "flight_test_mrac")])
 def test_shipped_native_scenarios_run_in_c(tmp_path, flavour, scenario):
     """executor "auto" takes the C executor for the native flavours (FMI 2.0 and 3.0)."""
     from quadfmu.flavours import flavour_overrides
@@ -283,3 +280,14 @@ def test_rows_kept_as_lists_from_the_executor(fmus, tmp_path):
     a = _run(scen, tmp_path / "lists", RunOptions(binary_rows=False))
     b = _run(scen, tmp_path / "ref", RunOptions.reference())
     assert a[3]["used"] == "c" and a[1] and a[1] == b[1] and a[2] == b[2]
+
+
+@pytest.mark.parametrize("order", ["latest", "fifo"])
+@pytest.mark.parametrize("name", ["fixed", "jitter", "bernoulli", "gilbert-elliott", "normal", "lognormal",
+                                  "trace", "spikes"])
+def test_link_models_equal_reference(fmus, tmp_path, name, order):
+    """Every link model of issue 25 (test_links_probe's stamp source into a 1 kHz sink, with an
+    age_to input), both orders, through cexec/linkmodel.c in the executor: the same bytes."""
+    from test_links_probe import scenario
+
+    _same(scenario(fmus, tmp_path, name, order), tmp_path)

@@ -14,12 +14,12 @@ from pathlib import Path
 from .. import cbuild
 
 HERE = Path(__file__).resolve().parent
-SOURCES = ("cexec.c",)
-ABI = 3
+SOURCES = ("cexec.c", "linkmodel.c")
+ABI = 4
 
 # cx_run's results (cexec.h)
 DONE, PAUSED, ROWS_FULL, FAILED, NONFINITE, STOP, DEFER, TERMINATE, ERROR = 0, 1, 2, 3, 4, 5, 6, 7, -1
-OP_COPY, OP_RING, OP_STEP = 1, 2, 3
+OP_COPY, OP_RING, OP_STEP, OP_AGE = 1, 2, 3, 4
 
 _i32, _i64, _dbl, _vp, _sz = ctypes.c_int32, ctypes.c_int64, ctypes.c_double, ctypes.c_void_p, ctypes.c_size_t
 
@@ -50,8 +50,24 @@ class Pub(ctypes.Structure):
     _fields_ = [("ring", _i32), ("out", _i32)]
 
 
+class LinkParams(ctypes.Structure):
+    """``lm_params`` of linkmodel.h (the fields of ``linkmodel.c_fields``)."""
+    _fields_ = [("delay_ticks", _i64), ("jitter_ticks", _dbl), ("ticks_per_second", _dbl),
+                ("random", ctypes.c_int), ("loss_model", ctypes.c_int), ("loss", _dbl),
+                ("p_gb", _dbl), ("p_bg", _dbl), ("loss_good", _dbl), ("loss_bad", _dbl),
+                ("dist", ctypes.c_int), ("delay_mean", _dbl), ("delay_std", _dbl),
+                ("delay_median", _dbl), ("delay_sigma", _dbl),
+                ("trace", ctypes.POINTER(_dbl)), ("trace_n", _i64),
+                ("spike_p", _dbl), ("spike_delay", _dbl), ("spike_len", _dbl), ("order", ctypes.c_int)]
+
+
+class Pcg64(ctypes.Structure):
+    _fields_ = [(n, ctypes.c_uint64) for n in ("s_hi", "s_lo", "i_hi", "i_lo")]
+
+
 class RingPlan(ctypes.Structure):
-    _fields_ = [("delay", _i64)]
+    _fields_ = [("p", LinkParams), ("g", Pcg64), ("tpos", _i64), ("spike_left", _i64), ("bad", _i32),
+                ("pad0", _i32), ("last", _dbl)]
 
 
 class ExprOp(ctypes.Structure):
@@ -94,7 +110,7 @@ def library():
         lib.cx_run.restype = ctypes.c_int
         lib.cx_run.argtypes = [_vp, _i64, _i64]
         lib.cx_accept.argtypes = [_vp, ctypes.c_int]
-        lib.cx_ring_push.argtypes = [_vp, _i32, _dbl, _dbl]
+        lib.cx_ring_push.argtypes = [_vp, _i32, _dbl, _i64, _dbl]
         lib.cx_last_event.restype = ctypes.POINTER(Event)
         lib.cx_last_event.argtypes = [_vp]
         for f in ("cx_next_tick", "cx_t_reached", "cx_points", "cx_last_tick"):

@@ -12,8 +12,8 @@
 #include <string.h>
 
 typedef struct {
-    double *arr, *val;       /* arrival ticks and values, live from head to head + len */
-    size_t head, len, cap;
+    lm_link L;
+    lm_queue q;
 } ring;
 
 struct cx_exec {
@@ -38,41 +38,6 @@ static const char *CALL2[] = {"fmi2SetReal", "fmi2DoStep", "fmi2GetReal"};
 static const char *CALL3[] = {"fmi3SetFloat64", "fmi3DoStep", "fmi3GetFloat64"};
 
 CX_EXPORT int cx_abi_version(void) { return CX_ABI_VERSION; }
-
-/* ---- rings (links.py Ring with a fixed delay: arrivals increasing) -------------------- */
-static int ring_push(ring *r, double a, double v)
-{
-    if (r->head + r->len == r->cap) {
-        if (r->head > 0 && r->len <= r->cap / 2) {
-            memmove(r->arr, r->arr + r->head, r->len * sizeof(double));
-            memmove(r->val, r->val + r->head, r->len * sizeof(double));
-            r->head = 0;
-        } else {
-            size_t cap = r->cap ? 2 * r->cap : 16;
-            double *na = realloc(r->arr, cap * sizeof(double));
-            if (!na) return -1;
-            r->arr = na;
-            double *nv = realloc(r->val, cap * sizeof(double));
-            if (!nv) return -1;
-            r->val = nv;
-            r->cap = cap;
-        }
-    }
-    r->arr[r->head + r->len] = a;
-    r->val[r->head + r->len] = v;
-    r->len++;
-    return 0;
-}
-
-static double ring_read(ring *r, int64_t tick)
-{
-    double t = (double)tick;
-    while (r->len > 1 && r->arr[r->head + 1] <= t) {
-        r->head++;
-        r->len--;
-    }
-    return r->val[r->head];
-}
 
 /* ---- stop expressions: Python's float semantics; -1 where Python would raise --------- */
 static int is_odd_integer(double x) { return fmod(fabs(x), 2.0) == 1.0; }
@@ -331,7 +296,8 @@ static int step(cx_exec *x, const cx_op *o, int64_t tick)
     if (x->stage == 1) {
         for (int32_t m = 0; m < in->n_pub; m++) {
             const cx_pub *pb = &p->pubs[in->first_pub + m];
-            if (ring_push(&x->rings[pb->ring], (double)(tv + p->rings[pb->ring].delay), in->out_buf[pb->out])) {
+            ring *rg = &x->rings[pb->ring];
+            if (lm_link_push(&rg->L, &rg->q, tv, &in->out_buf[pb->out]) < 0) {
                 set_event(x, CX_ERROR, o->inst, tick);
                 snprintf(x->ev.message, sizeof x->ev.message, "%s: out of memory for a history", in->name);
                 x->ended = 1;
@@ -433,7 +399,11 @@ CX_EXPORT int cx_run(cx_exec *x, int64_t until_tick, int64_t max_points)
             if (o->kind == CX_OP_COPY) {
                 in->in_buf[o->a] = x->I[o->b].out_buf[o->c];
             } else if (o->kind == CX_OP_RING) {
-                in->in_buf[o->a] = ring_read(&x->rings[o->b], tick);
+                in->in_buf[o->a] = *lm_queue_read(&x->rings[o->b].q, (double)tick, NULL);
+            } else if (o->kind == CX_OP_AGE) {
+                int64_t sent;
+                lm_queue_read(&x->rings[o->b].q, (double)tick, &sent);
+                in->in_buf[o->a] = (double)(tick - sent) / (double)p->base;
             } else {
                 int r = step(x, o, tick);
                 if (r != CX_DONE)
@@ -500,7 +470,7 @@ static int check(const cx_plan *p, const cx_instance *I, char *err, size_t errle
             if (o->a < 0 || (size_t)o->a >= in->n_in || o->b < 0 || o->b >= p->n_inst || o->c < 0
                 || (size_t)o->c >= I[o->b].n_out)
                 BAD("op %d: a copy out of range", k);
-        } else if (o->kind == CX_OP_RING) {
+        } else if (o->kind == CX_OP_RING || o->kind == CX_OP_AGE) {
             if (o->a < 0 || (size_t)o->a >= in->n_in || o->b < 0 || o->b >= p->n_rings) BAD("op %d: a ring read out of range", k);
         } else if (o->kind != CX_OP_STEP) {
             BAD("op %d: kind %d", k, o->kind);
@@ -541,6 +511,15 @@ CX_EXPORT cx_exec *cx_new(const cx_plan *plan, cx_instance *insts, char *err, si
         cx_free(x);
         return NULL;
     }
+    for (int32_t k = 0; k < plan->n_rings; k++) {
+        const cx_ring_plan *rp = &plan->rings[k];
+        lm_link_resume(&x->rings[k].L, &rp->p, &rp->g, rp->tpos, rp->spike_left, rp->bad, rp->last);
+        if (lm_queue_init(&x->rings[k].q, 1, 16)) {
+            if (err && errlen) snprintf(err, errlen, "out of memory");
+            cx_free(x);
+            return NULL;
+        }
+    }
     x->p = plan;
     x->I = insts;
     x->t_reached = plan->start;
@@ -549,10 +528,13 @@ CX_EXPORT cx_exec *cx_new(const cx_plan *plan, cx_instance *insts, char *err, si
     return x;
 }
 
-CX_EXPORT int cx_ring_push(cx_exec *x, int32_t r, double arrival, double value)
+CX_EXPORT int cx_ring_push(cx_exec *x, int32_t r, double arrival, int64_t sent, double value)
 {
     if (r < 0 || r >= x->p->n_rings) return -1;
-    return ring_push(&x->rings[r], arrival, value);
+    lm_queue *q = &x->rings[r].q;
+    if (q->len == 0)
+        return lm_queue_first(q, &value, sent);
+    return lm_queue_push(q, x->p->rings[r].p.order, arrival, sent, &value);
 }
 
 CX_EXPORT int cx_condition(cx_exec *x, int32_t cond)
@@ -579,10 +561,8 @@ CX_EXPORT void cx_free(cx_exec *x)
 {
     if (!x) return;
     if (x->rings) {
-        for (int32_t k = 0; k < x->p->n_rings; k++) {
-            free(x->rings[k].arr);
-            free(x->rings[k].val);
-        }
+        for (int32_t k = 0; k < x->p->n_rings; k++)
+            lm_queue_free(&x->rings[k].q);
         free(x->rings);
     }
     free(x->stack);

@@ -13,7 +13,8 @@
    order.  The executor runs them against the instances, exactly as the reference loop does:
 
      CX_OP_COPY   in_buf[a] of inst = out_buf[c] of instance b          (zero-delay link)
-     CX_OP_RING   in_buf[a] of inst = ring_read(ring b, tick)            (delay / history)
+     CX_OP_RING   in_buf[a] of inst = the value ring b holds at tick       (delay / link model)
+     CX_OP_AGE    in_buf[a] of inst = (tick - the send tick of that value) / base   (age_to)
      CX_OP_STEP   inst steps from tick with step size h (a double the planner computed in
                   the host's arithmetic); its outputs are valid at tv = tick + a:
                     FMI 2.0: fmi2SetReal (n_in > 0), fmi2DoStep(c, tick/base, h, fmi2True),
@@ -24,7 +25,8 @@
                   any status > Warning stops at once (CX_FAILED); then steps += 1; the
                   non-finite check (s = 0.0 + out[0] + ... + out[n_out-1]; s - s != 0.0 or
                   |s| > 1e300 -> CX_NONFINITE: the host's own check decides); publications
-                  into rings (arrival tv + delay); the row (tv / base, out_buf[0 .. n_rec)) into
+                  into rings (linkmodel.h lm_link_push: arrival or loss, the ordering rule); the
+                  row (tv / base, out_buf[0 .. n_rec)) into
                   the instance's row buffer; its stop conditions in order (tv >= after and the
                   expression true -> CX_STOP; an expression C cannot decide -> CX_DEFER).
      a point then sets t_reached = max(t_reached, tick + reach) when it stepped anything.
@@ -43,8 +45,9 @@
 
 #include "fmi2FunctionTypes.h"
 #include "fmi3FunctionTypes.h"
+#include "linkmodel.h"
 
-#define CX_ABI_VERSION 3
+#define CX_ABI_VERSION 4
 
 #ifdef _WIN32
 #define CX_EXPORT __declspec(dllexport)
@@ -107,13 +110,13 @@ typedef struct {
 
 /* ---- the plan (plain data: the orchestrator builds it with ctypes; a container may embed
         it as C initialisers) ----------------------------------------------------------- */
-enum { CX_OP_COPY = 1, CX_OP_RING = 2, CX_OP_STEP = 3 };
+enum { CX_OP_COPY = 1, CX_OP_RING = 2, CX_OP_STEP = 3, CX_OP_AGE = 4 };
 
 typedef struct {
     int32_t kind;                  /* CX_OP_*                                                */
     int32_t inst;                  /* the instance read into / stepped                       */
     int64_t a, b, c;               /* COPY: a = input index, b = source instance, c = output index;
-                                      RING: a = input index, b = ring;  STEP: a = tv - tick  */
+                                      RING, AGE: a = input index, b = ring;  STEP: a = tv - tick */
     double h;                      /* STEP: the step size                                    */
 } cx_op;
 
@@ -129,10 +132,12 @@ typedef struct {
     int32_t ring, out;             /* publish out_buf[out] into ring                         */
 } cx_pub;
 
-typedef struct {
-    int64_t delay;                 /* arrival = tv + delay (ticks): a fixed delay; the random
-                                      link models (jitter, loss, ...: links.py, linkmodel.h)
-                                      are not driven by the executor yet                     */
+typedef struct {                   /* one connection's history: linkmodel.h's link and queue */
+    lm_params p;                   /* the link model (p.random 0, no jitter: a fixed delay)  */
+    lm_pcg64 g;                    /* its generator's state now (lm_link_resume)             */
+    int64_t tpos, spike_left;      /* the model's state now                                  */
+    int32_t bad, pad0;
+    double last;                   /* the fifo rule's previous arrival                       */
 } cx_ring_plan;
 
 /* Stop expressions: a stack machine over doubles, Python's semantics (truth: != 0.0, so NaN
@@ -202,9 +207,10 @@ typedef struct cx_exec cx_exec;    /* opaque: the position in the plan, the ring
    no memory: `err` (errlen bytes) says why. */
 CX_EXPORT cx_exec *cx_new(const cx_plan *plan, cx_instance *insts, char *err, size_t errlen);
 
-/* The history before the first point: push (arrival, value) into ring r, in arrival order
-   (the orchestrator pushes (-inf, the producer's output after initialization)). 0 or -1. */
-CX_EXPORT int cx_ring_push(cx_exec *x, int32_t ring, double arrival, double value);
+/* The history before the first point: push (arrival, send tick, value) into ring r, in
+   arrival order (the orchestrator pushes (-inf, start, the producer's output after
+   initialization): the held value). 0 or -1. */
+CX_EXPORT int cx_ring_push(cx_exec *x, int32_t ring, double arrival, int64_t sent, double value);
 
 /* Run the points with tick < until_tick, at most max_points of them (<= 0: no limit), from
    where the last call stopped; the CX_* code (cx_event for the details). */

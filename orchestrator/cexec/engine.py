@@ -63,8 +63,8 @@ def run(run, cp, periodic: list, names: dict) -> None:
         run.tick = lib.cx_last_tick(x)
 
     try:
-        for r, a, v in cp.ring_init:
-            if lib.cx_ring_push(x, r, a, v):
+        for r, a, sent, v in cp.ring_init:
+            if lib.cx_ring_push(x, r, a, sent, v):
                 raise MemoryError("the C executor's histories")
         ev = lib.cx_last_event(x).contents
         E = run.E

@@ -17,8 +17,9 @@ import heapq
 import numpy as np
 
 from .. import lean
-from ..links import Ring
-from . import ABI, OP_COPY, OP_RING, OP_STEP, Cond, ExprOp, Functions, Instance, Op, Plan, Point, Pub, RingPlan
+from ..links import AgeTap, Ring
+from . import (ABI, OP_AGE, OP_COPY, OP_RING, OP_STEP, Cond, ExprOp, Functions, Instance, LinkParams, Op, Pcg64,
+               Plan, Point, Pub, RingPlan)
 from .exprs import NotCompilable, compile_expr
 
 ROW_CAP = 2048            # rows per instance between two hand-overs to the recorder
@@ -47,10 +48,8 @@ def why_not(run) -> str | None:
         if I.row is not None and I.sink is None:
             return f"{I.name}: its rows go to several observers (no single row sink)"
         for j, ring in I.rings:
-            if not isinstance(ring, Ring) or ring.model is not None:
-                return (f"the connection into {I.name}.{I.in_names[j]} has a link model (jitter, loss, "
-                        "a delay distribution, an age_to input): the executor does not drive "
-                        "linkmodel.c yet")
+            if not isinstance(ring, (Ring, AgeTap)):
+                return f"{I.name}.{I.in_names[j]}: a history the executor does not know ({type(ring).__name__})"
     if max(abs(run.E), abs(run.S), run.base) >= _EXACT:
         return "ticks beyond 2**53"
     return None
@@ -137,14 +136,14 @@ def make_plan(run, algorithm) -> CPlan | str:
         ci.first_cond, ci.n_cond = len(cond_list), len(I.conds)
         cond_list += [conds[id(c)] for c in I.conds]
     cp.cinsts = cinsts
-    cp.ring_init = [(ring_index[id(r)], float(a), float(v)) for r in rings for a, v, _ in r.entries()]
+    cp.ring_init = [(ring_index[id(r)], float(a), int(sent), float(v)) for r in rings for a, v, sent in r.entries()]
 
     p = Plan()
     p.abi, p.n_inst, p.base, p.start, p.stop = ABI, len(insts), base, S, E
     p.T, p.L, p.cycles = T, L, cycles
     for name, items, typ in (("head", head, Point), ("cycle", body, Point), ("tail", tail, Point),
                              ("ops", ops, Op), ("pubs", pubs, Pub),
-                             ("rings", [RingPlan(r.d) for r in rings], RingPlan),
+                             ("rings", [_ring_plan(r, base, cp.keep) for r in rings], RingPlan),
                              ("conds", cond_structs, Cond),
                              ("cond_list", cond_list, ctypes.c_int32), ("expr", expr, ExprOp)):
         arr = (typ * max(1, len(items)))(*items)
@@ -153,6 +152,21 @@ def make_plan(run, algorithm) -> CPlan | str:
         setattr(p, f"n_{name}", len(items))
     cp.plan = p
     return cp
+
+
+def _ring_plan(ring, base: int, keep: list) -> RingPlan:
+    """A connection's history for linkmodel.h: its link model's parameters and state now
+    (``links.Ring.c_state``: the generator's state, the model's, the fifo rule's last arrival)."""
+    f = ring.c_state(base)
+    p = LinkParams()
+    for name, _ in LinkParams._fields_:
+        if name != "trace":
+            setattr(p, name, f[name])
+    trace = (ctypes.c_double * max(1, len(f["trace"])))(*f["trace"])
+    keep.append(trace)
+    p.trace = ctypes.cast(trace, ctypes.POINTER(ctypes.c_double))
+    g = Pcg64(f["s_hi"], f["s_lo"], f["i_hi"], f["i_lo"])
+    return RingPlan(p, g, f["tpos"], f["spike_left"], f["bad"], 0, f["last"])
 
 
 def _point(t, due, nexts, tick, algorithm, ops, index, ring_index, base) -> Point:
@@ -166,7 +180,10 @@ def _point(t, due, nexts, tick, algorithm, ops, index, ring_index, base) -> Poin
             for j, B, i in I.links:
                 ops.append(Op(OP_COPY, k, j, index[id(B)], i, 0.0))
             for j, ring in I.rings:
-                ops.append(Op(OP_RING, k, j, ring_index[id(ring)], 0, 0.0))
+                if isinstance(ring, AgeTap):
+                    ops.append(Op(OP_AGE, k, j, ring_index[id(ring.ring)], 0, 0.0))
+                else:
+                    ops.append(Op(OP_RING, k, j, ring_index[id(ring)], 0, 0.0))
             continue
         h, dtv = lean.step_size(I, t, nt_of[id(I)], base)
         reach = dtv if not steps else max(reach, dtv)
