@@ -262,7 +262,7 @@ def test_stop_expressions_evaluate_as_python():
 
 @pytest.mark.parametrize("expr", ["hypot(plant.x, plant.y) > 1", "floor(plant.z) + 1 > 0",
                                   "(plant.z > 0) + (plant.x > 0) > 1", "-floor(plant.z) > 0",
-                                  "plant.z > 123456789012345678901"])
+                                  "plant.z > 9007199254740993"])
 def test_expressions_it_does_not_compile(expr):
     from orchestrator.cexec.exprs import NotCompilable, compile_expr
     from orchestrator.conditions import compile_condition
