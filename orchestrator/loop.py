@@ -119,22 +119,12 @@ def master_loop(run, algorithm, periodic: list) -> None:
         lean.finish()
 
     run.t_reached = S
-    names = {"fail_step": fail_step, "fail_nonfinite": fail_nonfinite, "condition": condition,
-             "after_step": after_step}
-    executor = run.options.executor
-    if executor == "auto":
-        cplan, reason = cexec_engine.prepare(run, algorithm)
-        if cplan is not None:
-            run.executor = {"used": "c", "points": cplan.n_points}
-            cexec_engine.run(run, cplan, periodic, names)
-            run.t_reached = E
-            return
-        run.executor = {"used": "compiled", "reason": reason}
-    lean = compile_lean(run, algorithm, names) if executor != "reference" else None
-    if lean is not None and run.executor is None:
-        run.executor = {"used": "compiled"}
+    if run_in_c(run, algorithm, periodic):
+        return
+    lean = compile_lean(run, algorithm, handlers()) if run.options.executor != "reference" else None
+    why = {"reason": run.executor["reason"]} if run.executor else {}
+    run.executor = {"used": "compiled" if lean is not None else "reference", **why}
     if lean is None:
-        run.executor = {"used": "reference", **({"reason": run.executor["reason"]} if run.executor else {})}
         reference(E)
     else:
         reference(lean.T)
@@ -145,6 +135,28 @@ def master_loop(run, algorithm, periodic: list) -> None:
         heapq.heapify(heap)
         reference(E)
     run.t_reached = E   # all points before stop are done; continuous instances are at stop
+
+
+def handlers() -> dict:
+    """The reference loop's handlers the fast paths call (the compiled points, the C executor's
+    events): the same statuses, messages and rows."""
+    return {"fail_step": fail_step, "fail_nonfinite": fail_nonfinite, "condition": condition,
+            "after_step": after_step}
+
+
+def run_in_c(run, algorithm, periodic: list) -> bool:
+    """Every point of ``run`` through the C executor (``cexec/``) when ``run.options.executor``
+    is "auto" and its planner allows (True); else False, with ``run.executor`` saying why."""
+    if run.options.executor != "auto":
+        return False
+    cplan, reason = cexec_engine.prepare(run, algorithm)
+    if cplan is None:
+        run.executor = {"used": "compiled", "reason": reason}
+        return False
+    run.executor = {"used": "c", "points": cplan.n_points}
+    cexec_engine.run(run, cplan, periodic, handlers())
+    run.t_reached = run.E    # all points before stop are done; continuous instances are at stop
+    return True
 
 
 def after_step(I, t: int, tv: int, base: int) -> None:

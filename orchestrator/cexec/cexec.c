@@ -121,6 +121,43 @@ static int math1(int op, double x, double *out)   /* CPython math_1: error -> -1
     return 0;
 }
 
+/* A binary operator of the stack machine on (a, b): 0 and *out, or -1 where Python raises. */
+static int binop(int op, double a, double b, double *out)
+{
+    double r;
+    switch (op) {
+    case CX_E_ADD: r = a + b; break;
+    case CX_E_SUB: r = a - b; break;
+    case CX_E_MUL: r = a * b; break;
+    case CX_E_DIV:
+        if (b == 0.0) return -1;
+        r = a / b;
+        break;
+    case CX_E_MOD: if (py_mod(a, b, &r)) return -1; break;
+    case CX_E_FLOORDIV: if (py_floordiv(a, b, &r)) return -1; break;
+    case CX_E_POW:
+        if (!isfinite(a) || !isfinite(b)) return -1;
+        if (py_pow(a, b, &r)) return -1;
+        break;
+    case CX_E_LT: r = a < b; break;
+    case CX_E_LE: r = a <= b; break;
+    case CX_E_GT: r = a > b; break;
+    case CX_E_GE: r = a >= b; break;
+    case CX_E_EQ: r = a == b; break;
+    case CX_E_NE: r = a != b; break;
+    case CX_E_ATAN2:   /* CPython m_atan2 for finite operands: atan2(y = a, x = b) */
+        if (!isfinite(a) || !isfinite(b)) return -1;
+        if (a == 0.0)
+            r = copysign(1.0, b) == 1.0 ? copysign(0.0, a) : copysign(3.14159265358979323846, a);
+        else
+            r = atan2(a, b);
+        break;
+    default: return -1;
+    }
+    *out = r;
+    return 0;
+}
+
 /* 1 true, 0 false, -1 the host decides */
 static int eval(cx_exec *x, const cx_cond *c)
 {
@@ -175,35 +212,7 @@ static int eval(cx_exec *x, const cx_cond *c)
         /* binary operators */
         b = s[--sp];
         a = s[sp - 1];
-        switch (o->op) {
-        case CX_E_ADD: r = a + b; break;
-        case CX_E_SUB: r = a - b; break;
-        case CX_E_MUL: r = a * b; break;
-        case CX_E_DIV:
-            if (b == 0.0) return -1;
-            r = a / b;
-            break;
-        case CX_E_MOD: if (py_mod(a, b, &r)) return -1; break;
-        case CX_E_FLOORDIV: if (py_floordiv(a, b, &r)) return -1; break;
-        case CX_E_POW:
-            if (!isfinite(a) || !isfinite(b)) return -1;
-            if (py_pow(a, b, &r)) return -1;
-            break;
-        case CX_E_LT: r = a < b; break;
-        case CX_E_LE: r = a <= b; break;
-        case CX_E_GT: r = a > b; break;
-        case CX_E_GE: r = a >= b; break;
-        case CX_E_EQ: r = a == b; break;
-        case CX_E_NE: r = a != b; break;
-        case CX_E_ATAN2:   /* CPython m_atan2 for finite operands: atan2(y = a, x = b) */
-            if (!isfinite(a) || !isfinite(b)) return -1;
-            if (a == 0.0)
-                r = copysign(1.0, b) == 1.0 ? copysign(0.0, a) : copysign(3.14159265358979323846, a);
-            else
-                r = atan2(a, b);
-            break;
-        default: return -1;
-        }
+        if (binop(o->op, a, b, &r)) return -1;
         s[sp - 1] = r;
     }
     return s[sp - 1] != 0.0;
@@ -229,6 +238,51 @@ static int fail(cx_exec *x, const cx_op *o, int64_t tick, int which, int st)
     return CX_FAILED;
 }
 
+/* The step's FMI calls (fmi2.py / fmi3.py ``_step``: SetReal when there are inputs, DoStep,
+   GetReal; a status > Warning stops at once): CX_DONE and *worst, or the code to return. */
+static int calls(cx_exec *x, const cx_op *o, int64_t tick, int *worst)
+{
+    cx_instance *in = &x->I[o->inst];
+    double tf = (double)tick / (double)x->p->base;
+    int st;
+    if (in->fmi == 3) {
+        fmi3Boolean event = fmi3False, term = fmi3False, early = fmi3False;
+        fmi3Float64 last = 0.0;
+        if (in->n_in) {
+            st = in->f.fmi3SetFloat64(in->component, in->in_vr, in->n_in, in->in_buf, in->n_in);
+            if (st > 1) return fail(x, o, tick, 0, st);
+            *worst = st;
+        }
+        st = in->f.fmi3DoStep(in->component, tf, o->h, fmi3True, &event, &term, &early, &last);
+        if (st > 1) return fail(x, o, tick, 1, st);
+        if (term) {
+            set_event(x, CX_TERMINATE, o->inst, tick);
+            x->ev.call = CALL3[1];
+            x->ev.status = st;
+            x->ev.h = o->h;
+            x->ev.t_end = early ? last : tf + o->h;
+            x->ended = 1;
+            return CX_TERMINATE;
+        }
+        if (st > *worst) *worst = st;
+        st = in->f.fmi3GetFloat64(in->component, in->out_vr, in->n_out, in->out_buf, in->n_out);
+        if (st > 1) return fail(x, o, tick, 2, st);
+    } else {
+        if (in->n_in) {
+            st = in->f.fmi2SetReal(in->component, in->in_vr, in->n_in, in->in_buf);
+            if (st > 1) return fail(x, o, tick, 0, st);
+            *worst = st;
+        }
+        st = in->f.fmi2DoStep(in->component, tf, o->h, fmi2True);
+        if (st > 1) return fail(x, o, tick, 1, st);
+        if (st > *worst) *worst = st;
+        st = in->f.fmi2GetReal(in->component, in->out_vr, in->n_out, in->out_buf);
+        if (st > 1) return fail(x, o, tick, 2, st);
+    }
+    if (st > *worst) *worst = st;
+    return CX_DONE;
+}
+
 /* The step op from its stage: CX_DONE (the op is complete) or the code to return. */
 static int step(cx_exec *x, const cx_op *o, int64_t tick)
 {
@@ -240,43 +294,10 @@ static int step(cx_exec *x, const cx_op *o, int64_t tick)
             set_event(x, CX_ROWS_FULL, o->inst, tick);
             return CX_ROWS_FULL;
         }
-        double tf = (double)tick / (double)p->base;
-        int worst = 0, st;
-        if (in->fmi == 3) {
-            fmi3Boolean event = fmi3False, term = fmi3False, early = fmi3False;
-            fmi3Float64 last = 0.0;
-            if (in->n_in) {
-                st = in->f.fmi3SetFloat64(in->component, in->in_vr, in->n_in, in->in_buf, in->n_in);
-                if (st > 1) return fail(x, o, tick, 0, st);
-                worst = st;
-            }
-            st = in->f.fmi3DoStep(in->component, tf, o->h, fmi3True, &event, &term, &early, &last);
-            if (st > 1) return fail(x, o, tick, 1, st);
-            if (term) {
-                set_event(x, CX_TERMINATE, o->inst, tick);
-                x->ev.call = CALL3[1];
-                x->ev.status = st;
-                x->ev.h = o->h;
-                x->ev.t_end = early ? last : tf + o->h;
-                x->ended = 1;
-                return CX_TERMINATE;
-            }
-            if (st > worst) worst = st;
-            st = in->f.fmi3GetFloat64(in->component, in->out_vr, in->n_out, in->out_buf, in->n_out);
-            if (st > 1) return fail(x, o, tick, 2, st);
-        } else {
-            if (in->n_in) {
-                st = in->f.fmi2SetReal(in->component, in->in_vr, in->n_in, in->in_buf);
-                if (st > 1) return fail(x, o, tick, 0, st);
-                worst = st;
-            }
-            st = in->f.fmi2DoStep(in->component, tf, o->h, fmi2True);
-            if (st > 1) return fail(x, o, tick, 1, st);
-            if (st > worst) worst = st;
-            st = in->f.fmi2GetReal(in->component, in->out_vr, in->n_out, in->out_buf);
-            if (st > 1) return fail(x, o, tick, 2, st);
-        }
-        if (st > worst) worst = st;
+        int worst = 0;
+        int r = calls(x, o, tick, &worst);
+        if (r != CX_DONE)
+            return r;
         in->steps++;
         x->stage = 1;
         double s = 0.0;

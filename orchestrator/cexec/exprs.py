@@ -63,105 +63,118 @@ class _Compiler:
 
     def emit(self, n) -> str:
         """Emit ``n``; its static type: "f" a float, "i" an int (bool included), "m" either."""
-        if isinstance(n, ast.Constant):
-            v = n.value
-            if isinstance(v, bool) or isinstance(v, int):
-                if abs(int(v)) > _MAX_EXACT:
-                    raise NotCompilable(f"the integer {v} is beyond 2**53")
-                self.op(CONST, value=float(v))
-                return "i"
-            if isinstance(v, float):
-                self.op(CONST, value=v)
-                return "f"
-            raise NotCompilable(f"the constant {v!r}")
-        if isinstance(n, ast.Name):
-            if n.id in _CONSTS:
-                self.op(CONST, value=_CONSTS[n.id])
-                return "f"
-            if n.id.startswith("_a") and n.id[2:].isdigit():
-                inst, idx = self.var[tuple(self.refs[int(n.id[2:])])]
-                self.op(VAR, inst, idx)
-                return "f"
-            raise NotCompilable(f"the name {n.id!r}")
-        if isinstance(n, ast.UnaryOp):
-            if isinstance(n.op, ast.USub) and isinstance(n.operand, ast.Constant) and type(n.operand.value) in (int, bool):
-                return self.emit(ast.Constant(-n.operand.value))     # Python's -int: no -0.0
-            t = self.emit(n.operand)
-            if isinstance(n.op, ast.UAdd):
-                return t
-            if isinstance(n.op, ast.Not):
-                self.op(NOT)
-                return "i"
-            if isinstance(n.op, ast.USub):
-                if t != "f":
-                    raise NotCompilable("a negated integer (its zero has no sign)")
-                self.op(NEG)
-                return "f"
-            raise NotCompilable(type(n.op).__name__)
-        if isinstance(n, ast.BinOp):
-            code = _BIN.get(type(n.op))
-            if code is None:
-                raise NotCompilable(type(n.op).__name__)
-            ta, tb = self.emit(n.left), self.emit(n.right)
-            if ta != "f" and tb != "f" and code != DIV:
-                raise NotCompilable("integer arithmetic (exact in Python, rounded in doubles)")
-            self.op(code)
-            return "f"
-        if isinstance(n, ast.BoolOp):
-            jump = JUMP_IF_FALSE_OR_POP if isinstance(n.op, ast.And) else JUMP_IF_TRUE_OR_POP
-            types, jumps = set(), []
-            for k, v in enumerate(n.values):
-                types.add(self.emit(v))
-                if k < len(n.values) - 1:
-                    jumps.append(self.op(jump))
-            for j in jumps:
-                self.patch(j)
-            return types.pop() if len(types) == 1 else "m"
-        if isinstance(n, ast.Compare):
-            # a < b < c is (a < b) and (b < c): b has no side effect, c is evaluated only if
-            # a < b, as in Python; the result is a bool either way
-            jumps = []
-            left = n.left
-            for k, (cop, right) in enumerate(zip(n.ops, n.comparators)):
-                code = _CMP.get(type(cop))
-                if code is None:
-                    raise NotCompilable(type(cop).__name__)
-                self.emit(left)
-                self.emit(right)
-                self.op(code)
-                if k < len(n.ops) - 1:
-                    jumps.append(self.op(JUMP_IF_FALSE_OR_POP))
-                left = right
-            for j in jumps:
-                self.patch(j)
+        visit = getattr(self, f"_{type(n).__name__}", None)
+        if visit is None:
+            raise NotCompilable(type(n).__name__)
+        return visit(n)
+
+    def _Constant(self, n) -> str:
+        v = n.value
+        if isinstance(v, bool) or isinstance(v, int):
+            if abs(int(v)) > _MAX_EXACT:
+                raise NotCompilable(f"the integer {v} is beyond 2**53")
+            self.op(CONST, value=float(v))
             return "i"
-        if isinstance(n, ast.IfExp):
-            self.emit(n.test)
-            j = self.op(POP_JUMP_IF_FALSE)
-            ta = self.emit(n.body)
-            end = self.op(JUMP)
+        if isinstance(v, float):
+            self.op(CONST, value=v)
+            return "f"
+        raise NotCompilable(f"the constant {v!r}")
+
+    def _Name(self, n) -> str:
+        if n.id in _CONSTS:
+            self.op(CONST, value=_CONSTS[n.id])
+            return "f"
+        if n.id.startswith("_a") and n.id[2:].isdigit():
+            inst, idx = self.var[tuple(self.refs[int(n.id[2:])])]
+            self.op(VAR, inst, idx)
+            return "f"
+        raise NotCompilable(f"the name {n.id!r}")
+
+    def _UnaryOp(self, n) -> str:
+        if isinstance(n.op, ast.USub) and isinstance(n.operand, ast.Constant) and type(n.operand.value) in (int, bool):
+            return self.emit(ast.Constant(-n.operand.value))     # Python's -int: no -0.0
+        t = self.emit(n.operand)
+        if isinstance(n.op, ast.UAdd):
+            return t
+        if isinstance(n.op, ast.Not):
+            self.op(NOT)
+            return "i"
+        if isinstance(n.op, ast.USub):
+            if t != "f":
+                raise NotCompilable("a negated integer (its zero has no sign)")
+            self.op(NEG)
+            return "f"
+        raise NotCompilable(type(n.op).__name__)
+
+    def _BinOp(self, n) -> str:
+        code = _BIN.get(type(n.op))
+        if code is None:
+            raise NotCompilable(type(n.op).__name__)
+        ta, tb = self.emit(n.left), self.emit(n.right)
+        if ta != "f" and tb != "f" and code != DIV:
+            raise NotCompilable("integer arithmetic (exact in Python, rounded in doubles)")
+        self.op(code)
+        return "f"
+
+    def _BoolOp(self, n) -> str:
+        jump = JUMP_IF_FALSE_OR_POP if isinstance(n.op, ast.And) else JUMP_IF_TRUE_OR_POP
+        types, jumps = set(), []
+        for k, v in enumerate(n.values):
+            types.add(self.emit(v))
+            if k < len(n.values) - 1:
+                jumps.append(self.op(jump))
+        for j in jumps:
             self.patch(j)
-            tb = self.emit(n.orelse)
-            self.patch(end)
-            return ta if ta == tb else "m"
-        if isinstance(n, ast.Call) and isinstance(n.func, ast.Name) and not n.keywords:
-            name, args = n.func.id, n.args
-            if name in ("min", "max"):
-                if len(args) < 2:
-                    raise NotCompilable(f"{name} of {len(args)} argument(s)")
-                types = {self.emit(a) for a in args}
-                self.op(MIN if name == "min" else MAX, idx=len(args))
-                return types.pop() if len(types) == 1 else "m"
-            if name == "atan2" and len(args) == 2:
-                self.emit(args[0])
-                self.emit(args[1])
-                self.op(ATAN2)
-                return "f"
-            if name in _FN1 and len(args) == 1:
-                t = self.emit(args[0])
-                self.op(_FN1[name])
-                if name == "abs":
-                    return t
-                return "i" if name in _INT_RESULT else "f"
-            raise NotCompilable(f"the call {name}()")
-        raise NotCompilable(type(n).__name__)
+        return types.pop() if len(types) == 1 else "m"
+
+    def _Compare(self, n) -> str:
+        # a < b < c is (a < b) and (b < c): b has no side effect, c is evaluated only if
+        # a < b, as in Python; the result is a bool either way
+        jumps = []
+        left = n.left
+        for k, (cop, right) in enumerate(zip(n.ops, n.comparators)):
+            code = _CMP.get(type(cop))
+            if code is None:
+                raise NotCompilable(type(cop).__name__)
+            self.emit(left)
+            self.emit(right)
+            self.op(code)
+            if k < len(n.ops) - 1:
+                jumps.append(self.op(JUMP_IF_FALSE_OR_POP))
+            left = right
+        for j in jumps:
+            self.patch(j)
+        return "i"
+
+    def _IfExp(self, n) -> str:
+        self.emit(n.test)
+        j = self.op(POP_JUMP_IF_FALSE)
+        ta = self.emit(n.body)
+        end = self.op(JUMP)
+        self.patch(j)
+        tb = self.emit(n.orelse)
+        self.patch(end)
+        return ta if ta == tb else "m"
+
+    def _Call(self, n) -> str:
+        if not isinstance(n.func, ast.Name) or n.keywords:
+            raise NotCompilable("a call")
+        name, args = n.func.id, n.args
+        if name in ("min", "max"):
+            if len(args) < 2:
+                raise NotCompilable(f"{name} of {len(args)} argument(s)")
+            types = {self.emit(a) for a in args}
+            self.op(MIN if name == "min" else MAX, idx=len(args))
+            return types.pop() if len(types) == 1 else "m"
+        if name == "atan2" and len(args) == 2:
+            self.emit(args[0])
+            self.emit(args[1])
+            self.op(ATAN2)
+            return "f"
+        if name in _FN1 and len(args) == 1:
+            t = self.emit(args[0])
+            self.op(_FN1[name])
+            if name == "abs":
+                return t
+            return "i" if name in _INT_RESULT else "f"
+        raise NotCompilable(f"the call {name}()")

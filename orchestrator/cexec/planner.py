@@ -62,7 +62,6 @@ def make_plan(run, algorithm) -> CPlan | str:
     if reason is not None:
         return reason
     insts = list(run.insts.values())
-    S, E, base = run.S, run.E, run.base
     index = {id(I.b): k for k, I in enumerate(insts)}
     rings, ring_index = [], {}
     for I in insts:
@@ -75,12 +74,39 @@ def make_plan(run, algorithm) -> CPlan | str:
     except NotCompilable as e:
         return f"a stop condition the C executor does not evaluate as Python: {e}"
     ops: list[Op] = []
+    sched = _segments(run, algorithm, insts, ops, index, ring_index)
+    if isinstance(sched, str):
+        return sched
+    head, body, tail, T, L, cycles = sched
+    cp = CPlan()
+    cp.insts, cp.keep, cp.n_points = insts, [], len(head) + len(body) + len(tail)
+    cp.needs_gil = any(I.b.c_handle().needs_gil for I in insts)
+    pubs, cond_list = _instances(cp, insts, ring_index, conds)
+    cp.ring_init = [(ring_index[id(r)], float(a), int(sent), float(v)) for r in rings for a, v, sent in r.entries()]
+    p = Plan()
+    p.abi, p.n_inst, p.base, p.start, p.stop = ABI, len(insts), run.base, run.S, run.E
+    p.T, p.L, p.cycles = T, L, cycles
+    for name, items, typ in (("head", head, Point), ("cycle", body, Point), ("tail", tail, Point),
+                             ("ops", ops, Op), ("pubs", pubs, Pub),
+                             ("rings", [_ring_plan(r, run.base, cp.keep) for r in rings], RingPlan),
+                             ("conds", cond_structs, Cond),
+                             ("cond_list", cond_list, ctypes.c_int32), ("expr", expr, ExprOp)):
+        arr = (typ * max(1, len(items)))(*items)
+        cp.keep.append(arr)
+        setattr(p, name, ctypes.addressof(arr))
+        setattr(p, f"n_{name}", len(items))
+    cp.plan = p
+    return cp
+
+
+def _segments(run, algorithm, insts, ops, index, ring_index):
+    """(head, cycle, tail points, T, L, cycles) with their ops appended to ``ops``, the periodic
+    part found and checked as ``lean._schedule`` finds it; or a reason (too many points)."""
+    S, E, base = run.S, run.E, run.base
 
     def points(seq, relative_to: int = 0) -> list[Point]:
-        out = []
-        for t, due, nexts in seq:
-            out.append(_point(t, due, nexts, t - relative_to, algorithm, ops, index, ring_index, base))
-        return out
+        return [_point(t, due, nexts, t - relative_to, algorithm, ops, index, ring_index, base)
+                for t, due, nexts in seq]
 
     sched = lean._schedule(insts, S, E)
     cycles = 0
@@ -95,19 +121,21 @@ def make_plan(run, algorithm) -> CPlan | str:
         tail = points(lean.tick_points(heap, E))
     else:
         T = L = 0
-        head, body, tail = [], [], []
-        for p in lean.tick_points(lean.initial_heap(insts, S, E), E):
-            head.append(p)
-            if len(head) > MAX_POINTS:
+        body, tail, seq = [], [], []
+        for pt in lean.tick_points(lean.initial_heap(insts, S, E), E):
+            seq.append(pt)
+            if len(seq) > MAX_POINTS:
                 return f"no periodic schedule of at most {lean.MAX_CYCLE_POINTS} points per cycle"
-        head = points(head)
-    n_points = len(head) + len(body) + len(tail)
-    if n_points > MAX_POINTS:
-        return f"a plan of {n_points} points (at most {MAX_POINTS})"
+        head = points(seq)
+    n = len(head) + len(body) + len(tail)
+    if n > MAX_POINTS:
+        return f"a plan of {n} points (at most {MAX_POINTS})"
+    return head, body, tail, T, L, cycles
 
-    cp = CPlan()
-    cp.insts, cp.keep, cp.n_points = insts, [], n_points
-    cp.needs_gil = any(I.b.c_handle().needs_gil for I in insts)
+
+def _instances(cp: CPlan, insts, ring_index: dict, conds: dict) -> tuple[list, list]:
+    """``cp.cinsts`` (one cx_instance per instance, from its ``c_handle()``) and ``cp.rows`` (the
+    row buffers); the plan's publications and per-instance condition list."""
     pubs, cond_list = [], []
     cinsts = (Instance * len(insts))()
     cp.rows = []
@@ -136,22 +164,7 @@ def make_plan(run, algorithm) -> CPlan | str:
         ci.first_cond, ci.n_cond = len(cond_list), len(I.conds)
         cond_list += [conds[id(c)] for c in I.conds]
     cp.cinsts = cinsts
-    cp.ring_init = [(ring_index[id(r)], float(a), int(sent), float(v)) for r in rings for a, v, sent in r.entries()]
-
-    p = Plan()
-    p.abi, p.n_inst, p.base, p.start, p.stop = ABI, len(insts), base, S, E
-    p.T, p.L, p.cycles = T, L, cycles
-    for name, items, typ in (("head", head, Point), ("cycle", body, Point), ("tail", tail, Point),
-                             ("ops", ops, Op), ("pubs", pubs, Pub),
-                             ("rings", [_ring_plan(r, base, cp.keep) for r in rings], RingPlan),
-                             ("conds", cond_structs, Cond),
-                             ("cond_list", cond_list, ctypes.c_int32), ("expr", expr, ExprOp)):
-        arr = (typ * max(1, len(items)))(*items)
-        cp.keep.append(arr)
-        setattr(p, name, ctypes.addressof(arr))
-        setattr(p, f"n_{name}", len(items))
-    cp.plan = p
-    return cp
+    return pubs, cond_list
 
 
 def _ring_plan(ring, base: int, keep: list) -> RingPlan:
