@@ -13,7 +13,8 @@ See orchestrator/README.md for the scenario format and the semantics.
 # ``signals.command_signals``) imports ``orchestrator.signals`` without numpy and fmpy
 _PUBLIC = {"run_scenario": "scheduler", "load_scenario": "scenario", "load_run": "results",
            "load_run_info": "results", "RunResult": "scheduler", "Scenario": "model",
-           "ScenarioError": "problems", "parse_set_args": "overrides", "summary_text": "scheduler"}
+           "ScenarioError": "problems", "parse_set_args": "overrides", "summary_text": "scheduler",
+           "RunOptions": "options"}
 __all__ = list(_PUBLIC)
 
 

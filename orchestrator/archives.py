@@ -130,11 +130,12 @@ def check_archive(z: zipfile.ZipFile, archive: str) -> None:
                            "ORCHESTRATOR_MAX_TOTAL_BYTES if it is genuine")
 
 
-def extract_all(path, dest: str | Path | None = None) -> str:
+def extract_all(path, dest: str | Path | None = None, include=None) -> str:
     """The whole archive ``path`` into ``dest`` (default: a new temporary folder), every name and
     size checked first, each entry streamed within MAX_ENTRY_BYTES, the total within
     MAX_TOTAL_BYTES; on any error the folder is removed (when created here) and ArchiveError
-    raised.  Returns the folder (str), as ``fmpy.extract`` does."""
+    raised.  ``include(name) -> bool``: only the entries it accepts are written (every name is
+    still checked).  Returns the folder (str), as ``fmpy.extract`` does."""
     import tempfile
 
     archive = str(path)
@@ -151,6 +152,8 @@ def extract_all(path, dest: str | Path | None = None) -> str:
             check_archive(z, archive)
             total = 0
             for info in z.infolist():
+                if include is not None and not include(info.filename):
+                    continue
                 target = (root / info.filename).resolve()
                 if target != root and root not in target.parents:   # a name check_name let through
                     raise ArchiveError(f"{archive}: entry {info.filename!r} resolves outside the folder "
