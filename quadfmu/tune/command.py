@@ -32,19 +32,27 @@ class Terminated(KeyboardInterrupt):
 
 @contextmanager
 def _sigterm_as_interrupt():
-    """SIGTERM raises :class:`Terminated` in the main thread while the study runs (no-op elsewhere)."""
+    """SIGTERM raises :class:`Terminated` and SIGINT KeyboardInterrupt in the main thread while the study
+    runs (no-op elsewhere); either is also recorded, so that one raised where Python ignores exceptions
+    (a destructor such as a Dask future's ``__del__``) is raised again by the trial loop."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
 
-    def handler(signum, frame):
-        raise Terminated()
+    from .study import RAISED
 
-    old = signal.signal(signal.SIGTERM, handler)
+    def handler(signum, frame):
+        err = Terminated() if signum == signal.SIGTERM else KeyboardInterrupt()
+        RAISED.append(err)   # raised again by the trial loop if a destructor swallows it
+        raise err
+
+    old = {s: signal.signal(s, handler) for s in (signal.SIGTERM, signal.SIGINT)}
     try:
         yield
     finally:
-        signal.signal(signal.SIGTERM, old)
+        for s, h in old.items():
+            signal.signal(s, h)
+        RAISED.clear()
 
 
 def _check_folder(tu, out: Path, force: bool) -> list[str]:

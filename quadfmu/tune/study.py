@@ -181,6 +181,17 @@ def finished(study) -> int:
     return sum(t.state in (TrialState.COMPLETE, TrialState.PRUNED, TrialState.FAIL) for t in study.trials)
 
 
+# the Ctrl-C / SIGTERM exceptions the command's handler raised while trials run: an exception raised
+# inside a destructor (a Dask future's __del__) is printed and dropped by Python, so the trial loop
+# raises the first one again itself (seen: a SIGTERM lost so in a loaded full-suite run)
+RAISED: list = []
+
+
+def _raise_pending() -> None:
+    if RAISED:
+        raise RAISED[0]
+
+
 class _Trials:
     """The trials in flight of :func:`run_trials`: each trial's runs submitted as Dask tasks, its
     running mean reported to Optuna as runs finish, the trial told once (complete, pruned or failed)."""
@@ -293,12 +304,14 @@ def run_trials(tu: Tuning, study, runs: list[TrainRun], n_trials: int, client, p
             tr.ask()
             asked += 1
         for fut in tr.ac:
+            _raise_pending()
             tr.take(fut)
             while asked < todo and len(tr.inflight) < n_workers:
                 tr.ask()
                 asked += 1
             if not tr.inflight and asked >= todo:
                 break
+        _raise_pending()
     except KeyboardInterrupt:
         for num in list(tr.inflight):
             tr.close(num, TrialState.FAIL, reason="interrupted")
