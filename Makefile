@@ -5,7 +5,20 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed-stamp
 
-.PHONY: demo test build validate clean bench
+.PHONY: demo test build validate clean bench tools-build tools-test
+
+# Optional tools, installed when missing (Debian's apt-get, as root; elsewhere a warning and the
+# work goes on without them): the mingw-w64 cross compiler builds the native FMUs' Windows
+# binaries (without it they list linux64 only, and `quadfmu build` says so); Wine runs them in
+# tests/test_win64.py (without it that test skips, saying why).
+MINGW_CC := x86_64-w64-mingw32-gcc
+MINGW_PKG := gcc-mingw-w64-x86-64
+WINE_PKG := wine wine64
+# $(call install_missing,PACKAGES,WHAT): one apt-get update and install; a failure only warns
+install_missing = { [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1 && \
+	  echo "installing $(1) ($(2))" && apt-get update -q >/dev/null && \
+	  DEBIAN_FRONTEND=noninteractive apt-get install -y -q --no-install-recommends $(1) >/dev/null; } || \
+	  echo "warning: could not install $(1) (needs root and apt-get): no $(2)"
 
 $(STAMP): pyproject.toml
 	@$(PYTHON) -m venv $(VENV) || { echo "python3 -m venv failed; installing python3-venv"; \
@@ -25,7 +38,15 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install -q -e '.[test]'
 	@touch $(STAMP)
 
-build: $(STAMP)
+tools-build:
+	@command -v $(MINGW_CC) >/dev/null 2>&1 || $(call install_missing,$(MINGW_PKG),Windows binaries)
+
+tools-test:
+	@pkgs=""; command -v $(MINGW_CC) >/dev/null 2>&1 || pkgs="$(MINGW_PKG)"; \
+	  command -v wine >/dev/null 2>&1 || pkgs="$$pkgs $(WINE_PKG)"; \
+	  [ -z "$$pkgs" ] || $(call install_missing,$$pkgs,Windows binaries or their test under Wine)
+
+build: $(STAMP) tools-build
 	$(BIN)/quadfmu build
 
 validate: build
@@ -34,7 +55,7 @@ validate: build
 demo: build
 	$(BIN)/quadfmu reproduce --out out/reproduce
 
-test: build
+test: tools-test build
 	$(BIN)/quadfmu validate
 	$(BIN)/python -m pytest -n 2 -q
 

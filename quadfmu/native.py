@@ -4,8 +4,8 @@ For every adapter ``fmus/*_fmu.py`` whose model has a C twin (the ``.c`` file
 beside the Python module named by the adapter's ``MODEL_MODULE``, or for a
 controller adapter the module of its ``CONTROLLER``), ``quadfmu build`` writes
 
-* ``build/fmus/native/<Name>.fmu``: FMI 2.0 co-simulation, ``binaries/linux64``;
-* ``build/fmus/native/fmi3/<Name>.fmu``: FMI 3.0 co-simulation, ``binaries/x86_64-linux``;
+* ``build/fmus/native/<Name>.fmu``: FMI 2.0 co-simulation;
+* ``build/fmus/native/fmi3/<Name>.fmu``: FMI 3.0 co-simulation;
 
 both source FMUs: ``sources/`` holds the framework (``fmus/c/``), the model's C
 file, the files it shares with its package's other twins (:func:`shared_files`)
@@ -14,11 +14,15 @@ modelDescription's ``SourceFiles``; FMI 3.0: ``sources/buildDescription.xml``).
 The variables come from the adapter's tables through
 :mod:`quadfmu.model_description` (the same description as the Python flavour),
 and ``qf_variables.h`` is generated from the same description, so names, value
-references, types, causalities and starts are one table.  Compiled with the
-system compiler (``$CC`` or ``cc``): ``-std=c99 -O2 -ffp-contract=off`` (no
-fast-math), the FMI headers of the installed fmpy (``fmpy/c-code``), linked
-against libm only.  A build is skipped when the sha256 of everything that goes
-into it is unchanged (``native/.build-hashes.json``).
+references, types, causalities and starts are one table.  The binaries, one per
+platform this machine can compile for (:mod:`orchestrator.fmubuild`: ``binaries/linux64``
+with the system compiler ``$CC`` or ``cc``, ``binaries/win64`` cross-built with mingw-w64;
+FMI 3.0: ``x86_64-linux``, ``x86_64-windows``), are compiled with the same flags
+(``-std=c99 -O2 -ffp-contract=off``, no fast-math) and the FMI headers of the installed fmpy
+(``fmpy/c-code``), linked against the C library and libm only.  A platform without its compiler
+is left out with one line on stderr (:func:`build_native`).  A build is skipped when the sha256
+of everything that goes into it (the platforms and their compilers included) is unchanged
+(``native/.build-hashes.json``).
 """
 from __future__ import annotations
 
@@ -27,13 +31,13 @@ import json
 import os
 import re
 import shutil
-import subprocess
 import sys
 import tempfile
 import uuid
 import zipfile
 from pathlib import Path
 
+from orchestrator import fmubuild
 from quadfmu import model_description as md
 
 REPO = Path(__file__).resolve().parent.parent
@@ -42,8 +46,8 @@ FRAMEWORK_HEADERS = ("quadfmu_model.h", "quadfmu_core.h")
 FRAMEWORK_CORE = "quadfmu_core.c"
 GLUE = {2: "quadfmu_fmi2.c", 3: "quadfmu_fmi3.c"}
 VARIABLES_HEADER = "qf_variables.h"
-CFLAGS = ("-std=c99", "-O2", "-ffp-contract=off", "-fno-fast-math", "-fPIC", "-fvisibility=hidden",
-          "-Wall", "-Wextra", "-Wno-unused-parameter")
+CFLAGS = ("-Wall", "-Wextra", "-Wno-unused-parameter")   # after fmubuild's (the same on every platform)
+LIBS = ("m",)
 HASH_FILE = ".build-hashes.json"
 FLAVOURS = {"native": 2, "native-fmi3": 3}
 _TOKEN_NAMESPACE = uuid.UUID("0b7a4c1e-3f0e-5b8c-9d2a-6c1f4e8a7b35")
@@ -53,8 +57,9 @@ def out_dir_of(fmus_dir: Path, fmi: int) -> Path:
     return Path(fmus_dir) / "native" / ("fmi3" if fmi == 3 else "")
 
 
-def platform_dir(fmi: int) -> str:
-    return "x86_64-linux" if fmi == 3 else "linux64"
+def platform_dir(fmi: int, platform: fmubuild.Platform | None = None) -> str:
+    """binaries/<folder> of ``platform`` (default: this machine's) in an FMI ``fmi`` FMU."""
+    return (platform or fmubuild.host() or fmubuild.LINUX64).folder(fmi)
 
 
 def twin_source(cls) -> Path | None:
@@ -107,19 +112,19 @@ def variables_header(info: md.ModelInfo, token: str, origin: str) -> str:
     return "\n".join(lines)
 
 
-def _compiler() -> str:
-    return os.environ.get("CC", "cc")
-
-
 def _fmi_include() -> Path:
     import fmpy
 
     return Path(fmpy.__file__).parent / "c-code"
 
 
-def _digest(info: md.ModelInfo, twin: Path, fmi: int) -> str:
+def _digest(info: md.ModelInfo, twin: Path, fmi: int, platforms=None) -> str:
+    """sha256 of everything that goes into the FMU; ``platforms`` (default: the available
+    ones) with their compilers and flags included, so that a compiler installed later rebuilds."""
+    if platforms is None:
+        platforms = fmubuild.available()[0]
     h = hashlib.sha256()
-    h.update(json.dumps({"fmi": fmi, "cc": _compiler(), "cflags": CFLAGS,
+    h.update(json.dumps({"fmi": fmi, "platforms": [p.identity() for p in platforms], "cflags": CFLAGS,
                          "info": [info.model_identifier, info.description, info.feedthrough,
                                   info.default_experiment, [list(map(str, v.__dict__.values()))
                                                             for v in info.variables]]}).encode())
@@ -132,10 +137,11 @@ def _digest(info: md.ModelInfo, twin: Path, fmi: int) -> str:
 
 
 def _token(info: md.ModelInfo, twin: Path) -> str:
-    """Same sources -> same token, any change -> a new one (both FMI versions share it)."""
+    """Same sources -> same token, any change -> a new one (both FMI versions share it; the
+    platforms built do not change it: the model is the same)."""
     h = hashlib.sha256()
     for fmi in (2, 3):
-        h.update(_digest(info, twin, fmi).encode())
+        h.update(_digest(info, twin, fmi, platforms=()).encode())
     return "{" + str(uuid.uuid5(_TOKEN_NAMESPACE, f"{info.model_identifier}:{h.hexdigest()}")) + "}"
 
 
@@ -176,28 +182,18 @@ def source_files(twin: Path, fmi: int) -> list[str]:
     return [FRAMEWORK_CORE, GLUE[fmi], *shared, twin.name]
 
 
-def compile_binary(src_dir: Path, sources: list[str], target: Path) -> None:
-    cc = _compiler()
-    cmd = [cc, "-shared", *CFLAGS, f"-I{_fmi_include()}", f"-I{src_dir}",
-           *[str(src_dir / s) for s in sources], "-o", str(target), "-lm"]
-    try:
-        done = subprocess.run(cmd, check=True, capture_output=True, text=True)
-    except FileNotFoundError as err:
-        raise RuntimeError(f"quadfmu build needs a C compiler ({cc!r}; set $CC): {err}") from err
-    except subprocess.CalledProcessError as err:
-        raise RuntimeError(f"compiling {target.stem} failed:\n{' '.join(cmd)}\n{err.stderr}") from err
-    if done.stderr.strip():   # warnings: shown, not fatal (compilers differ)
-        print(f"warnings compiling {target.stem}:\n{done.stderr}", file=sys.stderr)
-
-
-def build_one(cls, script: Path, twin: Path, fmi: int, dest_dir: Path) -> Path:
-    """Write dest_dir/<Name>.fmu for one FMI version."""
+def build_one(cls, script: Path, twin: Path, fmi: int, dest_dir: Path, platforms=None) -> Path:
+    """Write dest_dir/<Name>.fmu for one FMI version, with a binary per platform (default: every
+    platform this machine can compile for, :func:`orchestrator.fmubuild.available`)."""
     from importlib.metadata import version
 
+    if platforms is None:
+        platforms = fmubuild.available()[0]
     info = md.describe(cls)
     token = _token(info, twin)
     name = info.model_identifier
-    tool = f"quadfmu build {version('quadfmu')} (native C, {Path(_compiler()).name})"
+    compilers = ", ".join(f"{p.name} {Path(p.compiler()).name}" for p in platforms)
+    tool = f"quadfmu build {version('quadfmu')} (native C: {compilers})"
     srcs = source_files(twin, fmi)
     members: dict[str, bytes] = {}
     with tempfile.TemporaryDirectory(prefix=f"quadfmu-native-{name}-") as tmp:
@@ -209,15 +205,15 @@ def build_one(cls, script: Path, twin: Path, fmi: int, dest_dir: Path) -> Path:
             shutil.copy(f, src / f.name)
         origin = f"{script.relative_to(REPO)} (class {name})" if script.is_relative_to(REPO) else script.name
         (src / VARIABLES_HEADER).write_text(variables_header(info, token, origin))
-        so = Path(tmp) / f"{name}.so"
-        compile_binary(src, srcs, so)
+        binaries = fmubuild.build_binaries([src / s for s in srcs], name, fmi, include_dirs=(_fmi_include(), src),
+                                           cflags=CFLAGS, libs=LIBS, platforms=platforms)
         if fmi == 2:
             members["modelDescription.xml"] = md.fmi2_xml(info, guid=token, generation_tool=tool,
                                                           source_files=srcs)
         else:
             members["modelDescription.xml"] = md.fmi3_xml(info, token=token, generation_tool=tool)
             (src / "buildDescription.xml").write_bytes(md.build_description_xml(name, srcs))
-        members[f"binaries/{platform_dir(fmi)}/{name}.so"] = so.read_bytes()
+        members.update(binaries)
         for f in sorted(src.iterdir()):
             members[f"sources/{f.name}"] = f.read_bytes()
     dest_dir.mkdir(parents=True, exist_ok=True)
@@ -232,7 +228,15 @@ def build_one(cls, script: Path, twin: Path, fmi: int, dest_dir: Path) -> Path:
 
 def build_native(adapters, fmus_dir: Path, force: bool = False, verbose: bool = True,
                  versions=(2, 3)) -> list[Path]:
-    """Build the native FMUs of every adapter (script, class) that has a C twin."""
+    """Build the native FMUs of every adapter (script, class) that has a C twin, with a binary
+    for every platform this machine can compile for; a platform left out (no cross compiler) is
+    said in one line on stderr, whether or not ``verbose``, and the FMUs list the others."""
+    platforms, notes = fmubuild.available()
+    if not platforms:
+        raise fmubuild.BuildError("quadfmu build: no native FMUs: " + "; ".join(notes))
+    for note in notes:
+        print(f"quadfmu build: warning: {note}: the native FMUs list {', '.join(p.name for p in platforms)} only",
+              file=sys.stderr)
     built = []
     for fmi in versions:
         dest = out_dir_of(fmus_dir, fmi)
@@ -241,14 +245,14 @@ def build_native(adapters, fmus_dir: Path, force: bool = False, verbose: bool = 
         for script, cls, twin in twins(adapters):
             info = md.describe(cls)
             fmu = dest / f"{info.model_identifier}.fmu"
-            digest = _digest(info, twin, fmi)
+            digest = _digest(info, twin, fmi, platforms)
             rel = fmu.relative_to(REPO) if fmu.is_relative_to(REPO) else fmu
             if not force and fmu.exists() and hashes.get(info.model_identifier) == digest:
                 if verbose:
                     print(f"up to date  {rel}")
                 built.append(fmu)
                 continue
-            build_one(cls, script, twin, fmi, dest)
+            build_one(cls, script, twin, fmi, dest, platforms)
             hashes[info.model_identifier] = digest
             hash_path.write_text(json.dumps(hashes, indent=1))
             if verbose:

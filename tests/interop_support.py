@@ -16,10 +16,26 @@ from pathlib import Path
 
 from quadfmu.build import _model_class, fmu_scripts
 
+HOST_SOURCE = Path(__file__).parent / "c_host" / "fmi_host.c"
 SCRIPTS = [p.stem for p in fmu_scripts()]
 DT = 0.01
 NSTEPS = 20
 INPUT_BASE = {"QuadrotorPlant": {f"T{i}": 4.0 for i in range(1, 5)}}  # above hover: it flies
+
+
+def compile_c_host(out_dir: Path, platform=None) -> Path:
+    """tests/c_host/fmi_host.c compiled for ``platform`` (an orchestrator.fmubuild.Platform;
+    default this machine's) the way the FMUs' binaries are (orchestrator.fmubuild.compile_c),
+    with fmpy's FMI headers; returns the executable."""
+    import fmpy
+
+    from orchestrator import fmubuild
+
+    platform = platform or fmubuild.LINUX64
+    exe = Path(out_dir) / f"fmi_host{platform.exe_suffix}"
+    fmubuild.compile_c(platform, [HOST_SOURCE], exe, shared=False, include_dirs=[Path(fmpy.__file__).parent / "c-code"],
+                       cflags=("-Wall", "-Werror"), libs=("dl",))
+    return exe
 
 
 def fmu_path(fmu_dir: Path, script_stem: str) -> Path:
@@ -29,7 +45,7 @@ def fmu_path(fmu_dir: Path, script_stem: str) -> Path:
 
 def variables(md):
     """(parameters, inputs, outputs) Real variables of a model description."""
-    real = [v for v in md.modelVariables if v.type == "Real"]
+    real = [v for v in md.modelVariables if v.type in ("Real", "Float64")]
     return ([v for v in real if v.causality == "parameter"],
             [v for v in real if v.causality == "input"],
             [v for v in real if v.causality == "output"])
@@ -105,7 +121,7 @@ def run_fmpy(path: Path, nsteps: int = NSTEPS, dt: float = DT) -> list[str]:
 
 
 def write_spec(path: Path, spec: Path, nsteps: int = NSTEPS, dt: float = DT) -> None:
-    """The C host's SPEC file for an FMU (see tests/c_host/fmi2_host.c)."""
+    """The C host's SPEC file for an FMU (see tests/c_host/fmi_host.c)."""
     from fmpy import read_model_description
 
     md = read_model_description(str(path))

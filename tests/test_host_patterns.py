@@ -23,10 +23,9 @@ from pathlib import Path
 
 import pytest
 
-from interop_support import DT, SCRIPTS, fmu_path, input_rows, variables, write_spec
+from interop_support import DT, SCRIPTS, compile_c_host, fmu_path, input_rows, variables, write_spec
 
 DRIVER = Path(__file__).parent / "host_patterns.py"
-HOST_SOURCE = Path(__file__).parent / "c_host" / "fmi2_host.c"
 CYCLES, WARMUP = 1000, 500
 MAX_GROWTH_PER_CYCLE = 2048   # bytes of RSS; was ~13 KiB for the plant before issue 13
 
@@ -240,11 +239,7 @@ def test_c_host_without_the_builds_python_gets_null_and_a_message(fmu_dir, tmp_p
     host's 'fmi2Instantiate returned NULL')."""
     if os.geteuid() != 0 or shutil.which("unshare") is None:
         pytest.skip("needs root and unshare(1) for a private mount namespace")
-    import fmpy
-
-    exe = tmp_path / "fmi2_host"
-    subprocess.run([os.environ.get("CC", "cc"), "-O1", "-Wall", f"-I{Path(fmpy.__file__).parent / 'c-code'}",
-                    str(HOST_SOURCE), "-o", str(exe), "-ldl"], check=True)
+    exe = compile_c_host(tmp_path)
     fmu = fmu_path(fmu_dir, "quadrotor_plant_fmu")
     spec = tmp_path / "spec.txt"
     write_spec(fmu, spec)

@@ -1,30 +1,21 @@
-"""Every FMU of the project runs in a plain C host (tests/c_host/fmi2_host.c),
+"""Every FMU of the project runs in a plain C host (tests/c_host/fmi_host.c),
 in a process with an EMPTY environment (no LD_PRELOAD, no PYTHONHOME/PATH),
 and gives bit-identical outputs to fmpy driving the same calls."""
 from __future__ import annotations
 
-import os
 import shutil
 import subprocess
 from pathlib import Path
 
 import pytest
 
-from interop_support import SCRIPTS, fmu_path, normalized, run_fmpy, write_spec
-
-HOST_SOURCE = Path(__file__).parent / "c_host" / "fmi2_host.c"
+from interop_support import SCRIPTS, compile_c_host, fmu_path, normalized, run_fmpy, write_spec
 
 
 @pytest.fixture(scope="session")
 def c_host(tmp_path_factory) -> Path:
-    """tests/c_host/fmi2_host.c compiled with the system C compiler."""
-    import fmpy
-
-    exe = tmp_path_factory.mktemp("c_host") / "fmi2_host"
-    cc = os.environ.get("CC", "cc")
-    subprocess.run([cc, "-O1", "-Wall", "-Werror", f"-I{Path(fmpy.__file__).parent / 'c-code'}",
-                    str(HOST_SOURCE), "-o", str(exe), "-ldl"], check=True)
-    return exe
+    """tests/c_host/fmi_host.c compiled with the system C compiler."""
+    return compile_c_host(tmp_path_factory.mktemp("c_host"))
 
 
 def _target(fmu: Path, tmp_path: Path) -> Path:

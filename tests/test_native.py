@@ -4,6 +4,7 @@ and the framework's behaviour a host relies on.  Generic: every adapter with a C
 parameter to BAD_PARAMETER."""
 from __future__ import annotations
 
+import shutil
 import subprocess
 from pathlib import Path
 import zipfile
@@ -93,18 +94,31 @@ def test_native_equals_python_bit_for_bit(fmu_dir, name, params, stop, h, inputs
 @pytest.mark.parametrize("fmi", [2, 3], ids=["fmi2", "fmi3"])
 @pytest.mark.parametrize("name", NAMES)
 def test_native_fmu_validates_and_needs_only_libc_and_libm(fmu_dir, name, fmi, tmp_path):
+    """Valid; a binary for every platform this machine compiles for and no other (each runs in a
+    test: linux64 here, win64 under Wine in tests/test_win64.py); the linux64 binary needs libc and
+    libm only, the win64 one KERNEL32.dll and msvcrt.dll (on every Windows) only."""
     from fmpy.validation import validate_fmu
+
+    from orchestrator import fmubuild
 
     path = native_fmu(fmu_dir, name, fmi)
     assert validate_fmu(str(path)) == []
-    so = tmp_path / f"{name}.so"
+    platforms = fmubuild.available()[0]
     with zipfile.ZipFile(path) as z:
-        so.write_bytes(z.read(f"binaries/{native.platform_dir(fmi)}/{name}.so"))
-        assert not [n for n in z.namelist() if n.startswith("binaries/") and n.count("/") > 1
-                    and not n.startswith(f"binaries/{native.platform_dir(fmi)}/")], "a binary that never ran here"
-    dyn = subprocess.run(["readelf", "-d", str(so)], capture_output=True, text=True, check=True).stdout
+        folders = {n.split("/")[1] for n in z.namelist() if n.startswith("binaries/") and n.count("/") > 1}
+        assert folders == {p.folder(fmi) for p in platforms}, folders
+        for p in platforms:
+            (tmp_path / p.name).write_bytes(z.read(p.binary(name, fmi)))
+    dyn = subprocess.run(["readelf", "-d", str(tmp_path / "linux64")], capture_output=True, text=True,
+                         check=True).stdout
     needed = [line.split("[")[1].rstrip("]") for line in dyn.splitlines() if "(NEEDED)" in line]
     assert set(needed) <= {"libc.so.6", "libm.so.6"}, needed
+    objdump = fmubuild.WIN64.compiler().replace("gcc", "objdump")
+    if fmubuild.WIN64 in platforms and shutil.which(objdump):
+        pe = subprocess.run([objdump, "-p", str(tmp_path / "win64")], capture_output=True, text=True,
+                            check=True).stdout
+        dlls = {line.split(":", 1)[1].strip() for line in pe.splitlines() if "DLL Name:" in line}
+        assert dlls == {"KERNEL32.dll", "msvcrt.dll"}, dlls
 
 
 @pytest.mark.parametrize("logging", [True, False], ids=["logging-on", "logging-off"])
@@ -222,3 +236,27 @@ def test_native_builds_are_cached_and_tokens_follow_the_sources(fmu_dir, capsys)
     changed = md.ModelInfo(info.model_identifier, info.description + " (changed)", info.variables,
                            info.feedthrough, info.default_experiment)
     assert native._token(changed, twin) != native._token(info, twin)
+
+
+def test_without_the_cross_compiler_the_build_warns_once_and_ships_linux64(tmp_path, monkeypatch, capsys):
+    """No mingw-w64 (CC_WIN64 names no program): the native build still succeeds, says so in one
+    line on stderr, and the FMUs list linux64 / x86_64-linux only; with the compiler back the
+    next build adds the win64 binaries (the platforms are part of the build hash)."""
+    from orchestrator import fmubuild
+    from quadfmu.build import adapter_classes
+
+    one = [(s, c) for s, c in adapter_classes() if c.__name__ == "Faults"]
+    monkeypatch.setenv("CC_WIN64", str(tmp_path / "no-such-gcc"))
+    built = native.build_native(one, tmp_path, verbose=False, versions=(3,))
+    err = capsys.readouterr().err.splitlines()
+    warnings = [line for line in err if "warning" in line]
+    assert warnings == [f"quadfmu build: warning: no win64 binaries: compiler {str(tmp_path / 'no-such-gcc')!r} "
+                        f"not found ({fmubuild.WIN64.install_hint}): the native FMUs list linux64 only"], err
+    with zipfile.ZipFile(built[0]) as z:
+        assert [n for n in z.namelist() if n.startswith("binaries/")] == ["binaries/x86_64-linux/Faults.so"]
+    if shutil.which(fmubuild.WIN64.default_compiler):
+        monkeypatch.delenv("CC_WIN64")
+        built = native.build_native(one, tmp_path, verbose=False, versions=(3,))
+        assert "warning" not in capsys.readouterr().err
+        with zipfile.ZipFile(built[0]) as z:
+            assert "binaries/x86_64-windows/Faults.dll" in z.namelist()

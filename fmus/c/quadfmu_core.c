@@ -1,5 +1,8 @@
 /* quadfmu_core.c -- the framework's FMI-independent part (see quadfmu_core.h).
  * No global mutable state: everything lives in the instance. */
+#if defined(__MINGW32__) && !defined(__USE_MINGW_ANSI_STDIO)
+#define __USE_MINGW_ANSI_STDIO 1   /* Windows: C99's vsnprintf and strtod (messages, qf_repr), not msvcrt's */
+#endif
 #include <math.h>
 #include <stdarg.h>
 #include <stdio.h>

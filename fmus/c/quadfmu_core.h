@@ -43,7 +43,9 @@ QF_INTERNAL QfInstance *qf_instantiate(const char *name, const char *token, QfLo
                                        void *host_logger, void *host_env, int logging_on);
 QF_INTERNAL void qf_free(QfInstance *inst);
 QF_INTERNAL void qf_log(const QfInstance *inst, int status, const char *fmt, ...)
-#if defined(__GNUC__)
+#if defined(__MINGW32__)
+    __attribute__((format(gnu_printf, 3, 4)))   /* quadfmu_core.c uses mingw's C99 printf */
+#elif defined(__GNUC__)
     __attribute__((format(printf, 3, 4)))
 #endif
     ;

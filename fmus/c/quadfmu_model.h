@@ -87,7 +87,9 @@ QF_INTERNAL int qf_step(QfVars *v, struct QfState *s, double t, double h, QfErro
 /* helpers the framework provides to models */
 /* printf-like: writes the message into err, returns 1 (so `return qf_fail(...)`) */
 QF_INTERNAL int qf_fail(QfError *err, const char *fmt, ...)
-#if defined(__GNUC__)
+#if defined(__MINGW32__)
+    __attribute__((format(gnu_printf, 2, 3)))   /* quadfmu_core.c uses mingw's C99 printf */
+#elif defined(__GNUC__)
     __attribute__((format(printf, 2, 3)))
 #endif
     ;

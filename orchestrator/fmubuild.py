@@ -1,0 +1,164 @@
+"""C sources into an FMU's binaries, for every platform they can be compiled for here.
+
+Generic (any FMU written in C, FMI 2.0 or 3.0; nothing here knows a model): :data:`PLATFORMS`
+is the table of the platforms the sources build on (the FMI 2.0 and FMI 3.0 folder names, the
+library suffix, the compiler and its flags), :func:`available` says which of them this machine
+can compile for (and why not the others), :func:`build_binaries` compiles one set of sources
+into ``binaries/<platform>/<modelIdentifier><suffix>`` for each of them and returns the FMU
+archive's members, :func:`compile_c` is one compiler call (a shared library, or an executable
+such as a test host, built the same way).
+
+| platform | FMI 2.0 | FMI 3.0 | compiler (environment variable, default) | where |
+|---|---|---|---|---|
+| Linux x86-64 | ``linux64`` | ``x86_64-linux`` | ``CC``, ``cc`` | on a Linux x86-64 machine |
+| Windows x86-64 | ``win64`` | ``x86_64-windows`` | ``CC_WIN64``, ``x86_64-w64-mingw32-gcc`` | cross-built with mingw-w64 wherever it is installed |
+
+macOS (``darwin64`` / ``x86_64-darwin``, ``aarch64-darwin``) is not in the table: no compiler
+for it runs here and no binary for an untested platform is shipped; an FMU's ``sources/`` is
+what a Mac user compiles.
+
+Every platform compiles with :data:`COMMON_CFLAGS` (C99, ``-O2``, no floating-point contraction,
+no fast-math: the same IEEE operations in the same order on every platform), then the
+platform's own flags: Linux ``-fPIC -fvisibility=hidden``; Windows ``-D__USE_MINGW_ANSI_STDIO=1``
+(C99 ``printf`` / ``strtod``, not the system C library's), ``-static-libgcc`` (no mingw DLL
+beside the FMU's: a Windows binary imports ``KERNEL32.dll`` and ``msvcrt.dll`` only) and
+``-Wl,--no-insert-timestamp`` (the same sources give the same bytes), ``-s`` (stripped: the
+debugging symbols of mingw's C99 stdio would quadruple its size).  Libraries are given by
+name (``libs=("m",)``); on Windows the C library already holds libm and the loader functions
+are ``KERNEL32``'s, so ``m`` and ``dl`` are dropped there.
+"""
+from __future__ import annotations
+
+import os
+import platform as _platform
+import shutil
+import subprocess
+import sys
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+COMMON_CFLAGS = ("-std=c99", "-O2", "-ffp-contract=off", "-fno-fast-math")
+
+
+class BuildError(RuntimeError):
+    """A compiler that is missing or failed (the message holds the command and its output)."""
+
+
+@dataclass(frozen=True)
+class Platform:
+    name: str                    # the FMI 2.0 folder name
+    fmi3: str                    # the FMI 3.0 folder name
+    suffix: str                  # of the shared library
+    compiler_env: str            # the environment variable naming the compiler
+    default_compiler: str
+    cflags: tuple[str, ...]      # after COMMON_CFLAGS
+    libs: dict                   # library name -> linker flag (None: nothing to link)
+    exe_suffix: str = ""
+    native_only: bool = False    # compiled only on a machine of this platform
+    install_hint: str = ""
+
+    def folder(self, fmi: int) -> str:
+        """binaries/<folder> of this platform in an FMI ``fmi`` FMU (2 or 3)."""
+        return self.fmi3 if int(fmi) >= 3 else self.name
+
+    def binary(self, model_identifier: str, fmi: int) -> str:
+        """The archive member of the binary: ``binaries/<folder>/<id><suffix>``."""
+        return f"binaries/{self.folder(fmi)}/{model_identifier}{self.suffix}"
+
+    def compiler(self) -> str:
+        return os.environ.get(self.compiler_env) or self.default_compiler
+
+    def lib_flags(self, libs) -> list[str]:
+        return [f for f in (self.libs.get(name, f"-l{name}") for name in libs) if f]
+
+    def identity(self) -> list:
+        """What decides this platform's binaries besides the sources (for build caches)."""
+        return [self.name, self.compiler(), *COMMON_CFLAGS, *self.cflags]
+
+
+LINUX64 = Platform("linux64", "x86_64-linux", ".so", "CC", "cc", ("-fPIC", "-fvisibility=hidden"),
+                   {"m": "-lm", "dl": "-ldl"}, native_only=True)
+WIN64 = Platform("win64", "x86_64-windows", ".dll", "CC_WIN64", "x86_64-w64-mingw32-gcc",
+                 ("-D__USE_MINGW_ANSI_STDIO=1", "-static-libgcc", "-Wl,--no-insert-timestamp", "-s"),
+                 {"m": None, "dl": None}, exe_suffix=".exe",
+                 install_hint="Debian/Ubuntu: apt-get install gcc-mingw-w64-x86-64; or set CC_WIN64")
+PLATFORMS = (LINUX64, WIN64)
+
+
+def by_name(name: str) -> Platform:
+    """The platform of an FMI 2.0 or 3.0 folder name (``linux64``, ``x86_64-windows``, ...)."""
+    for p in PLATFORMS:
+        if name in (p.name, p.fmi3):
+            return p
+    raise KeyError(f"{name}: not a platform of {', '.join(p.name for p in PLATFORMS)}")
+
+
+def host() -> Platform | None:
+    """The platform of this machine, or None when it is not in the table."""
+    machine = _platform.machine().lower()
+    if machine in ("x86_64", "amd64"):
+        if sys.platform.startswith("linux"):
+            return LINUX64
+        if sys.platform == "win32":
+            return WIN64
+    return None
+
+
+def available(platforms=PLATFORMS) -> tuple[list[Platform], list[str]]:
+    """(the platforms this machine can compile for, one line per other platform saying why not)."""
+    here = host()
+    ok, notes = [], []
+    for p in platforms:
+        cc = p.compiler()
+        if p.native_only and p is not here:
+            notes.append(f"no {p.name} binaries: this machine is not {p.name} "
+                         f"({sys.platform} {_platform.machine()}) and {p.name} is built on {p.name} only")
+        elif shutil.which(cc) is None:
+            notes.append(f"no {p.name} binaries: compiler {cc!r} not found"
+                         + (f" ({p.install_hint})" if p.install_hint else f" (set {p.compiler_env})"))
+        else:
+            ok.append(p)
+    return ok, notes
+
+
+def compile_c(platform: Platform, sources, target: Path, *, shared: bool = True, include_dirs=(),
+              cflags=(), libs=()) -> str:
+    """One compiler call: ``sources`` into ``target`` (a shared library, or an executable with
+    ``shared=False``) for ``platform``, with COMMON_CFLAGS, the platform's flags, then ``cflags``.
+    Returns the compiler's warnings (stderr, may be empty); raises BuildError."""
+    cc = platform.compiler()
+    cmd = [cc, *(["-shared"] if shared else []), *COMMON_CFLAGS, *platform.cflags, *cflags,
+           *[f"-I{d}" for d in include_dirs], *[str(s) for s in sources], "-o", str(target),
+           *platform.lib_flags(libs)]
+    try:
+        done = subprocess.run(cmd, check=True, capture_output=True, text=True)
+    except FileNotFoundError as err:
+        raise BuildError(f"compiling {Path(target).name} for {platform.name} needs the C compiler {cc!r} "
+                         f"(set {platform.compiler_env}): {err}") from err
+    except subprocess.CalledProcessError as err:
+        raise BuildError(f"compiling {Path(target).name} for {platform.name} failed:\n{' '.join(cmd)}\n"
+                         f"{err.stderr}") from err
+    return done.stderr.strip()
+
+
+def build_binaries(sources, model_identifier: str, fmi: int, *, include_dirs=(), cflags=(), libs=(),
+                   platforms=None) -> dict[str, bytes]:
+    """Compile ``sources`` (paths) into one shared library per platform (default: every
+    :func:`available` one): ``{"binaries/<folder>/<id><suffix>": bytes}``.  Warnings are printed
+    on stderr, not fatal (compilers differ); raises BuildError on a failure or when no platform
+    is given or available."""
+    if platforms is None:
+        platforms, notes = available()
+        if not platforms:
+            raise BuildError(f"{model_identifier}: no platform to compile for: " + "; ".join(notes))
+    members = {}
+    with tempfile.TemporaryDirectory(prefix=f"fmubuild-{model_identifier}-") as tmp:
+        for p in platforms:
+            target = Path(tmp) / p.name / f"{model_identifier}{p.suffix}"
+            target.parent.mkdir()
+            warnings = compile_c(p, sources, target, include_dirs=include_dirs, cflags=cflags, libs=libs)
+            if warnings:
+                print(f"warnings compiling {model_identifier} ({p.name}):\n{warnings}", file=sys.stderr)
+            members[p.binary(model_identifier, fmi)] = target.read_bytes()
+    return members
