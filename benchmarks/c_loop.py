@@ -6,7 +6,7 @@ Builds ``c_loop/c_loop.c`` with the project's C twins taken from the native FMUs
 ``mk_setup`` / ``mk_step`` / ``mk_state_size`` and its own ``MkVars``, so each model is compiled
 into its own objects with those three names renamed (``-Dqf_setup=<Model>_qf_setup`` ...) and
 reached through ``c_loop_twin.c``'s table; the model kit's helpers (``mk_model.c``) are linked once, and nothing of the FMU framework.  Same flags as
-the FMUs (``quadfmu.native.CFLAGS``).  The instances, start values and connections come from
+the FMUs (``orchestrator.fmubuild.COMMON_CFLAGS`` and ``quadfmu.native.CFLAGS``).  The instances, start values and connections come from
 the loaded scenario; the step order is the orchestrator's (run.json ``order``: the discrete
 instances in dataflow order, then the continuous plant).
 
@@ -67,10 +67,11 @@ def plan(scenario: Path = SCENARIO) -> dict:
 
 def build(p: dict, out: Path) -> Path:
     """Compile the loop for the models of plan ``p`` into ``out``; the executable's path."""
+    from orchestrator.fmubuild import COMMON_CFLAGS
     from quadfmu.native import CFLAGS
 
     cc = "cc"
-    flags = [f for f in CFLAGS if f not in ("-fPIC", "-fvisibility=hidden", "-shared")]
+    flags = [*COMMON_CFLAGS, *CFLAGS]   # the FMUs' flags on every platform, the shared-library ones aside
     objs, core = [], None
     for model, fmu in sorted({m: p["fmus"][n] for n, m in p["models"].items()}.items()):
         src = out / model
