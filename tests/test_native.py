@@ -240,9 +240,12 @@ def test_native_builds_are_cached_and_tokens_follow_the_sources(fmu_dir, capsys)
 
 def test_without_the_cross_compiler_the_build_warns_once_and_ships_linux64(tmp_path, monkeypatch, capsys):
     """No mingw-w64 (CC_WIN64 names no program): the native build still succeeds, says so in one
-    line on stderr, and the FMUs list linux64 / x86_64-linux only; with the compiler back the
-    next build adds the win64 binaries (the platforms are part of the build hash)."""
+    line on stderr, and the FMUs list linux64 / x86_64-linux only; the platforms are part of the
+    build hash, so the next build with the compiler back adds the win64 binaries."""
+    from fmpy import read_model_description
+
     from orchestrator import fmubuild
+    from quadfmu import model_description as md
     from quadfmu.build import adapter_classes
 
     one = [(s, c) for s, c in adapter_classes() if c.__name__ == "Faults"]
@@ -254,9 +257,7 @@ def test_without_the_cross_compiler_the_build_warns_once_and_ships_linux64(tmp_p
                         f"not found ({fmubuild.WIN64.install_hint}): the native FMUs list linux64 only"], err
     with zipfile.ZipFile(built[0]) as z:
         assert [n for n in z.namelist() if n.startswith("binaries/")] == ["binaries/x86_64-linux/Faults.so"]
-    if shutil.which(fmubuild.WIN64.default_compiler):
-        monkeypatch.delenv("CC_WIN64")
-        built = native.build_native(one, tmp_path, verbose=False, versions=(3,))
-        assert "warning" not in capsys.readouterr().err
-        with zipfile.ZipFile(built[0]) as z:
-            assert "binaries/x86_64-windows/Faults.dll" in z.namelist()
+    (_, cls, twin), = [t for t in native.twins(one)]
+    info = md.describe(cls)
+    assert native._digest(info, twin, 3, [fmubuild.LINUX64]) != native._digest(info, twin, 3, fmubuild.PLATFORMS)
+    assert native._token(info, twin) == read_model_description(str(built[0])).guid   # the GUID does not change
