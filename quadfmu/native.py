@@ -126,11 +126,12 @@ def _digest(info: md.ModelInfo, twin: Path, fmi: int, platforms=None) -> str:
     if platforms is None:
         platforms = fmubuild.available()[0]
     h = hashlib.sha256()
-    h.update(json.dumps({"fmi": fmi, "platforms": [p.identity() for p in platforms], "cflags": CFLAGS,
+    h.update(json.dumps({"fmi": fmi, "platforms": [p.identity() for p in platforms],
+                         "cflags": [*fmubuild.COMMON_CFLAGS, *CFLAGS],
                          "info": [info.model_identifier, info.description, info.feedthrough,
                                   info.default_experiment, [list(map(str, v.__dict__.values()))
                                                             for v in info.variables]]}).encode())
-    for f in [Path(__file__), *md.description_sources(), twin, *shared_files(twin)] + sorted(FRAMEWORK.glob("*.[ch]")) + sorted(KIT.glob("*.[ch]")):
+    for f in [Path(__file__), Path(fmubuild.__file__), *md.description_sources(), twin, *shared_files(twin)] + sorted(FRAMEWORK.glob("*.[ch]")) + sorted(KIT.glob("*.[ch]")):
         h.update(f.name.encode())
         h.update(f.read_bytes())
     return h.hexdigest()
