@@ -183,9 +183,11 @@ def source_files(twin: Path, fmi: int) -> list[str]:
     return ["mk_model.c", FRAMEWORK_CORE, GLUE[fmi], *shared, twin.name]
 
 
-def build_one(cls, script: Path, twin: Path, fmi: int, dest_dir: Path, platforms=None) -> Path:
+def build_one(cls, script: Path, twin: Path, fmi: int, dest_dir: Path, platforms=None,
+              objects: Path | None = None) -> Path:
     """Write dest_dir/<Name>.fmu for one FMI version, with a binary per platform (default: every
-    platform this machine can compile for, :func:`orchestrator.fmubuild.available`)."""
+    platform this machine can compile for, :func:`orchestrator.fmubuild.available`); ``objects``:
+    a folder of compiled objects shared by several builds (:func:`fmubuild.build_binaries`)."""
     from importlib.metadata import version
 
     if platforms is None:
@@ -209,7 +211,7 @@ def build_one(cls, script: Path, twin: Path, fmi: int, dest_dir: Path, platforms
         origin = f"{script.relative_to(REPO)} (class {name})" if script.is_relative_to(REPO) else script.name
         (src / VARIABLES_HEADER).write_text(variables_header(info, token, origin))
         binaries = fmubuild.build_binaries([src / s for s in srcs], name, fmi, include_dirs=(_fmi_include(), src),
-                                           cflags=CFLAGS, libs=LIBS, platforms=platforms)
+                                           cflags=CFLAGS, libs=LIBS, platforms=platforms, objects=objects)
         if fmi == 2:
             members["modelDescription.xml"] = md.fmi2_xml(info, guid=token, generation_tool=tool,
                                                           source_files=srcs)
@@ -241,34 +243,44 @@ def build_native(adapters, fmus_dir: Path, force: bool = False, verbose: bool = 
         print(f"quadfmu build: warning: {note}: the native FMUs list {', '.join(p.name for p in platforms)} only",
               file=sys.stderr)
     built = []
-    for fmi in versions:
-        dest = out_dir_of(fmus_dir, fmi)
-        hash_path = dest / HASH_FILE
-        hashes = json.loads(hash_path.read_text()) if hash_path.exists() else {}
-        for script, cls, twin in twins(adapters):
-            info = md.describe(cls)
-            fmu = dest / f"{info.model_identifier}.fmu"
-            digest = _digest(info, twin, fmi, platforms)
-            rel = fmu.relative_to(REPO) if fmu.is_relative_to(REPO) else fmu
-            if not force and fmu.exists() and hashes.get(info.model_identifier) == digest:
-                if verbose:
-                    print(f"up to date  {rel}")
-                built.append(fmu)
-                continue
-            build_one(cls, script, twin, fmi, dest, platforms)
-            hashes[info.model_identifier] = digest
-            hash_path.write_text(json.dumps(hashes, indent=1))
+    objects = tempfile.TemporaryDirectory(prefix="quadfmu-native-objects-")   # FMI 2.0 and 3.0 share them
+    with objects:
+        for fmi in versions:
+            built += _build_version(adapters, fmus_dir, fmi, platforms, Path(objects.name), force, verbose)
+    return built
+
+
+def _build_version(adapters, fmus_dir: Path, fmi: int, platforms, objects: Path, force: bool,
+                   verbose: bool) -> list[Path]:
+    """The native FMUs of one FMI version (those whose build hash changed are rebuilt)."""
+    built = []
+    dest = out_dir_of(fmus_dir, fmi)
+    hash_path = dest / HASH_FILE
+    hashes = json.loads(hash_path.read_text()) if hash_path.exists() else {}
+    for script, cls, twin in twins(adapters):
+        info = md.describe(cls)
+        fmu = dest / f"{info.model_identifier}.fmu"
+        digest = _digest(info, twin, fmi, platforms)
+        rel = fmu.relative_to(REPO) if fmu.is_relative_to(REPO) else fmu
+        if not force and fmu.exists() and hashes.get(info.model_identifier) == digest:
             if verbose:
-                print(f"built       {rel}")
+                print(f"up to date  {rel}")
             built.append(fmu)
-        # a native FMU whose twin no longer exists (removed, or built on another branch) would be
-        # picked up by --flavour: remove it
-        for stale in sorted(set(dest.glob("*.fmu")) - set(built)):
-            stale.unlink()
-            hashes.pop(stale.stem, None)
-            hash_path.write_text(json.dumps(hashes, indent=1))
-            if verbose:
-                print(f"removed     {stale.relative_to(REPO) if stale.is_relative_to(REPO) else stale} (no C twin)")
+            continue
+        build_one(cls, script, twin, fmi, dest, platforms, objects)
+        hashes[info.model_identifier] = digest
+        hash_path.write_text(json.dumps(hashes, indent=1))
+        if verbose:
+            print(f"built       {rel}")
+        built.append(fmu)
+    # a native FMU whose twin no longer exists (removed, or built on another branch) would be
+    # picked up by --flavour: remove it
+    for stale in sorted(set(dest.glob("*.fmu")) - set(built)):
+        stale.unlink()
+        hashes.pop(stale.stem, None)
+        hash_path.write_text(json.dumps(hashes, indent=1))
+        if verbose:
+            print(f"removed     {stale.relative_to(REPO) if stale.is_relative_to(REPO) else stale} (no C twin)")
     return built
 
 
