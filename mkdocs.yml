@@ -7,11 +7,13 @@ nav:
   - Guide:
       - Commands and the Python API: guide/commands.md
       - Sweeps: guide/sweeps.md
+      - Link models: guide/links.md
       - Tuning: guide/tuning.md
       - Using the FMUs in other tools: guide/other-tools.md
       - Platforms (Linux, Windows, macOS): guide/platforms.md
       - Importing a third-party FMU: guide/third-party-fmus.md
       - Performance: guide/performance.md
+      - Limits, bad input and signals: guide/limits.md
   - Architecture: architecture.md
   - Reproduction: reproduction/report.md
   - Tuning studies: tuning/index.md
