@@ -53,6 +53,7 @@ CFLAGS = ("-Wall", "-Wextra", "-Wno-unused-parameter")   # after fmubuild's (the
 LIBS = ("m",)
 HASH_FILE = ".build-hashes.json"
 _TOKEN_NAMESPACE = uuid.UUID("0b7a4c1e-3f0e-5b8c-9d2a-6c1f4e8a7b35")
+_WARNED: set[str] = set()
 
 
 def out_dir_of(fmus_dir: Path, fmi: int) -> Path:
@@ -240,8 +241,10 @@ def build_native(adapters, fmus_dir: Path, force: bool = False, verbose: bool = 
     if not platforms:
         raise fmubuild.BuildError("quadfmu build: no native FMUs: " + "; ".join(notes))
     for note in notes:
-        print(f"quadfmu build: warning: {note}: the native FMUs list {', '.join(p.name for p in platforms)} only",
-              file=sys.stderr)
+        line = f"quadfmu build: warning: {note}: the native FMUs list {', '.join(p.name for p in platforms)} only"
+        if line not in _WARNED:   # once per process (quadfmu build calls this for the twins and the link FMU)
+            _WARNED.add(line)
+            print(line, file=sys.stderr)
     built = []
     objects = tempfile.TemporaryDirectory(prefix="quadfmu-native-objects-")   # FMI 2.0 and 3.0 share them
     with objects:

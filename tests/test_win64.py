@@ -1,4 +1,5 @@
-"""Every native FMU's Windows binary (binaries/win64, binaries/x86_64-windows) in a Windows
+"""Every native FMU's Windows binary (binaries/win64, binaries/x86_64-windows; the models' twins and
+the link FMU NetworkLink) in a Windows
 process: the C host tests/c_host/fmi_host.c, cross-built with mingw-w64 as the FMUs are
 (orchestrator.fmubuild), runs under Wine every FMI 2.0 and FMI 3.0 native FMU in one process
 (its DefaultExperiment, the generic input pattern of tests/interop_support.py) and its outputs
@@ -17,6 +18,7 @@ from interop_support import compile_c_host, write_spec
 from native_support import NAMES, native_fmu
 
 from orchestrator import fmubuild
+from quadfmu import linkfmu, native
 
 # The math library is not the same (fmus/c/README.md "On Windows"): the linux64 binaries call
 # glibc's libm (as the Python twins do), the win64 ones mingw-w64's own sin, cos, log and pow
@@ -25,7 +27,7 @@ from orchestrator import fmubuild
 # fmod, fabs, pow(x, 2.0) and the arithmetic are the same to the bit.  So an FMU calling none of
 # the differing functions gives the same bits (EXACT), the others differ in a small share of
 # their outputs by a few ULP of the linux64 value (measured: at most 3 ULP, 99.9 % identical).
-EXACT = {"Faults"}
+EXACT = {"Faults", "NetworkLink"}   # measured bit-identical (default parameters)
 # one more instance per FMI version with a bad parameter: the error message (MK_REPR's exponent
 # notation included) reads the same on Windows (mingw's C99 printf, not msvcrt's)
 BAD = {2: ("QuadrotorPlant", "mass", -1.25e-05, "mass = -1.25e-05: must be > 0"),
@@ -57,8 +59,9 @@ def win64_fmus(fmu_dir, tmp_path_factory):
         hosts[p.name] = compile_c_host(tmp / p.name, p)
     fmus = []
     for fmi in (2, 3):
-        for name in NAMES:
-            fmu = native_fmu(fmu_dir, name, fmi)
+        for name in NAMES + ["NetworkLink"]:
+            fmu = (native.out_dir_of(fmu_dir / linkfmu.LINKS_DIR, fmi) / f"{name}.fmu" if name == "NetworkLink"
+                   else native_fmu(fmu_dir, name, fmi))
             folder = tmp / f"{name}-fmi{fmi}"
             shutil.unpack_archive(str(fmu), str(folder), "zip")
             for p in fmubuild.PLATFORMS:   # the binary each host loads is there
@@ -122,5 +125,5 @@ def test_every_win64_fmu_under_wine_equals_linux64(win64_fmus):
     assert max(worst.values(), default=0) <= MAX_ULPS, f"largest difference per FMU, ULP of the linux64 value: {worst}"
     assert identical >= MIN_IDENTICAL * values, f"{identical} of {values} values identical; per FMU: {worst}"
     # FMI 2.0 and 3.0 binaries of one model compute the same on Windows too
-    n = len(NAMES)
+    n = len(NAMES) + 1
     assert all(b[i] == b[i + n] for i in range(n)), "a win64 FMI 3.0 binary differs from its FMI 2.0 one"
