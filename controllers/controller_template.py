@@ -2,7 +2,7 @@
 
 A working, deliberately simple law (PD position loop with an altitude integrator, through the exact attitude geometry of
 Example 2, PD attitude loop) that shows every part of the contract; it flies a hover and is
-checked like the shipped controllers by ``tests/test_components.py``.  It is not one of the
+checked like the shipped controllers by ``tests/fmus/test_components.py``.  It is not one of the
 project's controllers: ``quadfmu.components`` skips ``*_template.py`` modules, so it has no FMU
 and no scenarios.
 
@@ -18,7 +18,7 @@ To add a controller ``my_law`` (controllers/README.md "How to add a controller")
 4. The C twin ``controllers/my_law.c`` (fmus/c/README.md "How to add a model"; start from
    ``controllers/pid.c``: the shared ``common.c`` does the base's checks, the mixer and the
    Example 2 outer loop) and its twin cases in ``tests/native_controller_cases.py``.
-5. Tests: ``quadfmu.closed_loop.run_closed_loop`` flies it in process; ``tests/test_components.py`` picks it up
+5. Tests: ``quadfmu.closed_loop.run_closed_loop`` flies it in process; ``tests/fmus/test_components.py`` picks it up
    by itself (gains file, FMU script, C twin, units, finite outputs at hover).
 6. ``python scenarios/generate.py`` writes its scenarios (``table1_my_law.toml``, ...): commit them.
 
@@ -35,7 +35,7 @@ from __future__ import annotations
 from controllers.common import Controller, attitude_from_acceleration, wrap_angle
 from modelkit.schema import Var
 
-# What to write to fmus/<NAME>_fmu.py (tests/test_components.py runs this very text).
+# What to write to fmus/<NAME>_fmu.py (tests/fmus/test_components.py runs this very text).
 FMU_SCRIPT = '''\
 """Template.fmu: the template controller (controllers.controller_template), common interface."""
 from quadfmu_slave import ControllerSlave

@@ -5,7 +5,7 @@ at which the producer sends a sample into its arrival tick (a float) or ``None``
 a fixed ``delay`` (exact ticks), uniform ``jitter``, a random delay (``delay_dist`` normal,
 lognormal or a recorded trace), spikes, Bernoulli or Gilbert-Elliott loss.  The ordering rule
 (``order``) and the hold of the last value are in ``links.Ring``.  Semantics: orchestrator/README.md,
-"Link models"; the C twin: ``orchestrator/cexec/linkmodel.c`` (``tests/test_linkmodel_c.py``
+"Link models"; the C twin: ``orchestrator/cexec/linkmodel.c`` (``tests/orchestrator/test_linkmodel_c.py``
 compares the two bit for bit).
 
 The stream.  Every draw of connection ``i`` comes from one generator: numpy's PCG64 seeded

@@ -12,7 +12,7 @@ about every 256 points.  A failure or a stop condition ends the loop with :class
 Between the points before the schedule's periodic part and the rest, the periodic part runs
 compiled (``lean.py``: one generated function per point of one cycle, every branch resolved
 once per run); ``LEAN = False`` runs the reference loop below alone, and the tests compare
-the two (tests/test_lean_loop.py).
+the two (tests/orchestrator/test_lean_loop.py).
 
 ``read`` and ``step`` are deliberately long closures over local names: they run once per
 instance per point (the hot path), and every attribute lookup or call saved here is

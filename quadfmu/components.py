@@ -6,7 +6,7 @@
   (``quadfmu.build.adapter_classes``: what ``quadfmu build`` builds);
 * controller FMUs: the adapters whose ``CONTROLLER`` is a discovered controller.
 
-Tests (``tests/test_components.py`` checks every component against its contract) and
+Tests (``tests/fmus/test_components.py`` checks every component against its contract) and
 ``scenarios/generate.py`` take their lists from here, so adding a controller is adding its
 files (see controllers/README.md "How to add a controller"), not editing lists.
 """

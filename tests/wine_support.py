@@ -1,4 +1,4 @@
-"""Running Windows executables of the tests under Wine (tests/test_win64.py; any test of a win64
+"""Running Windows executables of the tests under Wine (tests/fmus/test_win64.py; any test of a win64
 binary, e.g. a closed-loop container's, uses the same).
 
 One persistent WINEPREFIX under build/wine/ (created by the first run: about 6-13 s wall on the

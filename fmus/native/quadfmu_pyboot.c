@@ -88,7 +88,7 @@
  * fmi2Reset or a state without errors) or after a fatal one (for good), and
  * every instance when the environment variable QUADFMU_PYBOOT_REFERENCE is set
  * to a non-empty value other than 0 at fmi2Instantiate (the reference path,
- * tests/test_fast_paths.py compares the two).
+ * tests/orchestrator/test_fast_paths.py compares the two).
  *
  * Exit: pythonfmu 0.7.0 releases its static interpreter-state pointer twice at
  * process exit (a function-local static shared_ptr destroyed by the exit

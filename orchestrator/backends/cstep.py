@@ -10,7 +10,7 @@ loaded with ctypes.  With no compiler, or a build or load that fails, :func:`lib
 None, one line on stderr says why, and the Python path runs (the same calls, the same results).
 
 ``ENABLED = False`` (or ``ORCHESTRATOR_CSTEP=0`` in the environment) turns it off (the reference path: ``fmi2.py``'s three calls per step and
-``lean.py``'s Python reads); ``tests/test_fast_paths.py`` and ``tests/test_lean_loop.py``
+``lean.py``'s Python reads); ``tests/orchestrator/test_fast_paths.py`` and ``tests/orchestrator/test_lean_loop.py``
 compare the two.  The helper is called through a CFUNCTYPE prototype (ctypes releases the GIL:
 a C FMU does not block the host's other threads) or, for an FMU whose binary needs the GIL held
 (pythonfmu's, ``pythonfmu_fixes.keep_gil``), through a PYFUNCTYPE one.

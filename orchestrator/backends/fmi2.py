@@ -14,7 +14,7 @@ from .fmilog import SINKS, shared_fmi2_logger
 # built once (raw_prototype; for pythonfmu FMUs the GIL-keeping one): ctypes' per-argument
 # conversion is the larger part of a call's cost (benchmarks/run.py, "FMI calls": about 1.1
 # -> 0.4 us per SetReal / GetReal of a native FMU).  False: fmpy's prototypes (``_step``, the
-# reference path tests/test_fast_paths.py compares with).
+# reference path tests/orchestrator/test_fast_paths.py compares with).
 RAW_CALLS = True
 
 

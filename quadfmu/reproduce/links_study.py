@@ -132,7 +132,7 @@ def figures(rows: list[dict], dest: Path) -> list[Path]:
 
 def section(bursty: list[dict], presets: list[dict], figs: list[Path], fig_prefix: str) -> list[str]:
     """The report's markdown for the two studies' rows and their figures."""
-    md = ["## 11. Bursty motion-capture links (`scenarios/sweeps/bursty_links*.toml`)", "",
+    md = ["## Bursty motion-capture links (`scenarios/sweeps/bursty_links*.toml`)", "",
           "Each controller on the flight test (cut at 50 s, before the motor fault) with the mocap -> "
           "controller link made the `wired` preset (6-7 ms) plus Gilbert-Elliott bursty loss: loss rate L "
           "x mean burst B samples at 250 Hz (p_bg = 1/B, p_gb = L / (B (1 - L))), two noise seeds; then "
