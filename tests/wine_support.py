@@ -4,7 +4,8 @@ binary, e.g. a closed-loop container's, uses the same).
 One persistent WINEPREFIX under build/wine/ (created by the first run: about 6-13 s wall on the
 2-core test machine, 0.7 GB), WINEDEBUG=-all, no Mono / Gecko installer; one process at a time
 per prefix (a file lock).  :func:`skip_reason` says why a win64 test cannot run here (no
-mingw-w64, no Wine: `make test` installs both as root on Debian)."""
+mingw-w64, no Wine: `make test` installs both as root on Debian), :func:`skip_or_fail` skips with
+it, or fails where ``CI`` is set."""
 from __future__ import annotations
 
 import fcntl
@@ -33,6 +34,19 @@ def skip_reason() -> str | None:
     if wine() is None:
         return "wine not found (Debian: apt-get install wine wine64; make test installs it as root)"
     return None
+
+
+def skip_or_fail() -> None:
+    """Skip the calling test with :func:`skip_reason`, or fail it where ``CI`` is set in the
+    environment (as CI services set it): there the Windows test must run (`make test` installs
+    what it needs as root)."""
+    import pytest
+
+    reason = skip_reason()
+    if reason and os.environ.get("CI", "").lower() not in ("", "0", "false"):
+        pytest.fail(f"{reason}; CI={os.environ['CI']}: the Windows test must run on CI")
+    if reason:
+        pytest.skip(reason)
 
 
 def windows_path(p: Path) -> str:

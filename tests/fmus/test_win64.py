@@ -5,7 +5,8 @@ process: the C host tests/c_host/fmi_host.c, cross-built with mingw-w64 as the F
 (its DefaultExperiment, the generic input pattern of tests/interop_support.py) and its outputs
 are compared with those of the same host source built for Linux on the linux64 binaries.
 One Wine process for all FMUs (tests/wine_support.py); skipped, with the reason, where
-mingw-w64 or Wine is missing (`make test` installs both as root on Debian)."""
+mingw-w64 or Wine is missing (`make test` installs both as root on Debian), failed instead where
+the environment sets CI."""
 from __future__ import annotations
 
 import shutil
@@ -49,9 +50,7 @@ def win64_fmus(fmu_dir, tmp_path_factory):
     """(host executable per platform, [(FMU, unzipped folder, SPEC)]) or a skip naming what is missing."""
     from fmpy import read_model_description
 
-    reason = wine_support.skip_reason()
-    if reason:
-        pytest.skip(reason)
+    wine_support.skip_or_fail()
     tmp = tmp_path_factory.mktemp("win64")
     hosts = {}
     for p in (fmubuild.LINUX64, fmubuild.WIN64):
