@@ -10,6 +10,7 @@ nav:
       - Link models: guide/links.md
       - Tuning: guide/tuning.md
       - Using the FMUs in other tools: guide/other-tools.md
+      - Platforms (Linux, Windows, macOS): guide/platforms.md
       - Importing a third-party FMU: guide/third-party-fmus.md
       - "The FMUs' interface and reference results": guide/fmu-interface.md
       - Performance: guide/performance.md
