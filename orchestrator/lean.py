@@ -22,7 +22,7 @@ point (after its last step) rather than per step; nothing reads it inside a poin
 
 The C executor (``cexec/``) runs the whole schedule in C where its planner allows; these
 compiled points are the Python fast path for the runs it leaves (typed instances, the python
-backend, a stop condition it does not compile), and ``tick_points`` / ``_schedule`` /
+backend, a stop condition it does not compile), and ``tick_points`` / ``schedule`` /
 ``point_ops`` / ``step_size`` are the schedule both read.
 
 ``RunOptions(executor="reference")`` runs the reference loop alone (the tests compare the two
@@ -119,7 +119,7 @@ def tick_points(heap: list, E: int, until: int | None = None):
         yield t, tuple(due), tuple(nexts)
 
 
-def _schedule(insts, S: int, E: int):
+def schedule(insts, S: int, E: int):
     """The schedule's periodic part on ticks alone: (T, L, cycle, snapshot, max_next) or None;
     cycle: (offset, due instances in pop order, next tick of each) per point of [T, T + L)."""
     L = _cycle_length(insts)
@@ -160,7 +160,7 @@ def compile_lean(run, algorithm, names: dict) -> Lean | None:
     ``names``: the helpers of ``loop.py`` (fail_step, fail_nonfinite, condition, after_step)."""
     insts = list(run.insts.values())
     S, E, base = run.S, run.E, run.base
-    sched = _schedule(insts, S, E)
+    sched = schedule(insts, S, E)
     if sched is None:
         return None
     T, L, cycle, snapshot, max_next = sched

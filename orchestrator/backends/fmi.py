@@ -97,7 +97,8 @@ class FmiInstance(Instance):
                            "unzipped folder; use an FMU whose binary is binaries/<platform>/<modelIdentifier>")
 
     # -- logging
-    def _logger2(self, env, inst_name, status, category, message):
+    def log_message(self, env, inst_name, status, category, message):
+        """The FMU's log callback for this instance (fmilog dispatches by instance name)."""
         try:
             cat = category.decode("utf-8", "replace") if category else ""
             msg = message.decode("utf-8", "replace") if message else ""

@@ -18,7 +18,7 @@ class Fmi3Instance(FmiInstance):
     ACCESSORS["String"] = "String"
 
     def _logger3(self, env, status, category, message):
-        self._logger2(env, None, status, category, message)
+        self.log_message(env, None, status, category, message)
 
     def _instantiate(self, start: float) -> None:
         from fmpy.fmi3 import FMU3Slave

@@ -11,7 +11,7 @@ _FMI2_LOGGER = []
 def _dispatch_log(env, inst_name, status, category, message):
     sink = SINKS.get(inst_name)
     if sink is not None:
-        sink._logger2(env, inst_name, status, category, message)
+        sink.log_message(env, inst_name, status, category, message)
 
 
 def shared_fmi2_logger():

@@ -1,7 +1,7 @@
 """The planner: a run (set up, before its first point) as the C executor's plan, or why not.
 
 :func:`make_plan` reads what the reference loop would do (``loop.py``): the points on ticks
-alone (``lean.tick_points``, the periodic part found and checked as ``lean._schedule`` finds
+alone (``lean.tick_points``, the periodic part found and checked as ``lean.schedule`` finds
 it: a head, one cycle repeated, a tail), per point the ops the algorithm makes
 (``algorithm.point`` called with recording ``read`` / ``step``), per step its step size and
 output tick as the reference computes them (``(nt - t) / base`` or the instance's ``h``), and
@@ -101,14 +101,14 @@ def make_plan(run, algorithm) -> CPlan | str:
 
 def _segments(run, algorithm, insts, ops, index, ring_index):
     """(head, cycle, tail points, T, L, cycles) with their ops appended to ``ops``, the periodic
-    part found and checked as ``lean._schedule`` finds it; or a reason (too many points)."""
+    part found and checked as ``lean.schedule`` finds it; or a reason (too many points)."""
     S, E, base = run.S, run.E, run.base
 
     def points(seq, relative_to: int = 0) -> list[Point]:
         return [_point(t, due, nexts, t - relative_to, algorithm, ops, index, ring_index, base)
                 for t, due, nexts in seq]
 
-    sched = lean._schedule(insts, S, E)
+    sched = lean.schedule(insts, S, E)
     cycles = 0
     if sched is not None:
         T, L, cycle, snapshot, max_next = sched

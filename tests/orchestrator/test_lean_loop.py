@@ -19,7 +19,7 @@ from pathlib import Path
 import pytest
 
 from orchestrator import RunOptions, algorithms, load_scenario, loop, run_scenario
-from orchestrator.lean import _schedule, compile_lean
+from orchestrator.lean import compile_lean, schedule
 from orchestrator.plan import make_plan
 from orchestrator_support import generic_fmus, write_scenario
 from orchestrator.runinfo import stable_info
@@ -94,7 +94,7 @@ def test_lean_equals_reference_shipped_flight_test(tmp_path, monkeypatch, backen
 def test_every_shipped_schedule_has_a_compiled_periodic_part(scenario):
     scen = load_scenario(ROOT / "scenarios" / scenario)
     plan = make_plan(scen, algorithms.get(scen.algorithm))
-    sched = _schedule(list(plan.insts.values()), plan.S, plan.E)
+    sched = schedule(list(plan.insts.values()), plan.S, plan.E)
     assert sched is not None
     T, L, cycle, _, _ = sched
     # the periodic part starts within the first cycle and covers all but the last cycle or so
@@ -109,7 +109,7 @@ def test_too_short_run_takes_the_reference_loop(fmus):
     d["stop"] = 0.005    # half a period: no whole cycle
     scen = load_scenario(d)
     plan = make_plan(scen, algorithms.get(scen.algorithm))
-    assert _schedule(list(plan.insts.values()), plan.S, plan.E) is None
+    assert schedule(list(plan.insts.values()), plan.S, plan.E) is None
 
 
 CCHAIN = """

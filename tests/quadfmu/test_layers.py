@@ -93,3 +93,36 @@ def test_no_import_cycle():
         if n not in state:
             visit(n, [])
     assert not cycles, "import cycles:\n" + "\n".join(" -> ".join(c) for c in cycles)
+
+
+# attributes with a leading underscore that are public API by convention (namedtuple, ctypes)
+_PUBLIC_BY_CONVENTION = {"_replace", "_asdict", "_fields", "_fields_", "_make"}
+# a module's own markers on objects it made or owns (read and written by that module alone)
+_OWN_MARKERS = ("_quadfmu_", "_cx_")
+# third-party internals with no public equivalent, each said where it is used:
+# fmpy's per-instance function table (orchestrator/backends/fmi.py caches it per FMU class, tested
+# equal to fmpy's own), Optuna's storage call that marks a trial left RUNNING by a crash
+_THIRD_PARTY = {("orchestrator/backends/fmi.py", "_functions"), ("quadfmu/tune/study.py", "_storage"),
+                ("quadfmu/tune/study.py", "_trial_id")}
+
+
+def test_no_module_reads_another_objects_private_attribute():
+    """Issue 27: ``x._name`` only on ``self`` / ``cls`` / ``super()``; fast paths use the
+    capabilities their contracts declare (docs/architecture.md)."""
+    bad = []
+    for name, path in _modules():
+        rel = path.relative_to(ROOT).as_posix()
+        for node in ast.walk(ast.parse(path.read_text())):
+            if not (isinstance(node, ast.Attribute) and node.attr.startswith("_")
+                    and not node.attr.startswith("__")):
+                continue
+            v = node.value
+            if isinstance(v, ast.Name) and v.id in ("self", "cls"):
+                continue
+            if isinstance(v, ast.Call) and isinstance(v.func, ast.Name) and v.func.id == "super":
+                continue
+            if node.attr in _PUBLIC_BY_CONVENTION or node.attr.startswith(_OWN_MARKERS) \
+                    or (rel, node.attr) in _THIRD_PARTY:
+                continue
+            bad.append(f"{rel}:{node.lineno}: {ast.unparse(v)}.{node.attr}")
+    assert not bad, "private attributes read across objects:\n" + "\n".join(bad)
