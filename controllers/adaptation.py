@@ -10,7 +10,7 @@ y^T grad f > 0, else y.  Here f is the function of a ball of centre c and radius
 so that Omega_0 = {f <= 0} is the ball of radius r / sqrt(1 + eps) (the law is untouched there)
 and Omega_1 = {f <= 1} the ball of radius r (the parameter never leaves it; in between the
 outward part of y is scaled by 1 - f, which makes Proj continuous in theta).  Properties (tested
-in tests/test_adaptation.py):
+in tests/models/test_adaptation.py):
 
 1. theta(t0) in Omega_1  =>  theta(t) in Omega_1 for every t (for the ODE theta' = Proj(theta, y));
 2. Proj(theta, y) = y where f(theta) <= 0;

@@ -35,7 +35,7 @@ n = 3, N = 3; together the block-diagonal (24)-(35) with n = 12, m = 4):
   solved once at initialisation by :func:`lyapunov` (the 6 unknowns of the symmetric P,
   Gaussian elimination in plain floats: no scipy at run time, and a libm-only C twin
   can do the same operations; agrees with scipy.linalg.solve_continuous_lyapunov to
-  rounding, tests/test_mrac.py).
+  rounding, tests/models/test_mrac.py).
 * control law (32): v = q_cmd'' + Pi_x^T x - Pi_Phi^T Phi(x)  (notes 1 and 4),
   q_cmd'' = (az_ref, 0, 0, psi_ddot_ref).
 * adaptive laws (33): Pi_x' = -Gamma_x x e^T P B, Pi_Phi' = Gamma_Phi Phi e^T P B,
@@ -220,9 +220,12 @@ class MRACController(Controller):
             out.append(dict(A=A, B=B, B_ref=B_ref, C=C, A_ref=A_ref, K_x=K_x, Lambda=Lam, Q=Q, P=P))
         return out
 
+    ADAPTATION_GAINS = ("Gamma_x_q", "Gamma_x_qd", "Gamma_x_xi", "Gamma_Phi_1", "Gamma_Phi_2", "Gamma_Phi_3")  # > 0
+    GAIN_RANGES = {n: (0.0, None) for n in ADAPTATION_GAINS + ("Q_scale", "sigma_mod")}
+
     def validate(self):
         p = self.p
-        for name in ("Gamma_x_q", "Gamma_x_qd", "Gamma_x_xi", "Gamma_Phi_1", "Gamma_Phi_2", "Gamma_Phi_3"):
+        for name in self.ADAPTATION_GAINS:
             if not p[name] > 0.0:
                 raise ValueError(f"{name} = {p[name]!r}: Gamma_x and Gamma_Phi of (33) must be "
                                  f"positive definite (diagonal entries > 0)")

@@ -31,7 +31,8 @@ from __future__ import annotations
 
 import math
 
-from controllers.common import Controller, attitude_from_acceleration, wrap_angle
+from controllers.common import (ALLOCATION_GAIN, Controller, attitude_from_acceleration, check_allocation,
+                                wrap_angle)
 
 
 def _clamp(v: float, lim: float) -> float:
@@ -70,21 +71,28 @@ class CascadedPIDController(Controller):
         ("Kd_rate_yaw", "1", "rate D gain, yaw"),
         ("I_lim_rate", "rad/s2", "clamp of the rate integrator contributions (anti-windup), >= 0"),
         ("tau_d", "s", "time constant of the first-order filter on the derivative terms, > 0"),
+        ALLOCATION_GAIN,
     )
+
+    PROPORTIONAL = ("Kp_xy", "Kp_z", "Kp_vxy", "Kp_vz", "Kp_att", "Kp_yaw", "Kp_rate_rp", "Kp_rate_yaw")   # > 0
+    NONNEGATIVE = ("Ki_vxy", "Kd_vxy", "Ki_vz", "Kd_vz", "Ki_rate_rp", "Kd_rate_rp", "Ki_rate_yaw",
+                   "Kd_rate_yaw", "I_lim_vxy", "I_lim_vz", "I_lim_rate")
+    GAIN_RANGES = {**{n: (0.0, None) for n in PROPORTIONAL + NONNEGATIVE + ("tau_d",)},
+                   "max_tilt": (0.0, 0.5 * math.pi)}
 
     def validate(self) -> None:
         p = self.p
-        for name in ("Kp_xy", "Kp_z", "Kp_vxy", "Kp_vz", "Kp_att", "Kp_yaw", "Kp_rate_rp", "Kp_rate_yaw"):
+        for name in self.PROPORTIONAL:
             if p[name] <= 0.0:
                 raise ValueError(f"{name} = {p[name]!r}: a proportional gain must be > 0")
-        for name in ("Ki_vxy", "Kd_vxy", "Ki_vz", "Kd_vz", "Ki_rate_rp", "Kd_rate_rp", "Ki_rate_yaw",
-                     "Kd_rate_yaw", "I_lim_vxy", "I_lim_vz", "I_lim_rate"):
+        for name in self.NONNEGATIVE:
             if p[name] < 0.0:
                 raise ValueError(f"{name} = {p[name]!r}: must be >= 0")
         if p["tau_d"] <= 0.0:
             raise ValueError(f"tau_d = {p['tau_d']!r}: the derivative filter time constant must be > 0")
         if not 0.0 < p["max_tilt"] < 0.5 * math.pi:
             raise ValueError(f"max_tilt = {p['max_tilt']!r}: must lie in (0, pi/2)")
+        check_allocation(p)
 
     def reset(self) -> None:
         p = self.p

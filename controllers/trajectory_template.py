@@ -4,7 +4,7 @@ A working, deliberately small trajectory (a back-and-forth along X at constant a
 x_ref = A (1 - cos(2 pi t / T))) with the contract every trajectory meets: ``at(t)`` returns
 the 18 floats named by ``controllers.trajectories.REF_NAMES`` (position, yaw and their
 analytic derivatives up to snap; inertial Z down, altitude = -z_ref).  The controllers read
-the first 12.  ``tests/test_components.py`` checks the derivatives by finite differences and
+the first 12.  ``tests/fmus/test_components.py`` checks the derivatives by finite differences and
 runs :data:`FMU_SCRIPT` against the adapter contract.  Not one of the project's FMUs.
 
 Two ways to ship a trajectory ``my_path``:
@@ -13,12 +13,12 @@ Two ways to ship a trajectory ``my_path``:
   the class in ``controllers/trajectories.py``, give it a member of ``TrajectoryKind`` (the FMU's
   Enumeration items) and a branch in ``make_trajectory``, add its parameters to ``PARAMETERS``
   there, the same branch to the C twin ``controllers/trajectories.c`` (same operations in the
-  same order), a case to ``tests/test_trajectories.py`` (finite differences, continuity) and a
-  twin case to ``tests/test_native.py``;
+  same order), a case to ``tests/models/test_trajectories.py`` (finite differences, continuity) and a
+  twin case to ``tests/fmus/test_native.py``;
 * as an FMU of its own: ``cp controllers/trajectory_template.py controllers/my_path.py``,
   write :data:`FMU_SCRIPT` (with your names and ``MODEL_MODULE = "controllers.my_path"``) to
   ``fmus/my_path_fmu.py`` and its C twin ``controllers/my_path.c`` (fmus/c/README.md "How to
-  add a model"; ``tests/test_components.py`` fails for an FMU without one).
+  add a model"; ``tests/fmus/test_components.py`` fails for an FMU without one).
 
 Nothing may jump: a reference handed to a controller should be smooth (this template starts
 with a step in acceleration, A w^2 at t = 0, which its docstring says; the shipped trajectories
@@ -37,7 +37,7 @@ PARAMETERS = (
     Var("yaw", "rad", "constant reference yaw", 0.0),
 )
 
-# What to write to fmus/<name>_fmu.py (tests/test_components.py runs this very text).
+# What to write to fmus/<name>_fmu.py (tests/fmus/test_components.py runs this very text).
 FMU_SCRIPT = '''\
 """BackAndForth.fmu: thin adapter over controllers.trajectory_template.TemplateTrajectory."""
 from quadfmu_slave import TimeSignalSlave

@@ -15,6 +15,7 @@ import sys
 from pathlib import Path
 from typing import Callable
 
+from .options import EXECUTORS, RunOptions   # a dataclass: no numpy, no fmpy
 
 class DeprecatedAlias(argparse.Action):
     """An option kept for one release under its old name: the value as the new option's (the
@@ -71,6 +72,10 @@ def add_run_subcommands(subparsers, summary_hook: Callable | None = None) -> Non
                         "connections[INST.INPUT].delay=S (repeatable; V is a TOML value)")
     p.add_argument("--out", default=None, help="run directory (default runs/<name>-<timestamp>)")
     add_engine_option(p)
+    p.add_argument("--executor", choices=EXECUTORS, default="auto",
+                   help="how the schedule runs (same results): auto (default: the C executor where "
+                        "every instance can be driven from C, else compiled), compiled (Python "
+                        "points), reference (the reference loop and every reference path)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--force", action="store_true",
                    help="--out holds an earlier run: delete it first (default: refuse)")
@@ -101,8 +106,10 @@ def cmd_run(args, summary_hook: Callable | None = None) -> int:
 
     try:
         overrides = parse_set_args(args.overrides)
+        executor = getattr(args, "executor", "auto")
+        options = RunOptions.reference() if executor == "reference" else RunOptions(executor=executor)
         res = run_scenario(args.scenario, overrides=overrides, out_dir=args.out, backend=args.backend,
-                           progress=not args.quiet, force=getattr(args, "force", False))
+                           progress=not args.quiet, force=getattr(args, "force", False), options=options)
     except ScenarioError as e:
         e.report(sys.stderr)
         return 2

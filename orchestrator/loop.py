@@ -9,10 +9,13 @@ status, then ``after_step`` the finiteness, publishes into histories, hands the 
 recorder, checks the stop conditions; ``step`` schedules the instance's next point.  Observers' ``periodic`` runs
 about every 256 points.  A failure or a stop condition ends the loop with :class:`Stop`.
 
-Between the points before the schedule's periodic part and the rest, the periodic part runs
+With ``RunOptions.executor`` "auto", the C executor (``cexec/``) runs every point when
+its planner allows (``cexec/engine.py``, the same handlers below for every event it hands
+back); else, or with "compiled": between the points before the schedule's periodic part and
+the rest, the periodic part runs
 compiled (``lean.py``: one generated function per point of one cycle, every branch resolved
-once per run); ``LEAN = False`` runs the reference loop below alone, and the tests compare
-the two (tests/test_lean_loop.py).
+once per run); ``RunOptions(executor="reference")`` runs the reference loop below alone, and
+the tests compare the two (tests/orchestrator/test_lean_loop.py).
 
 ``read`` and ``step`` are deliberately long closures over local names: they run once per
 instance per point (the hot path), and every attribute lookup or call saved here is
@@ -24,6 +27,7 @@ import heapq
 import math
 
 from .backends import status_name
+from .cexec import engine as cexec_engine
 from .lean import compile_lean, initial_heap
 
 
@@ -33,9 +37,6 @@ class Stop(Exception):
     def __init__(self, status: str, tick: int | None, message: str, **extra):
         super().__init__(message)
         self.status, self.tick, self.message, self.extra = status, tick, message, extra
-
-
-LEAN = True   # the compiled periodic part (lean.py); False: the reference loop alone
 
 
 def master_loop(run, algorithm, periodic: list) -> None:
@@ -118,8 +119,11 @@ def master_loop(run, algorithm, periodic: list) -> None:
         lean.finish()
 
     run.t_reached = S
-    lean = compile_lean(run, algorithm, {"fail_step": fail_step, "fail_nonfinite": fail_nonfinite,
-                                         "condition": condition, "after_step": after_step}) if LEAN else None
+    if run_in_c(run, algorithm, periodic):
+        return
+    lean = compile_lean(run, algorithm, handlers()) if run.options.executor != "reference" else None
+    why = {"reason": run.executor["reason"]} if run.executor else {}
+    run.executor = {"used": "compiled" if lean is not None else "reference", **why}
     if lean is None:
         reference(E)
     else:
@@ -131,6 +135,28 @@ def master_loop(run, algorithm, periodic: list) -> None:
         heapq.heapify(heap)
         reference(E)
     run.t_reached = E   # all points before stop are done; continuous instances are at stop
+
+
+def handlers() -> dict:
+    """The reference loop's handlers the fast paths call (the compiled points, the C executor's
+    events): the same statuses, messages and rows."""
+    return {"fail_step": fail_step, "fail_nonfinite": fail_nonfinite, "condition": condition,
+            "after_step": after_step}
+
+
+def run_in_c(run, algorithm, periodic: list) -> bool:
+    """Every point of ``run`` through the C executor (``cexec/``) when ``run.options.executor``
+    is "auto" and its planner allows (True); else False, with ``run.executor`` saying why."""
+    if run.options.executor != "auto":
+        return False
+    cplan, reason = cexec_engine.prepare(run, algorithm)
+    if cplan is None:
+        run.executor = {"used": "compiled", "reason": reason}
+        return False
+    run.executor = {"used": "c", "points": cplan.n_points}
+    cexec_engine.run(run, cplan, periodic, handlers())
+    run.t_reached = run.E    # all points before stop are done; continuous instances are at stop
+    return True
 
 
 def after_step(I, t: int, tv: int, base: int) -> None:

@@ -4,7 +4,7 @@ For an integer number of degrees of freedom ``nu`` the t distribution's two-side
 ``A(t | nu) = P(|T| <= t)`` is a finite sum (Abramowitz and Stegun 26.7.3 and 26.7.4, with
 ``theta = atan(t / sqrt(nu))``); :func:`t_quantile` solves ``A(t | nu) = 2 p - 1`` by Newton's
 method from the normal quantile, with the density ``dA/dt = 2 f(t)``.  It agrees with
-``scipy.stats.t.ppf`` to about 1e-12 relative (tests/test_packaging_extras.py, where scipy is
+``scipy.stats.t.ppf`` to about 1e-12 relative (tests/quadfmu/test_packaging_extras.py, where scipy is
 installed).
 """
 from __future__ import annotations

@@ -1,6 +1,6 @@
 """The C link model (orchestrator/cexec/linkmodel.c) through ctypes, and the Python reference driven
 the same way: a probe sends a sample at every ``send_every`` ticks and reads at every ``read_every``
-(tests/test_linkmodel_c.py, tests/test_linkmodel_stats.py)."""
+(tests/orchestrator/test_linkmodel_c.py, tests/orchestrator/test_linkmodel_stats.py)."""
 from __future__ import annotations
 
 import ctypes as C
@@ -169,3 +169,20 @@ def handover(lib, link, n_first, n_then, send_every=4, delay_ticks=0, jitter_tic
     finally:
         lib.lm_queue_free(C.byref(q))
     return py, c
+
+
+# the link models every C-against-Python test runs (tests/orchestrator/test_linkmodel_c.py, tests/fmus/test_linkfmu.py)
+TRACE = (0.004, 0.0, 0.0125, 0.05, 0.002, 0.0031)
+MODELS = {
+    "jitter": None,
+    "bernoulli": LinkParams(loss=0.2),
+    "gilbert-elliott": LinkParams(loss_model="gilbert-elliott", p_gb=0.05, p_bg=0.3, loss_good=0.01, loss_bad=0.9),
+    "normal": LinkParams(delay_dist="normal", delay_mean=0.004, delay_std=0.003),
+    "lognormal": LinkParams(delay_dist="lognormal", delay_median=0.004, delay_sigma=0.8),
+    "trace": LinkParams(delay_dist="trace", trace=TRACE),
+    "spikes": LinkParams(spike_p=0.02, spike_delay=0.1, spike_len=5.0),
+    "spike1": LinkParams(spike_p=0.1, spike_delay=0.01, spike_len=1.0),
+    "all": LinkParams(loss_model="gilbert-elliott", p_gb=0.02, p_bg=0.25, loss_good=0.0, loss_bad=1.0,
+                      delay_dist="lognormal", delay_median=0.003, delay_sigma=0.6, spike_p=0.01,
+                      spike_delay=0.2, spike_len=8.0),
+}

@@ -78,9 +78,11 @@ def one_try(args: list, out: Path, signum: int, delay: float, cwd: Path, timeout
 
 
 def run_case(tmp: Path) -> list:
-    """The `quadfmu run` command of a native trajectory run (about 1 s of simulation work)."""
+    """The `quadfmu run` command of a native trajectory run (300 000 points: the C executor
+    steps them in a fraction of a second, the CSV text takes longer, so the run outlasts the
+    0.6 s window of the signals even on a quiet machine)."""
     scen = tmp / "sig.toml"
-    scen.write_text(f'stop = 30\n[instances.traj]\nfmu = "{NATIVE / "Trajectory.fmu"}"\nrate = 1000\n')
+    scen.write_text(f'stop = 300\n[instances.traj]\nfmu = "{NATIVE / "Trajectory.fmu"}"\nrate = 1000\n')
     return ["run", scen, "--quiet"]
 
 
