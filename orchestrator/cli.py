@@ -1,4 +1,4 @@
-"""Command line: ``run SCENARIO`` and ``info FMU|RUNDIR``.
+"""Command line: ``run SCENARIO``, ``info FMU|RUNDIR`` and ``export RUNDIR``.
 
 The project's console command registers these with
 ``orchestrator.cli.add_run_subcommands(subparsers, summary_hook=...)`` and then
@@ -17,15 +17,53 @@ from typing import Callable
 
 from .options import EXECUTORS, RunOptions   # a dataclass: no numpy, no fmpy
 
+class DeprecatedAlias(argparse.Action):
+    """An option kept for one release under its old name: the value as the new option's (the
+    old values mapped by ``aliases``), and a one-line note naming the new spelling."""
+
+    def __init__(self, option_strings, dest, new: str, aliases: dict, **kw):
+        self.new, self.aliases = new, aliases
+        super().__init__(option_strings, dest, **kw)
+
+    def __call__(self, parser, namespace, value, option_string=None):
+        print(f"note: {option_string} is deprecated and goes in the next release; use {self.new} "
+              f"{self.aliases.get(value, value)} (CHANGELOG.md)", file=sys.stderr)
+        setattr(namespace, self.dest, value)
+
+
+def engines() -> dict[str, str]:
+    """The command line's name of each backend (orchestrator.backends.BACKENDS) -> its registered
+    name: "inprocess" says what the python backend does (the models' Python classes in this
+    process, no FMI), so that "python" names nothing on the command line but the language."""
+    from .backends import BACKENDS
+    from .summary import engine_name
+
+    return {engine_name(name): name for name in BACKENDS}
+
+
+def add_engine_option(p, default: str | None = None) -> None:
+    """``--engine fmi|inprocess`` (and the deprecated ``--backend fmi|python``): sets
+    ``args.backend`` to the backend's registered name (default: the backends' default)."""
+    from .backends import BACKENDS
+    from .backends import DEFAULT as DEFAULT_BACKEND
+
+    default = default or DEFAULT_BACKEND
+    names = engines()
+    engine_of = {v: k for k, v in names.items()}
+    p.add_argument("--engine", dest="backend", type=lambda v: names.get(v, v), choices=tuple(BACKENDS),
+                   metavar="{" + ",".join(names) + "}", default=default,
+                   help="; ".join(f"{n}: {BACKENDS[b].HELP}" + (" (default)" if b == default else "")
+                                  for n, b in names.items()))
+    p.add_argument("--backend", dest="backend", choices=tuple(BACKENDS), action=DeprecatedAlias,
+                   new="--engine", aliases=engine_of, help="deprecated: --engine (python: inprocess)")
+
+
 def add_run_subcommands(subparsers, summary_hook: Callable | None = None) -> None:
     """Register ``run`` and ``info`` on an argparse subparsers object.
 
     ``summary_hook(result: RunResult) -> str | None``: extra text for the end
     summary (e.g. a domain-specific tracking error); exceptions are reported,
     not raised."""
-    from .backends import BACKENDS
-    from .backends import DEFAULT as DEFAULT_BACKEND
-
     p = subparsers.add_parser("run", help="run a co-simulation scenario (TOML) or SSP archive",
                               description="Run a co-simulation scenario and write a run directory.")
     p.add_argument("scenario", help="scenario file (.toml) or SSP archive (.ssp)")
@@ -33,9 +71,7 @@ def add_run_subcommands(subparsers, summary_hook: Callable | None = None) -> Non
                    help="override a scenario value: INST.PARAM=V, INST.rate=HZ, seed=N, stop=S, "
                         "connections[INST.INPUT].delay=S (repeatable; V is a TOML value)")
     p.add_argument("--out", default=None, help="run directory (default runs/<name>-<timestamp>)")
-    p.add_argument("--backend", choices=tuple(BACKENDS), default=DEFAULT_BACKEND,
-                   help="; ".join(f"{n}: {c.HELP}" + (" (default)" if n == DEFAULT_BACKEND else "")
-                                  for n, c in BACKENDS.items()))
+    add_engine_option(p)
     p.add_argument("--executor", choices=EXECUTORS, default="auto",
                    help="how the schedule runs (same results): auto (default: the C executor where "
                         "every instance can be driven from C, else compiled), compiled (Python "
@@ -49,6 +85,17 @@ def add_run_subcommands(subparsers, summary_hook: Callable | None = None) -> Non
                               "folder's run ended (or that it runs, or died)")
     q.add_argument("fmu", help="path to an .fmu file or a run directory")
     q.set_defaults(func=cmd_info)
+
+    from .export import FORMATS
+
+    e = subparsers.add_parser("export", help="a run folder's signals on one time axis as CSV, MAT "
+                              "(Dymola / OpenModelica layout) or Parquet",
+                              description="Every recorded variable of a run on the union of the "
+                              "instances' sample times (sample and hold), columns INSTANCE.VARIABLE.")
+    e.add_argument("rundir", help="a folder written by `run`")
+    e.add_argument("--format", choices=FORMATS, default="csv", help="default csv")
+    e.add_argument("-o", "--out", default=None, help="file to write (default RUNDIR/export/NAME.FORMAT)")
+    e.set_defaults(func=cmd_export)
 
 
 def cmd_run(args, summary_hook: Callable | None = None) -> int:
@@ -123,6 +170,35 @@ def cmd_info(args) -> int:
         print("  " + "  ".join(r[i].ljust(widths[i]) for i in range(6)) + "  " + r[6])
         if k == 0:
             print("  " + "  ".join("-" * w for w in widths) + "  " + "-" * 11)
+    return 0
+
+
+def cmd_export(args) -> int:
+    from .export import export_run
+    from .signals import release
+
+    release()   # the imports are done: Ctrl-C from here on interrupts the export (signals.py)
+
+    run_dir = Path(args.rundir)
+    if not (run_dir / "run.json").is_file():
+        print(f"error: {run_dir}: not a run folder (no run.json); fix: give the folder `run` wrote",
+              file=sys.stderr)
+        return 2
+    from .results import load_run
+
+    if not any(len(d.get("time", ())) for d in load_run(run_dir).values()):
+        print(f"error: {run_dir}: no recorded rows (no instance CSV with a row: a run with record = [] "
+              "or recording='memory' writes none); nothing to export", file=sys.stderr)
+        return 2
+    try:
+        path, notes = export_run(run_dir, args.format, Path(args.out) if args.out else None)
+    except ImportError as exc:
+        print(f"error: --format {args.format} needs {exc.name or exc}, which is not installed; "
+              f"fix: pip install {exc.name or 'it'}", file=sys.stderr)
+        return 2
+    for note in notes:
+        print(f"note: {note}", file=sys.stderr)
+    print(f"wrote {path}")
     return 0
 
 

@@ -43,9 +43,10 @@ def _cmd_demo(args) -> int:
 
 
 def _cmd_plot(args) -> int:
-    from orchestrator import load_run
+    from orchestrator import load_run, load_run_info
+    from orchestrator.results import run_units
 
-    from quadfmu.analysis import plot_run
+    from quadfmu.analysis import plant_constants, plot_run, plot_variables, run_events, run_title
 
     _started()
 
@@ -53,6 +54,9 @@ def _cmd_plot(args) -> int:
     if not (run_dir / "run.json").exists():
         print(f"{run_dir}: not a run directory (no run.json); give the folder `quadfmu run` wrote",
               file=sys.stderr)
+        return 2
+    if args.dpi < 10 or args.dpi > 1200:
+        print(f"--dpi {args.dpi}: give 10 to 1200 dots per inch", file=sys.stderr)
         return 2
     from orchestrator.runfolder import run_state
 
@@ -65,11 +69,24 @@ def _cmd_plot(args) -> int:
         print(f"{run_dir}: no recorded data (no instance CSV with a row); nothing to plot",
               file=sys.stderr)
         return 2
+    info = load_run_info(run_dir)
     out = Path(args.out) if args.out else run_dir / "plots"
-    files = plot_run(run, out, title=run_dir.name)
+    title, events = run_title(info, run_dir.name), run_events(info, run)
+    if args.vars:
+        names = [n.strip() for n in args.vars.split(",") if n.strip()]
+        try:
+            files = [plot_variables(run, names, out / f"variables.{args.format}", title, dpi=args.dpi,
+                                    events=events, units=run_units(info))]
+        except KeyError as e:
+            print(f"--vars: {e.args[0]}", file=sys.stderr)
+            return 2
+    else:
+        files = plot_run(run, out, title=title, fmt=args.format, dpi=args.dpi, events=events,
+                         constants=plant_constants(info))
     if not files:
         print(f"{run_dir}: no instance recorded what the plots need (the plant's x y z, the reference's "
-              f"x_ref y_ref z_ref, the controller's T1..T4); nothing to plot", file=sys.stderr)
+              f"x_ref y_ref z_ref, the controller's T1..T4); nothing to plot (--vars INST.VAR,...: "
+              f"any recorded variable)", file=sys.stderr)
         return 2
     for f in files:
         print(f"wrote {f}")
@@ -138,11 +155,18 @@ def _with_flavour(run):
 
 
 def _add_flavour(p, default: str = "python") -> None:
-    from quadfmu.flavours import FLAVOUR_CHOICES, FLAVOUR_HELP
+    """``--fmus pythonfmu|native|native-fmi3`` (and the deprecated ``--flavour``): sets
+    ``args.flavour`` to the flavour's name (quadfmu.flavours)."""
+    from orchestrator.cli import DeprecatedAlias
 
-    text = FLAVOUR_HELP if default == "python" else (FLAVOUR_HELP.replace(" (default)", "")
-                                                     + f"; default here: {default}")
-    p.add_argument("--flavour", choices=FLAVOUR_CHOICES, default=default, help=text)
+    from quadfmu.flavours import FLAVOUR_CHOICES, FMUS, FMUS_HELP
+
+    cli_name = {v: k for k, v in FMUS.items()}
+    p.add_argument("--fmus", dest="flavour", type=lambda v: FMUS.get(v, v), choices=FLAVOUR_CHOICES,
+                   metavar="{" + ",".join(FMUS) + "}", default=default,
+                   help=f"{FMUS_HELP}; default {cli_name[default]}")
+    p.add_argument("--flavour", dest="flavour", choices=FLAVOUR_CHOICES, action=DeprecatedAlias,
+                   new="--fmus", aliases=cli_name, help="deprecated: --fmus (python: pythonfmu)")
 
 
 def _tracking_summary(result) -> str | None:
@@ -157,13 +181,26 @@ def _tracking_summary(result) -> str | None:
         return None
 
 
+def _add_plot(sub) -> None:
+    p = sub.add_parser("plot", help="standard figures of a run directory (PNG, SVG or PDF)")
+    p.add_argument("rundir", help="a folder written by `quadfmu run`")
+    p.add_argument("--out", default=None, help="output folder (default RUNDIR/plots)")
+    p.add_argument("--vars", default=None, metavar="INST.VAR,...",
+                   help="instead of the standard figures: these recorded variables, one panel each")
+    p.add_argument("--format", choices=("png", "svg", "pdf"), default="png", help="default png")
+    p.add_argument("--dpi", type=int, default=90, help="resolution of a PNG (default 90)")
+    p.set_defaults(func=_cmd_plot)
+
+
 def build_parser() -> argparse.ArgumentParser:
-    from orchestrator.backends import BACKENDS
-    from orchestrator.backends import DEFAULT as BACKEND_DEFAULT
+    from orchestrator.cli import add_engine_option
 
     from quadfmu.build import DEFAULT_OUT
 
+    from quadfmu import __version__
+
     parser = argparse.ArgumentParser(prog="quadfmu", description=__doc__)
+    parser.add_argument("--version", action="version", version=f"quadfmu {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
 
     p = sub.add_parser("build", help="build every FMU into build/fmus/ (only what changed)")
@@ -179,10 +216,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="out/demo", help="output folder")
     p.set_defaults(func=_cmd_demo)
 
-    p = sub.add_parser("plot", help="standard figures of a run directory as PNG")
-    p.add_argument("rundir", help="a folder written by `quadfmu run`")
-    p.add_argument("--out", default=None, help="output folder (default RUNDIR/plots)")
-    p.set_defaults(func=_cmd_plot)
+    _add_plot(sub)
 
     p = sub.add_parser("reproduce", help="rerun the paper's experiments and write report.md")
     p.add_argument("--out", default="out/reproduce", help="output folder (default out/reproduce)")
@@ -193,7 +227,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p.add_argument("--only", default=None, help="run only the experiments whose names contain one of these comma-separated texts "
                         f"({', '.join(EXPERIMENTS)})")
-    p.add_argument("--backend", default=BACKEND_DEFAULT, choices=tuple(BACKENDS), help=f"default {BACKEND_DEFAULT}")
+    add_engine_option(p)
     p.add_argument("--sweeps", action="store_true",
                    help="also run scenarios/sweeps/ (latency, attitude rate; ~5 min on 2 cores) as the last section")
     p.add_argument("--workers", type=int, default=None,
@@ -229,10 +263,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("-o", "--out", default=None, help="archive to write (default NAME.ssp)")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                    help="override a scenario value before exporting (as for run)")
-    _add_flavour(p)
+    _add_flavour(p, default="native")   # portable: other tools cannot run the pythonfmu FMUs
     p.set_defaults(func=_cmd_export_ssp)
 
-    try:  # the orchestrator's generic commands (run, info)
+    try:  # the orchestrator's generic commands (run, info, export)
         from orchestrator.cli import add_run_subcommands
     except ImportError:
         pass
@@ -244,6 +278,28 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+# the optional packages each command needs (pyproject.toml's extras): checked before it starts
+_NEEDS = {
+    "plot": [("matplotlib", "plot")],
+    "demo": [("matplotlib", "plot")],
+    "reproduce": [("matplotlib", "plot")],
+    "sweep": [("dask.distributed", "sweep"), ("matplotlib", "plot")],
+    "tune": [("optuna", "tune"), ("cmaes", "tune"), ("dask.distributed", "sweep"), ("matplotlib", "plot")],
+}
+
+
+def _check_extras(args) -> None:
+    from quadfmu.extras import require
+
+    needs = list(_NEEDS.get(args.command, ()))
+    if args.command == "reproduce" and getattr(args, "sweeps", False):
+        needs.append(("dask.distributed", "sweep"))
+    if args.command == "export":
+        needs += {"mat": [("scipy.io", "export")], "parquet": [("pyarrow.parquet", "export")]}.get(args.format, [])
+    for module, extra in needs:
+        require(module, extra, f"quadfmu {args.command}")
+
+
 def main(argv: list[str] | None = None) -> int:
     """The console command. Its first statement makes SIGINT / SIGTERM set a flag (before any
     heavy import: orchestrator.signals); each long command calls ``_started`` (``release``) once
@@ -253,9 +309,16 @@ def main(argv: list[str] | None = None) -> int:
     command_signals()
     from orchestrator.toplevel import guarded_main
 
+    from quadfmu.extras import MissingExtra
+
     def run() -> int:
         args = build_parser().parse_args(argv)
-        return args.func(args)
+        try:
+            _check_extras(args)
+            return args.func(args)
+        except MissingExtra as e:
+            print(f"error: {e}", file=sys.stderr)
+            return 2
 
     return guarded_main(run, prog="quadfmu")
 

@@ -24,7 +24,6 @@ from __future__ import annotations
 import math
 import os
 import tomllib
-import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -200,7 +199,12 @@ class _Trials:
         from dask.distributed import as_completed
 
         self.tu, self.study, self.runs, self.n_trials, self.client = tu, study, runs, n_trials, client
-        self.progress = progress
+        self.bar = None               # the progress reporter (orchestrator.progress), if shown
+        if progress:
+            from orchestrator.progress import Progress
+
+            self.bar = Progress(n_trials, desc=f"tune {tu.name}", unit="trial", log_every=2.0)
+            self.bar.set(finished(study), postfix="no complete trial yet")
         self.t0 = time.perf_counter()
         self.stats = {"complete": 0, "pruned": 0, "failed": 0, "runs": 0}
         self.inflight: dict = {}      # trial number -> dict(trial, futures, values, rows, t0)
@@ -251,9 +255,9 @@ class _Trials:
         else:
             self.study.tell(trial, state=state)
             self.stats["pruned" if state == TrialState.PRUNED else "failed"] += 1
-        if self.progress:
-            _progress(self.study, self.tu, num, state, value, reason, finished(self.study), self.n_trials,
-                      self.t0, self.stats)
+        if self.bar is not None:
+            _progress(self.bar, self.study, num, state, value, reason, finished(self.study), self.t0,
+                      self.stats)
 
     def take(self, fut) -> None:
         """One finished run: its row into its trial, which completes, is pruned, fails or goes on."""
@@ -317,13 +321,13 @@ def run_trials(tu: Tuning, study, runs: list[TrainRun], n_trials: int, client, p
             tr.close(num, TrialState.FAIL, reason="interrupted")
         raise
     finally:
-        if progress:
-            sys.stderr.write("\n")
+        if tr.bar is not None:
+            tr.bar.close()
     tr.stats["wall_s"] = time.perf_counter() - tr.t0
     return tr.stats
 
 
-def _progress(study, tu, num, state, value, reason, done, total, t0, stats):
+def _progress(bar, study, num, state, value, reason, done, t0, stats):
     from optuna.trial import TrialState
 
     try:
@@ -335,11 +339,9 @@ def _progress(study, tu, num, state, value, reason, done, total, t0, stats):
     what = f"J = {value:.4g}" if state == TrialState.COMPLETE else (
         "pruned" if state == TrialState.PRUNED else "FAILED")
     rate = stats["runs"] / el if el > 0 else 0.0
-    sys.stderr.write(f"\r[{done}/{total}] trial {num}: {what:<14} {b}; {stats['runs']} runs, "
-                     f"{rate:.2f} runs/s, {el:.0f} s" + (" " * 10))
     if state == TrialState.FAIL:
-        sys.stderr.write(f"\n  trial {num} failed: {reason}\n")
-    sys.stderr.flush()
+        bar.note(f"  trial {num} failed: {reason}")
+    bar.set(done, postfix=f"trial {num}: {what}, {b}; {stats['runs']} runs, {rate:.2f} runs/s")
 
 
 def evaluate(tu: Tuning, runs: list[TrainRun], gains: dict, client) -> list[dict]:
