@@ -102,6 +102,13 @@ def _cmd_export_ssp(args) -> int:
     return export_command(args.scenario, out=args.out, overrides=args.overrides, flavour=args.flavour)
 
 
+def _cmd_export_fmu(args) -> int:
+    from quadfmu.container import export_fmu_command
+
+    return export_fmu_command(args.scenario, out=args.out, overrides=args.overrides, fmi=args.fmi,
+                              expose=args.expose, flavour=args.flavour)
+
+
 def _with_flavour(run):
     """`quadfmu run`: the orchestrator's generic command, with --flavour applied as INST.fmu
     overrides (quadfmu.native.flavour_overrides) before it parses them."""
@@ -213,6 +220,18 @@ def build_parser() -> argparse.ArgumentParser:
                    help="override a scenario value before exporting (as for run)")
     _add_flavour(p)
     p.set_defaults(func=_cmd_export_ssp)
+
+    p = sub.add_parser("export-fmu", help="a scenario as one co-simulation FMU (its FMUs inside, its schedule, "
+                       "links and seeds run in C): the closed loop in any FMI tool")
+    p.add_argument("scenario", help="scenario file (.toml)")
+    p.add_argument("-o", "--out", default=None, help="FMU to write (default NAME.fmu)")
+    p.add_argument("--fmi", type=int, choices=(2, 3), default=2, help="the container's FMI version (default 2)")
+    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a scenario value before exporting (as for run)")
+    p.add_argument("--expose", action="append", default=[], metavar="INST.IN,...",
+                   help="inner inputs no connection feeds, made inputs of the container")
+    _add_flavour(p, default="native")
+    p.set_defaults(func=_cmd_export_fmu)
 
     try:  # the orchestrator's generic commands (run, info)
         from orchestrator.cli import add_run_subcommands
