@@ -15,7 +15,7 @@ def export_fmu_command(scenario: str, out: str | None = None, overrides: list[st
     from orchestrator.overrides import parse_set_args
     from orchestrator.problems import ScenarioError
 
-    from quadfmu.native import flavour_overrides
+    from quadfmu.flavours import flavour_overrides
 
     target = Path(out) if out else Path(Path(scenario).stem + ".fmu")
     if target.suffix.lower() != ".fmu":

@@ -45,7 +45,7 @@ def reference(scenario: str, overrides: dict | None = None, flavour: str = "nati
     import tempfile
 
     from orchestrator import run_scenario
-    from quadfmu.native import flavour_overrides
+    from quadfmu.flavours import flavour_overrides
 
     src = str(REPO / "scenarios" / scenario)
     ov = flavour_overrides(src, dict(overrides or {}), flavour)
