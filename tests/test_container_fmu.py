@@ -79,3 +79,105 @@ def test_expose_names_a_free_input_only(fmu_dir, tmp_path, capsys):
     assert rc == 2 and "--expose ctrl.x_m: a connection feeds this input" in err
     rc = export_fmu_command("scenarios/hover.toml", out=str(tmp_path / "x.fmu"), expose=["ctrl.nothing"])
     assert rc == 2 and "not an input" in capsys.readouterr().err
+
+
+def _failing(fmu, params=None, steps=(), log=None):
+    """Drive until a call raises; (the exception, the log)."""
+    from fmpy.fmi1 import FMICallException
+
+    log = [] if log is None else log
+    d = Driven(fmu, name="loop", params=params, log=log)
+    try:
+        d.init()
+        for t, h in steps:
+            d.step(t, h)
+    except FMICallException as e:
+        return e, [m for _, m in log], d
+    return None, [m for _, m in log], d
+
+
+@pytest.mark.parametrize("steps, message", [
+    ([(0.0, 0.0)], "fmi2DoStep: communicationStepSize 0: the step must be > 0"),
+    ([(0.0, -0.01)], "fmi2DoStep: communicationStepSize -0.01"),
+    ([(0.0, 0.01), (0.5, 0.01)], "fmi2DoStep: currentCommunicationPoint 0.5 does not continue from 0.01"),
+])
+def test_a_bad_step_is_an_error_with_a_message_and_the_process_goes_on(hover, steps, message):
+    err, log, d = _failing(hover[2], steps=steps)
+    assert err is not None and err.status == 3
+    assert any(m.startswith(message) for m in log), log
+    d.close()
+
+
+def test_inner_failures_name_the_instance_the_call_and_the_variables(hover):
+    err, log, d = _failing(hover[2], params={"plant.mass": -1.0})
+    assert err is not None and "ExitInitializationMode" in str(err)
+    assert any(m.startswith("fmi2ExitInitializationMode: inner instance plant: fmi2ExitInitializationMode "
+                            "returned Error: plant: bad parameter: mass") for m in log), log
+    d.close()
+    err, log, d = _failing(hover[2], params={"plant.mass": 1e-300}, steps=[(0.0, 0.01)])
+    assert err is not None and "fmi2DoStep" in str(err)
+    assert "fmi2DoStep: inner instance ctrl: non-finite output T1, T2, T3, T4" in log[-1]
+    d.close()
+
+
+def test_an_inner_fmu_that_cannot_load_fails_instantiate_with_the_reason(hover, tmp_path):
+    broken = tmp_path / "broken.fmu"
+    with zipfile.ZipFile(hover[2]) as src, zipfile.ZipFile(broken, "w") as dst:
+        for item in src.infolist():
+            if not item.filename.startswith("resources/fmus/ASMC/binaries/"):
+                dst.writestr(item, src.read(item))
+    log = []
+    with pytest.raises(Exception, match="instantiate"):
+        Driven(broken, name="loop", log=log)
+    assert any("inner instance ctrl: cannot load" in m and "ASMC.so" in m for _, m in log), log
+
+
+def test_a_stop_condition_ends_the_simulation_as_the_run_does(fmu_dir, tmp_path):
+    import tomllib
+
+    from fmpy.fmi2 import fmi2Terminated
+
+    from orchestrator.container import export_container
+    from container_support import REPO
+
+    raw = tomllib.loads((REPO / "scenarios" / "hover.toml").read_text())
+    raw["_base_dir"] = str(REPO / "scenarios")
+    raw["stop_when"] = [{"expr": "plant.z < -0.05 and abs(plant.phi) < 1", "status": "landed", "after": 0.1}]
+    from quadfmu.flavours import flavour_overrides
+
+    ov = flavour_overrides(raw, {"stop": 3.0}, "native")
+    fmu = tmp_path / "stops.fmu"
+    export_container(raw, fmu, overrides=ov)
+    from orchestrator import run_scenario
+
+    res = run_scenario(raw, overrides=ov, out_dir=tmp_path / "run", recording="memory")
+    assert res.status == "landed" and 0.1 < res.t_end < 3.0
+    steps = [(k * 0.01, 0.01) for k in range(300)]
+    err, log, d = _failing(fmu, steps=steps)
+    assert err is not None and err.status == 2                     # fmi2Discard
+    assert d.fmu.getBooleanStatus(fmi2Terminated)
+    assert any("the simulation ended (status landed): stop condition" in m for m in log), log
+    d.close()
+
+
+def test_instantiate_and_free_many_times_keeps_memory_flat(hover, tmp_path):
+    """300 life cycles in a plain C process (tests/c_host/fmi2_cycles.c: no host's own
+    per-instance cost); 10,000 are measured by benchmarks/container_memory.py."""
+    import os
+    import subprocess
+
+    import fmpy
+    from fmpy import extract, read_model_description
+
+    from container_support import REPO
+
+    exe = tmp_path / "cycles"
+    subprocess.run([os.environ.get("CC", "cc"), "-O1", f"-I{os.path.dirname(fmpy.__file__)}/c-code",
+                    str(REPO / "tests" / "c_host" / "fmi2_cycles.c"), "-o", str(exe), "-ldl"], check=True)
+    md = read_model_description(str(hover[2]))
+    d = extract(str(hover[2]), unzipdir=str(tmp_path / "x"))
+    p = subprocess.run([str(exe), d, md.coSimulation.modelIdentifier, md.guid, "300", "2"],
+                       capture_output=True, text=True, timeout=120)
+    assert p.returncode == 0, p.stderr
+    (n0, rss0), (n1, rss1) = [map(int, line.split()) for line in p.stdout.split("\n") if line]
+    assert (n0, n1) == (30, 300) and rss1 - rss0 < 256, p.stdout

@@ -128,17 +128,31 @@ def config_text(scen: Scenario, itf: Interface, folders: dict[str, str], token: 
 
 
 def compile_binary(src: Path, sources: list[str], target: Path) -> None:
-    """``sources`` (in ``src``) into the shared library ``target`` with $CC (or cc)."""
+    """``sources`` (in ``src``) into the shared library ``target`` with $CC (or cc); cached by the
+    hash of every file in ``src``, the compiler and the flags in the orchestrator's cache folder
+    (the same sources give the same binary whatever the container's configuration)."""
+    from ..backends.cstep import cache_dir
+
     cc = os.environ.get("CC", "cc")
-    cmd = [cc, *CFLAGS, f"-I{src}", "-o", str(target), *[str(src / s) for s in sources], "-lm"]
-    if sys.platform.startswith("linux"):
-        cmd.append("-ldl")
-    try:
-        p = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
-    except OSError as e:
-        raise ScenarioError([f"cannot run the C compiler {cc!r} ({e}); fix: install a C compiler or set $CC"]) from None
-    if p.returncode != 0:
-        raise RuntimeError(f"compiling the container failed ({' '.join(cmd)}):\n{p.stderr[-4000:]}")
+    libs = ["-lm", "-ldl"] if sys.platform.startswith("linux") else ["-lm"]
+    h = hashlib.sha256("\0".join([cc, *CFLAGS, *libs, sys.platform]).encode())
+    for f in sorted(src.iterdir()):
+        if f.suffix in (".c", ".h"):
+            h.update(f.name.encode() + b"\0" + f.read_bytes())
+    cached = cache_dir() / f"container-{h.hexdigest()[:16]}{lib_suffix()}"
+    if not cached.exists():
+        cached.parent.mkdir(parents=True, exist_ok=True)
+        tmp = cached.with_name(f"{cached.stem}-{os.getpid()}{cached.suffix}")
+        cmd = [cc, *CFLAGS, f"-I{src}", "-o", str(tmp), *[str(src / s) for s in sources], *libs]
+        try:
+            p = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+        except OSError as e:
+            raise ScenarioError([f"cannot run the C compiler {cc!r} ({e}); fix: install a C compiler or set "
+                                 "$CC"]) from None
+        if p.returncode != 0:
+            raise RuntimeError(f"compiling the container failed ({' '.join(cmd)}):\n{p.stderr[-4000:]}")
+        os.replace(tmp, cached)
+    shutil.copyfile(cached, target)
 
 
 def source_files(fmi: int, extra: list[Path]) -> tuple[list[Path], list[str]]:

@@ -30,6 +30,26 @@ void ct_logf(ct_container *ct, int status, const char *fmt, ...)
                 status >= CT_WARNING ? "logStatusWarning" : "logEvents", buf);
 }
 
+/* the reason of a failure, kept for the host call that reports it (not logged here) */
+void ct_fail(ct_container *ct, const char *fmt, ...)
+{
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(ct->last_error, sizeof ct->last_error, fmt, ap);
+    va_end(ap);
+}
+
+/* a double as its shortest round-trip text (Python's repr), in buf */
+const char *ct_num(double x, char *buf, size_t n)
+{
+    int p;
+    for (p = 15; p <= 17; p++) {
+        snprintf(buf, n, "%.*g", p, x);
+        if (strtod(buf, NULL) == x) break;
+    }
+    return buf;
+}
+
 /* ------------------------------------------------------------------ configuration */
 
 int ct_token(cfg_reader *r, char *out, size_t n)
@@ -334,7 +354,10 @@ int ct_set(ct_container *ct, const char *call, const unsigned vr[], size_t n, ch
         x->set = 1;
         if (x->kind == 'i' && ct->state >= CT_STEPPING) {
             int st = ct_inner_set(&ct->inner[x->inst], x, call);
-            if (st > CT_WARNING) return st;
+            if (st > CT_WARNING) {
+                ct_logf(ct, st, "%s", ct->last_error);
+                return st;
+            }
         }
     }
     return CT_OK;

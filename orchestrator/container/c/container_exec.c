@@ -437,7 +437,7 @@ int cte_start(ct_container *ct)
         cx_inst *I = &x->in[i];
         st = get_outputs(&ct->inner[i], I);
         if (st > CT_WARNING) {
-            ct_logf(ct, st, "inner instance %s: %s returned %d after initialization", ct->inner[i].name,
+            ct_fail(ct, "inner instance %s: %s returned %d after initialization", ct->inner[i].name,
                     ct->inner[i].fmi == 3 ? "fmi3GetFloat64" : "fmi2GetReal", st);
             return st;
         }
@@ -465,7 +465,8 @@ static void read_inputs(cx *x, cx_inst *I, int64_t t)
 static int failed(ct_container *ct, ct_inner *in, const char *call, int st, double tf)
 {
     if (st >= CT_FATAL) in->fatal = 1;
-    ct_logf(ct, st, "inner instance %s: %s at t=%.17g s returned %s%s%s", in->name, call, tf,
+    char num[32];
+    ct_fail(ct, "inner instance %s: %s at t=%s s returned %s%s%s", in->name, call, ct_num(tf, num, sizeof num),
             st == CT_DISCARD ? "Discard" : st == CT_ERROR ? "Error" : "Fatal",
             in->last_message[0] ? ": " : "", in->last_message);
     return st;
@@ -479,11 +480,10 @@ static int ended_by_fmu(ct_container *ct, int i, int64_t t, double t_end)
     int st = get_outputs(&ct->inner[i], I);
     if (st > CT_WARNING) return failed(ct, &ct->inner[i], "get outputs", st, t_end);
     ct_row(ct, i, I->end ? (int64_t)floor(t_end * (double)x->base + 0.5) : t, I->vals);
+    char num[32];
     ct->ended = 1;
-    ct_logf(ct, CT_WARNING, "%s: the FMU requested the end of the simulation at t=%.17g s", ct->inner[i].name,
-            I->end ? t_end : (double)t / (double)x->base);
-    snprintf(ct->last_error, sizeof ct->last_error, "%s: the FMU requested the end of the simulation",
-             ct->inner[i].name);
+    ct_fail(ct, "the simulation ended: inner instance %s requested the end of the simulation at t=%s s",
+            ct->inner[i].name, ct_num(I->end ? t_end : (double)t / (double)x->base, num, sizeof num));
     return CT_DISCARD;
 }
 
@@ -544,8 +544,9 @@ static int step(ct_container *ct, int i, int64_t t)
                     if (names[0]) strcat(names, ", ");
                     strcat(names, I->out_name[m]);
                 }
-            ct_logf(ct, CT_ERROR, "inner instance %s: non-finite output %s after the step at t=%.17g s",
-                    ct->inner[i].name, names, tf);
+            char num[32];
+            ct_fail(ct, "inner instance %s: non-finite output %s after the step at t=%s s",
+                    ct->inner[i].name, names, ct_num(tf, num, sizeof num));
             return CT_ERROR;
         }
     }
@@ -555,12 +556,11 @@ static int step(ct_container *ct, int i, int64_t t)
     for (k = 0; k < I->ncond; k++) {
         const cx_cond *c = &x->conds[I->conds[k]];
         if (tv >= c->after && eval_cond(x, c)) {
+            char num[32];
             ct->ended = 1;
-            ct_logf(ct, CT_WARNING, "stop condition '%s' true at t=%.17g s%s%s (status %s)", c->expr,
-                    (double)tv / (double)x->base, strcmp(c->message, "-") ? ": " : "",
-                    strcmp(c->message, "-") ? c->message : "", c->status);
-            snprintf(ct->last_error, sizeof ct->last_error, "the simulation ended: stop condition '%s' "
-                     "(status %s)", c->expr, c->status);
+            ct_fail(ct, "the simulation ended (status %s): stop condition '%s' true at t=%s s%s%s", c->status,
+                    c->expr, ct_num((double)tv / (double)x->base, num, sizeof num),
+                    strcmp(c->message, "-") ? ": " : "", strcmp(c->message, "-") ? c->message : "");
             return CT_DISCARD;
         }
     }

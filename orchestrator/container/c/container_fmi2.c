@@ -17,10 +17,19 @@ typedef struct {
     char name[256];
 } c2;
 
+/* the message as the format, any % doubled: hosts that print the format without formatting it
+ * (a valid reading of the standard's varargs logger) show the text */
 static void host_log(void *env, int status, const char *category, const char *message)
 {
     c2 *c = (c2 *)env;
-    if (c->cb.logger) c->cb.logger(c->cb.componentEnvironment, c->name, (fmi2Status)status, category, "%s", message);
+    char buf[4096];
+    size_t k = 0;
+    for (; *message && k + 2 < sizeof buf; message++) {
+        if (*message == '%') buf[k++] = '%';
+        buf[k++] = *message;
+    }
+    buf[k] = 0;
+    if (c->cb.logger) c->cb.logger(c->cb.componentEnvironment, c->name, (fmi2Status)status, category, buf);
 }
 
 /* file:///path or file:/path (percent escapes decoded) to a path; NULL if not a file URI */

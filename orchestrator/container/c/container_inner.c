@@ -201,7 +201,7 @@ int ct_inner_instantiate(ct_inner *in, char *err, size_t n)
 static int fail(ct_inner *in, int st, const char *call, const char *what)
 {
     if (st >= CT_FATAL) in->fatal = 1;
-    ct_logf(in->ct, st, "%sinner instance %s: %s returned %s%s%s", what, in->name, call,
+    ct_fail(in->ct, "%sinner instance %s: %s returned %s%s%s", what, in->name, call,
             st == CT_DISCARD ? "Discard" : st == CT_ERROR ? "Error" : st >= CT_FATAL ? "Fatal" : "Warning",
             in->last_message[0] ? ": " : "", in->last_message);
     return st;
@@ -240,7 +240,7 @@ int ct_inner_set(ct_inner *in, const ct_var *x, const char *outer)
             st = (int)in->set_b3((fmi3Instance)in->comp, &vr, 1, &v, 1);
             call = "fmi3SetBoolean";
         } else {
-            ct_logf(in->ct, CT_ERROR, "%s: inner instance %s: type %s cannot be set", outer, in->name, t);
+            ct_fail(in->ct, "%s: inner instance %s: type %s cannot be set", outer, in->name, t);
             return CT_ERROR;
         }
     } else if (x->type == 'r') {
@@ -340,7 +340,7 @@ int ct_inner_initialize(ct_inner *in, double start)
     if (st > CT_WARNING) return fail(in, st, call, "");
     in->initialized = 1;
     if (in->n_errors) {   /* an FMU that logs an error during initialisation but returns OK */
-        ct_logf(ct, CT_ERROR, "inner instance %s: logged an error during initialization: %s", in->name,
+        ct_fail(ct, "inner instance %s: logged an error during initialization: %s", in->name,
                 in->last_message);
         return CT_ERROR;
     }

@@ -118,6 +118,8 @@ int ct_tok_double(cfg_reader *r, double *v);
 int ct_expect(cfg_reader *r, const char *word);
 
 void ct_logf(struct ct_container *ct, int status, const char *fmt, ...);
+void ct_fail(struct ct_container *ct, const char *fmt, ...);
+const char *ct_num(double x, char *buf, size_t n);
 void ct_take_rows(struct ct_container *ct, int64_t tick);
 
 int ct_inner_load(ct_inner *in, char *err, size_t n);
