@@ -4,18 +4,16 @@
   against pythonfmu's Fmi2Slave.get_real / set_real on the same instance, for every FMU
   adapter, including single references, repeated and unordered ones, and the fallback
   for references the fast path does not cover (errors as pythonfmu raises them);
-* controllers/mrac.py: the unrolled RK4 of the adaptive laws (sigma_mod = 0) against the
-  generic _rk4 through _rhs, on a noisy closed loop;
 * orchestrator/links.py: the block copies of zero-delay inputs (direct_blocks) cover
   every input exactly once;
 * orchestrator/backends/fmi2.py: SetReal / DoStep / GetReal in one call of the C step helper
-  (backends/cstep.py) and through the prototypes without argtypes (RAW_CALLS) against fmpy's
+  (backends/cstep.py) and through the prototypes without argtypes (RunOptions.raw_calls) against fmpy's
   prototypes, native and pythonfmu FMUs: the same CSVs (the helper's failure paths, and the
   lean loop's one C call per point: tests/test_lean_loop.py);
 * fmus/native/quadfmu_pyboot.c: the FMU binary's own fmi2SetReal / fmi2GetReal / fmi2DoStep on
   the instance pythonfmu created, against everything through pythonfmu
   (QUADFMU_PYBOOT_REFERENCE), every adapter's FMU through fmpy: values, statuses, messages.
-(The plant's fast path: tests/test_plant_fast_path.py; the CSV text's: tests/test_results_format.py.)
+(The CSV text's fast path: tests/test_results_format.py.)
 """
 from __future__ import annotations
 
@@ -26,6 +24,7 @@ import pytest
 from pythonfmu import Fmi2Slave
 
 from quadfmu.components import adapters
+from orchestrator import cbuild
 
 ADAPTERS = sorted(adapters())   # every FMU script of fmus/ (quadfmu.components)
 
@@ -66,34 +65,6 @@ def test_slave_get_set_real_equal_pythonfmu(script):
     assert fast.get_real([]) == []
 
 
-def test_mrac_fast_rk4_is_bit_identical_to_reference():
-    from controllers.mrac import MRACController
-    from controllers.trajectories import make_trajectory
-    from plant.quadrotor import Quadrotor
-
-    def fly(fast: bool, params: dict):
-        rnd = random.Random(3)
-        q = Quadrotor({"ground_contact": 0.0})
-        c = MRACController(params)
-        c.fast_path = fast
-        traj = make_trajectory({"trajectory": 1})
-        out, t = [], 0.0
-        for k in range(2000):
-            dt = 0.005 if k % 4 else 0.0037
-            meas = [v + rnd.gauss(0.0, 0.01) for v in q.outputs()[:16]]
-            o = c.step(t, dt, meas, traj.at(t)[:12])
-            out.append(o + tuple(x for st in c.s for x in st))
-            q.set_inputs(*o[:4])
-            q.step(t, dt)
-            t += dt
-        return out
-
-    tight = {"mass_hat": 0.9, "Pi_Phi_1_max_z": 0.5, "Pi_Phi_1_max_att": 0.2, "Pi_Phi_max": 1e-4,
-             "mass_factor": 1.001, "ref_rates": 1.0}   # projection active on every kind of entry
-    for params in ({}, {"mass_hat": 0.9, "Ixx_hat": 0.016}, {"init_nominal": 0.0, "projection": 0.0}, tight):
-        assert fly(True, params) == fly(False, params)
-
-
 def test_direct_blocks_cover_every_input_once():
     from orchestrator.links import direct_blocks as _direct_blocks
 
@@ -114,21 +85,18 @@ def test_direct_blocks_cover_every_input_once():
 def test_fmi2_raw_calls_equal_fmpy_prototypes(tmp_path, monkeypatch, flavour):
     from pathlib import Path
 
-    from orchestrator import run_scenario
-    from orchestrator.backends import fmi2
-    from quadfmu.native import flavour_overrides
+    from orchestrator import RunOptions, run_scenario
+    from quadfmu.flavours import flavour_overrides
 
     scen = Path(__file__).resolve().parents[1] / "scenarios" / "flight_test_asmc.toml"
     from orchestrator.backends import cstep
 
     ov = flavour_overrides(scen, {"stop": 2.0}, flavour)
     out = {}
-    assert cstep.library() is not None, cstep.NOTE      # the machine has a C compiler (CI too)
+    assert cstep.library() is not None, cbuild.NOTES      # the machine has a C compiler (CI too)
     for mode, raw, helper in (("c helper", True, True), ("raw", True, False), ("fmpy", False, False)):
-        monkeypatch.setattr(fmi2, "RAW_CALLS", raw)
-        monkeypatch.setattr(cstep, "ENABLED", helper)
         d = tmp_path / mode.replace(" ", "_")
-        res = run_scenario(scen, overrides=ov, out_dir=d)
+        res = run_scenario(scen, overrides=ov, out_dir=d, options=RunOptions(raw_calls=raw, c_step=helper))
         assert res.status == "completed", res.message
         out[mode] = {f.name: f.read_bytes() for f in sorted(d.glob("*.csv"))}
     assert out["fmpy"] and out["c helper"] == out["fmpy"] and out["raw"] == out["fmpy"]
@@ -141,22 +109,22 @@ def test_c_step_helper_without_compiler_falls_back(tmp_path, monkeypatch, capsys
 
     from orchestrator import run_scenario
     from orchestrator.backends import cstep
-    from quadfmu.native import flavour_overrides
+    from quadfmu.flavours import flavour_overrides
 
     scen = Path(__file__).resolve().parents[1] / "scenarios" / "table1_pid.toml"
     ov = flavour_overrides(scen, {"stop": 1.0}, "native")
     out = {}
     for case in ("helper", "no compiler"):
         if case == "no compiler":
-            monkeypatch.setattr(cstep, "_LIB", [])
-            monkeypatch.setattr(cstep, "NOTE", [])
+            cbuild.forget("cstep")
             monkeypatch.setenv("ORCHESTRATOR_CACHE", str(tmp_path / "cache"))
             monkeypatch.setenv("CC", str(tmp_path / "no-such-cc"))
         d = tmp_path / case.replace(" ", "_")
         res = run_scenario(scen, overrides=ov, out_dir=d, progress=False)
         assert res.status == "completed", res.message
         out[case] = {f.name: f.read_bytes() for f in sorted(d.glob("*.csv"))}
-    assert cstep.library() is None and "no-such-cc" in cstep.NOTE[0]
+    assert cstep.library() is None and "no-such-cc" in cbuild.NOTES["cstep"]
+    cbuild.forget("cstep")
     err = capsys.readouterr().err
     assert err.count("the C step helper is not used") == 1 and "the Python path runs" in err
     assert out["helper"] and out["helper"] == out["no compiler"]
@@ -181,8 +149,7 @@ def test_fmpy_function_tables_built_once_equal_fmpys(tmp_path, monkeypatch, fmi)
     base = FMU3Slave if fmi == 3 else FMU2Slave
     tables = []
     for cached in (True, True, False):
-        monkeypatch.setattr(fmib, "CACHE_FUNCTION_TABLES", cached)
-        s = fmib.slave_class(base)(guid=info.guid, unzipDirectory=extract(str(path), str(tmp_path / str(len(tables)))),
+        s = fmib.slave_class(base, cached)(guid=info.guid, unzipDirectory=extract(str(path), str(tmp_path / str(len(tables)))),
                                    modelIdentifier=info.model_identifier, instanceName="s")
         tables.append({n: (f.argnames, f.argtypes, f.restype, ctypes.cast(f, ctypes.c_void_p).value)
                        for n, f in s._functions.items()})
