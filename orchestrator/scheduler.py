@@ -115,6 +115,46 @@ def run_scenario(scenario_or_path, overrides: dict | None = None, out_dir=None, 
     return result
 
 
+class PreparedRun:
+    """A run set up but not stepped (:func:`prepared_run`): ``run`` has what the loop and the C
+    executor's planner read (``insts``, ``conds``, ``S``, ``E``, ``base``, ``options``,
+    ``algorithm``); ``close()`` frees its instances."""
+
+    def __init__(self, runner):
+        self.run = runner
+
+    def close(self) -> None:
+        for I in self.run.insts.values():
+            if I.b is not None:
+                I.b.close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+def prepared_run(scen: Scenario, options: RunOptions | None = None) -> PreparedRun:
+    """``scen`` (loaded) set up as ``run_scenario`` sets it up before its first point (the fmi
+    backend; instances instantiated and initialised, the links holding their first values,
+    recording in memory), without a run folder and without stepping: for a tool that plans a
+    run instead of running it (the container FMU's export hands it to
+    ``cexec.planner.make_plan``).  Raises ``loop.Stop`` / ``FmuError`` as the setup does."""
+    from .signals import StopFlag
+
+    runner = _Runner(scen, Path("."), "fmi", [], None, StopFlag(), "memory",
+                     options if options is not None else RunOptions(executor="c"))
+    runner._plan()
+    prepared = PreparedRun(runner)
+    try:
+        runner._setup_instances()
+    except BaseException:
+        prepared.close()
+        raise
+    return prepared
+
+
 class _Runner:
     """One run: plan, run.json, instances set up, the master loop, every exit path."""
 

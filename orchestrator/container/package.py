@@ -7,7 +7,6 @@ import hashlib
 import os
 import platform
 import shutil
-import subprocess
 import sys
 import tempfile
 import zipfile
@@ -21,7 +20,6 @@ C_DIR = Path(__file__).with_name("c")
 # the container's own C files, and those of the FMI version it implements
 CORE_SOURCES = ["container.c", "container_inner.c"]
 CORE_HEADERS = ["container.h", "container_inner.h", "container_exec.h"]
-CFLAGS = ["-std=c99", "-O2", "-ffp-contract=off", "-fPIC", "-shared"]
 FMI_HEADERS = ["fmi2TypesPlatform.h", "fmi2FunctionTypes.h", "fmi2Functions.h",
                "fmi3PlatformTypes.h", "fmi3FunctionTypes.h", "fmi3Functions.h"]
 
@@ -128,31 +126,20 @@ def config_text(scen: Scenario, itf: Interface, folders: dict[str, str], token: 
 
 
 def compile_binary(src: Path, sources: list[str], target: Path) -> None:
-    """``sources`` (in ``src``) into the shared library ``target`` with $CC (or cc); cached by the
-    hash of every file in ``src``, the compiler and the flags in the orchestrator's cache folder
-    (the same sources give the same binary whatever the container's configuration)."""
-    from ..backends.cstep import cache_dir
+    """``sources`` (in ``src``) into the shared library ``target``: the orchestrator's C build
+    (``cbuild.build``: $CC, cached by the hash of the sources, headers, compiler and flags; the
+    same sources give the same binary whatever the container's configuration)."""
+    from .. import cbuild
 
-    cc = os.environ.get("CC", "cc")
     libs = ["-lm", "-ldl"] if sys.platform.startswith("linux") else ["-lm"]
-    h = hashlib.sha256("\0".join([cc, *CFLAGS, *libs, sys.platform]).encode())
-    for f in sorted(src.iterdir()):
-        if f.suffix in (".c", ".h"):
-            h.update(f.name.encode() + b"\0" + f.read_bytes())
-    cached = cache_dir() / f"container-{h.hexdigest()[:16]}{lib_suffix()}"
-    if not cached.exists():
-        cached.parent.mkdir(parents=True, exist_ok=True)
-        tmp = cached.with_name(f"{cached.stem}-{os.getpid()}{cached.suffix}")
-        cmd = [cc, *CFLAGS, f"-I{src}", "-o", str(tmp), *[str(src / s) for s in sources], *libs]
-        try:
-            p = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
-        except OSError as e:
-            raise ScenarioError([f"cannot run the C compiler {cc!r} ({e}); fix: install a C compiler or set "
-                                 "$CC"]) from None
-        if p.returncode != 0:
-            raise RuntimeError(f"compiling the container failed ({' '.join(cmd)}):\n{p.stderr[-4000:]}")
-        os.replace(tmp, cached)
-    shutil.copyfile(cached, target)
+    try:
+        lib = cbuild.build("container", [src / s for s in sources], include_dirs=[src], libs=libs)
+    except OSError as e:
+        raise ScenarioError([f"cannot run the C compiler {cbuild.compiler()!r} ({e}); fix: install a C compiler "
+                             "or set $CC"]) from None
+    except RuntimeError as e:
+        raise RuntimeError(f"compiling the container failed: {e}") from None
+    shutil.copyfile(lib, target)
 
 
 def source_files(fmi: int, extra: list[Path]) -> tuple[list[Path], list[str]]:
