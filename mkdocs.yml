@@ -9,6 +9,7 @@ nav:
       - Sweeps: guide/sweeps.md
       - Tuning: guide/tuning.md
       - Using the FMUs in other tools: guide/other-tools.md
+      - The closed loop in your tool: guide/closed-loop-in-your-tool.md
       - Importing a third-party FMU: guide/third-party-fmus.md
       - Performance: guide/performance.md
   - Architecture: architecture.md
