@@ -573,6 +573,10 @@ def goals(res: dict) -> dict:
     out = {}
     if res.get("peers"):
         out.update(peer_goals(res["peers"]))
+    if res.get("container"):
+        from container_bench import container_goals
+
+        out.update(container_goals(res["container"]))
     sg, res["sweep_source"] = sweep_goals()
     out.update(sg)
     if not res.get("missions") or "direct" not in res:
@@ -601,7 +605,7 @@ def main(argv=None) -> int:
     ap.add_argument("--json", default=str(ROOT / "benchmarks" / "results" / "latest.json"),
                     help="where to write the JSON (default benchmarks/results/latest.json)")
     ap.add_argument("--skip", action="append", default=[],
-                    choices=["missions", "breakdown", "calls", "scaling", "peers"],
+                    choices=["missions", "breakdown", "calls", "scaling", "peers", "container"],
                     help="skip a part (repeatable)")
     args = ap.parse_args(argv)
     os.chdir(ROOT)
@@ -634,6 +638,11 @@ def main(argv=None) -> int:
         from peers import bench_peers
 
         res["peers"] = bench_peers(reps, log)
+    if "container" not in args.skip:
+        log("the closed-loop container FMU (C host, h = 10 ms) vs the C single loop and fmu_manipulation_toolbox:")
+        from container_bench import bench_container
+
+        res["container"] = bench_container(reps, log, cycles=2000 if args.quick else 10_000)
     res["goals"] = goals(res)
     try:
         res["machine"]["loadavg_at_end"] = os.getloadavg()

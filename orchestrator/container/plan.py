@@ -92,7 +92,8 @@ def plan_text(scen: Scenario) -> tuple[str, list[Path]]:
         cp = make_plan(prepared.run, prepared.run.algorithm)
         if isinstance(cp, str):
             raise ScenarioError([f"{scen.name}: the C executor cannot run this scenario: {cp}; a container "
-                                 "runs its schedule with it; fix: export a scenario without it"])
+                                 "runs its schedule with it; fix: change what it names (a link's jitter: "
+                                 "--set \"connections[SRC->DST].jitter=0\")"])
         text = serialise(cp, scen)
     sources = sorted(CEXEC_DIR.glob("*.c")) + sorted(CEXEC_DIR.glob("*.h")) + [C_DIR / "container_exec.c"]
     return text, sources
