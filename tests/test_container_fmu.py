@@ -189,3 +189,28 @@ def test_instantiate_and_free_many_times_keeps_memory_flat(hover, tmp_path):
     assert p.returncode == 0, p.stderr
     (n0, rss0), (n1, rss1) = [map(int, line.split()) for line in p.stdout.split("\n") if line]
     assert (n0, n1) == (30, 300) and rss1 - rss0 < 256, p.stdout
+
+
+def test_exposed_inputs_drive_the_inner_fmu_as_start_values_drive_the_run(fmu_dir, tmp_path):
+    """A plant alone with its thrust inputs exposed: set by the host, they act as the run's
+    input start values do (the same outputs, bit for bit)."""
+    from orchestrator import run_scenario
+    from orchestrator.container import export_container
+
+    from container_support import REPO, differences
+
+    def scenario(params):
+        return {"name": "plant_alone", "stop": 1.0, "_base_dir": str(REPO / "scenarios"),
+                "instances": {"plant": {"fmu": str(fmu_dir / "native" / "QuadrotorPlant.fmu"), "continuous": True,
+                                        "rate": 100, "record": ["z", "vz"], "parameters": params}}}
+
+    fmu = tmp_path / "plant.fmu"
+    rep = export_container(scenario({}), fmu, expose=["plant.T1", "plant.T2", "plant.T3", "plant.T4"])
+    assert [v.name for v in rep.interface.of_kind("input")] == ["plant.T1", "plant.T2", "plant.T3", "plant.T4"]
+    thrust = {f"plant.T{k}": 3.5 for k in range(1, 5)}
+    res = run_scenario(scenario({f"T{k}": 3.5 for k in range(1, 5)}), out_dir=tmp_path / "run", recording="memory")
+    base = res.info["timebase"]["ticks_per_second"]
+    names, times, values = drive(fmu, 0.01, 1.0, params=thrust)
+    assert differences(names, times, values, res.data, base) == []
+    _, _, idle = drive(fmu, 0.01, 1.0)
+    assert idle[-1, names.index("plant.z")] != values[-1, names.index("plant.z")]
