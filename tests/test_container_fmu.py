@@ -214,3 +214,25 @@ def test_exposed_inputs_drive_the_inner_fmu_as_start_values_drive_the_run(fmu_di
     assert differences(names, times, values, res.data, base) == []
     _, _, idle = drive(fmu, 0.01, 1.0)
     assert idle[-1, names.index("plant.z")] != values[-1, names.index("plant.z")]
+
+
+def test_two_containers_in_one_process_in_lockstep_are_independent(hover, hover_run):
+    """Two instances at once (each inner binary loaded once, two instances of each inner FMU)."""
+    res, data, base = hover_run
+    a, b = Driven(hover[2], name="a"), Driven(hover[2], name="b", params={"ctrl.mass_hat": 1.5})
+    names = a.names("output")
+    try:
+        a.init()
+        b.init()
+        rows_a, rows_b = [a.get(names)], [b.get(names)]
+        for k in range(100):
+            a.step(k * 0.01, 0.01)
+            b.step(k * 0.01, 0.01)
+            rows_a.append(a.get(names))
+            rows_b.append(b.get(names))
+    finally:
+        a.close()
+        b.close()
+    times = np.arange(101) * 0.01
+    assert differences(names, times, np.array(rows_a), data, base) == []
+    assert not np.array_equal(np.array(rows_a), np.array(rows_b))
