@@ -144,7 +144,7 @@ def prepared_run(scen: Scenario, options: RunOptions | None = None) -> PreparedR
     from .signals import StopFlag
 
     runner = _Runner(scen, Path("."), "fmi", [], None, StopFlag(), "memory",
-                     options if options is not None else RunOptions(executor="c"))
+                     options if options is not None else RunOptions())
     runner._plan()
     prepared = PreparedRun(runner)
     try:

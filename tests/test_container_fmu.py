@@ -48,21 +48,14 @@ def test_container_equals_the_run_bit_for_bit(hover, hover_run, fmi, h):
     assert differences(names, times, values, data, base) == []
 
 
-def test_mixed_rates_delay_and_stop_conditions_bit_for_bit(fmu_dir, tmp_path):
-    """The flight test without its jitter: 150 / 200 / 250 Hz, a 20 ms link, stop conditions."""
-    sets = ["stop=1.5", "connections[mocap->ctrl].jitter=0"]
-    fmu = export("flight_test_asmc.toml", tmp_path / "ft.fmu", *sets)
-    res, data, base = reference("flight_test_asmc.toml", {"stop": 1.5, "connections[mocap->ctrl].jitter": 0})
+def test_mixed_rates_delay_jitter_and_stop_conditions_bit_for_bit(fmu_dir, tmp_path):
+    """The flight test: 150 / 200 / 250 Hz, a 20 ms link with 10 ms jitter (the run's draws,
+    fixed at export), stop conditions."""
+    fmu = export("flight_test_asmc.toml", tmp_path / "ft.fmu", "stop=1.5")
+    res, data, base = reference("flight_test_asmc.toml", {"stop": 1.5})
     assert base == 3000
     names, times, values = drive(fmu, 0.01, 1.5)
     assert differences(names, times, values, data, base) == []
-
-
-def test_link_jitter_is_refused_until_the_executor_has_it(fmu_dir, tmp_path, capsys):
-    rc = export_fmu_command("scenarios/flight_test_asmc.toml", out=str(tmp_path / "x.fmu"))
-    err = capsys.readouterr().err
-    assert rc == 2 and not (tmp_path / "x.fmu").exists()
-    assert "the C executor cannot run this scenario" in err and "jitter" in err
 
 
 def test_a_parameter_set_through_the_container_is_the_runs_set(fmu_dir, hover, tmp_path):

@@ -10,11 +10,15 @@ Layout (whitespace-separated tokens; ``cexec.h`` has the meaning of every field)
     instances: per instance  fmi n_in in_vr* n_out (out_vr name)* n_rec first_pub n_pub first_cond n_cond
     head N (tick first_op n_ops reach steps)*      cycle N ...      tail N ...
     ops N (kind inst a b c h)*
-    pubs N (ring out)*      rings N delay*
+    pubs N (ring out)*      rings N (delay jitter sequence)*
+    draws N (n draw*)*                             the jitter draws of the run, per distinct sequence
     conds N (after first n status message expr)*      cond_list N index*
     expr N (op inst idx value)*
 
-Values that must round-trip (step sizes, constants) are written with ``repr``.
+Values that must round-trip (step sizes, constants, draws) are written with ``repr``.  A link
+with jitter gets the draws the run makes (``links.Ring``: its numpy Generator seeded with
+``[seed, connection index]``, blocks of ``links.DRAW_BLOCK``), as many as its producer publishes
+before stop, fixed at export; the executor asks for them block by block (``CX_DRAWS``).
 """
 from __future__ import annotations
 
@@ -43,6 +47,45 @@ def _points(p, name: str, Point) -> list[str]:
     return [f"{name} {len(pts)}"] + [f"{q.tick} {q.first_op} {q.n_ops} {q.reach} {q.steps}" for q in pts]
 
 
+def _publications(I, S: int, E: int) -> int:
+    """How many values instance I publishes before stop (one per step)."""
+    if not I.continuous:
+        first = S + I.spec.phase_ticks
+        return 0 if first >= E else (E - 1 - first) // I.period + 1
+    n, t = 0, S
+    while t < E:
+        n += 1
+        t = I.next_point(t, E)
+    return n
+
+
+def _draws(cp) -> tuple[list[list[float]], list[int]]:
+    """(the distinct draw sequences, per ring its sequence or -1): each jittered ring's draws for
+    every publication of its producer, in the blocks ``links.Ring`` draws them."""
+    from ..links import DRAW_BLOCK
+
+    S, E = cp.plan.start, cp.plan.stop
+    producer = {}
+    for I in cp.insts:
+        for ring, _ in I.pubs:
+            producer[id(ring)] = I
+    seqs, seq_of = [], []
+    for ring in cp.rings:
+        if not ring.jit:
+            seq_of.append(-1)
+            continue
+        n = _publications(producer[id(ring)], S, E)
+        d: list[float] = []
+        while len(d) < n:
+            d.extend((ring.rng.random(DRAW_BLOCK) * ring.jit).tolist())
+        if d in seqs:
+            seq_of.append(seqs.index(d))
+        else:
+            seq_of.append(len(seqs))
+            seqs.append(d)
+    return seqs, seq_of
+
+
 def serialise(cp, scen: Scenario) -> str:
     """The planner's plan ``cp`` as the configuration's text."""
     from ..cexec import Cond, ExprOp, Op, Point, Pub, RingPlan
@@ -63,7 +106,9 @@ def serialise(cp, scen: Scenario) -> str:
     pubs = _items(p, "pubs", Pub)
     lines += [f"pubs {len(pubs)}"] + [f"{u.ring} {u.out}" for u in pubs]
     rings = _items(p, "rings", RingPlan)
-    lines += [f"rings {len(rings)}"] + [str(r.delay) for r in rings]
+    seqs, seq_of = _draws(cp)
+    lines += [f"rings {len(rings)}"] + [f"{r.delay} {r.jitter!r} {seq_of[k]}" for k, r in enumerate(rings)]
+    lines += [f"draws {len(seqs)}"] + [f"{len(d)} " + " ".join(map(repr, d)) for d in seqs]
     conds = _items(p, "conds", Cond)
     lines.append(f"conds {len(conds)}")
     for c, sc in zip(conds, scen.stop_when):
@@ -78,7 +123,7 @@ def serialise(cp, scen: Scenario) -> str:
 
 def plan_text(scen: Scenario) -> tuple[str, list[Path]]:
     """(the serialised plan, the executor's C files for sources/); ScenarioError naming what the
-    C executor cannot run (e.g. link jitter, until the links' C twin is in cexec)."""
+    C executor cannot run."""
     from ..cexec.planner import make_plan
     from ..loop import Stop
     from ..scheduler import prepared_run
@@ -92,8 +137,7 @@ def plan_text(scen: Scenario) -> tuple[str, list[Path]]:
         cp = make_plan(prepared.run, prepared.run.algorithm)
         if isinstance(cp, str):
             raise ScenarioError([f"{scen.name}: the C executor cannot run this scenario: {cp}; a container "
-                                 "runs its schedule with it; fix: change what it names (a link's jitter: "
-                                 "--set \"connections[SRC->DST].jitter=0\")"])
+                                 "runs its schedule with it; fix: change what it names"])
         text = serialise(cp, scen)
     sources = sorted(CEXEC_DIR.glob("*.c")) + sorted(CEXEC_DIR.glob("*.h")) + [C_DIR / "container_exec.c"]
     return text, sources

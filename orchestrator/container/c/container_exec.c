@@ -26,6 +26,11 @@ typedef struct {
     cx_op *ops;
     cx_pub *pubs;
     cx_ring_plan *rings;
+    int32_t *ring_seq;      /* per ring: its draw sequence, or -1 */
+    size_t *ring_used;      /* per ring: the draws handed over */
+    int32_t n_seq;
+    size_t *seq_n;
+    double **seq;
     cx_cond *conds;
     cond_text *texts;
     int32_t *cond_list;
@@ -146,10 +151,25 @@ static int parse_rest(cfg_reader *r, ctx *c, char *err, size_t n)
     NEED(count(r, "rings", &v), "rings");
     p->n_rings = (int32_t)v;
     c->rings = (cx_ring_plan *)alloc((size_t)v, sizeof(cx_ring_plan));
+    c->ring_seq = (int32_t *)alloc((size_t)v, sizeof(int32_t));
+    c->ring_used = (size_t *)alloc((size_t)v, sizeof(size_t));
     for (k = 0; k < p->n_rings; k++) {
-        NEED(ct_tok_long(r, &a[0]), "ring");
+        NEED(ct_tok_long(r, &a[0]) && ct_tok_double(r, &c->rings[k].jitter) && ct_tok_long(r, &a[1]), "ring");
         c->rings[k].delay = a[0];
+        c->ring_seq[k] = (int32_t)a[1];
     }
+    NEED(count(r, "draws", &v), "draws");
+    c->n_seq = (int32_t)v;
+    c->seq_n = (size_t *)alloc((size_t)v, sizeof(size_t));
+    c->seq = (double **)alloc((size_t)v, sizeof(double *));
+    for (k = 0; k < c->n_seq; k++) {
+        size_t j;
+        NEED(ct_tok_long(r, &a[0]) && a[0] >= 0, "draw sequence");
+        c->seq_n[k] = (size_t)a[0];
+        c->seq[k] = (double *)alloc(c->seq_n[k], sizeof(double));
+        for (j = 0; j < c->seq_n[k]; j++) NEED(ct_tok_double(r, &c->seq[k][j]), "draw");
+    }
+    for (k = 0; k < p->n_rings; k++) NEED(c->ring_seq[k] < c->n_seq, "ring's draw sequence");
     NEED(count(r, "conds", &v), "conds");
     p->n_conds = (int32_t)v;
     c->conds = (cx_cond *)alloc((size_t)v, sizeof(cx_cond));
@@ -271,6 +291,8 @@ void cte_free(ct_container *ct)
         if (c->out_names) free(c->out_names[k]);
     }
     free(c->insts); free(c->out_names); free(c->head); free(c->cycle); free(c->tail); free(c->ops);
+    for (k = 0; c->seq && k < c->n_seq; k++) free(c->seq[k]);
+    free(c->seq); free(c->seq_n); free(c->ring_seq); free(c->ring_used);
     free(c->pubs); free(c->rings); free(c->conds); free(c->texts); free(c->cond_list); free(c->expr);
     free(c);
     ct->exec = NULL;
@@ -412,6 +434,30 @@ static int stopped(ct_container *ct, ctx *c, const cx_event *ev, int deferred)
     return CT_DISCARD;
 }
 
+/* a jittered link's next draws (the export's, in the run's blocks) */
+static int give_draws(ct_container *ct, ctx *c, int32_t ring)
+{
+    int32_t q = (ring >= 0 && ring < c->plan.n_rings) ? c->ring_seq[ring] : -1;
+    size_t left, n;
+    if (q < 0) {
+        ct_fail(ct, "the C executor asked for draws of link %d, which has no jitter", (int)ring);
+        return CT_ERROR;
+    }
+    left = c->seq_n[q] - c->ring_used[ring];
+    n = left < 1024 ? left : 1024;
+    if (n == 0) {
+        ct_fail(ct, "link %d has used the jitter draws of the export (one per publication before the "
+                "scenario's stop)", (int)ring);
+        return CT_ERROR;
+    }
+    if (cx_ring_draws(c->x, ring, c->seq[q] + c->ring_used[ring], n)) {
+        ct_fail(ct, "out of memory (the links' draws)");
+        return CT_FATAL;
+    }
+    c->ring_used[ring] += n;
+    return CT_OK;
+}
+
 int cte_run_until(ct_container *ct, int64_t tick)
 {
     ctx *c = (ctx *)ct->exec;
@@ -441,6 +487,9 @@ int cte_run_until(ct_container *ct, int64_t tick)
             return stopped(ct, c, ev, 0);
         case CX_DEFER:
             return stopped(ct, c, ev, 1);
+        case CX_DRAWS:
+            if ((st = give_draws(ct, c, ev->ring)) != CT_OK) return st;
+            continue;
         default:
             ct_fail(ct, "the C executor: %s", ev->message);
             return CT_ERROR;
