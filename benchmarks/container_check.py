@@ -45,7 +45,9 @@ def main(argv=None) -> int:
             except ScenarioError as e:
                 print(f"{scen.stem}: the run failed: {e}")
                 continue
-            stop = float(res.t_end)
+            from fractions import Fraction
+
+            stop = float(Fraction(str(res.info["stop"])))   # the container ends itself where the run did
             for fmi, fmu in fmus.items():
                 for h in (0.001, 0.01):
                     t0 = time.perf_counter()
@@ -53,7 +55,7 @@ def main(argv=None) -> int:
                     diff = differences(names, times, values, data, base)
                     bad += bool(diff)
                     print(f"{scen.stem}: FMI {fmi}.0, h = {h * 1000:g} ms, {len(names)} outputs x {len(times)} "
-                          f"times to t = {times[-1]:g} s (run {res.status} at {stop:g} s): "
+                          f"times to t = {times[-1]:g} s (run {res.status} at {float(res.t_end):g} s): "
                           + ("bit-identical" if not diff else f"DIFFERS: {diff[0]} (+{len(diff) - 1})")
                           + f" [{time.perf_counter() - t0:.1f} s]", flush=True)
     print("all bit-identical" if not bad else f"{bad} containers differ")

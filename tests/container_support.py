@@ -24,6 +24,8 @@ def export(scenario: str, target: Path, *args: str, fmi: int = 2) -> Path:
 
 def drive(path: Path, h: float, stop: float, params: dict | None = None, log: list | None = None):
     """(output names, host times, values[time, output]) of the container driven at step h."""
+    from fmpy.fmi1 import FMICallException
+
     d = Driven(path, name="loop", params=params, log=log)
     names = d.names("output")
     try:
@@ -31,10 +33,21 @@ def drive(path: Path, h: float, stop: float, params: dict | None = None, log: li
         times, rows = [0.0], [d.get(names)]
         k = 0
         while k * h < stop - 1e-12:
-            d.step(k * h, h)
+            ended = False
+            try:
+                r = d.fmu.doStep(k * h, h)
+                ended = d.fmi3 and bool(r[1])            # FMI 3.0: terminateSimulation
+            except FMICallException as e:                # FMI 2.0: Discard + fmi2Terminated
+                from fmpy.fmi2 import fmi2Terminated
+
+                if d.fmi3 or e.status != 2 or not d.fmu.getBooleanStatus(fmi2Terminated):
+                    raise
+                ended = True
             k += 1
             times.append(k * h)
             rows.append(d.get(names))
+            if ended:                                    # the scenario's stop condition ended it
+                break
     finally:
         d.close()
     return names, np.array(times), np.array(rows)
