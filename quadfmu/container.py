@@ -22,6 +22,10 @@ def export_fmu_command(scenario: str, out: str | None = None, overrides: list[st
         print(f"quadfmu export-fmu: -o {target}: the file name must end in .fmu; fix: -o "
               f"{target.with_suffix('.fmu').name}", file=sys.stderr)
         return 2
+    if not target.parent.is_dir():
+        print(f"quadfmu export-fmu: -o {target}: the folder {target.parent} does not exist; fix: create it or "
+              "write the FMU elsewhere", file=sys.stderr)
+        return 2
     refs = [r.strip() for item in (expose or []) for r in item.split(",") if r.strip()]
     try:
         ov = flavour_overrides(scenario, parse_set_args(overrides or []), flavour)
@@ -30,6 +34,10 @@ def export_fmu_command(scenario: str, out: str | None = None, overrides: list[st
                                              "whose C twins a container can drive")
     except ScenarioError as e:
         e.report(sys.stderr, "nothing was written")
+        return 2
+    except OSError as e:
+        print(f"quadfmu export-fmu: cannot write {target}: {e.strerror or e}; fix: choose a writable place "
+              "with room for it (nothing was written)", file=sys.stderr)
         return 2
     for n in rep.notes:
         print(f"note: {n}", file=sys.stderr)

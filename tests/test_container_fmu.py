@@ -229,3 +229,14 @@ def test_two_containers_in_one_process_in_lockstep_are_independent(hover, hover_
     times = np.arange(101) * 0.01
     assert differences(names, times, np.array(rows_a), data, base) == []
     assert not np.array_equal(np.array(rows_a), np.array(rows_b))
+
+
+def test_a_bad_target_is_one_line_and_exit_2(fmu_dir, tmp_path, capsys):
+    assert export_fmu_command("scenarios/hover.toml", out=str(tmp_path / "no" / "x.fmu")) == 2
+    assert "the folder" in capsys.readouterr().err
+    assert export_fmu_command("scenarios/hover.toml", out=str(tmp_path / "x.zip")) == 2
+    assert "must end in .fmu" in capsys.readouterr().err
+    (tmp_path / "d.fmu").mkdir()
+    assert export_fmu_command("scenarios/hover.toml", out=str(tmp_path / "d.fmu"), overrides=SHORT) == 2
+    assert "cannot write" in capsys.readouterr().err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["d.fmu"]     # no .part left

@@ -165,20 +165,30 @@ def write_fmu(target: Path, md: bytes, cfg: str, scen: Scenario, folders: dict[s
         lib = Path(tmp) / (model_identifier + lib_suffix())
         compile_binary(src, c_files, lib)
         part = target.with_name(target.name + ".part")
-        with zipfile.ZipFile(part, "w", zipfile.ZIP_DEFLATED) as z:
-            z.writestr("modelDescription.xml", md)
-            z.write(lib, f"binaries/{platform_dir(fmi)}/{lib.name}")
-            for f in sorted(src.iterdir()):
-                z.write(f, f"sources/{f.name}")
-            z.writestr("resources/container.cfg", cfg)
-            done = set()
-            for name, folder in folders.items():
-                if folder in done:
-                    continue
-                done.add(folder)
-                path = Path(scen.instances[name].fmu.path)
-                with zipfile.ZipFile(path) as inner:
-                    for info in _safe_members(inner, path):
-                        if not info.is_dir():
-                            z.writestr(f"resources/{folder}/{info.filename}", inner.read(info))
-        os.replace(part, target)
+        try:
+            _write_archive(part, md, lib, src, cfg, scen, folders, fmi)
+            os.replace(part, target)
+        finally:
+            if part.exists():
+                part.unlink()
+
+
+def _write_archive(part: Path, md: bytes, lib: Path, src: Path, cfg: str, scen: Scenario, folders: dict,
+                   fmi: int) -> None:
+    """The archive's members, written to ``part``."""
+    with zipfile.ZipFile(part, "w", zipfile.ZIP_DEFLATED) as z:
+        z.writestr("modelDescription.xml", md)
+        z.write(lib, f"binaries/{platform_dir(fmi)}/{lib.name}")
+        for f in sorted(src.iterdir()):
+            z.write(f, f"sources/{f.name}")
+        z.writestr("resources/container.cfg", cfg)
+        done = set()
+        for name, folder in folders.items():
+            if folder in done:
+                continue
+            done.add(folder)
+            path = Path(scen.instances[name].fmu.path)
+            with zipfile.ZipFile(path) as inner:
+                for info in _safe_members(inner, path):
+                    if not info.is_dir():
+                        z.writestr(f"resources/{folder}/{info.filename}", inner.read(info))
