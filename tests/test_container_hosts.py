@@ -60,14 +60,18 @@ def _c_host(tmp_path) -> Path:
     return exe
 
 
-def test_the_plain_c_host_with_no_python(loop, run, tmp_path):
+@pytest.mark.parametrize("fmi", [2, 3])
+def test_the_plain_c_host_with_no_python(loop, run, tmp_path, fmi):
+    if fmi == 3 and not (C_HOSTS / "fmi_host.c").exists():
+        pytest.skip("the FMI 3.0 C host (tests/c_host/fmi_host.c, the windows branch's) is not here yet")
     _, data, base = run
-    outs = _outputs(loop)
+    fmu = loop if fmi == 2 else export("hover.toml", tmp_path / "loop3.fmu", f"stop={STOP}", fmi=3)
+    outs = _outputs(fmu)
     spec = tmp_path / "spec.txt"
     n = round(STOP / 0.01)
     spec.write_text(f"0.01 {n}\n0\n0\n{len(outs)} " + " ".join(str(v.valueReference) for v in outs) + "\n"
                     + "\n" * n)
-    p = subprocess.run([str(_c_host(tmp_path)), str(loop), str(spec)], env={}, capture_output=True, text=True,
+    p = subprocess.run([str(_c_host(tmp_path)), str(fmu), str(spec)], env={}, capture_output=True, text=True,
                        timeout=120)
     assert p.returncode == 0, p.stderr
     rows = [line.split() for line in p.stdout.splitlines() if line.startswith("0 ")]
