@@ -3,8 +3,8 @@
  * (FMI 2.0: instantiate, setupExperiment(start), enterInitializationMode, start values,
  * exitInitializationMode; FMI 3.0: instantiateCoSimulation, enterInitializationMode(start), start
  * values, exitInitializationMode), and freed. */
-#if !defined(_WIN32) && !defined(_POSIX_C_SOURCE)
-#define _POSIX_C_SOURCE 200809L
+#if !defined(_WIN32) && !defined(_GNU_SOURCE)
+#define _GNU_SOURCE   /* RTLD_DEEPBIND where the C library has it */
 #endif
 #include "container_inner.h"
 
@@ -29,7 +29,14 @@ static const char *lib_error(void) { return "LoadLibrary failed"; }
 #else
 #define CT_LIB_EXT ".so"
 #endif
-static void *lib_open(const char *path) { return dlopen(path, RTLD_NOW | RTLD_LOCAL); }
+/* RTLD_DEEPBIND (glibc): an inner FMU's calls of its own fmi2* / fmi3* functions stay in it even
+ * when a host loaded the container with RTLD_GLOBAL (the container exports the same names) */
+#ifdef RTLD_DEEPBIND
+#define CT_DLFLAGS (RTLD_NOW | RTLD_LOCAL | RTLD_DEEPBIND)
+#else
+#define CT_DLFLAGS (RTLD_NOW | RTLD_LOCAL)
+#endif
+static void *lib_open(const char *path) { return dlopen(path, CT_DLFLAGS); }
 static void *lib_sym(void *h, const char *name) { return dlsym(h, name); }
 static void lib_close(void *h) { dlclose(h); }
 static const char *lib_error(void) { const char *e = dlerror(); return e ? e : "unknown error"; }
