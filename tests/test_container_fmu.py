@@ -240,3 +240,21 @@ def test_a_bad_target_is_one_line_and_exit_2(fmu_dir, tmp_path, capsys):
     assert export_fmu_command("scenarios/hover.toml", out=str(tmp_path / "d.fmu"), overrides=SHORT) == 2
     assert "cannot write" in capsys.readouterr().err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["d.fmu"]     # no .part left
+
+
+def test_a_recorded_parameter_is_refused_naming_the_key(fmu_dir, tmp_path):
+    import tomllib
+
+    from container_support import REPO
+    from orchestrator.container import export_container
+    from orchestrator.problems import ScenarioError
+    from quadfmu.flavours import flavour_overrides
+
+    raw = tomllib.loads((REPO / "scenarios" / "hover.toml").read_text())
+    raw["_base_dir"] = str(REPO / "scenarios")
+    raw["instances"]["ctrl"]["record"] = ["T1", "mass_hat"]
+    with pytest.raises(ScenarioError) as e:
+        export_container(raw, tmp_path / "x.fmu", overrides=flavour_overrides(raw, {}, "native"))
+    assert e.value.problems == ["instances.ctrl.record: mass_hat is a parameter; a container names its outputs "
+                                "INST.VAR like its parameters; fix: leave it out of record"]
+    assert not (tmp_path / "x.fmu").exists()

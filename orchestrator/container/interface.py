@@ -110,9 +110,15 @@ def build_interface(scen: Scenario, expose: list[str] | tuple = ()) -> Interface
                                   _start_of(var, ctype, given) if kind != "output" else None,
                                   var.unit, var.description, **kw))
 
+    problems = []
     for i, (iname, inst) in enumerate(scen.instances.items()):
         for vname in inst.record:
-            add("output", f"{iname}.{vname}", inst.fmu.variables[vname], i)
+            var = inst.fmu.variables[vname]
+            if var.causality in ("parameter", "input"):
+                art = "an" if var.causality == "input" else "a"
+                problems.append(f"instances.{iname}.record: {vname} is {art} {var.causality}; a container names its "
+                                f"outputs INST.VAR like its {var.causality}s; fix: leave it out of record")
+            add("output", f"{iname}.{vname}", var, i)
     for i, (iname, inst) in enumerate(scen.instances.items()):
         for var in inst.fmu.variables.values():
             if var.causality == "parameter" and var.variability in ("fixed", "tunable", None) and not var.array:
@@ -125,7 +131,6 @@ def build_interface(scen: Scenario, expose: list[str] | tuple = ()) -> Interface
                                       repr(float(value)), "s",
                                       f"{fld} of the link {c.src} -> {c.dst} (fixed at export)", field=fld))
     fed = {(c.dst, c.dst_var) for c in scen.connections}
-    problems = []
     for ref in expose:
         iname, _, vname = ref.partition(".")
         inst = scen.instances.get(iname)
