@@ -5,6 +5,7 @@ time rule, parameters, refused input, faults of inner FMUs, many instances in on
 from __future__ import annotations
 
 import zipfile
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -258,3 +259,31 @@ def test_a_recorded_parameter_is_refused_naming_the_key(fmu_dir, tmp_path):
     assert e.value.problems == ["instances.ctrl.record: mass_hat is a parameter; a container names its outputs "
                                 "INST.VAR like its parameters; fix: leave it out of record"]
     assert not (tmp_path / "x.fmu").exists()
+
+
+def test_the_sources_rebuild_the_binary(hover, hover_run, tmp_path):
+    """sources/ alone (its C files and the FMI headers it carries) rebuild the container's binary;
+    the rebuilt container gives the same values (FMI 2.0: one compile of the executor and the
+    container is the cost of this test)."""
+    fmi = 2
+    import os
+    import subprocess
+
+    from fmpy import extract, read_model_description
+
+    d = Path(extract(str(hover[fmi]), unzipdir=str(tmp_path / "x")))
+    md = read_model_description(str(d))
+    plat = "linux64" if fmi == 2 else "x86_64-linux"
+    lib = d / "binaries" / plat / f"{md.coSimulation.modelIdentifier}.so"
+    lib.unlink()
+    srcs = sorted(str(p) for p in (d / "sources").glob("*.c"))
+    subprocess.run([os.environ.get("CC", "cc"), "-std=c99", "-O2", "-ffp-contract=off", "-shared", "-fPIC",
+                    f"-I{d / 'sources'}", *srcs, "-o", str(lib), "-lm", "-ldl"], check=True)
+    rebuilt = tmp_path / "rebuilt.fmu"
+    with zipfile.ZipFile(rebuilt, "w") as z:
+        for p in d.rglob("*"):
+            if p.is_file():
+                z.write(p, p.relative_to(d).as_posix())
+    res, data, base = hover_run
+    names, times, values = drive(rebuilt, 0.01, 1.0)
+    assert differences(names, times, values, data, base) == []
