@@ -287,3 +287,23 @@ def test_the_sources_rebuild_the_binary(hover, hover_run, tmp_path):
     res, data, base = hover_run
     names, times, values = drive(rebuilt, 0.01, 1.0)
     assert differences(names, times, values, data, base) == []
+
+
+def test_an_inner_fmu_that_refuses_to_instantiate_fails_instantiate_with_its_reason(hover, tmp_path):
+    """The inner ASMC's GUID changed in the configuration: its fmi2Instantiate returns NULL."""
+    broken = tmp_path / "wrong_guid.fmu"
+    with zipfile.ZipFile(hover[2]) as src, zipfile.ZipFile(broken, "w") as dst:
+        for item in src.infolist():
+            data = src.read(item)
+            if item.filename == "resources/container.cfg":
+                lines = data.decode().split("\n")
+                lines = [(" ".join(w[:3] + ["{00000000-0000-0000-0000-000000000000}"] + w[4:]) if
+                          (w := line.split()) and w[0] == "ctrl" and len(w) == 5 else line) for line in lines]
+                data = "\n".join(lines).encode()
+            dst.writestr(item, data)
+    log = []
+    with pytest.raises(Exception, match="instantiate"):
+        Driven(broken, name="loop", log=log)
+    msgs = [m for _, m in log]
+    failed = [m for m in msgs if "inner instance ctrl: fmi2Instantiate failed: " in m]
+    assert failed and "GUID" in failed[0].upper(), msgs      # the inner FMU's own reason follows
