@@ -307,3 +307,46 @@ def test_an_inner_fmu_that_refuses_to_instantiate_fails_instantiate_with_its_rea
     msgs = [m for _, m in log]
     failed = [m for m in msgs if "inner instance ctrl: fmi2Instantiate failed: " in m]
     assert failed and "GUID" in failed[0].upper(), msgs      # the inner FMU's own reason follows
+
+
+@pytest.mark.parametrize("fmi", [2, 3])
+def test_fmu_state_get_set_and_serialise_continue_exactly(fmu_dir, tmp_path, fmi):
+    """The flight test (delays, jitter, three rates): the state at 0.5 s restored, and its
+    serialised copy deserialised, continue as the first time, equal to the run."""
+    from fmpy import read_model_description
+
+    fmu = export("flight_test_asmc.toml", tmp_path / f"st{fmi}.fmu", "stop=1.0", fmi=fmi)
+    cs = read_model_description(str(fmu)).coSimulation
+    assert cs.canGetAndSetFMUstate and cs.canSerializeFMUstate
+    res, data, base = reference("flight_test_asmc.toml", {"stop": 1.0})
+    d = Driven(fmu, name="loop")
+    names, f = d.names("output"), d.fmu
+    get, put, free = ((f.getFMUState, f.setFMUState, f.freeFMUState) if fmi == 3
+                      else (f.getFMUstate, f.setFMUstate, f.freeFMUstate))
+    try:
+        d.init()
+        for k in range(50):
+            d.step(k * 0.01, 0.01)
+        s = get()
+        blob = f.serializeFMUState(s) if fmi == 3 else f.serializeFMUstate(s)
+
+        def rest():
+            out = []
+            for k in range(50, 100):
+                d.step(k * 0.01, 0.01)
+                out.append(d.get(names))
+            return np.array(out)
+
+        first = rest()
+        put(s)
+        again = rest()
+        s2 = f.deserializeFMUState(blob) if fmi == 3 else f.deSerializeFMUstate(blob)
+        put(s2)
+        restored = rest()
+        free(s)
+        free(s2)
+    finally:
+        d.close()
+    times = np.arange(51, 101) * 0.01
+    assert differences(names, times, first, data, base) == []
+    assert np.array_equal(first, again) and np.array_equal(first, restored)

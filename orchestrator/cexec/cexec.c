@@ -610,6 +610,137 @@ CX_EXPORT int64_t cx_points(const cx_exec *x) { return x->points; }
 
 CX_EXPORT int64_t cx_last_tick(const cx_exec *x) { return x->last_tick; }
 
+/* ---- the executor's state between two points (cexec.h: cx_state_size / save / load) -------- */
+typedef struct {
+    unsigned char *p;        /* NULL: only count */
+    size_t n, cap;
+} sbuf;
+
+static void put(sbuf *b, const void *v, size_t n)
+{
+    if (b->p && b->n + n <= b->cap) memcpy(b->p + b->n, v, n);
+    b->n += n;
+}
+
+static void put_i(sbuf *b, int64_t v) { put(b, &v, sizeof v); }
+static void put_d(sbuf *b, double v) { put(b, &v, sizeof v); }
+
+static size_t state_write(const cx_exec *x, unsigned char *buf, size_t cap)
+{
+    sbuf b = {buf, 0, cap};
+    const cx_plan *p = x->p;
+    put_i(&b, 0x63786578);       /* 'cxex' */
+    put_i(&b, CX_ABI_VERSION);
+    put_i(&b, p->n_inst);
+    put_i(&b, p->n_rings);
+    put_i(&b, x->seg);
+    put_i(&b, x->k);
+    put_i(&b, x->pt);
+    put_i(&b, x->stepped);
+    put_i(&b, x->ended);
+    put_i(&b, x->t_reached);
+    put_i(&b, x->points);
+    put_i(&b, x->last_tick);
+    for (int32_t r = 0; r < p->n_rings; r++) {
+        const ring *rg = &x->rings[r];
+        put_i(&b, (int64_t)rg->len);
+        put(&b, rg->arr ? rg->arr + rg->head : NULL, rg->len * sizeof(double));
+        put(&b, rg->val ? rg->val + rg->head : NULL, rg->len * sizeof(double));
+        put_d(&b, rg->last);
+        put_i(&b, (int64_t)(rg->n_draws - rg->k));
+        put(&b, rg->draws ? rg->draws + rg->k : NULL, (rg->n_draws - rg->k) * sizeof(double));
+    }
+    for (int32_t i = 0; i < p->n_inst; i++) {
+        const cx_instance *in = &x->I[i];
+        put(&b, in->in_buf, in->n_in * sizeof(double));
+        put(&b, in->out_buf, in->n_out * sizeof(double));
+        put_i(&b, in->steps);
+    }
+    return b.n;
+}
+
+CX_EXPORT size_t cx_state_size(const cx_exec *x)
+{
+    return state_write(x, NULL, 0);
+}
+
+CX_EXPORT int cx_state_save(const cx_exec *x, void *buf, size_t n)
+{
+    for (int32_t i = 0; i < x->p->n_inst; i++)
+        if (x->I[i].n_rows) return -1;          /* rows the host has not taken */
+    if (x->pending || x->op != 0 || x->stage != 0 || n < state_write(x, NULL, 0)) return -1;
+    state_write(x, (unsigned char *)buf, n);
+    return 0;
+}
+
+typedef struct {
+    const unsigned char *p;
+    size_t n, at;
+    int bad;
+} rbuf;
+
+static void get(rbuf *b, void *v, size_t n)
+{
+    if (b->bad || b->at + n > b->n) {
+        b->bad = 1;
+        return;
+    }
+    memcpy(v, b->p + b->at, n);
+    b->at += n;
+}
+
+static int64_t get_i(rbuf *b) { int64_t v = 0; get(b, &v, sizeof v); return v; }
+static double get_d(rbuf *b) { double v = 0.0; get(b, &v, sizeof v); return v; }
+
+CX_EXPORT int cx_state_load(cx_exec *x, const void *buf, size_t n)
+{
+    rbuf b = {(const unsigned char *)buf, n, 0, 0};
+    const cx_plan *p = x->p;
+    if (get_i(&b) != 0x63786578 || get_i(&b) != CX_ABI_VERSION || get_i(&b) != p->n_inst ||
+        get_i(&b) != p->n_rings || b.bad)
+        return -1;
+    x->seg = (int)get_i(&b);
+    x->k = get_i(&b);
+    x->pt = (int32_t)get_i(&b);
+    x->stepped = (int32_t)get_i(&b);
+    x->ended = (int)get_i(&b);
+    x->t_reached = get_i(&b);
+    x->points = get_i(&b);
+    x->last_tick = get_i(&b);
+    x->op = x->stage = 0;
+    x->pending = 0;
+    for (int32_t r = 0; r < p->n_rings && !b.bad; r++) {
+        ring *rg = &x->rings[r];
+        size_t len = (size_t)get_i(&b), cap = len > 16 ? len : 16;
+        double *a = malloc(cap * sizeof(double)), *v = malloc(cap * sizeof(double)), *d;
+        size_t nd;
+        if (!a || !v || b.bad || len > n) { free(a); free(v); return -1; }
+        get(&b, a, len * sizeof(double));
+        get(&b, v, len * sizeof(double));
+        free(rg->arr);
+        free(rg->val);
+        rg->arr = a, rg->val = v, rg->head = 0, rg->len = len, rg->cap = cap;
+        rg->last = get_d(&b);
+        nd = (size_t)get_i(&b);
+        if (b.bad || nd > n) return -1;
+        d = malloc((nd ? nd : 1) * sizeof(double));
+        if (!d) return -1;
+        get(&b, d, nd * sizeof(double));
+        free(rg->draws);
+        rg->draws = d, rg->n_draws = nd, rg->k = 0;
+    }
+    for (int32_t i = 0; i < p->n_inst && !b.bad; i++) {
+        cx_instance *in = &x->I[i];
+        get(&b, in->in_buf, in->n_in * sizeof(double));
+        get(&b, in->out_buf, in->n_out * sizeof(double));
+        in->steps = get_i(&b);
+        in->n_rows = 0;
+    }
+    if (b.bad || b.at != n) return -1;
+    set_event(x, CX_PAUSED, -1, x->last_tick);
+    return 0;
+}
+
 CX_EXPORT void cx_free(cx_exec *x)
 {
     if (!x) return;

@@ -233,6 +233,16 @@ CX_EXPORT int64_t cx_t_reached(const cx_exec *x);     /* the latest outputs' tic
 CX_EXPORT int64_t cx_points(const cx_exec *x);        /* points completed                     */
 CX_EXPORT int64_t cx_last_tick(const cx_exec *x);     /* the last completed point's tick (start
                                                          before the first)                    */
+/* The executor's state between two points (after CX_PAUSED or CX_DONE, every row taken: n_rows 0),
+   for a host's FMU state: its position in the plan, counts, the links' histories and unused
+   draws, the instances' in/out buffers and steps (not the FMUs: the host saves those).
+   cx_state_size: the bytes cx_state_save writes; cx_state_save: 0, or -1 (inside a point, an
+   event pending, rows not taken, n too small); cx_state_load: a saved state into an executor
+   of the same plan and instances (0, or -1: another plan, a truncated buffer). */
+CX_EXPORT size_t cx_state_size(const cx_exec *x);
+CX_EXPORT int cx_state_save(const cx_exec *x, void *buf, size_t n);
+CX_EXPORT int cx_state_load(cx_exec *x, const void *buf, size_t n);
+
 CX_EXPORT void cx_free(cx_exec *x);
 CX_EXPORT int cx_abi_version(void);
 

@@ -70,22 +70,27 @@ def export_container(source, target, *, fmi: int = 2, overrides: dict | None = N
     draft = package.config_text(scen, itf, folders, "", plan_text)
     token = "{" + str(uuid.UUID(hashlib.sha256(draft.encode() + str(fmi).encode()).hexdigest()[:32])) + "}"
     cfg = package.config_text(scen, itf, folders, token, plan_text)
-    units = {}
+    units, state, serialize = {}, True, True
     for name in names:
         import zipfile
 
-        with zipfile.ZipFile(scen.instances[name].fmu.path) as z:
+        from fmpy import read_model_description
+
+        path = scen.instances[name].fmu.path
+        with zipfile.ZipFile(path) as z:
             for u, el in modeldesc.unit_elements(z.read("modelDescription.xml")).items():
                 units.setdefault(u, el)
+        cs = read_model_description(str(path), validate=False).coSimulation
+        state, serialize = state and cs.canGetAndSetFMUstate, serialize and cs.canSerializeFMUstate
     experiment = {"startTime": scen.start, "stopTime": scen.stop, "stepSize": _step_size(scen)}
     description = scen.description or f"the scenario {scen.name} as one FMU"
     if fmi == 2:
         sources = package.source_files(2, exec_sources)[1]
         md = modeldesc.fmi2_xml(itf, model_identifier=mid, guid=token, description=description, units=units,
-                                experiment=experiment, source_files=sources)
+                                experiment=experiment, source_files=sources, state=state, serialize=serialize)
     else:
         md = modeldesc.fmi3_xml(itf, model_identifier=mid, token=token, description=description, units=units,
-                                experiment=experiment)
+                                experiment=experiment, state=state, serialize=serialize)
     package.write_fmu(target, md, cfg, scen, folders, fmi, mid, exec_sources,
                       lambda c_files: modeldesc.build_description_xml(mid, c_files, ["."]))
     return ContainerReport(target, mid, fmi, itf, names, list(itf.notes))

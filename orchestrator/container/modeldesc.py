@@ -61,8 +61,12 @@ def _head(root, itf: Interface, units: dict, experiment: dict) -> ET.Element:
     return ET.SubElement(root, "ModelVariables")
 
 
+def _flag(b: bool) -> str:
+    return "true" if b else "false"
+
+
 def fmi2_xml(itf: Interface, *, model_identifier: str, guid: str, description: str, units: dict,
-             experiment: dict, source_files: list[str]) -> bytes:
+             experiment: dict, source_files: list[str], state: bool = False, serialize: bool = False) -> bytes:
     root = ET.Element("fmiModelDescription", {
         "fmiVersion": "2.0", "modelName": model_identifier, "guid": guid, "description": description,
         "generationTool": GENERATION_TOOL, "generationDateAndTime": _now(),
@@ -72,7 +76,7 @@ def fmi2_xml(itf: Interface, *, model_identifier: str, guid: str, description: s
         "canHandleVariableCommunicationStepSize": "true", "canInterpolateInputs": "false",
         "maxOutputDerivativeOrder": "0", "canRunAsynchronuously": "false",
         "canBeInstantiatedOnlyOncePerProcess": "false", "canNotUseMemoryManagementFunctions": "true",
-        "canGetAndSetFMUstate": "false", "canSerializeFMUstate": "false",
+        "canGetAndSetFMUstate": _flag(state), "canSerializeFMUstate": _flag(state and serialize),
         "providesDirectionalDerivative": "false"})
     sf = ET.SubElement(cs, "SourceFiles")
     for f in source_files:
@@ -94,15 +98,15 @@ def fmi2_xml(itf: Interface, *, model_identifier: str, guid: str, description: s
 
 
 def fmi3_xml(itf: Interface, *, model_identifier: str, token: str, description: str, units: dict,
-             experiment: dict) -> bytes:
+             experiment: dict, state: bool = False, serialize: bool = False) -> bytes:
     root = ET.Element("fmiModelDescription", {
         "fmiVersion": "3.0", "modelName": model_identifier, "instantiationToken": token,
         "description": description, "generationTool": GENERATION_TOOL, "generationDateAndTime": _now(),
         "variableNamingConvention": "flat"})
     ET.SubElement(root, "CoSimulation", {
         "modelIdentifier": model_identifier, "needsExecutionTool": "false",
-        "canBeInstantiatedOnlyOncePerProcess": "false", "canGetAndSetFMUState": "false",
-        "canSerializeFMUState": "false", "providesDirectionalDerivatives": "false",
+        "canBeInstantiatedOnlyOncePerProcess": "false", "canGetAndSetFMUState": _flag(state),
+        "canSerializeFMUState": _flag(state and serialize), "providesDirectionalDerivatives": "false",
         "providesAdjointDerivatives": "false", "providesPerElementDependencies": "false",
         "canHandleVariableCommunicationStepSize": "true", "maxOutputDerivativeOrder": "0",
         "providesIntermediateUpdate": "false", "canReturnEarlyAfterIntermediateUpdate": "false",

@@ -522,3 +522,230 @@ int ct_terminated(const ct_container *ct)
 {
     return ct->state == CT_ENDED;
 }
+
+/* ------------------------------------------------------------------ FMU states */
+
+typedef struct {
+    unsigned char *blob;   /* the container's variables, rows and time, then the executor's state */
+    size_t n;
+    void **inner;          /* each inner FMU's own state */
+} ct_state;
+
+static size_t core_size(const ct_container *ct)
+{
+    size_t n = 4 * sizeof(int64_t) + 2 * sizeof(double) * (size_t)ct->n_vars;
+    int i;
+    for (i = 0; i < ct->n_inner; i++)
+        n += (1 + CT_NPEND) * sizeof(int64_t) + (1 + CT_NPEND) * (size_t)ct->inner[i].n_rec * sizeof(double);
+    return n;
+}
+
+static void core_io(ct_container *ct, unsigned char *b, int save)
+{
+    size_t at = 0;
+    int i, k;
+    int64_t v[3] = {ct->state, ct->ended, ct->target_tick};
+#define IO(ptr, len) do { if (save) memcpy(b + at, (ptr), (len)); else memcpy((ptr), b + at, (len)); \
+                          at += (len); } while (0)
+    IO(v, sizeof v);
+    IO(&ct->host_time, sizeof(double));
+    if (!save) {
+        ct->state = (int)v[0];
+        ct->ended = (int)v[1];
+        ct->target_tick = v[2];
+    }
+    for (i = 0; i < ct->n_inner; i++) {
+        ct_inner *in = &ct->inner[i];
+        int64_t np = in->n_pend;
+        IO(&np, sizeof np);
+        in->n_pend = (int)np;
+        IO(in->pend_tick, CT_NPEND * sizeof(int64_t));
+        IO(in->cur, (size_t)in->n_rec * sizeof(double));
+        IO(in->pend, CT_NPEND * (size_t)in->n_rec * sizeof(double));
+    }
+    for (k = 0; k < ct->n_vars; k++) {
+        double set = ct->vars[k].set;
+        IO(&ct->vars[k].value, sizeof(double));
+        IO(&set, sizeof set);
+        ct->vars[k].set = set != 0.0;
+    }
+#undef IO
+}
+
+static int between_steps(ct_container *ct, const char *call)
+{
+    if (ct->state == CT_STEPPING || ct->state == CT_ENDED) return 1;
+    ct_logf(ct, CT_ERROR, "%s: the container's state can be saved and restored between host steps after "
+            "initialisation only", call);
+    return 0;
+}
+
+void ct_free_state(ct_container *ct, void **state)
+{
+    ct_state *s = (ct_state *)*state;
+    int i;
+    if (!s) return;
+    for (i = 0; s->inner && i < ct->n_inner; i++) ct_inner_free_state(&ct->inner[i], &s->inner[i]);
+    free(s->inner);
+    free(s->blob);
+    free(s);
+    *state = NULL;
+}
+
+static ct_state *new_state(ct_container *ct)
+{
+    ct_state *s = (ct_state *)calloc(1, sizeof(ct_state));
+    if (s) s->inner = (void **)calloc((size_t)ct->n_inner + 1, sizeof(void *));
+    if (s && !s->inner) {
+        free(s);
+        s = NULL;
+    }
+    return s;
+}
+
+int ct_get_state(ct_container *ct, const char *call, void **state)
+{
+    ct_state *s;
+    size_t core;
+    int i, st;
+    if (!between_steps(ct, call)) return CT_ERROR;
+    if (*state) ct_free_state(ct, state);
+    if (!(s = new_state(ct))) return CT_FATAL;
+    for (i = 0; i < ct->n_inner; i++)
+        if ((st = ct_inner_get_state(&ct->inner[i], &s->inner[i])) > CT_WARNING) {
+            ct_logf(ct, st, "%s: %s", call, ct->last_error);
+            *state = s;
+            ct_free_state(ct, state);
+            return st;
+        }
+    core = core_size(ct);
+    s->n = core + cte_state_size(ct);
+    s->blob = (unsigned char *)malloc(s->n);
+    if (!s->blob || cte_state_save(ct, s->blob + core, s->n - core)) {
+        ct_logf(ct, CT_ERROR, "%s: the executor's state could not be saved", call);
+        *state = s;
+        ct_free_state(ct, state);
+        return CT_ERROR;
+    }
+    core_io(ct, s->blob, 1);
+    *state = s;
+    return CT_OK;
+}
+
+int ct_set_state(ct_container *ct, const char *call, void *state)
+{
+    ct_state *s = (ct_state *)state;
+    size_t core = core_size(ct);
+    int i, st;
+    if (!s || s->n < core) {
+        ct_logf(ct, CT_ERROR, "%s: not a state of this container", call);
+        return CT_ERROR;
+    }
+    if (!between_steps(ct, call)) return CT_ERROR;
+    for (i = 0; i < ct->n_inner; i++)
+        if ((st = ct_inner_set_state(&ct->inner[i], s->inner[i])) > CT_WARNING) {
+            ct_logf(ct, st, "%s: %s", call, ct->last_error);
+            ct->state = CT_FAILED;
+            return st;
+        }
+    if (cte_state_load(ct, s->blob + core, s->n - core)) {
+        ct_logf(ct, CT_ERROR, "%s: the executor's state does not fit this container", call);
+        ct->state = CT_FAILED;
+        return CT_ERROR;
+    }
+    core_io(ct, s->blob, 0);
+    return CT_OK;
+}
+
+/* serialised: "ctst" n_inner, (size, bytes) per inner FMU, then (size, bytes) of the blob */
+int ct_serialized_size(ct_container *ct, const char *call, void *state, size_t *n)
+{
+    ct_state *s = (ct_state *)state;
+    size_t total = 2 * sizeof(int64_t) + sizeof(int64_t) + (s ? s->n : 0), k;
+    int i, st;
+    if (!s) {
+        ct_logf(ct, CT_ERROR, "%s: no state", call);
+        return CT_ERROR;
+    }
+    for (i = 0; i < ct->n_inner; i++) {
+        if ((st = ct_inner_state_size(&ct->inner[i], s->inner[i], &k)) > CT_WARNING) {
+            ct_logf(ct, st, "%s: %s", call, ct->last_error);
+            return st;
+        }
+        total += sizeof(int64_t) + k;
+    }
+    *n = total;
+    return CT_OK;
+}
+
+int ct_serialize(ct_container *ct, const char *call, void *state, unsigned char *buf, size_t n)
+{
+    ct_state *s = (ct_state *)state;
+    size_t need, at = 0, k;
+    int64_t v;
+    int i, st;
+    if ((st = ct_serialized_size(ct, call, state, &need)) > CT_WARNING) return st;
+    if (n < need) {
+        ct_logf(ct, CT_ERROR, "%s: %lu bytes given, %lu needed", call, (unsigned long)n, (unsigned long)need);
+        return CT_ERROR;
+    }
+    v = 0x63747374;   /* 'ctst' */
+    memcpy(buf, &v, sizeof v), at += sizeof v;
+    v = ct->n_inner;
+    memcpy(buf + at, &v, sizeof v), at += sizeof v;
+    for (i = 0; i < ct->n_inner; i++) {
+        ct_inner_state_size(&ct->inner[i], s->inner[i], &k);
+        v = (int64_t)k;
+        memcpy(buf + at, &v, sizeof v), at += sizeof v;
+        if ((st = ct_inner_serialize(&ct->inner[i], s->inner[i], buf + at, k)) > CT_WARNING) {
+            ct_logf(ct, st, "%s: %s", call, ct->last_error);
+            return st;
+        }
+        at += k;
+    }
+    v = (int64_t)s->n;
+    memcpy(buf + at, &v, sizeof v), at += sizeof v;
+    memcpy(buf + at, s->blob, s->n);
+    return CT_OK;
+}
+
+int ct_deserialize(ct_container *ct, const char *call, const unsigned char *buf, size_t n, void **state)
+{
+    ct_state *s;
+    size_t at = 2 * sizeof(int64_t);
+    int64_t v[2];
+    int i, st;
+    if (n < at || (memcpy(v, buf, sizeof v), v[0] != 0x63747374 || v[1] != ct->n_inner)) {
+        ct_logf(ct, CT_ERROR, "%s: not a serialised state of this container", call);
+        return CT_ERROR;
+    }
+    if (!(s = new_state(ct))) return CT_FATAL;
+    for (i = 0; i < ct->n_inner; i++) {
+        int64_t k;
+        if (at + sizeof k > n) break;
+        memcpy(&k, buf + at, sizeof k), at += sizeof k;
+        if (k < 0 || at + (size_t)k > n) break;
+        if ((st = ct_inner_deserialize(&ct->inner[i], buf + at, (size_t)k, &s->inner[i])) > CT_WARNING) {
+            ct_logf(ct, st, "%s: %s", call, ct->last_error);
+            *state = s;
+            ct_free_state(ct, state);
+            return st;
+        }
+        at += (size_t)k;
+    }
+    if (i == ct->n_inner && at + sizeof(int64_t) <= n) {
+        int64_t k;
+        memcpy(&k, buf + at, sizeof k), at += sizeof k;
+        if (k >= 0 && at + (size_t)k == n && (s->blob = (unsigned char *)malloc((size_t)k + 1))) {
+            memcpy(s->blob, buf + at, (size_t)k);
+            s->n = (size_t)k;
+            if (*state) ct_free_state(ct, state);
+            *state = s;
+            return CT_OK;
+        }
+    }
+    ct_logf(ct, CT_ERROR, "%s: a truncated or damaged serialised state", call);
+    *state = s;
+    ct_free_state(ct, state);
+    return CT_ERROR;
+}

@@ -51,6 +51,14 @@ int ct_do_step(ct_container *ct, const char *call, double t, double h, int *term
 int ct_terminate(ct_container *ct, const char *call);
 int ct_reset(ct_container *ct, const char *call);
 
+/* FMU states (between host steps after initialisation; every inner FMU's own state included) */
+int ct_get_state(ct_container *ct, const char *call, void **state);
+int ct_set_state(ct_container *ct, const char *call, void *state);
+void ct_free_state(ct_container *ct, void **state);
+int ct_serialized_size(ct_container *ct, const char *call, void *state, size_t *n);
+int ct_serialize(ct_container *ct, const char *call, void *state, unsigned char *buf, size_t n);
+int ct_deserialize(ct_container *ct, const char *call, const unsigned char *buf, size_t n, void **state);
+
 /* status queries */
 double ct_last_time(const ct_container *ct);
 int ct_terminated(const ct_container *ct);

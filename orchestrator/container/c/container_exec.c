@@ -496,3 +496,43 @@ int cte_run_until(ct_container *ct, int64_t tick)
         }
     }
 }
+
+/* ---- the binding's part of an FMU state: its counters and the executor's state ----------- */
+size_t cte_state_size(ct_container *ct)
+{
+    ctx *c = (ctx *)ct->exec;
+    return sizeof(int64_t) * (1 + (size_t)c->plan.n_rings) + cx_state_size(c->x);
+}
+
+int cte_state_save(ct_container *ct, unsigned char *buf, size_t n)
+{
+    ctx *c = (ctx *)ct->exec;
+    int64_t v = c->done;
+    int32_t r;
+    size_t at = 0;
+    if (n < cte_state_size(ct)) return -1;
+    memcpy(buf, &v, sizeof v);
+    at += sizeof v;
+    for (r = 0; r < c->plan.n_rings; r++) {
+        v = (int64_t)c->ring_used[r];
+        memcpy(buf + at, &v, sizeof v);
+        at += sizeof v;
+    }
+    return cx_state_save(c->x, buf + at, n - at);
+}
+
+int cte_state_load(ct_container *ct, const unsigned char *buf, size_t n)
+{
+    ctx *c = (ctx *)ct->exec;
+    int64_t v;
+    int32_t r;
+    size_t at = sizeof(int64_t) * (1 + (size_t)c->plan.n_rings);
+    if (n < at) return -1;
+    memcpy(&v, buf, sizeof v);
+    c->done = (int)v;
+    for (r = 0; r < c->plan.n_rings; r++) {
+        memcpy(&v, buf + sizeof(int64_t) * (1 + (size_t)r), sizeof v);
+        c->ring_used[r] = (size_t)v;
+    }
+    return cx_state_load(c->x, buf + at, n - at);
+}

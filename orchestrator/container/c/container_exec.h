@@ -15,5 +15,9 @@ int cte_start(struct ct_container *ct);
  * ct->last_error names the instance and its call */
 int cte_run_until(struct ct_container *ct, int64_t tick);
 void cte_free(struct ct_container *ct);
+/* the executor's part of an FMU state (between two host steps): bytes; 0 or -1 */
+size_t cte_state_size(struct ct_container *ct);
+int cte_state_save(struct ct_container *ct, unsigned char *buf, size_t n);
+int cte_state_load(struct ct_container *ct, const unsigned char *buf, size_t n);
 
 #endif

@@ -202,29 +202,43 @@ static fmi2Status unsupported(fmi2Component comp, const char *call)
 {
     c2 *c = (c2 *)comp;
     char msg[256];
-    snprintf(msg, sizeof msg, "%s: not supported by this container (canGetAndSetFMUstate=\"false\")", call);
+    snprintf(msg, sizeof msg, "%s: not supported by this container", call);
     host_log(c, CT_ERROR, "logStatusError", msg);
     return fmi2Error;
 }
 
-fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *s) { (void)s; return unsupported(c, "fmi2GetFMUstate"); }
-fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate s) { (void)s; return unsupported(c, "fmi2SetFMUstate"); }
-fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *s) { (void)s; return unsupported(c, "fmi2FreeFMUstate"); }
+fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *s)
+{
+    return (fmi2Status)ct_get_state(((c2 *)c)->ct, "fmi2GetFMUstate", (void **)s);
+}
+
+fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate s)
+{
+    return (fmi2Status)ct_set_state(((c2 *)c)->ct, "fmi2SetFMUstate", (void *)s);
+}
+
+fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *s)
+{
+    ct_free_state(((c2 *)c)->ct, (void **)s);
+    return fmi2OK;
+}
+
 fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate s, size_t *n)
 {
-    (void)s; (void)n;
-    return unsupported(c, "fmi2SerializedFMUstateSize");
+    return (fmi2Status)ct_serialized_size(((c2 *)c)->ct, "fmi2SerializedFMUstateSize", (void *)s, n);
 }
+
 fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate s, fmi2Byte b[], size_t n)
 {
-    (void)s; (void)b; (void)n;
-    return unsupported(c, "fmi2SerializeFMUstate");
+    return (fmi2Status)ct_serialize(((c2 *)c)->ct, "fmi2SerializeFMUstate", (void *)s, (unsigned char *)b, n);
 }
+
 fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte b[], size_t n, fmi2FMUstate *s)
 {
-    (void)s; (void)b; (void)n;
-    return unsupported(c, "fmi2DeSerializeFMUstate");
+    return (fmi2Status)ct_deserialize(((c2 *)c)->ct, "fmi2DeSerializeFMUstate", (const unsigned char *)b, n,
+                                      (void **)s);
 }
+
 fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference u[], size_t nu,
                                         const fmi2ValueReference z[], size_t nz, const fmi2Real dv[], fmi2Real dz[])
 {

@@ -27,8 +27,8 @@ static void host_log(void *env, int status, const char *category, const char *me
 static fmi3Status unsupported(fmi3Instance instance, const char *call)
 {
     char msg[256];
-    snprintf(msg, sizeof msg, "%s: not supported by this container (a co-simulation FMU without event mode, "
-             "clocks or FMU state; variables Float64, Int32 and Boolean)", call);
+    snprintf(msg, sizeof msg, "%s: not supported by this container (a co-simulation FMU without event mode "
+             "or clocks; variables Float64, Int32 and Boolean)", call);
     if (instance) host_log(instance, CT_ERROR, "logStatusError", msg);
     return fmi3Error;
 }
@@ -213,6 +213,42 @@ fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 currentCommunicationPoi
     return (fmi3Status)st;
 }
 
+fmi3Status fmi3GetFMUState(fmi3Instance instance, fmi3FMUState *FMUState)
+{
+    return (fmi3Status)ct_get_state(((c3 *)instance)->ct, "fmi3GetFMUState", (void **)FMUState);
+}
+
+fmi3Status fmi3SetFMUState(fmi3Instance instance, fmi3FMUState FMUState)
+{
+    return (fmi3Status)ct_set_state(((c3 *)instance)->ct, "fmi3SetFMUState", (void *)FMUState);
+}
+
+fmi3Status fmi3FreeFMUState(fmi3Instance instance, fmi3FMUState *FMUState)
+{
+    ct_free_state(((c3 *)instance)->ct, (void **)FMUState);
+    return fmi3OK;
+}
+
+fmi3Status fmi3SerializedFMUStateSize(fmi3Instance instance, fmi3FMUState FMUState, size_t *size)
+{
+    return (fmi3Status)ct_serialized_size(((c3 *)instance)->ct, "fmi3SerializedFMUStateSize", (void *)FMUState,
+                                          size);
+}
+
+fmi3Status fmi3SerializeFMUState(fmi3Instance instance, fmi3FMUState FMUState, fmi3Byte serializedState[],
+                                 size_t size)
+{
+    return (fmi3Status)ct_serialize(((c3 *)instance)->ct, "fmi3SerializeFMUState", (void *)FMUState,
+                                    (unsigned char *)serializedState, size);
+}
+
+fmi3Status fmi3DeserializeFMUState(fmi3Instance instance, const fmi3Byte serializedState[], size_t size,
+                                   fmi3FMUState *FMUState)
+{
+    return (fmi3Status)ct_deserialize(((c3 *)instance)->ct, "fmi3DeserializeFMUState",
+                                      (const unsigned char *)serializedState, size, (void **)FMUState);
+}
+
 /* ------------------------------------------------------------------ everything else: not supported */
 
 fmi3Status fmi3EnterEventMode(fmi3Instance instance)
@@ -384,42 +420,6 @@ fmi3Status fmi3GetVariableDependencies(fmi3Instance instance, fmi3ValueReference
 {
     (void)dependent; (void)elementIndicesOfDependent; (void)independents; (void)elementIndicesOfIndependents; (void)dependencyKinds; (void)nDependencies;
     return unsupported(instance, "fmi3GetVariableDependencies");
-}
-
-fmi3Status fmi3GetFMUState(fmi3Instance instance, fmi3FMUState* FMUState)
-{
-    (void)FMUState;
-    return unsupported(instance, "fmi3GetFMUState");
-}
-
-fmi3Status fmi3SetFMUState(fmi3Instance instance, fmi3FMUState FMUState)
-{
-    (void)FMUState;
-    return unsupported(instance, "fmi3SetFMUState");
-}
-
-fmi3Status fmi3FreeFMUState(fmi3Instance instance, fmi3FMUState* FMUState)
-{
-    (void)FMUState;
-    return unsupported(instance, "fmi3FreeFMUState");
-}
-
-fmi3Status fmi3SerializedFMUStateSize(fmi3Instance instance, fmi3FMUState FMUState, size_t* size)
-{
-    (void)FMUState; (void)size;
-    return unsupported(instance, "fmi3SerializedFMUStateSize");
-}
-
-fmi3Status fmi3SerializeFMUState(fmi3Instance instance, fmi3FMUState FMUState, fmi3Byte serializedState[], size_t size)
-{
-    (void)FMUState; (void)serializedState; (void)size;
-    return unsupported(instance, "fmi3SerializeFMUState");
-}
-
-fmi3Status fmi3DeserializeFMUState(fmi3Instance instance, const fmi3Byte serializedState[], size_t size, fmi3FMUState* FMUState)
-{
-    (void)serializedState; (void)size; (void)FMUState;
-    return unsupported(instance, "fmi3DeserializeFMUState");
 }
 
 fmi3Status fmi3GetDirectionalDerivative(fmi3Instance instance, const fmi3ValueReference unknowns[], size_t nUnknowns, const fmi3ValueReference knowns[], size_t nKnowns, const fmi3Float64 seed[], size_t nSeed, fmi3Float64 sensitivity[], size_t nSensitivity)

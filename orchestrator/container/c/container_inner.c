@@ -124,6 +124,12 @@ static int load2(ct_inner *in, const char *path, char *err, size_t n)
     required = 0;
     SYM(get_bool_status2, fmi2GetBooleanStatusTYPE, "fmi2GetBooleanStatus");
     SYM(get_real_status2, fmi2GetRealStatusTYPE, "fmi2GetRealStatus");
+    SYM(get_state2, fmi2GetFMUstateTYPE, "fmi2GetFMUstate");
+    SYM(set_state2, fmi2SetFMUstateTYPE, "fmi2SetFMUstate");
+    SYM(free_state2, fmi2FreeFMUstateTYPE, "fmi2FreeFMUstate");
+    SYM(state_size2, fmi2SerializedFMUstateSizeTYPE, "fmi2SerializedFMUstateSize");
+    SYM(serialize2, fmi2SerializeFMUstateTYPE, "fmi2SerializeFMUstate");
+    SYM(deserialize2, fmi2DeSerializeFMUstateTYPE, "fmi2DeSerializeFMUstate");
     return 1;
 }
 
@@ -155,6 +161,12 @@ static int load3(ct_inner *in, const char *path, char *err, size_t n)
     SYM(get_i32, fmi3GetInt32TYPE, "fmi3GetInt32");
     SYM(get_i64, fmi3GetInt64TYPE, "fmi3GetInt64");
     SYM(get_b3, fmi3GetBooleanTYPE, "fmi3GetBoolean");
+    SYM(get_state3, fmi3GetFMUStateTYPE, "fmi3GetFMUState");
+    SYM(set_state3, fmi3SetFMUStateTYPE, "fmi3SetFMUState");
+    SYM(free_state3, fmi3FreeFMUStateTYPE, "fmi3FreeFMUState");
+    SYM(state_size3, fmi3SerializedFMUStateSizeTYPE, "fmi3SerializedFMUStateSize");
+    SYM(serialize3, fmi3SerializeFMUStateTYPE, "fmi3SerializeFMUState");
+    SYM(deserialize3, fmi3DeserializeFMUStateTYPE, "fmi3DeserializeFMUState");
     return 1;
 }
 
@@ -369,4 +381,68 @@ void ct_inner_free(ct_inner *in)
     in->instantiated = 0;
     if (in->lib) lib_close(in->lib);
     in->lib = NULL;
+}
+
+/* ------------------------------------------------------------------ FMU states */
+
+static int no_state(ct_inner *in, const char *call)
+{
+    ct_fail(in->ct, "inner instance %s: its FMU has no %s (canGetAndSetFMUstate / canSerializeFMUstate)",
+            in->name, call);
+    return CT_ERROR;
+}
+
+#define STATE_CALL(f2, name2, f3, name3, args2, args3)                                     \
+    do {                                                                                   \
+        int st_;                                                                           \
+        if (in->fmi == 3) {                                                                \
+            if (!in->f3) return no_state(in, name3);                                       \
+            st_ = (int)in->f3 args3;                                                       \
+            if (st_ > CT_WARNING) return fail(in, st_, name3, "");                         \
+        } else {                                                                           \
+            if (!in->f2) return no_state(in, name2);                                       \
+            st_ = (int)in->f2 args2;                                                       \
+            if (st_ > CT_WARNING) return fail(in, st_, name2, "");                         \
+        }                                                                                  \
+        return CT_OK;                                                                      \
+    } while (0)
+
+int ct_inner_get_state(ct_inner *in, void **state)
+{
+    STATE_CALL(get_state2, "fmi2GetFMUstate", get_state3, "fmi3GetFMUState",
+               (in->comp, (fmi2FMUstate *)state), ((fmi3Instance)in->comp, (fmi3FMUState *)state));
+}
+
+int ct_inner_set_state(ct_inner *in, void *state)
+{
+    STATE_CALL(set_state2, "fmi2SetFMUstate", set_state3, "fmi3SetFMUState",
+               (in->comp, (fmi2FMUstate)state), ((fmi3Instance)in->comp, (fmi3FMUState)state));
+}
+
+void ct_inner_free_state(ct_inner *in, void **state)
+{
+    if (!*state) return;
+    if (in->fmi == 3 && in->free_state3) in->free_state3((fmi3Instance)in->comp, (fmi3FMUState *)state);
+    else if (in->fmi == 2 && in->free_state2) in->free_state2(in->comp, (fmi2FMUstate *)state);
+    *state = NULL;
+}
+
+int ct_inner_state_size(ct_inner *in, void *state, size_t *n)
+{
+    STATE_CALL(state_size2, "fmi2SerializedFMUstateSize", state_size3, "fmi3SerializedFMUStateSize",
+               (in->comp, (fmi2FMUstate)state, n), ((fmi3Instance)in->comp, (fmi3FMUState)state, n));
+}
+
+int ct_inner_serialize(ct_inner *in, void *state, unsigned char *buf, size_t n)
+{
+    STATE_CALL(serialize2, "fmi2SerializeFMUstate", serialize3, "fmi3SerializeFMUState",
+               (in->comp, (fmi2FMUstate)state, (fmi2Byte *)buf, n),
+               ((fmi3Instance)in->comp, (fmi3FMUState)state, (fmi3Byte *)buf, n));
+}
+
+int ct_inner_deserialize(ct_inner *in, const unsigned char *buf, size_t n, void **state)
+{
+    STATE_CALL(deserialize2, "fmi2DeSerializeFMUstate", deserialize3, "fmi3DeserializeFMUState",
+               (in->comp, (const fmi2Byte *)buf, n, (fmi2FMUstate *)state),
+               ((fmi3Instance)in->comp, (const fmi3Byte *)buf, n, (fmi3FMUState *)state));
 }

@@ -50,6 +50,12 @@ typedef struct ct_inner {
     fmi2DoStepTYPE *do_step2;
     fmi2GetBooleanStatusTYPE *get_bool_status2;
     fmi2GetRealStatusTYPE *get_real_status2;
+    fmi2GetFMUstateTYPE *get_state2;
+    fmi2SetFMUstateTYPE *set_state2;
+    fmi2FreeFMUstateTYPE *free_state2;
+    fmi2SerializedFMUstateSizeTYPE *state_size2;
+    fmi2SerializeFMUstateTYPE *serialize2;
+    fmi2DeSerializeFMUstateTYPE *deserialize2;
     /* FMI 3.0 */
     fmi3InstantiateCoSimulationTYPE *instantiate3;
     fmi3FreeInstanceTYPE *free3;
@@ -75,6 +81,12 @@ typedef struct ct_inner {
     fmi3GetInt64TYPE *get_i64;
     fmi3GetBooleanTYPE *get_b3;
     fmi3DoStepTYPE *do_step3;
+    fmi3GetFMUStateTYPE *get_state3;
+    fmi3SetFMUStateTYPE *set_state3;
+    fmi3FreeFMUStateTYPE *free_state3;
+    fmi3SerializedFMUStateSizeTYPE *state_size3;
+    fmi3SerializeFMUStateTYPE *serialize3;
+    fmi3DeserializeFMUStateTYPE *deserialize3;
     /* the latest recorded row at or before the host time, and rows stamped later */
     int n_rec;
     double *cur;
@@ -127,5 +139,13 @@ int ct_inner_instantiate(ct_inner *in, char *err, size_t n);
 int ct_inner_initialize(ct_inner *in, double start);   /* setup, enter init, values, exit init, first outputs */
 int ct_inner_set(ct_inner *in, const ct_var *x, const char *call);
 void ct_inner_free(ct_inner *in);
+/* an inner FMU state (FMI 2.0 fmi2FMUstate / FMI 3.0 fmi3FMUState): the inner status, or CT_ERROR
+ * (logged by the caller from last_error) when the inner FMU lacks the function */
+int ct_inner_get_state(ct_inner *in, void **state);
+int ct_inner_set_state(ct_inner *in, void *state);
+void ct_inner_free_state(ct_inner *in, void **state);
+int ct_inner_state_size(ct_inner *in, void *state, size_t *n);
+int ct_inner_serialize(ct_inner *in, void *state, unsigned char *buf, size_t n);
+int ct_inner_deserialize(ct_inner *in, const unsigned char *buf, size_t n, void **state);
 
 #endif
