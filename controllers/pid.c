@@ -36,6 +36,7 @@ int mk_setup(MkVars *v, struct MkState *s, double t0, MkError *err) {
         return mk_fail(err, "tau_d = %s: the derivative filter time constant must be > 0", MK_REPR(v->tau_d));
     if (!(0.0 < v->max_tilt && v->max_tilt < 0.5 * QF_PI))
         return mk_fail(err, "max_tilt = %s: must lie in (0, pi/2)", MK_REPR(v->max_tilt));
+    if (qf_check_allocation(v->allocation, err)) return 1;
     /* reset: every state zero (the framework zeroed *s), no previous sample */
     s->has_prev = 0;
     s->prev_dt = 0.0;
@@ -111,5 +112,5 @@ int mk_step(MkVars *v, struct MkState *s, double t, double dt, MkError *err) {
     iw[0] = clamp(iw[0] + v->Ki_rate_rp * ewp * dt, lim_w);
     iw[1] = clamp(iw[1] + v->Ki_rate_rp * ewq * dt, lim_w);
     iw[2] = clamp(iw[2] + v->Ki_rate_yaw * ewr * dt, lim_w);
-    return qf_controller_outputs(v, u1, u2, u3, u4, phr, thr, 0, err);
+    return qf_controller_outputs(v, u1, u2, u3, u4, phr, thr, v->allocation == 1, err);
 }

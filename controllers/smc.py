@@ -60,7 +60,7 @@ from __future__ import annotations
 
 import math
 
-from controllers.common import (Controller, ReferenceJerk, attitude_from_acceleration,
+from controllers.common import (ALLOCATION_GAIN, Controller, ReferenceJerk, attitude_from_acceleration, check_allocation,
                                 attitude_rates_from_acceleration, horizontal_acceleration_estimate, wrap_angle)
 
 from modelkit.schema import Codes
@@ -129,7 +129,14 @@ class SlidingModeController(Controller):
         ("min_tilt_cos", "1", "lower clamp of cos(phi) cos(theta) in E_11 (keeps E invertible), in (0, 1]"),
         ("ref_rates", "1", "true: p_ref, q_ref = phi_ref', theta_ref' from the outer loop's derivative "
                            "(controllers/README.md); false: taken as 0 (Example 4)", False),
+        ALLOCATION_GAIN,
     )
+
+    POSITIVE = ("boundary_width", "boundary_width_att", "c", "K_x", "K_y", "K_z", "K_phi", "K_theta", "K_psi")
+    FRACTIONS = ("k_ux", "k_uy", "k_u1", "k_u2", "k_u3", "k_u4")   # in [0, 1)
+    BOUNDS = ("rho_mass", "rho_inertia", "d_rotor")                # >= 0
+    GAIN_RANGES = {**{n: (0.0, None) for n in POSITIVE + BOUNDS}, **{n: (0.0, 1.0) for n in FRACTIONS},
+                   "max_tilt": (0.0, 0.5 * math.pi), "min_tilt_cos": (0.0, 1.0)}
 
     def validate(self) -> None:
         p = self.p
@@ -144,16 +151,17 @@ class SlidingModeController(Controller):
             if p[name] <= 0.0:
                 raise ValueError(f"{name} = {p[name]!r}: the manifold slope must be > 0 "
                                  "(alpha(x1) = -K x1 must stabilise (13), (15)-(16))")
-        for name in ("k_ux", "k_uy", "k_u1", "k_u2", "k_u3", "k_u4"):
+        for name in self.FRACTIONS:
             if not 0.0 <= p[name] < 1.0:
                 raise ValueError(f"{name} = {p[name]!r}: (21)-(22) need k_i in [0, 1)")
-        for name in ("rho_mass", "rho_inertia", "d_rotor"):
+        for name in self.BOUNDS:
             if p[name] < 0.0:
                 raise ValueError(f"{name} = {p[name]!r}: an uncertainty bound must be >= 0")
         if not 0.0 < p["max_tilt"] < 0.5 * math.pi:
             raise ValueError(f"max_tilt = {p['max_tilt']!r}: must lie in (0, pi/2)")
         if not 0.0 < p["min_tilt_cos"] <= 1.0:
             raise ValueError(f"min_tilt_cos = {p['min_tilt_cos']!r}: must lie in (0, 1]")
+        check_allocation(p)
 
     def reset(self) -> None:
         # precomputed constants of the per-step law (no allocation per step)

@@ -36,7 +36,7 @@ from operator import attrgetter
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Integer, Real
 from pythonfmu.enums import Fmi2Status
 
-from modelkit.schema import fmi_type, table
+from modelkit.schema import calculated, fmi_type, table
 
 QUADFMU_VERSION = "0.1.0"
 _GUID_NAMESPACE = uuid.UUID("6f1d5c1e-8a36-4a5e-9a55-2f4b1f0f4a11")
@@ -90,7 +90,8 @@ class ModelSlave(Fmi2Slave):
         for v in self.INPUTS:
             self._declare(v, Fmi2Causality.input, _variability(v.start, sampled), None)
         for v in self.OUTPUTS:
-            self._declare(v, Fmi2Causality.output, _variability(v.start, sampled), Fmi2Initial.exact)
+            self._declare(v, Fmi2Causality.output, _variability(v.start, sampled),
+                          Fmi2Initial.calculated if v.initial == "calculated" else Fmi2Initial.exact)
 
     def _declare(self, v, causality, variability, initial):
         # the start's Python type: float Real, int Integer, bool Boolean, a Codes member Enumeration
@@ -137,8 +138,52 @@ class ModelSlave(Fmi2Slave):
         if names is None:
             names = self._set_cache[key] = self._fast_setter(key)
         if names is False or len(values) != len(names):
-            return super().set_real(vrs, values)
+            if self._settable(vrs, "fmi2SetReal"):
+                super().set_real(vrs, values)
+            return None
         self.__dict__.update(zip(names, values))
+
+    def set_integer(self, vrs, values):
+        if self._settable(vrs, "fmi2SetInteger"):
+            super().set_integer(vrs, values)
+
+    def set_boolean(self, vrs, values):
+        if self._settable(vrs, "fmi2SetBoolean"):
+            super().set_boolean(vrs, values)
+
+    def set_string(self, vrs, values):
+        if self._settable(vrs, "fmi2SetString"):
+            super().set_string(vrs, values)
+
+    # -- the calling rules pythonfmu does not check: an output is never set, a parameter (fixed)
+    # only before exit_initialization_mode, nothing after terminate, no do_step after terminate:
+    # an error logged, nothing set (the FMU binary, native/quadfmu_pyboot.c, makes a call that
+    # logged an error fmi2Error; an exception would be pythonfmu's fmi2Fatal)
+    _mode = "instantiated"
+
+    def _settable(self, vrs, fn: str) -> bool:
+        for vr in vrs:
+            var = self.vars.get(vr)
+            if var is None:
+                continue   # pythonfmu's own error follows
+            why = None
+            if self._mode == "terminated":
+                why = f"not allowed after fmi2Terminate ({var.name})"
+            elif var.causality == Fmi2Causality.output:
+                why = f"{var.name} is an output and cannot be set"
+            elif (var.causality == Fmi2Causality.parameter and var.variability == Fmi2Variability.fixed
+                  and self._mode == "step"):
+                why = f"parameter {var.name} (variability fixed) can be set only before ExitInitializationMode"
+            if why:
+                self.log(f"{self.instance_name}: {fn}: {why}", Fmi2Status.error)
+                return False
+        return True
+
+    def enter_initialization_mode(self):
+        self._mode = "initialization"
+
+    def terminate(self):
+        self._mode = "terminated"
 
     def _plain_names(self, key):
         names = []
@@ -157,8 +202,8 @@ class ModelSlave(Fmi2Slave):
         names = self._plain_names(key)
         if names is None:
             return False
-        for vr in key:   # parameters are settable too; constants are not (pythonfmu: no setter)
-            if self.vars[vr].setter is None:
+        for vr in key:   # inputs only: outputs, parameters and constants take set_real's checks
+            if self.vars[vr].setter is None or self.vars[vr].causality != Fmi2Causality.input:
                 return False
         return names
 
@@ -194,6 +239,7 @@ class ModelSlave(Fmi2Slave):
         self.log(f"{self.instance_name}: {where}{at}: {err}", Fmi2Status.error)
 
     def exit_initialization_mode(self):
+        self._mode = "step"
         try:
             self.setup()
         except Exception as err:  # noqa: BLE001 - reported through the FMI log
@@ -201,6 +247,9 @@ class ModelSlave(Fmi2Slave):
         return not self.failed
 
     def do_step(self, current_time: float, step_size: float) -> bool:
+        if self._mode == "terminated":
+            self.log(f"{self.instance_name}: DoStep is not allowed after fmi2Terminate", Fmi2Status.error)
+            return False
         if self.failed:
             self.log(f"{self.instance_name}: instance failed earlier; terminate it", Fmi2Status.error)
             return False
@@ -249,7 +298,8 @@ class ControllerSlave(ModelSlave):
         cls.PARAMETERS = (tuple(b.with_start(beliefs[b.name]) for b in BELIEFS)
                           + tuple(g.with_start(gains[g.name]) for g in ctrl.GAINS))
         cls.INPUTS = MEASUREMENTS + REFERENCES
-        cls.OUTPUTS = OUTPUTS + ctrl.ADAPTED
+        # the adapted quantities are the model's beliefs once set up (adapted() in setup): calculated
+        cls.OUTPUTS = OUTPUTS + calculated(ctrl.ADAPTED)
         cls.description = " ".join((ctrl.__doc__ or ctrl.NAME).split())
 
     def setup(self):
@@ -281,6 +331,11 @@ class TimeSignalSlave(ModelSlave):
 
     SAMPLED = True
     _start_time = 0.0
+
+    def __init_subclass__(cls, **kwargs):
+        super().__init_subclass__(**kwargs)
+        # setup() publishes the signal at the start time, a function of the parameters: calculated
+        cls.OUTPUTS = calculated(cls.OUTPUTS)
 
     def make_model(self, params: dict):  # pragma: no cover - overridden
         raise NotImplementedError

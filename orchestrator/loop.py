@@ -15,7 +15,7 @@ back); else, or with "compiled": between the points before the schedule's period
 the rest, the periodic part runs
 compiled (``lean.py``: one generated function per point of one cycle, every branch resolved
 once per run); ``RunOptions(executor="reference")`` runs the reference loop below alone, and
-the tests compare the two (tests/test_lean_loop.py).
+the tests compare the two (tests/orchestrator/test_lean_loop.py).
 
 ``read`` and ``step`` are deliberately long closures over local names: they run once per
 instance per point (the hot path), and every attribute lookup or call saved here is
@@ -119,22 +119,12 @@ def master_loop(run, algorithm, periodic: list) -> None:
         lean.finish()
 
     run.t_reached = S
-    names = {"fail_step": fail_step, "fail_nonfinite": fail_nonfinite, "condition": condition,
-             "after_step": after_step}
-    executor = run.options.executor
-    if executor == "auto":
-        cplan, reason = cexec_engine.prepare(run, algorithm)
-        if cplan is not None:
-            run.executor = {"used": "c", "points": cplan.n_points}
-            cexec_engine.run(run, cplan, periodic, names)
-            run.t_reached = E
-            return
-        run.executor = {"used": "compiled", "reason": reason}
-    lean = compile_lean(run, algorithm, names) if executor != "reference" else None
-    if lean is not None and run.executor is None:
-        run.executor = {"used": "compiled"}
+    if run_in_c(run, algorithm, periodic):
+        return
+    lean = compile_lean(run, algorithm, handlers()) if run.options.executor != "reference" else None
+    why = {"reason": run.executor["reason"]} if run.executor else {}
+    run.executor = {"used": "compiled" if lean is not None else "reference", **why}
     if lean is None:
-        run.executor = {"used": "reference", **({"reason": run.executor["reason"]} if run.executor else {})}
         reference(E)
     else:
         reference(lean.T)
@@ -145,6 +135,28 @@ def master_loop(run, algorithm, periodic: list) -> None:
         heapq.heapify(heap)
         reference(E)
     run.t_reached = E   # all points before stop are done; continuous instances are at stop
+
+
+def handlers() -> dict:
+    """The reference loop's handlers the fast paths call (the compiled points, the C executor's
+    events): the same statuses, messages and rows."""
+    return {"fail_step": fail_step, "fail_nonfinite": fail_nonfinite, "condition": condition,
+            "after_step": after_step}
+
+
+def run_in_c(run, algorithm, periodic: list) -> bool:
+    """Every point of ``run`` through the C executor (``cexec/``) when ``run.options.executor``
+    is "auto" and its planner allows (True); else False, with ``run.executor`` saying why."""
+    if run.options.executor != "auto":
+        return False
+    cplan, reason = cexec_engine.prepare(run, algorithm)
+    if cplan is None:
+        run.executor = {"used": "compiled", "reason": reason}
+        return False
+    run.executor = {"used": "c", "points": cplan.n_points}
+    cexec_engine.run(run, cplan, periodic, handlers())
+    run.t_reached = run.E    # all points before stop are done; continuous instances are at stop
+    return True
 
 
 def after_step(I, t: int, tv: int, base: int) -> None:
@@ -196,6 +208,11 @@ def fail_nonfinite(I, t: int, tv: int, base: int):
 
 def condition(cond, tv: int, base: int):
     sc = cond.spec
+    if cond.error is not None:   # its evaluation raised (conditions.make_condition_function)
+        e = cond.error
+        raise Stop("failed", tv, f"stop condition {sc.expr!r} cannot be evaluated at t={tv / base!r} s: "
+                   f"{type(e).__name__}: {e}", call="stop condition",
+                   condition={"index": sc.index, "expr": sc.expr, "error": f"{type(e).__name__}: {e}"})
     msg = f"stop condition {sc.expr!r} true at t={tv / base!r} s"
     if sc.message:
         msg += f": {sc.message}"

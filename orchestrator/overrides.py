@@ -25,7 +25,11 @@ def parse_set_args(items: list[str]) -> dict:
         if "=" not in it:
             raise ScenarioError([f"--set {it}: expected KEY=VALUE; fix: e.g. --set plant.mass=1.4"])
         k, v = it.split("=", 1)
-        out[k.strip()] = parse_override_value(v.strip())
+        try:
+            out[k.strip()] = parse_override_value(v.strip())
+        except (ValueError, RecursionError, MemoryError) as e:   # tomllib: a 5000-digit integer, deep nesting
+            raise ScenarioError([f"--set {k.strip()}: cannot read the value ({str(e)[:120] or type(e).__name__}); "
+                                 "fix: a number of at most a few hundred digits, or a flat value"]) from None
     return out
 
 
@@ -38,7 +42,8 @@ def apply_overrides(raw: dict, overrides: dict) -> list[tuple[str, str]]:
     Keys: ``seed``, ``start``, ``stop``, ``algorithm``, ``name`` (top level);
     ``INST.fmu|rate|period|phase|continuous|record`` (instance settings);
     ``INST.PARAM`` or ``INST.parameters.PARAM`` (a parameter / start value);
-    ``connections[TARGET].delay|jitter`` with TARGET the connection's target
+    ``connections[TARGET].KEY`` (``delay``, ``jitter`` or a link-model key: ``loss``,
+    ``order``, ``preset``, ...; validated by connections.py) with TARGET the connection's target
     ``inst.var`` (each input is driven once, so this is unique) or its index;
     ``meta.KEY`` (free-form metadata).
     """

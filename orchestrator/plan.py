@@ -11,7 +11,8 @@ from __future__ import annotations
 import math
 
 from .conditions import make_condition_function
-from .links import Ring
+from .linkmodel import Arrivals, Stream
+from .links import AgeTap, Ring
 from .model import Scenario
 
 
@@ -69,9 +70,13 @@ class Inst:
 
 
 class Cond:
-    """A stop condition bound to the outputs it reads: ``fn(*args)`` with args the backends."""
+    """A stop condition bound to the outputs it reads: ``fn(*args)`` with args the backends;
+    ``error``: the domain error its evaluation raised (then ``fn`` returned True)."""
 
-    __slots__ = ("spec", "fn", "args", "after")
+    __slots__ = ("spec", "fn", "args", "after", "error")
+
+    def __init__(self):
+        self.error = None
 
 
 class Plan:
@@ -80,6 +85,7 @@ class Plan:
         self.insts: dict[str, Inst] = {}
         self.conds: list[Cond] = []
         self.conn_modes: list[str] = []
+        self.ages: set = set()       # the age_to inputs fed (a grouped connection feeds one)
 
 
 def make_plan(scen: Scenario, algorithm) -> Plan:
@@ -110,8 +116,6 @@ def _instances(scen: Scenario, plan: Plan) -> None:
 
 
 def _connections(scen: Scenario, plan: Plan, algorithm) -> None:
-    import numpy as np
-
     tb = scen.timebase
     for c in scen.connections:
         P, C = plan.insts[c.src], plan.insts[c.dst]
@@ -119,13 +123,23 @@ def _connections(scen: Scenario, plan: Plan, algorithm) -> None:
         j = len(C.in_names)
         C.in_names.append(c.dst_var)
         d_ticks = tb.ticks(c.delay)
-        use_ring = d_ticks > 0 or c.jitter > 0 or algorithm.history_link(P.end, C.end)
+        link = c.link
+        use_ring = d_ticks > 0 or c.jitter > 0 or link is not None or algorithm.history_link(P.end, C.end)
         if use_ring:
-            rng = np.random.default_rng([scen.seed, c.index]) if c.jitter > 0 else None
-            ring = Ring(d_ticks, float(c.jitter * plan.base), rng)
+            model = None
+            if c.jitter > 0 or (link is not None and link.random):
+                # one generator per connection: numpy's PCG64 seeded [seed, index] (linkmodel.py)
+                model = Arrivals(d_ticks, float(c.jitter * plan.base), link, plan.base,
+                                 Stream(scen.seed, c.index))
+            ring = Ring(d_ticks, model, fifo=link is not None and link.order == "fifo")
             C.rings.append((j, ring))
             P.pubs.append((ring, i))
             plan.conn_modes.append("history")
+            if link is not None and link.age_to and link.age_to not in plan.ages:
+                plan.ages.add(link.age_to)
+                A = plan.insts[link.age_to[0]]
+                A.rings.append((len(A.in_names), AgeTap(ring, plan.base)))
+                A.in_names.append(link.age_to[1])
         else:
             C.direct.append((j, P, i))   # P replaced by its backend object at setup
             plan.conn_modes.append("direct")
@@ -176,8 +190,8 @@ def _conditions(scen: Scenario, plan: Plan) -> None:
             body = body.replace(f"_a{k}", f"_b{iname}.vals[{idx}]")
             if iname not in arg_names:
                 arg_names.insert(0, iname)
-        fn = make_condition_function(f"lambda {', '.join('_b' + a for a in arg_names)}:{body}")
         cond = Cond()
+        fn = make_condition_function(f"lambda {', '.join('_b' + a for a in arg_names)}:{body}", cond)
         cond.spec, cond.fn, cond.after = sc, fn, math.ceil(sc.after * plan.base)
         cond.args = arg_names
         plan.conds.append(cond)

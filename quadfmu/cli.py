@@ -5,12 +5,12 @@ import argparse
 import sys
 from pathlib import Path
 
-from orchestrator.backends import BACKENDS
-from orchestrator.backends import DEFAULT as BACKEND_DEFAULT
+from orchestrator.signals import release as _started   # stdlib only: the start-up stays light
 
 
 def _cmd_build(args) -> int:
     from quadfmu.build import build_all
+    _started()
 
     build_all(Path(args.out), force=args.force)
     return 0
@@ -18,6 +18,7 @@ def _cmd_build(args) -> int:
 
 def _cmd_validate(args) -> int:
     from quadfmu.build import validate_all
+    _started()
 
     results = validate_all(Path(args.out))
     if not results:
@@ -36,6 +37,7 @@ def _cmd_validate(args) -> int:
 
 def _cmd_demo(args) -> int:
     from quadfmu.demo import run_demo
+    _started()
 
     return run_demo(Path(args.out))
 
@@ -44,6 +46,8 @@ def _cmd_plot(args) -> int:
     from orchestrator import load_run
 
     from quadfmu.analysis import plot_run
+
+    _started()
 
     run_dir = Path(args.rundir)
     if not (run_dir / "run.json").exists():
@@ -74,9 +78,13 @@ def _cmd_plot(args) -> int:
 
 def _cmd_reproduce(args) -> int:
     from quadfmu.reproduce import reproduce
+    _started()
 
     if args.workers is not None and args.workers < 1:
         print("--workers: must be >= 1", file=sys.stderr)
+        return 2
+    if args.seeds < 1:
+        print(f"--seeds {args.seeds}: must be >= 1", file=sys.stderr)
         return 2
     return reproduce(Path(args.out), seeds=args.seeds, only=args.only, backend=args.backend,
                      sweeps=args.sweeps, flavour=args.flavour, workers=args.workers)
@@ -84,6 +92,7 @@ def _cmd_reproduce(args) -> int:
 
 def _cmd_sweep(args) -> int:
     from quadfmu.sweep import sweep_command
+    _started()
 
     return sweep_command(args.sweep, out=args.out, scheduler=args.scheduler, workers=args.workers,
                          keep_runs=args.keep_runs, flavour=args.flavour)
@@ -91,6 +100,7 @@ def _cmd_sweep(args) -> int:
 
 def _cmd_tune(args) -> int:
     from quadfmu.tune import tune_command
+    _started()
 
     return tune_command(args.tuning, trials=args.trials, out=args.out, scheduler=args.scheduler,
                         workers=args.workers, flavour=args.flavour, force=args.force)
@@ -98,6 +108,7 @@ def _cmd_tune(args) -> int:
 
 def _cmd_export_ssp(args) -> int:
     from quadfmu.ssp import export_command
+    _started()
 
     return export_command(args.scenario, out=args.out, overrides=args.overrides, flavour=args.flavour)
 
@@ -143,15 +154,20 @@ def _add_flavour(p, default: str = "python") -> None:
 
 def _tracking_summary(result) -> str | None:
     """The quadrotor-specific sentence of `quadfmu run`'s summary."""
-    from quadfmu.analysis import summary_line
+    from quadfmu.analysis import streamed_summary_line, summary_line
 
-    try:
-        return summary_line(result.load()) or None
+    try:   # the CSVs read in chunks: a long run's summary costs what a short one's costs
+        if result.data is not None:
+            return summary_line(result.load()) or None
+        return streamed_summary_line(result.out_dir) or None
     except Exception:  # noqa: BLE001 - a summary must never hide the run's own status
         return None
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from orchestrator.backends import BACKENDS
+    from orchestrator.backends import DEFAULT as BACKEND_DEFAULT
+
     from quadfmu.build import DEFAULT_OUT
 
     parser = argparse.ArgumentParser(prog="quadfmu", description=__doc__)
@@ -177,17 +193,19 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("reproduce", help="rerun the paper's experiments and write report.md")
     p.add_argument("--out", default="out/reproduce", help="output folder (default out/reproduce)")
-    p.add_argument("--seeds", type=int, default=1, help="noise seeds per experiment (mean and 95 %% interval)")
-    from quadfmu.reproduce import EXPERIMENTS   # the registry's names, in report order
+    from quadfmu.reproduce import DEFAULT_SEEDS, EXPERIMENTS   # the registry's names, in report order
+
+    p.add_argument("--seeds", type=int, default=DEFAULT_SEEDS,
+                   help=f"noise seeds per experiment (mean and 95 %% interval; default {DEFAULT_SEEDS})")
 
     p.add_argument("--only", default=None, help="run only the experiments whose names contain one of these comma-separated texts "
                         f"({', '.join(EXPERIMENTS)})")
     p.add_argument("--backend", default=BACKEND_DEFAULT, choices=tuple(BACKENDS), help=f"default {BACKEND_DEFAULT}")
     p.add_argument("--sweeps", action="store_true",
-                   help="also run scenarios/sweeps/ (latency, attitude rate; ~5 min on 2 cores) as section 10")
+                   help="also run scenarios/sweeps/ (latency, attitude rate; ~5 min on 2 cores) as the last section")
     p.add_argument("--workers", type=int, default=None,
                    help="processes the experiments run on (default: one per core)")
-    _add_flavour(p)
+    _add_flavour(p, default="native")
     p.set_defaults(func=_cmd_reproduce)
 
     p = sub.add_parser("sweep", help="a parameter sweep on Dask: DIR/results.csv, summary.md, plots")
@@ -246,6 +264,12 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """The console command. Its first statement makes SIGINT / SIGTERM set a flag (before any
+    heavy import: orchestrator.signals); each long command calls ``_started`` (``release``) once
+    its imports are done, ``run`` keeps the flag for the run to adopt."""
+    from orchestrator.signals import command_signals
+
+    command_signals()
     from orchestrator.toplevel import guarded_main
 
     def run() -> int:

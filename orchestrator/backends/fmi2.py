@@ -14,7 +14,7 @@ from .fmilog import SINKS, shared_fmi2_logger
 # built once (raw_prototype; for pythonfmu FMUs the GIL-keeping one): ctypes' per-argument
 # conversion is the larger part of a call's cost (benchmarks/run.py, "FMI calls").
 # RunOptions.raw_calls False: fmpy's prototypes (``_step``, the reference path
-# tests/test_fast_paths.py compares with).
+# tests/orchestrator/test_fast_paths.py compares with).
 
 
 def raw_prototype(f):

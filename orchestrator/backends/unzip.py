@@ -29,8 +29,9 @@ def unzip(info) -> tuple[str, bool]:
     interpreter exit or by :func:`cleanup_extracted`.  Other FMUs get a folder per
     instance, removed when the instance is closed, without the archive's ``sources/`` and
     ``documentation/`` (:func:`run_time_member`: a run loads the binary, never the sources; fewer
-    files to write and remove per run)."""
-    from fmpy import extract
+    files to write and remove per run).  Extraction is bounded and checked
+    (``archives.extract_all``)."""
+    from ..archives import extract_all as extract
 
     if not info.is_pythonfmu:
         return extract(str(info.path), include=run_time_member), True

@@ -1,6 +1,7 @@
 """The C executor of the orchestrator's schedule: the ctypes binding of ``cexec.h``.
 
-``cexec.c`` (every ``.c`` of this folder) is compiled on first use (``orchestrator/cbuild.py``:
+``SOURCES`` (``cexec.c``; a C twin the executor calls is added there when it is wired in) are
+compiled on first use (``orchestrator/cbuild.py``:
 ``$CC``, the FMI headers of fmpy's ``c-code``, cached) and loaded with ctypes; the structures
 below mirror the header's.  ``planner.py`` turns a run into a plan (or says why it cannot),
 ``engine.py`` runs it in batches between which the loop's signals and observers are served.
@@ -13,11 +14,12 @@ from pathlib import Path
 from .. import cbuild
 
 HERE = Path(__file__).resolve().parent
-ABI = 2
+SOURCES = ("cexec.c", "linkmodel.c")
+ABI = 4
 
 # cx_run's results (cexec.h)
-DONE, PAUSED, ROWS_FULL, FAILED, NONFINITE, STOP, DEFER, TERMINATE, DRAWS, ERROR = 0, 1, 2, 3, 4, 5, 6, 7, 8, -1
-OP_COPY, OP_RING, OP_STEP = 1, 2, 3
+DONE, PAUSED, ROWS_FULL, FAILED, NONFINITE, STOP, DEFER, TERMINATE, ERROR = 0, 1, 2, 3, 4, 5, 6, 7, -1
+OP_COPY, OP_RING, OP_STEP, OP_AGE = 1, 2, 3, 4
 
 _i32, _i64, _dbl, _vp, _sz = ctypes.c_int32, ctypes.c_int64, ctypes.c_double, ctypes.c_void_p, ctypes.c_size_t
 
@@ -48,8 +50,24 @@ class Pub(ctypes.Structure):
     _fields_ = [("ring", _i32), ("out", _i32)]
 
 
+class LinkParams(ctypes.Structure):
+    """``lm_params`` of linkmodel.h (the fields of ``linkmodel.c_fields``)."""
+    _fields_ = [("delay_ticks", _i64), ("jitter_ticks", _dbl), ("ticks_per_second", _dbl),
+                ("random", ctypes.c_int), ("loss_model", ctypes.c_int), ("loss", _dbl),
+                ("p_gb", _dbl), ("p_bg", _dbl), ("loss_good", _dbl), ("loss_bad", _dbl),
+                ("dist", ctypes.c_int), ("delay_mean", _dbl), ("delay_std", _dbl),
+                ("delay_median", _dbl), ("delay_sigma", _dbl),
+                ("trace", ctypes.POINTER(_dbl)), ("trace_n", _i64),
+                ("spike_p", _dbl), ("spike_delay", _dbl), ("spike_len", _dbl), ("order", ctypes.c_int)]
+
+
+class Pcg64(ctypes.Structure):
+    _fields_ = [(n, ctypes.c_uint64) for n in ("s_hi", "s_lo", "i_hi", "i_lo")]
+
+
 class RingPlan(ctypes.Structure):
-    _fields_ = [("delay", _i64), ("jitter", _dbl)]
+    _fields_ = [("p", LinkParams), ("g", Pcg64), ("tpos", _i64), ("spike_left", _i64), ("bad", _i32),
+                ("pad0", _i32), ("last", _dbl)]
 
 
 class ExprOp(ctypes.Structure):
@@ -73,7 +91,7 @@ class Plan(ctypes.Structure):
 
 class Event(ctypes.Structure):
     _fields_ = [("result", _i32), ("inst", _i32), ("name", ctypes.c_char_p), ("call", ctypes.c_char_p),
-                ("status", _i32), ("cond", _i32), ("ring", _i32), ("pad0", _i32), ("tick", _i64), ("tv", _i64), ("h", _dbl),
+                ("status", _i32), ("cond", _i32), ("tick", _i64), ("tv", _i64), ("h", _dbl),
                 ("t_end", _dbl), ("message", ctypes.c_char * 256)]
 
 
@@ -85,15 +103,14 @@ def fmi_headers() -> Path:
 
 def library():
     """The loaded executor, or None (it could not be built: ``cbuild.NOTES["cexec"]``)."""
-    lib = cbuild.load("cexec", "the C executor", sorted(HERE.glob("*.c")), [HERE, fmi_headers()], ["-lm"])
+    lib = cbuild.load("cexec", "the C executor", [HERE / n for n in SOURCES], [HERE, fmi_headers()], ["-lm"])
     if lib is not None and not getattr(lib, "_cx_typed", False):
         lib.cx_new.restype = _vp
         lib.cx_new.argtypes = [_vp, _vp, ctypes.c_char_p, _sz]
         lib.cx_run.restype = ctypes.c_int
         lib.cx_run.argtypes = [_vp, _i64, _i64]
         lib.cx_accept.argtypes = [_vp, ctypes.c_int]
-        lib.cx_ring_push.argtypes = [_vp, _i32, _dbl, _dbl]
-        lib.cx_ring_draws.argtypes = [_vp, _i32, _vp, _sz]
+        lib.cx_ring_push.argtypes = [_vp, _i32, _dbl, _i64, _dbl]
         lib.cx_last_event.restype = ctypes.POINTER(Event)
         lib.cx_last_event.argtypes = [_vp]
         for f in ("cx_next_tick", "cx_t_reached", "cx_points", "cx_last_tick"):

@@ -12,11 +12,8 @@
 #include <string.h>
 
 typedef struct {
-    double *arr, *val;       /* arrival ticks and values, live from head to head + len */
-    size_t head, len, cap;
-    double last;             /* the latest arrival (jitter: arrivals never go back) */
-    double *draws;           /* jitter: the host's draws, used from k on */
-    size_t n_draws, k;
+    lm_link L;
+    lm_queue q;
 } ring;
 
 struct cx_exec {
@@ -41,41 +38,6 @@ static const char *CALL2[] = {"fmi2SetReal", "fmi2DoStep", "fmi2GetReal"};
 static const char *CALL3[] = {"fmi3SetFloat64", "fmi3DoStep", "fmi3GetFloat64"};
 
 CX_EXPORT int cx_abi_version(void) { return CX_ABI_VERSION; }
-
-/* ---- rings (links.py Ring without jitter: arrivals non-decreasing) ------------------- */
-static int ring_push(ring *r, double a, double v)
-{
-    if (r->head + r->len == r->cap) {
-        if (r->head > 0 && r->len <= r->cap / 2) {
-            memmove(r->arr, r->arr + r->head, r->len * sizeof(double));
-            memmove(r->val, r->val + r->head, r->len * sizeof(double));
-            r->head = 0;
-        } else {
-            size_t cap = r->cap ? 2 * r->cap : 16;
-            double *na = realloc(r->arr, cap * sizeof(double));
-            if (!na) return -1;
-            r->arr = na;
-            double *nv = realloc(r->val, cap * sizeof(double));
-            if (!nv) return -1;
-            r->val = nv;
-            r->cap = cap;
-        }
-    }
-    r->arr[r->head + r->len] = a;
-    r->val[r->head + r->len] = v;
-    r->len++;
-    return 0;
-}
-
-static double ring_read(ring *r, int64_t tick)
-{
-    double t = (double)tick;
-    while (r->len > 1 && r->arr[r->head + 1] <= t) {
-        r->head++;
-        r->len--;
-    }
-    return r->val[r->head];
-}
 
 /* ---- stop expressions: Python's float semantics; -1 where Python would raise --------- */
 static int is_odd_integer(double x) { return fmod(fabs(x), 2.0) == 1.0; }
@@ -159,6 +121,43 @@ static int math1(int op, double x, double *out)   /* CPython math_1: error -> -1
     return 0;
 }
 
+/* A binary operator of the stack machine on (a, b): 0 and *out, or -1 where Python raises. */
+static int binop(int op, double a, double b, double *out)
+{
+    double r;
+    switch (op) {
+    case CX_E_ADD: r = a + b; break;
+    case CX_E_SUB: r = a - b; break;
+    case CX_E_MUL: r = a * b; break;
+    case CX_E_DIV:
+        if (b == 0.0) return -1;
+        r = a / b;
+        break;
+    case CX_E_MOD: if (py_mod(a, b, &r)) return -1; break;
+    case CX_E_FLOORDIV: if (py_floordiv(a, b, &r)) return -1; break;
+    case CX_E_POW:
+        if (!isfinite(a) || !isfinite(b)) return -1;
+        if (py_pow(a, b, &r)) return -1;
+        break;
+    case CX_E_LT: r = a < b; break;
+    case CX_E_LE: r = a <= b; break;
+    case CX_E_GT: r = a > b; break;
+    case CX_E_GE: r = a >= b; break;
+    case CX_E_EQ: r = a == b; break;
+    case CX_E_NE: r = a != b; break;
+    case CX_E_ATAN2:   /* CPython m_atan2 for finite operands: atan2(y = a, x = b) */
+        if (!isfinite(a) || !isfinite(b)) return -1;
+        if (a == 0.0)
+            r = copysign(1.0, b) == 1.0 ? copysign(0.0, a) : copysign(3.14159265358979323846, a);
+        else
+            r = atan2(a, b);
+        break;
+    default: return -1;
+    }
+    *out = r;
+    return 0;
+}
+
 /* 1 true, 0 false, -1 the host decides */
 static int eval(cx_exec *x, const cx_cond *c)
 {
@@ -213,35 +212,7 @@ static int eval(cx_exec *x, const cx_cond *c)
         /* binary operators */
         b = s[--sp];
         a = s[sp - 1];
-        switch (o->op) {
-        case CX_E_ADD: r = a + b; break;
-        case CX_E_SUB: r = a - b; break;
-        case CX_E_MUL: r = a * b; break;
-        case CX_E_DIV:
-            if (b == 0.0) return -1;
-            r = a / b;
-            break;
-        case CX_E_MOD: if (py_mod(a, b, &r)) return -1; break;
-        case CX_E_FLOORDIV: if (py_floordiv(a, b, &r)) return -1; break;
-        case CX_E_POW:
-            if (!isfinite(a) || !isfinite(b)) return -1;
-            if (py_pow(a, b, &r)) return -1;
-            break;
-        case CX_E_LT: r = a < b; break;
-        case CX_E_LE: r = a <= b; break;
-        case CX_E_GT: r = a > b; break;
-        case CX_E_GE: r = a >= b; break;
-        case CX_E_EQ: r = a == b; break;
-        case CX_E_NE: r = a != b; break;
-        case CX_E_ATAN2:   /* CPython m_atan2 for finite operands: atan2(y = a, x = b) */
-            if (!isfinite(a) || !isfinite(b)) return -1;
-            if (a == 0.0)
-                r = copysign(1.0, b) == 1.0 ? copysign(0.0, a) : copysign(3.14159265358979323846, a);
-            else
-                r = atan2(a, b);
-            break;
-        default: return -1;
-        }
+        if (binop(o->op, a, b, &r)) return -1;
         s[sp - 1] = r;
     }
     return s[sp - 1] != 0.0;
@@ -267,6 +238,51 @@ static int fail(cx_exec *x, const cx_op *o, int64_t tick, int which, int st)
     return CX_FAILED;
 }
 
+/* The step's FMI calls (fmi2.py / fmi3.py ``_step``: SetReal when there are inputs, DoStep,
+   GetReal; a status > Warning stops at once): CX_DONE and *worst, or the code to return. */
+static int calls(cx_exec *x, const cx_op *o, int64_t tick, int *worst)
+{
+    cx_instance *in = &x->I[o->inst];
+    double tf = (double)tick / (double)x->p->base;
+    int st;
+    if (in->fmi == 3) {
+        fmi3Boolean event = fmi3False, term = fmi3False, early = fmi3False;
+        fmi3Float64 last = 0.0;
+        if (in->n_in) {
+            st = in->f.fmi3SetFloat64(in->component, in->in_vr, in->n_in, in->in_buf, in->n_in);
+            if (st > 1) return fail(x, o, tick, 0, st);
+            *worst = st;
+        }
+        st = in->f.fmi3DoStep(in->component, tf, o->h, fmi3True, &event, &term, &early, &last);
+        if (st > 1) return fail(x, o, tick, 1, st);
+        if (term) {
+            set_event(x, CX_TERMINATE, o->inst, tick);
+            x->ev.call = CALL3[1];
+            x->ev.status = st;
+            x->ev.h = o->h;
+            x->ev.t_end = early ? last : tf + o->h;
+            x->ended = 1;
+            return CX_TERMINATE;
+        }
+        if (st > *worst) *worst = st;
+        st = in->f.fmi3GetFloat64(in->component, in->out_vr, in->n_out, in->out_buf, in->n_out);
+        if (st > 1) return fail(x, o, tick, 2, st);
+    } else {
+        if (in->n_in) {
+            st = in->f.fmi2SetReal(in->component, in->in_vr, in->n_in, in->in_buf);
+            if (st > 1) return fail(x, o, tick, 0, st);
+            *worst = st;
+        }
+        st = in->f.fmi2DoStep(in->component, tf, o->h, fmi2True);
+        if (st > 1) return fail(x, o, tick, 1, st);
+        if (st > *worst) *worst = st;
+        st = in->f.fmi2GetReal(in->component, in->out_vr, in->n_out, in->out_buf);
+        if (st > 1) return fail(x, o, tick, 2, st);
+    }
+    if (st > *worst) *worst = st;
+    return CX_DONE;
+}
+
 /* The step op from its stage: CX_DONE (the op is complete) or the code to return. */
 static int step(cx_exec *x, const cx_op *o, int64_t tick)
 {
@@ -278,51 +294,10 @@ static int step(cx_exec *x, const cx_op *o, int64_t tick)
             set_event(x, CX_ROWS_FULL, o->inst, tick);
             return CX_ROWS_FULL;
         }
-        for (int32_t m = 0; m < in->n_pub; m++) {
-            int32_t rg = p->pubs[in->first_pub + m].ring;
-            if (p->rings[rg].jitter != 0.0 && x->rings[rg].k >= x->rings[rg].n_draws) {
-                set_event(x, CX_DRAWS, o->inst, tick);
-                x->ev.ring = rg;
-                return CX_DRAWS;
-            }
-        }
-        double tf = (double)tick / (double)p->base;
-        int worst = 0, st;
-        if (in->fmi == 3) {
-            fmi3Boolean event = fmi3False, term = fmi3False, early = fmi3False;
-            fmi3Float64 last = 0.0;
-            if (in->n_in) {
-                st = in->f.fmi3SetFloat64(in->component, in->in_vr, in->n_in, in->in_buf, in->n_in);
-                if (st > 1) return fail(x, o, tick, 0, st);
-                worst = st;
-            }
-            st = in->f.fmi3DoStep(in->component, tf, o->h, fmi3True, &event, &term, &early, &last);
-            if (st > 1) return fail(x, o, tick, 1, st);
-            if (term) {
-                set_event(x, CX_TERMINATE, o->inst, tick);
-                x->ev.call = CALL3[1];
-                x->ev.status = st;
-                x->ev.h = o->h;
-                x->ev.t_end = early ? last : tf + o->h;
-                x->ended = 1;
-                return CX_TERMINATE;
-            }
-            if (st > worst) worst = st;
-            st = in->f.fmi3GetFloat64(in->component, in->out_vr, in->n_out, in->out_buf, in->n_out);
-            if (st > 1) return fail(x, o, tick, 2, st);
-        } else {
-            if (in->n_in) {
-                st = in->f.fmi2SetReal(in->component, in->in_vr, in->n_in, in->in_buf);
-                if (st > 1) return fail(x, o, tick, 0, st);
-                worst = st;
-            }
-            st = in->f.fmi2DoStep(in->component, tf, o->h, fmi2True);
-            if (st > 1) return fail(x, o, tick, 1, st);
-            if (st > worst) worst = st;
-            st = in->f.fmi2GetReal(in->component, in->out_vr, in->n_out, in->out_buf);
-            if (st > 1) return fail(x, o, tick, 2, st);
-        }
-        if (st > worst) worst = st;
+        int worst = 0;
+        int r = calls(x, o, tick, &worst);
+        if (r != CX_DONE)
+            return r;
         in->steps++;
         x->stage = 1;
         double s = 0.0;
@@ -343,13 +318,7 @@ static int step(cx_exec *x, const cx_op *o, int64_t tick)
         for (int32_t m = 0; m < in->n_pub; m++) {
             const cx_pub *pb = &p->pubs[in->first_pub + m];
             ring *rg = &x->rings[pb->ring];
-            double a = (double)(tv + p->rings[pb->ring].delay);
-            if (p->rings[pb->ring].jitter != 0.0) {   /* links.py Ring.publish */
-                a = a + rg->draws[rg->k++];
-                if (a < rg->last) a = rg->last;
-            }
-            rg->last = a;
-            if (ring_push(rg, a, in->out_buf[pb->out])) {
+            if (lm_link_push(&rg->L, &rg->q, tv, &in->out_buf[pb->out]) < 0) {
                 set_event(x, CX_ERROR, o->inst, tick);
                 snprintf(x->ev.message, sizeof x->ev.message, "%s: out of memory for a history", in->name);
                 x->ended = 1;
@@ -451,7 +420,11 @@ CX_EXPORT int cx_run(cx_exec *x, int64_t until_tick, int64_t max_points)
             if (o->kind == CX_OP_COPY) {
                 in->in_buf[o->a] = x->I[o->b].out_buf[o->c];
             } else if (o->kind == CX_OP_RING) {
-                in->in_buf[o->a] = ring_read(&x->rings[o->b], tick);
+                in->in_buf[o->a] = *lm_queue_read(&x->rings[o->b].q, (double)tick, NULL);
+            } else if (o->kind == CX_OP_AGE) {
+                int64_t sent;
+                lm_queue_read(&x->rings[o->b].q, (double)tick, &sent);
+                in->in_buf[o->a] = (double)(tick - sent) / (double)p->base;
             } else {
                 int r = step(x, o, tick);
                 if (r != CX_DONE)
@@ -518,7 +491,7 @@ static int check(const cx_plan *p, const cx_instance *I, char *err, size_t errle
             if (o->a < 0 || (size_t)o->a >= in->n_in || o->b < 0 || o->b >= p->n_inst || o->c < 0
                 || (size_t)o->c >= I[o->b].n_out)
                 BAD("op %d: a copy out of range", k);
-        } else if (o->kind == CX_OP_RING) {
+        } else if (o->kind == CX_OP_RING || o->kind == CX_OP_AGE) {
             if (o->a < 0 || (size_t)o->a >= in->n_in || o->b < 0 || o->b >= p->n_rings) BAD("op %d: a ring read out of range", k);
         } else if (o->kind != CX_OP_STEP) {
             BAD("op %d: kind %d", k, o->kind);
@@ -559,35 +532,30 @@ CX_EXPORT cx_exec *cx_new(const cx_plan *plan, cx_instance *insts, char *err, si
         cx_free(x);
         return NULL;
     }
+    for (int32_t k = 0; k < plan->n_rings; k++) {
+        const cx_ring_plan *rp = &plan->rings[k];
+        lm_link_resume(&x->rings[k].L, &rp->p, &rp->g, rp->tpos, rp->spike_left, rp->bad, rp->last);
+        if (lm_queue_init(&x->rings[k].q, 1, 16)) {
+            if (err && errlen) snprintf(err, errlen, "out of memory");
+            cx_free(x);
+            return NULL;
+        }
+    }
     x->p = plan;
     x->I = insts;
     x->t_reached = plan->start;
     x->last_tick = plan->start;
-    for (int32_t k = 0; k < plan->n_rings; k++)
-        x->rings[k].last = -INFINITY;
     x->ev.inst = -1;
     return x;
 }
 
-CX_EXPORT int cx_ring_draws(cx_exec *x, int32_t r, const double *draws, size_t n)
+CX_EXPORT int cx_ring_push(cx_exec *x, int32_t r, double arrival, int64_t sent, double value)
 {
     if (r < 0 || r >= x->p->n_rings) return -1;
-    ring *rg = &x->rings[r];
-    if (n > rg->n_draws) {
-        double *d = realloc(rg->draws, n * sizeof(double));
-        if (!d) return -1;
-        rg->draws = d;
-    }
-    memcpy(rg->draws, draws, n * sizeof(double));
-    rg->n_draws = n;
-    rg->k = 0;
-    return 0;
-}
-
-CX_EXPORT int cx_ring_push(cx_exec *x, int32_t r, double arrival, double value)
-{
-    if (r < 0 || r >= x->p->n_rings) return -1;
-    return ring_push(&x->rings[r], arrival, value);
+    lm_queue *q = &x->rings[r].q;
+    if (q->len == 0)
+        return lm_queue_first(q, &value, sent);
+    return lm_queue_push(q, x->p->rings[r].p.order, arrival, sent, &value);
 }
 
 CX_EXPORT int cx_condition(cx_exec *x, int32_t cond)
@@ -643,12 +611,21 @@ static size_t state_write(const cx_exec *x, unsigned char *buf, size_t cap)
     put_i(&b, x->last_tick);
     for (int32_t r = 0; r < p->n_rings; r++) {
         const ring *rg = &x->rings[r];
-        put_i(&b, (int64_t)rg->len);
-        put(&b, rg->arr ? rg->arr + rg->head : NULL, rg->len * sizeof(double));
-        put(&b, rg->val ? rg->val + rg->head : NULL, rg->len * sizeof(double));
-        put_d(&b, rg->last);
-        put_i(&b, (int64_t)(rg->n_draws - rg->k));
-        put(&b, rg->draws ? rg->draws + rg->k : NULL, (rg->n_draws - rg->k) * sizeof(double));
+        const lm_queue *q = &rg->q;
+        size_t nv = (size_t)(q->nv > 0 ? q->nv : 1);
+        put(&b, &rg->L.g, sizeof rg->L.g);
+        put_i(&b, rg->L.tpos);
+        put_i(&b, rg->L.spike_left);
+        put_i(&b, rg->L.bad);
+        put_d(&b, rg->L.last);
+        put_i(&b, q->nv);
+        put_i(&b, q->len);
+        for (int64_t e = 0; e < q->len; e++) {
+            int64_t j = (q->head + e) % q->cap;
+            put_d(&b, q->arr[j]);
+            put_i(&b, q->sent[j]);
+            put(&b, q->vals + (size_t)j * nv, nv * sizeof(double));
+        }
     }
     for (int32_t i = 0; i < p->n_inst; i++) {
         const cx_instance *in = &x->I[i];
@@ -711,23 +688,27 @@ CX_EXPORT int cx_state_load(cx_exec *x, const void *buf, size_t n)
     x->pending = 0;
     for (int32_t r = 0; r < p->n_rings && !b.bad; r++) {
         ring *rg = &x->rings[r];
-        size_t len = (size_t)get_i(&b), cap = len > 16 ? len : 16;
-        double *a = malloc(cap * sizeof(double)), *v = malloc(cap * sizeof(double)), *d;
-        size_t nd;
-        if (!a || !v || b.bad || len > n) { free(a); free(v); return -1; }
-        get(&b, a, len * sizeof(double));
-        get(&b, v, len * sizeof(double));
-        free(rg->arr);
-        free(rg->val);
-        rg->arr = a, rg->val = v, rg->head = 0, rg->len = len, rg->cap = cap;
-        rg->last = get_d(&b);
-        nd = (size_t)get_i(&b);
-        if (b.bad || nd > n) return -1;
-        d = malloc((nd ? nd : 1) * sizeof(double));
-        if (!d) return -1;
-        get(&b, d, nd * sizeof(double));
-        free(rg->draws);
-        rg->draws = d, rg->n_draws = nd, rg->k = 0;
+        lm_queue *q = &rg->q;
+        int64_t nvq, len;
+        size_t nv;
+        get(&b, &rg->L.g, sizeof rg->L.g);
+        rg->L.tpos = get_i(&b);
+        rg->L.spike_left = get_i(&b);
+        rg->L.bad = (int)get_i(&b);
+        rg->L.last = get_d(&b);
+        nvq = get_i(&b);
+        len = get_i(&b);
+        if (b.bad || nvq != q->nv || len < 0 || (size_t)len > n) return -1;
+        nv = (size_t)(nvq > 0 ? nvq : 1);
+        lm_queue_free(q);
+        if (lm_queue_init(q, (int)nvq, len > 16 ? len : 16)) return -1;
+        for (int64_t j = 0; j < len && !b.bad; j++) {
+            q->arr[j] = get_d(&b);
+            q->sent[j] = get_i(&b);
+            get(&b, q->vals + (size_t)j * nv, nv * sizeof(double));
+        }
+        q->head = 0;
+        q->len = len;
     }
     for (int32_t i = 0; i < p->n_inst && !b.bad; i++) {
         cx_instance *in = &x->I[i];
@@ -745,11 +726,8 @@ CX_EXPORT void cx_free(cx_exec *x)
 {
     if (!x) return;
     if (x->rings) {
-        for (int32_t k = 0; k < x->p->n_rings; k++) {
-            free(x->rings[k].arr);
-            free(x->rings[k].val);
-            free(x->rings[k].draws);
-        }
+        for (int32_t k = 0; k < x->p->n_rings; k++)
+            lm_queue_free(&x->rings[k].q);
         free(x->rings);
     }
     free(x->stack);

@@ -12,8 +12,7 @@ from __future__ import annotations
 
 import ctypes
 
-from . import DEFER, DONE, DRAWS, ERROR, FAILED, NONFINITE, PAUSED, ROWS_FULL, STOP, TERMINATE, library
-from ..links import DRAW_BLOCK
+from . import DEFER, DONE, ERROR, FAILED, NONFINITE, PAUSED, ROWS_FULL, STOP, TERMINATE, library
 from .planner import make_plan
 
 BATCH = 256
@@ -64,21 +63,14 @@ def run(run, cp, periodic: list, names: dict) -> None:
         run.tick = lib.cx_last_tick(x)
 
     try:
-        for r, a, v in cp.ring_init:
-            if lib.cx_ring_push(x, r, a, v):
+        for r, a, sent, v in cp.ring_init:
+            if lib.cx_ring_push(x, r, a, sent, v):
                 raise MemoryError("the C executor's histories")
         ev = lib.cx_last_event(x).contents
         E = run.E
         while True:
             code = cx_run(x, E, BATCH)
             flush()
-            if code == DRAWS:
-                # the next draws of a jittered connection, as links.py Ring.publish makes them
-                ring = cp.rings[ev.ring]
-                draws = ring.rng.random(DRAW_BLOCK) * ring.jit
-                if lib.cx_ring_draws(x, ev.ring, draws.ctypes.data, DRAW_BLOCK):
-                    raise MemoryError("the C executor's draws")
-                continue
             if code == PAUSED or code == ROWS_FULL:
                 if signals.signum:
                     sync()

@@ -76,9 +76,11 @@ def export_container(source, target, *, fmi: int = 2, overrides: dict | None = N
 
         from fmpy import read_model_description
 
+        from ..archives import read_member
+
         path = scen.instances[name].fmu.path
         with zipfile.ZipFile(path) as z:
-            for u, el in modeldesc.unit_elements(z.read("modelDescription.xml")).items():
+            for u, el in modeldesc.unit_elements(read_member(z, "modelDescription.xml", str(path))).items():
                 units.setdefault(u, el)
         cs = read_model_description(str(path), validate=False).coSimulation
         state, serialize = state and cs.canGetAndSetFMUstate, serialize and cs.canSerializeFMUstate

@@ -12,6 +12,7 @@ import tempfile
 import zipfile
 from pathlib import Path, PurePosixPath
 
+from ..archives import ArchiveError, check_archive, read_member
 from ..model import Scenario
 from ..problems import ScenarioError
 from .interface import Interface
@@ -52,16 +53,14 @@ def _escape(text: str) -> str:
     return "".join(out) or "%00"
 
 
-def _safe_members(z: zipfile.ZipFile, fmu: Path) -> list[zipfile.ZipInfo]:
-    """The members of an inner FMU, each checked to stay inside its folder."""
-    members = []
-    for info in z.infolist():
-        p = PurePosixPath(info.filename.replace("\\", "/"))
-        if p.is_absolute() or ".." in p.parts or (p.parts and ":" in p.parts[0]):
-            raise ScenarioError([f"{fmu}: member {info.filename!r} would be extracted outside the FMU's "
-                                 "folder; fix: rebuild that FMU (its archive is unsafe)"])
-        members.append(info)
-    return members
+def _members(z: zipfile.ZipFile, fmu: Path) -> list[zipfile.ZipInfo]:
+    """The members of an inner FMU, names and sizes checked (``archives.check_archive``: no
+    zip-slip, within the limits)."""
+    try:
+        check_archive(z, str(fmu))
+    except ArchiveError as e:
+        raise ScenarioError([str(e)]) from None
+    return z.infolist()
 
 
 def nest_fmus(scen: Scenario, names: list[str]) -> dict[str, str]:
@@ -189,6 +188,10 @@ def _write_archive(part: Path, md: bytes, lib: Path, src: Path, cfg: str, scen: 
             done.add(folder)
             path = Path(scen.instances[name].fmu.path)
             with zipfile.ZipFile(path) as inner:
-                for info in _safe_members(inner, path):
+                for info in _members(inner, path):
                     if not info.is_dir():
-                        z.writestr(f"resources/{folder}/{info.filename}", inner.read(info))
+                        try:
+                            data = read_member(inner, info.filename, str(path), "MAX_ENTRY_BYTES")
+                        except ArchiveError as e:
+                            raise ScenarioError([str(e)]) from None
+                        z.writestr(f"resources/{folder}/{info.filename}", data)

@@ -10,15 +10,16 @@ Layout (whitespace-separated tokens; ``cexec.h`` has the meaning of every field)
     instances: per instance  fmi n_in in_vr* n_out (out_vr name)* n_rec first_pub n_pub first_cond n_cond
     head N (tick first_op n_ops reach steps)*      cycle N ...      tail N ...
     ops N (kind inst a b c h)*
-    pubs N (ring out)*      rings N (delay jitter sequence)*
-    draws N (n draw*)*                             the jitter draws of the run, per distinct sequence
+    pubs N (ring out)*
+    rings N (lm_params fields* s_hi s_lo i_hi i_lo tpos spike_left bad last sent n_trace trace*)*
     conds N (after first n status message expr)*      cond_list N index*
     expr N (op inst idx value)*
 
-Values that must round-trip (step sizes, constants, draws) are written with ``repr``.  A link
-with jitter gets the draws the run makes (``links.Ring``: its numpy Generator seeded with
-``[seed, connection index]``, blocks of ``links.DRAW_BLOCK``), as many as its producer publishes
-before stop, fixed at export; the executor asks for them block by block (``CX_DRAWS``).
+Values that must round-trip (step sizes, constants, link parameters) are written with ``repr``.
+A ring is the planner's ``cx_ring_plan``: the link model's ``lm_params`` (``_LINK_FIELDS``, the
+trace apart) and its generator's state at the start (64-bit halves as signed integers), so the
+executor draws every arrival itself (``linkmodel.c``, the twin of ``linkmodel.py``); ``sent``
+is the send tick of the value it holds before the first point.
 """
 from __future__ import annotations
 
@@ -47,43 +48,35 @@ def _points(p, name: str, Point) -> list[str]:
     return [f"{name} {len(pts)}"] + [f"{q.tick} {q.first_op} {q.n_ops} {q.reach} {q.steps}" for q in pts]
 
 
-def _publications(I, S: int, E: int) -> int:
-    """How many values instance I publishes before stop (one per step)."""
-    if not I.continuous:
-        first = S + I.spec.phase_ticks
-        return 0 if first >= E else (E - 1 - first) // I.period + 1
-    n, t = 0, S
-    while t < E:
-        n += 1
-        t = I.next_point(t, E)
-    return n
+_LINK_FIELDS = ("delay_ticks", "jitter_ticks", "ticks_per_second", "random", "loss_model", "loss", "p_gb", "p_bg",
+                "loss_good", "loss_bad", "dist", "delay_mean", "delay_std", "delay_median", "delay_sigma",
+                "spike_p", "spike_delay", "spike_len", "order")
 
 
-def _draws(cp) -> tuple[list[list[float]], list[int]]:
-    """(the distinct draw sequences, per ring its sequence or -1): each jittered ring's draws for
-    every publication of its producer, in the blocks ``links.Ring`` draws them."""
-    from ..links import DRAW_BLOCK
+def _s64(v: int) -> int:
+    """A 64-bit unsigned half as the signed integer of the same bits (the reader's strtoll)."""
+    return v - (1 << 64) if v >= 1 << 63 else v
 
-    S, E = cp.plan.start, cp.plan.stop
-    producer = {}
-    for I in cp.insts:
-        for ring, _ in I.pubs:
-            producer[id(ring)] = I
-    seqs, seq_of = [], []
-    for ring in cp.rings:
-        if not ring.jit:
-            seq_of.append(-1)
-            continue
-        n = _publications(producer[id(ring)], S, E)
-        d: list[float] = []
-        while len(d) < n:
-            d.extend((ring.rng.random(DRAW_BLOCK) * ring.jit).tolist())
-        if d in seqs:
-            seq_of.append(seqs.index(d))
-        else:
-            seq_of.append(len(seqs))
-            seqs.append(d)
-    return seqs, seq_of
+
+def _ring_lines(cp, rings) -> list[str]:
+    """Per ring: its link model and state (the planner's ``cx_ring_plan``), the send tick of
+    the held value and the trace's delays."""
+    sent = {}
+    for r, _a, t, _v in cp.ring_init:
+        if r in sent:
+            raise ScenarioError([f"link {r} has history before the first point; fix: export the scenario "
+                                 "before any point runs"])
+        sent[r] = t
+    lines = []
+    for k, r in enumerate(rings):
+        lp, g = r.p, r.g
+        trace = [lp.trace[j] for j in range(lp.trace_n)]
+        vals = [repr(getattr(lp, n)) for n in _LINK_FIELDS]
+        vals += [str(_s64(v)) for v in (g.s_hi, g.s_lo, g.i_hi, g.i_lo)]
+        vals += [str(r.tpos), str(r.spike_left), str(r.bad), repr(r.last), str(sent.get(k, cp.plan.start)),
+                 str(len(trace))] + [repr(d) for d in trace]
+        lines.append(" ".join(vals))
+    return lines
 
 
 def serialise(cp, scen: Scenario) -> str:
@@ -106,9 +99,7 @@ def serialise(cp, scen: Scenario) -> str:
     pubs = _items(p, "pubs", Pub)
     lines += [f"pubs {len(pubs)}"] + [f"{u.ring} {u.out}" for u in pubs]
     rings = _items(p, "rings", RingPlan)
-    seqs, seq_of = _draws(cp)
-    lines += [f"rings {len(rings)}"] + [f"{r.delay} {r.jitter!r} {seq_of[k]}" for k, r in enumerate(rings)]
-    lines += [f"draws {len(seqs)}"] + [f"{len(d)} " + " ".join(map(repr, d)) for d in seqs]
+    lines += [f"rings {len(rings)}"] + _ring_lines(cp, rings)
     conds = _items(p, "conds", Cond)
     lines.append(f"conds {len(conds)}")
     for c, sc in zip(conds, scen.stop_when):
@@ -139,5 +130,7 @@ def plan_text(scen: Scenario) -> tuple[str, list[Path]]:
             raise ScenarioError([f"{scen.name}: the C executor cannot run this scenario: {cp}; a container "
                                  "runs its schedule with it; fix: change what it names"])
         text = serialise(cp, scen)
-    sources = sorted(CEXEC_DIR.glob("*.c")) + sorted(CEXEC_DIR.glob("*.h")) + [C_DIR / "container_exec.c"]
+    from ..cexec import SOURCES
+
+    sources = [CEXEC_DIR / n for n in SOURCES] + sorted(CEXEC_DIR.glob("*.h")) + [C_DIR / "container_exec.c"]
     return text, sources

@@ -26,11 +26,8 @@ typedef struct {
     cx_op *ops;
     cx_pub *pubs;
     cx_ring_plan *rings;
-    int32_t *ring_seq;      /* per ring: its draw sequence, or -1 */
-    size_t *ring_used;      /* per ring: the draws handed over */
-    int32_t n_seq;
-    size_t *seq_n;
-    double **seq;
+    int64_t *ring_sent;     /* per ring: the send tick of the value held before the first point */
+    double **traces;        /* per ring: its trace's delays (lm_params.trace points into them) */
     cx_cond *conds;
     cond_text *texts;
     int32_t *cond_list;
@@ -151,25 +148,40 @@ static int parse_rest(cfg_reader *r, ctx *c, char *err, size_t n)
     NEED(count(r, "rings", &v), "rings");
     p->n_rings = (int32_t)v;
     c->rings = (cx_ring_plan *)alloc((size_t)v, sizeof(cx_ring_plan));
-    c->ring_seq = (int32_t *)alloc((size_t)v, sizeof(int32_t));
-    c->ring_used = (size_t *)alloc((size_t)v, sizeof(size_t));
+    c->ring_sent = (int64_t *)alloc((size_t)v, sizeof(int64_t));
+    c->traces = (double **)alloc((size_t)v, sizeof(double *));
     for (k = 0; k < p->n_rings; k++) {
-        NEED(ct_tok_long(r, &a[0]) && ct_tok_double(r, &c->rings[k].jitter) && ct_tok_long(r, &a[1]), "ring");
-        c->rings[k].delay = a[0];
-        c->ring_seq[k] = (int32_t)a[1];
+        cx_ring_plan *rp = &c->rings[k];
+        lm_params *lp = &rp->p;
+        long long u[4], t[5];
+        int j;
+        NEED(ct_tok_long(r, &t[0]) && ct_tok_double(r, &lp->jitter_ticks) &&
+             ct_tok_double(r, &lp->ticks_per_second) && ct_tok_long(r, &t[1]) && ct_tok_long(r, &t[2]) &&
+             ct_tok_double(r, &lp->loss) && ct_tok_double(r, &lp->p_gb) && ct_tok_double(r, &lp->p_bg) &&
+             ct_tok_double(r, &lp->loss_good) && ct_tok_double(r, &lp->loss_bad) && ct_tok_long(r, &t[3]) &&
+             ct_tok_double(r, &lp->delay_mean) && ct_tok_double(r, &lp->delay_std) &&
+             ct_tok_double(r, &lp->delay_median) && ct_tok_double(r, &lp->delay_sigma) &&
+             ct_tok_double(r, &lp->spike_p) && ct_tok_double(r, &lp->spike_delay) &&
+             ct_tok_double(r, &lp->spike_len) && ct_tok_long(r, &t[4]), "ring's link model");
+        lp->delay_ticks = t[0];
+        lp->random = (int)t[1];
+        lp->loss_model = (int)t[2];
+        lp->dist = (int)t[3];
+        lp->order = (int)t[4];
+        for (j = 0; j < 4; j++) NEED(ct_tok_long(r, &u[j]), "ring's generator state");
+        rp->g.s_hi = (uint64_t)u[0], rp->g.s_lo = (uint64_t)u[1], rp->g.i_hi = (uint64_t)u[2];
+        rp->g.i_lo = (uint64_t)u[3];
+        NEED(ct_tok_long(r, &a[0]) && ct_tok_long(r, &a[1]) && ct_tok_long(r, &a[2]) &&
+             ct_tok_double(r, &rp->last) && ct_tok_long(r, &a[3]) && ct_tok_long(r, &a[4]) && a[4] >= 0 &&
+             a[4] < 100000000, "ring's state");
+        rp->tpos = a[0], rp->spike_left = a[1], rp->bad = (int32_t)a[2];
+        c->ring_sent[k] = a[3];
+        lp->trace_n = a[4];
+        c->traces[k] = (double *)alloc((size_t)a[4], sizeof(double));
+        NEED(c->traces[k], "ring's trace (out of memory)");
+        for (j = 0; j < a[4]; j++) NEED(ct_tok_double(r, &c->traces[k][j]), "ring's trace");
+        lp->trace = c->traces[k];
     }
-    NEED(count(r, "draws", &v), "draws");
-    c->n_seq = (int32_t)v;
-    c->seq_n = (size_t *)alloc((size_t)v, sizeof(size_t));
-    c->seq = (double **)alloc((size_t)v, sizeof(double *));
-    for (k = 0; k < c->n_seq; k++) {
-        size_t j;
-        NEED(ct_tok_long(r, &a[0]) && a[0] >= 0, "draw sequence");
-        c->seq_n[k] = (size_t)a[0];
-        c->seq[k] = (double *)alloc(c->seq_n[k], sizeof(double));
-        for (j = 0; j < c->seq_n[k]; j++) NEED(ct_tok_double(r, &c->seq[k][j]), "draw");
-    }
-    for (k = 0; k < p->n_rings; k++) NEED(c->ring_seq[k] < c->n_seq, "ring's draw sequence");
     NEED(count(r, "conds", &v), "conds");
     p->n_conds = (int32_t)v;
     c->conds = (cx_cond *)alloc((size_t)v, sizeof(cx_cond));
@@ -291,8 +303,8 @@ void cte_free(ct_container *ct)
         if (c->out_names) free(c->out_names[k]);
     }
     free(c->insts); free(c->out_names); free(c->head); free(c->cycle); free(c->tail); free(c->ops);
-    for (k = 0; c->seq && k < c->n_seq; k++) free(c->seq[k]);
-    free(c->seq); free(c->seq_n); free(c->ring_seq); free(c->ring_used);
+    for (k = 0; c->traces && k < c->plan.n_rings; k++) free(c->traces[k]);
+    free(c->traces); free(c->ring_sent);
     free(c->pubs); free(c->rings); free(c->conds); free(c->texts); free(c->cond_list); free(c->expr);
     free(c);
     ct->exec = NULL;
@@ -338,7 +350,7 @@ int cte_start(ct_container *ct)
         const cx_instance *ci = &c->insts[k];
         for (j = 0; j < ci->n_pub; j++) {
             const cx_pub *u = &c->pubs[ci->first_pub + j];
-            if (cx_ring_push(c->x, u->ring, -INFINITY, ci->out_buf[u->out])) {
+            if (cx_ring_push(c->x, u->ring, -INFINITY, c->ring_sent[u->ring], ci->out_buf[u->out])) {
                 ct_fail(ct, "out of memory (the links' histories)");
                 return CT_FATAL;
             }
@@ -434,30 +446,6 @@ static int stopped(ct_container *ct, ctx *c, const cx_event *ev, int deferred)
     return CT_DISCARD;
 }
 
-/* a jittered link's next draws (the export's, in the run's blocks) */
-static int give_draws(ct_container *ct, ctx *c, int32_t ring)
-{
-    int32_t q = (ring >= 0 && ring < c->plan.n_rings) ? c->ring_seq[ring] : -1;
-    size_t left, n;
-    if (q < 0) {
-        ct_fail(ct, "the C executor asked for draws of link %d, which has no jitter", (int)ring);
-        return CT_ERROR;
-    }
-    left = c->seq_n[q] - c->ring_used[ring];
-    n = left < 1024 ? left : 1024;
-    if (n == 0) {
-        ct_fail(ct, "link %d has used the jitter draws of the export (one per publication before the "
-                "scenario's stop)", (int)ring);
-        return CT_ERROR;
-    }
-    if (cx_ring_draws(c->x, ring, c->seq[q] + c->ring_used[ring], n)) {
-        ct_fail(ct, "out of memory (the links' draws)");
-        return CT_FATAL;
-    }
-    c->ring_used[ring] += n;
-    return CT_OK;
-}
-
 int cte_run_until(ct_container *ct, int64_t tick)
 {
     ctx *c = (ctx *)ct->exec;
@@ -487,9 +475,6 @@ int cte_run_until(ct_container *ct, int64_t tick)
             return stopped(ct, c, ev, 0);
         case CX_DEFER:
             return stopped(ct, c, ev, 1);
-        case CX_DRAWS:
-            if ((st = give_draws(ct, c, ev->ring)) != CT_OK) return st;
-            continue;
         default:
             ct_fail(ct, "the C executor: %s", ev->message);
             return CT_ERROR;
@@ -501,38 +486,24 @@ int cte_run_until(ct_container *ct, int64_t tick)
 size_t cte_state_size(ct_container *ct)
 {
     ctx *c = (ctx *)ct->exec;
-    return sizeof(int64_t) * (1 + (size_t)c->plan.n_rings) + cx_state_size(c->x);
+    return sizeof(int64_t) + cx_state_size(c->x);
 }
 
 int cte_state_save(ct_container *ct, unsigned char *buf, size_t n)
 {
     ctx *c = (ctx *)ct->exec;
     int64_t v = c->done;
-    int32_t r;
-    size_t at = 0;
     if (n < cte_state_size(ct)) return -1;
     memcpy(buf, &v, sizeof v);
-    at += sizeof v;
-    for (r = 0; r < c->plan.n_rings; r++) {
-        v = (int64_t)c->ring_used[r];
-        memcpy(buf + at, &v, sizeof v);
-        at += sizeof v;
-    }
-    return cx_state_save(c->x, buf + at, n - at);
+    return cx_state_save(c->x, buf + sizeof v, n - sizeof v);
 }
 
 int cte_state_load(ct_container *ct, const unsigned char *buf, size_t n)
 {
     ctx *c = (ctx *)ct->exec;
     int64_t v;
-    int32_t r;
-    size_t at = sizeof(int64_t) * (1 + (size_t)c->plan.n_rings);
-    if (n < at) return -1;
+    if (n < sizeof v) return -1;
     memcpy(&v, buf, sizeof v);
     c->done = (int)v;
-    for (r = 0; r < c->plan.n_rings; r++) {
-        memcpy(&v, buf + sizeof(int64_t) * (1 + (size_t)r), sizeof v);
-        c->ring_used[r] = (size_t)v;
-    }
-    return cx_state_load(c->x, buf + at, n - at);
+    return cx_state_load(c->x, buf + sizeof v, n - sizeof v);
 }
