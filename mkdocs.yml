@@ -11,6 +11,7 @@ nav:
       - Tuning: guide/tuning.md
       - Using the FMUs in other tools: guide/other-tools.md
       - The closed loop in your tool: guide/closed-loop-in-your-tool.md
+      - Platforms (Linux, Windows, macOS): guide/platforms.md
       - Importing a third-party FMU: guide/third-party-fmus.md
       - "The FMUs' interface and reference results": guide/fmu-interface.md
       - Performance: guide/performance.md

@@ -100,7 +100,7 @@ def bench_container(reps: int, log, cycles: int = 10_000) -> dict:
 
     with tempfile.TemporaryDirectory(prefix="container-bench-") as t:
         tmp = Path(t)
-        host_src = next(p for p in (C_HOSTS / "fmi_host.c", C_HOSTS / "fmi2_host.c") if p.exists())
+        host_src = C_HOSTS / "fmi_host.c"
         host = _cc(host_src, tmp / "host")
         if export_fmu_command(str(SCENARIO), out=str(tmp / "loop.fmu")) != 0:
             raise RuntimeError("export-fmu of table1_asmc failed")

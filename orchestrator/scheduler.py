@@ -181,14 +181,7 @@ def prepared_run(scen: Scenario, options: RunOptions | None = None) -> PreparedR
 
     runner = _Runner(scen, Path("."), "fmi", [], None, StopFlag(), "memory",
                      options if options is not None else RunOptions())
-    runner._plan()
-    prepared = PreparedRun(runner)
-    try:
-        runner._setup_instances()
-    except BaseException:
-        prepared.close()
-        raise
-    return prepared
+    return runner.prepare()
 
 
 class _Runner:
@@ -212,6 +205,17 @@ class _Runner:
         self.t_reached = None
         self.executor: dict | None = None    # which loop ran the points, and why (master_loop)
         self.timing: dict = {}
+
+    def prepare(self) -> PreparedRun:
+        """Planned and set up, not stepped (:func:`prepared_run`); the instances freed on failure."""
+        self._plan()
+        prepared = PreparedRun(self)
+        try:
+            self._setup_instances()
+        except BaseException:
+            prepared.close()
+            raise
+        return prepared
 
     def _plan(self):
         plan = make_plan(self.scen, self.algorithm)

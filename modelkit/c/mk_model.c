@@ -2,6 +2,9 @@
  * (mk_fail), Python's repr of a float (mk_repr) and the parameter checks (mk_check_*), the C side
  * of modelkit/schema.py's.  No FMI in it: a model and these helpers compile and run without any
  * FMU framework (benchmarks/c_loop links them directly). */
+#if defined(__MINGW32__) && !defined(__USE_MINGW_ANSI_STDIO)
+#define __USE_MINGW_ANSI_STDIO 1   /* Windows: C99's vsnprintf and strtod (messages, mk_repr), not msvcrt's */
+#endif
 #include <math.h>
 #include <stdarg.h>
 #include <stdio.h>

@@ -89,7 +89,9 @@ MK_INTERNAL int mk_step(MkVars *v, struct MkState *s, double t, double h, MkErro
 /* helpers the model kit provides to models (mk_model.c) */
 /* printf-like: writes the message into err, returns 1 (so `return mk_fail(...)`) */
 MK_INTERNAL int mk_fail(MkError *err, const char *fmt, ...)
-#if defined(__GNUC__)
+#if defined(__MINGW32__)
+    __attribute__((format(gnu_printf, 2, 3)))   /* mk_model.c uses mingw's C99 printf */
+#elif defined(__GNUC__)
     __attribute__((format(printf, 2, 3)))
 #endif
     ;

@@ -53,7 +53,7 @@ def test_fmpy_simulate_fmu_three_times_in_one_process(loop, run):
 def _c_host(tmp_path) -> Path:
     import fmpy
 
-    src = next((p for p in (C_HOSTS / "fmi_host.c", C_HOSTS / "fmi2_host.c") if p.exists()))
+    src = C_HOSTS / "fmi_host.c"
     exe = tmp_path / "host"
     subprocess.run([os.environ.get("CC", "cc"), "-O1", f"-I{Path(fmpy.__file__).parent / 'c-code'}", str(src),
                     "-o", str(exe), "-ldl"], check=True)
@@ -62,8 +62,6 @@ def _c_host(tmp_path) -> Path:
 
 @pytest.mark.parametrize("fmi", [2, 3])
 def test_the_plain_c_host_with_no_python(loop, run, tmp_path, fmi):
-    if fmi == 3 and not (C_HOSTS / "fmi_host.c").exists():
-        pytest.skip("the FMI 3.0 C host (tests/c_host/fmi_host.c, the windows branch's) is not here yet")
     _, data, base = run
     fmu = loop if fmi == 2 else export("hover.toml", tmp_path / "loop3.fmu", f"stop={STOP}", fmi=3)
     outs = _outputs(fmu)
