@@ -130,6 +130,13 @@ def _cmd_export_ssp(args) -> int:
     return export_command(args.scenario, out=args.out, overrides=args.overrides, flavour=args.flavour)
 
 
+def _cmd_export_fmu(args) -> int:
+    from quadfmu.container import export_fmu_command
+
+    return export_fmu_command(args.scenario, out=args.out, overrides=args.overrides, fmi=args.fmi,
+                              expose=args.expose, flavour=args.flavour)
+
+
 def _with_flavour(run):
     """`quadfmu run`: the orchestrator's generic command, with --flavour applied as INST.fmu
     overrides (quadfmu.flavours.flavour_overrides) before it parses them."""
@@ -192,6 +199,34 @@ def _add_plot(sub) -> None:
     p.set_defaults(func=_cmd_plot)
 
 
+def _add_tune(sub) -> None:
+    p = sub.add_parser("tune", help="find a controller's gains with Optuna, each trial's runs on Dask")
+    p.add_argument("tuning", help="a tuning file (TOML), e.g. scenarios/tuning/asmc.toml")
+    p.add_argument("--trials", type=int, default=None, help="finished trials the study should hold (default: the file's)")
+    p.add_argument("--scheduler", default=None, help="address of a running Dask scheduler "
+                                                    "(default: a local cluster)")
+    p.add_argument("--workers", type=int, default=None, help="local worker processes (default: one per core)")
+    p.add_argument("--out", default=None, help="output folder (default out/tune/NAME); rerun to resume")
+    p.add_argument("--force", action="store_true", help="replace an earlier study in DIR (another tuning "
+                   "file's, or this one's to start over) instead of resuming it")
+    _add_flavour(p, default="native")
+    p.set_defaults(func=_cmd_tune)
+
+
+def _add_export_fmu(sub) -> None:
+    p = sub.add_parser("export-fmu", help="a scenario as one co-simulation FMU (its FMUs inside, its schedule, "
+                       "links and seeds run in C): the closed loop in any FMI tool")
+    p.add_argument("scenario", help="scenario file (.toml)")
+    p.add_argument("-o", "--out", default=None, help="FMU to write (default NAME.fmu)")
+    p.add_argument("--fmi", type=int, choices=(2, 3), default=2, help="the container's FMI version (default 2)")
+    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a scenario value before exporting (as for run)")
+    p.add_argument("--expose", action="append", default=[], metavar="INST.IN,...",
+                   help="inner inputs no connection feeds, made inputs of the container")
+    _add_flavour(p, default="native")
+    p.set_defaults(func=_cmd_export_fmu)
+
+
 def build_parser() -> argparse.ArgumentParser:
     from orchestrator.cli import add_engine_option
 
@@ -245,17 +280,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_flavour(p)
     p.set_defaults(func=_cmd_sweep)
 
-    p = sub.add_parser("tune", help="find a controller's gains with Optuna, each trial's runs on Dask")
-    p.add_argument("tuning", help="a tuning file (TOML), e.g. scenarios/tuning/asmc.toml")
-    p.add_argument("--trials", type=int, default=None, help="finished trials the study should hold (default: the file's)")
-    p.add_argument("--scheduler", default=None, help="address of a running Dask scheduler "
-                                                    "(default: a local cluster)")
-    p.add_argument("--workers", type=int, default=None, help="local worker processes (default: one per core)")
-    p.add_argument("--out", default=None, help="output folder (default out/tune/NAME); rerun to resume")
-    p.add_argument("--force", action="store_true", help="replace an earlier study in DIR (another tuning "
-                   "file's, or this one's to start over) instead of resuming it")
-    _add_flavour(p, default="native")
-    p.set_defaults(func=_cmd_tune)
+    _add_tune(sub)
 
     p = sub.add_parser("export-ssp", help="a scenario as an SSP 1.0 archive (FMUs inside; libcosim loads it, "
                        "`quadfmu run system.ssp` runs it)")
@@ -265,6 +290,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="override a scenario value before exporting (as for run)")
     _add_flavour(p, default="native")   # portable: other tools cannot run the pythonfmu FMUs
     p.set_defaults(func=_cmd_export_ssp)
+
+    _add_export_fmu(sub)
 
     try:  # the orchestrator's generic commands (run, info, export)
         from orchestrator.cli import add_run_subcommands
