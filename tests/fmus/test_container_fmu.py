@@ -72,7 +72,7 @@ def test_python_flavour_is_refused_naming_the_instance_and_the_fix(fmu_dir, tmp_
     rc = export_fmu_command("scenarios/hover.toml", out=str(target), flavour="python")
     err = capsys.readouterr().err
     assert rc == 2 and not target.exists()
-    assert "instances.ctrl.fmu: ASMC.fmu is a pythonfmu FMU" in err and "--flavour native" in err
+    assert "instances.ctrl.fmu: ASMC.fmu is a pythonfmu FMU" in err and "--fmus native" in err
 
 
 def test_expose_names_a_free_input_only(fmu_dir, tmp_path, capsys):
