@@ -288,15 +288,8 @@ def read_trace(path: Path) -> tuple[tuple | None, str | None]:
     return tuple(out), None
 
 
-def validate_link(keys: tuple, c: dict, base_dir: Path, P, ovf) -> LinkParams | None:
-    """The link model of connection ``c`` (already merged with its preset); None when it has
-    none of the link keys (a plain delay / jitter connection) or a problem was added.
-    ``ovf(key)`` is the ``--set`` key that gave ``key``, if any."""
-    given = {k: c[k] for k in LINK_KEYS if k in c and k != "preset"}
-    if not given:
-        return None
-    n0 = len(P.items)
-    p = LinkParams(source=dict(given))
+def _validate_loss(p: LinkParams, keys: tuple, c: dict, P, ovf) -> None:
+    """loss_model, the probabilities (loss, Gilbert-Elliott's four, spike_p) and their combinations."""
     if "loss_model" in c:
         if c["loss_model"] not in LOSS_MODELS:
             P.add(keys + ("loss_model",), f"unknown loss_model {c['loss_model']!r}",
@@ -317,6 +310,10 @@ def validate_link(keys: tuple, c: dict, base_dir: Path, P, ovf) -> LinkParams | 
             if k in c:
                 P.add(keys + (k,), f"{k} without loss_model = \"gilbert-elliott\"",
                       "add loss_model = \"gilbert-elliott\" or remove the key", override=ovf(k))
+
+
+def _validate_delay(p: LinkParams, keys: tuple, c: dict, base_dir: Path, P, ovf) -> None:
+    """delay_dist and the keys of each distribution (a trace file read and checked)."""
     dist_keys = {"normal": ("delay_mean", "delay_std"), "lognormal": ("delay_median", "delay_sigma"),
                  "trace": ("delay_trace",)}
     dist = c.get("delay_dist")
@@ -356,6 +353,10 @@ def validate_link(keys: tuple, c: dict, base_dir: Path, P, ovf) -> LinkParams | 
                       "give a file with one delay >= 0 in seconds per line", override=ovf("delay_trace"))
             else:
                 p.trace, p.trace_file = tr, str(path)
+
+
+def _validate_spikes_order_age(p: LinkParams, keys: tuple, c: dict, P, ovf) -> None:
+    """spike_delay / spike_len, order and age_to."""
     for k, lo, what in (("spike_delay", 0.0, "a delay >= 0 (s)"), ("spike_len", 1.0, "a mean length >= 1 (samples)")):
         if k in c:
             v = _num(P, keys, c, k, ovf(k), lo, what=what)
@@ -376,6 +377,21 @@ def validate_link(keys: tuple, c: dict, base_dir: Path, P, ovf) -> LinkParams | 
                   override=ovf("age_to"))
         else:
             p.age_to = tuple(a.split(".", 1))
+
+
+def validate_link(keys: tuple, c: dict, base_dir: Path, P, ovf) -> LinkParams | None:
+    """The link model of connection ``c`` (already merged with its preset); None when it has
+    none of the link keys (a plain delay / jitter connection) or a problem was added.
+    ``ovf(key)`` is the ``--set`` key that gave ``key``, if any.  The problems come in the order of
+    the keys' groups: loss, delay distribution, spikes, order, age_to."""
+    given = {k: c[k] for k in LINK_KEYS if k in c and k != "preset"}
+    if not given:
+        return None
+    n0 = len(P.items)
+    p = LinkParams(source=dict(given))
+    _validate_loss(p, keys, c, P, ovf)
+    _validate_delay(p, keys, c, base_dir, P, ovf)
+    _validate_spikes_order_age(p, keys, c, P, ovf)
     return p if len(P.items) == n0 else None
 
 

@@ -46,7 +46,7 @@ def _cmd_plot(args) -> int:
     from orchestrator import load_run, load_run_info
     from orchestrator.results import run_units
 
-    from quadfmu.analysis import plant_constants, plot_run, plot_variables, run_events, run_title
+    from quadfmu.figures import plant_constants, plot_run, plot_variables, run_events, run_title
 
     _started()
 

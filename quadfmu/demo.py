@@ -18,7 +18,8 @@ SCENARIO = REPO / "scenarios" / "spiral_asmc_faults.toml"
 def run_demo(out: Path) -> int:
     from orchestrator import run_scenario, summary_text
 
-    from quadfmu.analysis import plot_run, summary_line
+    from quadfmu.analysis import summary_line
+    from quadfmu.figures import plot_run
 
     if not (DEFAULT_OUT / "QuadrotorPlant.fmu").exists():
         print(f"FMUs missing in {DEFAULT_OUT}: run `quadfmu build` first")

@@ -47,6 +47,7 @@ import time
 from pathlib import Path
 
 from . import paper  # noqa: F401 - registers the experiments
+from . import studies  # noqa: F401 - and the sections after them, in report order
 # opt-in sections (`--sweeps`): a module beside paper.py registering @experiment(..., opt_in="sweeps"),
 # imported here on one line of its own
 from . import links_study  # noqa: F401 - the bursty-link study (--sweeps)
@@ -81,7 +82,7 @@ def _header(backend: str, seeds: int, stop: float | None, flavour: str = "python
             "rotor thrust commands per second, mean over rotors (N/s); peak variation = largest change of a "
             "thrust command between two samples (N); recovery = time after the drop until the altitude "
             "error stays within 5 cm.", "",
-            "Verdicts: each claim's rule (metric, comparison, threshold: `quadfmu/reproduce/paper.py`, fixed before "
+            "Verdicts: each claim's rule (metric, comparison, threshold: `quadfmu/reproduce/paper.py` and `studies.py`, fixed before "
             "these runs) is decided on each seed; **reproduced** = on every seed, **not reproduced** = on none, "
             "**partly** = on some (the count says how many).", ""]
 

@@ -8,7 +8,8 @@ from pathlib import Path
 
 import numpy as np
 
-from quadfmu.analysis import flight_metrics, fmt, pyplot, save_figure, thin, tracking
+from quadfmu.analysis import flight_metrics, fmt, tracking
+from quadfmu.figures import pyplot, save_figure, thin
 from quadfmu.seeds import seed_overrides
 
 REPO = Path(__file__).resolve().parents[2]

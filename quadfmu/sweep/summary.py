@@ -113,7 +113,7 @@ def plot(sw: Sweep, rows: list[dict], out: Path) -> list[Path]:
     """metric against each grid axis (one line per controller, mean over the other axes;
     below it the fraction of runs completed), a heat map per pair of grid axes, and the
     RMS error against each randomly drawn key."""
-    from quadfmu.analysis import pyplot
+    from quadfmu.figures import pyplot
 
     plt = pyplot()
     rows = _of_sweep(sw, rows)

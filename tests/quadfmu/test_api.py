@@ -42,7 +42,7 @@ def test_simulate_a_dict_with_overrides_then_load_the_same_run(fmu_dir, tmp_path
     try:
         import pandas  # noqa: F401
     except ImportError:
-        with pytest.raises(ImportError, match="pip install pandas"):
+        with pytest.raises(ImportError, match=r"pip install .quadfmu\[notebook\]."):
             run.frame("plant")
     else:
         assert list(run.frame("plant").index) == list(run["plant"]["time"])

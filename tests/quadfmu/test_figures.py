@@ -1,10 +1,12 @@
-"""The figures' fast path (quadfmu.analysis, ``fast=True``): curves thinned to what the pixels show."""
+"""The figures' fast path (quadfmu.figures, ``fast=True``): curves thinned to what the pixels show."""
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
 from quadfmu import analysis
+
+from quadfmu import figures
 
 
 def _noisy(n: int = 60_000, seed: int = 3):
@@ -20,7 +22,7 @@ def test_thin_keeps_every_chunks_extremes_ends_and_gaps():
     t, y = _noisy()
     z = np.cos(t)
     y[30_000:30_010] = np.nan                     # a gap: must stay a gap
-    tt, yy, zz = analysis.thin(t, y, z, bins=500)
+    tt, yy, zz = figures.thin(t, y, z, bins=500)
     assert len(tt) < len(t) / 10 and np.all(np.diff(tt) > 0)
     assert tt[0] == t[0] and tt[-1] == t[-1]
     idx = np.searchsorted(t, tt)
@@ -38,21 +40,21 @@ def test_thin_keeps_every_chunks_extremes_ends_and_gaps():
 
 def test_thin_draws_short_curves_whole_and_nothing_when_off():
     t, y = _noisy(3000)
-    assert all(np.array_equal(a, b) for a, b in zip(analysis.thin(t, y), (t, y)))
+    assert all(np.array_equal(a, b) for a, b in zip(figures.thin(t, y), (t, y)))
     t, y = _noisy()
-    assert len(analysis.thin(t, y)[0]) < len(t)
-    assert all(np.array_equal(a, b) for a, b in zip(analysis.thin(t, y, fast=False), (t, y)))   # the reference path
+    assert len(figures.thin(t, y)[0]) < len(t)
+    assert all(np.array_equal(a, b) for a, b in zip(figures.thin(t, y, fast=False), (t, y)))   # the reference path
 
 
 def _column_extents(t, y) -> np.ndarray:
     """(top, bottom) row of the drawn line in each pixel column of a figure as the reports draw it
     (a new figure each time: pyplot(fast=False); a figure handed out again would keep this test's
     axis("off") for the next plot)."""
-    plt = analysis.pyplot(fast=False)
+    plt = figures.pyplot(fast=False)
     fig, ax = plt.subplots(figsize=(6.5, 3.2))
     ax.plot(t, y, lw=0.6, color="k")
     ax.set_xlim(t[0], t[-1]), ax.set_ylim(-10, 10), ax.axis("off")
-    fig.subplots_adjust(**analysis._STRIP)
+    fig.subplots_adjust(**figures._STRIP)
     fig.canvas.draw()
     img = np.asarray(fig.canvas.buffer_rgba())[:, :, 0] < 128
     plt.close(fig)
@@ -67,7 +69,7 @@ def test_a_thinned_curve_covers_the_same_pixels_in_every_column(seed):
     in 95 % of them, a few pixels where a chunk's min-to-max segment straddles two columns (measured:
     at most 4 px in 14-19 of 559 columns of this noise)."""
     t, y = _noisy(seed=seed)
-    full, fast = _column_extents(t, y), _column_extents(*analysis.thin(t, y))
+    full, fast = _column_extents(t, y), _column_extents(*figures.thin(t, y))
     assert full.shape == fast.shape
     assert full[:, 0].min() == fast[:, 0].min() and full[:, 1].max() == fast[:, 1].max()   # the spikes
     d = np.abs(full - fast).max(1)
@@ -87,11 +89,11 @@ def test_a_reused_figure_draws_the_bytes_of_a_new_one(fmu_dir, tmp_path, monkeyp
 
     def draw(folder, order):   # order: indices into runs; the files are named by position, titled by run
         for k, i in enumerate(order):
-            analysis.plot_run(runs[i], tmp_path / folder, f"run {i}", prefix=f"{k}_")
-            analysis.plot_adaptation(runs[i], tmp_path / folder / f"{k}_adaptation.png", f"run {i}")
+            figures.plot_run(runs[i], tmp_path / folder, f"run {i}", prefix=f"{k}_")
+            figures.plot_adaptation(runs[i], tmp_path / folder / f"{k}_adaptation.png", f"run {i}")
 
     for folder, order in (("new_a", [0]), ("new_b", [1]), ("reused", [0, 1, 0])):   # b on a's figures, a on b's
-        monkeypatch.setattr(analysis, "_REUSING", None)
+        monkeypatch.setattr(figures, "_REUSING", None)
         draw(folder, order)
     for new, k in (("new_b", 1), ("new_a", 2)):
         names = sorted(p.name for p in (tmp_path / new).iterdir())

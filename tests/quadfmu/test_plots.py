@@ -12,6 +12,8 @@ import pytest
 pytest.importorskip("matplotlib")
 
 from quadfmu import analysis  # noqa: E402
+
+from quadfmu import figures
 from quadfmu.cli import main  # noqa: E402
 
 T = np.round(np.arange(0.0, 4.0 + 1e-9, 0.01), 10)
@@ -55,10 +57,10 @@ def test_title_markers_and_constants_from_the_run(run_dir):
     from orchestrator import load_run, load_run_info
 
     info, run = load_run_info(run_dir), load_run(run_dir)
-    assert analysis.run_title(info) == "flight_mini: ASMC"
-    assert analysis.fault_events(run) == [(2.0, "rotor 1 at 50 %")]
-    assert analysis.run_events(info, run) == [(2.0, "rotor 1 at 50 %"), (3.0, "payload drop")]
-    assert analysis.plant_constants(info) == {"T_max": 9.0, "k_thrust": 1e-5}
+    assert figures.run_title(info) == "flight_mini: ASMC"
+    assert figures.fault_events(run) == [(2.0, "rotor 1 at 50 %")]
+    assert figures.run_events(info, run) == [(2.0, "rotor 1 at 50 %"), (3.0, "payload drop")]
+    assert figures.plant_constants(info) == {"T_max": 9.0, "k_thrust": 1e-5}
 
 
 def test_the_figures_carry_title_markers_and_t_max(run_dir, tmp_path):
@@ -68,8 +70,8 @@ def test_the_figures_carry_title_markers_and_t_max(run_dir, tmp_path):
 
     info, run = load_run_info(run_dir), load_run(run_dir)
     with matplotlib.rc_context({"svg.fonttype": "none", "svg.hashsalt": "x"}):   # text as <text> elements
-        files = analysis.plot_run(run, tmp_path / "svg", analysis.run_title(info), fmt="svg",
-                                  events=analysis.run_events(info, run), constants=analysis.plant_constants(info))
+        files = figures.plot_run(run, tmp_path / "svg", figures.run_title(info), fmt="svg",
+                                  events=figures.run_events(info, run), constants=figures.plant_constants(info))
     names = [f.stem for f in files]
     assert names == ["trajectory3d", "altitude", "topview", "error", "inputs", "thrusts", "rotors", "attitude", "roll"]
     text = {f.stem: f.read_text() for f in files}
@@ -77,9 +79,9 @@ def test_the_figures_carry_title_markers_and_t_max(run_dir, tmp_path):
     for stem in ("altitude", "thrusts", "attitude", "roll"):
         assert "payload drop" in text[stem] and "rotor 1 at 50 %" in text[stem], stem
     assert "T_max" in text["thrusts"] and "Omega1 (rad/s)" in text["rotors"] and "theta (deg)" in text["attitude"]
-    assert tuple(names) == analysis.FIGURES
+    assert tuple(names) == figures.FIGURES
     # a chosen few; without the plant's constants there are no rotor speeds (k unknown)
-    few = analysis.plot_run(run, tmp_path / "few", figures=("thrusts", "rotors"), fmt="png", dpi=30)
+    few = figures.plot_run(run, tmp_path / "few", figures=("thrusts", "rotors"), fmt="png", dpi=30)
     assert [f.name for f in few] == ["thrusts.png"]
 
 
@@ -108,4 +110,4 @@ def test_plant_constants_from_the_fmu_when_the_run_sets_none(fmu_dir):
     vehicle = tomllib.loads((repo / "plant" / "vehicles" / "f450.toml").read_text())
     info = {"instances": {"plant": {"recorded": ["x", "y", "z"], "parameters": {"T_max": 8.0},
                                     "fmu": str(fmu_dir / "QuadrotorPlant.fmu")}}}
-    assert analysis.plant_constants(info) == {"T_max": 8.0, "k_thrust": vehicle["k_thrust"]}
+    assert figures.plant_constants(info) == {"T_max": 8.0, "k_thrust": vehicle["k_thrust"]}

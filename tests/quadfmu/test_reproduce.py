@@ -85,7 +85,7 @@ def test_what_tuning_changed_reruns_each_run_of_the_controller_with_the_hand_cho
     import shutil
 
     import controllers.common as cc
-    from quadfmu.reproduce import Runner, paper
+    from quadfmu.reproduce import Runner, studies
 
     for f in cc.GAINS_DIR.glob("*.toml"):   # the other controllers' files, as shipped
         shutil.copy(f, tmp_path / f.name)
@@ -116,7 +116,7 @@ def test_what_tuning_changed_reruns_each_run_of_the_controller_with_the_hand_cho
             return [done]
 
     R = FakeRunner()
-    md = paper._tuned_against_hand(R, "smc", "SMC")
+    md = studies._tuned_against_hand(R, "smc", "SMC")
     # switching is set by the scenario itself: not overridden; the equal gains: not overridden
     assert R.reruns == [("flight_test_smc", {"stop": 40.0, "ctrl.K_x": 0.8}, "hand_flight_test_smc")]
     assert R.total == 1
@@ -126,13 +126,13 @@ def test_what_tuning_changed_reruns_each_run_of_the_controller_with_the_hand_cho
     (tmp_path / "smc.toml").write_text(real)                       # the default: the hand-chosen set
     study = re.sub(r"(?m)^K_x = .*$", "K_x = 1.5", real)
     (tmp_path / "study.toml").write_text(re.sub(r"(?m)^switching = .*$", "switching = 0.0", study))
-    monkeypatch.setattr(paper, "_study_gains", lambda key: tmp_path / "study.toml")
+    monkeypatch.setattr(studies, "_study_gains", lambda key: tmp_path / "study.toml")
     R.reruns.clear()
-    md = paper._tuned_against_hand(R, "smc", "SMC")
+    md = studies._tuned_against_hand(R, "smc", "SMC")
     assert "was not adopted" in md[0] and "K_x 0.8000 -> 1.5000" in md[0], md[0]
     assert R.reruns == [("flight_test_smc", {"stop": 40.0, "ctrl.K_x": 1.5}, "tuned_flight_test_smc")]
-    monkeypatch.setattr(paper, "_study_gains", lambda key: tmp_path / "none.toml")
-    assert paper._tuned_against_hand(R, "pid", "PID")[0].startswith("**PID**: the hand-chosen set is the default; no study")
+    monkeypatch.setattr(studies, "_study_gains", lambda key: tmp_path / "none.toml")
+    assert studies._tuned_against_hand(R, "pid", "PID")[0].startswith("**PID**: the hand-chosen set is the default; no study")
 
 
 def test_experiments_on_two_processes_write_the_report_of_one(fmu_dir, tmp_path):
@@ -229,13 +229,13 @@ def test_each_ablation_reads_a_declared_claim_with_the_claims_own_value():
 
 
 def test_gain_norms_and_the_range_factor():
-    from quadfmu.reproduce import paper
+    from quadfmu.reproduce import studies
 
-    assert paper.outside_factor(50.0, 10.0, 100.0) == 1.0
-    assert paper.outside_factor(1.0, 10.0, 100.0) == 10.0 and paper.outside_factor(200.0, 10.0, 100.0) == 2.0
-    assert paper._norm([[3.0, 0.0], [0.0, -4.0]]) == 4.0   # the largest singular value
-    norms = paper.gain_norms()
-    assert set(norms) == set(paper.GAIN_RANGES) and all(v > 0 for d in norms.values() for v in d.values())
+    assert studies.outside_factor(50.0, 10.0, 100.0) == 1.0
+    assert studies.outside_factor(1.0, 10.0, 100.0) == 10.0 and studies.outside_factor(200.0, 10.0, 100.0) == 2.0
+    assert studies._norm([[3.0, 0.0], [0.0, -4.0]]) == 4.0   # the largest singular value
+    norms = studies.gain_norms()
+    assert set(norms) == set(studies.GAIN_RANGES) and all(v > 0 for d in norms.values() for v in d.values())
 
 
 def test_the_claims_table_escapes_the_pipes_of_a_norm():
