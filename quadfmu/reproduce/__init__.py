@@ -115,6 +115,18 @@ def _numbered(sections_md: list[str]) -> list[str]:
     return out
 
 
+def _not_run(flags: dict) -> list[str]:
+    """The opt-in experiments this report did not run, and where their shipped results are."""
+    left = [e for e in REGISTRY if e.opt_in is not None and not flags.get(e.opt_in)]
+    if not left:
+        return []
+    return ["## Studies run on request", "",
+            "Not run for this report: " + ", ".join(f"`{e.name}` (`quadfmu reproduce --{e.opt_in}`)" for e in left)
+            + ". The shipped results of the sweep studies, with their figures, are in `docs/reproduction/sweeps/` "
+              "(a folder per study: `results.csv`, `summary.md`, the figures; the bursty-link study also its "
+              "report section, `bursty_links/section.md`).", ""]
+
+
 def reproduce(out: Path, seeds: int = DEFAULT_SEEDS, only: str | None = None, backend: str = "fmi",
               stop: float | None = None, sweeps: bool = False, flavour: str = "native",
               workers: int | None = None) -> int:
@@ -139,7 +151,8 @@ def reproduce(out: Path, seeds: int = DEFAULT_SEEDS, only: str | None = None, ba
     R.end_progress()  # the progress line ends before the opt-in sections (they print their own)
     sections += [run_section(e, R) for e in extra]
     claims = [c for s in sections for c in s.claims]
-    md = _header(backend, seeds, stop, flavour) + _claims_table(claims) + _numbered([ln for s in sections for ln in s.md])
+    md = (_header(backend, seeds, stop, flavour) + _claims_table(claims) + _numbered([ln for s in sections for ln in s.md])
+          + _not_run(flags))
     (out / "report.md").write_text("\n".join(md) + "\n")
     summary = {tag: [{k: v for k, v in r.items() if k != "data"} for r in runs] for tag, runs in R.results.items()}
     (out / "results.json").write_text(json.dumps({"claims": [c._asdict() for c in claims], "runs": summary},
