@@ -10,6 +10,7 @@ results are put back in registration order, so the report is the one a single pr
 from __future__ import annotations
 
 import multiprocessing
+import signal
 import time
 
 from .registry import Experiment, Section
@@ -59,6 +60,16 @@ def _run_job(scenario: str, overrides: dict, tag: str) -> tuple[list[dict], tupl
     return [{k: v for k, v in r.items() if k != "data"} for r in runs], R.calls[tag]
 
 
+def _worker_signals() -> None:
+    """A forked worker takes the default SIGTERM, so that the pool's terminate ends it, and ignores
+    SIGINT (the parent handles Ctrl-C and terminates the pool): the pool forks a worker whenever it
+    replaces one, possibly while the parent's main thread has a run's deferred-signal handler set,
+    and a worker that inherited it ignored terminate() and the parent waited for it forever (seen:
+    the two-process reproduce test hung in the pool's join)."""
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
 def _spreader(pool, R: Runner, Rx: Runner, extra: int):
     """``Rx.spread`` over ``pool``: the jobs started longest first, their results in job order
     (the progress line counts ``R``'s runs and ``Rx``'s, whose total has ``extra`` runs of R's)."""
@@ -97,7 +108,7 @@ def run_sections(chosen: list[Experiment], R: Runner, workers: int) -> list[Sect
         R.report(R.done, R.total, name)
 
     ctx = multiprocessing.get_context("fork")
-    with ctx.Pool(min(workers, len(chosen))) as pool:
+    with ctx.Pool(min(workers, len(chosen)), initializer=_worker_signals) as pool:
         while waiting or running:
             ready = sorted((e for e in waiting if all(u in done or u not in names for u in e.uses)),
                            key=lambda x: -rank[x.name])
