@@ -52,7 +52,7 @@ Deviations / safeguards (off = the paper's law, all parameters), numbered as in 
    |d_i| <= d_max_att (i > 1).  Inside the intervals shrunk by 1/sqrt(1 + proj_eps) the
    law is the raw one.  Without it the regressor (eta' - K sigma) of (41), which holds
    -K sigma, drives the diagonal of Pi_1 one way on every transient and noise sample
-   (controllers/README.md, issue 14).
+   (controllers/README.md).
 8. reference rates (``ref_rates`` = 1): q_ref' = (vz_ref, phi_ref', theta_ref', psi_dot_ref)
    with phi_ref', theta_ref' the derivative of the outer loop (controllers/outer_example2.py);
    q_ref'' keeps 0 for roll and pitch.

@@ -199,3 +199,21 @@ def build_binaries(sources, model_identifier: str, fmi: int, *, include_dirs=(),
                 print(f"warnings compiling {model_identifier} ({p.name}):\n{warnings}", file=sys.stderr)
             members[p.binary(model_identifier, fmi)] = target.read_bytes()
     return members
+
+
+def build_description_xml(model_identifier: str, sources, include_dirs=(), libraries=()) -> bytes:
+    """FMI 3.0 ``sources/buildDescription.xml``: one C99 source-file set, its include folders
+    (relative to ``sources/``) and the libraries it links."""
+    from xml.etree import ElementTree as ET
+
+    root = ET.Element("fmiBuildDescription", fmiVersion="3.0")
+    bc = ET.SubElement(root, "BuildConfiguration", modelIdentifier=model_identifier)
+    sfs = ET.SubElement(bc, "SourceFileSet", language="C99")
+    for s in sources:
+        ET.SubElement(sfs, "SourceFile", name=s)
+    for d in include_dirs:
+        ET.SubElement(sfs, "IncludeDirectory", name=d)
+    for lib in libraries:
+        ET.SubElement(bc, "Library", name=lib)
+    ET.indent(root)
+    return ET.tostring(root, encoding="UTF-8", xml_declaration=True)

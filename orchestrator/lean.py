@@ -1,5 +1,5 @@
 """The lean master loop: the schedule's periodic part compiled once per run into per-point
-functions (issue 17); ``loop.master_loop`` runs it between two stretches of the reference loop.
+functions; ``loop.master_loop`` runs it between two stretches of the reference loop.
 
 Every communication point of a run is an integer tick, every period an integer number of
 ticks, so the schedule is periodic: from some point T on, the points in ``[T + kL, T + (k+1)L)``

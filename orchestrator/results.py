@@ -37,7 +37,7 @@ CHUNK_ROWS = 4096   # rows of an instance turned into one block (and its text) a
 
 
 class RowStore:
-    """The recorded rows of one instance, kept binary during the run (issue 17).
+    """The recorded rows of one instance, kept binary during the run.
 
     :meth:`row` (the hot path of the reference loop: once per step) appends the time and the
     first ``n`` values to two ``array('d')`` buffers: from a C double buffer (a ctypes array or

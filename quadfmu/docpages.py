@@ -1,4 +1,4 @@
-"""The committed interface reference, docs/fmus/ (issue 28): one page per FMU and the wiring of
+"""The committed interface reference, docs/fmus/: one page per FMU and the wiring of
 the shipped closed loop, rendered by :mod:`quadfmu.fmudoc` from the variable tables.
 
 Regenerate after changing a table or a description: ``python -m quadfmu.docpages``

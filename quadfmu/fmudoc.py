@@ -1,4 +1,4 @@
-"""The interface reference of every FMU, generated from the variable tables (issue 28).
+"""The interface reference of every FMU, generated from the variable tables.
 
 One generator, two renderings of the same rows: ``docs/fmus/<Name>.md`` (committed) and
 ``documentation/index.html`` inside every FMU of both flavours (FMI's place for it; the build

@@ -1,5 +1,5 @@
 """The link FMU ``NetworkLink``: one connection's link model as a native FMU (FMI 2.0 and 3.0), for
-users who wire the project's FMUs in their own tool (issue 25).
+users who wire the project's FMUs in their own tool.
 
 Built by ``quadfmu build`` with the other native FMUs, into ``build/fmus/links/native/NetworkLink.fmu``
 (FMI 2.0) and ``build/fmus/links/native/fmi3/NetworkLink.fmu`` (FMI 3.0), from the variable table

@@ -2,7 +2,7 @@
 
 One description per component, used by every flavour: the native FMUs' XML is
 written here (``quadfmu.native``), and the pythonfmu FMUs can take theirs from
-here too (issue 13), so names, value references, types, causalities,
+here too, so names, value references, types, causalities,
 variabilities, units, starts and output dependencies cannot drift between the
 flavours.
 
@@ -369,7 +369,7 @@ def fmi3_xml(info: ModelInfo, *, token: str, generation_tool: str, version: str 
              can_serialize_state: bool = True, needs_execution_tool: bool = False,
              date: str | None = None) -> bytes:
     """FMI 3.0 co-simulation modelDescription.xml (sources are listed in
-    sources/buildDescription.xml: :func:`build_description_xml`).  The independent
+    sources/buildDescription.xml: :func:`orchestrator.fmubuild.build_description_xml`).  The independent
     variable ``time`` gets the value reference after the last table variable."""
     root = ET.Element("fmiModelDescription", {
         "fmiVersion": "3.0", "modelName": info.model_identifier, "instantiationToken": token,
@@ -399,19 +399,6 @@ def fmi3_xml(info: ModelInfo, *, token: str, generation_tool: str, version: str 
         if not v.has_start:
             ET.SubElement(ms, "InitialUnknown", valueReference=str(v.vr))
     _step_annotation(root, 3, info.step_semantics)
-    ET.indent(root)
-    return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
-
-
-def build_description_xml(model_identifier: str, sources: list[str], libraries=("m",)) -> bytes:
-    """FMI 3.0 sources/buildDescription.xml: one C99 source-file set."""
-    root = ET.Element("fmiBuildDescription", fmiVersion="3.0")
-    bc = ET.SubElement(root, "BuildConfiguration", modelIdentifier=model_identifier)
-    sfs = ET.SubElement(bc, "SourceFileSet", language="C99")
-    for s in sources:
-        ET.SubElement(sfs, "SourceFile", name=s)
-    for lib in libraries:
-        ET.SubElement(bc, "Library", name=lib)
     ET.indent(root)
     return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
 

@@ -218,7 +218,7 @@ def build_one(cls, script: Path, twin: Path, fmi: int, dest_dir: Path, platforms
                                                           source_files=srcs)
         else:
             members["modelDescription.xml"] = md.fmi3_xml(info, token=token, generation_tool=tool)
-            (src / "buildDescription.xml").write_bytes(md.build_description_xml(name, srcs))
+            (src / "buildDescription.xml").write_bytes(fmubuild.build_description_xml(name, srcs, libraries=("m",)))
         members.update(binaries)
         from quadfmu import fmudoc
 

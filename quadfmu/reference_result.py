@@ -1,4 +1,4 @@
-"""The reference result inside every FMU: its outputs over its DefaultExperiment (issue 28).
+"""The reference result inside every FMU: its outputs over its DefaultExperiment.
 
 The layout of the FMI Layered Standard for references (FMI-LS-REF, 1.0.0-alpha.1), as the
 Modelica Association's Reference FMUs ship it::

@@ -16,6 +16,7 @@ from pathlib import Path
 
 from ..problems import ScenarioError
 from . import modeldesc, package
+from .. import fmubuild
 from .interface import Interface, build_interface
 
 __all__ = ["export_container", "ContainerReport"]
@@ -94,7 +95,7 @@ def export_container(source, target, *, fmi: int = 2, overrides: dict | None = N
         md = modeldesc.fmi3_xml(itf, model_identifier=mid, token=token, description=description, units=units,
                                 experiment=experiment, state=state, serialize=serialize)
     package.write_fmu(target, md, cfg, scen, folders, fmi, mid, exec_sources,
-                      lambda c_files: modeldesc.build_description_xml(mid, c_files, ["."]))
+                      lambda c_files: fmubuild.build_description_xml(mid, c_files, include_dirs=["."], libraries=("m", "dl")))
     return ContainerReport(target, mid, fmi, itf, names, list(itf.notes))
 
 

@@ -126,21 +126,6 @@ def fmi3_xml(itf: Interface, *, model_identifier: str, token: str, description: 
     return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
 
 
-def build_description_xml(model_identifier: str, sources: list[str], include_dirs: list[str]) -> bytes:
-    """FMI 3.0 sources/buildDescription.xml: one C99 source-file set."""
-    root = ET.Element("fmiBuildDescription", fmiVersion="3.0")
-    bc = ET.SubElement(root, "BuildConfiguration", modelIdentifier=model_identifier)
-    sfs = ET.SubElement(bc, "SourceFileSet", language="C99")
-    for s in sources:
-        ET.SubElement(sfs, "SourceFile", name=s)
-    for d in include_dirs:
-        ET.SubElement(sfs, "IncludeDirectory", name=d)
-    for lib in ("m", "dl"):
-        ET.SubElement(bc, "Library", name=lib)
-    ET.indent(root)
-    return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
-
-
 def unit_elements(md_bytes: bytes) -> dict:
     """``{name: <Unit> element}`` of an inner modelDescription.xml."""
     root = ET.fromstring(md_bytes)

@@ -1,4 +1,4 @@
-"""The bursty-link study (issue 25) as a section of `quadfmu reproduce --sweeps`: the shipped sweeps
+"""The bursty-link study as a section of `quadfmu reproduce --sweeps`: the shipped sweeps
 ``scenarios/sweeps/bursty_links.toml`` (Gilbert-Elliott loss rate x mean burst length on the
 mocap -> ctrl link) and ``bursty_links_presets.toml`` (the link presets of ``scenarios/links/``),
 each controller on the flight test, two noise seeds. Figures: a survival map per controller and the
