@@ -33,18 +33,17 @@ class Terminated(KeyboardInterrupt):
 @contextmanager
 def _sigterm_as_interrupt():
     """SIGTERM raises :class:`Terminated` and SIGINT KeyboardInterrupt in the main thread while the study
-    runs (no-op elsewhere); either is also recorded, so that one raised where Python ignores exceptions
-    (a destructor such as a Dask future's ``__del__``) is raised again by the trial loop."""
+    runs (no-op elsewhere).  The handler only records the signal; the trial loop raises it at its next
+    poll (every 50 ms), between two results, so no trial is left half-told and no exception is raised
+    where Python drops it (a destructor such as a Dask future's ``__del__``)."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
 
     from .study import RAISED
 
-    def handler(signum, frame):
-        err = Terminated() if signum == signal.SIGTERM else KeyboardInterrupt()
-        RAISED.append(err)   # raised again by the trial loop if a destructor swallows it
-        raise err
+    def handler(signum, frame):   # flag only: the trial loop raises it between two runs' results
+        RAISED.append(Terminated() if signum == signal.SIGTERM else KeyboardInterrupt())
 
     old = {s: signal.signal(s, handler) for s in (signal.SIGTERM, signal.SIGINT)}
     try:

@@ -180,10 +180,12 @@ def finished(study) -> int:
     return sum(t.state in (TrialState.COMPLETE, TrialState.PRUNED, TrialState.FAIL) for t in study.trials)
 
 
-# the Ctrl-C / SIGTERM exceptions the command's handler raised while trials run: an exception raised
-# inside a destructor (a Dask future's __del__) is printed and dropped by Python, so the trial loop
-# raises the first one again itself (seen: a SIGTERM lost so in a loaded full-suite run)
+# the Ctrl-C / SIGTERM the command's handler received while trials run, as the exception to raise:
+# the trial loop raises the first between two results.  (Raised from the handler itself it was lost
+# inside a Dask future's __del__, or left a trial RUNNING when it came inside Optuna's calls: both
+# seen in loaded full-suite runs.)
 RAISED: list = []
+_POLL_S = 0.05   # the trial loop's look at the signal flag while no result is ready
 
 
 def _raise_pending() -> None:
@@ -307,14 +309,18 @@ def run_trials(tu: Tuning, study, runs: list[TrainRun], n_trials: int, client, p
         while asked < todo and len(tr.inflight) < n_workers:
             tr.ask()
             asked += 1
-        for fut in tr.ac:
+        while tr.inflight or asked < todo:
             _raise_pending()
-            tr.take(fut)
-            while asked < todo and len(tr.inflight) < n_workers:
-                tr.ask()
-                asked += 1
-            if not tr.inflight and asked >= todo:
-                break
+            if not tr.ac.has_ready():
+                if tr.ac.is_empty():
+                    break
+                time.sleep(_POLL_S)
+                continue
+            for fut in tr.ac.next_batch(block=False):
+                tr.take(fut)
+                while asked < todo and len(tr.inflight) < n_workers:
+                    tr.ask()
+                    asked += 1
         _raise_pending()
     except KeyboardInterrupt:
         for num in list(tr.inflight):
