@@ -90,19 +90,6 @@ class AgeTap:
     def __init__(self, ring: Ring, base: int):
         self.ring, self.base = ring, base
 
-    def entries(self) -> list[tuple]:
-        """The queue as (arrival tick, value, send tick), the held value first."""
-        return list(self.q)
-
-    def c_state(self, base: int) -> dict:
-        """What the C twin needs to carry this connection on from now (a C executor taking
-        over mid-run): ``linkmodel.c_state`` (the ``lm_params`` fields, the generator's state,
-        the model's), ``last`` (the fifo rule's previous arrival), ``order`` and ``entries``."""
-        from .linkmodel import c_state
-        f = c_state(self.model, self.d, base)
-        f.update(order=1 if self.fifo else 0, last=self.last, entries=self.entries())
-        return f
-
     def read(self, tick: int) -> float:
         return (tick - self.ring.sent(tick)) / self.base
 
