@@ -1,7 +1,8 @@
 """The orchestrator's own C library (the C executor, cexec/), compiled on first use.
 
-:func:`load` compiles C sources with the machine's C compiler (``$CC`` or ``cc``) into a shared
-library cached by the hash of the sources, the headers, the compiler and the flags in
+:func:`load` compiles C sources with the machine's C compiler (``$CC`` or ``cc``: the compiler
+of :data:`fmubuild.LINUX64`, called through :func:`fmubuild.compile_c` with :data:`CFLAGS`) into
+a shared library cached by the hash of the sources, the headers, the compiler and the flags in
 ``$ORCHESTRATOR_CACHE`` (default ``$XDG_CACHE_HOME/orchestrator`` or ``~/.cache/orchestrator``)
 and loads it with ctypes.  A build or load that fails gives None and one line on stderr
 (once per library and process): the caller's Python path runs instead, with the same results.
@@ -11,12 +12,14 @@ from __future__ import annotations
 import ctypes
 import hashlib
 import os
-import subprocess
 import sys
 import tempfile
 from pathlib import Path
 
-CFLAGS = ["-std=c99", "-O2", "-ffp-contract=off", "-shared", "-fPIC"]
+from . import fmubuild
+
+CFLAGS = ["-std=c99", "-O2", "-ffp-contract=off", "-fPIC"]   # after -shared; symbols visible (ctypes)
+PLATFORM = fmubuild.LINUX64      # whose compiler builds the library ($CC or cc)
 
 _LOADED: dict[str, object] = {}     # name -> library or None, once tried
 NOTES: dict[str, str] = {}          # name -> why it is not used (one line)
@@ -30,17 +33,17 @@ def cache_dir() -> Path:
 
 
 def compiler() -> str:
-    return os.environ.get("CC", "cc")
+    return PLATFORM.compiler()
 
 
 def build(name: str, sources: list[Path], include_dirs: list[Path] = (), libs: list[str] = ()) -> Path:
-    """The shared library of ``sources`` (cached; raises RuntimeError naming the compiler's error)."""
+    """The shared library of ``sources`` linked with ``libs`` (names: ``"m"``), cached; raises
+    :class:`fmubuild.BuildError` (:class:`fmubuild.CompilerMissing` without a compiler)."""
     cc = compiler()
-    flags = [*CFLAGS, *(f"-I{d}" for d in include_dirs)]
     digest = hashlib.sha256()
     for f in sorted({*sources, *(h for d in include_dirs for h in Path(d).glob("*.h"))}):
         digest.update(f.name.encode() + b"\0" + f.read_bytes())
-    digest.update("\0".join([cc, *CFLAGS, *libs, sys.platform]).encode())
+    digest.update("\0".join([cc, "-shared", *CFLAGS, *libs, sys.platform]).encode())
     d = cache_dir()
     lib = d / f"{name}-{digest.hexdigest()[:16]}{'.dll' if sys.platform == 'win32' else '.so'}"
     if lib.exists():
@@ -49,10 +52,7 @@ def build(name: str, sources: list[Path], include_dirs: list[Path] = (), libs: l
     fd, tmp = tempfile.mkstemp(prefix=lib.stem + "-", suffix=lib.suffix, dir=d)
     os.close(fd)
     try:
-        p = subprocess.run([cc, *flags, "-o", tmp, *map(str, sources), *libs], capture_output=True, text=True,
-                           timeout=120)
-        if p.returncode != 0:
-            raise RuntimeError(f"{cc} exited {p.returncode}: {(p.stderr or p.stdout).strip()[-300:]}")
+        fmubuild.compile_c(PLATFORM, sources, tmp, flags=CFLAGS, include_dirs=include_dirs, libs=libs, name=lib.name)
         os.replace(tmp, lib)        # atomic: a concurrent process finds a whole library or none
     finally:
         if os.path.exists(tmp):
@@ -66,9 +66,10 @@ def load(name: str, what: str, sources: list[Path], include_dirs: list[Path] = (
     if name not in _LOADED:
         try:
             _LOADED[name] = ctypes.CDLL(str(build(name, sources, include_dirs, libs)))
-        except (OSError, RuntimeError, subprocess.SubprocessError) as e:
+        except (OSError, fmubuild.BuildError) as e:
             _LOADED[name] = None
-            NOTES[name] = f"{what} is not used ({e}); the Python path runs (same results)"
+            why = e.summary if isinstance(e, fmubuild.BuildError) else e
+            NOTES[name] = f"{what} is not used ({why}); the Python path runs (same results)"
             print(f"orchestrator: {NOTES[name]}", file=sys.stderr, flush=True)
     return _LOADED[name]
 

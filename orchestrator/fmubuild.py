@@ -8,7 +8,9 @@ into ``binaries/<platform>/<modelIdentifier><suffix>`` for each of them and retu
 archive's members (given a folder of ``objects`` kept over several builds, a source they share,
 such as an FMU's FMI 2.0 and FMI 3.0 builds, is compiled once: the same bytes, 40 % fewer
 compilations for the project's FMUs), :func:`compile_c` is one compiler call (a shared library,
-or an executable such as a test host, built the same way).
+an object or an executable such as a test host): the one place that assembles a compiler's
+command line and runs it (the C executor's ``cbuild.py`` and an application's other C builds
+call it with their own flags).
 
 | platform | FMI 2.0 | FMI 3.0 | compiler (environment variable, default) | where |
 |---|---|---|---|---|
@@ -47,8 +49,22 @@ from pathlib import Path
 COMMON_CFLAGS = ("-std=c99", "-O2", "-ffp-contract=off", "-fno-fast-math")
 
 
+COMPILE_TIMEOUT = 300   # seconds one compiler call may take (a compiler that hangs is an error)
+STDERR_LINES = 20       # the compiler's last stderr lines a BuildError quotes
+OUTPUTS = {"shared": ("-shared",), "object": ("-c",), "executable": ()}   # compile_c(output=...)
+
+
 class BuildError(RuntimeError):
-    """A compiler that is missing or failed (the message holds the command and its output)."""
+    """A compiler that is missing or failed.  ``summary`` is one line (the compiler, what failed,
+    its first error line); ``str()`` adds its last stderr lines and the command."""
+
+    def __init__(self, summary: str, details: str = ""):
+        super().__init__(summary + (f"\n{details}" if details else ""))
+        self.summary = summary
+
+
+class CompilerMissing(BuildError):
+    """The compiler cannot be run (not installed, not executable): the message says the fix."""
 
 
 @dataclass(frozen=True)
@@ -75,6 +91,10 @@ class Platform:
     def compiler(self) -> str:
         return os.environ.get(self.compiler_env) or self.default_compiler
 
+    def fix(self) -> str:
+        """How to get this platform's compiler (install it, or name one)."""
+        return self.install_hint or f"set {self.compiler_env}"
+
     def lib_flags(self, libs) -> list[str]:
         return [f for f in (self.libs.get(name, f"-l{name}") for name in libs) if f]
 
@@ -84,7 +104,8 @@ class Platform:
 
 
 LINUX64 = Platform("linux64", "x86_64-linux", ".so", "CC", "cc", ("-fPIC", "-fvisibility=hidden"),
-                   {"m": "-lm", "dl": "-ldl"}, native_only=True)
+                   {"m": "-lm", "dl": "-ldl"}, native_only=True,
+                   install_hint="install gcc (Debian/Ubuntu: apt-get install gcc) or set CC")
 WIN64 = Platform("win64", "x86_64-windows", ".dll", "CC_WIN64", "x86_64-w64-mingw32-gcc",
                  ("-D__USE_MINGW_ANSI_STDIO=1", "-static-libgcc", "-Wl,--no-insert-timestamp",
                   "-Wl,--disable-auto-image-base", "-s"),
@@ -122,34 +143,39 @@ def available(platforms=PLATFORMS) -> tuple[list[Platform], list[str]]:
             notes.append(f"no {p.name} binaries: this machine is not {p.name} "
                          f"({sys.platform} {_platform.machine()}) and {p.name} is built on {p.name} only")
         elif shutil.which(cc) is None:
-            notes.append(f"no {p.name} binaries: compiler {cc!r} not found"
-                         + (f" ({p.install_hint})" if p.install_hint else f" (set {p.compiler_env})"))
+            notes.append(f"no {p.name} binaries: compiler {cc!r} not found ({p.fix()})")
         else:
             ok.append(p)
     return ok, notes
 
 
-def _run(cmd: list[str], platform: Platform, what: str) -> str:
-    """Run one compiler command; its warnings (stderr), or BuildError naming the command."""
+def compile_c(platform: Platform, sources, target: Path, *, output: str = "shared", flags=None, cflags=(),
+              include_dirs=(), libs=(), name: str = "", timeout: float = COMPILE_TIMEOUT) -> str:
+    """One compiler call: ``sources`` into ``target`` for ``platform`` with its compiler.
+    ``output``: "shared" (a shared library), "object" (``-c``) or "executable".  ``flags``: the
+    flags before ``cflags`` (default COMMON_CFLAGS and the platform's, the FMU binaries' flags; a
+    library with flags of its own, such as the C executor's, names them all); ``libs`` by name
+    (:meth:`Platform.lib_flags`); ``name``: what messages call the output (default the target's or,
+    for an object, the source's file name).  Returns the compiler's warnings (stderr, may be empty); raises
+    CompilerMissing (the message names the compiler and the fix) or BuildError (the compiler's
+    exit status, its last stderr lines and the command)."""
+    base = [*COMMON_CFLAGS, *platform.cflags] if flags is None else list(flags)
+    cmd = [platform.compiler(), *OUTPUTS[output], *base, *cflags, *[f"-I{d}" for d in include_dirs],
+           *[str(s) for s in sources], "-o", str(target), *platform.lib_flags(libs)]
+    what = f"compiling {name or Path(sources[0] if output == 'object' else target).name} for {platform.name}"
     try:
-        done = subprocess.run(cmd, check=True, capture_output=True, text=True)
-    except FileNotFoundError as err:
-        raise BuildError(f"compiling {what} for {platform.name} needs the C compiler {cmd[0]!r} "
-                         f"(set {platform.compiler_env}): {err}") from err
-    except subprocess.CalledProcessError as err:
-        raise BuildError(f"compiling {what} for {platform.name} failed:\n{' '.join(cmd)}\n{err.stderr}") from err
+        done = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
+    except OSError as err:
+        raise CompilerMissing(f"{what} needs the C compiler {cmd[0]!r}, which cannot be run ({err.strerror or err}); "
+                              f"fix: {platform.fix()}") from None
+    except subprocess.TimeoutExpired:
+        raise BuildError(f"{what}: {cmd[0]!r} did not finish within {timeout:g} s", "command: " + " ".join(cmd)) from None
+    if done.returncode != 0:
+        lines = [ln for ln in (done.stderr or done.stdout).strip().splitlines() if ln.strip()]
+        first = next((ln.strip() for ln in lines if "error:" in ln), lines[-1].strip() if lines else "")
+        raise BuildError(f"{what} failed: {cmd[0]!r} exited {done.returncode}" + (f": {first}" if first else ""),
+                         "\n".join([*lines[-STDERR_LINES:], "command: " + " ".join(cmd)]))
     return done.stderr.strip()
-
-
-def compile_c(platform: Platform, sources, target: Path, *, shared: bool = True, include_dirs=(),
-              cflags=(), libs=()) -> str:
-    """One compiler call: ``sources`` into ``target`` (a shared library, or an executable with
-    ``shared=False``) for ``platform``, with COMMON_CFLAGS, the platform's flags, then ``cflags``.
-    Returns the compiler's warnings (stderr, may be empty); raises BuildError."""
-    cmd = [platform.compiler(), *(["-shared"] if shared else []), *COMMON_CFLAGS, *platform.cflags, *cflags,
-           *[f"-I{d}" for d in include_dirs], *[str(s) for s in sources], "-o", str(target),
-           *platform.lib_flags(libs)]
-    return _run(cmd, platform, Path(target).name)
 
 
 def _object(platform: Platform, source: Path, objects: Path, include_dirs, cflags) -> tuple[Path, str]:
@@ -165,8 +191,7 @@ def _object(platform: Platform, source: Path, objects: Path, include_dirs, cflag
     if obj.exists():
         return obj, ""
     tmp = obj.with_suffix(f".{os.getpid()}.tmp")
-    warnings = _run([platform.compiler(), "-c", *COMMON_CFLAGS, *platform.cflags, *cflags,
-                     *[f"-I{d}" for d in include_dirs], str(source), "-o", str(tmp)], platform, Path(source).name)
+    warnings = compile_c(platform, [source], tmp, output="object", cflags=cflags, include_dirs=include_dirs)
     os.replace(tmp, obj)
     return obj, warnings
 
@@ -192,9 +217,8 @@ def build_binaries(sources, model_identifier: str, fmi: int, *, include_dirs=(),
                 warnings = compile_c(p, sources, target, include_dirs=include_dirs, cflags=cflags, libs=libs)
             else:
                 built = [_object(p, s, objects, include_dirs, cflags) for s in sources]
-                cmd = [p.compiler(), "-shared", *COMMON_CFLAGS, *p.cflags, *cflags, *[str(o) for o, _ in built],
-                       "-o", str(target), *p.lib_flags(libs)]
-                warnings = "\n".join(w for w in [*(w for _, w in built), _run(cmd, p, target.name)] if w)
+                linked = compile_c(p, [o for o, _ in built], target, cflags=cflags, libs=libs)
+                warnings = "\n".join(w for w in [*(w for _, w in built), linked] if w)
             if warnings:
                 print(f"warnings compiling {model_identifier} ({p.name}):\n{warnings}", file=sys.stderr)
             members[p.binary(model_identifier, fmi)] = target.read_bytes()

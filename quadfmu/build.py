@@ -14,7 +14,8 @@ declare most of them), keeping pythonfmu's GUID.
 
 Portability (Linux): pythonfmu's binary does not link libpython, so a host that
 is not a Python process cannot load it.  The build compiles
-``fmus/native/quadfmu_pyboot.c`` with the system C compiler (``$CC`` or ``cc``)
+``fmus/native/quadfmu_pyboot.c`` with the system C compiler (``$CC`` or ``cc``,
+through ``orchestrator.fmubuild.compile_c``)
 into ``binaries/linux64/<modelIdentifier>.so`` and keeps pythonfmu's binary
 beside it as ``libpythonfmu-export.so``: the wrapper loads the building
 interpreter's libpython globally, sets PYTHONHOME/PYTHONPATH (where unset) to
@@ -33,7 +34,6 @@ import io
 import json
 import os
 import shutil
-import subprocess
 import sys
 import sysconfig
 import tempfile
@@ -41,6 +41,7 @@ import zipfile
 from pathlib import Path
 from xml.etree import ElementTree as ET
 
+from orchestrator import fmubuild
 from quadfmu import model_description
 from quadfmu.model_description import BASE_UNITS  # one unit table for every flavour
 
@@ -57,6 +58,7 @@ NATIVE_SOURCE = FMU_SOURCES / "native" / "quadfmu_pyboot.c"
 BOOT_FILES = ("quadfmu_boot.py", "quadfmu_entry.py")   # in fmus/native/
 ENTRY_MODULE = "quadfmu_entry"
 CORE_BINARY = "libpythonfmu-export.so"   # pythonfmu's binary, renamed (see the C file)
+WRAPPER_CFLAGS = ("-fPIC", "-O2", "-fvisibility=hidden", "-Wall")   # the wrapper's (not the models' C99 flags)
 
 def fmu_scripts() -> list[Path]:
     return sorted(FMU_SOURCES.glob("*_fmu.py"))
@@ -219,26 +221,19 @@ def compile_wrapper(out_dir: Path) -> Path:
         raise RuntimeError(
             f"quadfmu build: {py_include / 'Python.h'} not found; the FMUs' C wrapper needs the building "
             f"Python's headers (Debian: apt-get install libpython{rt['version']}-dev)")
-    cc = os.environ.get("CC", "cc")
     defines = {"QUADFMU_LIBPYTHON": rt["libpython"], "QUADFMU_LIBPYTHON_SONAME": rt["soname"],
                "QUADFMU_PYTHONHOME": rt["pythonhome"], "QUADFMU_PYTHONPATH": rt["pythonpath"]}
-    key = hashlib.sha256(NATIVE_SOURCE.read_bytes()
-                         + json.dumps([cc, defines, str(py_include)]).encode()).hexdigest()[:16]
+    what = [fmubuild.LINUX64.compiler(), WRAPPER_CFLAGS, defines, str(py_include)]
+    key = hashlib.sha256(NATIVE_SOURCE.read_bytes() + json.dumps(what).encode()).hexdigest()[:16]
     native = out_dir / ".native"
     target = native / f"quadfmu_pyboot-{key}.so"
     if target.exists():
         return target
     native.mkdir(parents=True, exist_ok=True)
     tmp = target.with_suffix(f".{os.getpid()}.tmp")
-    cmd = [cc, "-shared", "-fPIC", "-O2", "-fvisibility=hidden", "-Wall", f"-I{py_include}", f"-I{include}",
-           *[f"-D{k}={_c_string(v)}" for k, v in defines.items()],
-           str(NATIVE_SOURCE), "-o", str(tmp), "-ldl", "-lpthread", "-lm"]
-    try:
-        subprocess.run(cmd, check=True, capture_output=True, text=True)
-    except FileNotFoundError as err:
-        raise RuntimeError(f"quadfmu build needs a C compiler ({cc!r}): {err}") from err
-    except subprocess.CalledProcessError as err:
-        raise RuntimeError(f"compiling {NATIVE_SOURCE.name} failed:\n{err.stderr}") from err
+    fmubuild.compile_c(fmubuild.LINUX64, [NATIVE_SOURCE], tmp, flags=WRAPPER_CFLAGS, include_dirs=[py_include, include],
+                       cflags=[f"-D{k}={_c_string(v)}" for k, v in defines.items()], libs=("dl", "pthread", "m"),
+                       name=NATIVE_SOURCE.name)
     tmp.replace(target)
     return target
 

@@ -33,7 +33,7 @@ def compile_c_host(out_dir: Path, platform=None) -> Path:
 
     platform = platform or fmubuild.LINUX64
     exe = Path(out_dir) / f"fmi_host{platform.exe_suffix}"
-    fmubuild.compile_c(platform, [HOST_SOURCE], exe, shared=False, include_dirs=[Path(fmpy.__file__).parent / "c-code"],
+    fmubuild.compile_c(platform, [HOST_SOURCE], exe, output="executable", include_dirs=[Path(fmpy.__file__).parent / "c-code"],
                        cflags=("-Wall", "-Werror"), libs=("dl",))
     return exe
 

@@ -103,7 +103,7 @@ def fmi_headers() -> Path:
 
 def library():
     """The loaded executor, or None (it could not be built: ``cbuild.NOTES["cexec"]``)."""
-    lib = cbuild.load("cexec", "the C executor", [HERE / n for n in SOURCES], [HERE, fmi_headers()], ["-lm"])
+    lib = cbuild.load("cexec", "the C executor", [HERE / n for n in SOURCES], [HERE, fmi_headers()], ["m"])
     if lib is not None and not getattr(lib, "_cx_typed", False):
         lib.cx_new.restype = _vp
         lib.cx_new.argtypes = [_vp, _vp, ctypes.c_char_p, _sz]

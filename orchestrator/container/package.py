@@ -128,16 +128,13 @@ def compile_binary(src: Path, sources: list[str], target: Path) -> None:
     """``sources`` (in ``src``) into the shared library ``target``: the orchestrator's C build
     (``cbuild.build``: $CC, cached by the hash of the sources, headers, compiler and flags; the
     same sources give the same binary whatever the container's configuration)."""
-    from .. import cbuild
+    from .. import cbuild, fmubuild
 
-    libs = ["-lm", "-ldl"] if sys.platform.startswith("linux") else ["-lm"]
+    libs = ["m", "dl"] if sys.platform.startswith("linux") else ["m"]
     try:
         lib = cbuild.build("container", [src / s for s in sources], include_dirs=[src], libs=libs)
-    except OSError as e:
-        raise ScenarioError([f"cannot run the C compiler {cbuild.compiler()!r} ({e}); fix: install a C compiler "
-                             "or set $CC"]) from None
-    except RuntimeError as e:
-        raise RuntimeError(f"compiling the container failed: {e}") from None
+    except fmubuild.CompilerMissing as e:
+        raise ScenarioError([str(e)]) from None
     shutil.copyfile(lib, target)
 
 

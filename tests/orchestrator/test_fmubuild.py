@@ -55,3 +55,33 @@ def test_shared_objects_give_the_same_binaries(tmp_path):
     assert set(again) == {p.binary("N", 3) for p in platforms}
     assert sorted(o.name.split("-")[:2] for o in objects.iterdir()) == \
         sorted([s, p.name] for s in ("a", "b") for p in platforms)
+
+
+def test_compiler_errors_name_the_compiler_its_error_and_the_fix(tmp_path, monkeypatch):
+    """compile_c, the one compiler call of the project (FMU binaries, the C executor's library,
+    the Python wrapper): a missing compiler says the fix, a failed compile says the compiler's
+    first error line in its summary and its last stderr lines and the command after it, a hung
+    compiler is stopped at the timeout."""
+    if fmubuild.LINUX64 not in fmubuild.available()[0]:
+        pytest.skip("no C compiler")
+    bad = tmp_path / "bad.c"
+    bad.write_text("int f(void) { return undeclared_name; }\n")
+    with pytest.raises(fmubuild.BuildError) as failed:
+        fmubuild.compile_c(fmubuild.LINUX64, [bad], tmp_path / "bad.so")
+    summary = failed.value.summary
+    assert summary.startswith(f"compiling bad.so for linux64 failed: {fmubuild.LINUX64.compiler()!r} exited 1: ")
+    assert "undeclared_name" in summary and "\n" not in summary
+    assert str(failed.value).startswith(summary + "\n") and "command: " in str(failed.value)
+    assert not isinstance(failed.value, fmubuild.CompilerMissing) and not (tmp_path / "bad.so").exists()
+
+    monkeypatch.setenv("CC", str(tmp_path / "no-such-cc"))
+    with pytest.raises(fmubuild.CompilerMissing, match=r"compiling bad.so for linux64 needs the C compiler "
+                       r"'.*no-such-cc', which cannot be run \(No such file or directory\); fix: install gcc"):
+        fmubuild.compile_c(fmubuild.LINUX64, [bad], tmp_path / "bad.so")
+
+    hung = tmp_path / "hung-cc"
+    hung.write_text("#!/bin/sh\nexec sleep 30\n")
+    hung.chmod(0o755)
+    monkeypatch.setenv("CC", str(hung))
+    with pytest.raises(fmubuild.BuildError, match="'.*hung-cc' did not finish within 0.2 s"):
+        fmubuild.compile_c(fmubuild.LINUX64, [bad], tmp_path / "bad.so", timeout=0.2)
