@@ -1,7 +1,8 @@
 """The master loop: communication points in time order, each handed to the algorithm.
 
-:func:`master_loop` keeps a heap of (next tick, rank, instance); at each point it pops
-the due instances and calls ``algorithm.point(due, t, read, step)``; after each point it
+:func:`master_loop`'s reference loop (:func:`heap_loop`) keeps a heap of (next tick, rank,
+instance); at each point it pops the due instances and calls
+``algorithm.point(due, t, read, step)``; after each point it
 reads ``run.signals`` (a ``signals.StopFlag``) and ends the run by ``run.signal_stop`` when a
 SIGINT or SIGTERM has arrived (never inside an FMU call: the handlers only set the flag).  ``read`` copies an
 instance's inputs (slice copies, direct copies, histories); ``step`` steps it, checks the
@@ -42,8 +43,23 @@ class Stop(Exception):
 def master_loop(run, algorithm, periodic: list) -> None:
     """Run every point before ``run.E``; ``run`` has ``insts``, ``S``, ``E``, ``base`` and
     receives ``tick`` (the current point) and ``t_reached`` (the latest output time).
-    The reference loop runs the points before the schedule's periodic part, the compiled
-    cycles of ``lean.py`` the periodic part, the reference loop again the rest."""
+    The C executor runs every point when it can (:func:`run_in_c`); else the reference loop
+    runs the points before the schedule's periodic part, the compiled cycles of ``lean.py``
+    the periodic part, the reference loop again the rest (:func:`heap_loop`)."""
+    run.t_reached = run.S
+    if run_in_c(run, algorithm, periodic):
+        return
+    lean = compile_lean(run, algorithm, handlers()) if run.options.executor != "reference" else None
+    why = {"reason": run.executor["reason"]} if run.executor else {}
+    run.executor = {"used": "compiled" if lean is not None else "reference", **why}
+    heap_loop(run, algorithm, periodic, lean)
+    run.t_reached = run.E   # all points before stop are done; continuous instances are at stop
+
+
+def heap_loop(run, algorithm, periodic: list, lean) -> None:
+    """The reference loop (a heap of next points) over every point before ``run.E``, the
+    periodic part handed to :func:`compiled_cycles` when ``lean`` (``lean.compile_lean``'s
+    result) is not None."""
     S, E, base = run.S, run.E, run.base
     heap = initial_heap(run.insts.values(), S, E)
     heappop, heappush = heapq.heappop, heapq.heappush
@@ -105,36 +121,31 @@ def master_loop(run, algorithm, periodic: list) -> None:
             point(due, t, read, step)
             after_point(t)
 
-    def compiled(lean):
-        """The periodic part: ``lean.cycles`` times the cycle's point functions."""
-        T, L, points = lean.T, lean.L, lean.points
-        lean.begin()
-        for c in range(lean.cycles):
-            t0 = T + c * L
-            for off, fn in points:
-                t = t0 + off
-                run.tick = t
-                fn(t, t / base)
-                after_point(t)
-        lean.finish()
-
-    run.t_reached = S
-    if run_in_c(run, algorithm, periodic):
-        return
-    lean = compile_lean(run, algorithm, handlers()) if run.options.executor != "reference" else None
-    why = {"reason": run.executor["reason"]} if run.executor else {}
-    run.executor = {"used": "compiled" if lean is not None else "reference", **why}
     if lean is None:
         reference(E)
-    else:
-        reference(lean.T)
-        if sorted((t, r) for t, r, _ in heap) != sorted((t, r) for t, r, _ in lean.snapshot):
-            raise RuntimeError("lean loop: the heap at the periodic part is not the compiled one")
-        compiled(lean)
-        heap = lean.heap_at(lean.cycles)
-        heapq.heapify(heap)
-        reference(E)
-    run.t_reached = E   # all points before stop are done; continuous instances are at stop
+        return
+    reference(lean.T)
+    if sorted((t, r) for t, r, _ in heap) != sorted((t, r) for t, r, _ in lean.snapshot):
+        raise RuntimeError("lean loop: the heap at the periodic part is not the compiled one")
+    compiled_cycles(run, lean, after_point)
+    heap = lean.heap_at(lean.cycles)
+    heapq.heapify(heap)
+    reference(E)
+
+
+def compiled_cycles(run, lean, after_point) -> None:
+    """The periodic part: ``lean.cycles`` times the cycle's point functions, ``after_point(t)``
+    (the reference loop's: signals, observers) after each point."""
+    T, L, points, base = lean.T, lean.L, lean.points, run.base
+    lean.begin()
+    for c in range(lean.cycles):
+        t0 = T + c * L
+        for off, fn in points:
+            t = t0 + off
+            run.tick = t
+            fn(t, t / base)
+            after_point(t)
+    lean.finish()
 
 
 def handlers() -> dict:
