@@ -202,6 +202,79 @@ def _start(fmu):
     fmu.exitInitializationMode()
 
 
+def _counted_wrapper_fmus(path, monkeypatch, logs, fmus: dict) -> tuple:
+    """The FMU at ``path`` opened twice into ``fmus`` (mode -> (folder, fmu), filled as they open,
+    so that the caller frees what opened), "fast" (the wrapper's fast paths) and "reference"
+    (every call through pythonfmu), each started, with its slave's get_real / set_real calls
+    counted: (model description, {mode: {"get": n, "set": n}})."""
+    calls = {}
+    for mode in ("fast", "reference"):
+        md, d, fmu = _wrapper_fmu(path, "inst", mode == "reference", monkeypatch, logs[mode])
+        fmus[mode] = (d, fmu)
+        mod = _fmu_module(d, "quadfmu_slave")
+        counted = calls[mode] = {"get": 0, "set": 0}
+        for kind in ("get", "set"):
+            inner = getattr(mod.ModelSlave, f"{kind}_real")
+
+            def wrapped(self, *a, _inner=inner, _kind=kind, _c=counted):
+                _c[_kind] += 1
+                return _inner(self, *a)
+            monkeypatch.setattr(mod.ModelSlave, f"{kind}_real", wrapped)
+        _start(fmu)
+    return md, calls
+
+
+def _real_requests(md) -> tuple[list, list]:
+    """(the Real inputs' value references, the GetReal requests: the outputs, every Real,
+    reversed, one, repeated, and more rotations than the wrapper keeps plans for (NPLANS))."""
+    real = [v for v in md.modelVariables if v.type == "Real"]
+    ins = [v.valueReference for v in real if v.causality == "input"]
+    outs = [v.valueReference for v in real if v.causality == "output"]
+    every = [v.valueReference for v in real]
+    requests = [outs, every, every[::-1], every[:1], [every[-1], every[0], every[-1]]]
+    return ins, requests + [every[k:] + every[:k] for k in range(1, 10)]
+
+
+def _steps_agree(fmus, ins, requests, steps: int, t0: float, seed: int) -> float:
+    """``steps`` steps of 5 ms of every FMU with the same random inputs, every request read after
+    each: the same values in every mode.  Returns the time reached."""
+    rnd = random.Random(seed)
+    got = {m: [] for m in fmus}
+    for k in range(steps):
+        vals = [rnd.uniform(-1.0, 1.0) for _ in ins]
+        for m, (_, fmu) in fmus.items():
+            if ins:
+                fmu.setReal(ins, vals)
+            fmu.doStep(t0 + 0.005 * k, 0.005)
+            got[m].append([fmu.getReal(r) for r in requests if r])
+    assert got["fast"] == got["reference"]
+    return t0 + 0.005 * steps
+
+
+def _statuses_of_a_raising_model(fmus, script, cls, t: float, monkeypatch) -> dict:
+    """The model's step raises from ``t`` on: per mode, two doSteps' outcomes (the error or "OK"),
+    then fmi2LastSuccessfulTime and fmi2Terminated."""
+    from fmpy.fmi2 import fmi2LastSuccessfulTime, fmi2Terminated
+
+    statuses = {}
+    for m, (d, fmu) in fmus.items():
+        script_cls = getattr(_fmu_module(d, script), cls.__name__)
+
+        def broken(self, t, dt):
+            raise ValueError(f"broken at t = {t!r}")
+        monkeypatch.setattr(script_cls, "step", broken)
+        statuses[m] = []
+        for k in range(2):
+            try:
+                fmu.doStep(t + 0.005 * k, 0.005)
+            except Exception as err:  # noqa: BLE001 - fmpy raises on a status > fmi2Warning
+                statuses[m].append(str(err))
+            else:
+                statuses[m].append("OK")
+        statuses[m] += [fmu.getRealStatus(fmi2LastSuccessfulTime), fmu.getBooleanStatus(fmi2Terminated)]
+    return statuses
+
+
 @pytest.mark.parametrize("script", ADAPTERS)
 def test_wrapper_set_get_real_equal_pythonfmu(script, fmu_dir, monkeypatch):
     """Every adapter's FMU: the same values through the wrapper's fast SetReal / GetReal / DoStep as
@@ -211,72 +284,23 @@ def test_wrapper_set_get_real_equal_pythonfmu(script, fmu_dir, monkeypatch):
     instance's get_real / set_real are really not called (so the fast path is what was compared)."""
     import shutil
 
-    from fmpy.fmi2 import fmi2LastSuccessfulTime, fmi2Terminated
-
     cls = adapters()[script]
-    path = fmu_dir / f"{cls.__name__}.fmu"
-    fmus, calls, logs = {}, {}, {"fast": [], "reference": []}
+    logs, fmus = {"fast": [], "reference": []}, {}
     try:
-        for mode in ("fast", "reference"):
-            md, d, fmu = _wrapper_fmu(path, "inst", mode == "reference", monkeypatch, logs[mode])
-            fmus[mode] = (d, fmu)
-            mod = _fmu_module(d, "quadfmu_slave")
-            counted = calls[mode] = {"get": 0, "set": 0}
-            for kind in ("get", "set"):
-                inner = getattr(mod.ModelSlave, f"{kind}_real")
-
-                def wrapped(self, *a, _inner=inner, _kind=kind, _c=counted):
-                    _c[_kind] += 1
-                    return _inner(self, *a)
-                monkeypatch.setattr(mod.ModelSlave, f"{kind}_real", wrapped)
-            _start(fmu)
-        real = [v for v in md.modelVariables if v.type == "Real"]
-        ins = [v.valueReference for v in real if v.causality == "input"]
-        outs = [v.valueReference for v in real if v.causality == "output"]
-        every = [v.valueReference for v in real]
-        requests = [outs, every, every[::-1], every[:1], [every[-1], every[0], every[-1]]]
-        requests += [every[k:] + every[:k] for k in range(1, 10)]   # more than the wrapper's NPLANS
-
-        def run(steps, t0, seed):
-            rnd = random.Random(seed)
-            got = {m: [] for m in fmus}
-            for k in range(steps):
-                vals = [rnd.uniform(-1.0, 1.0) for _ in ins]
-                for m, (_, fmu) in fmus.items():
-                    if ins:
-                        fmu.setReal(ins, vals)
-                    fmu.doStep(t0 + 0.005 * k, 0.005)
-                    got[m].append([fmu.getReal(r) for r in requests if r])
-            assert got["fast"] == got["reference"]
-            return t0 + 0.005 * steps
-
-        t = run(12, 0.0, 1)
+        md, calls = _counted_wrapper_fmus(fmu_dir / f"{cls.__name__}.fmu", monkeypatch, logs, fmus)
+        ins, requests = _real_requests(md)
+        t = _steps_agree(fmus, ins, requests, 12, 0.0, 1)
         states = {m: fmu.getFMUstate() for m, (_, fmu) in fmus.items()}
-        run(3, t, 2)
+        _steps_agree(fmus, ins, requests, 3, t, 2)
         for m, (_, fmu) in fmus.items():
             fmu.setFMUstate(states[m])
             fmu.freeFMUstate(states[m])
-        run(3, t, 2)
+        _steps_agree(fmus, ins, requests, 3, t, 2)
         for _, fmu in fmus.values():
             fmu.reset()
             _start(fmu)
-        t = run(5, 0.0, 3)
-        statuses = {}
-        for m, (d, fmu) in fmus.items():   # the model raises from now on: fmi2Error, every time
-            script_cls = getattr(_fmu_module(d, script), cls.__name__)
-
-            def broken(self, t, dt):
-                raise ValueError(f"broken at t = {t!r}")
-            monkeypatch.setattr(script_cls, "step", broken)
-            statuses[m] = []
-            for k in range(2):
-                try:
-                    fmu.doStep(t + 0.005 * k, 0.005)
-                except Exception as err:  # noqa: BLE001 - fmpy raises on a status > fmi2Warning
-                    statuses[m].append(str(err))
-                else:
-                    statuses[m].append("OK")
-            statuses[m] += [fmu.getRealStatus(fmi2LastSuccessfulTime), fmu.getBooleanStatus(fmi2Terminated)]
+        t = _steps_agree(fmus, ins, requests, 5, 0.0, 3)
+        statuses = _statuses_of_a_raising_model(fmus, script, cls, t, monkeypatch)
         assert statuses["fast"] == statuses["reference"]
         assert "status 3" in statuses["fast"][0] and "status 3" in statuses["fast"][1]
         assert logs["fast"] == logs["reference"]
