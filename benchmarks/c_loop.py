@@ -67,11 +67,11 @@ def plan(scenario: Path = SCENARIO) -> dict:
 
 def build(p: dict, out: Path) -> Path:
     """Compile the loop for the models of plan ``p`` into ``out``; the executable's path."""
-    from orchestrator.fmubuild import COMMON_CFLAGS
+    from orchestrator import fmubuild
     from quadfmu.native import CFLAGS
 
-    cc = "cc"
-    flags = [*COMMON_CFLAGS, *CFLAGS]   # the FMUs' flags on every platform, the shared-library ones aside
+    host = fmubuild.LINUX64     # its compiler: $CC or cc
+    flags = [*fmubuild.COMMON_CFLAGS, *CFLAGS]   # the FMUs' flags on every platform, the shared-library ones aside
     objs, core = [], None
     for model, fmu in sorted({m: p["fmus"][n] for n, m in p["models"].items()}.items()):
         src = out / model
@@ -87,18 +87,14 @@ def build(p: dict, out: Path) -> Path:
             units.append(src / "mk_model.c")
         for u in units:
             o = out / f"{model}-{u.stem}.o"
-            _cc([cc, "-c", *flags, *ren, f"-DTWIN={model}", f"-I{src}", f"-I{HERE}", str(u), "-o", str(o)])
+            fmubuild.compile_c(host, [u], o, output="object", flags=flags, cflags=[*ren, f"-DTWIN={model}"],
+                               include_dirs=[src, HERE])
             objs.append(str(o))
     twins = " ".join(f"X({m})" for m in sorted(set(p["models"].values())))
     exe = out / "c_loop"
-    _cc([cc, *flags, f"-DTWINS={twins}", f"-I{HERE}", str(HERE / "c_loop.c"), *objs, "-lm", "-o", str(exe)])
+    fmubuild.compile_c(host, [HERE / "c_loop.c", *objs], exe, output="executable", flags=flags,
+                       cflags=[f"-DTWINS={twins}"], include_dirs=[HERE], libs=("m",))
     return exe
-
-
-def _cc(cmd: list[str]) -> None:
-    r = subprocess.run(cmd, capture_output=True, text=True)
-    if r.returncode != 0:
-        raise SystemExit(f"c_loop: compiling failed: {' '.join(cmd)}\n{r.stderr}")
 
 
 def argv(p: dict, reps: int) -> list[str]:

@@ -15,7 +15,6 @@ cycle: 10,000 instantiate / initialise / two steps / free of the container in on
 from __future__ import annotations
 
 import argparse
-import os
 import resource
 import statistics
 import subprocess
@@ -32,8 +31,10 @@ STEPS, H = 6000, 0.01
 def _cc(src: Path, exe: Path) -> Path:
     import fmpy
 
-    subprocess.run([os.environ.get("CC", "cc"), "-O2", f"-I{Path(fmpy.__file__).parent / 'c-code'}", str(src),
-                    "-o", str(exe), "-ldl"], check=True)
+    from orchestrator import fmubuild
+
+    fmubuild.compile_c(fmubuild.LINUX64, [src], exe, output="executable", flags=("-O2",),
+                       include_dirs=[Path(fmpy.__file__).parent / "c-code"], libs=("dl",))
     return exe
 
 

@@ -182,11 +182,10 @@ def _export_ssp(overrides: dict, out: Path) -> Path:
 
 def _one_cpu(tmp: Path) -> Path:
     """libcosim/one_cpu.c compiled (the LD_PRELOAD shim of the sequential libcosim run)."""
+    from orchestrator import fmubuild
+
     so = tmp / "one_cpu.so"
-    r = subprocess.run(["cc", "-O2", "-shared", "-fPIC", str(ONE_CPU), "-o", str(so), "-ldl"],
-                       capture_output=True, text=True)
-    if r.returncode != 0:
-        raise OSError(f"compiling {ONE_CPU} failed: {r.stderr[-300:]}")
+    fmubuild.compile_c(fmubuild.LINUX64, [ONE_CPU], so, flags=("-O2", "-fPIC"), libs=("dl",))
     return so
 
 
@@ -246,7 +245,7 @@ def bench_peers(reps: int, log, only=None) -> dict:
                 variants[f"libcosim native{star}"] = _libcosim(ssp, 12000, log)
             if want(f"libcosim native{star}, sequential"):
                 variants[f"libcosim native{star}, sequential"] = _libcosim(ssp, 12000, log, _one_cpu(tmp))
-        except (subprocess.CalledProcessError, OSError) as e:
+        except (subprocess.CalledProcessError, OSError, RuntimeError) as e:   # RuntimeError: fmubuild.BuildError
             log(f"  libcosim skipped: {e}")
     for name, fn in variants.items():      # warm-up
         fn()
