@@ -202,12 +202,12 @@ def build_binaries(sources, model_identifier: str, fmi: int, *, include_dirs=(),
     :func:`available` one): ``{"binaries/<folder>/<id><suffix>": bytes}``.  With ``objects`` (a
     folder the caller keeps for a set of builds) each source is compiled to an object there once
     and linked from it, so builds that share sources compile them once (the binary is the same).
-    Warnings are printed on stderr, not fatal (compilers differ); raises BuildError on a failure
-    or when no platform is given or available."""
+    Warnings are printed on stderr, not fatal (compilers differ); raises BuildError on a failure,
+    CompilerMissing when no platform is given or available."""
     if platforms is None:
         platforms, notes = available()
         if not platforms:
-            raise BuildError(f"{model_identifier}: no platform to compile for: " + "; ".join(notes))
+            raise CompilerMissing(f"{model_identifier}: no platform to compile for: " + "; ".join(notes))
     members = {}
     with tempfile.TemporaryDirectory(prefix=f"fmubuild-{model_identifier}-") as tmp:
         for p in platforms:

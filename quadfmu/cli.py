@@ -9,10 +9,15 @@ from orchestrator.signals import release as _started   # stdlib only: the start-
 
 
 def _cmd_build(args) -> int:
+    from orchestrator.fmubuild import CompilerMissing
     from quadfmu.build import build_all
     _started()
 
-    build_all(Path(args.out), force=args.force)
+    try:
+        build_all(Path(args.out), force=args.force)
+    except CompilerMissing as e:   # the machine's problem, not a bug: one line with the fix
+        print(f"quadfmu build: {e}", file=sys.stderr)
+        return 2
     return 0
 
 

@@ -245,7 +245,7 @@ def build_native(adapters, fmus_dir: Path, force: bool = False, verbose: bool = 
     said in one line on stderr, whether or not ``verbose``, and the FMUs list the others."""
     platforms, notes = fmubuild.available()
     if not platforms:
-        raise fmubuild.BuildError("quadfmu build: no native FMUs: " + "; ".join(notes))
+        raise fmubuild.CompilerMissing("no native FMUs: " + "; ".join(notes))
     for note in notes:
         line = f"quadfmu build: warning: {note}: the native FMUs list {', '.join(p.name for p in platforms)} only"
         if line not in _WARNED:   # once per process (quadfmu build calls this for the twins and the link FMU)

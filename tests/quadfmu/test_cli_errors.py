@@ -57,6 +57,19 @@ def test_plot_of_data_the_figures_do_not_use_exits_2(tmp_path, capsys):
     assert not (run / "plots").exists()
 
 
+def test_build_without_a_compiler_exits_2_with_the_fix(tmp_path, monkeypatch, capsys):
+    """`quadfmu build` on a machine without the C compiler ($CC names none): one line naming the
+    compiler and the fix (orchestrator.fmubuild.compile_c's CompilerMissing), exit 2, no FMU."""
+    monkeypatch.setenv("CC", str(tmp_path / "no-such-cc"))
+    assert main(["build", "--out", str(tmp_path / "fmus")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1, err
+    assert err.startswith("quadfmu build: compiling quadfmu_pyboot.c for linux64 needs the C compiler "
+                          f"{str(tmp_path / 'no-such-cc')!r}, which cannot be run"), err
+    assert "fix: install gcc" in err and "or set CC" in err
+    assert not list((tmp_path / "fmus").glob("*.fmu"))
+
+
 def test_unexpected_error_is_one_line_and_a_traceback_file(tmp_path, monkeypatch, capsys):
     def boom(*a, **k):
         raise RuntimeError("something nobody anticipated\nsecond line of the message")
