@@ -29,7 +29,7 @@ def _slave_class(base: type) -> type:
     """fmpy's ``base`` (FMU2Slave, FMU3Slave) with its function table built once per process.
 
     fmpy's ``_loadFunctions`` reads the signature of every FMI method with ``inspect`` for
-    each instance (about 4 ms per instance, measured: a fifth of a native run's setup) to set
+    each instance (a large share of a native run's setup) to set
     each C function's argtypes and restype; those depend on the class alone.  The subclass lets
     fmpy build them for the first instance of the class and gives later instances the same
     names, argtypes and restypes on their own library's functions (the same calls, the same

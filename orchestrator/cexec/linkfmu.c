@@ -1,6 +1,7 @@
 /* linkfmu.c -- the link FMU's model (the model kit's contract, modelkit/c/mk_model.h): one
  * connection's link model (linkmodel.h) as a component, for hosts that wire FMUs themselves.
- * Variables (MkVars): the table of quadfmu/linkfmu.py. Semantics: quadfmu/linkfmu.py's docstring.
+ * Variables (MkVars): generated from the variable table of the application that builds it as an
+ * FMU, whose docstring states the semantics; in short:
  *
  * doStep(t, h): the tick T = round(t * ticks_per_second); a sample (u) is sent at T (or, with
  * use_u_time, at round(u_time * ticks_per_second) when u_time changed since the last sample);

@@ -122,7 +122,7 @@ def plan_text(scen: Scenario) -> tuple[str, list[Path]]:
     try:
         prepared = prepared_run(scen)
     except Stop as e:
-        raise ScenarioError([f"the scenario's setup failed: {e.message}; fix: run it (quadfmu run) and "
+        raise ScenarioError([f"the scenario's setup failed: {e.message}; fix: run the scenario and "
                              "fix what its run.json names"]) from None
     with prepared:
         cp = make_plan(prepared.run, prepared.run.algorithm)
