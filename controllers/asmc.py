@@ -60,7 +60,7 @@ Deviations / safeguards (off = the paper's law, all parameters), numbered as in 
    eta'_1 - K_z sigma_1 - g and u1 = a_1 / (cos phi cos theta), no mass_hat g fed forward; the
    ideal Pi_1,11 is still -m.  (41) keeps its form on the augmented regressor, so its update gains
    a term: Pi_1,11' = Gamma_eta_11 sigma_1 (w_1 - g) holds -Gamma_eta_11 g sigma_1, an integral of
-   sigma_1 = e_z' + K_z e_z, i.e. integral action on the altitude error (what d_1 did before).
+   sigma_1 = e_z' + K_z e_z, i.e. integral action on the altitude error (the role d_1 has with the weight fed forward).
    With the weight fed forward (0) the mass error is absorbed by d_1 and Pi_1,11 only sees
    eta'_1 - K_z sigma_1, which in hover is noise times gain: its -K_z sigma_1 part makes
    Pi_1,11' = -Gamma K_z sigma_1^2 + ... on average, a drift to the bound of the projection

@@ -14,7 +14,7 @@ the inner loop's job).  (S9)-(S10) then give (phi_ref, theta_ref) exactly
 / u1 makes the angles independent of the mass estimate (m_hat cancels).
 
 Reference rates (phi_ref', theta_ref'), which (39) and the MRAC tracking errors need
-(``ref_rates`` = true; false = the rates taken as 0, as before): the time derivative of the
+(``ref_rates`` = true; false = the rates taken as 0): the time derivative of the
 law above, a' = jerk_ref + kp_xy (v_ref - v) + kd_xy (a_ref - a), with the reference jerk
 from a backward difference of a_ref (:class:`controllers.common.ReferenceJerk`) and the
 vehicle's horizontal acceleration a estimated from the measured attitude

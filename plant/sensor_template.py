@@ -17,7 +17,7 @@ To add a sensor ``my_sensor``:
    and write the C twin ``plant/my_sensor.c`` (fmus/c/README.md "How to add a model"; the noise
    stream in C is in ``plant/sensors.c``); ``tests/fmus/test_components.py`` fails for an FMU
    without one.
-3. Tests of the model in ``tests/test_my_sensor.py``; ``tests/fmus/test_components.py`` picks the
+3. Tests of the model in ``tests/models/test_my_sensor.py``; ``tests/fmus/test_components.py`` picks the
    FMU script up by itself (units, table shape, C twin, finite outputs at hover: an input it
    has no hover value for is named in the failure; add it to ``hover_inputs()`` there); a twin
    case in ``tests/fmus/test_native.py`` (``TWIN_CASES``).

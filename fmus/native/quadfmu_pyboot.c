@@ -81,10 +81,10 @@
  * of each value in the instance's __dict__ and fmi2GetReal reads them with
  * PyFloat_AsDouble: what ModelSlave.set_real / get_real do (the same objects,
  * the same float() conversion), without pythonfmu.  Anything else goes to
- * pythonfmu as before: a reference _quadfmu_plan does not name (an Integer, an
+ * pythonfmu unchanged: a reference _quadfmu_plan does not name (an Integer, an
  * unknown one, an adapter overriding get_real / set_real, a class that is not a
  * ModelSlave), a value that is not a float (PyFloat_AsDouble fails: pythonfmu
- * then raises as it always did), an instance after an error was logged (until
+ * then raises its own error), an instance after an error was logged (until
  * fmi2Reset or a state without errors) or after a fatal one (for good), and
  * every instance when the environment variable QUADFMU_PYBOOT_REFERENCE is set
  * to a non-empty value other than 0 at fmi2Instantiate (the reference path,
