@@ -1,4 +1,4 @@
-"""The C single loop of a shipped single-rate scenario (issue 17's peer of the native flavour).
+"""The C single loop of a shipped single-rate scenario (the peer of the native flavour).
 
 Builds ``c_loop/c_loop.c`` with the project's C twins taken from the native FMUs' ``sources/``
 (``build/fmus/native/<Model>.fmu``: the model, the code it shares, the generated

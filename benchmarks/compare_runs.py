@@ -1,6 +1,6 @@
 """Behaviour check for refactorings: run every shipped scenario, keep the sha256 of every CSV.
 
-Use it before and after a change that must not change results (issue 16):
+Use it before and after a change that must not change results:
 
     # 1. at the commit you start from (or the main commit you rebase onto), record a reference
     .venv/bin/python benchmarks/compare_runs.py record /tmp/ref

@@ -130,7 +130,7 @@ def bench_container(reps: int, log, cycles: int = 10_000) -> dict:
 
 
 def container_goals(res: dict) -> dict:
-    """Issue 24's container goals from the medians: {goal: {measured, limit, op, met, note}}."""
+    """The container goals from the medians: {goal: {measured, limit, op, met, note}}."""
     from peers import _goal
 
     v = res["variants"]

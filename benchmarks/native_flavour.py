@@ -1,5 +1,5 @@
-"""The native flavour against the pythonfmu flavour, measured in one run (issue 12; issue 17's
-fast path).  Not a test: timings depend on the machine and its load; compare the ratios.
+"""The native flavour against the pythonfmu flavour, measured in one run (the
+native FMUs and their fast path).  Not a test: timings depend on the machine and its load; compare the ratios.
 
 1. Per component with a C twin: one instance of each flavour, N steps of (set every input,
    doStep, get every output) at 200 Hz; microseconds per step (median of 5 loops) and the ratio

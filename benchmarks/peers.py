@@ -1,5 +1,5 @@
 """The ASMC spiral (scenarios/table1_asmc.toml) against its peers, in one process tree with
-alternating repetitions, and issue 17's goals; imported by benchmarks/run.py (section "peers").
+alternating repetitions, and the performance goals; imported by benchmarks/run.py (section "peers").
 
 Variants, each timed as wall time and CPU time:
 
@@ -26,7 +26,7 @@ Variants, each timed as wall time and CPU time:
   hardware_concurrency() - 1 worker threads (1 here), whose hand-offs cost more CPU the quieter
   the machine is (0.20 s at load 35, 0.75 s quiet); ``libcosim native, sequential`` is the same
   run with no worker thread (``libcosim/one_cpu.c`` preloaded: the child sees one CPU), libcosim's
-  own work, and the peer of issue 17's goal;
+  own work, and the peer of the libcosim goal;
 * ``plain-Python loop``: ``quadfmu.closed_loop.run_closed_loop`` with the same models (ASMC with
   the shipped beliefs, the spiral, the Sensor with seed 1, rotor 1 at 75 % from 20 s) at
   5 ms: no FMI, no orchestrator, no CSV (the arrays stay in memory), no links; the plant's
@@ -37,10 +37,9 @@ Variants, each timed as wall time and CPU time:
   time as the program measures it (wall = CPU: it runs alone on one core); its final plant
   state is checked against the native flavour's last CSV row (equal to the last bit).
 
-The goals of issue 17 are printed from the medians' CPU-time ratios (and wall-time ratios,
+The goals are printed from the medians' CPU-time ratios (and wall-time ratios,
 which under load are noise) with met / NOT MET / NOT MEASURED.  The sweep and reproduce goals
-come from ``benchmarks/sweep_throughput.py``'s JSON (``SWEEP_JSON``; the sweepperf engineer's
-benchmark), format ``quadfmu-sweep-benchmark/1``::
+come from ``benchmarks/sweep_throughput.py``'s JSON (``SWEEP_JSON``), format ``quadfmu-sweep-benchmark/1``::
 
     {"format": "quadfmu-sweep-benchmark/1",
      "machine": {"commit": ..., "date_utc": ..., "loadavg_at_start": [..], "loadavg_at_end": [..]},
@@ -275,11 +274,11 @@ def _goal(measured, limit, op="<=", note=""):
 
 
 def peer_goals(p: dict) -> dict:
-    """Issue 24's goals from the peers' medians: {goal: {measured, limit, op, met, note}}:
+    """The C executor's goals from the peers' medians: {goal: {measured, limit, op, met, note}}:
     the native flavour's loop (the C executor) within 2x of the C single loop (loop CPU
     time), the native run at most 0.5x libcosim sequential (CPU), recording at most 10 % of
     a run (loop CPU: 1 - nothing recorded / shipped); the python flavour's ratio to the
-    plain-Python loop (issue 17's 3x) for comparison."""
+    plain-Python loop for comparison."""
     v = p["variants"]
     star = "*" if p["native_missing"] else ""
     note = f"mixed flavour: {', '.join(p['native_missing'])} without a native twin" if star else ""

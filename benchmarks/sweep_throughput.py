@@ -1,4 +1,4 @@
-"""Issue 17's sweep and reproduce goals, measured on this machine (not a test).
+"""The sweep and reproduce goals, measured on this machine (not a test).
 
     .venv/bin/python benchmarks/sweep_throughput.py [--runs 24] [--reps 2] [--skip latency|throughput|reproduce]
         [--flavour native] [--json benchmarks/results/sweep_throughput.json]
@@ -9,14 +9,14 @@ Three measurements, each with its goal, printed as a table and written as JSON:
   (the 48 flight-test runs, 50 s each) as a user runs it, in a subprocess into a fresh folder:
   its wall time from start to exit (FMU build check, resolving the 48 runs, starting the local
   cluster, the runs, the summary and plots), and the runs' part alone (``execute``'s wall time,
-  the command's "(N s)"); goal (issue 24): the whole command under 10 s.
+  the command's "(N s)"); goal: the whole command under 10 s.
 * ``throughput``: the first ``--runs`` runs of the same study on 1 and on 2 local workers (the
   worker counts alternate over ``--reps`` repetitions; each cluster is started first and warmed
   by one short run per worker, not timed); runs/s of the best repetition of each, and their
   ratio; goal: 2 workers >= 1.8x 1 worker.
 * ``reproduce``: ``quadfmu reproduce --fmus native --seeds 1`` into a fresh folder, in a subprocess:
-  wall time and the CPU time of the process tree; goal: under 15 s (issue 17's goal is for one seed;
-  the default of 10 seeds, issue 26, runs every experiment ten times and adds the ablations).
+  wall time and the CPU time of the process tree; goal: under 15 s (for one seed;
+  the default of 10 seeds runs every experiment ten times and adds the ablations).
 
 The load average before and after each is printed and kept: on a shared machine the wall
 times are only results in a quiet slot (the ratio of throughput is less sensitive). The JSON's
@@ -44,7 +44,7 @@ sys.path.insert(0, str(REPO))
 
 STUDY = REPO / "scenarios" / "sweeps" / "latency_study.toml"
 QUADFMU = Path(sys.executable).with_name("quadfmu")
-GOALS = {"latency_s": 10.0, "speedup": 1.8, "reproduce_s": 15.0}   # issue 24: the latency study under 10 s
+GOALS = {"latency_s": 10.0, "speedup": 1.8, "reproduce_s": 15.0}   # the latency study under 10 s
 DEFAULT_JSON = REPO / "benchmarks" / "results" / "sweep_throughput.json"
 FORMAT = "quadfmu-sweep-benchmark/1"   # what benchmarks/peers.py (sweep_goals) reads
 

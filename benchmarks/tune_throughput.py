@@ -1,4 +1,4 @@
-"""Tuning throughput: a short `quadfmu tune` study on the local cluster, in runs per second (issue 14).
+"""Tuning throughput: a short `quadfmu tune` study on the local cluster, in runs per second.
 
     .venv/bin/python benchmarks/tune_throughput.py [--tuning scenarios/tuning/asmc.toml] [--trials 20]
                                                     [--workers 2] [--flavour native]

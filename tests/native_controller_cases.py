@@ -85,7 +85,7 @@ CONTROLLER_TWIN_CASES.update({
     ],
     "ASMC": [
         case("ASMC", FLIGHT_BELIEFS, "flight", 25.0),                       # shipped gains: projection, ref rates
-        # leakage; the weight fed forward with the constant regressor of z (weight_regressor = 0, before issue 14)
+        # leakage; the weight fed forward with the constant regressor of z (weight_regressor = 0)
         case("ASMC", {**SPIRAL_BELIEFS, "projection": 0.0, "sigma_mod": 0.5, "weight_regressor": 0.0,
                       "Gamma_eta_11": 10.0, "gamma_0_z": 2.7}, "spiral_faults", 15.0),
         # unbounded with Pi_1(t0) = 0 and coupled Gamma_eta entries (the paper's initialisation)

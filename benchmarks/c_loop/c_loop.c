@@ -1,5 +1,5 @@
 /* c_loop.c -- the C single loop of a single-rate closed loop of the project's C twins
- * (issue 17's peer of the native flavour; benchmarks/c_loop.py builds and runs it).
+ * (the peer of the native flavour in benchmarks/peers.py; benchmarks/c_loop.py builds and runs it).
  *
  *   c_loop STEPS RATE REPS  I inst Model ...  P inst var value ...  C src var dst var ...  R inst var ...
  *

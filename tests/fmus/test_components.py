@@ -1,4 +1,4 @@
-"""Every component against its contract (issue 16), found by quadfmu.components, not listed.
+"""Every component against its contract, found by quadfmu.components, not listed.
 
 * a controller (a ``controllers.common.Controller`` subclass in controllers/): its gains file
   ``controllers/gains/<NAME>.toml`` holds exactly the gains it declares, and an FMU script in

@@ -1,4 +1,4 @@
-"""Every FMU's outputs after initialisation are what its modelDescription declares (issue 28, 3):
+"""Every FMU's outputs after initialisation are what its modelDescription declares:
 an output with ``initial="exact"`` has its declared ``start``, one with ``initial="calculated"``
 declares none (FMI 2.0 and 3.0: a calculated output has no start), and every value lies in the
 declared [min, max].  Every FMU of both flavours (pythonfmu, native FMI 2.0 and FMI 3.0), through

@@ -1,4 +1,4 @@
-"""The interface reference (issue 28, 2): docs/fmus/ (written by quadfmu.docpages) and
+"""The interface reference: docs/fmus/ (written by quadfmu.docpages) and
 documentation/index.html inside every FMU are what quadfmu.fmudoc renders from the variable
 tables, and they say what every built FMU's modelDescription.xml says (name, causality,
 variability, unit, display unit, start or calculated, min, max, description)."""

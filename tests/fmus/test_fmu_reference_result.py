@@ -1,4 +1,4 @@
-"""The reference result inside every FMU (issue 28, 4): the FMI-LS-REF manifest and
+"""The reference result inside every FMU: the FMI-LS-REF manifest and
 ``<id>_out.csv`` are there, rerunning the FMU's DefaultExperiment (fmpy, default parameters)
 gives exactly the shipped rows, and the three flavours of a component (pythonfmu, native FMI 2.0
 and FMI 3.0: twins doing the same operations in the same order) ship the same result."""

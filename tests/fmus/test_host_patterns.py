@@ -1,4 +1,4 @@
-"""The pythonfmu FMUs under every host pattern (issue 13), each case in a fresh process.
+"""The pythonfmu FMUs under every host pattern, each case in a fresh process.
 
 Driven by tests/host_patterns.py (fmpy and numpy only): simulate_fmu three times; every
 ordered pair of different FMUs one after the other (one sequence through all 56 pairs,
@@ -27,7 +27,7 @@ from interop_support import DT, SCRIPTS, compile_c_host, fmu_path, input_rows, v
 
 DRIVER = Path(__file__).parents[1] / "host_patterns.py"
 CYCLES, WARMUP = 1000, 500
-MAX_GROWTH_PER_CYCLE = 2048   # bytes of RSS; was ~13 KiB for the plant before issue 13
+MAX_GROWTH_PER_CYCLE = 2048   # bytes of RSS per life cycle (a leaking plant instance grows it by ~13 KiB)
 
 # one error per FMU: (parameter | input, name, value); a new FMU needs an entry
 BAD = {

@@ -1,4 +1,4 @@
-"""modelDescription quality of every FMU (issue 7): author, version,
+"""modelDescription quality of every FMU: author, version,
 generationTool, descriptions, units, capability flags; a GUID that is stable
 across rebuilds of identical sources and changes when a source changes."""
 from __future__ import annotations
@@ -77,7 +77,7 @@ def _variables(root):
 
 @pytest.mark.parametrize("script", SCRIPTS)
 def test_model_description_is_the_shared_generators(fmu_dir, script):
-    """One generator (quadfmu.model_description) for both flavours (issue 13): the pythonfmu FMU
+    """One generator (quadfmu.model_description) for both flavours: the pythonfmu FMU
     has a DefaultExperiment, output dependencies per FEEDTHROUGH, discrete variability for the
     outputs of sampled models, the start values' types; where a native twin is built, its
     variables are the same, attribute for attribute."""

@@ -1,4 +1,4 @@
-"""The native flavour (issue 12): every native FMU in build/fmus/native against its Python twin,
+"""The native flavour: every native FMU in build/fmus/native against its Python twin,
 and the framework's behaviour a host relies on.  Generic: every adapter with a C twin
 (tests/native_support.TWINS) is covered; a model adds its twin cases to TWIN_CASES and a bad
 parameter to BAD_PARAMETER."""

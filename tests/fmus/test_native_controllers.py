@@ -1,4 +1,4 @@
-"""The controller twins (controllers/*.c, issue 12) beyond the generic tests of test_native.py:
+"""The controller twins (controllers/*.c) beyond the generic tests of test_native.py:
 their FMU state holds the adaptive and integral states, restorable many times and serialisable,
 checked on the recorded closed-loop inputs of their first twin case."""
 from __future__ import annotations

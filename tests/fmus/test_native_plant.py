@@ -44,7 +44,7 @@ def recorded(kind: str):
     from controllers.asmc import ASMCController as _ASMC
     from controllers.pid import CascadedPIDController
 
-    def ASMCController(p):   # the inputs as first recorded (issue 14's default laws change them, and
+    def ASMCController(p):   # recorded without projection and reference rates (the shipped defaults change them, and
         # the lag-drag-offset replay, open loop on another plant, then pitches through 90 degrees)
         return _ASMC({**p, "projection": 0.0, "ref_rates": 0.0})
 

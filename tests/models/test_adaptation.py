@@ -129,7 +129,7 @@ def test_without_projection_the_same_law_drifts_out_of_the_intervals(fmu_dir, tm
     res = run_scenario(SCEN / "flight_test_asmc.toml", overrides={"stop": 30.0, "ctrl.projection": 0.0},
                        out_dir=tmp_path / "off", backend="python")
     C = res.load()["ctrl"]
-    assert C["Pi1_11"].min() < -2 * 0.91 * 2      # issue 14: -143 at 30 s with the same gains
+    assert C["Pi1_11"].min() < -2 * 0.91 * 2      # the unbounded law: about -143 at 30 s with the same gains
 
 
 def test_switches_and_choices_are_typed_gains():

@@ -1,7 +1,7 @@
 """The C executor (orchestrator/cexec/) against the reference loop (RunOptions.reference()):
 the same CSV bytes, the same run.json (without its volatile fields) and the same status on
 every kind of schedule: Gauss-Seidel and Jacobi, continuous and discrete instances, both step
-semantics, phases, a period that does not divide stop, delays, every link model of issue 25
+semantics, phases, a period that does not divide stop, delays, every link model
 with both orders and age_to (cexec/linkmodel.c), stop conditions, every failure kind of a C FMU (fmi2SetReal / fmi2DoStep / fmi2GetReal errors, Fatal,
 the FMU's request to end the simulation, NaN, a sum that overflows, huge finite outputs),
 FMI 3.0 (the project's native-fmi3 FMUs, terminateSimulation); pythonfmu FMUs driven from C
@@ -286,7 +286,7 @@ def test_rows_kept_as_lists_from_the_executor(fmus, tmp_path):
 @pytest.mark.parametrize("name", ["fixed", "jitter", "bernoulli", "gilbert-elliott", "normal", "lognormal",
                                   "trace", "spikes"])
 def test_link_models_equal_reference(fmus, tmp_path, name, order):
-    """Every link model of issue 25 (test_links_probe's stamp source into a 1 kHz sink, with an
+    """Every link model (test_links_probe's stamp source into a 1 kHz sink, with an
     age_to input), both orders, through cexec/linkmodel.c in the executor: the same bytes."""
     from test_links_probe import scenario
 

@@ -1,4 +1,4 @@
-"""Every FMI 2.0 type through the orchestrator (issue 18): Integer, Boolean, Enumeration and
+"""Every FMI 2.0 type through the orchestrator: Integer, Boolean, Enumeration and
 Real outputs recorded (numbers as numbers, Booleans 0/1), connected, used in stop
 conditions; String outputs recorded (quoted) and connected; every type settable as a start
 value; values equal to fmpy.simulate_fmu's."""

@@ -1,4 +1,4 @@
-"""Exact timing of the link models through real runs (issue 25): a stamp source at 250 Hz (its output
+"""Exact timing of the link models through real runs: a stamp source at 250 Hz (its output
 is its send time) into a 1 kHz sink, for each model and both orders. Every delivered sample is seen
 at the first sink point at or after its arrival, none early, none missed, and age_to is the sink's
 time minus the held sample's send time. The expected holdings are computed here from the arrivals

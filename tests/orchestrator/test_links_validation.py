@@ -1,4 +1,4 @@
-"""Bad link-model input (issue 25): one line naming the connection and the key with the fix, exit 2,
+"""Bad link-model input: one line naming the connection and the key with the fix, exit 2,
 no run folder; the same through ``--set``."""
 from __future__ import annotations
 

@@ -108,7 +108,7 @@ def test_interrupt_finishes_run_dir_and_reraises(fmus, tmp_path, monkeypatch):
     with pytest.raises(KeyboardInterrupt):
         run_scenario(scen, out_dir=tmp_path / "run", overrides={"bad.fail_at": 10.0})
     info = json.loads((tmp_path / "run" / "run.json").read_text())
-    assert info["status"]["state"] == "interrupted" and info["exit_code"] == 130   # the exit code of an interrupted process (issue 15)
+    assert info["status"]["state"] == "interrupted" and info["exit_code"] == 130   # the exit code of an interrupted process
     assert 0 < info["status"]["t"] < 2.0
 
 

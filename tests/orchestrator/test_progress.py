@@ -1,4 +1,4 @@
-"""One progress reporter for every long command (issue 27 item 3, issue 28 item 9): tqdm's bar on
+"""One progress reporter for every long command: tqdm's bar on
 a terminal, whole lines (no carriage return) anywhere else."""
 from __future__ import annotations
 

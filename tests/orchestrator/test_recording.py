@@ -1,4 +1,4 @@
-"""Recording kept binary (results.RowStore, issue 17) against its reference path (every row
+"""Recording kept binary (results.RowStore) against its reference path (every row
 kept as the list handed, RunOptions(binary_rows=False)) and against the CSV format's definition
 (results.format_rows_reference, repr() of every value): rows handed as C double buffers
 (ctypes arrays, numpy views) or lists, awkward values, chunk boundaries, Integer / Boolean /

@@ -1,8 +1,8 @@
-"""A run folder against signals, a second writer, an earlier run and bad output paths (issue 15).
+"""A run folder against signals, a second writer, an earlier run and bad output paths.
 
 Each run here is `python -m orchestrator run` in a subprocess (the fmi backend) on the generic
 test FMUs; SweepCrasher sleeps in every step, so a signal usually lands inside an FMU call
-(where a KeyboardInterrupt used to end the run as an FMU failure)."""
+(where a KeyboardInterrupt would otherwise end the run as an FMU failure)."""
 from __future__ import annotations
 
 import json

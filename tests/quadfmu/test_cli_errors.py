@@ -1,5 +1,5 @@
-"""What reaches the user when a command meets an expected condition or an unexpected error
-(issue 15): a closed stdout pipe, a run folder with nothing to plot, an exception nobody
+"""What reaches the user when a command meets an expected condition or an unexpected error:
+a closed stdout pipe, a run folder with nothing to plot, an exception nobody
 anticipated (one line and the file with the traceback), Ctrl-C outside a run."""
 from __future__ import annotations
 

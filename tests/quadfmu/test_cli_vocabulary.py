@@ -1,4 +1,4 @@
-"""The command line's words and small promises (issue 27 item 4, issue 28 item 9): --engine and
+"""The command line's words and small promises: --engine and
 --fmus with the old --backend / --flavour as aliases, --set errors listing the valid keys of the
 kind meant, export-ssp defaulting to the native FMUs, the quick sweep, no .lock left behind."""
 from __future__ import annotations

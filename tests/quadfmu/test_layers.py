@@ -107,7 +107,7 @@ _THIRD_PARTY = {("orchestrator/backends/fmi.py", "_functions"), ("quadfmu/tune/s
 
 
 def test_no_module_reads_another_objects_private_attribute():
-    """Issue 27: ``x._name`` only on ``self`` / ``cls`` / ``super()``; fast paths use the
+    """``x._name`` only on ``self`` / ``cls`` / ``super()``; fast paths use the
     capabilities their contracts declare (docs/architecture.md)."""
     bad = []
     for name, path in _modules():

@@ -1,5 +1,5 @@
 """Every shipped scenario through --flavour native and native-fmi3 gives the CSVs of the
-Python flavour byte for byte (issue 12, "same numbers").  A scenario that uses a component
+Python flavour byte for byte.  A scenario that uses a component
 without a C twin yet is skipped, naming it."""
 from __future__ import annotations
 

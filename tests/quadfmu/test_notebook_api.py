@@ -1,4 +1,4 @@
-"""Notebooks (issue 28 item 7): Run.frame() of every instance on one time axis, Run.to_xarray(),
+"""Notebooks: Run.frame() of every instance on one time axis, Run.to_xarray(),
 flavour= on simulate and run_sweep, typed sweep rows."""
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""The built wheel holds everything `quadfmu build` needs (issue 15).
+"""The built wheel holds everything `quadfmu build` needs.
 
 The checkout's packaging files and packages are copied to a temporary folder (pip's build
 writes build/ and *.egg-info into the source tree; a copy keeps the checkout untouched and

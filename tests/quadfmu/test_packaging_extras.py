@@ -1,4 +1,4 @@
-"""Packaging a user can trust (issue 28 item 5): the version in one place, the optional
+"""Packaging a user can trust: the version in one place, the optional
 dependencies as extras with a one-line error naming the extra, the Student-t quantile without
 scipy, and `pip install .` into a bare venv running a shipped scenario with no extra.
 

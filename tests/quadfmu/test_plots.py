@@ -1,4 +1,4 @@
-"""The figures of a run (issue 28 item 8): titled from the scenario and controller, rotor-fault
+"""The figures of a run: titled from the scenario and controller, rotor-fault
 and payload-drop markers, T_i against T_max, attitude and rotor-speed figures, `quadfmu plot
 RUNDIR --vars ... --format png|svg|pdf --dpi N`; ``fast`` an option of the plotting functions."""
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Results that FMI tools read (issue 28 item 6): plain variable names as CSV headers (units in
+"""Results that FMI tools read: plain variable names as CSV headers (units in
 run.json), so fmpy.util.read_csv gives a ``time`` field and fmpy.util.plot_result takes the file;
 the as-of join of every instance on one time axis; ``quadfmu export RUNDIR --format
 csv|mat|parquet``, each format read back and compared with the run's own CSVs."""

@@ -1,4 +1,4 @@
-"""`quadfmu sweep` (issue 9): grid and random points, validation, Dask execution on a
+"""`quadfmu sweep`: grid and random points, validation, Dask execution on a
 2-worker LocalCluster (same metrics as one-by-one runs), resume, and isolation of runs
 that fail or kill their worker process."""
 from __future__ import annotations

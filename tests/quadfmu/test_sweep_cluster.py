@@ -1,4 +1,4 @@
-"""Sweeps on workers that share no filesystem with the client (issue 19): a scheduler and two
+"""Sweeps on workers that share no filesystem with the client: a scheduler and two
 workers started with Dask's own commands, each worker in its own mount namespace in which the
 checkout and the client's output folders are hidden (tmpfs over them), its Python a venv
 outside the checkout with the project installed from a wheel. The FMUs reach the workers by

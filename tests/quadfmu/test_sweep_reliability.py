@@ -1,4 +1,4 @@
-"""A sweep's folder against concurrent writers and a killed writer (issue 15): one sweep per
+"""A sweep's folder against concurrent writers and a killed writer: one sweep per
 folder (the second fails at once, naming the first), a sweep killed with SIGKILL resumes
 with every run stored exactly once, SIGTERM ends it as Ctrl-C does (exit 143, resumable), and
 the watchdog (a gone local worker replaced; no worker at all: the runs still out fail)."""

@@ -1,4 +1,4 @@
-"""`quadfmu tune` (issue 14): bad tuning files refused before anything runs (one line per problem,
+"""`quadfmu tune`: bad tuning files refused before anything runs (one line per problem,
 exit 2); a tiny study end to end on a 2-worker local cluster (a trial whose run fails is recorded
 failed and the study goes on; the best gains file loads; a rerun resumes, a trial left running by
 an interruption is marked failed)."""

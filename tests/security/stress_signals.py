@@ -1,4 +1,4 @@
-"""Signals at random moments of a command's start-up (issue 29, rows 7 and 8).
+"""Signals at random moments of a command's start-up.
 
 Each try starts the command, waits until its own handler is installed (``/proc/PID/status``
 shows SIGTERM caught: ``orchestrator.signals.command_signals``, the first statement of

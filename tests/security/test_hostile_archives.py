@@ -1,4 +1,4 @@
-"""Hostile archives (issue 29, row 3): an SSP of a few MB holding a huge entry (the SSD or an
+"""Hostile archives: an SSP of a few MB holding a huge entry (the SSD or an
 FMU) costs bounded memory and disk and ends with one line, exit 2; an entry whose header lies
 about its size reads no more than it declares (then fails its CRC: one line)."""
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Hostile stop expressions (issue 29, rows 5 and 6): huge powers and big integers refused at
+"""Hostile stop expressions: huge powers and big integers refused at
 load, type errors at load, a runtime domain error ends the run naming the condition and the
 time (power is float power: no evaluation can outlast a signal)."""
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Hostile FMUs (issue 29, rows 1, 4, 14): refused at load, one line naming the FMU and the fix,
+"""Hostile FMUs: refused at load, one line naming the FMU and the fix,
 exit 2, before anything of them is loaded or instantiated."""
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Hostile folders (issue 29, rows 9-11): a folder a killed run left, a full disk, a sweep
+"""Hostile folders: a folder a killed run left, a full disk, a sweep
 into another command's folder."""
 from __future__ import annotations
 

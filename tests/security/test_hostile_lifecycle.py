@@ -1,4 +1,4 @@
-"""FMUs surviving a careless host (issue 29, rows 15 and 16): a second free and a call after free
+"""FMUs surviving a careless host: a second free and a call after free
 on our FMUs (native FMI 2.0 and 3.0, pythonfmu) through fmpy, and calls out of order, answer
 with an error status (a message where the instance can still log), never a crash."""
 from __future__ import annotations

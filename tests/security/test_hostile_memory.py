@@ -1,4 +1,4 @@
-"""Memory flat after the run (issue 29, row 2): `quadfmu run`'s summary reads the CSVs in
+"""Memory flat after the run: `quadfmu run`'s summary reads the CSVs in
 chunks, so a long run's summary costs what a short one's costs; its figures are the
 in-memory ones."""
 from __future__ import annotations

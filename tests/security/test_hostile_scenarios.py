@@ -1,4 +1,4 @@
-"""Hostile scenario files and --set values (issue 29, rows 12 and 13): one line naming the file
+"""Hostile scenario files and --set values: one line naming the file
 or the key, exit 2, nothing run."""
 from __future__ import annotations
 
@@ -75,7 +75,7 @@ def test_row12_13_through_the_command(tmp_path, traj):
 
 @pytest.mark.parametrize("mass", [-1.0, float("nan"), float("inf")])
 def test_a_parameter_the_fmu_refuses_at_initialisation_is_bad_input(tmp_path, fmu_dir, mass):
-    """Weaker spot of issue 29: a NaN, inf or negative parameter refused by the FMU exits 2."""
+    """A NaN, inf or negative parameter refused by the FMU exits 2."""
     import json
 
     from orchestrator import run_scenario

@@ -1,4 +1,4 @@
-"""Signals from the first instant (issue 29, row 7; row 8's sweep case): a few tries at random
+"""Signals from the first instant: a few tries at random
 moments of start-up; the 50-try version is ``tests/security/stress_signals.py``."""
 from __future__ import annotations
 
