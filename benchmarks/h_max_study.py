@@ -1,4 +1,4 @@
-"""Convergence study of the plant's RK4 substep h_max (issue 8; plant/README.md "Integration step").
+"""Convergence study of the plant's RK4 substep h_max (plant/README.md "Integration step").
 
     .venv/bin/python benchmarks/h_max_study.py        # about a minute
 

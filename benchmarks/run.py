@@ -1,4 +1,4 @@
-"""Benchmark of the whole co-simulation (issue 8): one command, one table, one JSON file.
+"""Benchmark of the whole co-simulation: one command, one table, one JSON file.
 
     .venv/bin/python benchmarks/run.py            # or: make bench   (about 4 minutes on 2 cores)
     .venv/bin/python benchmarks/run.py --reps 5 --json benchmarks/results/latest.json
@@ -31,12 +31,12 @@ What it measures, in one process (so the figures are comparable):
    600 s run needs no more than the 10 s run; the same run again under ``tracemalloc`` gives the
    peak of the run's own Python allocations (less noisy than the RSS, which imports dominate).
 
-6. peers (issues 17 and 24, ``benchmarks/peers.py``): the ASMC spiral through ``fmi`` with the
+6. peers (``benchmarks/peers.py``): the ASMC spiral through ``fmi`` with the
    pythonfmu FMUs and with the native C twins (the C executor; also through the compiled
    points), each also recording nothing, libcosim on the exported SSP
    archive with the same native FMUs, a plain-Python single loop of the same models and the C
    single loop of the same twins (``benchmarks/c_loop.py``); wall and CPU time, alternating;
-   issue 24's goals printed from their ratios with met / NOT MET, with the load average at the
+   the performance goals printed from their ratios with met / NOT MET, with the load average at the
    start and the end (the machine is shared: the CPU-time ratios are the less load-sensitive
    ones), and the sweep / reproduce goals from ``benchmarks/sweep_throughput.py``'s JSON
    (``peers.SWEEP_JSON``, with the commit, date and load it was measured at).
@@ -544,8 +544,9 @@ def _rest_table(res: dict) -> list[str]:
 
 
 def goals(res: dict) -> dict:
-    """{goal: {measured, limit, op, met, note}}: issue 24's (peers, then the sweep benchmark's),
-    then issue 8's where the missions were measured."""
+    """{goal: {measured, limit, op, met, note}}: the peers' goals, the container's, the sweep
+    benchmark's, then the missions' (wall time, FMI overhead, ASMC step, scaling) where the
+    missions were measured."""
     from peers import _goal, peer_goals, sweep_goals
 
     out = {}

@@ -32,8 +32,8 @@
  * (tests/orchestrator/test_linkmodel_c.py). Queue values are doubles (Real connections; an integer or
  * Boolean value fits a double exactly).
  */
-#ifndef QUADFMU_LINKMODEL_H
-#define QUADFMU_LINKMODEL_H
+#ifndef ORCHESTRATOR_LINKMODEL_H
+#define ORCHESTRATOR_LINKMODEL_H
 
 #include <stdint.h>
 

@@ -1,4 +1,4 @@
-"""Fast paths against their reference paths (issue 8): bit-identical results.
+"""Fast paths against their reference paths: bit-identical results.
 
 * fmus/quadfmu_slave.py: ModelSlave.get_real / set_real (cached attrgetter / dict update)
   against pythonfmu's Fmi2Slave.get_real / set_real on the same instance, for every FMU

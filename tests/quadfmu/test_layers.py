@@ -1,7 +1,9 @@
 """The layers import one way (docs/architecture.md): modelkit/ imports nothing of the project;
 plant/ and controllers/ only modelkit/ (and each other: the controllers use the plant's mixer); no
 C file under them includes anything of fmus/; orchestrator/ nothing of the project; and no import
-cycle between the project's modules, counting imports inside functions too."""
+cycle between the project's modules, counting imports inside functions too.  Also what keeps the
+sources a guide: no docstring or comment cites an issue number, and the project's name is nowhere in
+orchestrator/ but its table of legacy SSP annotation names."""
 from __future__ import annotations
 
 import ast
@@ -126,3 +128,87 @@ def test_no_module_reads_another_objects_private_attribute():
                 continue
             bad.append(f"{rel}:{node.lineno}: {ast.unparse(v)}.{node.attr}")
     assert not bad, "private attributes read across objects:\n" + "\n".join(bad)
+
+
+# --- docs state contracts: no issue numbers in the sources, no project name in the generic layer
+
+# the Python and C sources of the project (every folder a developer edits)
+_SOURCE_ROOTS = PACKAGES + ("tests", "benchmarks", "scenarios", "docs")
+# a citation of an issue by its number: the word, singular or plural, then a number (a "#" allowed)
+_ISSUE_CITATION = re.compile(r"\bissues?\s*#?\s*\d", re.IGNORECASE)
+# C comments, with string and character literals matched first so that "//" in a string is none
+_C_TOKENS = re.compile(r'"(?:\\.|[^"\\\n])*"|\'(?:\\.|[^\'\\\n])*\'|/\*.*?\*/|//[^\n]*', re.DOTALL)
+
+
+def _sources(suffixes):
+    for top in _SOURCE_ROOTS:
+        for f in sorted((ROOT / top).rglob("*")):
+            if f.suffix in suffixes and f.is_file() and "__pycache__" not in f.parts:
+                yield f
+
+
+def _python_notes(text: str):
+    """(line, text) of every comment and every module, class and function docstring."""
+    import io
+    import tokenize
+    for tok in tokenize.generate_tokens(io.StringIO(text).readline):
+        if tok.type == tokenize.COMMENT:
+            yield tok.start[0], tok.string
+    for node in ast.walk(ast.parse(text)):
+        if isinstance(node, (ast.Module, ast.ClassDef, ast.FunctionDef, ast.AsyncFunctionDef)):
+            doc = node.body[0] if node.body else None
+            if isinstance(doc, ast.Expr) and isinstance(doc.value, ast.Constant) \
+                    and isinstance(doc.value.value, str):
+                yield doc.lineno, doc.value.value
+
+
+def _c_notes(text: str):
+    """(line, text) of every comment of a C source."""
+    for m in _C_TOKENS.finditer(text):
+        if m.group().startswith("/"):
+            yield text.count("\n", 0, m.start()) + 1, m.group()
+
+
+def _issue_citations(path: Path) -> list[str]:
+    text = path.read_text(encoding="utf-8", errors="replace")
+    if not _ISSUE_CITATION.search(text):          # most files: nothing to parse
+        return []
+    notes = _python_notes(text) if path.suffix == ".py" else _c_notes(text)
+    rel = path.relative_to(ROOT).as_posix()
+    return [f"{rel}:{line + note.count(chr(10), 0, m.start())}: "
+            f"{' '.join(note[max(0, m.start() - 40):m.end() + 40].split())!r}"
+            for line, note in notes for m in _ISSUE_CITATION.finditer(note)]
+
+
+def test_no_docstring_or_comment_cites_an_issue_number():
+    """A docstring or comment states the contract and the reason a reader needs; which issue
+    asked for the code is history, kept in commit messages and CHANGELOG.md."""
+    bad = [hit for f in _sources({".py", ".c", ".h"}) for hit in _issue_citations(f)]
+    assert not bad, ("issue numbers in docstrings or comments (say what the code does instead):\n"
+                     + "\n".join(bad))
+
+
+def test_the_project_name_is_nowhere_in_the_generic_layer():
+    """orchestrator/ knows no application: the project's name appears in no file of it (code,
+    comments, C sources, its README), except the table of legacy SSP annotation names that
+    ssp_format.py still reads."""
+    legacy = ROOT / "orchestrator" / "ssp_format.py"
+    allowed = set()
+    for node in ast.parse(legacy.read_text()).body:
+        if isinstance(node, ast.Assign) and any(getattr(t, "id", "") == "LEGACY_ANNOTATIONS"
+                                                for t in node.targets):
+            allowed = set(range(node.lineno, node.end_lineno + 1))
+    assert allowed, "orchestrator/ssp_format.py: LEGACY_ANNOTATIONS not found (update this test)"
+    name = "quad" + "fmu"
+    bad = []
+    for f in sorted((ROOT / "orchestrator").rglob("*")):
+        if not f.is_file() or "__pycache__" in f.parts:
+            continue
+        try:
+            lines = f.read_text(encoding="utf-8").splitlines()
+        except UnicodeDecodeError:
+            continue
+        for i, line in enumerate(lines, 1):
+            if name in line.lower() and not (f == legacy and i in allowed):
+                bad.append(f"{f.relative_to(ROOT).as_posix()}:{i}: {line.strip()[:100]}")
+    assert not bad, "the project's name in orchestrator/ (the generic layer):\n" + "\n".join(bad)
