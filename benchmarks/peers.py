@@ -24,7 +24,7 @@ Variants, each timed as wall time and CPU time:
   orchestrator, which is timed from ``run_scenario``'s call), its voluntary context switches
   counted.  libcosim as it configures itself steps the slaves on a pool of
   hardware_concurrency() - 1 worker threads (1 here), whose hand-offs cost more CPU the quieter
-  the machine is (0.20 s at load 35, 0.75 s quiet); ``libcosim native, sequential`` is the same
+  the machine is (benchmarks/README.md); ``libcosim native, sequential`` is the same
   run with no worker thread (``libcosim/one_cpu.c`` preloaded: the child sees one CPU), libcosim's
   own work, and the peer of the libcosim goal;
 * ``plain-Python loop``: ``quadfmu.closed_loop.run_closed_loop`` with the same models (ASMC with

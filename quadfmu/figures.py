@@ -42,8 +42,8 @@ def thin(*series, bins: int = THIN_BINS, fast: bool = True) -> list[np.ndarray]:
 class _Reusing:
     """pyplot, whose ``subplots`` hands out again the figure of an earlier call with the same
     arguments, emptied (lines, collections, patches, texts, images and legend removed, titles and
-    axis labels blanked, the colour cycle restarted): a new figure costs matplotlib's axes, ticks and text layout again, about 40 %
-    of drawing one (measured). ``save_figure`` recomputes its data limits and keeps it open.
+    axis labels blanked, the colour cycle restarted): a new figure costs matplotlib's axes, ticks and text layout again, a good part
+    of drawing one (benchmarks/README.md). ``save_figure`` recomputes its data limits and keeps it open.
     Everything else (``figure``: the 3-D one, ``close``, ...) is pyplot's."""
 
     def __init__(self, plt):
