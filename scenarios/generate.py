@@ -16,7 +16,7 @@ Choices (documented in scenarios/README.md):
   says [5, 12] s for ASMC), 50 % from 20 s.
 * Flight test: motion capture at 250 Hz (position and velocity) over a Wi-Fi-like link of
   20 ms delay with 10 ms bounded jitter, in order (order = "fifo": a late sample holds back the
-  ones behind it, the behaviour of these runs before the link models); attitude and rates at
+  ones behind it); attitude and rates at
   150 Hz; controller at 200 Hz.
 """
 from __future__ import annotations
