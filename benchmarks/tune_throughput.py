@@ -40,7 +40,7 @@ def main() -> int:
     ap.add_argument("--json", default=None, help="also write the numbers to this JSON file")
     a = ap.parse_args()
     from quadfmu.build import DEFAULT_OUT, build_all
-    from quadfmu.sweep import open_client
+    from quadfmu.execution import open_service
     from quadfmu.tune import parse_tuning
     from quadfmu.tune.study import DEFAULT_FLAVOUR, open_study, resolve_runs, run_trials
     from quadfmu.sweep.cluster import prepare_workers
@@ -54,21 +54,17 @@ def main() -> int:
     study = open_study(tu, out)
     load0 = os.getloadavg()[0]
     t0 = time.perf_counter()
-    client, cluster = open_client(None, a.workers)
-    t_start = time.perf_counter() - t0
-    try:
+    with open_service(workers=a.workers) as service:
+        client = service.client
+        t_start = time.perf_counter() - t0
         fmus = prepare_workers(client, [r.spec["overrides"] for r in train], flavour)
         for r in train:
             r.spec["fmus"] = fmus
         w0 = sum(client.run(_cpu).values())
         c0 = _cpu()
-        st = run_trials(tu, study, train, a.trials, client, progress=False)
+        st = run_trials(tu, study, train, a.trials, service, progress=False)
         c_client = _cpu() - c0
         c_workers = sum(client.run(_cpu).values()) - w0
-    finally:
-        client.close()
-        if cluster is not None:
-            cluster.close()
     rate = st["runs"] / st["wall_s"]
     print(f"{tu.name} ({flavour}): {a.trials} trials x {len(train)} runs on {a.workers} workers: {st['runs']} runs in "
           f"{st['wall_s']:.1f} s ({rate:.2f} runs/s), cluster start {t_start:.1f} s; load average "

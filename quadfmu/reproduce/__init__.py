@@ -16,7 +16,7 @@ registration order under the claims table assembled from their verdicts.
 | :mod:`.paper` | the paper's experiments and their rules, the ablations, the claims not tested before, delay tolerance, tuning and the sweep studies (``--sweeps``) |
 | :mod:`.cost` | the controllers' per-step cost, Python model and C twin (the compute-cost section) |
 | :mod:`.links_study` | the bursty-link study (``--sweeps``, after the sweep studies): its two sweeps, survival map, RMS against burst length |
-| :mod:`.schedule` | the experiments on several forked processes (one per core), longest first (``cost``) in the order their ``uses`` allow, the last one's ``run_many`` spread over them; the report as from one process |
+| :mod:`.schedule` | the experiments on the execution service (one worker process per core), longest first (``cost``) in the order their ``uses`` allow, the last one's ``run_many`` spread over them; the report as from one process |
 
 Adding an experiment: a function ``def my_experiment(R, sec)`` decorated with
 ``@experiment("my_experiment", runs=N, claims={"key": Rule(...)}, uses=(...))``

@@ -1,17 +1,20 @@
 """The experiments on several processes: each experiment (its runs, figures and section) is one
-task of a pool of forked worker processes, started longest first (by ``Experiment.cost`` and the
-costs of the experiments that wait for it) among those whose ``uses`` have ended; an experiment receives the results of those it uses (without the
-recorded arrays: what the claims read is the status and the metrics) and ``Runner.calls``
-(``uses=EVERY_EARLIER``: all of them). An experiment that is the only one left to start while
-nothing runs (``tuning``: it reruns every earlier run) runs in this process instead, and its
-``Runner.run_many`` spreads its runs over the pool one by one, longest first. Sections, claims and
-results are put back in registration order, so the report is the one a single process writes
-(tested)."""
+task of the execution service (:mod:`quadfmu.execution`, a local cluster with one worker process per
+core), started longest first (by ``Experiment.cost`` and the costs of the experiments that wait for
+it) among those whose ``uses`` have ended; an experiment receives the results of those it uses
+(without the recorded arrays: what the claims read is the status and the metrics) and
+``Runner.calls`` (``uses=EVERY_EARLIER``: all of them). An experiment that is the only one left to
+start while nothing runs (``tuning``: it reruns every earlier run) runs in this process instead, and
+its ``Runner.run_many`` spreads its runs over the workers one by one, longest first. Sections, claims
+and results are put back in registration order, so the report is the one a single process writes
+(tested). The service's signal handling applies: SIGINT / SIGTERM stop the reproduction (its
+Interrupted) once the experiments in hand have ended or been cancelled.
+"""
 from __future__ import annotations
 
-import multiprocessing
-import signal
-import time
+import importlib.util
+import sys
+
 
 from .registry import Experiment, Section
 from .runner import Runner
@@ -23,14 +26,15 @@ def run_section(e: Experiment, R: Runner) -> Section:
     return sec
 
 
-_TEMPLATE: Runner | None = None   # the parent's Runner, inherited by the forked workers
+def _template(R: Runner) -> dict:
+    """What a worker needs to make a Runner like ``R`` (plain values: it travels to another process)."""
+    return {"out": R.out, "seeds": R.seeds, "backend": R.backend, "stop": R.stop, "flavour": R.flavour}
 
 
-def _runner(runs: int, given: dict, calls: dict) -> Runner:
-    """A Runner like the parent's for one experiment (``runs`` per seed), with the results and
+def _runner(T: dict, runs: int, given: dict, calls: dict) -> Runner:
+    """A Runner of template ``T`` for one experiment (``runs`` per seed), with the results and
     calls it is given, without the progress line (the scheduler prints it)."""
-    T = _TEMPLATE
-    R = Runner(T.out, T.seeds, T.backend, runs, T.stop, T.flavour)
+    R = Runner(T["out"], T["seeds"], T["backend"], runs, T["stop"], T["flavour"])
     R.progress = False
     R.results, R.calls = dict(given), dict(calls)
     return R
@@ -45,90 +49,101 @@ def _experiment(e: Experiment, R: Runner, given: dict, calls: dict) -> tuple[Sec
     return sec, own, {t: c for t, c in R.calls.items() if t not in calls}, R.done, R.total - e.runs * R.seeds
 
 
-def _work(name: str, given: dict, calls: dict):
+def _work(name: str, T: dict, given: dict, calls: dict):
     """In a worker: one experiment with the results (and ``Runner.calls``) of those it uses."""
     from .registry import REGISTRY
 
     e = next(x for x in REGISTRY if x.name == name)
-    return _experiment(e, _runner(e.runs, given, calls), given, calls)
+    return _experiment(e, _runner(T, e.runs, given, calls), given, calls)
 
 
-def _run_job(scenario: str, overrides: dict, tag: str) -> tuple[list[dict], tuple[str, dict]]:
+def _run_job(T: dict, scenario: str, overrides: dict, tag: str) -> tuple[list[dict], tuple[str, dict]]:
     """In a worker: one job of ``Runner.run_many``: its runs (without "data") and its calls entry."""
-    R = _runner(1, {}, {})
+    R = _runner(T, 1, {}, {})
     runs = R.run(scenario, overrides, tag)
     return [{k: v for k, v in r.items() if k != "data"} for r in runs], R.calls[tag]
 
 
-def _worker_signals() -> None:
-    """A forked worker takes the default SIGTERM, so that the pool's terminate ends it, and ignores
-    SIGINT (the parent handles Ctrl-C and terminates the pool): the pool forks a worker whenever it
-    replaces one, possibly while the parent's main thread has a run's deferred-signal handler set,
-    and a worker that inherited it ignored terminate() and the parent waited for it forever (seen:
-    the two-process reproduce test hung in the pool's join)."""
-    signal.signal(signal.SIGTERM, signal.SIG_DFL)
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-
-
-def _spreader(pool, R: Runner, Rx: Runner, extra: int):
-    """``Rx.spread`` over ``pool``: the jobs started longest first, their results in job order
+def _spreader(service, T: dict, R: Runner, Rx: Runner, extra: int):
+    """``Rx.spread`` over ``service``: the jobs started longest first, their results in job order
     (the progress line counts ``R``'s runs and ``Rx``'s, whose total has ``extra`` runs of R's)."""
     def spread(jobs, costs):
-        order = sorted(range(len(jobs)), key=lambda i: -(costs[i] if costs else 0.0))
-        pending = {i: pool.apply_async(_run_job, jobs[i]) for i in order}
-        out = []
         for i, job in enumerate(jobs):
-            out.append(pending[i].get())   # a run's exception is raised here
-            R.report(R.done + Rx.done + i + 1, R.total + Rx.total - extra, job[2])
+            service.submit(_run_job, T, *job, cost=costs[i] if costs else 0.0, tag=i)
+        out: list = [None] * len(jobs)
+        for n, done in enumerate(service.completed(), 1):
+            out[done.tag] = done.result()   # a run's exception is raised here
+            R.report(R.done + Rx.done + n, R.total + Rx.total - extra, jobs[done.tag][2])
         return out
     return spread
 
 
+class _Plan:
+    """The experiments still waiting, in the order they may start (see the module's docstring)."""
+
+    def __init__(self, chosen: list[Experiment]):
+        self.names = {e.name for e in chosen}
+        self.rank: dict[str, float] = {}   # its cost and the longest chain of those waiting for it
+        for e in reversed(chosen):         # (registration order: an experiment uses only earlier ones)
+            self.rank[e.name] = e.cost + max((self.rank[d.name] for d in chosen if e.name in d.uses), default=0.0)
+        self.waiting = list(chosen)
+        self.done: dict[str, tuple[Section, dict, dict]] = {}
+
+    def inputs(self, e: Experiment) -> tuple[dict, dict]:
+        """The results and calls of the experiments ``e`` uses."""
+        given = {tag: runs for u in e.uses if u in self.done for tag, runs in self.done[u][1].items()}
+        calls = {tag: c for u in e.uses if u in self.done for tag, c in self.done[u][2].items()}
+        return given, calls
+
+    def start(self, service, T: dict, here_ok: bool = True) -> Experiment | None:
+        """Submit every experiment whose inputs are there, costliest first; the last experiment,
+        when nothing else runs, is left waiting, or with ``here_ok`` returned (it runs here)."""
+        ready = sorted((e for e in self.waiting if all(u in self.done or u not in self.names for u in e.uses)),
+                       key=lambda x: -self.rank[x.name])
+        if len(ready) == len(self.waiting) == 1 and not service.busy:
+            if not here_ok:
+                return None
+            self.waiting.remove(ready[0])
+            return ready[0]
+        for e in ready:
+            self.waiting.remove(e)
+            service.submit(_work, e.name, T, *self.inputs(e), cost=self.rank[e.name], tag=e.name)
+        return None
+
+
 def run_sections(chosen: list[Experiment], R: Runner, workers: int) -> list[Section]:
     """Every experiment of ``chosen`` (registration order) into ``R``; its sections in that order.
-    ``workers`` > 1 (and several experiments): on that many forked processes (see the module's
+    ``workers`` > 1 (and several experiments): on that many worker processes (see the module's
     docstring); else here, one after the other."""
-    global _TEMPLATE
-
-    if workers <= 1 or len(chosen) < 2 or "fork" not in multiprocessing.get_all_start_methods():
+    if workers > 1 and len(chosen) > 1 and importlib.util.find_spec("distributed") is None:
+        print("reproduce: dask[distributed] is not installed, so the experiments run one after the other "
+              "(fix: pip install 'quadfmu[sweep]' to use every core)", file=sys.stderr)
+        workers = 1
+    if workers <= 1 or len(chosen) < 2:
         return [run_section(e, R) for e in chosen]
-    names = {e.name for e in chosen}
-    rank: dict[str, float] = {}   # its cost and the longest chain of those waiting for it
-    for e in reversed(chosen):    # (registration order: an experiment uses only earlier ones)
-        rank[e.name] = e.cost + max((rank[d.name] for d in chosen if e.name in d.uses), default=0.0)
-    waiting = list(chosen)
-    done: dict[str, tuple[Section, dict, dict]] = {}
-    running: dict = {}
-    _TEMPLATE = R
+    plan, T = _Plan(chosen), _template(R)
 
     def finished(name, sec, own, calls, n, added):
-        done[name] = (sec, own, calls)
+        plan.done[name] = (sec, own, calls)
         R.done += n
         R.total += added
         R.report(R.done, R.total, name)
 
-    ctx = multiprocessing.get_context("fork")
-    with ctx.Pool(min(workers, len(chosen)), initializer=_worker_signals) as pool:
-        while waiting or running:
-            ready = sorted((e for e in waiting if all(u in done or u not in names for u in e.uses)),
-                           key=lambda x: -rank[x.name])
-            for e in ready:
-                given = {tag: runs for u in e.uses if u in done for tag, runs in done[u][1].items()}
-                calls = {tag: c for u in e.uses if u in done for tag, c in done[u][2].items()}
-                waiting.remove(e)
-                if not running and len(ready) == 1 and not waiting:   # the last one, alone: here
-                    Rx = _runner(e.runs, given, calls)
-                    Rx.spread = _spreader(pool, R, Rx, e.runs * R.seeds)
-                    finished(e.name, *_experiment(e, Rx, given, calls))
-                else:
-                    running[e.name] = pool.apply_async(_work, (e.name, given, calls))
-            time.sleep(0.05)
-            for name, res in list(running.items()):
-                if res.ready():
-                    del running[name]
-                    finished(name, *res.get())   # an experiment's exception is raised here
-    _TEMPLATE = None
+    from quadfmu.execution import open_service
+
+    with open_service(workers=min(workers, len(chosen))) as service:
+        while plan.waiting or service.busy:
+            here = plan.start(service, T)
+            if here is not None:   # the last one, alone: here, its runs spread over the workers
+                given, calls = plan.inputs(here)
+                Rx = _runner(T, here.runs, given, calls)
+                Rx.spread = _spreader(service, T, R, Rx, here.runs * R.seeds)
+                finished(here.name, *_experiment(here, Rx, given, calls))
+                continue
+            for done in service.completed():
+                finished(done.tag, *done.result())   # an experiment's exception is raised here
+                plan.start(service, T, here_ok=False)
     for e in chosen:
-        R.results.update(done[e.name][1])
-        R.calls.update(done[e.name][2])
-    return [done[e.name][0] for e in chosen]
+        R.results.update(plan.done[e.name][1])
+        R.calls.update(plan.done[e.name][2])
+    return [plan.done[e.name][0] for e in chosen]

@@ -9,7 +9,7 @@ One module per concern, in the order a sweep goes through them:
 | :mod:`.task` | :func:`run_task`: one run in a worker process, returns a small dict (never raises) |
 | :mod:`.results` | the row schema (:data:`METRICS`), the database ``DIR/results.sqlite`` (:class:`ResultsStore`: one transaction per result, resuming) and its export ``DIR/results.csv`` |
 | :mod:`.cluster` | workers that share no filesystem with the client: the FMUs by content (a worker plugin per sha256), the workers' environment check, run folders as data |
-| :mod:`.execution` | the Dask settings, the client (local cluster or ``--scheduler``), :func:`execute` |
+| :mod:`.execution` | :func:`execute`: the pending runs through the execution service (:mod:`quadfmu.execution`: local cluster or ``--scheduler``), each result stored as it arrives |
 | :mod:`.summary` | ``summary.md`` and the plots (:func:`report`) |
 | :mod:`.studies` | the shipped studies as the last section of ``quadfmu reproduce --sweeps`` |
 | :mod:`.command` | :func:`run_in_folder` (lock, build, resolve, execute, report: what every caller does) and the ``quadfmu sweep`` command with its exit codes |
@@ -17,7 +17,9 @@ One module per concern, in the order a sweep goes through them:
 Everything a caller needs is importable from here (``from quadfmu import sweep as S``).
 """
 from .command import run_in_folder, sweep_command
-from .execution import SweepInterrupted, dask_config, execute, open_client
+from quadfmu.execution import dask_config, open_client
+
+from .execution import SweepInterrupted, execute
 from .resolve import load_sweep, resolve
 from .results import DONE_STATUSES, METRICS, ResultsStore, csv_columns, read_results
 from .spec import Run, Sweep, SweepError, parse_sweep, points

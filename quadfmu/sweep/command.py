@@ -4,7 +4,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from .execution import SweepInterrupted, execute
+from .execution import execute
 from .resolve import resolve
 from .spec import Sweep, SweepError, parse_sweep
 from .summary import report
@@ -62,8 +62,7 @@ def sweep_command(path, out: Path | None = None, scheduler: str | None = None, w
     (a busy or unusable --out included), 130 interrupted (SIGINT), 143 terminated (SIGTERM): the
     results received are stored either way and a rerun resumes."""
     out = Path(out) if out else None
-    with _sigterm_raises():
-        return _sweep_command(path, out, scheduler, workers, keep_runs, flavour)
+    return _sweep_command(path, out, scheduler, workers, keep_runs, flavour)
 
 
 def _sweep_command(path, out, scheduler, workers, keep_runs, flavour) -> int:
@@ -79,40 +78,13 @@ def _sweep_command(path, out, scheduler, workers, keep_runs, flavour) -> int:
             print(pr, file=sys.stderr)
         return 2
     except KeyboardInterrupt as e:
-        code = e.exit_code if isinstance(e, SweepInterrupted) else 130
+        code = getattr(e, "exit_code", 130)   # the service's Interrupted: 130 / 143
         where = f"; finished runs are in {out / 'results.sqlite'} and {out / 'results.csv'} (rerun to resume)"
         print(("\nterminated" if code == 143 else "\ninterrupted") + (where if out else ""), file=sys.stderr)
         return code
     print(f"{stats['completed']} ran, {stats['failed']} failed, {stats['skipped']} already done "
           f"({stats['wall_s']:.0f} s); wrote {out / 'results.csv'}, " + ", ".join(str(f) for f in files))
     return 1 if stats["failed"] else 0
-
-
-class _sigterm_raises:
-    """SIGTERM raises :class:`SweepInterrupted` (as SIGINT raises KeyboardInterrupt) while the
-    command runs outside the collection of results (which defers both itself): the same
-    ending as Ctrl-C, exit 143 (main thread only; a SIGTERM the process ignores stays ignored)."""
-
-    def __enter__(self):
-        import signal
-        import threading
-
-        self.installed, self.old = False, None
-        if threading.current_thread() is threading.main_thread():
-            old = signal.getsignal(signal.SIGTERM)
-            if old is not signal.SIG_IGN:
-                self.installed, self.old = True, old
-
-                def raise_(signum, frame):
-                    raise SweepInterrupted(signum)
-                signal.signal(signal.SIGTERM, raise_)
-        return self
-
-    def __exit__(self, *exc):
-        import signal
-
-        if self.installed:
-            signal.signal(signal.SIGTERM, self.old if self.old is not None else signal.SIG_DFL)
 
 
 def _remove_empty(out: Path) -> None:

@@ -14,44 +14,13 @@ command resumes.
 from __future__ import annotations
 
 import shutil
-import signal
 import sys
-import threading
-from contextlib import contextmanager
 from pathlib import Path
 
 from .spec import TuningError, parse_tuning
 
 STUDY_DB = "study.db"
 FINGERPRINT_ATTR = "tuning_fingerprint"
-
-
-class Terminated(KeyboardInterrupt):
-    """SIGTERM, raised in the client's main thread (no FMU runs there): the Ctrl-C path."""
-
-
-@contextmanager
-def _sigterm_as_interrupt():
-    """SIGTERM raises :class:`Terminated` and SIGINT KeyboardInterrupt in the main thread while the study
-    runs (no-op elsewhere).  The handler only records the signal; the trial loop raises it at its next
-    poll (every 50 ms), between two results, so no trial is left half-told and no exception is raised
-    where Python drops it (a destructor such as a Dask future's ``__del__``)."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-
-    from .study import RAISED
-
-    def handler(signum, frame):   # flag only: the trial loop raises it between two runs' results
-        RAISED.append(Terminated() if signum == signal.SIGTERM else KeyboardInterrupt())
-
-    old = {s: signal.signal(s, handler) for s in (signal.SIGTERM, signal.SIGINT)}
-    try:
-        yield
-    finally:
-        for s, h in old.items():
-            signal.signal(s, h)
-        RAISED.clear()
 
 
 def _check_folder(tu, out: Path, force: bool) -> list[str]:
@@ -127,6 +96,23 @@ def tune_command(path, trials: int | None = None, out: Path | None = None, sched
         return _study(tu, out, trials, scheduler, workers, progress, flavour)
 
 
+def _ship_fmus(service, runs, flavour) -> bool:
+    """Every worker's environment checked and the runs' FMUs sent by content (README 'Sweeps');
+    False (the problems printed) for a worker that differs."""
+    from quadfmu.sweep import SweepError
+    from quadfmu.sweep.cluster import prepare_workers
+
+    try:
+        fmus = prepare_workers(service.client, [r.spec["overrides"] for r in runs], flavour)
+    except SweepError as e:
+        for pr in e.problems:
+            print(pr, file=sys.stderr)
+        return False
+    for r in runs:
+        r.spec["fmus"] = fmus
+    return True
+
+
 def _study(tu, out: Path, trials, scheduler, workers, progress, flavour) -> int:
     from quadfmu.build import DEFAULT_OUT, build_all
 
@@ -146,44 +132,28 @@ def _study(tu, out: Path, trials, scheduler, workers, progress, flavour) -> int:
     study.set_user_attr(FINGERPRINT_ATTR, tu.fingerprint())
     print(f"tune {tu.name}: {len(tu.gains)} gains, {len(train)} training runs per trial ({flavour} FMUs), "
           f"{finished(study)}/{n} trials done -> {out}", file=sys.stderr)
-    from quadfmu.sweep import open_client
+    from quadfmu.execution import open_service
 
-    client, cluster = open_client(scheduler, workers)
     stats = {"runs": 0, "complete": 0, "pruned": 0, "failed": 0, "wall_s": 0.0}
+    hold, best = None, None
     try:
-        from quadfmu.sweep import SweepError
-        from quadfmu.sweep.cluster import prepare_workers
-
-        try:  # every worker's environment checked, the FMUs by content (README 'Sweeps')
-            fmus = prepare_workers(client, [r.spec["overrides"] for r in [*train, *(held or [])]], flavour)
-        except SweepError as e:
-            for pr in e.problems:
-                print(pr, file=sys.stderr)
-            return 2
-        for r in [*train, *(held or [])]:
-            r.spec["fmus"] = fmus
-        try:
-            with _sigterm_as_interrupt():
-                stats = run_trials(tu, study, train, n, client, progress=progress)
-            stats["flavour"] = flavour
-        except KeyboardInterrupt as e:
-            how, code = ("terminated (SIGTERM)", 143) if isinstance(e, Terminated) else ("interrupted", 130)
-            print(f"\n{how}; the study is in {out / STUDY_DB} (rerun the same command to resume)",
-                  file=sys.stderr)
-            return code
-        try:
-            best = study.best_trial
-        except ValueError:
-            best = None
-        hold = None
-        if best is not None and held:
-            print(f"held-out: {len(held)} runs with the hand-chosen and the tuned gains", file=sys.stderr)
-            hand = {g.name: tu.hand_chosen[g.name] for g in tu.gains if g.name in tu.hand_chosen}
-            hold = (evaluate(tu, held, hand, client), evaluate(tu, held, tu.values(best.params), client))
-    finally:
-        client.close()
-        if cluster is not None:
-            cluster.close()
+        with open_service(scheduler, workers) as service:
+            if not _ship_fmus(service, [*train, *(held or [])], flavour):
+                return 2
+            stats = {**run_trials(tu, study, train, n, service, progress=progress), "flavour": flavour}
+            try:
+                best = study.best_trial
+            except ValueError:
+                best = None
+            if best is not None and held:
+                print(f"held-out: {len(held)} runs with the hand-chosen and the tuned gains", file=sys.stderr)
+                hand = {g.name: tu.hand_chosen[g.name] for g in tu.gains if g.name in tu.hand_chosen}
+                hold = (evaluate(tu, held, hand, service), evaluate(tu, held, tu.values(best.params), service))
+    except KeyboardInterrupt as e:   # the service's Interrupted (130 / 143), or Ctrl-C outside it
+        code = getattr(e, "exit_code", 130)
+        how = "terminated (SIGTERM)" if code == 143 else "interrupted"
+        print(f"\n{how}; the study is in {out / STUDY_DB} (rerun the same command to resume)", file=sys.stderr)
+        return code
     files = [write_trials(tu, study, out)]
     imp = importances(study) if best is not None else {}
     files += plots(tu, study, out, imp)

@@ -1,11 +1,12 @@
 """Running a tuning study: the training runs resolved through the sweep machinery, Optuna's
-ask-and-tell loop with each trial's runs as Dask tasks, the held-out comparison.
+ask-and-tell loop with each trial's runs on the execution service, the held-out comparison.
 
 * Runs: every (scenario, seed) of [training] and [holdout] is a one-base sweep with the seed as
   its axis (:func:`quadfmu.sweep.resolve`: checked with ``load_scenario``, the FMUs of the
   flavour asked for, :data:`DEFAULT_FLAVOUR` unless ``--flavour``, snapshotted into
   ``DIR/fmus/``); a trial's runs are those with the trial's gains as extra overrides, each one
-  :func:`quadfmu.sweep.run_task` on a worker (local cluster by default, ``--scheduler``).
+  :func:`quadfmu.sweep.run_task` on the execution service (:mod:`quadfmu.execution`: a local
+  cluster by default, ``--scheduler``).
 * Objective of a run: its RMS tracking error (m) + chattering_weight x its chattering (N/s); a
   run that ended early (vehicle crashed) scores incomplete_penalty + the fraction of its
   duration it did not fly; the trial's J is the mean over its runs.  A run that failed (an
@@ -22,7 +23,6 @@ ask-and-tell loop with each trial's runs as Dask tasks, the held-out comparison.
 from __future__ import annotations
 
 import math
-import os
 import tomllib
 import time
 from dataclasses import dataclass
@@ -180,27 +180,13 @@ def finished(study) -> int:
     return sum(t.state in (TrialState.COMPLETE, TrialState.PRUNED, TrialState.FAIL) for t in study.trials)
 
 
-# the Ctrl-C / SIGTERM the command's handler received while trials run, as the exception to raise:
-# the trial loop raises the first between two results.  (Raised from the handler itself it was lost
-# inside a Dask future's __del__, or left a trial RUNNING when it came inside Optuna's calls: both
-# seen in loaded full-suite runs.)
-RAISED: list = []
-_POLL_S = 0.05   # the trial loop's look at the signal flag while no result is ready
-
-
-def _raise_pending() -> None:
-    if RAISED:
-        raise RAISED[0]
-
-
 class _Trials:
-    """The trials in flight of :func:`run_trials`: each trial's runs submitted as Dask tasks, its
-    running mean reported to Optuna as runs finish, the trial told once (complete, pruned or failed)."""
+    """The trials in flight of :func:`run_trials`: each trial's runs submitted to the execution
+    service, its running mean reported to Optuna as runs finish, the trial told once (complete,
+    pruned or failed)."""
 
-    def __init__(self, tu: Tuning, study, runs: list[TrainRun], n_trials: int, client, progress: bool):
-        from dask.distributed import as_completed
-
-        self.tu, self.study, self.runs, self.n_trials, self.client = tu, study, runs, n_trials, client
+    def __init__(self, tu: Tuning, study, runs: list[TrainRun], n_trials: int, service, progress: bool):
+        self.tu, self.study, self.runs, self.n_trials, self.service = tu, study, runs, n_trials, service
         self.bar = None               # the progress reporter (orchestrator.progress), if shown
         if progress:
             from orchestrator.progress import Progress
@@ -209,9 +195,14 @@ class _Trials:
             self.bar.set(finished(study), postfix="no complete trial yet")
         self.t0 = time.perf_counter()
         self.stats = {"complete": 0, "pruned": 0, "failed": 0, "runs": 0}
-        self.inflight: dict = {}      # trial number -> dict(trial, futures, values, rows, t0)
-        self.by_future: dict = {}     # future -> (trial number, run index)
-        self.ac = as_completed()
+        self.inflight: dict = {}      # trial number -> dict(trial, tickets, values, rows, t0)
+        self.asked = 0
+
+    def fill(self, todo: int) -> None:
+        """New trials until ``todo`` were asked or one per worker is in flight."""
+        while self.asked < todo and len(self.inflight) < self.service.workers:
+            self.ask()
+            self.asked += 1
 
     def ask(self) -> None:
         """A new trial: its gains suggested, its runs submitted (earlier trials first)."""
@@ -221,26 +212,17 @@ class _Trials:
         gains: dict = {}
         for g in tu.gains:
             gains[g.name] = float(g.suggest(trial, gains))
-        futs = []
-        for i, r in enumerate(self.runs):
-            ov = {**r.spec["overrides"], **{f"{tu.instance}.{k}": v for k, v in gains.items()}}
-            spec = {**r.spec, "key": f"{r.spec['key']}-t{trial.number}", "overrides": ov}
-            f = self.client.submit(run_task, spec, key=f"quadfmu-tune-{tu.name}-{os.getpid()}-{int(self.t0)}-"
-                                   f"{trial.number}-{i}", pure=False, priority=-trial.number)
-            self.by_future[f] = (trial.number, i)
-            futs.append(f)
-            self.ac.add(f)
-        self.inflight[trial.number] = {"trial": trial, "futures": futs, "values": {}, "rows": {}, "t0": time.time()}
+        tickets = [self.service.submit(run_task, _with_gains(tu, r, gains, f"t{trial.number}"), tag=(trial.number, i))
+                   for i, r in enumerate(self.runs)]
+        self.inflight[trial.number] = {"trial": trial, "tickets": tickets, "values": {}, "rows": {},
+                                       "t0": time.time()}
 
     def close(self, num: int, state, value=None, reason: str = "") -> None:
         """Tell Optuna how trial ``num`` ended (its runs still out cancelled, its figures kept)."""
         from optuna.trial import TrialState
 
         st = self.inflight.pop(num)
-        for f in st["futures"]:
-            if not f.done():
-                f.cancel()
-            self.by_future.pop(f, None)
+        self.service.cancel(st["tickets"])
         trial, rows = st["trial"], st["rows"]
         rms = [rows[i].get("rms_error_m", float("nan")) for i in sorted(rows)]
         ch = [rows[i].get("chattering_N_per_s", float("nan")) for i in sorted(rows)]
@@ -261,23 +243,15 @@ class _Trials:
             _progress(self.bar, self.study, num, state, value, reason, finished(self.study), self.t0,
                       self.stats)
 
-    def take(self, fut) -> None:
+    def take(self, done) -> None:
         """One finished run: its row into its trial, which completes, is pruned, fails or goes on."""
-        from distributed import KilledWorker
         from optuna.trial import TrialState
 
-        if fut not in self.by_future:
-            return      # a cancelled run of a pruned or failed trial
-        num, i = self.by_future.pop(fut)
+        num, i = done.tag
         st = self.inflight.get(num)
         if st is None:
             return
-        try:
-            row = fut.result()
-        except KilledWorker as e:
-            row = {"status": "failed", "reason": f"the worker process died while running it ({e})"}
-        except Exception as e:  # noqa: BLE001 - a lost run fails its trial
-            row = {"status": "failed", "reason": f"{type(e).__name__}: {e}"}
+        row = done.value if done.ok else {"status": "failed", "reason": done.reason}
         self.stats["runs"] += 1
         st["rows"][i] = row
         j = run_objective(row, self.runs[i].stop, self.tu)
@@ -295,33 +269,27 @@ class _Trials:
                 self.close(num, TrialState.PRUNED, reason=f"running mean {running:.4g} after {len(vals)} runs")
 
 
-def run_trials(tu: Tuning, study, runs: list[TrainRun], n_trials: int, client, progress=True) -> dict:
-    """Ask-and-tell until the study holds n_trials finished trials, as many in flight as there are
-    workers; returns counts and wall time.  Ctrl-C fails the trials in flight ("interrupted")."""
+def _with_gains(tu: Tuning, r: TrainRun, gains: dict, suffix: str) -> dict:
+    """The run_task spec of ``r`` with ``gains`` (name -> value) set on the tuned instance."""
+    ov = {**r.spec["overrides"], **{f"{tu.instance}.{k}": v for k, v in gains.items()}}
+    return {**r.spec, "key": f"{r.spec['key']}-{suffix}", "overrides": ov}
+
+
+def run_trials(tu: Tuning, study, runs: list[TrainRun], n_trials: int, service, progress=True) -> dict:
+    """Ask-and-tell on ``service`` (:mod:`quadfmu.execution`) until the study holds n_trials finished
+    trials, one in flight per worker; returns counts and wall time. A signal (the service's
+    Interrupted) fails the trials in flight ("interrupted") and is raised on."""
     from optuna.trial import TrialState
 
     todo = n_trials - finished(study)
     if todo <= 0:
         return {"complete": 0, "pruned": 0, "failed": 0, "runs": 0, "wall_s": 0.0}
-    n_workers = max(1, len(client.scheduler_info().get("workers", {})) or 1)
-    tr, asked = _Trials(tu, study, runs, n_trials, client, progress), 0
+    tr = _Trials(tu, study, runs, n_trials, service, progress)
     try:
-        while asked < todo and len(tr.inflight) < n_workers:
-            tr.ask()
-            asked += 1
-        while tr.inflight or asked < todo:
-            _raise_pending()
-            if not tr.ac.has_ready():
-                if tr.ac.is_empty():
-                    break
-                time.sleep(_POLL_S)
-                continue
-            for fut in tr.ac.next_batch(block=False):
-                tr.take(fut)
-                while asked < todo and len(tr.inflight) < n_workers:
-                    tr.ask()
-                    asked += 1
-        _raise_pending()
+        tr.fill(todo)
+        for done in service.completed():
+            tr.take(done)
+            tr.fill(todo)
     except KeyboardInterrupt:
         for num in list(tr.inflight):
             tr.close(num, TrialState.FAIL, reason="interrupted")
@@ -350,20 +318,12 @@ def _progress(bar, study, num, state, value, reason, done, t0, stats):
     bar.set(done, postfix=f"trial {num}: {what}, {b}; {stats['runs']} runs, {rate:.2f} runs/s")
 
 
-def evaluate(tu: Tuning, runs: list[TrainRun], gains: dict, client) -> list[dict]:
-    """Rows of runs (held-out or training) with the given gains (name -> value), on the cluster."""
+def evaluate(tu: Tuning, runs: list[TrainRun], gains: dict, service) -> list[dict]:
+    """Rows of runs (held-out or training) with the given gains (name -> value), on ``service``."""
     from quadfmu.sweep import run_task
 
-    futs = []
-    for i, r in enumerate(runs):
-        ov = {**r.spec["overrides"], **{f"{tu.instance}.{k}": v for k, v in gains.items()}}
-        futs.append(client.submit(run_task, {**r.spec, "key": f"{r.spec['key']}-eval", "overrides": ov},
-                                  pure=False))
     out = []
-    for r, f in zip(runs, futs):
-        try:
-            row = f.result()
-        except Exception as e:  # noqa: BLE001
-            row = {"status": "failed", "reason": f"{type(e).__name__}: {e}"}
+    for r, done in zip(runs, service.map(run_task, [(_with_gains(tu, r, gains, "eval"),) for r in runs])):
+        row = done.value if done.ok else {"status": "failed", "reason": done.reason}
         out.append({**row, "label": r.label, "J": run_objective(row, r.stop, tu)})
     return out

@@ -158,7 +158,7 @@ def test_the_watchdog_replaces_a_gone_local_worker_and_fails_runs_when_no_worker
     from dask.distributed import Client, LocalCluster
 
     from quadfmu import sweep as S
-    from quadfmu.sweep import execution
+    from quadfmu.execution import service as execution
 
     sw = S.load_sweep(_slow_sweep(tmp_path, 3))
     clusters = []
