@@ -162,10 +162,11 @@ def open_study(tu: Tuning, out: Path):
                                 pruner=pruner, direction="minimize", load_if_exists=True)
     from optuna.trial import TrialState
 
-    for t in study.get_trials(deepcopy=False, states=(TrialState.RUNNING, TrialState.WAITING)):
-        if t.state == TrialState.RUNNING:   # left by an interruption or a crash of this process
-            study._storage.set_trial_user_attr(t._trial_id, "reason", "interrupted")
-            study.tell(t.number, state=TrialState.FAIL)
+    study_id = storage.get_study_id_from_name(tu.name)
+    for t in study.get_trials(deepcopy=False, states=(TrialState.RUNNING,)):   # left by an interruption or a crash
+        storage.set_trial_user_attr(storage.get_trial_id_from_study_id_trial_number(study_id, t.number),
+                                    "reason", "interrupted")
+        study.tell(t.number, state=TrialState.FAIL)
     if not study.trials:
         free = [g for g in tu.gains if not g.same_as]
         hand = {g.name: tu.hand_chosen[g.name] for g in free if g.name in tu.hand_chosen}

@@ -101,9 +101,8 @@ _PUBLIC_BY_CONVENTION = {"_replace", "_asdict", "_fields", "_fields_", "_make"}
 _OWN_MARKERS = ("_quadfmu_", "_cx_")
 # third-party internals with no public equivalent, each said where it is used:
 # fmpy's per-instance function table (orchestrator/backends/fmi.py caches it per FMU class, tested
-# equal to fmpy's own), Optuna's storage call that marks a trial left RUNNING by a crash
-_THIRD_PARTY = {("orchestrator/backends/fmi.py", "_functions"), ("quadfmu/tune/study.py", "_storage"),
-                ("quadfmu/tune/study.py", "_trial_id")}
+# equal to fmpy's own)
+_THIRD_PARTY = {("orchestrator/backends/fmi.py", "_functions")}
 
 
 def test_no_module_reads_another_objects_private_attribute():
