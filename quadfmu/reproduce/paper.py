@@ -18,7 +18,7 @@ PAPER_TABLE1 = {"smc_sign": (18.15, 62.72), "mrac": (12.47, 13.11), "asmc": (3.1
 TAKE_OFF = 5.0
 QUIET = {f"sensor.noise_{g}": 0.0 for g in ("position", "velocity", "attitude", "rates", "rotors")}
 # cost=: each experiment's share of the work for the scheduler's longest-first order: its CPU seconds in
-# `quadfmu reproduce --flavour native` on 2 processes (runs and figures; 2026-12-16 10:05 UTC, load 10),
+# `quadfmu reproduce --fmus native` on 2 processes (runs and figures, one seed; benchmarks/README.md),
 # times the 10 seeds where it runs them
 
 # -------------------------------------------------------------------------------------- the rules

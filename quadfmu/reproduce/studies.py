@@ -351,8 +351,8 @@ def tuning(R, sec):
                f"{ADOPTION_RULE}; an adopted set becomes the controller's one default set "
                "(controllers/gains/<controller>.toml, every experiment of this report; the hand-chosen set is "
                "then kept as controllers/gains/<controller>_hand.toml). Its verdict per study is below; the "
-               "held-out runs are 2 seeds without a delayed link (issue 26 asks for at least 10 seeds with "
-               "fault spirals, the flight test and a delayed link before a set is adopted). Every run above with a controller that has "
+               "held-out runs are 2 seeds without a delayed link (a set is adopted only after held-out runs "
+               "on at least 10 seeds with fault spirals, the flight test and a delayed link). Every run above with a controller that has "
                "a study is rerun here with its other set (the hand-chosen one if the study's was adopted, "
                "else the study's best): hand-chosen / tuned, same seeds; a cell is '-' unless both runs "
                "completed; recovery n/a: no drop, or not within 5 cm after it.", ""]
