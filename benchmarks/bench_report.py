@@ -112,8 +112,9 @@ def _rest_table(res: dict) -> list[str]:
 
 
 def goals(res: dict) -> dict:
-    """{goal: {measured, limit, op, met, note}}: issue 24's (peers, then the sweep benchmark's),
-    then issue 8's where the missions were measured."""
+    """{goal: {measured, limit, op, met, note}}: the peers' goals, the container's, the sweep
+    benchmark's, then the missions' (wall time, FMI overhead, ASMC step, scaling) where the
+    missions were measured."""
     from peers import _goal, peer_goals, sweep_goals
 
     out = {}
