@@ -4,8 +4,6 @@ the same way: a probe sends a sample at every ``send_every`` ticks and reads at 
 from __future__ import annotations
 
 import ctypes as C
-import shutil
-import subprocess
 from pathlib import Path
 
 from orchestrator.linkmodel import Arrivals, LinkParams, Stream, c_fields
@@ -42,12 +40,13 @@ class Queue(C.Structure):
 
 
 def build_lib(dest: Path):
-    cc = shutil.which("cc") or shutil.which("gcc")
-    if cc is None:
+    """linkmodel.c alone as a shared library, with the C executor's flags (None without a compiler)."""
+    from orchestrator import cbuild, fmubuild
+
+    if cbuild.PLATFORM not in fmubuild.available()[0]:
         return None
     so = dest / "liblinkmodel.so"
-    subprocess.run([cc, "-std=c99", "-O2", "-ffp-contract=off", "-fPIC", "-shared", "-o", str(so), str(SRC), "-lm"],
-                   check=True, capture_output=True)
+    fmubuild.compile_c(cbuild.PLATFORM, [SRC], so, flags=cbuild.CFLAGS, libs=("m",))
     lib = C.CDLL(str(so))
     lib.lm_pcg64_double.restype = C.c_double
     lib.lm_pcg64_next.restype = C.c_uint64

@@ -7,7 +7,6 @@ import fcntl
 import hashlib
 import re
 import shutil
-import subprocess
 import sys
 import tempfile
 import zipfile
@@ -39,13 +38,15 @@ def _key() -> str:
 
 def build_c_fmu(dest: Path, source: str, identifier: str, fmi_major: int) -> Path | None:
     """Compile tests/fmus_generic/<source>.c with <source>_modelDescription.xml into
-    dest/<identifier>.fmu with the system compiler and fmpy's FMI headers (None without gcc).
-    fmpy loads every FMI function it knows: the ones the source does not define are
-    exported as stubs returning Error."""
-    gcc = shutil.which("gcc") or shutil.which("cc")
-    if gcc is None:
-        return None
+    dest/<identifier>.fmu with the system compiler ($CC or cc, ``fmubuild.compile_c``) and fmpy's
+    FMI headers (None without a compiler).  fmpy loads every FMI function it knows: the ones the
+    source does not define are exported as stubs returning Error."""
     import fmpy
+
+    from orchestrator import fmubuild
+
+    if fmubuild.LINUX64 not in fmubuild.available()[0]:
+        return None
 
     inc = Path(fmpy.__file__).parent / "c-code"
     work = dest / f"{identifier}_build"
@@ -59,8 +60,8 @@ def build_c_fmu(dest: Path, source: str, identifier: str, fmi_major: int) -> Pat
     stubs = "".join(f"int {n}(void) {{ return 3; }}\n" for n in names if n not in implemented)
     (work / "stubs.c").write_text(stubs)
     # -ffp-contract=off: no fused multiply-add, the C arithmetic is Python's, bit for bit
-    subprocess.run([gcc, "-shared", "-fPIC", "-O1", "-ffp-contract=off", "-I", str(inc), "-o", str(so),
-                    str(SRC / f"{source}.c"), str(work / "stubs.c")], check=True, capture_output=True)
+    fmubuild.compile_c(fmubuild.LINUX64, [SRC / f"{source}.c", work / "stubs.c"], so,
+                       flags=("-fPIC", "-O1", "-ffp-contract=off"), include_dirs=[inc])
     shutil.copy(SRC / f"{source}_modelDescription.xml", work / "modelDescription.xml")
     fmu = dest / f"{identifier}.fmu"
     with zipfile.ZipFile(fmu, "w") as z:

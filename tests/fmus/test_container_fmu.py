@@ -164,18 +164,18 @@ def test_a_stop_condition_ends_the_simulation_as_the_run_does(fmu_dir, tmp_path)
 
 def test_instantiate_and_free_many_times_keeps_memory_flat(hover, tmp_path):
     """300 life cycles in a plain C process (tests/c_host/fmi2_cycles.c: no host's own
-    per-instance cost); 10,000 are measured by benchmarks/container_memory.py."""
-    import os
+    per-instance cost); 10,000 are measured by benchmarks/container_bench.py (``life_cycles``)."""
     import subprocess
 
     import fmpy
     from fmpy import extract, read_model_description
 
     from container_support import REPO
+    from orchestrator import fmubuild
 
     exe = tmp_path / "cycles"
-    subprocess.run([os.environ.get("CC", "cc"), "-O1", f"-I{os.path.dirname(fmpy.__file__)}/c-code",
-                    str(REPO / "tests" / "c_host" / "fmi2_cycles.c"), "-o", str(exe), "-ldl"], check=True)
+    fmubuild.compile_c(fmubuild.LINUX64, [REPO / "tests" / "c_host" / "fmi2_cycles.c"], exe, output="executable",
+                       flags=("-O1",), include_dirs=[Path(fmpy.__file__).parent / "c-code"], libs=("dl",))
     md = read_model_description(str(hover[2]))
     d = extract(str(hover[2]), unzipdir=str(tmp_path / "x"))
     p = subprocess.run([str(exe), d, md.coSimulation.modelIdentifier, md.guid, "300", "2"],
@@ -277,6 +277,7 @@ def test_the_sources_rebuild_the_binary(hover, hover_run, tmp_path):
     lib = d / "binaries" / plat / f"{md.coSimulation.modelIdentifier}.so"
     lib.unlink()
     srcs = sorted(str(p) for p in (d / "sources").glob("*.c"))
+    # a user's plain command, deliberately not orchestrator.fmubuild.compile_c: sources/ must build alone
     subprocess.run([os.environ.get("CC", "cc"), "-std=c99", "-O2", "-ffp-contract=off", "-shared", "-fPIC",
                     f"-I{d / 'sources'}", *srcs, "-o", str(lib), "-lm", "-ldl"], check=True)
     rebuilt = tmp_path / "rebuilt.fmu"

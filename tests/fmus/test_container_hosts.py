@@ -6,7 +6,6 @@ Each host's outputs equal the orchestrator's run at the host's times, bit for bi
 from __future__ import annotations
 
 import json
-import os
 import subprocess
 import sys
 from pathlib import Path
@@ -17,7 +16,6 @@ import pytest
 from container_support import differences, export, reference
 
 STOP = 1.0
-C_HOSTS = Path(__file__).resolve().parents[1] / "c_host"
 
 
 @pytest.fixture(scope="module")
@@ -51,13 +49,9 @@ def test_fmpy_simulate_fmu_three_times_in_one_process(loop, run):
 
 
 def _c_host(tmp_path) -> Path:
-    import fmpy
+    from interop_support import compile_c_host
 
-    src = C_HOSTS / "fmi_host.c"
-    exe = tmp_path / "host"
-    subprocess.run([os.environ.get("CC", "cc"), "-O1", f"-I{Path(fmpy.__file__).parent / 'c-code'}", str(src),
-                    "-o", str(exe), "-ldl"], check=True)
-    return exe
+    return compile_c_host(tmp_path)
 
 
 @pytest.mark.parametrize("fmi", [2, 3])

@@ -3,12 +3,11 @@ exit 2, before anything of them is loaded or instantiated."""
 from __future__ import annotations
 
 import re
-import shutil
-import subprocess
 
 import pytest
 
 from hostile_support import NATIVE, doctor_fmu, one_line_exit2, quadfmu, scenario
+from orchestrator import fmubuild
 
 EVIL_C = r"""
 #include <stdio.h>
@@ -30,7 +29,7 @@ def traj3(fmu_dir):
     return NATIVE / "fmi3" / "Trajectory.fmu"
 
 
-@pytest.mark.skipif(shutil.which("gcc") is None and shutil.which("cc") is None, reason="needs a C compiler")
+@pytest.mark.skipif(fmubuild.LINUX64 not in fmubuild.available()[0], reason="needs a C compiler")
 def test_row1_model_identifier_path_escape_refused_and_marker_never_written(tmp_path, traj2):
     """modelIdentifier ../../../../elsewhere/evil: fmpy would dlopen
     <unzip>/binaries/linux64/../../../../elsewhere/evil.so, outside the FMU (its constructor runs)."""
@@ -39,8 +38,7 @@ def test_row1_model_identifier_path_escape_refused_and_marker_never_written(tmp_
     (tmp_path / "elsewhere").mkdir()     # four levels up from binaries/linux64: tmp_path
     src = tmp_path / "evil.c"
     src.write_text(EVIL_C)
-    cc = shutil.which("gcc") or shutil.which("cc")
-    subprocess.run([cc, "-shared", "-fPIC", "-o", str(tmp_path / "elsewhere" / "evil.so"), str(src)], check=True)
+    fmubuild.compile_c(fmubuild.LINUX64, [src], tmp_path / "elsewhere" / "evil.so", flags=("-fPIC",))
     evil = "../../../../elsewhere/evil"
     fmu = doctor_fmu(traj2, tmp_path / "Evil.fmu",
                      md=lambda t: t.replace('modelIdentifier="Trajectory"', f'modelIdentifier="{evil}"'))
