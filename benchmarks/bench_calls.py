@@ -77,7 +77,7 @@ CALL_FMUS = (("pythonfmu", "Sensor.fmu"), ("pythonfmu, reference wrapper", "Sens
 def bench_calls(n: int, log) -> dict:
     """Per-call cost of fmi2SetReal (every input), fmi2DoStep (5 ms) and fmi2GetReal (every
     output) of one instance through the fmi backend's own bound functions and arguments (the
-    prototypes without argtypes, ``fmi2.RAW_CALLS``) and through fmpy's prototypes (the reference
+    prototypes without argtypes, ``RunOptions.raw_calls``) and through fmpy's prototypes (the reference
     path); us per call, CPU time, median of 3 loops of n calls.  DoStep includes the model's step.
     ``pythonfmu, reference wrapper``: the same pythonfmu FMU with every call through pythonfmu
     (QUADFMU_PYBOOT_REFERENCE at instantiation: fmus/native/quadfmu_pyboot.c's fast paths off)."""
@@ -103,23 +103,31 @@ def bench_calls(n: int, log) -> dict:
         b.configure([v.vr for v in ins], [v.vr for v in outs], [v.type for v in ins], [v.type for v in outs])
         for j, v in enumerate(ins):
             b.in_buf[j] = float(v.start or 0.0)
-        f, comp = b.fmu._functions, b.fmu.component
+        # raw: the backend's own kind of call, through the capability the C executor uses
+        # (Instance.c_handle: the function addresses, value references and buffers); fmpy: its
+        # prototypes with argtypes (fmpy keeps them in a private table: the one third-party
+        # internal, as in orchestrator/backends/fmi.py)
+        hd = b.c_handle()
+        kind = ctypes.PYFUNCTYPE if hd.needs_gil else ctypes.CFUNCTYPE
+        set_, do_, get_ = (kind(ctypes.c_int)(hd.functions[n]) for n in ("fmi2SetReal", "fmi2DoStep", "fmi2GetReal"))
+        c_arg, n_in, n_out = ctypes.c_void_p(hd.component), ctypes.c_size_t(len(ins)), ctypes.c_size_t(len(outs))
+        f, comp = b.fmu._functions, hd.component
         t = [0.0]
         h, ch = 0.005, ctypes.c_double(0.005)
 
         def do_raw():
             t[0] += h
-            return b._do(b._c_arg, ctypes.c_double(t[0] - h), ch, 1)
+            return do_(c_arg, ctypes.c_double(t[0] - h), ch, 1)
 
         def do_fmpy():
             t[0] += h
             return f["fmi2DoStep"](comp, t[0] - h, h, 1)
 
         paths = {
-            "raw": (lambda: b._set(b._c_arg, b._in_vr, b._n_in_arg, b.in_buf), do_raw,
-                    lambda: b._get(b._c_arg, b._out_vr, b._n_out_arg, b._out_buf)),
-            "fmpy": (lambda: f["fmi2SetReal"](comp, b._in_vr, len(ins), b.in_buf), do_fmpy,
-                     lambda: f["fmi2GetReal"](comp, b._out_vr, len(outs), b._out_buf))}
+            "raw": (lambda: set_(c_arg, hd.in_vr, n_in, hd.in_buf), do_raw,
+                    lambda: get_(c_arg, hd.out_vr, n_out, hd.out_buf)),
+            "fmpy": (lambda: f["fmi2SetReal"](comp, hd.in_vr, len(ins), hd.in_buf), do_fmpy,
+                     lambda: f["fmi2GetReal"](comp, hd.out_vr, len(outs), hd.out_buf))}
         row = {"fmu": rel, "flavour": flavour, "inputs": len(ins), "outputs": len(outs)}
         for pname, fns in paths.items():
             for call, fn in zip(("SetReal", "DoStep", "GetReal"), fns):
