@@ -169,6 +169,15 @@ class Controller:
         self.reset()
 
     @classmethod
+    def parameter_table(cls) -> tuple:
+        """Every parameter with its default as the row's start: the beliefs (the default
+        vehicle's values, :func:`default_beliefs`), then the gains (``controllers/gains/<NAME>.toml``,
+        :func:`load_gains`). The FMU's parameters are these rows (``fmus/quadfmu_slave.controller_tables``)."""
+        beliefs, gains = default_beliefs(), load_gains(cls.NAME)
+        return (tuple(b.with_start(beliefs[b.name]) for b in BELIEFS)
+                + tuple(g.with_start(gains[g.name]) for g in cls.GAINS))
+
+    @classmethod
     def typed_values(cls, values: dict) -> dict:
         """``values`` (beliefs and gains, e.g. a gains file's :func:`load_gains`) each as its row's
         type (``modelkit.schema.typed``: floats, bools, ints); names not in the tables as given."""

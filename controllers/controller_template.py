@@ -38,13 +38,14 @@ from modelkit.schema import Var
 # What to write to fmus/<NAME>_fmu.py (tests/fmus/test_components.py runs this very text).
 FMU_SCRIPT = '''\
 """Template.fmu: the template controller (controllers.controller_template), common interface."""
-from quadfmu_slave import ControllerSlave
+from quadfmu_slave import ControllerSlave, controller_tables
 
 from controllers.controller_template import TemplateController
 
 
 class Template(ControllerSlave):
     CONTROLLER = TemplateController
+    PARAMETERS, INPUTS, OUTPUTS = controller_tables(TemplateController)
 '''
 
 

@@ -267,17 +267,28 @@ class ModelSlave(Fmi2Slave):
         self.__dict__.update(copy.deepcopy(state, {id(self): self}))
 
 
+def controller_tables(ctrl) -> tuple[tuple, tuple, tuple]:
+    """(PARAMETERS, INPUTS, OUTPUTS) of the FMU of the controller class ``ctrl``: its
+    ``parameter_table()`` (the beliefs, then the gains with the values of its gains file), the
+    measurements and the reference in, the common outputs and its adapted quantities out (these
+    are the model's beliefs once set up: ``initial = calculated``)."""
+    from controllers.common import MEASUREMENTS, OUTPUTS, REFERENCES
+
+    return ctrl.parameter_table(), MEASUREMENTS + REFERENCES, OUTPUTS + calculated(ctrl.ADAPTED)
+
+
 class ControllerSlave(ModelSlave):
     """Adapter for any :class:`controllers.common.Controller` subclass.
 
-    A controller FMU script only names the controller class::
+    A controller FMU script names the controller class and takes its tables from
+    :func:`controller_tables`::
 
         class SMC(ControllerSlave):
-            CONTROLLER = controllers.smc.SlidingModeController
+            CONTROLLER = SlidingModeController
+            PARAMETERS, INPUTS, OUTPUTS = controller_tables(SlidingModeController)
 
-    and gets the common interface: measured state and reference in, T1..T4,
-    u1..u4, phi_ref, theta_ref out, beliefs and gains as parameters (gain
-    defaults from controllers/gains/<NAME>.toml).
+    and gets the common interface: measured state and reference in, T1..T4, u1..u4, phi_ref,
+    theta_ref out, beliefs and gains as parameters (gain defaults from controllers/gains/<NAME>.toml).
     """
 
     CONTROLLER = None
@@ -289,15 +300,9 @@ class ControllerSlave(ModelSlave):
         ctrl = cls.CONTROLLER
         if ctrl is None:
             return
-        from controllers.common import (BELIEFS, MEASUREMENTS, OUTPUTS, REFERENCES, default_beliefs,
-                                        load_gains)
-
-        beliefs, gains = default_beliefs(), load_gains(ctrl.NAME)
-        cls.PARAMETERS = (tuple(b.with_start(beliefs[b.name]) for b in BELIEFS)
-                          + tuple(g.with_start(gains[g.name]) for g in ctrl.GAINS))
-        cls.INPUTS = MEASUREMENTS + REFERENCES
-        # the adapted quantities are the model's beliefs once set up (adapted() in setup): calculated
-        cls.OUTPUTS = OUTPUTS + calculated(ctrl.ADAPTED)
+        if not cls.PARAMETERS:
+            raise TypeError(f"{cls.__name__}: no PARAMETERS; write PARAMETERS, INPUTS, OUTPUTS = "
+                            f"controller_tables({ctrl.__name__}) in its FMU script (see fmus/smc_fmu.py)")
         cls.description = " ".join((ctrl.__doc__ or ctrl.NAME).split())
 
     def setup(self):

@@ -186,3 +186,25 @@ def test_sensor_template_is_reproducible_and_checks_its_parameters():
     assert abs(np.mean(xs) - 1.0) < 0.01 and abs(np.std(xs) - 0.05) < 0.005
     with pytest.raises(ValueError, match="noise_altitude"):
         TemplateAltimeter({"noise_altitude": -1.0})
+
+
+def test_a_controller_fmu_script_without_its_tables_is_refused_naming_the_fix():
+    """The gains reach a controller FMU through controller_tables (Controller.parameter_table:
+    the beliefs, then the gains file's values); a script that forgets it fails at once."""
+    import sys
+
+    from quadfmu.build import FMU_SOURCES
+
+    if str(FMU_SOURCES) not in sys.path:
+        sys.path.insert(0, str(FMU_SOURCES))
+    from quadfmu_slave import ControllerSlave, controller_tables
+
+    from controllers.common import load_gains
+    from controllers.smc import SlidingModeController
+
+    params, _, _ = controller_tables(SlidingModeController)
+    starts = {v.name: v.start for v in params}
+    assert all(starts[k] == v for k, v in load_gains("smc").items() if k in starts and not isinstance(v, str))
+    with pytest.raises(TypeError, match=r"Forgot: no PARAMETERS; write PARAMETERS, INPUTS, OUTPUTS = "
+                                        r"controller_tables\(SlidingModeController\)"):
+        type("Forgot", (ControllerSlave,), {"CONTROLLER": SlidingModeController})
