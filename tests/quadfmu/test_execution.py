@@ -66,38 +66,68 @@ def test_a_cancelled_task_is_never_yielded_and_an_exception_is_a_done_with_its_r
         assert [d.value for d in service.completed()] == [1]
 
 
-def test_a_signal_in_the_block_sets_a_flag_and_the_collection_raises_after_the_results_in_hand(client):
+_SIGNALS_CHILD = r"""
+import json, os, signal, sys, time
+signal.signal(signal.SIGINT, signal.default_int_handler)   # a background job's child starts with it ignored
+import dask
+from dask.distributed import Client, LocalCluster
+from quadfmu.execution import Interrupted, dask_config, open_service
+
+
+def nap(x, s=0.2):
+    time.sleep(s)
+    return x
+
+
+out = {}
+with dask.config.set(dask_config()), LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
+                                                  dashboard_address="127.0.0.1:0") as cluster, Client(cluster) as c:
     before = signal.getsignal(signal.SIGTERM)
     got = []
-    with pytest.raises(Interrupted) as e:
-        with open_service(client=client) as service:
+    try:   # a signal outside the collection: only the flag; the collection's first look raises it
+        with open_service(client=c) as service:
             for i in range(6):
-                service.submit(_nap, i, 0.2)
-            os.kill(os.getpid(), signal.SIGTERM)   # outside the collection: only the flag
+                service.submit(nap, i)
+            os.kill(os.getpid(), signal.SIGTERM)
             time.sleep(0.05)
             got.append("still here")
             for d in service.completed():
                 got.append(d.value)
-    assert e.value.exit_code == 143 and got == ["still here"]   # raised at the collection's first look
-    assert signal.getsignal(signal.SIGTERM) is before   # the handlers are restored
-
+    except Interrupted as e:
+        out["outside"] = [e.exit_code, got, signal.getsignal(signal.SIGTERM) is before]
     got = []
-    with pytest.raises(Interrupted) as e:
-        with open_service(client=client) as service:
+    try:   # during the collection: the results in hand first
+        with open_service(client=c) as service:
             for i in range(6):
-                service.submit(_nap, i, 0.2)
+                service.submit(nap, i)
             for d in service.completed():
                 got.append(d.value)
                 if len(got) == 1:
                     os.kill(os.getpid(), signal.SIGINT)
-    assert e.value.exit_code == 130 and 1 <= len(got) < 6, got
-    with open_service(client=client) as service:   # the cancelled tasks are gone: a fresh block is empty
-        assert not service.busy
-
-
-def test_a_block_that_never_collects_raises_the_signal_on_the_way_out(client):
-    with pytest.raises(Interrupted) as e:
-        with open_service(client=client):
+    except Interrupted as e:
+        out["during"] = [e.exit_code, got]
+    with open_service(client=c) as service:
+        out["fresh_busy"] = service.busy
+    try:   # a block that never collects raises it on the way out
+        with open_service(client=c):
             os.kill(os.getpid(), signal.SIGINT)
             time.sleep(0.05)
-    assert e.value.exit_code == 130
+    except Interrupted as e:
+        out["never"] = e.exit_code
+print(json.dumps(out))
+"""
+
+
+def test_a_signal_in_the_block_sets_a_flag_and_the_collection_raises_after_the_results_in_hand():
+    """In a child process (its own signal handlers and no command flag left by other tests)."""
+    import json
+    import subprocess
+    import sys
+
+    r = subprocess.run([sys.executable, "-c", _SIGNALS_CHILD], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr[-2000:]
+    out = json.loads(r.stdout.strip().splitlines()[-1])
+    assert out["outside"] == [143, ["still here"], True], out   # raised at the collection's first look
+    code, got = out["during"]
+    assert code == 130 and 1 <= len(got) < 6, out
+    assert out["fresh_busy"] is False and out["never"] == 130, out
