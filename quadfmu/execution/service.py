@@ -182,8 +182,9 @@ class Service:
                     raise Interrupted(flag.signum)
                 if not ready:
                     yield from self._watch()
-                    with self._ac.thread_condition:
-                        self._ac.thread_condition.wait(timeout=_TICK_S)
+                    with self._ac.thread_condition:   # a result put before this look is not waited for
+                        if not self._ac.has_ready():
+                            self._ac.thread_condition.wait(timeout=_TICK_S)
             if flag.signum:
                 raise Interrupted(flag.signum)
         except BaseException:
